@@ -43,9 +43,11 @@ def _add_insert(sub):
         description="Insert a mesh into a photograph. The object stands on the surface seen at "
                     "--at (the proxy plane), is lit by the environment map and the sunlight map "
                     "(real shadows fall on it) and casts its shadow into the photo through the "
-                    "shadow-catcher ratio (no double shadows). In this version every map comes "
-                    "from --scene DIR (camera.json, depth.exr, normal.exr, envmap.exr, "
-                    "lighting.json, shading_sun.exr or shading.exr); a missing one is named.",
+                    "shadow-catcher ratio (no double shadows). Maps come from --scene DIR "
+                    "(camera.json, depth.exr, normal.exr, shading.exr and optionally albedo.exr, "
+                    "shading_sun.exr, envmap.exr, lighting.json). A missing sun direction is "
+                    "estimated from the shadows (see `sunlit sun`), a missing envmap is "
+                    "reprojected from the photo; a missing geometry or shading map is named.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("image", nargs="?", type=Path,
                    help="the photograph (PNG/JPEG sRGB, or EXR linear); default: the scene folder's image")
@@ -74,6 +76,12 @@ def _add_insert(sub):
     p.add_argument("--near-geometry", action="store_true",
                    help="mesh the visible scene from depth.exr, textured with the photo, so "
                         "reflections and refractions in the object show it with parallax")
+    p.add_argument("--no-shadow-refine", action="store_true",
+                   help="skip shadow refinement step 1 (matching the virtual shadow's darkness to "
+                        "the real shadows nearby)")
+    p.add_argument("--diffusion-model", type=Path, metavar="DIR",
+                   help="shadow refinement step 2: a local diffusers inpainting model folder "
+                        "(needs diffusers + torch; nothing is downloaded)")
     p.add_argument("--samples", type=int, default=64, help="path-tracing samples per pixel")
     p.add_argument("--max-size", type=int, metavar="PX", help="downscale so the long side is at most PX")
     p.add_argument("--seed", type=int, default=0, help="render seed")
@@ -108,11 +116,42 @@ def cmd_insert(args):
                         rotate_deg=args.rotate, material=_material(args), samples=args.samples,
                         max_size=args.max_size, seed=args.seed, denoise=not args.no_denoise,
                         sun_dir=args.sun_dir, progress=True, composite=args.composite,
-                        near_geometry=args.near_geometry)
+                        near_geometry=args.near_geometry,
+                        shadow_refine="none" if args.no_shadow_refine else "global",
+                        diffusion_model=args.diffusion_model)
     record = projective.insert(req)
     t = record["timings"]
     _say(f"wrote {args.output} (+ .mask.png, .json) in {sum(t.values()):.1f} s "
          f"(render {t.get('render', 0):.1f} s)")
+    return 0
+
+
+def _add_sun(sub):
+    p = sub.add_parser(
+        "sun", help="estimate the sun direction from the shadows in a photo",
+        description="Estimate the sun direction (projective-shading paper §3.1.2): sunlit and "
+                    "shadowed pixels from the shading, an initial direction (the envmap's "
+                    "brightest direction, or a search over directions for the one whose "
+                    "screen-space sun visibility explains the shadows), refined with the straight "
+                    "shadow edges of normal-aligned occluders. Prints the estimate as JSON; with "
+                    "-o draws the edges used (inliers red, the rest cyan) and the direction.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("image", nargs="?", type=Path, help="the photograph; default: the scene folder's image")
+    p.add_argument("--scene", type=Path, metavar="DIR", required=True,
+                   help="scene folder with camera.json, depth.exr, normal.exr, shading.exr "
+                        "(envmap.exr used when present)")
+    p.add_argument("--at", type=_pixel, metavar="COL,ROW",
+                   help="a pixel on the receiving plane (default: the lowest-middle pixel with depth)")
+    p.add_argument("--no-refine", action="store_true", help="report the initial direction only")
+    p.add_argument("-o", "--output", type=Path, metavar="overlay.png", help="draw the edges and direction")
+    p.set_defaults(func=cmd_sun)
+
+
+def cmd_sun(args):
+    from sunlit.pipelines.sun import estimate_sun_cli
+    record = estimate_sun_cli(args.image, args.scene, at=args.at, refine=not args.no_refine,
+                              overlay=args.output)
+    print(json.dumps(record, indent=2))
     return 0
 
 
@@ -180,6 +219,10 @@ def _add_bench(sub):
     r.add_argument("--fresh", action="store_true",
                    help="re-render every case (by default results of an earlier run with the "
                         "same samples are reused)")
+    r.add_argument("--no-shadow-refine", action="store_true",
+                   help="ablation: skip shadow refinement step 1 (results in METHOD-MODE-noshadowrefine)")
+    r.add_argument("--near-geometry", action="store_true",
+                   help="ablation: the visible scene as a mesh for reflections (METHOD-MODE-neargeometry)")
     r.set_defaults(func=cmd_bench_run)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
@@ -194,8 +237,14 @@ def cmd_bench_make(args):
 
 def cmd_bench_run(args):
     from sunlit.bench.run import run_benchmark
+    options, tags = {}, []
+    if args.no_shadow_refine:
+        options["shadow_refine"], tags = "none", tags + ["noshadowrefine"]
+    if args.near_geometry:
+        options["near_geometry"], tags = True, tags + ["neargeometry"]
     summary = run_benchmark(args.dir, args.method, args.mode, samples=args.samples,
-                            limit=args.limit, jobs=args.jobs, fresh=args.fresh, say=_say)
+                            limit=args.limit, jobs=args.jobs, fresh=args.fresh, say=_say,
+                            options=options, tag="-".join(tags) or None)
     print(json.dumps(summary, indent=2))
     return 0
 
@@ -212,6 +261,7 @@ def build_parser():
     parser.add_argument("--version", action="version", version=f"sunlit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_insert(sub)
+    _add_sun(sub)
     _add_demo(sub)
     _add_bench(sub)
     return parser

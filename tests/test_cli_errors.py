@@ -62,7 +62,7 @@ def _run(capsys, scene, out, *extra, mesh=BUNNY, at="16,20", height="0.3"):
 
 
 def test_help_exits_zero(capsys):
-    for cmd in ("insert", "demo"):
+    for cmd in ("insert", "demo", "sun"):
         with pytest.raises(SystemExit) as exc:
             main([cmd, "--help"])
         assert exc.value.code == 0
@@ -114,10 +114,18 @@ def test_unreadable_image(capsys, scene, tmp_path):
     assert "image.png" in line
 
 
-def test_missing_envmap(capsys, scene, tmp_path):
-    (scene / "envmap.exr").unlink()
+def test_no_sun_direction_and_no_shading(capsys, scene, tmp_path):
+    (scene / "lighting.json").unlink()
     line = _run(capsys, scene, tmp_path / "out.png")
-    assert str(scene / "envmap.exr") in line
+    assert "shading.exr" in line and "--sun-dir" in line
+
+
+def test_no_sunlit_region(capsys, scene, tmp_path):
+    """Uniform shading and an envmap without a sun: nothing to estimate the sun from."""
+    (scene / "lighting.json").unlink()
+    write_exr(scene / "shading.exr", np.full((H, W, 3), 0.8, np.float32))
+    line = _run(capsys, scene, tmp_path / "out.png")
+    assert "sun direction" in line and "--sun-dir" in line
 
 
 def test_bad_output_extension(capsys, scene, tmp_path):

@@ -146,7 +146,8 @@ def _material(info):
     return Material(**info["material"]) if info.get("material") else None
 
 
-def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, threads: int = 0) -> dict:
+def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, threads: int = 0,
+             options: dict | None = None) -> dict:
     """Insert and score one case; a result already in ``out_dir`` made with the
     same method and samples is scored again without re-rendering."""
     from sunlit.pipelines.insertion import InsertRequest
@@ -163,7 +164,8 @@ def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, th
                             height=case.insert["height"], output=out_dir / f"{case.name}.png",
                             up_axis=case.insert.get("up", "y"),
                             rotate_deg=case.insert.get("rotate_deg", 0.0),
-                            material=_material(case.insert), samples=samples, threads=threads)
+                            material=_material(case.insert), samples=samples, threads=threads,
+                            **(options or {}))
         record = fn(req)
     return score_case(case, out_dir / f"{case.name}.png", record)
 
@@ -256,18 +258,21 @@ def write_summary(results_dir: Path):
 
 
 def _run_case_safely(args):
-    case, method, mode, out_dir, samples, threads = args
+    case, method, mode, out_dir, samples, threads, options = args
     try:
-        return run_case(case, method, mode, out_dir, samples, threads), None
+        return run_case(case, method, mode, out_dir, samples, threads, options), None
     except SunlitError as exc:   # the method cannot run on this input: reported, not scored
         return None, f"{case.name}: {exc}"
 
 
 def run_benchmark(root, method: str, mode: str = "given", samples: int = 32, limit: int | None = None,
-                  jobs: int = 1, fresh: bool = False, progress: bool = True, say=print) -> dict:
+                  jobs: int = 1, fresh: bool = False, progress: bool = True, say=print,
+                  options: dict | None = None, tag: str | None = None) -> dict:
     """Score ``method`` in ``mode`` on every case of ``root``. ``jobs`` > 1 runs
     cases in parallel processes, splitting the cores between them. Results of
-    an earlier run with the same samples are reused unless ``fresh``."""
+    an earlier run with the same samples are reused unless ``fresh``.
+    ``options`` are extra InsertRequest fields (an ablation); ``tag`` names
+    the run's folder ``METHOD-MODE-TAG`` so it does not overwrite the default."""
     root = Path(root)
     if method not in methods():
         raise ParameterError(f"--method must be one of {', '.join(methods())}, got {method!r}")
@@ -279,7 +284,7 @@ def run_benchmark(root, method: str, mode: str = "given", samples: int = 32, lim
     if not cases:
         raise InputFileError(f"{root}: no benchmark cases to score (make some with `sunlit bench make`)")
     cases = cases[:limit] if limit else cases
-    out_dir = root / "results" / f"{method}-{mode}"
+    out_dir = root / "results" / (f"{method}-{mode}" + (f"-{tag}" if tag else ""))
     if fresh:
         shutil.rmtree(out_dir, ignore_errors=True)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -289,7 +294,7 @@ def run_benchmark(root, method: str, mode: str = "given", samples: int = 32, lim
     rows, failures = [], []
     t0 = time.perf_counter()
     threads = 0 if jobs == 1 else max(1, (os.cpu_count() or 1) // jobs)
-    work = [(c, method, mode, out_dir, samples, threads) for c in cases]
+    work = [(c, method, mode, out_dir, samples, threads, options) for c in cases]
     bar = tqdm(total=len(cases), desc=f"bench run {method}/{mode}", unit="case", disable=not progress)
     if jobs == 1:
         results = map(_run_case_safely, work)
@@ -309,6 +314,6 @@ def run_benchmark(root, method: str, mode: str = "given", samples: int = 32, lim
     rows.sort(key=lambda r: r["case"])
     summary = summarise(rows)
     summary.update(failed=failures, skipped=problems, wall_s=time.perf_counter() - t0, samples=samples)
-    write_tables(root, out_dir, method, mode, rows, summary)
+    write_tables(root, out_dir, method + (f" ({tag})" if tag else ""), mode, rows, summary)
     contact_sheet(cases, out_dir, out_dir / "contact_sheet.png")
     return {"results": str(out_dir), **{k: v for k, v in summary.items() if k != "by_material"}}

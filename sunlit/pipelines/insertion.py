@@ -60,6 +60,8 @@ class InsertRequest:
     composite: str = "ratio"      # "ratio" (shadow catcher, Eq. 19) or "additive" (Debevec)
     threads: int = 0              # render threads, 0 = every core
     near_geometry: bool = False   # the visible scene as a mesh for reflections/refraction
+    shadow_refine: str = "global"  # "global" (§3.3 step 1) or "none"
+    diffusion_model: Path | None = None  # local diffusers inpainting model (§3.3 step 2)
     extra: dict = field(default_factory=dict)
 
 
@@ -188,8 +190,10 @@ class Prepared:
     corners: np.ndarray
 
 
-def sun_direction(req: InsertRequest, scene: SceneFolder):
-    """The sun direction (camera space, towards the sun) and where it came from."""
+def sun_direction(req: InsertRequest, scene: SceneFolder, required: bool = True):
+    """The sun direction (camera space, towards the sun) and where it came from;
+    ``(None, None)`` when neither is given and ``required`` is False (the
+    method estimates it)."""
     if req.sun_dir is not None:
         v = np.asarray(req.sun_dir, dtype=np.float64)
         if not (np.all(np.isfinite(v)) and np.linalg.norm(v) > 0):
@@ -197,12 +201,16 @@ def sun_direction(req: InsertRequest, scene: SceneFolder):
         return v / np.linalg.norm(v), "--sun-dir"
     if "sun_direction" in scene.lighting:
         return np.asarray(scene.lighting["sun_direction"], dtype=np.float64), "lighting.json"
+    if not required:
+        return None, None
     scene.require("lighting", why="the sun direction (lighting.json 'sun_direction'), or give --sun-dir")
     raise InputFileError(f"{scene.path}/lighting.json has no 'sun_direction'; add it or give --sun-dir")
 
 
-def prepare(req: InsertRequest, mesh_bounds) -> Prepared:
-    """Load and check the inputs, build the proxy plane and place the object."""
+def prepare(req: InsertRequest, mesh_bounds, estimates_lighting: bool = False) -> Prepared:
+    """Load and check the inputs, build the proxy plane and place the object.
+    With ``estimates_lighting`` the envmap and sun direction may be missing
+    (``sun_dir`` is then None: the method estimates them)."""
     timer = Timer()
     out_path = check_output_path(req.output)
     with timer.stage("load"):
@@ -210,10 +218,11 @@ def prepare(req: InsertRequest, mesh_bounds) -> Prepared:
         scene, scale = resize_scene(scene, req.max_size)
         col, row = insertion_pixel(req, scene, scale)
         scene.require("camera", why="the camera intrinsics")
-        scene.require("envmap", why="the environment light at the insertion point")
+        if not estimates_lighting:
+            scene.require("envmap", why="the environment light at the insertion point")
     with timer.stage("plane"):
         plane = proxy_plane(scene, col, row)
-        v, v_source = sun_direction(req, scene)
+        v, v_source = sun_direction(req, scene, required=not estimates_lighting)
     with timer.stage("mesh"):
         lo, hi, _ = mesh_bounds(req.mesh)
         M = placement_matrix(lo, hi, Placement(point=plane.point, normal=plane.normal,
@@ -246,6 +255,7 @@ def base_record(prep: Prepared, method: str) -> dict:
         "method": method,
         "sun_direction": prep.sun_dir.tolist(),
         "sun_direction_initial": prep.sun_dir.tolist(),
+        "sun_refined": False,
         "sun_direction_source": prep.sun_dir_source,
         "plane_normal": prep.plane.normal.tolist(),
         "plane_point": prep.plane.point.tolist(),

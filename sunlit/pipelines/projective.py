@@ -3,10 +3,13 @@ by the environment map seen from the insertion point plus the *sunlight map*,
 a spread-0 area light projecting the camera-view direct shading, warped into
 the sun's view, onto the scene; it is composited with the shadow-catcher ratio.
 
-This module is the method as a sequence of named steps. In this version every
-map comes from the scene folder (the paper's '*' rows: ``given`` mode); the
-estimation steps (sun direction, envmap, intrinsics) plug in where a map is
-missing.
+This module is the method as a sequence of named steps: the sun direction
+(given, or estimated by :mod:`sunlit.lighting.sun_estimation`, §3.1.2), the
+environment map (given, or reprojected from the photo by
+:mod:`sunlit.lighting.envmap_from_photo`), the sunlight map (§3.2.2), one
+path-traced render, shadow refinement (§3.3,
+:mod:`sunlit.compositing.shadow_refinement`) and compositing. Maps in the
+scene folder are used as given (the paper's '*' rows).
 
 ``S_direct`` (Eq. 1) is taken from ``shading_sun.exr`` when the folder has it;
 otherwise ``shading.exr`` minus ``S_env_o`` from the envmap (Eq. 2). With
@@ -22,7 +25,12 @@ import sys
 
 import numpy as np
 
+from sunlit.compositing.shadow_refinement import (diffusion_inpaint, match_shadow_darkness,
+                                                  real_shadow_ratio, virtual_shadow_mask)
+from sunlit.io.images import linear_to_srgb, srgb_to_linear
+from sunlit.lighting.envmap_from_photo import envmap_from_photo
 from sunlit.lighting.irradiance import shading_from_envmap
+from sunlit.lighting.sun_estimation import estimate_sun, sunlit_mask, valid_geometry
 from sunlit.lighting.sunlight_map import (camera_view_sunlight, direct_shading, sunlight_map_frame,
                                           warp_to_sun_view)
 from sunlit.pipelines import insertion as ins
@@ -52,12 +60,74 @@ def build_sunlight_map(scene, plane, v, corners, S_env_o):
     return warp_to_sun_view(L_cam, scene.camera, plane, v, frame, known_cam=known), source
 
 
+def receiver_pixels(scene, plane):
+    """Pixels that show the proxy plane (known depth on the plane)."""
+    if scene.depth is None:
+        return None
+    d = scene.depth[..., 0] if scene.depth.ndim == 3 else scene.depth
+    known = np.isfinite(d) & (d > 0)
+    return known & (ins.plane_receiver_mask(scene.depth, ins.plane_depth_map(scene.camera, plane)) > 0)
+
+
+def estimate_sun_step(prep, receiver):
+    """§3.1.2 when the sun direction is not given; updates ``prep`` and
+    returns the estimate (None when the direction was given)."""
+    if prep.sun_dir is not None:
+        return None
+    scene = prep.scene
+    scene.require("camera", "depth", "normal", "shading",
+                  why="estimating the sun direction (or give --sun-dir X,Y,Z)")
+    est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, prep.plane.normal,
+                       envmap=scene.envmap, receiver=receiver)
+    prep.sun_dir, prep.sun_dir_source = est.direction, est.initial_source
+    if not est.refined:
+        print(f"sunlit: warning: {'; '.join(est.notes)}", file=sys.stderr)
+    return est
+
+
+def estimate_envmap_step(prep, regions, receiver):
+    """The envmap from the photo (reprojected and calibrated) when none is given."""
+    scene = prep.scene
+    if scene.envmap is not None:
+        return None
+    scene.require("camera", "depth", why="the environment light from the photo (or give envmap.exr)")
+    shadow = None if regions is None or receiver is None else regions.shadow & receiver
+    env, info = envmap_from_photo(scene.camera, scene.depth, scene.image, prep.plane.point, prep.plane.normal,
+                                  shading=scene.shading, shadow=shadow, at=prep.pixel)
+    scene.envmap = env
+    return info
+
+
+def refine_shadows_step(req, scene, result, regions, receiver, pixel):
+    """§3.3 step 1 on the shadow-catcher ratio (in place); returns the record."""
+    if req.shadow_refine == "none" or regions is None or scene.shading is None:
+        return {"shadow_refinement": "none"}
+    lit = regions.lit & receiver
+    real = real_shadow_ratio(scene.shading, lit, regions.shadow & receiver, pixel)
+    R, k = match_shadow_darkness(result.shadow_catcher, lit, real)
+    result.shadow_catcher = np.concatenate([R, result.shadow_catcher[..., 3:]], axis=2) \
+        if result.shadow_catcher.shape[2] > 3 else R
+    return {"shadow_refinement": "global", "shadow_darkness_k": np.asarray(k).tolist(),
+            "real_shadow_ratio": None if real is None else np.asarray(real).tolist()}
+
+
 def insert(req: ins.InsertRequest, render=None) -> dict:
     """Run the whole insertion; returns the JSON record (also written)."""
     from sunlit import render as render_mod
     render = render or render_mod.render_scene
-    prep = ins.prepare(req, render_mod.mesh_bounds)
-    scene, plane, v, timer = prep.scene, prep.plane, prep.sun_dir, prep.timer
+    prep = ins.prepare(req, render_mod.mesh_bounds, estimates_lighting=True)
+    scene, plane, timer = prep.scene, prep.plane, prep.timer
+    receiver = receiver_pixels(scene, plane)
+    with timer.stage("sun"):
+        est = estimate_sun_step(prep, receiver)
+        v = prep.sun_dir
+        regions = est.regions if est is not None else None
+        if regions is None and scene.shading is not None:
+            regions = sunlit_mask(scene.shading, valid_geometry(scene.depth, scene.normal)
+                                  if scene.depth is not None and scene.normal is not None else None,
+                                  region=receiver)
+    with timer.stage("envmap"):
+        env_info = estimate_envmap_step(prep, regions, receiver)
     with timer.stage("sunlight_map"):
         S_env_o = shading_from_envmap(scene.envmap, plane.normal[None])[0]   # Eq. 2
         slm, sun = None, None
@@ -89,18 +159,33 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
             renders = 2
         else:
             empty, renders = None, result.path_traced_renders
+    with timer.stage("shadow_refinement"):
+        refine_rec = {"shadow_refinement": "none"}
+        if empty is None and receiver is not None:
+            refine_rec = refine_shadows_step(req, scene, result, regions, receiver, prep.pixel)
     with timer.stage("composite"):
         image, visible = ins.composite(scene, result, plane, empty=empty)
+        if req.diffusion_model:
+            virt = virtual_shadow_mask(result.shadow_catcher) & ~(visible > 0)
+            image = srgb_to_linear(diffusion_inpaint(linear_to_srgb(np.clip(image, 0, 1)), virt,
+                                                     req.diffusion_model, seed=req.seed))
+            refine_rec["shadow_refinement"] += "+diffusion"
     record = ins.base_record(prep, "projective")
+    if est is not None:
+        record.update(est.record())
+    given = [n for n in ("sun_direction",) if n in scene.lighting] + (["envmap"] if env_info is None else [])
     record.update({
-        "mode": "given",
+        "mode": "estimated" if (est is not None or env_info is not None) else "given",
+        "given": given,
+        "envmap_source": "envmap.exr" if env_info is None else "reprojected photo",
+        "envmap_estimate": env_info,
         "shading_env_o": np.asarray(S_env_o).tolist(),
         "direct_shading_source": direct_source,
         "plane_albedo_source": albedo_source,
         "sunlight_map": None if slm is None else {
             "center": slm.center.tolist(), "axis_x": slm.axis_x.tolist(),
             "size": list(slm.size), "resolution": list(slm.resolution)},
-        "shadow_refinement": "none",
+        **refine_rec,
         "near_geometry": bool(req.near_geometry and desc.backdrop is not None),
         "compositing": req.composite,
         "path_traced_renders": renders,

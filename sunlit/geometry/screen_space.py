@@ -1,0 +1,147 @@
+"""Screen-space ray marching through a depth map.
+
+The visible surface (``depth.exr``) is treated as a shell of thickness
+``thickness`` behind every pixel: a 3D point that projects onto a pixel of
+depth ``d`` and lies between ``d`` and ``d + thickness`` is inside a surface.
+A ray is *blocked* at its first step inside a surface (or that crossed it
+since the previous step); steps outside the image or in front of every
+surface are free; pixels of unknown depth (0 or non-finite: window glass,
+sky) are openings, and a ray that goes behind one has *escaped*. This is the classic
+screen-space shadow / reflection trace, used here for sun visibility
+(the sun-direction search) and for reprojecting the photo onto the sphere
+around the insertion point (the environment map estimate).
+
+Choices (measured on the benchmark in docs/benchmarks.md): the depth map is
+sampled (nearest) down to at most ``max_width`` pixels across - not
+min-pooled, which would close window openings by a pixel on every side; the shell is ``max(0.03 d, 0.05)`` thick
+(a wall, not a room: rays that leave through a window must not be caught by
+the wall around it);
+steps are spaced as ``t_k = t_max (k / n)^1.5`` so that contact shadows near
+the origin are sampled densely.
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from scipy import ndimage
+
+from sunlit.geometry.camera import Camera
+
+
+class DepthField:
+    """A downscaled depth map with its camera, for marching many rays at once."""
+
+    def __init__(self, camera: Camera, depth, max_width: int = 320,
+                 thickness_rel: float = 0.03, thickness_abs: float = 0.05, far_factor: float = 3.0):
+        d = np.asarray(depth, np.float32)
+        if d.ndim == 3:
+            d = d[..., 0]
+        d = np.where(np.isfinite(d) & (d > 0), d, np.inf).astype(np.float32)
+        f = min(1.0, max_width / d.shape[1])
+        if f < 1.0:
+            w, h = max(2, round(d.shape[1] * f)), max(2, round(d.shape[0] * f))
+            d = cv2.resize(d, (w, h), interpolation=cv2.INTER_NEAREST)
+            camera = camera.scaled(w / camera.width)
+        self.camera = camera
+        finite = d[np.isfinite(d)]
+        # openings: unknown depth, or a background far beyond the scene's bulk
+        far = far_factor * float(np.median(finite)) if finite.size else np.inf
+        self.far = far
+        self.open = ~np.isfinite(d) | (d >= far)
+        self.z = d
+        # an opening lies where the surface around it is (a window in its wall)
+        if self.open.any() and not self.open.all():
+            idx = ndimage.distance_transform_edt(self.open, return_distances=False, return_indices=True)
+            self.z_surface = d[idx[0], idx[1]]
+        else:
+            self.z_surface = np.where(self.open, np.inf, d).astype(np.float32)
+        self.thickness_rel = thickness_rel
+        self.thickness_abs = thickness_abs
+        K = camera.K
+        self._k = (float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]))
+
+    def lookup(self, points):
+        """(col, row, inside-image) of camera-space points (..., 3)."""
+        fx, fy, cx, cy = self._k
+        p = np.asarray(points)
+        z = p[..., 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = fx * p[..., 0] / z + cx
+            v = fy * p[..., 1] / z + cy
+        h, w = self.z.shape
+        inside = (z > 1e-3) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        col = np.clip(np.nan_to_num(u, nan=0.0), 0, w - 1).astype(np.int32)
+        row = np.clip(np.nan_to_num(v, nan=0.0), 0, h - 1).astype(np.int32)
+        return col, row, inside
+
+    def march(self, origins, dirs, max_dist, n_steps: int = 64, t_min: float = 0.0):
+        """Trace rays ``origins + t dirs`` (broadcast to N x 3) for t up to ``max_dist``.
+
+        A step is *blocked* when it is behind the surface at its pixel by less
+        than the shell thickness, or by less than the step's own advance in z
+        when the previous step was in front (it crossed the surface). It has
+        *escaped* when it is behind an opening (unknown or far depth, placed at
+        the depth of the surface around it): it went out through a window or
+        into the sky in view. Both end the ray. Returns ``(blocked, escaped,
+        t_hit, col, row)``: the first two per ray, the distance of the ending
+        step (inf if neither) and its pixel (working resolution). Free rays
+        that leave the image are neither: nothing is known about them.
+        """
+        o = np.asarray(origins, np.float32)
+        d = np.asarray(dirs, np.float32)
+        o, d = np.broadcast_arrays(o, d)
+        shape = o.shape[:-1]
+        o, d = o.reshape(-1, 3), d.reshape(-1, 3)
+        max_dist = np.broadcast_to(np.asarray(max_dist, np.float32), shape).reshape(-1)
+        n = o.shape[0]
+        blocked = np.zeros(n, bool)
+        escaped = np.zeros(n, bool)
+        t_hit = np.full(n, np.inf, np.float32)
+        hit_col = np.zeros(n, np.int32)
+        hit_row = np.zeros(n, np.int32)
+        prev_s = np.full(n, -np.inf, np.float32)
+        prev_z = o[:, 2].copy()
+        for k in range(1, n_steps + 1):
+            live = np.flatnonzero(~(blocked | escaped))
+            if live.size == 0:
+                break
+            t = t_min + (max_dist[live] - t_min) * (k / n_steps) ** 1.5
+            p = o[live] + t[:, None] * d[live]
+            col, row, inside = self.lookup(p)
+            zs = self.z_surface[row, col]
+            s = p[:, 2] - zs
+            is_open = self.open[row, col]
+            thick = np.maximum(self.thickness_rel * zs, self.thickness_abs)
+            dz = np.abs(p[:, 2] - prev_z[live])
+            behind = inside & (s > 0)
+            crossed = behind & (prev_s[live] <= 0) & (s < dz + thick)
+            if crossed.any():
+                # where on this step did the ray go behind the surface? bisect, then
+                # take the opening / surface state at that point
+                ci = np.flatnonzero(crossed)
+                t_lo = t_min + (max_dist[live[ci]] - t_min) * ((k - 1) / n_steps) ** 1.5
+                t_hi = t[ci]
+                for _ in range(5):
+                    tm = 0.5 * (t_lo + t_hi)
+                    pm = o[live[ci]] + tm[:, None] * d[live[ci]]
+                    cm, rm, im = self.lookup(pm)
+                    bm = im & (pm[:, 2] > self.z_surface[rm, cm])
+                    t_hi = np.where(bm, tm, t_hi)
+                    t_lo = np.where(bm, t_lo, tm)
+                pc = o[live[ci]] + t_hi[:, None] * d[live[ci]]
+                cc, rc, _ = self.lookup(pc)
+                is_open[ci] = self.open[rc, cc]
+            esc = behind & is_open
+            hit = behind & ~is_open & ((s < thick) | crossed)
+            end = esc | hit
+            if end.any():
+                idx = live[end]
+                blocked[live[hit]] = True
+                escaped[live[esc]] = True
+                t_hit[idx] = t[end]
+                hit_col[idx] = col[end]
+                hit_row[idx] = row[end]
+            prev_s[live] = np.where(inside, s, -np.inf)
+            prev_z[live] = p[:, 2]
+        return (blocked.reshape(shape), escaped.reshape(shape), t_hit.reshape(shape),
+                hit_col.reshape(shape), hit_row.reshape(shape))

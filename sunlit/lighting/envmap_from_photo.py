@@ -1,0 +1,94 @@
+"""The environment light at the insertion point, from the photo and its depth
+(used when the scene folder has no envmap: ``intrinsics`` mode, photo-only).
+
+1. ``reproject_photo``      for every envmap direction, march a screen-space
+   ray from the insertion point through the depth map
+   (:mod:`sunlit.geometry.screen_space`); the radiance is the photo at the
+   surface it hits, or at the opening (window, sky) it is seen leaving through.
+2. ``fill_unseen``          directions the camera never saw (behind it, out of
+   frame) take the radiance of the nearest seen direction, then the map is
+   smoothed by a 1-pixel Gaussian.
+3. ``calibrate_to_shadow``  the map is scaled per channel so that its shading
+   on the proxy plane (Eq. 2) equals the median shading of the shadowed plane
+   pixels nearest the insertion point - the one place where the photo shows
+   the environment term alone. Scale factors are kept within [1/20, 20].
+
+The direct sun is not in the map: it is the sunlight map's job (§3.2).
+Resolution 64 x 32 (the shading it feeds is low-frequency; the object's
+reflections see this map, which is why glossy objects lose most here).
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from scipy import ndimage
+
+from sunlit.geometry.screen_space import DepthField
+from sunlit.lighting.envmap import equirect_directions
+from sunlit.lighting.irradiance import shading_from_envmap
+from sunlit.lighting.sun_estimation import luminance
+
+
+def reproject_photo(camera, depth, image, point, normal, width: int = 64, max_width: int = 192):
+    """(envmap H x W x 3, seen H x W bool) around ``point`` from the photo."""
+    d = np.asarray(depth, np.float32)
+    d = d[..., 0] if d.ndim == 3 else d
+    field = DepthField(camera, d, max_width=max_width)
+    h, w = field.z.shape
+    img = cv2.resize(np.asarray(image, np.float32)[..., :3], (w, h), interpolation=cv2.INTER_AREA)
+    dirs = equirect_directions(width, width // 2).reshape(-1, 3)
+    origin = np.asarray(point, np.float64) + np.asarray(normal, np.float64) * (0.01 * point[2] + 0.01)
+    finite = d[np.isfinite(d) & (d > 0)]
+    max_dist = 3.0 * float(np.percentile(finite, 95)) if finite.size else 10.0
+    blocked, escaped, _, col, row = field.march(origin[None], dirs, max_dist, n_steps=96)
+    seen = blocked | escaped
+    env = np.zeros((dirs.shape[0], 3), np.float32)
+    env[seen] = img[row[seen], col[seen]]
+    return env.reshape(width // 2, width, 3), seen.reshape(width // 2, width)
+
+
+def fill_unseen(env, seen):
+    """Nearest seen direction (in equirect pixels, wrapping in longitude)."""
+    if seen.all():
+        return env
+    if not seen.any():
+        return np.full_like(env, 0.0)
+    h, w = seen.shape
+    tiled_seen = np.concatenate([seen, seen, seen], axis=1)
+    tiled = np.concatenate([env, env, env], axis=1)
+    idx = ndimage.distance_transform_edt(~tiled_seen, return_distances=False, return_indices=True)
+    filled = tiled[idx[0], idx[1]][:, w:2 * w]
+    return cv2.GaussianBlur(filled, (0, 0), 1.0, borderType=cv2.BORDER_REFLECT)
+
+
+def shadow_shading_near(shading, shadow, at, n: int = 400):
+    """Median shading of the ``n`` shadowed pixels nearest the pixel ``at``."""
+    rows, cols = np.nonzero(shadow)
+    if rows.size == 0:
+        return None
+    d2 = (cols - at[0]) ** 2 + (rows - at[1]) ** 2
+    k = np.argsort(d2)[:n]
+    return np.median(np.asarray(shading)[rows[k], cols[k]], axis=0)
+
+
+def calibrate_to_shadow(env, plane_normal, target):
+    """Scale ``env`` per channel so its plane shading (Eq. 2) equals ``target``."""
+    s = shading_from_envmap(env, np.asarray(plane_normal)[None])[0]
+    f = np.clip(np.asarray(target, np.float64) / np.maximum(s, 1e-9), 1 / 20, 20)
+    return (env * f.astype(np.float32)).astype(np.float32), f
+
+
+def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, shadow=None, at=None,
+                      width: int = 64):
+    """Steps 1-3; returns ``(envmap, info)``."""
+    env, seen = reproject_photo(camera, depth, image, point, plane_normal, width=width)
+    env = fill_unseen(env, seen)
+    info = {"seen_fraction": float(seen.mean()), "resolution": [width, width // 2]}
+    target = None
+    if shading is not None and shadow is not None and at is not None:
+        target = shadow_shading_near(shading, shadow, at)
+    if target is not None and luminance(env).max() > 0:
+        env, f = calibrate_to_shadow(env, plane_normal, target)
+        info["calibration"] = np.asarray(f).tolist()
+        info["shading_env_o_target"] = np.asarray(target).tolist()
+    return env, info

@@ -1,0 +1,631 @@
+"""Sun-direction estimation (projective-shading paper §3.1.2), as named steps.
+
+1. ``sunlit_mask``          sunlit vs shadowed pixels by thresholding the shading.
+2. Initial direction v', one of
+   - ``sun_from_envmap``        the brightest direction of a given envmap (the paper);
+   - ``sun_visibility_search``  with no envmap: the paper averages spatially
+     varying environment maps over the sunlit region and takes the brightest
+     direction. We build those maps from the scene's own geometry: for a
+     direction w, a sunlit pixel "sees the sky" along w when a screen-space
+     ray through the depth map escapes (:mod:`sunlit.geometry.screen_space`).
+     Rays that leave the image say nothing (the occluder or opening is out of
+     view). There are two pieces of evidence: the sunlit pixels' (rays seen
+     to escape minus rays blocked) and the shadowed pixels' (blocked minus
+     escaped), each over the rays whose outcome is known plus 10% of all. The score of w is their mean when both are positive and
+     the smaller one otherwise, so both the opening and the occluders must be
+     in view; v' is its maximum when the score >= 0.3.
+   - ``sun_from_shading``       the closed-form alternative the issue names: a
+     directional light plus ambient fitted to the shading per normal cluster
+     (``S_lit - S_shadow = n . (L v)``). It only fixes the components of v along
+     the normals present, so it is a fallback (reported, measured).
+3. ``shadow_edges`` + ``refine_with_edges`` (Fig. 5): straight shadow edges
+   on the sunlit mask (OpenCV LSD), occluder direction = mean normal at the
+   edge's endpoints, plane Pi = span(e_a, e_s); a RANSAC over edges keeps the
+   family whose planes contain the projection of v', and v' is moved to the
+   intersection of the inlier planes closest to it.
+4. ``limit_to_normal``      at most 70 degrees from the plane normal.
+
+Choices the paper leaves open (measured in docs/benchmarks.md):
+- The threshold is Otsu's on the log-luminance histogram of the shading of
+  the pixels with known geometry (log makes it independent of exposure; the
+  shading, not the photo, makes it independent of texture). If the two
+  classes' mean shading differ by less than 1.5x there is no sunlit region.
+- An edge counts when it is >= 2% of the image diagonal long and both sides
+  lie on one surface (normals within 15 degrees, the 3D points 3 px either
+  side within 2% of their depth of one plane). RANSAC: inlier when |m_i . v_h| < sin 4 deg; hypotheses
+  whose plane is more than 30 degrees from v' are rejected (a shadow edge cast
+  by a bar parallel to the floor spans a plane the sun is not in).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from sunlit.errors import ParameterError
+from sunlit.geometry.screen_space import DepthField
+from sunlit.lighting.envmap import equirect_directions
+
+LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)
+
+
+def luminance(rgb) -> np.ndarray:
+    a = np.asarray(rgb, np.float32)
+    return a if a.ndim == 2 else (a[..., :3] @ LUMA if a.shape[-1] >= 3 else a[..., 0])
+
+
+def _unit(v):
+    v = np.asarray(v, np.float64)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def valid_geometry(depth, normal) -> np.ndarray:
+    """Pixels with a known depth and normal."""
+    ok = np.ones(np.asarray(depth).shape[:2], bool)
+    if depth is not None:
+        d = np.asarray(depth)[..., 0] if np.asarray(depth).ndim == 3 else np.asarray(depth)
+        ok &= np.isfinite(d) & (d > 0)
+    if normal is not None:
+        ok &= np.isfinite(normal).all(axis=2) & (np.linalg.norm(normal, axis=2) > 0.5)
+    return ok
+
+
+@dataclass
+class SunlitRegions:
+    lit: np.ndarray          # H x W bool
+    shadow: np.ndarray       # H x W bool
+    threshold: float         # shading luminance at the split
+    contrast: float          # mean lit / mean shadow shading
+
+
+def sunlit_mask(shading, valid=None, min_contrast: float = 1.5, region=None) -> SunlitRegions | None:
+    """Split pixels into sunlit and shadowed by Otsu's threshold on log shading.
+    The threshold is chosen on ``region`` (the receiving plane, where the
+    environment light varies least) when it has enough pixels, and applied
+    everywhere. Returns None when there is no clear sunlit region (contrast
+    < min_contrast)."""
+    Y = luminance(shading)
+    ok = np.isfinite(Y) & (Y > 0)
+    if valid is not None:
+        ok &= valid
+    if ok.sum() < 50:
+        return None
+    pick = ok & region if region is not None and (ok & region).sum() >= 200 else ok
+    logy = np.log(Y[pick])
+    lo, hi = np.percentile(logy, [0.5, 99.5])
+    if hi - lo < 1e-6:
+        return None
+    q = np.clip((logy - lo) / (hi - lo) * 255.0, 0, 255).astype(np.uint8)
+    t, _ = cv2.threshold(q.reshape(-1, 1), 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
+    thr = float(np.exp(lo + (t + 0.5) / 255.0 * (hi - lo)))
+    lit = ok & (Y > thr)
+    shadow = ok & (Y <= thr)
+    if (lit & pick).sum() < 20 or (shadow & pick).sum() < 20:
+        return None
+    contrast = float(Y[lit & pick].mean() / max(Y[shadow & pick].mean(), 1e-12))
+    if contrast < min_contrast:
+        return None
+    return SunlitRegions(lit, shadow, thr, contrast)
+
+
+def sun_from_envmap(env, blur_deg: float = 2.0, min_peak: float = 20.0):
+    """The brightest direction of an equirect envmap (SPEC axes), after a small
+    Gaussian blur so a single hot pixel does not decide; None when the map
+    shows no sun (blurred peak < ``min_peak`` x the mean: e.g. a rendered
+    envmap where the sun lamp is invisible to camera rays)."""
+    e = luminance(np.asarray(env, np.float32))
+    h, w = e.shape
+    sigma = max(0.5, blur_deg / 360.0 * w)
+    pad = int(np.ceil(3 * sigma))
+    wrapped = np.concatenate([e[:, -pad:], e, e[:, :pad]], axis=1)
+    b = cv2.GaussianBlur(wrapped, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)[:, pad:pad + w]
+    r, c = np.unravel_index(int(np.argmax(b)), b.shape)
+    if b[r, c] < min_peak * max(float(e.mean()), 1e-12):
+        return None
+    return equirect_directions(w, h)[r, c].astype(np.float64)
+
+
+def hemisphere_directions(normal, n: int, max_zenith_deg: float = 87.0, cone=None):
+    """Quasi-uniform directions (Fibonacci) with angle to ``normal`` below
+    ``max_zenith_deg``; with ``cone=(axis, deg)`` only those within that cone."""
+    axis, half = (normal, max_zenith_deg) if cone is None else cone
+    axis = _unit(axis)
+    k = np.arange(n) + 0.5
+    cos_max = np.cos(np.radians(half))
+    z = 1.0 - k / n * (1.0 - cos_max)
+    r = np.sqrt(np.clip(1 - z * z, 0, 1))
+    phi = np.pi * (3 - np.sqrt(5)) * k
+    local = np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+    a = np.array([1.0, 0, 0]) if abs(axis[0]) < 0.9 else np.array([0, 1.0, 0])
+    t1 = _unit(np.cross(axis, a))
+    t2 = np.cross(axis, t1)
+    d = local @ np.stack([t1, t2, axis])
+    if cone is not None:
+        d = d[d @ _unit(normal) > np.cos(np.radians(max_zenith_deg))]
+    return d
+
+
+@dataclass
+class VisibilitySearch:
+    direction: np.ndarray
+    score: float                 # lit fraction seeing out minus shadow fraction
+    directions: np.ndarray       # every direction tried
+    scores: np.ndarray
+    n_lit: int
+    n_shadow: int
+
+
+def _sample_points(mask, depth, normal, camera, n, rng):
+    rows, cols = np.nonzero(mask)
+    if rows.size > n:
+        pick = rng.choice(rows.size, n, replace=False)
+        rows, cols = rows[pick], cols[pick]
+    pix = np.stack([cols + 0.5, rows + 0.5], axis=1)
+    pts = camera.unproject(pix, depth[rows, cols])
+    nrm = normal[rows, cols].astype(np.float64)
+    return pts + nrm * (0.01 * pts[:, 2:3] + 0.01)
+
+
+def near_point_mask(camera, depth, point, radius_factor: float = 0.75):
+    """Pixels whose 3D point is within ``radius_factor`` x |point| of ``point``."""
+    pts = camera.points_from_depth(np.where(np.isfinite(depth) & (depth > 0), depth, 0.0))
+    dist = np.linalg.norm(pts - np.asarray(point)[None, None], axis=2)
+    return (dist <= radius_factor * float(np.linalg.norm(point))) & np.isfinite(depth) & (depth > 0)
+
+
+def visibility_scorer(camera, depth, normal, regions: SunlitRegions, receiver=None, n_points: int = 256,
+                      seed: int = 0, max_width: int = 320, point=None):
+    """A function scoring sun directions (K x 3) by how well screen-space sun
+    visibility explains the sunlit and shadowed pixels; see the module docstring.
+    Returns ``(score, lit_blocked_fraction)``, each of length K."""
+    d = np.asarray(depth, np.float32)
+    d = d[..., 0] if d.ndim == 3 else d
+    rng = np.random.default_rng(seed)
+    lit, shadow = regions.lit, regions.shadow
+    # samples: the receiving plane near the object if it has both classes, else the
+    # whole plane, else everything
+    near = receiver
+    if receiver is not None and point is not None:
+        near = receiver & near_point_mask(camera, d, point)
+    for region in (near, receiver):
+        if region is not None and (lit & region).sum() >= 30 and (shadow & region).sum() >= 30:
+            lit, shadow = lit & region, shadow & region
+            break
+    field = DepthField(camera, d, max_width=max_width)
+    # pixels seen through an opening (the ground outside a window) are not part
+    # of the geometry the rays test, so they are not samples
+    inside = np.isfinite(d) & (d > 0) & (d < field.far)
+    lit, shadow = lit & inside, shadow & inside
+    # half of each class from a band along the sunlit region's boundary, where
+    # a direction's errors show first
+    r = max(2, int(0.03 * d.shape[1]))
+    ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    lit_u8 = lit.astype(np.uint8)
+    near_in = lit & ~(cv2.erode(lit_u8, ker) > 0)
+    near_out = shadow & (cv2.dilate(lit_u8, ker) > 0)
+    h = n_points // 2
+    p_lit = np.concatenate([_sample_points(near_in, d, normal, camera, h, rng),
+                            _sample_points(lit, d, normal, camera, n_points - h, rng)])
+    p_sh = np.concatenate([_sample_points(near_out, d, normal, camera, h, rng),
+                           _sample_points(shadow, d, normal, camera, n_points - h, rng)])
+    pts = np.concatenate([p_lit, p_sh])
+    is_lit = np.arange(len(pts)) < len(p_lit)
+    finite = d[np.isfinite(d) & (d > 0)]
+    max_dist = 3.0 * float(np.percentile(finite, 95)) if finite.size else 10.0
+
+    def score(dirs):
+        dirs = np.atleast_2d(dirs)
+        blocked, escaped, _, _, _ = field.march(pts[None, :, :], dirs[:, None, :], max_dist, n_steps=48)
+        b = blocked.astype(np.float32) - escaped.astype(np.float32)   # +1 blocked, -1 seen to escape
+        known = np.abs(b)
+
+        def evidence(sel, sign):
+            # consistent minus inconsistent, over the rays with a known outcome
+            # (plus 10% of all, so a handful of known rays cannot score high)
+            return sign * b[:, sel].sum(axis=1) / (known[:, sel].sum(axis=1) + 0.1 * sel.sum())
+
+        lit_evidence = evidence(is_lit, -1.0)
+        shadow_evidence = evidence(~is_lit, 1.0)
+        both = np.minimum(lit_evidence, shadow_evidence)
+        score = np.where(both > 0, 0.5 * (lit_evidence + shadow_evidence), both)
+        return score, blocked[:, is_lit].mean(axis=1)
+
+    score.n_lit, score.n_shadow = len(p_lit), len(p_sh)
+    return score
+
+
+def sun_visibility_search(scorer, plane_normal) -> VisibilitySearch:
+    """Initial sun direction from the geometry (see the module docstring):
+    ~700 directions over the hemisphere, then finer ones around the best three."""
+    coarse = hemisphere_directions(plane_normal, 700)
+    s = scorer(coarse)[0]
+    best = coarse[np.argsort(-s)[:3]]
+    fine = np.concatenate([hemisphere_directions(plane_normal, 120, cone=(b, 6.0)) for b in best])
+    sf = scorer(fine)[0]
+    all_d = np.concatenate([coarse, fine])
+    all_s = np.concatenate([s, sf])
+    # the direction: score-weighted mean of the top directions (within 0.01 of the best)
+    top = all_s >= all_s.max() - 0.01
+    v = _unit((all_d[top] * (all_s[top, None] + 1e-6)).sum(axis=0))
+    return VisibilitySearch(v, float(all_s.max()), all_d, all_s, scorer.n_lit, scorer.n_shadow)
+
+
+def wall_normals(normal, valid, plane_normal, k: int = 4, min_frac: float = 0.02) -> list:
+    """Normals of the large surfaces perpendicular to the receiving plane (walls)."""
+    n_o = _unit(plane_normal)
+    N = normal[valid].astype(np.float32)
+    N = N[np.abs(N @ n_o) < 0.2]
+    if len(N) < max(50, int(min_frac * valid.sum())):
+        return []
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 1e-3)
+    sub = N[:: max(1, len(N) // 20000)]
+    k = min(k, len(sub))
+    labels, centers = cv2.kmeans(sub, k, None, crit, 2, cv2.KMEANS_PP_CENTERS)[1:]
+    counts = np.bincount(labels.ravel(), minlength=k) * (len(N) / len(sub))
+    return [_unit(c) for c, n in zip(centers, counts) if n >= min_frac * valid.sum()]
+
+
+def mark_wall_parallel(edges: list, walls: list, tol_deg: float = 5.0) -> None:
+    """Flag shadow edges that run parallel to a wall (Manhattan-world prior): in
+    a room they are usually cast by a bar parallel to that wall (a sill, a
+    lintel, a blind slat), which breaks the normal-aligned-occluder
+    assumption; they keep a tenth of their weight."""
+    for e in edges:
+        e.wall_parallel = any(abs(e.e_s @ w) < np.sin(np.radians(tol_deg)) for w in walls)
+
+
+def edge_families(edges: list, max_families: int = 3, tol_deg: float = 4.0) -> list:
+    """Group edges whose planes Pi agree (|m_i . m_j| > cos tol); the families'
+    mean plane normals, most total edge length first."""
+    if not edges:
+        return []
+    M = np.array([e.m for e in edges])
+    w = np.array([e.weight for e in edges])
+    free = np.ones(len(edges), bool)
+    fams = []
+    while free.any() and len(fams) < max_families:
+        sup = [(w[free & (np.abs(M @ M[h]) > np.cos(np.radians(tol_deg)))].sum(), h)
+               for h in np.flatnonzero(free)]
+        total, h = max(sup)
+        member = free & (np.abs(M @ M[h]) > np.cos(np.radians(tol_deg)))
+        signs = np.sign(M[member] @ M[h])
+        fams.append((float(total), _unit((M[member] * (signs * w[member])[:, None]).sum(axis=0))))
+        free &= ~member
+    return [m for _, m in fams]
+
+
+def sun_from_shading_and_edges(fit: "ShadingFit", families: list, plane_normal, scorer=None):
+    """The shading fit's rows ``n_k . b = d_k`` plus one edge family's plane
+    (``m . b = 0``): with two surface orientations lit (floor and a wall) this
+    fixes all three components of ``b = L v``. Every family is tried; the
+    solution above the plane whose rays from sunlit pixels are blocked least
+    (then the longest family) wins. Returns None if no system has rank 3."""
+    if fit is None or not fit.rows:
+        return None
+    A0, r0 = np.array(fit.rows), np.array(fit.rhs)
+    scale = float(np.abs(r0).max())
+    cands = []
+    for m in families:
+        A = np.vstack([A0, m])
+        r = np.append(r0, 0.0)
+        sv = np.linalg.svd(A, compute_uv=False)
+        if len(sv) < 3 or sv[2] < 0.1 * sv[0]:
+            continue
+        b, *_ = np.linalg.lstsq(A * np.append(np.ones(len(r0)), 1.0)[:, None], r, rcond=None)
+        if np.linalg.norm(b) < 1e-9 * max(scale, 1e-9):
+            continue
+        v = _unit(b)
+        if v @ _unit(plane_normal) > 0.05:
+            cands.append(v)
+    if not cands:
+        return None
+    if scorer is None or len(cands) == 1:
+        return cands[0]
+    blocked = scorer(np.array(cands))[1]
+    return cands[int(np.argmin(blocked + 1e-3 * np.arange(len(cands))))]
+
+
+def sun_from_edge_plane(edges: list, plane_normal, scorer=None, zenith_deg: float = 45.0):
+    """Fallback when neither an envmap nor the geometry gives v': the plane Pi
+    with the most shadow-edge length (normal-aligned occluders) fixes the sun's
+    azimuth up to sign; the elevation is a prior (``zenith_deg`` from the plane
+    normal) and the sign the one whose rays from sunlit pixels are blocked
+    least. Returns None without edges."""
+    if not edges:
+        return None
+    n = _unit(plane_normal)
+    M = np.array([e.m for e in edges])
+    w = np.array([e.weight for e in edges])
+    support = [(w[np.abs(M @ M[h]) > np.cos(np.radians(4.0))].sum(), h) for h in range(len(edges))]
+    h = max(support)[1]
+    t = np.cross(M[h], n)
+    if np.linalg.norm(t) < 1e-6:
+        return None
+    t = _unit(t)
+    a = np.radians(zenith_deg)
+    cands = np.stack([np.cos(a) * n + np.sin(a) * t, np.cos(a) * n - np.sin(a) * t])
+    if scorer is None:
+        return cands[0]
+    blocked = scorer(cands)[1]
+    return cands[int(np.argmin(blocked))]
+
+
+@dataclass
+class ShadingFit:
+    direction: np.ndarray | None
+    strength: float              # |L v| in shading units
+    rank: int                    # independent normals used (3 = fully determined)
+    clusters: list = field(default_factory=list)
+    rows: list = field(default_factory=list)     # cluster normals n_k
+    rhs: list = field(default_factory=list)      # direct shading d_k = n_k . (L v)
+
+
+def sun_from_shading(shading, normal, regions: SunlitRegions, k: int = 6, min_pixels: int = 40) -> ShadingFit:
+    """Directional light + ambient per normal cluster: for each cluster with
+    both sunlit and shadowed pixels, ``median S_lit - median S_shadow = n . b``;
+    ``b = L v`` by least squares (minimum norm where the normals do not span)."""
+    Y = luminance(shading)
+    ok = regions.lit | regions.shadow
+    N = normal[ok].astype(np.float32)
+    if len(N) < k:
+        return ShadingFit(None, 0.0, 0)
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 1e-3)
+    sub = N[:: max(1, len(N) // 20000)]
+    _, _, centers = cv2.kmeans(sub, k, None, crit, 2, cv2.KMEANS_PP_CENTERS)
+    labels = np.argmax(normal.reshape(-1, 3).astype(np.float32) @ centers.T, axis=1).reshape(Y.shape)
+    rows, rhs, clusters = [], [], []
+    for j in range(k):
+        m = labels == j
+        lit, sh = m & regions.lit, m & regions.shadow
+        if lit.sum() < min_pixels or sh.sum() < min_pixels:
+            continue
+        n = _unit(normal[lit].mean(axis=0))
+        dlt = float(np.median(Y[lit]) - np.median(Y[sh]))
+        if dlt <= 0:
+            continue
+        rows.append(n)
+        rhs.append(dlt)
+        clusters.append({"normal": n.tolist(), "direct": dlt, "pixels": int(lit.sum())})
+    if not rows:
+        return ShadingFit(None, 0.0, 0)
+    A = np.array(rows)
+    b, *_ = np.linalg.lstsq(A, np.array(rhs), rcond=None)
+    rank = int(np.linalg.matrix_rank(A, tol=0.1))
+    L = float(np.linalg.norm(b))
+    return ShadingFit(b / L if L > 0 else None, L, rank, clusters, rows, rhs)
+
+
+@dataclass
+class ShadowEdge:
+    p0: np.ndarray               # pixel endpoints (col, row), working resolution
+    p1: np.ndarray
+    e_s: np.ndarray              # shadow direction (3D, unit)
+    e_a: np.ndarray              # assumed occluder direction (mean normal, unit)
+    m: np.ndarray                # normal of the plane Pi = span(e_a, e_s)
+    length: float                # pixels
+    inlier: bool = False
+    wall_parallel: bool = False  # runs along a wall seen in the photo (see mark_wall_parallel)
+
+    @property
+    def weight(self) -> float:
+        return self.length * (0.1 if self.wall_parallel else 1.0)
+
+
+def _pixel_3d(camera, depth, p):
+    c, r = int(np.clip(p[0], 0, depth.shape[1] - 1)), int(np.clip(p[1], 0, depth.shape[0] - 1))
+    return camera.unproject(np.array([[p[0], p[1]]], np.float64), np.array([depth[r, c]]))[0], (r, c)
+
+
+def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float = 0.02) -> list:
+    """Straight shadow edges (OpenCV LSD on the blurred sunlit mask) that lie on
+    one surface; each with its occluder direction (normal-aligned occluder)."""
+    d = np.asarray(depth, np.float32)
+    d = d[..., 0] if d.ndim == 3 else d
+    h, w = d.shape
+    img = cv2.GaussianBlur(regions.lit.astype(np.float32), (0, 0), 1.0)
+    img = (img * 255).astype(np.uint8)
+    lsd = cv2.createLineSegmentDetector(cv2.LSD_REFINE_STD)
+    lines = lsd.detect(img)[0]
+    if lines is None:
+        return []
+    min_len = min_frac * np.hypot(w, h)
+    valid = valid_geometry(d, normal)
+    out = []
+    for x0, y0, x1, y1 in lines.reshape(-1, 4):
+        p0, p1 = np.array([x0, y0]), np.array([x1, y1])
+        L = float(np.linalg.norm(p1 - p0))
+        if L < min_len:
+            continue
+        t = (p1 - p0) / L
+        side = np.array([-t[1], t[0]]) * 3.0
+        samples = [p0 + (p1 - p0) * a + s * side for a in (0.1, 0.5, 0.9) for s in (-1, 1)]
+        ok = True
+        nrm, pts = [], []
+        for q in samples:
+            c, r = int(q[0]), int(q[1])
+            if not (0 <= c < w and 0 <= r < h and valid[r, c]):
+                ok = False
+                break
+            nrm.append(normal[r, c])
+            pts.append(camera.unproject(np.array([[c + 0.5, r + 0.5]]), np.array([d[r, c]]))[0])
+        if not ok:
+            continue
+        nrm, pts = np.array(nrm, np.float64), np.array(pts)
+        mean_n = _unit(nrm.mean(axis=0))
+        # one surface: the same normal, and the points across the edge on one plane
+        off = np.abs((pts[1::2] - pts[0::2]) @ mean_n) / pts[0::2, 2]
+        if (nrm @ mean_n).min() < np.cos(np.radians(15)) or (off > 0.02).any():
+            continue
+        X0, _ = _pixel_3d(camera, d, p0 + 0.1 * (p1 - p0))
+        X1, _ = _pixel_3d(camera, d, p0 + 0.9 * (p1 - p0))
+        e_s = X1 - X0
+        e_s = e_s - (e_s @ mean_n) * mean_n        # keep it in the receiving surface
+        if np.linalg.norm(e_s) < 1e-9:
+            continue
+        e_s = _unit(e_s)
+        m = np.cross(mean_n, e_s)
+        out.append(ShadowEdge(p0, p1, e_s, mean_n, _unit(m), L))
+    return out
+
+
+@dataclass
+class Refinement:
+    direction: np.ndarray
+    used_edges: int
+    note: str
+
+
+def refine_with_edges(v_init, edges: list, inlier_deg: float = 4.0,
+                      max_plane_dev_deg: float = 12.0) -> Refinement:
+    """RANSAC over the edges' planes Pi (hypothesis: v' projected onto one
+    edge's plane; inliers: edges whose plane holds that direction within
+    ``inlier_deg``; most weight wins), then v' projected onto the inliers'
+    mean plane."""
+    v0 = _unit(v_init)
+    if not edges:
+        return Refinement(v0, 0, "no usable shadow edges")
+    M = np.array([e.m for e in edges])
+    wts = np.array([e.weight for e in edges])
+    sin_in = np.sin(np.radians(inlier_deg))
+    best, best_w = None, 0.0
+    for h in range(len(edges)):
+        mh = M[h]
+        vh = v0 - (v0 @ mh) * mh
+        if np.linalg.norm(vh) < 1e-9:
+            continue
+        vh = _unit(vh)
+        if np.degrees(np.arccos(np.clip(vh @ v0, -1, 1))) > max_plane_dev_deg:
+            continue
+        inl = np.abs(M @ vh) < sin_in
+        wsum = float(wts[inl].sum())
+        if wsum > best_w:
+            best, best_w = inl, wsum
+    for e in edges:
+        e.inlier = False
+    if best is None:
+        return Refinement(v0, 0, f"no shadow-edge plane within {max_plane_dev_deg:g} deg of the initial direction")
+    for e, flag in zip(edges, best):
+        e.inlier = bool(flag)
+    # project v' onto the inliers' plane: their weighted mean normal (signs aligned)
+    Mi, wi = M[best], wts[best]
+    ref = Mi[np.argmax(wi)]
+    m = _unit((Mi * (np.sign(Mi @ ref) * wi)[:, None]).sum(axis=0))
+    v = _unit(v0 - (v0 @ m) * m)
+    return Refinement(v, int(best.sum()), f"{int(best.sum())} of {len(edges)} shadow edges")
+
+
+def limit_to_normal(v, normal, max_deg: float = 70.0) -> np.ndarray:
+    """Rotate v towards the plane normal so that it is at most ``max_deg`` from it."""
+    v, n = _unit(v), _unit(normal)
+    ang = np.degrees(np.arccos(np.clip(v @ n, -1, 1)))
+    if ang <= max_deg:
+        return v
+    t = v - (v @ n) * n
+    if np.linalg.norm(t) < 1e-9:
+        return n
+    t = _unit(t)
+    a = np.radians(max_deg)
+    return np.cos(a) * n + np.sin(a) * t
+
+
+@dataclass
+class SunEstimate:
+    direction: np.ndarray
+    initial: np.ndarray
+    initial_source: str
+    refined: bool
+    notes: list
+    regions: SunlitRegions | None = None
+    edges: list = field(default_factory=list)
+    search: VisibilitySearch | None = None
+    shading_fit: ShadingFit | None = None
+
+    def record(self) -> dict:
+        rec = {"sun_direction": self.direction.tolist(), "sun_direction_initial": self.initial.tolist(),
+               "sun_direction_source": self.initial_source, "sun_refined": self.refined,
+               "sun_notes": list(self.notes),
+               "shadow_edges": {"total": len(self.edges), "inliers": sum(e.inlier for e in self.edges)}}
+        if self.regions is not None:
+            rec["sunlit_threshold"] = self.regions.threshold
+            rec["sunlit_contrast"] = self.regions.contrast
+        if self.search is not None:
+            rec["visibility_score"] = self.search.score
+        if self.shading_fit is not None and self.shading_fit.direction is not None:
+            rec["shading_fit_direction"] = self.shading_fit.direction.tolist()
+            rec["shading_fit_rank"] = self.shading_fit.rank
+        return rec
+
+
+def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, receiver=None,
+                 refine: bool = True, initial: str = "auto", max_deg: float = 70.0,
+                 min_score: float = 0.3, point=None) -> SunEstimate:
+    """The whole §3.1.2 estimate. ``initial``: "auto" (envmap if given, else the
+    visibility search, else the shading fit), "envmap", "visibility", "shading"."""
+    n_o = _unit(plane_normal)
+    d = np.asarray(depth, np.float32)
+    d = d[..., 0] if d.ndim == 3 else d
+    notes = []
+    regions = sunlit_mask(shading, valid_geometry(d, normal), region=receiver)
+    if regions is None:
+        notes.append("no sunlit region found in the shading")
+    search = fit = scorer = None
+    v0, source = None, None
+    edges, walls = [], []
+    if regions is not None:
+        edges = shadow_edges(regions, camera, d, normal)
+        walls = wall_normals(normal, valid_geometry(d, normal), n_o)
+        mark_wall_parallel(edges, walls)
+    order = {"auto": ["envmap", "visibility", "shading"], "envmap": ["envmap"],
+             "visibility": ["visibility"], "shading": ["shading"]}.get(initial)
+    if order is None:
+        raise ParameterError(f"initial sun estimate must be auto|envmap|visibility|shading, got {initial!r}")
+    for way in order:
+        if way == "envmap" and envmap is not None:
+            v0, source = sun_from_envmap(envmap), "envmap brightest direction"
+            if v0 is None:
+                notes.append("the envmap shows no sun (no peak 20x its mean)")
+        elif way == "visibility" and regions is not None:
+            scorer = visibility_scorer(camera, d, normal, regions, receiver=receiver, point=point)
+            search = sun_visibility_search(scorer, n_o)
+            if search.score >= min_score:
+                v0, source = search.direction, f"visibility search (score {search.score:.2f})"
+            else:
+                notes.append(f"visibility search inconclusive (score {search.score:.2f} < {min_score})")
+        elif way == "shading" and regions is not None:
+            fit = sun_from_shading(shading, normal, regions)
+            if fit.direction is not None and fit.direction @ n_o > 0 and fit.rank >= 3:
+                v0, source = fit.direction, "shading fit"
+            else:
+                v0 = sun_from_shading_and_edges(fit, edge_families(edges), n_o, scorer)
+                source = "shading fit + shadow-edge plane"
+                if v0 is None:
+                    v0 = sun_from_edge_plane(edges, n_o, scorer)
+                    source = "shadow-edge plane with a 45-degree elevation prior"
+                    notes.append("the sun's elevation is a prior: neither an envmap nor the "
+                                 "geometry in view determines it")
+                if v0 is None and fit.direction is not None and fit.direction @ n_o > 0:
+                    v0, source = fit.direction, f"shading fit (rank {fit.rank})"
+        if v0 is not None:
+            break
+    if v0 is None:
+        raise ParameterError("could not estimate the sun direction (no sunlit region, envmap or usable "
+                             "geometry); give --sun-dir X,Y,Z")
+    v0 = _unit(v0)
+    v, refined = v0, False
+    if refine and regions is not None:
+        ref = refine_with_edges(v0, edges)
+        notes.append(ref.note)
+        if ref.used_edges:
+            v, refined = ref.direction, True
+            if search is not None and search.score >= min_score:
+                # the geometry in view can check the refinement: keep it only if it
+                # explains the shadows about as well as the initial direction
+                s0, s1 = scorer(np.stack([v0, v]))[0]
+                if s1 < s0 - 0.05:
+                    v, refined = v0, False
+                    notes.append(f"refinement rejected: visibility score {s0:.2f} -> {s1:.2f}")
+    if not refined:
+        notes.append("using the initial sun direction")
+    v = limit_to_normal(v, n_o, max_deg)
+    return SunEstimate(v, v0, source, refined, notes, regions, edges, search, fit)

@@ -1,0 +1,80 @@
+"""``sunlit sun``: the sun-direction estimate of the projective-shading method
+(§3.1.2) on its own, with a picture of the shadow edges it used (Fig. 6:
+inliers red, the rest cyan)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from sunlit.errors import ParameterError
+from sunlit.geometry.plane import plane_from_depth_normal
+from sunlit.io.atomic import atomic_output
+from sunlit.io.images import linear_to_srgb
+from sunlit.io.scene_folder import load_scene_folder
+from sunlit.lighting.sun_estimation import SunEstimate, estimate_sun, valid_geometry
+from sunlit.pipelines.projective import receiver_pixels
+
+
+def default_pixel(scene) -> tuple[int, int]:
+    """The lowest pixel with known geometry in the middle column band (a floor pixel
+    in most photos)."""
+    ok = valid_geometry(scene.depth, scene.normal)
+    w = scene.width
+    band = ok[:, w // 3: 2 * w // 3]
+    rows = np.nonzero(band.any(axis=1))[0]
+    if rows.size == 0:
+        raise ParameterError("no pixel with depth and normal; check depth.exr / normal.exr or give --at")
+    r = int(rows[int(0.9 * (rows.size - 1))])
+    c = w // 3 + int(np.nonzero(band[r])[0].mean())
+    return c, r
+
+
+def draw_overlay(scene, est: SunEstimate, plane, path):
+    """Photo with the sunlit region tinted, the shadow edges (inliers red,
+    others cyan) and the initial (magenta) and final (red) sun directions
+    drawn from the plane point."""
+    img = (linear_to_srgb(np.clip(scene.image[..., :3], 0, 1)) * 255).astype(np.uint8)[..., ::-1].copy()
+    if est.regions is not None:
+        tint = img.copy()
+        tint[est.regions.lit] = (0.6 * tint[est.regions.lit] + 0.4 * np.array([0, 220, 255])).astype(np.uint8)
+        img = tint
+    lw = max(1, round(scene.width / 400))
+    for e in sorted(est.edges, key=lambda e: e.inlier):
+        cv2.line(img, tuple(int(x) for x in e.p0), tuple(int(x) for x in e.p1),
+                 (0, 0, 255) if e.inlier else (255, 255, 0), lw + 1, cv2.LINE_AA)
+    scale = 0.3 * float(np.linalg.norm(plane.point))
+    for v, col in ((est.initial, (255, 0, 255)), (est.direction, (0, 0, 255))):
+        q = scene.camera.project(np.array([plane.point, plane.point + scale * v]))
+        if np.all(np.isfinite(q)):
+            cv2.arrowedLine(img, tuple(int(x) for x in q[0]), tuple(int(x) for x in q[1]), col, lw + 1,
+                            cv2.LINE_AA, tipLength=0.15)
+    cv2.putText(img, "edges: inliers red, others cyan; sun: initial magenta, final red", (8, 18),
+                cv2.FONT_HERSHEY_SIMPLEX, 0.4 * lw, (255, 255, 255), 1, cv2.LINE_AA)
+    with atomic_output(path) as tmp:
+        if not cv2.imwrite(str(tmp), img):
+            raise ParameterError(f"-o {path}: could not write the overlay image")
+
+
+def estimate_sun_cli(image, scene_dir, at=None, refine=True, overlay=None) -> dict:
+    if overlay is not None and Path(overlay).suffix.lower() not in (".png", ".jpg", ".jpeg"):
+        raise ParameterError(f"-o {overlay}: the overlay must be .png or .jpg")
+    scene = load_scene_folder(scene_dir, image=image)
+    scene.require("camera", "depth", "normal", "shading", why="estimating the sun direction")
+    col, row = default_pixel(scene) if at is None else at
+    if not (0 <= col < scene.width and 0 <= row < scene.height):
+        raise ParameterError(f"--at {col},{row} is outside the {scene.width}x{scene.height} image")
+    if not valid_geometry(scene.depth, scene.normal)[row, col]:
+        raise ParameterError(f"--at {col},{row} has no depth/normal; pick a pixel on a visible surface")
+    plane = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
+    est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane.normal,
+                       envmap=scene.envmap, receiver=receiver_pixels(scene, plane), refine=refine)
+    rec = {"pixel": [int(col), int(row)], "plane_normal": plane.normal.tolist(), **est.record()}
+    if "sun_direction" in scene.lighting:
+        from sunlit.bench.metrics import angular_error_deg
+        rec["error_vs_lighting_json_deg"] = angular_error_deg(est.direction, scene.lighting["sun_direction"])
+    if overlay is not None:
+        draw_overlay(scene, est, plane, overlay)
+        rec["overlay"] = str(overlay)
+    return rec
