@@ -76,9 +76,12 @@ def _add_insert(sub):
     p.add_argument("--near-geometry", action="store_true",
                    help="mesh the visible scene from depth.exr, textured with the photo, so "
                         "reflections and refractions in the object show it with parallax")
-    p.add_argument("--no-shadow-refine", action="store_true",
-                   help="skip shadow refinement step 1 (matching the virtual shadow's darkness to "
-                        "the real shadows nearby)")
+    p.add_argument("--shadow-refine", choices=["auto", "global", "none"], default="auto",
+                   help="shadow refinement step 1: match the virtual shadow's darkness to the real "
+                        "shadows nearby (auto: only when the envmap is estimated)")
+    p.add_argument("--no-envmap-calibration", action="store_true",
+                   help="use a given envmap as it is (by default it is scaled so its shading on the "
+                        "plane equals the photo's environment shading next to the object)")
     p.add_argument("--diffusion-model", type=Path, metavar="DIR",
                    help="shadow refinement step 2: a local diffusers inpainting model folder "
                         "(needs diffusers + torch; nothing is downloaded)")
@@ -117,7 +120,8 @@ def cmd_insert(args):
                         max_size=args.max_size, seed=args.seed, denoise=not args.no_denoise,
                         sun_dir=args.sun_dir, progress=True, composite=args.composite,
                         near_geometry=args.near_geometry,
-                        shadow_refine="none" if args.no_shadow_refine else "global",
+                        shadow_refine=args.shadow_refine,
+                        calibrate_envmap=not args.no_envmap_calibration,
                         diffusion_model=args.diffusion_model)
     record = projective.insert(req)
     t = record["timings"]
@@ -219,8 +223,10 @@ def _add_bench(sub):
     r.add_argument("--fresh", action="store_true",
                    help="re-render every case (by default results of an earlier run with the "
                         "same samples are reused)")
-    r.add_argument("--no-shadow-refine", action="store_true",
-                   help="ablation: skip shadow refinement step 1 (results in METHOD-MODE-noshadowrefine)")
+    r.add_argument("--shadow-refine", choices=["auto", "global", "none"], default="auto",
+                   help="ablation: shadow refinement step 1 (non-auto results in METHOD-MODE-shadowVALUE)")
+    r.add_argument("--no-envmap-calibration", action="store_true",
+                   help="ablation: given envmaps used as they are (METHOD-MODE-nocalib)")
     r.add_argument("--near-geometry", action="store_true",
                    help="ablation: the visible scene as a mesh for reflections (METHOD-MODE-neargeometry)")
     r.set_defaults(func=cmd_bench_run)
@@ -238,8 +244,10 @@ def cmd_bench_make(args):
 def cmd_bench_run(args):
     from sunlit.bench.run import run_benchmark
     options, tags = {}, []
-    if args.no_shadow_refine:
-        options["shadow_refine"], tags = "none", tags + ["noshadowrefine"]
+    if args.shadow_refine != "auto":
+        options["shadow_refine"], tags = args.shadow_refine, tags + [f"shadow{args.shadow_refine}"]
+    if args.no_envmap_calibration:
+        options["calibrate_envmap"], tags = False, tags + ["nocalib"]
     if args.near_geometry:
         options["near_geometry"], tags = True, tags + ["neargeometry"]
     summary = run_benchmark(args.dir, args.method, args.mode, samples=args.samples,

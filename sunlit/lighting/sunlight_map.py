@@ -51,7 +51,7 @@ def shadow_on_plane(points, plane: Plane, sun_dir):
 
 
 def sunlight_map_frame(plane: Plane, sun_dir, object_corners, camera,
-                       margin=0.25, oversample=2.0, max_res=1024):
+                       margin=0.25, oversample=2.0, max_res=1024, bounce_radius=4.0):
     """Centre, x axis, size and resolution of the sunlight map.
 
     The rectangle is perpendicular to v, above the object (distance: twice the
@@ -64,7 +64,15 @@ def sunlight_map_frame(plane: Plane, sun_dir, object_corners, camera,
     centre = corners.mean(axis=0)
     radius = float(np.linalg.norm(corners - centre, axis=1).max())
     shadows = shadow_on_plane(corners, plane, v)
-    pts = np.concatenate([corners, shadows], axis=0)
+    # the sunlit plane around the object lights it by reflection: cover a disc of
+    # bounce_radius x the object's radius around its foot too
+    foot = centre - ((centre - plane.point) @ plane.normal) * plane.normal
+    t1 = np.cross(plane.normal, [1.0, 0.0, 0.0] if abs(plane.normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(plane.normal, t1)
+    ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    disc = foot + bounce_radius * radius * (np.cos(ang)[:, None] * t1 + np.sin(ang)[:, None] * t2)
+    pts = np.concatenate([corners, shadows, disc], axis=0)
     ax = np.array([1.0, 0.0, 0.0]) - v[0] * v
     if np.linalg.norm(ax) < 1e-3:
         ax = np.array([0.0, 0.0, 1.0]) - v[2] * v

@@ -60,7 +60,8 @@ class InsertRequest:
     composite: str = "ratio"      # "ratio" (shadow catcher, Eq. 19) or "additive" (Debevec)
     threads: int = 0              # render threads, 0 = every core
     near_geometry: bool = False   # the visible scene as a mesh for reflections/refraction
-    shadow_refine: str = "global"  # "global" (§3.3 step 1) or "none"
+    shadow_refine: str = "auto"    # "global" (§3.3 step 1), "none", or "auto": global when the envmap is estimated
+    calibrate_envmap: bool = True  # scale a given envmap to the photo's environment shading at the object
     diffusion_model: Path | None = None  # local diffusers inpainting model (§3.3 step 2)
     extra: dict = field(default_factory=dict)
 

@@ -28,7 +28,7 @@ import numpy as np
 from sunlit.compositing.shadow_refinement import (diffusion_inpaint, match_shadow_darkness,
                                                   real_shadow_ratio, virtual_shadow_mask)
 from sunlit.io.images import linear_to_srgb, srgb_to_linear
-from sunlit.lighting.envmap_from_photo import envmap_from_photo
+from sunlit.lighting.envmap_from_photo import calibrate_to_shadow, envmap_from_photo, shadow_shading_near
 from sunlit.lighting.irradiance import shading_from_envmap
 from sunlit.lighting.sun_estimation import estimate_sun, sunlit_mask, valid_geometry
 from sunlit.lighting.sunlight_map import (camera_view_sunlight, direct_shading, sunlight_map_frame,
@@ -98,9 +98,37 @@ def estimate_envmap_step(prep, regions, receiver):
     return info
 
 
-def refine_shadows_step(req, scene, result, regions, receiver, pixel):
-    """§3.3 step 1 on the shadow-catcher ratio (in place); returns the record."""
-    if req.shadow_refine == "none" or regions is None or scene.shading is None:
+def calibrate_envmap_step(req, scene, plane, regions, receiver, pixel):
+    """Scale a given envmap per channel so its plane shading (Eq. 2) equals the
+    environment shading the photo shows near the object: ``shading_env.exr``
+    there when given, else the shading of the shadowed plane pixels nearest it.
+    A probe's envmap and the plane's measured indirect light disagree by -30% to
+    +70% on the benchmark (parallax, nearby bright surfaces); the sunlight map
+    (Eq. 1) and the rendered object then start from the photo's own number.
+    Returns the record, or None when nothing was changed."""
+    if not req.calibrate_envmap or receiver is None:
+        return None
+    target, source = None, None
+    if scene.shading_env is not None:
+        target = shadow_shading_near(scene.shading_env, receiver, pixel, n=200)
+        source = "shading_env.exr near the object"
+    elif scene.shading is not None and regions is not None:
+        target = shadow_shading_near(scene.shading, regions.shadow & receiver, pixel, n=200)
+        source = "shadowed plane shading near the object"
+    if target is None:
+        return None
+    scene.envmap, f = calibrate_to_shadow(scene.envmap, plane.normal, target)
+    return {"envmap_calibration": np.asarray(f).tolist(), "envmap_calibration_source": source}
+
+
+def refine_shadows_step(req, scene, result, regions, receiver, pixel, env_estimated):
+    """§3.3 step 1 on the shadow-catcher ratio (in place); returns the record.
+    "auto" runs it only when the envmap was estimated: with a given envmap it
+    made shadows worse on the benchmark (docs/benchmarks.md)."""
+    mode = req.shadow_refine
+    if mode == "auto":
+        mode = "global" if env_estimated else "none"
+    if mode == "none" or regions is None or scene.shading is None:
         return {"shadow_refinement": "none"}
     lit = regions.lit & receiver
     real = real_shadow_ratio(scene.shading, lit, regions.shadow & receiver, pixel)
@@ -128,6 +156,8 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
                                   region=receiver)
     with timer.stage("envmap"):
         env_info = estimate_envmap_step(prep, regions, receiver)
+        calib = calibrate_envmap_step(req, scene, plane, regions, receiver, prep.pixel) \
+            if env_info is None else None
     with timer.stage("sunlight_map"):
         S_env_o = shading_from_envmap(scene.envmap, plane.normal[None])[0]   # Eq. 2
         slm, sun = None, None
@@ -162,7 +192,8 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
     with timer.stage("shadow_refinement"):
         refine_rec = {"shadow_refinement": "none"}
         if empty is None and receiver is not None:
-            refine_rec = refine_shadows_step(req, scene, result, regions, receiver, prep.pixel)
+            refine_rec = refine_shadows_step(req, scene, result, regions, receiver, prep.pixel,
+                                             env_estimated=env_info is not None)
     with timer.stage("composite"):
         image, visible = ins.composite(scene, result, plane, empty=empty)
         if req.diffusion_model:
@@ -179,6 +210,7 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
         "given": given,
         "envmap_source": "envmap.exr" if env_info is None else "reprojected photo",
         "envmap_estimate": env_info,
+        **(calib or {}),
         "shading_env_o": np.asarray(S_env_o).tolist(),
         "direct_shading_source": direct_source,
         "plane_albedo_source": albedo_source,
