@@ -45,7 +45,7 @@ import numpy as np
 
 from sunlit.errors import ParameterError
 from sunlit.geometry.screen_space import DepthField
-from sunlit.lighting.envmap import equirect_directions
+from sunlit.lighting.envmap import equirect_directions, equirect_solid_angle
 
 LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)
 
@@ -109,11 +109,13 @@ def sunlit_mask(shading, valid=None, min_contrast: float = 1.5, region=None) -> 
     return SunlitRegions(lit, shadow, thr, contrast)
 
 
-def sun_from_envmap(env, blur_deg: float = 2.0, min_peak: float = 20.0):
+def sun_from_envmap(env, blur_deg: float = 0.5, min_peak: float = 50.0, max_sr: float = 0.01):
     """The brightest direction of an equirect envmap (SPEC axes), after a small
     Gaussian blur so a single hot pixel does not decide; None when the map
-    shows no sun (blurred peak < ``min_peak`` x the mean: e.g. a rendered
-    envmap where the sun lamp is invisible to camera rays)."""
+    shows no sun: a blurred peak below ``min_peak`` x the mean, or a bright
+    region (above half the peak) larger than ``max_sr`` steradians (a window
+    of sky, e.g. in a rendered envmap where the sun lamp is invisible to
+    camera rays)."""
     e = luminance(np.asarray(env, np.float32))
     h, w = e.shape
     sigma = max(0.5, blur_deg / 360.0 * w)
@@ -122,6 +124,8 @@ def sun_from_envmap(env, blur_deg: float = 2.0, min_peak: float = 20.0):
     b = cv2.GaussianBlur(wrapped, (0, 0), sigma, borderType=cv2.BORDER_REFLECT)[:, pad:pad + w]
     r, c = np.unravel_index(int(np.argmax(b)), b.shape)
     if b[r, c] < min_peak * max(float(e.mean()), 1e-12):
+        return None
+    if equirect_solid_angle(w, h)[b > 0.5 * b[r, c]].sum() > max_sr:
         return None
     return equirect_directions(w, h)[r, c].astype(np.float64)
 
@@ -584,7 +588,7 @@ def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, rece
         if way == "envmap" and envmap is not None:
             v0, source = sun_from_envmap(envmap), "envmap brightest direction"
             if v0 is None:
-                notes.append("the envmap shows no sun (no peak 20x its mean)")
+                notes.append("the envmap shows no sun (no small peak 50x its mean)")
         elif way == "visibility" and regions is not None:
             scorer = visibility_scorer(camera, d, normal, regions, receiver=receiver, point=point)
             search = sun_visibility_search(scorer, n_o)

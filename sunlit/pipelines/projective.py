@@ -78,7 +78,7 @@ def estimate_sun_step(prep, receiver):
     scene.require("camera", "depth", "normal", "shading",
                   why="estimating the sun direction (or give --sun-dir X,Y,Z)")
     est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, prep.plane.normal,
-                       envmap=scene.envmap, receiver=receiver)
+                       envmap=scene.envmap, receiver=receiver, point=prep.plane.point)
     prep.sun_dir, prep.sun_dir_source = est.direction, est.initial_source
     if not est.refined:
         print(f"sunlit: warning: {'; '.join(est.notes)}", file=sys.stderr)

@@ -69,7 +69,8 @@ def estimate_sun_cli(image, scene_dir, at=None, refine=True, overlay=None) -> di
         raise ParameterError(f"--at {col},{row} has no depth/normal; pick a pixel on a visible surface")
     plane = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
     est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane.normal,
-                       envmap=scene.envmap, receiver=receiver_pixels(scene, plane), refine=refine)
+                       envmap=scene.envmap, receiver=receiver_pixels(scene, plane), refine=refine,
+                       point=plane.point)
     rec = {"pixel": [int(col), int(row)], "plane_normal": plane.normal.tolist(), **est.record()}
     if "sun_direction" in scene.lighting:
         from sunlit.bench.metrics import angular_error_deg

@@ -1,5 +1,7 @@
 """Sun-direction estimation (§3.1.2) on scenes whose answer is known in closed
 form: a floor and a back wall with a window hole, the sun shining through it."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -129,3 +131,24 @@ def test_limit_to_normal():
     assert angular_error_deg(out, FLOOR_N) == pytest.approx(70.0, abs=1e-6)
     assert out @ t > 0                                   # same azimuth
     assert np.allclose(se.limit_to_normal(V_TRUE, FLOOR_N, 70.0), V_TRUE)
+
+
+DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "hdri"
+
+
+@pytest.mark.skipif(not (DATA / "spruit_sunrise_1k.hdr").is_file(), reason="shared data not present")
+def test_sun_from_real_panoramas():
+    """spruit_sunrise: the sun ~8 degrees above the horizon (data README)."""
+    from sunlit.io.images import read_image
+    d = se.sun_from_envmap(read_image(DATA / "spruit_sunrise_1k.hdr"))
+    assert np.degrees(np.arcsin(-d[1])) == pytest.approx(8.0, abs=1.5)
+
+
+def test_a_window_of_sky_is_not_a_sun():
+    """A room's envmap (the sun lamp invisible): a 20 x 30 degree window 200x
+    brighter than the walls is too large to be the sun."""
+    env = np.full((90, 180, 3), 0.05, np.float32)
+    env[25:35, 80:95] = 10.0
+    assert se.sun_from_envmap(env) is None
+    env[30, 120] = 5000.0
+    assert se.sun_from_envmap(env) is not None

@@ -65,7 +65,7 @@ def test_sunlight_map_frame_covers_object_and_shadow():
     cam = Camera(K=K_from_fov(64, 48, 60.0), width=64, height=48)
     v = _unit([0.4, -0.6, 0.3])
     corners = _box_corners([0.2, 1.0, 4.0])
-    center, ax, size, (w, h) = sunlight_map_frame(FLOOR, v, corners, cam)
+    center, ax, size, (w, h) = sunlight_map_frame(FLOOR, v, corners, cam, bounce_radius=0.0)
     m = SunlightMap(image=np.zeros((h, w, 3)), direction=v, center=center, axis_x=ax, size=size)
     pts = np.concatenate([corners, shadow_on_plane(corners, FLOOR, v)])
     P = m.projection_matrix()
@@ -83,6 +83,24 @@ def test_sunlight_map_frame_covers_object_and_shadow():
     # Pixels half the camera's footprint at the object's depth.
     pixel = centroid[2] / cam.K[0, 0] / 2.0
     assert w == int(np.ceil(size[0] / pixel)) and h == int(np.ceil(size[1] / pixel))
+
+
+def test_sunlight_map_frame_covers_the_plane_around_the_object():
+    """With bounce_radius r, the plane within r bounding radii of the object's
+    foot is lit too (it reflects sunlight onto the object)."""
+    cam = Camera(K=K_from_fov(64, 48, 60.0), width=64, height=48)
+    v = _unit([0.4, -0.6, 0.3])
+    corners = _box_corners([0.2, 1.0, 4.0])
+    center, ax, size, (w, h) = sunlight_map_frame(FLOOR, v, corners, cam, bounce_radius=4.0)
+    m = SunlightMap(image=np.zeros((h, w, 3)), direction=v, center=center, axis_x=ax, size=size)
+    c = corners.mean(axis=0)
+    radius = np.linalg.norm(corners - c, axis=1).max()
+    foot = c - ((c - FLOOR.point) @ FLOOR.normal) * FLOOR.normal
+    a = np.linspace(0, 2 * np.pi, 50)
+    ring = foot + 3.9 * radius * np.stack([np.cos(a), np.zeros_like(a), np.sin(a)], axis=1)
+    P = m.projection_matrix()
+    px = ring @ P[:2, :3].T + P[:2, 3]
+    assert px[:, 0].min() > 0 and px[:, 0].max() < w and px[:, 1].min() > 0 and px[:, 1].max() < h
 
 
 # --------------------------------------------------------------------- warp
@@ -112,7 +130,7 @@ def _sun_pixel_floor_points(m):
 
 def _frame():
     corners = _box_corners(TILTED.point, half=0.25, height=0.4)
-    return sunlight_map_frame(TILTED, SUN, corners, CAM)
+    return sunlight_map_frame(TILTED, SUN, corners, CAM, bounce_radius=0.0)
 
 
 def test_warp_to_sun_view_carries_plane_function():
