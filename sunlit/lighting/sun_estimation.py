@@ -178,7 +178,7 @@ def near_point_mask(camera, depth, point, radius_factor: float = 0.75):
     return (dist <= radius_factor * float(np.linalg.norm(point))) & np.isfinite(depth) & (depth > 0)
 
 
-def visibility_scorer(camera, depth, normal, regions: SunlitRegions, receiver=None, n_points: int = 256,
+def visibility_scorer(camera, depth, normal, regions: SunlitRegions, receiver=None, n_points: int = 192,
                       seed: int = 0, max_width: int = 320, point=None):
     """A function scoring sun directions (K x 3) by how well screen-space sun
     visibility explains the sunlit and shadowed pixels; see the module docstring.
@@ -241,11 +241,12 @@ def visibility_scorer(camera, depth, normal, regions: SunlitRegions, receiver=No
 
 def sun_visibility_search(scorer, plane_normal) -> VisibilitySearch:
     """Initial sun direction from the geometry (see the module docstring):
-    ~700 directions over the hemisphere, then finer ones around the best three."""
-    coarse = hemisphere_directions(plane_normal, 700)
+    450 directions over the hemisphere (~5 degrees apart), then 100 within 6
+    degrees of each of the best three."""
+    coarse = hemisphere_directions(plane_normal, 450)
     s = scorer(coarse)[0]
     best = coarse[np.argsort(-s)[:3]]
-    fine = np.concatenate([hemisphere_directions(plane_normal, 120, cone=(b, 6.0)) for b in best])
+    fine = np.concatenate([hemisphere_directions(plane_normal, 100, cone=(b, 6.0)) for b in best])
     sf = scorer(fine)[0]
     all_d = np.concatenate([coarse, fine])
     all_s = np.concatenate([s, sf])
@@ -333,9 +334,10 @@ def sun_from_shading_and_edges(fit: "ShadingFit", families: list, plane_normal, 
 def sun_from_edge_plane(edges: list, plane_normal, scorer=None, zenith_deg: float = 45.0):
     """Fallback when neither an envmap nor the geometry gives v': the plane Pi
     with the most shadow-edge length (normal-aligned occluders) fixes the sun's
-    azimuth up to sign; the elevation is a prior (``zenith_deg`` from the plane
-    normal) and the sign the one whose rays from sunlit pixels are blocked
-    least. Returns None without edges."""
+    azimuth up to sign; sign and zenith (20-75 degrees) are those the visible
+    geometry explains best (visibility score minus the fraction of sunlit
+    pixels whose rays it blocks), ties going to the prior ``zenith_deg``.
+    Returns None without edges."""
     if not edges:
         return None
     n = _unit(plane_normal)
@@ -348,11 +350,15 @@ def sun_from_edge_plane(edges: list, plane_normal, scorer=None, zenith_deg: floa
         return None
     t = _unit(t)
     a = np.radians(zenith_deg)
-    cands = np.stack([np.cos(a) * n + np.sin(a) * t, np.cos(a) * n - np.sin(a) * t])
     if scorer is None:
-        return cands[0]
-    blocked = scorer(cands)[1]
-    return cands[int(np.argmin(blocked))]
+        return np.cos(a) * n + np.sin(a) * t
+    # both signs and zeniths 20-75 degrees: the visible geometry may rule some out
+    # (rays from sunlit pixels that would hit a wall in view); ties go to the prior
+    zen = np.radians(np.arange(20.0, 76.0, 5.0))
+    cands = np.concatenate([np.cos(zen)[:, None] * n + sg * np.sin(zen)[:, None] * t for sg in (1, -1)])
+    score, blocked = scorer(cands)
+    key = score - blocked - 1e-3 * np.abs(np.degrees(np.concatenate([zen, zen])) - zenith_deg)
+    return cands[int(np.argmax(key))]
 
 
 @dataclass
