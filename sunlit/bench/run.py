@@ -135,10 +135,29 @@ def score_case(case: Case, result_png: Path, record: dict) -> dict:
            "sun_error_initial_deg": angular_error_deg(record.get("sun_direction_initial",
                                                                  record["sun_direction"]),
                                                       lighting["sun_direction"])}
+    row["sun_source"] = sun_source_class(record.get("sun_direction_source", ""))
     for stage, sec in record.get("timings", {}).items():
         row[f"t_{stage}"] = sec
     row["t_total"] = sum(record.get("timings", {}).values())
     return row
+
+
+def sun_source_class(source: str) -> str:
+    """The estimator that gave the initial sun direction, in a few words."""
+    for prefix, name in (("lighting.json", "given"), ("--sun-dir", "given"), ("envmap", "envmap"),
+                         ("visibility", "visibility search"), ("shading fit +", "shading + edge plane"),
+                         ("shading fit", "shading fit"), ("shadow-edge plane", "edge plane + prior")):
+        if source.startswith(prefix):
+            return name
+    return source or "unknown"
+
+
+def _sun_stats(err) -> dict:
+    err = np.asarray(err, float)
+    if not err.size:
+        return {k: float("nan") for k in ("mean", "median", "below_10", "below_20")}
+    return {"mean": float(err.mean()), "median": float(np.median(err)),
+            "below_10": float(100 * np.mean(err < 10)), "below_20": float(100 * np.mean(err < 20))}
 
 
 def _material(info):
@@ -182,6 +201,15 @@ def summarise(rows: list) -> dict:
            "sun_pct_below_10": float(100 * np.mean(sun < 10)) if sun.size else float("nan"),
            "sun_pct_below_20": float(100 * np.mean(sun < 20)) if sun.size else float("nan"),
            "seconds_per_case": mean("t_total")}
+    init = _sun_stats([r["sun_error_initial_deg"] for r in rows])
+    out.update({f"sun_initial_{k}": v for k, v in init.items()})
+    out["by_sun_source"] = {}
+    for src in sorted({r.get("sun_source", "unknown") for r in rows}):
+        sel = [r for r in rows if r.get("sun_source", "unknown") == src]
+        out["by_sun_source"][src] = {"cases": len(sel),
+                                     "final": _sun_stats([r["sun_error_deg"] for r in sel]),
+                                     "initial": _sun_stats([r["sun_error_initial_deg"] for r in sel]),
+                                     "object_ssim": float(np.mean([r["object_ssim"] for r in sel]))}
     out["by_material"] = {m: {"cases": sum(r["material"] == m for r in rows),
                               "object_ssim": mean("object_ssim", lambda r, m=m: r["material"] == m),
                               "object_mse": mean("object_mse", lambda r, m=m: r["material"] == m)}
@@ -235,6 +263,20 @@ def write_tables(root: Path, out_dir: Path, method: str, mode: str, rows: list, 
           "|---|---|---|---|"]
     md += [f"| {m} | {v['cases']} | {_fmt(v['object_ssim'])} | {_fmt(v['object_mse'], 4)} |"
            for m, v in summary["by_material"].items()]
+    md += ["", "Sun direction by the estimator that gave the initial direction "
+           "(final / initial = without the shadow-edge refinement):", "",
+           "| initial from | cases | median | mean | <10° | <20° | median initial | <10° initial | "
+           "<20° initial | object SSIM |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for src, v in summary.get("by_sun_source", {}).items():
+        f, i = v["final"], v["initial"]
+        md.append(f"| {src} | {v['cases']} | {_fmt(f['median'], 1)}° | {_fmt(f['mean'], 1)}° "
+                  f"| {_fmt(f['below_10'], 0)}% | {_fmt(f['below_20'], 0)}% | {_fmt(i['median'], 1)}° "
+                  f"| {_fmt(i['below_10'], 0)}% | {_fmt(i['below_20'], 0)}% | {_fmt(v['object_ssim'])} |")
+    md.append(f"| all | {summary['cases']} | {_fmt(summary['sun_median_deg'], 1)}° "
+              f"| {_fmt(summary['sun_mean_deg'], 1)}° | {_fmt(summary['sun_pct_below_10'], 0)}% "
+              f"| {_fmt(summary['sun_pct_below_20'], 0)}% | {_fmt(summary['sun_initial_median'], 1)}° "
+              f"| {_fmt(summary['sun_initial_below_10'], 0)}% | {_fmt(summary['sun_initial_below_20'], 0)}% "
+              f"| {_fmt(summary['object_ssim'])} |")
     atomic_write_text(out_dir / "results.md", "\n".join(md) + "\n")
     write_summary(root / "results")
 

@@ -34,7 +34,7 @@ def default_pixel(scene) -> tuple[int, int]:
 def draw_overlay(scene, est: SunEstimate, plane, path):
     """Photo with the sunlit region tinted, the shadow edges (inliers red,
     others cyan) and the initial (magenta) and final (red) sun directions
-    drawn from the plane point."""
+    drawn from the plane point (lighting.json's, if any, in green)."""
     img = (linear_to_srgb(np.clip(scene.image[..., :3], 0, 1)) * 255).astype(np.uint8)[..., ::-1].copy()
     if est.regions is not None:
         tint = img.copy()
@@ -45,12 +45,17 @@ def draw_overlay(scene, est: SunEstimate, plane, path):
         cv2.line(img, tuple(int(x) for x in e.p0), tuple(int(x) for x in e.p1),
                  (0, 0, 255) if e.inlier else (255, 255, 0), lw + 1, cv2.LINE_AA)
     scale = 0.3 * float(np.linalg.norm(plane.point))
-    for v, col in ((est.initial, (255, 0, 255)), (est.direction, (0, 0, 255))):
+    arrows = [(est.initial, (255, 0, 255)), (est.direction, (0, 0, 255))]
+    legend = "edges: inliers red, others cyan; sun: initial magenta, final red"
+    if "sun_direction" in scene.lighting:      # a reference answer: drawn in green
+        arrows.insert(0, (np.asarray(scene.lighting["sun_direction"], float), (0, 200, 0)))
+        legend += ", lighting.json green"
+    for v, col in arrows:
         q = scene.camera.project(np.array([plane.point, plane.point + scale * v]))
         if np.all(np.isfinite(q)):
             cv2.arrowedLine(img, tuple(int(x) for x in q[0]), tuple(int(x) for x in q[1]), col, lw + 1,
                             cv2.LINE_AA, tipLength=0.15)
-    cv2.putText(img, "edges: inliers red, others cyan; sun: initial magenta, final red", (8, 18),
+    cv2.putText(img, legend, (8, 18),
                 cv2.FONT_HERSHEY_SIMPLEX, 0.4 * lw, (255, 255, 255), 1, cv2.LINE_AA)
     with atomic_output(path) as tmp:
         if not cv2.imwrite(str(tmp), img):
