@@ -172,3 +172,17 @@ def test_bpy_missing(capsys, scene, tmp_path, monkeypatch):
     monkeypatch.delattr(render_pkg, "cycles", raising=False)
     line = _run(capsys, scene, tmp_path / "out.png")
     assert "bpy" in line
+
+
+def test_diffusion_model_folder_missing(capsys, scene, tmp_path):
+    line = _run(capsys, scene, tmp_path / "out.png", "--diffusion-model", str(tmp_path / "nomodel"))
+    assert "--diffusion-model" in line and "nomodel" in line
+
+
+def test_diffusion_packages_missing(capsys, scene, tmp_path, monkeypatch):
+    import importlib.util
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda n, *a: None if n in ("torch", "diffusers") else real(n, *a))
+    (tmp_path / "model").mkdir()
+    line = _run(capsys, scene, tmp_path / "out.png", "--diffusion-model", str(tmp_path / "model"))
+    assert "diffusers" in line and "pip install" in line

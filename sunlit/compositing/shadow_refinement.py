@@ -60,15 +60,27 @@ def match_shadow_darkness(ratio, lit, real_ratio, k_range=(0.5, 2.0)):
     return R.astype(np.float32), k
 
 
+def require_diffusion(model_path):
+    """Check, before any rendering, that step 2 can run: the model folder exists
+    and diffusers / torch import. Raises a one-line error otherwise."""
+    model_path = Path(model_path)
+    if not model_path.is_dir():
+        raise InputFileError(f"--diffusion-model {model_path}: not a folder (a local diffusers "
+                             "inpainting model, e.g. a saved StableDiffusionInpaintPipeline)")
+    import importlib.util
+    for name in ("torch", "diffusers"):
+        if importlib.util.find_spec(name) is None:
+            raise MissingDependencyError(
+                f"shadow inpainting needs diffusers and torch ({name} is missing): "
+                "pip install diffusers torch transformers, or leave out --diffusion-model")
+
+
 def diffusion_inpaint(image_srgb, mask, model_path, seed: int = 0, steps: int = 100,
                       strength: float = 0.2, guidance: float = 7.5, prompt: str = PROMPT):
     """Step 2 with a local ``diffusers`` inpainting model; returns the sRGB image
     with the masked region replaced. Raises a one-line error when diffusers /
     torch or the model folder is missing."""
-    model_path = Path(model_path)
-    if not model_path.is_dir():
-        raise InputFileError(f"--diffusion-model {model_path}: not a folder (a local diffusers "
-                             "inpainting model, e.g. a saved StableDiffusionInpaintPipeline)")
+    require_diffusion(model_path)
     try:
         import torch
         from diffusers import StableDiffusionInpaintPipeline

@@ -26,7 +26,8 @@ import sys
 import numpy as np
 
 from sunlit.compositing.shadow_refinement import (diffusion_inpaint, match_shadow_darkness,
-                                                  real_shadow_ratio, virtual_shadow_mask)
+                                                  real_shadow_ratio, require_diffusion,
+                                                  virtual_shadow_mask)
 from sunlit.io.images import linear_to_srgb, srgb_to_linear
 from sunlit.lighting.envmap_from_photo import calibrate_to_shadow, envmap_from_photo, shadow_shading_near
 from sunlit.lighting.irradiance import shading_from_envmap
@@ -143,6 +144,8 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
     """Run the whole insertion; returns the JSON record (also written)."""
     from sunlit import render as render_mod
     render = render or render_mod.render_scene
+    if req.diffusion_model:
+        require_diffusion(req.diffusion_model)     # fail before minutes of rendering
     prep = ins.prepare(req, render_mod.mesh_bounds, estimates_lighting=True)
     scene, plane, timer = prep.scene, prep.plane, prep.timer
     receiver = receiver_pixels(scene, plane)
