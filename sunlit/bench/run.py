@@ -136,6 +136,9 @@ def score_case(case: Case, result_png: Path, record: dict) -> dict:
                                                                  record["sun_direction"]),
                                                       lighting["sun_direction"])}
     row["sun_source"] = sun_source_class(record.get("sun_direction_source", ""))
+    if record.get("shading_fit_direction") is not None:   # the closed-form alternative, for comparison
+        row["sun_error_shading_fit_deg"] = angular_error_deg(record["shading_fit_direction"],
+                                                             lighting["sun_direction"])
     for stage, sec in record.get("timings", {}).items():
         row[f"t_{stage}"] = sec
     row["t_total"] = sum(record.get("timings", {}).values())
@@ -203,6 +206,10 @@ def summarise(rows: list) -> dict:
            "seconds_per_case": mean("t_total")}
     init = _sun_stats([r["sun_error_initial_deg"] for r in rows])
     out.update({f"sun_initial_{k}": v for k, v in init.items()})
+    fit = [r["sun_error_shading_fit_deg"] for r in rows if "sun_error_shading_fit_deg" in r]
+    if fit:
+        out.update({f"sun_shading_fit_{k}": v for k, v in _sun_stats(fit).items()},
+                   sun_shading_fit_cases=len(fit))
     out["by_sun_source"] = {}
     for src in sorted({r.get("sun_source", "unknown") for r in rows}):
         sel = [r for r in rows if r.get("sun_source", "unknown") == src]
@@ -277,6 +284,12 @@ def write_tables(root: Path, out_dir: Path, method: str, mode: str, rows: list, 
               f"| {_fmt(summary['sun_pct_below_20'], 0)}% | {_fmt(summary['sun_initial_median'], 1)}° "
               f"| {_fmt(summary['sun_initial_below_10'], 0)}% | {_fmt(summary['sun_initial_below_20'], 0)}% "
               f"| {_fmt(summary['object_ssim'])} |")
+    if "sun_shading_fit_median" in summary:
+        md += ["", f"The closed-form shading fit alone (directional light + ambient per normal "
+                   f"cluster), on the {summary['sun_shading_fit_cases']} cases where it ran: median "
+                   f"{_fmt(summary['sun_shading_fit_median'], 1)}°, mean {_fmt(summary['sun_shading_fit_mean'], 1)}°, "
+                   f"{_fmt(summary['sun_shading_fit_below_10'], 0)}% < 10°, "
+                   f"{_fmt(summary['sun_shading_fit_below_20'], 0)}% < 20°."]
     atomic_write_text(out_dir / "results.md", "\n".join(md) + "\n")
     write_summary(root / "results")
 

@@ -638,4 +638,6 @@ def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, rece
     if not refined:
         notes.append("using the initial sun direction")
     v = limit_to_normal(v, n_o, max_deg)
+    if fit is None and regions is not None:      # for the record: the closed-form alternative
+        fit = sun_from_shading(shading, normal, regions)
     return SunEstimate(v, v0, source, refined, notes, regions, edges, search, fit)
