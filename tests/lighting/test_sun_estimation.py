@@ -133,10 +133,9 @@ def test_limit_to_normal():
     assert np.allclose(se.limit_to_normal(V_TRUE, FLOOR_N, 70.0), V_TRUE)
 
 
-DATA = Path(__file__).resolve().parents[3] / "shared" / "data" / "hdri"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
-@pytest.mark.skipif(not (DATA / "spruit_sunrise_1k.hdr").is_file(), reason="shared data not present")
 def test_sun_from_real_panoramas():
     """spruit_sunrise: the sun ~8 degrees above the horizon (data README)."""
     from sunlit.io.images import read_image
