@@ -17,6 +17,7 @@ run --method texture --mode given
 # ablations
 run --method projective --mode given --no-envmap-calibration
 run --method projective --mode intrinsics --shadow-refine none
+run --method projective --mode given --near-geometry
 for mode in geometry image; do   # reported as failures until the photo-only estimators land
   run --method projective --mode "$mode" --limit 2 || true
 done

@@ -12,9 +12,12 @@ Choices the paper leaves open (measured in docs/benchmarks.md):
 - Pixels of the camera-view map that do not show the proxy plane (depth off
   the plane by > 5%) and sun-view pixels outside the photo are unknown; they
   take the value of the nearest known pixel (Euclidean distance transform).
-- The map covers the object's bounding box and its shadow on the plane,
-  projected along v, plus 25% margin; its pixels are half the camera's
-  footprint at the object (capped at 1024 px a side).
+- The map covers the object's bounding box, its shadow on the plane
+  projected along v, and the plane within 4 bounding radii of the object's
+  foot (the sunlit floor around the object lights it by reflection), plus
+  25% margin; its pixels are half the camera's footprint at the object
+  (capped at 1024 px a side). Covering only the object and its shadow gave
+  object SSIM 0.902 on the benchmark's given mode, with the disc 0.930.
 """
 from __future__ import annotations
 

@@ -106,7 +106,8 @@ def calibrate_envmap_step(req, scene, plane, regions, receiver, pixel):
     A probe's envmap and the plane's measured indirect light disagree by -30% to
     +70% on the benchmark (parallax, nearby bright surfaces); the sunlight map
     (Eq. 1) and the rendered object then start from the photo's own number.
-    Returns the record, or None when nothing was changed."""
+    Measured in given mode: object SSIM 0.9322 with it, 0.9303 without
+    (docs/benchmarks.md). Returns the record, or None when nothing was changed."""
     if not req.calibrate_envmap or receiver is None:
         return None
     target, source = None, None
