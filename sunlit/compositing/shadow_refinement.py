@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from sunlit.errors import InputFileError, MissingDependencyError
+from sunlit.lighting.sun_estimation import median_near
 
 PROMPT = "A photorealistic, highly detailed image with hard shadows"
 
@@ -31,15 +32,10 @@ PROMPT = "A photorealistic, highly detailed image with hard shadows"
 def real_shadow_ratio(shading, lit, shadow, at, n: int = 400):
     """``S_shadow / S_lit`` per channel from the plane pixels nearest ``at``; None if
     either class is missing."""
-    S = np.asarray(shading, np.float32)
-    meds = []
-    for mask in (shadow, lit):
-        rows, cols = np.nonzero(mask)
-        if rows.size < 20:
-            return None
-        k = np.argsort((cols - at[0]) ** 2 + (rows - at[1]) ** 2)[:n]
-        meds.append(np.median(S[rows[k], cols[k]], axis=0))
-    return np.clip(meds[0] / np.maximum(meds[1], 1e-9), 0.0, 1.0)
+    if shadow.sum() < 20 or lit.sum() < 20:
+        return None
+    s_shadow, s_lit = (median_near(shading, mask, at, n) for mask in (shadow, lit))
+    return np.clip(s_shadow / np.maximum(s_lit, 1e-9), 0.0, 1.0)
 
 
 def virtual_shadow_mask(ratio, threshold: float = 0.98):

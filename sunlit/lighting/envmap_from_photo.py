@@ -25,7 +25,7 @@ import numpy as np
 from sunlit.geometry.screen_space import DepthField
 from sunlit.lighting.envmap import equirect_directions, equirect_solid_angle
 from sunlit.lighting.irradiance import shading_from_envmap
-from sunlit.lighting.sun_estimation import luminance
+from sunlit.lighting.sun_estimation import luminance, median_near
 
 
 def reproject_photo(camera, depth, image, point, normal, width: int = 64, max_width: int = 192):
@@ -63,16 +63,6 @@ def fill_unseen(env, seen):
     return cv2.GaussianBlur(filled, (0, 0), 1.0, borderType=cv2.BORDER_REFLECT)
 
 
-def shadow_shading_near(shading, shadow, at, n: int = 400):
-    """Median shading of the ``n`` shadowed pixels nearest the pixel ``at``."""
-    rows, cols = np.nonzero(shadow)
-    if rows.size == 0:
-        return None
-    d2 = (cols - at[0]) ** 2 + (rows - at[1]) ** 2
-    k = np.argsort(d2)[:n]
-    return np.median(np.asarray(shading)[rows[k], cols[k]], axis=0)
-
-
 def calibrate_to_shadow(env, plane_normal, target):
     """Scale ``env`` per channel so its plane shading (Eq. 2) equals ``target``."""
     s = shading_from_envmap(env, np.asarray(plane_normal)[None])[0]
@@ -88,7 +78,7 @@ def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, s
     info = {"seen_fraction": float(seen.mean()), "resolution": [width, width // 2]}
     target = None
     if shading is not None and shadow is not None and at is not None:
-        target = shadow_shading_near(shading, shadow, at)
+        target = median_near(shading, shadow, at)
     if target is not None and luminance(env).max() > 0:
         env, f = calibrate_to_shadow(env, plane_normal, target)
         info["calibration"] = np.asarray(f).tolist()

@@ -11,8 +11,9 @@
      Rays that leave the image say nothing (the occluder or opening is out of
      view). There are two pieces of evidence: the sunlit pixels' (rays seen
      to escape minus rays blocked) and the shadowed pixels' (blocked minus
-     escaped), each over the rays whose outcome is known plus 10% of all. The score of w is their mean when both are positive and
-     the smaller one otherwise, so both the opening and the occluders must be
+     escaped), each over the rays whose outcome is known plus 10% of all.
+     The score of w is their mean when both are positive and the smaller one
+     otherwise, so both the opening and the occluders must be
      in view; v' is its maximum when the score >= 0.3.
    - ``sun_from_shading``       the closed-form alternative the issue names: a
      directional light plus ambient fitted to the shading per normal cluster
@@ -21,8 +22,9 @@
 3. ``shadow_edges`` + ``refine_with_edges`` (Fig. 5): straight shadow edges
    on the sunlit mask (OpenCV LSD), occluder direction = mean normal at the
    edge's endpoints, plane Pi = span(e_a, e_s); a RANSAC over edges keeps the
-   family whose planes contain the projection of v', and v' is moved to the
-   intersection of the inlier planes closest to it.
+   family whose planes contain the projection of v', and v' is projected onto
+   the inliers' mean plane (kept only if the visibility score, when there is
+   one, does not drop by more than 0.05).
 4. ``limit_to_normal``      at most 70 degrees from the plane normal.
 
 Choices the paper leaves open (measured in docs/benchmarks.md):
@@ -32,9 +34,10 @@ Choices the paper leaves open (measured in docs/benchmarks.md):
   classes' mean shading differ by less than 1.5x there is no sunlit region.
 - An edge counts when it is >= 2% of the image diagonal long and both sides
   lie on one surface (normals within 15 degrees, the 3D points 3 px either
-  side within 2% of their depth of one plane). RANSAC: inlier when |m_i . v_h| < sin 4 deg; hypotheses
-  whose plane is more than 30 degrees from v' are rejected (a shadow edge cast
-  by a bar parallel to the floor spans a plane the sun is not in).
+  side within 2% of their depth of one plane). RANSAC: inlier when
+  |m_i . v_h| < sin 4 deg; hypotheses whose plane is more than 12 degrees from
+  v' are rejected (a shadow edge cast by a bar parallel to the floor spans a
+  plane the sun is not in).
 """
 from __future__ import annotations
 
@@ -69,6 +72,16 @@ def valid_geometry(depth, normal) -> np.ndarray:
     if normal is not None:
         ok &= np.isfinite(normal).all(axis=2) & (np.linalg.norm(normal, axis=2) > 0.5)
     return ok
+
+
+def median_near(values, mask, at, n: int = 400):
+    """Per-channel median of ``values`` over the ``n`` pixels of ``mask`` nearest
+    the pixel ``at`` (col, row); None when ``mask`` is empty."""
+    rows, cols = np.nonzero(mask)
+    if rows.size == 0:
+        return None
+    k = np.argsort((cols - at[0]) ** 2 + (rows - at[1]) ** 2)[:n]
+    return np.median(np.asarray(values)[rows[k], cols[k]], axis=0)
 
 
 @dataclass
@@ -153,7 +166,7 @@ def hemisphere_directions(normal, n: int, max_zenith_deg: float = 87.0, cone=Non
 @dataclass
 class VisibilitySearch:
     direction: np.ndarray
-    score: float                 # lit fraction seeing out minus shadow fraction
+    score: float                 # best visibility score (see visibility_scorer)
     directions: np.ndarray       # every direction tried
     scores: np.ndarray
     n_lit: int
@@ -309,16 +322,14 @@ def sun_from_shading_and_edges(fit: "ShadingFit", families: list, plane_normal, 
     if fit is None or not fit.rows:
         return None
     A0, r0 = np.array(fit.rows), np.array(fit.rhs)
-    scale = float(np.abs(r0).max())
     cands = []
     for m in families:
         A = np.vstack([A0, m])
-        r = np.append(r0, 0.0)
         sv = np.linalg.svd(A, compute_uv=False)
         if len(sv) < 3 or sv[2] < 0.1 * sv[0]:
             continue
-        b, *_ = np.linalg.lstsq(A * np.append(np.ones(len(r0)), 1.0)[:, None], r, rcond=None)
-        if np.linalg.norm(b) < 1e-9 * max(scale, 1e-9):
+        b, *_ = np.linalg.lstsq(A, np.append(r0, 0.0), rcond=None)
+        if np.linalg.norm(b) == 0:
             continue
         v = _unit(b)
         if v @ _unit(plane_normal) > 0.05:
@@ -343,9 +354,10 @@ def sun_from_edge_plane(edges: list, plane_normal, scorer=None, zenith_deg: floa
     n = _unit(plane_normal)
     M = np.array([e.m for e in edges])
     w = np.array([e.weight for e in edges])
+    # the edge whose plane the most edge weight shares (its own plane, not the
+    # family mean of edge_families: the recorded benchmark used this)
     support = [(w[np.abs(M @ M[h]) > np.cos(np.radians(4.0))].sum(), h) for h in range(len(edges))]
-    h = max(support)[1]
-    t = np.cross(M[h], n)
+    t = np.cross(M[max(support)[1]], n)
     if np.linalg.norm(t) < 1e-6:
         return None
     t = _unit(t)
@@ -423,8 +435,9 @@ class ShadowEdge:
 
 
 def _pixel_3d(camera, depth, p):
+    """The 3D point seen at continuous pixel ``p`` (depth of the pixel it falls in)."""
     c, r = int(np.clip(p[0], 0, depth.shape[1] - 1)), int(np.clip(p[1], 0, depth.shape[0] - 1))
-    return camera.unproject(np.array([[p[0], p[1]]], np.float64), np.array([depth[r, c]]))[0], (r, c)
+    return camera.unproject(np.array([[p[0], p[1]]], np.float64), np.array([depth[r, c]]))[0]
 
 
 def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float = 0.02) -> list:
@@ -458,7 +471,7 @@ def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float 
                 ok = False
                 break
             nrm.append(normal[r, c])
-            pts.append(camera.unproject(np.array([[c + 0.5, r + 0.5]]), np.array([d[r, c]]))[0])
+            pts.append(_pixel_3d(camera, d, (c + 0.5, r + 0.5)))
         if not ok:
             continue
         nrm, pts = np.array(nrm, np.float64), np.array(pts)
@@ -467,8 +480,8 @@ def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float 
         off = np.abs((pts[1::2] - pts[0::2]) @ mean_n) / pts[0::2, 2]
         if (nrm @ mean_n).min() < np.cos(np.radians(15)) or (off > 0.02).any():
             continue
-        X0, _ = _pixel_3d(camera, d, p0 + 0.1 * (p1 - p0))
-        X1, _ = _pixel_3d(camera, d, p0 + 0.9 * (p1 - p0))
+        X0 = _pixel_3d(camera, d, p0 + 0.1 * (p1 - p0))
+        X1 = _pixel_3d(camera, d, p0 + 0.9 * (p1 - p0))
         e_s = X1 - X0
         e_s = e_s - (e_s @ mean_n) * mean_n        # keep it in the receiving surface
         if np.linalg.norm(e_s) < 1e-9:

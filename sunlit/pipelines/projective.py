@@ -29,9 +29,9 @@ from sunlit.compositing.shadow_refinement import (diffusion_inpaint, match_shado
                                                   real_shadow_ratio, require_diffusion,
                                                   virtual_shadow_mask)
 from sunlit.io.images import linear_to_srgb, srgb_to_linear
-from sunlit.lighting.envmap_from_photo import calibrate_to_shadow, envmap_from_photo, shadow_shading_near
+from sunlit.lighting.envmap_from_photo import calibrate_to_shadow, envmap_from_photo
 from sunlit.lighting.irradiance import shading_from_envmap
-from sunlit.lighting.sun_estimation import estimate_sun, sunlit_mask, valid_geometry
+from sunlit.lighting.sun_estimation import estimate_sun, median_near, sunlit_mask, valid_geometry
 from sunlit.lighting.sunlight_map import (camera_view_sunlight, direct_shading, sunlight_map_frame,
                                           warp_to_sun_view)
 from sunlit.pipelines import insertion as ins
@@ -103,8 +103,9 @@ def calibrate_envmap_step(req, scene, plane, regions, receiver, pixel):
     """Scale a given envmap per channel so its plane shading (Eq. 2) equals the
     environment shading the photo shows near the object: ``shading_env.exr``
     there when given, else the shading of the shadowed plane pixels nearest it.
-    A probe's envmap and the plane's measured indirect light disagree by -30% to
-    +70% on the benchmark (parallax, nearby bright surfaces); the sunlight map
+    A probe's envmap and the plane's measured indirect light disagree (the
+    per-case factors on the benchmark average 0.85-1.43: parallax, nearby
+    bright surfaces); the sunlight map
     (Eq. 1) and the rendered object then start from the photo's own number.
     Measured in given mode: object SSIM 0.9322 with it, 0.9303 without
     (docs/benchmarks.md). Returns the record, or None when nothing was changed."""
@@ -112,10 +113,10 @@ def calibrate_envmap_step(req, scene, plane, regions, receiver, pixel):
         return None
     target, source = None, None
     if scene.shading_env is not None:
-        target = shadow_shading_near(scene.shading_env, receiver, pixel, n=200)
+        target = median_near(scene.shading_env, receiver, pixel, n=200)
         source = "shading_env.exr near the object"
     elif scene.shading is not None and regions is not None:
-        target = shadow_shading_near(scene.shading, regions.shadow & receiver, pixel, n=200)
+        target = median_near(scene.shading, regions.shadow & receiver, pixel, n=200)
         source = "shadowed plane shading near the object"
     if target is None:
         return None
