@@ -18,6 +18,7 @@ run --method texture --mode given
 run --method projective --mode given --no-envmap-calibration
 run --method projective --mode intrinsics --shadow-refine none
 run --method projective --mode given --near-geometry
+run --method projective --mode given --shadow-refine global
 for mode in geometry image; do   # reported as failures until the photo-only estimators land
   run --method projective --mode "$mode" --limit 2 || true
 done
