@@ -1,13 +1,15 @@
 """Benchmark: seconds of the projective method's estimation (everything but
 the path-traced render) on a 1024 px photo, in ``intrinsics`` mode (sun
-direction, envmap and sunlight map estimated).
+direction, envmap and sunlight map estimated), ``geometry`` mode (also the
+intrinsic layers) or ``image`` mode (photo only: also camera, layout).
 
-Takes benchmark cases, upsamples their intrinsics-mode maps to --size px
+Takes benchmark cases, upsamples their mode's maps to --size px
 (long side; depth and normals nearest, the rest bilinear), runs
 ``sunlit.pipelines.projective.insert`` with the render replaced by an empty
 result, and reports the median time per stage over cases x repeats.
 
     .venv/bin/python bench/estimation_speed.py bench_out/indoor512 --size 1024 --cases 5 --repeats 3
+    .venv/bin/python bench/estimation_speed.py bench_out/indoor512 --mode image --cases 5 --repeats 3
 """
 from __future__ import annotations
 
@@ -25,7 +27,8 @@ from sunlit.pipelines import projective
 from sunlit.pipelines.insertion import InsertRequest
 from sunlit.render.result import RenderResult
 
-INTRINSICS = ("image", "camera", "depth", "normal", "albedo", "shading")
+MODES = {"intrinsics": ("depth", "normal", "albedo", "shading"), "geometry": ("depth", "normal"),
+         "image": ()}
 
 
 def no_render(desc, progress=False):
@@ -36,16 +39,16 @@ def no_render(desc, progress=False):
                         object_depth_z=np.full((h, w), np.inf, np.float32))
 
 
-def upsampled_scene(case: Path, size: int, out: Path) -> tuple[int, int]:
+def upsampled_scene(case: Path, size: int, out: Path, mode: str = "intrinsics") -> tuple[int, int]:
     sc = load_scene_folder(case / "scene")
     f = size / max(sc.width, sc.height)
     w, h = round(sc.width * f), round(sc.height * f)
-    for name in INTRINSICS[2:]:
-        a = getattr(sc, name)
+    for name in ("depth", "normal", "albedo", "shading"):
+        a = getattr(sc, name) if name in MODES[mode] else None
         interp = cv2.INTER_NEAREST if name in ("depth", "normal") else cv2.INTER_LINEAR
-        setattr(sc, name, cv2.resize(a, (w, h), interpolation=interp))
+        setattr(sc, name, None if a is None else cv2.resize(a, (w, h), interpolation=interp))
     sc.image = cv2.resize(sc.image, (w, h), interpolation=cv2.INTER_LINEAR)
-    sc.camera = sc.camera.scaled(w / sc.camera.width)
+    sc.camera = sc.camera.scaled(w / sc.camera.width) if mode != "image" else None
     for name in ("shading_sun", "shading_env", "envmap"):
         setattr(sc, name, None)
     sc.lighting = {}
@@ -60,6 +63,7 @@ def main():
     ap.add_argument("--size", type=int, default=1024)
     ap.add_argument("--cases", type=int, default=5)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--mode", choices=list(MODES), default="intrinsics")
     args = ap.parse_args()
     cases = sorted(p for p in args.bench.glob("case_*") if (p / "gt" / "insert.json").is_file())[:args.cases]
     stages: dict = {}
@@ -67,7 +71,7 @@ def main():
     with tempfile.TemporaryDirectory() as td:
         for case in cases:
             folder = Path(td) / case.name
-            at = upsampled_scene(case, args.size, folder)
+            at = upsampled_scene(case, args.size, folder, args.mode)
             info = json.loads((case / "gt" / "insert.json").read_text())
             mesh = (case / "gt" / info["object"]).resolve()
             for _ in range(args.repeats):
@@ -78,7 +82,8 @@ def main():
                 for k, v in est.items():
                     stages.setdefault(k, []).append(v)
                 totals.append(sum(est.values()))
-    print(f"estimation at {args.size} px, {len(cases)} cases x {args.repeats} (median seconds):")
+    print(f"estimation at {args.size} px, {args.mode} mode, {len(cases)} cases x {args.repeats} "
+          "(median seconds):")
     for k, v in stages.items():
         print(f"  {k:18s} {statistics.median(v):.3f}")
     print(f"  {'total':18s} {statistics.median(totals):.3f}  (max {max(totals):.3f}; "

@@ -45,9 +45,13 @@ def _add_insert(sub):
                     "(real shadows fall on it) and casts its shadow into the photo through the "
                     "shadow-catcher ratio (no double shadows). Maps come from --scene DIR "
                     "(camera.json, depth.exr, normal.exr, shading.exr and optionally albedo.exr, "
-                    "shading_sun.exr, envmap.exr, lighting.json). A missing sun direction is "
-                    "estimated from the shadows (see `sunlit sun`), a missing envmap is "
-                    "reprojected from the photo; a missing geometry or shading map is named.",
+                    "shading_sun.exr, envmap.exr, lighting.json). Whatever is missing is estimated "
+                    "from the photo: the camera from vanishing points (`sunlit calibrate`; "
+                    "--fov/--K override), depth and normals from a box layout with the floor "
+                    "--camera-height below the camera, albedo and shading by the sun-matte "
+                    "decomposition (`sunlit decompose`), the sun direction from the shadows "
+                    "(`sunlit sun`), the envmap by reprojecting the photo. A bare photo works: "
+                    "sunlit insert photo.jpg --object bunny.ply --at X,Y --height 0.3 -o out.png",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("image", nargs="?", type=Path,
                    help="the photograph (PNG/JPEG sRGB, or EXR linear); default: the scene folder's image")
@@ -85,6 +89,19 @@ def _add_insert(sub):
     p.add_argument("--diffusion-model", type=Path, metavar="DIR",
                    help="shadow refinement step 2: a local diffusers inpainting model folder "
                         "(needs diffusers + torch; nothing is downloaded)")
+    _add_photo_only(p)
+    p.add_argument("--plane-normal", type=_floats(3, "--plane-normal"), metavar="X,Y,Z",
+                   help="normal of the surface at --at (camera space), instead of normal.exr or the "
+                        "estimated layout (e.g. a table top)")
+    p.add_argument("--depth-model", type=Path, metavar="FILE",
+                   help="optional learned depth (and normal) estimator: a local TorchScript file "
+                        "(see sunlit.adapters) instead of the classical layout")
+    p.add_argument("--intrinsics-model", type=Path, metavar="FILE",
+                   help="optional learned albedo/shading estimator: a local TorchScript file "
+                        "instead of the classical decomposition")
+    p.add_argument("--decomposition", choices=["sun_matte", "retinex"], default="sun_matte",
+                   help="photo-only intrinsic layers when shading.exr is absent: sun matte "
+                        "(sun patches matted, sun/shadow ratio measured) or plain Retinex")
     p.add_argument("--samples", type=int, default=64, help="path-tracing samples per pixel")
     p.add_argument("--max-size", type=int, metavar="PX", help="downscale so the long side is at most PX")
     p.add_argument("--seed", type=int, default=0, help="render seed")
@@ -92,6 +109,32 @@ def _add_insert(sub):
     p.add_argument("-o", "--output", type=Path, required=True,
                    help="OUT.png | OUT.exr; also writes OUT.mask.png and OUT.json")
     p.set_defaults(func=cmd_insert)
+
+
+def _add_photo_only(p):
+    p.add_argument("--fov", type=float, metavar="DEG",
+                   help="horizontal field of view, when camera.json is absent (otherwise from "
+                        "vanishing points)")
+    p.add_argument("--K", type=_floats(4, "--K"), metavar="FX,FY,CX,CY",
+                   help="intrinsics in pixels of the photo, when camera.json is absent")
+    p.add_argument("--camera-height", type=float, default=1.6, metavar="M",
+                   help="photo-only scale: the camera's height above the floor in scene units")
+
+
+def _check_photo_only(args):
+    if args.fov is not None and args.K is not None:
+        raise ParameterError("give --fov or --K, not both")
+    if not (0 < args.camera_height < float("inf")):
+        raise ParameterError(f"--camera-height must be a positive number, got {args.camera_height}")
+
+
+def _K_matrix(K):
+    if K is None:
+        return None
+    fx, fy, cx, cy = K
+    if not (fx > 0 and fy > 0):
+        raise ParameterError(f"--K focal lengths must be positive, got {fx}, {fy}")
+    return [[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]]
 
 
 def _material(args):
@@ -114,6 +157,9 @@ def cmd_insert(args):
         raise ParameterError(f"--max-size must be at least 16 pixels, got {args.max_size}")
     if not (0 < args.height < float("inf")):
         raise ParameterError(f"--height must be a positive number of scene units, got {args.height}")
+    _check_photo_only(args)
+    if args.K is not None:
+        _K_matrix(args.K)
     req = InsertRequest(image=args.image, mesh=args.mesh, at=args.at, height=args.height,
                         output=args.output, scene_dir=args.scene, up_axis=args.up,
                         rotate_deg=args.rotate, material=_material(args), samples=args.samples,
@@ -122,7 +168,10 @@ def cmd_insert(args):
                         near_geometry=args.near_geometry,
                         shadow_refine=args.shadow_refine,
                         calibrate_envmap=not args.no_envmap_calibration,
-                        diffusion_model=args.diffusion_model)
+                        diffusion_model=args.diffusion_model, camera_height=args.camera_height,
+                        fov_deg=args.fov, K=args.K, plane_normal=args.plane_normal,
+                        decomposition=args.decomposition, depth_model=args.depth_model,
+                        intrinsics_model=args.intrinsics_model)
     record = projective.insert(req)
     t = record["timings"]
     _say(f"wrote {args.output} (+ .mask.png, .json) in {sum(t.values()):.1f} s "
@@ -156,6 +205,64 @@ def cmd_sun(args):
     record = estimate_sun_cli(args.image, args.scene, at=args.at, refine=not args.no_refine,
                               overlay=args.output)
     print(json.dumps(record, indent=2))
+    return 0
+
+
+def _add_calibrate(sub):
+    p = sub.add_parser(
+        "calibrate", help="camera focal length, floor normal, horizon and room layout from a photo",
+        description="Calibrate a single photo from its straight lines: LSD segments, vanishing "
+                    "points (RANSAC), the focal length from two orthogonal ones, the vertical one "
+                    "giving the floor normal and the horizon; then a box layout (floor, walls, "
+                    "ceiling) for depth and normals. Prints JSON (SPEC camera frame); -o draws the "
+                    "lines by direction, the horizon and the layout; --scene-out writes a scene "
+                    "folder (image, camera.json, depth.exr, normal.exr) for --scene.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("image", type=Path, help="the photograph (PNG/JPEG sRGB, or EXR linear)")
+    _add_photo_only(p)
+    p.add_argument("-o", "--output", type=Path, metavar="overlay.png", help="draw lines, horizon, layout")
+    p.add_argument("--scene-out", type=Path, metavar="DIR", help="write a SPEC scene folder")
+    p.set_defaults(func=cmd_calibrate)
+
+
+def cmd_calibrate(args):
+    from sunlit.pipelines.photo_cli import calibrate_cli
+    _check_photo_only(args)
+    rec = calibrate_cli(args.image, fov_deg=args.fov, K=_K_matrix(args.K),
+                        camera_height=args.camera_height, overlay=args.output, scene_out=args.scene_out)
+    print(json.dumps(rec, indent=2))
+    return 0
+
+
+def _add_decompose(sub):
+    p = sub.add_parser(
+        "decompose", help="albedo and shading (sun and environment parts) of a photo, no learned weights",
+        description="Intrinsic decomposition I = A * S of one photo. sun_matte: sunlit patches per "
+                    "surface are found (two light levels), matted by closed-form matting, their "
+                    "sun/shadow ratio measured across the boundary; the shadow-free rest goes "
+                    "through colour Retinex. retinex: the plain baseline. Writes albedo.exr, "
+                    "shading.exr (and shading_sun.exr, shading_env.exr) and the image into DIR as "
+                    "a SPEC scene folder, plus decomposition.png (photo | albedo | shading | sun "
+                    "matte). The scale of A and S is not observable: the 90th percentile of the "
+                    "albedo's largest channel is set to 0.8.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("image", type=Path, nargs="?", help="the photograph; default: the scene folder's image")
+    p.add_argument("--scene", type=Path, metavar="DIR",
+                   help="scene folder whose normal.exr gives the surfaces (else a layout is estimated)")
+    p.add_argument("--method", choices=["sun_matte", "retinex"], default="sun_matte")
+    p.add_argument("--fov", type=float, metavar="DEG", help="horizontal field of view for the layout")
+    p.add_argument("--camera-height", type=float, default=1.6, metavar="M", help="for the layout")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR", help="folder to write")
+    p.set_defaults(func=cmd_decompose)
+
+
+def cmd_decompose(args):
+    from sunlit.pipelines.photo_cli import decompose_cli
+    if args.image is None and args.scene is None:
+        raise ParameterError("give the photo (IMAGE) or --scene DIR")
+    rec = decompose_cli(args.image, args.output, scene_dir=args.scene, method=args.method,
+                        fov_deg=args.fov, camera_height=args.camera_height)
+    print(json.dumps(rec, indent=2))
     return 0
 
 
@@ -270,6 +377,8 @@ def build_parser():
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_insert(sub)
     _add_sun(sub)
+    _add_calibrate(sub)
+    _add_decompose(sub)
     _add_demo(sub)
     _add_bench(sub)
     return parser

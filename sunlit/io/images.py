@@ -508,3 +508,23 @@ def write_image(path, image_linear, **kwargs) -> Path:
     raise ParameterError(
         f"{path}: cannot choose an image format for extension {path.suffix!r}; "
         f"use one of {', '.join(IMAGE_EXTENSIONS)}")
+
+
+def exif_fov_deg(path) -> float | None:
+    """Diagonal field of view (deg) from a photo's EXIF ``FocalLengthIn35mmFilm``
+    (the 35 mm-equivalent focal length, defined on the 43.27 mm diagonal), or
+    None when the file has no such tag (PNG, EXR, edited or cropped images
+    usually have none)."""
+    try:
+        from PIL import Image
+        with Image.open(path) as im:
+            f35 = im.getexif().get_ifd(0x8769).get(0xA405)
+    except Exception:   # no EXIF, unreadable by PIL: simply no prior
+        return None
+    try:
+        f35 = float(f35)
+    except (TypeError, ValueError):
+        return None
+    if not 8.0 <= f35 <= 2000.0:
+        return None
+    return float(np.degrees(2.0 * np.arctan(0.5 * np.hypot(36.0, 24.0) / f35)))

@@ -63,16 +63,22 @@ def fill_unseen(env, seen):
     return cv2.GaussianBlur(filled, (0, 0), 1.0, borderType=cv2.BORDER_REFLECT)
 
 
-def calibrate_to_shadow(env, plane_normal, target):
-    """Scale ``env`` per channel so its plane shading (Eq. 2) equals ``target``."""
+def calibrate_to_shadow(env, plane_normal, target, per_channel: bool = True):
+    """Scale ``env`` per channel (or by one factor on luminance) so its plane
+    shading (Eq. 2) equals ``target``."""
     s = shading_from_envmap(env, np.asarray(plane_normal)[None])[0]
-    f = np.clip(np.asarray(target, np.float64) / np.maximum(s, 1e-9), 1 / 20, 20)
+    if per_channel:
+        f = np.clip(np.asarray(target, np.float64) / np.maximum(s, 1e-9), 1 / 20, 20)
+    else:
+        y = np.array([0.2126, 0.7152, 0.0722])
+        f = np.full(3, np.clip(float(np.asarray(target) @ y) / max(float(s @ y), 1e-9), 1 / 20, 20))
     return (env * f.astype(np.float32)).astype(np.float32), f
 
 
 def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, shadow=None, at=None,
-                      width: int = 64):
-    """Steps 1-3; returns ``(envmap, info)``."""
+                      width: int = 64, per_channel: bool = True):
+    """Steps 1-3; returns ``(envmap, info)``. ``per_channel`` False scales by
+    one factor (for an estimated, grey shading)."""
     env, seen = reproject_photo(camera, depth, image, point, plane_normal, width=width)
     env = fill_unseen(env, seen)
     info = {"seen_fraction": float(seen.mean()), "resolution": [width, width // 2]}
@@ -80,7 +86,7 @@ def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, s
     if shading is not None and shadow is not None and at is not None:
         target = median_near(shading, shadow, at)
     if target is not None and luminance(env).max() > 0:
-        env, f = calibrate_to_shadow(env, plane_normal, target)
+        env, f = calibrate_to_shadow(env, plane_normal, target, per_channel=per_channel)
         info["calibration"] = np.asarray(f).tolist()
         info["shading_env_o_target"] = np.asarray(target).tolist()
     return env, info

@@ -63,6 +63,13 @@ class InsertRequest:
     shadow_refine: str = "auto"    # "global" (§3.3 step 1), "none", or "auto": global when the envmap is estimated
     calibrate_envmap: bool = True  # scale a given envmap to the photo's environment shading at the object
     diffusion_model: Path | None = None  # local diffusers inpainting model (§3.3 step 2)
+    camera_height: float = 1.6     # photo-only: the floor this far below the camera (scene units)
+    fov_deg: float | None = None   # photo-only: horizontal field of view instead of vanishing points
+    K: tuple | None = None         # photo-only: fx, fy, cx, cy
+    plane_normal: tuple | None = None  # overrides the normal at the --at pixel
+    decomposition: str = "sun_matte"   # photo-only intrinsic layers: "sun_matte" or "retinex"
+    depth_model: Path | None = None    # optional local TorchScript depth(/normal) model
+    intrinsics_model: Path | None = None  # optional local TorchScript albedo/shading model
     extra: dict = field(default_factory=dict)
 
 
@@ -189,6 +196,7 @@ class Prepared:
     sun_dir_source: str
     object_to_camera: np.ndarray
     corners: np.ndarray
+    estimated: dict | None = None  # what the photo-only steps estimated (sunlit.pipelines.photo)
 
 
 def sun_direction(req: InsertRequest, scene: SceneFolder, required: bool = True):
@@ -218,9 +226,20 @@ def prepare(req: InsertRequest, mesh_bounds, estimates_lighting: bool = False) -
         scene = load_inputs(req)
         scene, scale = resize_scene(scene, req.max_size)
         col, row = insertion_pixel(req, scene, scale)
-        scene.require("camera", why="the camera intrinsics")
         if not estimates_lighting:
             scene.require("envmap", why="the environment light at the insertion point")
+    with timer.stage("photo_only"):
+        from sunlit.pipelines.photo import complete_scene
+        K = None
+        if req.K is not None:
+            fx, fy, cx, cy = (float(x) for x in req.K)
+            K = np.array([[fx * scale, 0, cx * scale], [0, fy * scale, cy * scale], [0, 0, 1.0]])
+        estimated = complete_scene(scene, (col, row), camera_height=req.camera_height,
+                                   fov_deg=req.fov_deg, K=K, plane_normal=req.plane_normal,
+                                   decomposition=req.decomposition, depth_model=req.depth_model,
+                                   intrinsics_model=req.intrinsics_model)
+    if estimated is None:
+        del timer.timings["photo_only"]
     with timer.stage("plane"):
         plane = proxy_plane(scene, col, row)
         v, v_source = sun_direction(req, scene, required=not estimates_lighting)
@@ -230,7 +249,7 @@ def prepare(req: InsertRequest, mesh_bounds, estimates_lighting: bool = False) -
                                                height=req.height, up_axis=req.up_axis,
                                                rotate_deg=req.rotate_deg))
     return Prepared(req, timer, out_path, scene, (col, row), plane, v, v_source, M,
-                    object_corners(lo, hi, M))
+                    object_corners(lo, hi, M), estimated)
 
 
 def backdrop_from_depth(scene: SceneFolder, plane: Plane, max_width: int = 256):
@@ -266,6 +285,8 @@ def base_record(prep: Prepared, method: str) -> dict:
         "object_to_camera": prep.object_to_camera.tolist(),
         "samples": req.samples,
         "seed": req.seed,
+        "camera_K": prep.scene.camera.K.tolist(),
+        **({"photo_only": prep.estimated} if prep.estimated else {}),
     }
 
 

@@ -93,8 +93,12 @@ def estimate_envmap_step(prep, regions, receiver):
         return None
     scene.require("camera", "depth", why="the environment light from the photo (or give envmap.exr)")
     shadow = None if regions is None or receiver is None else regions.shadow & receiver
+    # An estimated (photo-only) shading is grey: scale the envmap to it in
+    # luminance only, keeping the photo's colour (sunlit.pipelines.photo).
+    estimated = prep.estimated is not None and "shading" in prep.estimated.get("estimated", [])
     env, info = envmap_from_photo(scene.camera, scene.depth, scene.image, prep.plane.point, prep.plane.normal,
-                                  shading=scene.shading, shadow=shadow, at=prep.pixel)
+                                  shading=scene.shading, shadow=shadow, at=prep.pixel,
+                                  per_channel=not estimated)
     scene.envmap = env
     return info
 

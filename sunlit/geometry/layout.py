@@ -1,0 +1,205 @@
+"""Coarse room layout from one calibrated photo: a Manhattan box (floor,
+ceiling and four walls aligned with the vanishing directions) whose faces
+give depth and normals for the major surfaces.
+
+Steps:
+
+1. ``layout_edges``  evidence for surface boundaries: the segments that point
+                     at one of the three vanishing points, drawn into a map
+                     and blurred (Gaussian, 1 px at the working size);
+2. ``box_labels``    which face of a box every pixel ray meets first;
+3. ``fit_box``       coordinate ascent over the five unknown distances
+                     (four walls, ceiling; the floor is ``camera_height``
+                     below) on log-spaced grids, maximising the boundary
+                     score ``sum over label boundaries of (edge - 0.3)``:
+                     boundaries on detected lines gain, boundaries through
+                     blank image lose, faces out of view cost nothing; and
+                     minus the length of lines lying in a face they are
+                     normal to (a line towards wall a's vanishing point
+                     cannot be on wall a; a vertical one not on the floor:
+                     the orientation-map constraint of Lee et al. 2009),
+                     which keeps shadow edges and floor patterns that point
+                     at a vanishing point from passing for the foot of a wall;
+4. ``openings``      windows and other openings: pixels on a wall or the
+                     ceiling more than 3x brighter than that face's 75th
+                     percentile (or near saturation) get unknown depth, as
+                     SPEC's depth maps mark sky and window glass.
+
+This is the classical box-layout idea (Hedau et al. 2009) with lines only —
+no learned surface labels. What it cannot see (furniture, a table top) stays
+on the box faces; ``--plane-normal`` overrides the normal at the clicked
+pixel. Measured against the benchmark's true depth in docs/benchmarks.md.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from sunlit.geometry.camera import Camera
+from sunlit.geometry.vanishing import Calibration, Segments, score_frame
+
+FACE_NAMES = ("floor", "ceiling", "wall +a", "wall -a", "wall +b", "wall -b")
+EDGE_THRESHOLD = 0.3
+GRID = np.geomspace(0.4, 40.0, 56)
+MIN_WALL = 0.6          # walls at least 0.6 x the camera height away (about 1 m)
+ORIENTATION_WEIGHT = 1.0  # score lost per pixel of a line lying in a face it is normal to
+
+
+@dataclass
+class Layout:
+    """Box faces as planes ``n . X = d`` (camera space, n pointing out of the box)."""
+
+    camera: Camera
+    normals: np.ndarray       # (6, 3) outward normals: floor, ceiling, walls
+    distances: np.ndarray     # (6,) distance of each face from the camera
+    labels: np.ndarray        # (H, W) face index per pixel, -1 = opening
+    depth: np.ndarray         # (H, W) z-depth, 0 at openings
+    normal: np.ndarray        # (H, W, 3) camera-facing normals, 0 at openings
+    score: float
+
+    def to_json(self) -> dict:
+        return {"faces": [{"name": n, "normal_out": self.normals[i].tolist(),
+                           "distance": float(self.distances[i])} for i, n in enumerate(FACE_NAMES)],
+                "opening_fraction": float(np.mean(self.labels < 0)), "score": self.score}
+
+
+def face_normals(cal: Calibration) -> np.ndarray:
+    """Outward normals of the six faces from the Manhattan frame."""
+    up = cal.up
+    others = [k for k in range(3) if k != cal.up_axis]
+    a, b = cal.rotation[:, others[0]], cal.rotation[:, others[1]]
+    return np.stack([-up, up, a, -a, b, -b])
+
+
+def box_labels(rays, normals, distances):
+    """Index of the face each ray (..., 3) meets first, and the ray parameter."""
+    den = rays @ normals.T                        # (..., 6)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(den > 1e-9, distances / den, np.inf)
+    lab = np.argmin(t, axis=-1)
+    return lab, np.take_along_axis(t, lab[..., None], axis=-1)[..., 0]
+
+
+def layout_edges(segs: Segments, cal: Calibration, size, blur_px: float = 1.0):
+    """Edge evidence in [0, 1] at the working ``size`` (w, h)."""
+    w, h = size
+    s = w / cal.camera.width
+    _, axis = score_frame(segs, cal.camera.K, cal.rotation)
+    img = np.zeros((h, w), np.float32)
+    for p0, p1, ax in zip(segs.p0 * s, segs.p1 * s, axis):
+        if ax >= 0:
+            cv2.line(img, (int(round(p0[0])), int(round(p0[1]))), (int(round(p1[0])), int(round(p1[1]))),
+                     1.0, 1, cv2.LINE_AA)
+    img = cv2.GaussianBlur(img, (0, 0), blur_px)
+    return np.clip(img / max(float(img.max()), 1e-6), 0, 1)
+
+
+def _boundaries(lab):
+    b = np.zeros(lab.shape, bool)
+    b[:, 1:] |= lab[:, 1:] != lab[:, :-1]
+    b[1:, :] |= lab[1:, :] != lab[:-1, :]
+    return b
+
+
+def boundary_score(lab, edges, threshold=EDGE_THRESHOLD) -> float:
+    b = _boundaries(lab)
+    return float(np.sum(edges[b] - threshold))
+
+
+FACE_AXIS = np.array([0, 0, 1, 1, 2, 2])    # the axis of each face's normal: up, a, b
+
+
+def _segment_orientations(segs, cal, scale, size):
+    """Midpoint pixels (working size), axis (0 up, 1 a, 2 b; -1 none) and
+    working-size length of every segment."""
+    _, axis = score_frame(segs, cal.camera.K, cal.rotation)
+    others = [k for k in range(3) if k != cal.up_axis]
+    remap = {cal.up_axis: 0, others[0]: 1, others[1]: 2}
+    face_axis = np.array([remap.get(int(a), -1) for a in axis])
+    px = np.clip(np.round(segs.mid * scale - 0.5).astype(int), 0, [size[0] - 1, size[1] - 1]) \
+        if len(segs) else np.zeros((0, 2), int)
+    return px, face_axis, segs.length * scale
+
+
+def fit_box(cal: Calibration, segs: Segments, camera_height: float = 1.6, work_width: int = 160,
+            rounds: int = 3, floor_at=None):
+    """Distances of the five unknown faces maximising the boundary score.
+
+    Walls start out of view (40 m) and stay at least ``MIN_WALL`` x the camera
+    height away; with ``floor_at`` (col, row in the photo's pixels: where the
+    user stands the object) no box may hide the floor there."""
+    cam = cal.camera.scaled(work_width / cal.camera.width)
+    rays = cam.pixel_rays()
+    edges = layout_edges(segs, cal, (cam.width, cam.height))
+    normals = face_normals(cal)
+    seg_px, seg_face_axis, seg_len = _segment_orientations(segs, cal, work_width / cal.camera.width,
+                                                           (cam.width, cam.height))
+    d = np.array([camera_height, 40.0, 40.0, 40.0, 40.0, 40.0])
+    wall = GRID[GRID >= MIN_WALL * camera_height]
+    grids = [None, GRID[GRID >= 0.3 * camera_height], wall, wall, wall, wall]
+    keep = None
+    if floor_at is not None:
+        s = work_width / cal.camera.width
+        keep = (min(int(floor_at[1] * s), cam.height - 1), min(int(floor_at[0] * s), cam.width - 1))
+
+    def score(dist):
+        lab = box_labels(rays, normals, dist)[0]
+        if keep is not None and lab[keep] != 0:
+            return -np.inf
+        # a line along a face's normal cannot lie in that face (orientation map)
+        wrong = FACE_AXIS[lab[seg_px[:, 1], seg_px[:, 0]]] == seg_face_axis
+        return boundary_score(lab, edges) - ORIENTATION_WEIGHT * float(seg_len[wrong].sum())
+
+    best = score(d)
+    for _ in range(rounds):
+        changed = False
+        for k in range(1, 6):
+            for val in grids[k]:
+                trial = d.copy()
+                trial[k] = val
+                sc = score(trial)
+                if sc > best + 1e-6:
+                    best, d, changed = sc, trial, True
+        if not changed:
+            break
+    return normals, d, best
+
+
+def openings(image, labels, ratio: float = 3.0, saturated: float = 0.95):
+    """Pixels of walls/ceiling much brighter than their face: windows, sky."""
+    lum = np.asarray(image, np.float32).mean(axis=2)
+    out = np.zeros(labels.shape, bool)
+    for k in range(1, 6):
+        m = labels == k
+        if m.sum() < 20:
+            continue
+        ref = np.percentile(lum[m], 75)
+        out |= m & ((lum > ratio * ref) | (lum >= saturated))
+    out = cv2.morphologyEx(out.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
+    return out
+
+
+def estimate_layout(cal: Calibration, image, segs: Segments | None = None,
+                    camera_height: float = 1.6, floor_at=None) -> Layout:
+    """The box layout, depth and normals at the photo's size."""
+    from sunlit.geometry.vanishing import detect_segments
+    segs = detect_segments(image) if segs is None else segs
+    normals, dist, score = fit_box(cal, segs, camera_height, floor_at=floor_at)
+    cam = cal.camera
+    rays = cam.pixel_rays()
+    lab, t = box_labels(rays, normals, dist)
+    pts = rays * t[..., None]
+    depth = pts[..., 2].astype(np.float32)
+    normal = (-normals[lab]).astype(np.float32)
+    hole = openings(image, lab) | ~np.isfinite(depth) | (depth <= 0)
+    lab = np.where(hole, -1, lab)
+    depth[hole] = 0.0
+    normal[hole] = 0.0
+    return Layout(camera=cam, normals=normals, distances=dist, labels=lab, depth=depth,
+                  normal=normal, score=score)
+
+
+__all__ = ["Layout", "FACE_NAMES", "face_normals", "box_labels", "layout_edges", "boundary_score",
+           "fit_box", "openings", "estimate_layout"]

@@ -1,0 +1,415 @@
+"""Camera calibration from vanishing points (the outdoor paper's calibration
+step, made automatic), as named steps:
+
+1. ``detect_segments``   OpenCV's LSD on the photo (at most 1024 px wide)
+2. ``vp_candidates``     sequential RANSAC over segment pairs: the vanishing
+                         point each pair's lines meet in, kept when the
+                         length of the segments pointing at it is largest
+3. ``manhattan_hypotheses`` every pair of finite candidates orthogonal under a
+                         centred pinhole gives ``f^2 = -(v1-c).(v2-c)`` and a
+                         rotation; with a known focal length any pair gives one
+4. ``score_frame``       summed length of segments within 2 deg of one of the
+                         frame's three vanishing points
+5. ``refine_frame``      robust least squares (soft-L1) over rotation and log f
+                         on the assigned segments
+6. ``calibrate``         all of it; the axis nearest the image's vertical is
+                         "up" (pointing to the top of the image), the floor
+                         normal; the horizon is ``K^-T up``.
+
+Choices the papers leave open: the principal point is the image centre and
+pixels are square (both true of phone and DSLR JPEGs after the usual
+processing); segments shorter than 2.5% of the image diagonal are ignored;
+the inlier angle is 2 deg; when the lines fit a wide range of focal lengths
+equally (within 2% of the best score over more than 15 deg of field of
+view: two vanishing directions, one nearly at infinity, no verticals) the
+one nearest a 60 deg horizontal field of view is taken and said; frames
+whose up direction is rolled more than 25 deg from the image's vertical are
+dropped when any other frame fits and the others' scores are weighted by a
+Gaussian prior on roll (sigma 20 deg): photos are taken roughly upright, and
+two vanishing points of which one is far away leave the roll loose. Metric scale comes from the camera height above
+the floor (default 1.6 m, eye level). Measured on the benchmark's rooms in
+docs/benchmarks.md (focal length error, floor normal error).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
+
+from sunlit.errors import ParameterError
+from sunlit.geometry.camera import Camera, K_from_fov
+from sunlit.geometry.plane import Plane
+
+INLIER_DEG = 2.0
+PRIOR_FOV_DEG = 60.0      # horizontal; when the lines leave the focal length open
+MAX_ROLL_DEG = 25.0       # photos are taken roughly upright
+ROLL_SIGMA_DEG = 20.0     # and a frame's score is weighted by exp(-roll^2 / 2 sigma^2)
+
+
+@dataclass
+class Segments:
+    """Line segments in pixel coordinates: ends ``p0``, ``p1`` (N, 2)."""
+
+    p0: np.ndarray
+    p1: np.ndarray
+
+    @property
+    def mid(self):
+        return 0.5 * (self.p0 + self.p1)
+
+    @property
+    def length(self):
+        return np.linalg.norm(self.p1 - self.p0, axis=1)
+
+    @property
+    def direction(self):
+        d = self.p1 - self.p0
+        return d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+
+    @property
+    def lines(self):
+        """Homogeneous lines through each segment, unit normal part."""
+        a = np.c_[self.p0, np.ones(len(self.p0))]
+        b = np.c_[self.p1, np.ones(len(self.p1))]
+        ln = np.cross(a, b)
+        return ln / np.maximum(np.linalg.norm(ln[:, :2], axis=1, keepdims=True), 1e-12)
+
+    def __len__(self):
+        return len(self.p0)
+
+    def subset(self, keep):
+        return Segments(self.p0[keep], self.p1[keep])
+
+
+def detect_segments(image, min_length_rel: float = 0.04, max_width: int = 1024) -> Segments:
+    """LSD segments of a linear RGB photo: sRGB-encoded grey, local contrast
+    equalised (CLAHE, so edges in dark shadow count) and blurred by 1 px (so
+    fine texture such as wood grain does not break into short segments)."""
+    from sunlit.io.images import linear_to_srgb
+    img = np.asarray(image, np.float32)
+    grey = linear_to_srgb(np.clip(img, 0, 1)).mean(axis=2) if img.ndim == 3 else img
+    h, w = grey.shape
+    s = min(1.0, max_width / w)
+    if s < 1.0:
+        grey = cv2.resize(grey, (int(round(w * s)), int(round(h * s))), interpolation=cv2.INTER_AREA)
+    g8 = cv2.createCLAHE(clipLimit=3.0, tileGridSize=(8, 8)).apply((grey * 255).astype(np.uint8))
+    g8 = cv2.GaussianBlur(g8, (0, 0), 1.0 * max(1.0, grey.shape[1] / 512))
+    lsd = cv2.createLineSegmentDetector(cv2.LSD_REFINE_STD)
+    found = lsd.detect(g8)[0]
+    if found is None:
+        return Segments(np.zeros((0, 2)), np.zeros((0, 2)))
+    seg = found.reshape(-1, 4).astype(np.float64) / s
+    segs = Segments(seg[:, :2], seg[:, 2:])
+    return segs.subset(segs.length >= min_length_rel * np.hypot(w, h))
+
+
+def vp_residual_deg(segs: Segments, vp) -> np.ndarray:
+    """Angle (deg, 0-90) between each segment and the line from its midpoint
+    to the homogeneous vanishing point ``vp`` (finite or at infinity)."""
+    vp = np.asarray(vp, np.float64)
+    to_vp = vp[:2][None] - segs.mid * vp[2]
+    n = np.linalg.norm(to_vp, axis=1)
+    cos = np.abs(np.sum(to_vp * segs.direction, axis=1)) / np.maximum(n, 1e-12)
+    return np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
+
+
+def _normalise(vp):
+    return vp / np.linalg.norm(vp)
+
+
+def vp_candidates(segs: Segments, n_vps: int = 4, iters: int = 400, inlier_deg: float = INLIER_DEG,
+                  seed: int = 0) -> list:
+    """Up to ``n_vps`` vanishing points by sequential RANSAC, each with the
+    summed length of its inlier segments (strongest first)."""
+    rng = np.random.default_rng(seed)
+    lines, length = segs.lines, segs.length
+    free = np.ones(len(segs), bool)
+    out = []
+    for _ in range(n_vps):
+        idx = np.flatnonzero(free)
+        if len(idx) < 3:
+            break
+        p = length[idx] / length[idx].sum()
+        best, best_score = None, 0.0
+        for _ in range(iters):
+            i, j = rng.choice(idx, 2, replace=False, p=p)
+            vp = np.cross(lines[i], lines[j])
+            if np.linalg.norm(vp) < 1e-12:
+                continue
+            vp = _normalise(vp)
+            inl = vp_residual_deg(segs.subset(idx), vp) < inlier_deg
+            score = length[idx][inl].sum()
+            if score > best_score:
+                best, best_score = vp, score
+        if best is None:
+            break
+        inl_all = free & (vp_residual_deg(segs, best) < inlier_deg)
+        if inl_all.sum() < 3:
+            break
+        best = _fit_vp(segs.subset(inl_all))
+        out.append((best, float(length[inl_all].sum())))
+        free &= ~(vp_residual_deg(segs, best) < inlier_deg)
+    return out
+
+
+def _fit_vp(segs: Segments):
+    """Least-squares vanishing point of segments (smallest singular vector of
+    their length-weighted lines)."""
+    A = segs.lines * segs.length[:, None]
+    return _normalise(np.linalg.svd(A)[2][-1])
+
+
+def frame_vps(K, R) -> np.ndarray:
+    """Homogeneous vanishing points (3, 3) of the frame's axes (columns of R)."""
+    vps = (K @ R).T
+    return vps / np.linalg.norm(vps, axis=1, keepdims=True)
+
+
+def _rotation_from_dirs(d1, d2):
+    d1, d2 = d1 / np.linalg.norm(d1), d2 / np.linalg.norm(d2)
+    # symmetric orthogonalisation of two nearly orthogonal directions
+    b = d1 + d2
+    b /= np.linalg.norm(b)
+    c = d1 - d2
+    c /= np.linalg.norm(c)
+    e1, e2 = (b + c) / np.sqrt(2), (b - c) / np.sqrt(2)
+    return np.stack([e1, e2, np.cross(e1, e2)], axis=1)
+
+
+def _K(f, c):
+    return np.array([[f, 0, c[0]], [0, f, c[1]], [0, 0, 1.0]])
+
+
+def manhattan_hypotheses(candidates, width, height, K=None, fov_range=(30.0, 110.0),
+                         fov_step=2.0) -> list:
+    """(K, R) hypotheses from pairs of candidate vanishing points: the focal
+    length the pair's orthogonality gives (both finite), plus, since that one
+    equation is noisy when a point is far away, every focal length of a
+    horizontal field of view in ``fov_range`` (``fov_step`` apart); with a
+    known ``K`` one hypothesis per pair."""
+    c = np.array([0.5 * width, 0.5 * height])
+    f_lo, f_hi = (0.5 * width / np.tan(np.radians(a) / 2) for a in fov_range[::-1])
+    grid = [0.5 * width / np.tan(np.radians(a) / 2)
+            for a in np.arange(fov_range[0], fov_range[1] + 1e-6, fov_step)]
+    out = []
+    for a in range(len(candidates)):
+        for b in range(a + 1, len(candidates)):
+            v1, v2 = candidates[a][0], candidates[b][0]
+            if K is not None:
+                focals = [None]
+            else:
+                focals = list(grid)
+                if abs(v1[2]) > 1e-9 and abs(v2[2]) > 1e-9:
+                    f2 = -float((v1[:2] / v1[2] - c) @ (v2[:2] / v2[2] - c))
+                    if f2 > 0 and f_lo <= np.sqrt(f2) <= f_hi:
+                        focals.append(np.sqrt(f2))
+            for f in focals:
+                Kh = np.asarray(K, np.float64) if f is None else _K(f, c)
+                Ki = np.linalg.inv(Kh)
+                d1, d2 = Ki @ v1, Ki @ v2
+                if abs(d1 @ d2) / (np.linalg.norm(d1) * np.linalg.norm(d2)) > 0.26:   # > 15 deg from 90
+                    continue
+                out.append((Kh, _rotation_from_dirs(d1, d2)))
+    return out
+
+
+def score_frame(segs: Segments, K, R, inlier_deg: float = INLIER_DEG):
+    """Summed inlier length and each segment's axis (-1 = none)."""
+    res = np.stack([vp_residual_deg(segs, vp) for vp in frame_vps(K, R)], axis=1)
+    axis = np.argmin(res, axis=1)
+    axis[res[np.arange(len(segs)), axis] >= inlier_deg] = -1
+    return float(segs.length[axis >= 0].sum()), axis
+
+
+def refine_frame(segs: Segments, K, R, axis, fix_focal: bool = False):
+    """Soft-L1 least squares on (rotation vector, log f) of the segments'
+    angular residuals to their assigned vanishing points."""
+    use = axis >= 0
+    s, ax = segs.subset(use), axis[use]
+    if len(s) < 4:
+        return K, R
+    c = K[:2, 2]
+    f0 = K[0, 0]
+    w = np.sqrt(s.length / s.length.mean())
+
+    def unpack(x):
+        Rx = Rotation.from_rotvec(x[:3]).as_matrix() @ R
+        f = f0 if fix_focal else f0 * np.exp(x[3])
+        return _K(f, c), Rx
+
+    def resid(x):
+        Kx, Rx = unpack(x)
+        vps = frame_vps(Kx, Rx)
+        r = np.empty(len(s))
+        for k in range(3):
+            m = ax == k
+            if m.any():
+                r[m] = vp_residual_deg(s.subset(m), vps[k])
+        return w * r
+
+    x0 = np.zeros(3 if fix_focal else 4)
+    sol = least_squares(resid, x0, loss="soft_l1", f_scale=1.0)
+    return unpack(sol.x)
+
+
+@dataclass
+class Calibration:
+    """The camera and the floor's orientation from one photo."""
+
+    camera: Camera
+    rotation: np.ndarray          # columns: Manhattan axes in camera space
+    up: np.ndarray                # world up in camera space (towards the image top)
+    up_axis: int                  # which column of ``rotation`` is up
+    focal_source: str             # "vanishing points" | "--fov" | "--K"
+    segments: int                 # segments detected
+    inliers: int                  # segments on the three vanishing points
+    inlier_fraction: float        # of the detected segment length
+    notes: list = field(default_factory=list)
+
+    @property
+    def floor_normal(self):
+        return self.up.copy()
+
+    def horizon(self):
+        """Homogeneous image line of the horizon (``K^-T up``)."""
+        ln = np.linalg.inv(self.camera.K).T @ self.up
+        return ln / np.linalg.norm(ln[:2])
+
+    def floor_plane(self, camera_height: float = 1.6) -> Plane:
+        """The floor ``camera_height`` below the camera (scene units)."""
+        if not camera_height > 0:
+            raise ParameterError(f"--camera-height must be positive, got {camera_height}")
+        return Plane(point=-camera_height * self.up, normal=self.up)
+
+    def vanishing_points(self):
+        return frame_vps(self.camera.K, self.rotation)
+
+    def to_json(self) -> dict:
+        return {"camera": self.camera.to_json(), "fov_deg": self.camera.fov_deg("horizontal"),
+                "focal_source": self.focal_source, "up": self.up.tolist(),
+                "floor_normal": self.floor_normal.tolist(), "rotation": self.rotation.tolist(),
+                "up_axis": self.up_axis, "horizon": self.horizon().tolist(),
+                "vanishing_points": self.vanishing_points().tolist(),
+                "segments": self.segments, "inliers": self.inliers,
+                "inlier_fraction": self.inlier_fraction, "notes": self.notes}
+
+
+def roll_deg(up) -> float:
+    """Camera roll: the angle of the world's up from the image's up."""
+    return float(np.degrees(np.arctan2(up[0], -up[1])))
+
+
+def roll_prior(up, sigma_deg: float = ROLL_SIGMA_DEG) -> float:
+    """Weak Gaussian prior on the camera roll, multiplying a frame's score."""
+    return float(np.exp(-0.5 * (roll_deg(up) / sigma_deg) ** 2))
+
+
+def _up_from_rotation(R):
+    k = int(np.argmax(np.abs(R[1])))          # most vertical in the image (camera y)
+    up = R[:, k] * (-np.sign(R[1, k]))        # towards the top of the image (-y)
+    return up / np.linalg.norm(up), k
+
+
+def _single_vp_fallback(cands, segs, w, h, K_given, source) -> Calibration:
+    """No two vanishing points are orthogonal: the known (or prior) focal
+    length, and up from the strongest vanishing point (a vertical one gives up
+    directly; a horizontal one gives the horizon, with zero roll)."""
+    K = K_given if K_given is not None else K_from_fov(w, h, PRIOR_FOV_DEG)
+    Ki = np.linalg.inv(K)
+    dirs = [Ki @ vp for vp, _ in cands]
+    dirs = [d / np.linalg.norm(d) for d in dirs]
+    vertical = [d for d in dirs if abs(d[1]) > 0.8]
+    if vertical:
+        up = vertical[0] * -np.sign(vertical[0][1])
+        how = "a vertical vanishing point"
+    else:
+        d = dirs[0]
+        up = np.cross(d, [1.0, 0.0, 0.0] if abs(d[0]) < 0.9 else [0.0, 0.0, 1.0])
+        up -= (up @ d) * d
+        up = up * -np.sign(up[1]) / np.linalg.norm(up)
+        how = "the strongest vanishing point taken as horizontal, zero roll"
+    e1 = np.cross(up, [0.0, 0.0, 1.0])
+    e1 /= np.linalg.norm(e1)
+    R = np.stack([e1, np.cross(up, e1), up], axis=1)
+    total, axis = score_frame(segs, K, R)
+    notes = [f"no two orthogonal vanishing points; up from {how}" +
+             (f", focal length from the {PRIOR_FOV_DEG:.0f} deg prior (give --fov if you know it)"
+              if K_given is None else "")]
+    return Calibration(camera=Camera(K=K, width=w, height=h), rotation=R, up=up, up_axis=2,
+                       focal_source=source if K_given is not None else "prior", segments=len(segs),
+                       inliers=int(np.sum(axis >= 0)),
+                       inlier_fraction=total / float(segs.length.sum()), notes=notes)
+
+
+def calibrate(image, fov_deg: float | None = None, K=None, min_segments: int = 12,
+              seed: int = 0) -> Calibration:
+    """Focal length (unless ``fov_deg``/``K`` given), Manhattan rotation and up
+    direction of a photo; raises a ParameterError asking for ``--fov`` when
+    the lines do not give vanishing points."""
+    img = np.asarray(image, np.float32)
+    h, w = img.shape[:2]
+    K_given, source = None, "vanishing points"
+    if K is not None:
+        K_given, source = np.asarray(K, np.float64).reshape(3, 3), "--K"
+    elif fov_deg is not None:
+        if not 1.0 < fov_deg < 179.0:
+            raise ParameterError(f"--fov must be between 1 and 179 degrees, got {fov_deg}")
+        K_given, source = K_from_fov(w, h, fov_deg), "--fov"
+    return calibrate_segments(detect_segments(img), w, h, K=K_given, source=source,
+                              min_segments=min_segments, seed=seed)
+
+
+def calibrate_segments(segs: Segments, w: int, h: int, K=None, source: str = "vanishing points",
+                       min_segments: int = 12, seed: int = 0) -> Calibration:
+    """:func:`calibrate` on given segments (``K`` known, or None to estimate f)."""
+    K_given = None if K is None else np.asarray(K, np.float64)
+    hint = " give --fov DEG (horizontal field of view)" if K_given is None else " give --plane-normal X,Y,Z"
+    if len(segs) < min_segments:
+        raise ParameterError(f"only {len(segs)} straight line segments found in the photo; too few for "
+                             f"vanishing points:{hint}")
+    cands = vp_candidates(segs, n_vps=6, seed=seed)
+    hyps = manhattan_hypotheses(cands, w, h, K=K_given)
+    if not hyps and cands:
+        return _single_vp_fallback(cands, segs, w, h, K_given, source)
+    if not hyps:
+        raise ParameterError(f"no vanishing points found among {len(segs)} segments:{hint}")
+    upright = [(Kh, Rh) for Kh, Rh in hyps if abs(roll_deg(_up_from_rotation(Rh)[0])) <= MAX_ROLL_DEG]
+    hyps = upright or hyps
+    scored = [(score_frame(segs, Kh, Rh)[0] * roll_prior(_up_from_rotation(Rh)[0]), Kh, Rh)
+              for Kh, Rh in hyps]
+    best = max(t[0] for t in scored)
+    notes = []
+    if K_given is None:
+        # When the lines barely constrain f (two vanishing directions, one far
+        # away) many focal lengths score alike; take the one nearest the prior.
+        good = [t for t in scored if t[0] >= 0.98 * best]
+        fovs = [np.degrees(2 * np.arctan(0.5 * w / t[1][0, 0])) for t in good]
+        if max(fovs) - min(fovs) > 15.0:
+            i = int(np.argmin(np.abs(np.asarray(fovs) - PRIOR_FOV_DEG)))
+            _, Kb, Rb = good[i]
+            notes.append(f"the lines fit fields of view from {min(fovs):.0f} to {max(fovs):.0f} deg "
+                         f"equally well; took {fovs[i]:.0f} deg, nearest the {PRIOR_FOV_DEG:.0f} deg prior "
+                         "(give --fov if you know it)")
+        else:
+            _, Kb, Rb = max(scored, key=lambda t: t[0])
+    else:
+        _, Kb, Rb = max(scored, key=lambda t: t[0])
+    for _ in range(2):
+        _, axis = score_frame(segs, Kb, Rb)
+        Kb, Rb = refine_frame(segs, Kb, Rb, axis, fix_focal=K_given is not None or bool(notes))
+    total, axis = score_frame(segs, Kb, Rb)
+    per_axis = [int(np.sum(axis == k)) for k in range(3)]
+    if min(per_axis) < 2 and K_given is None:
+        notes.append(f"a vanishing direction has only {min(per_axis)} segments; the focal length is "
+                     "weakly determined (give --fov if you know it)")
+    up, k = _up_from_rotation(Rb)
+    return Calibration(camera=Camera(K=Kb, width=w, height=h), rotation=Rb, up=up, up_axis=k,
+                       focal_source=source, segments=len(segs), inliers=int(np.sum(axis >= 0)),
+                       inlier_fraction=total / float(segs.length.sum()), notes=notes)
+
+
+__all__ = ["Segments", "detect_segments", "calibrate_segments", "vp_residual_deg", "vp_candidates", "manhattan_hypotheses",
+           "score_frame", "refine_frame", "frame_vps", "Calibration", "calibrate"]

@@ -1,0 +1,315 @@
+"""Intrinsic decomposition of one photo without learned weights (SPEC
+``I = A * S``), with the shading split into direct sun and the rest.
+
+Two methods, as named steps:
+
+``retinex`` (the baseline; colour Retinex, Grosse et al. 2009): gradients of
+log luminance where the chromaticity also changes (> ``chroma_threshold``)
+are reflectance edges and are removed; what remains is integrated (a DCT
+Poisson solve, Neumann boundary) into grey log shading.
+
+``sun_matte`` (the default), for sunlit scenes: the sun's patches are found
+and matted, the sun's share of the shading is measured across their
+boundaries, and only the shadow-free rest goes through Retinex:
+
+1. ``shadow_trimap``   per surface (layout faces or normal clusters), Otsu on
+                       the median-filtered log shading of a first Retinex pass
+                       (texture mostly removed); when the two modes are at
+                       least 2x apart (direct sun indoors is 3-20x the sky
+                       light; wood grain and tiles were split at 1.6x), their
+                       eroded interiors are the "sun" and "shadow" seeds;
+2. ``sun_matte``       closed-form matting (``pymatting``, Levin et al.) of the
+                       trimap on the sRGB photo at <= 320 px: the sun
+                       visibility ``alpha`` in [0, 1];
+3. ``sun_ratio``       per channel, ``r = median I(lit) / median I(shadow)``
+                       over pixels within 12 px of the patch boundary on each
+                       side (the same texture on both sides, statistically);
+4. the shadow-free photo ``F = I / (1 + (r - 1) alpha)`` goes through
+   ``retinex`` for the environment shading ``S_env`` (grey; blurring
+   ``log F`` within each surface, or adding a luminance threshold to
+   Retinex, each traded albedo error for shading error on the first 12
+   benchmark cases), and
+   ``S_sun = (r - 1) alpha S_env``, ``S = S_env + S_sun``, ``A = I / S``.
+
+The scale of ``A`` and ``S`` is not observable from one photo; the 90th
+percentile of the albedo's largest channel is set to 0.8 (the brightest
+large surfaces indoors are near-white walls and ceilings; the largest
+channel, so saturated colours are not clipped). ``sunlit.pipelines.photo``
+records why the photo's own radiance did not give a better scale.
+Scored against the benchmark's albedo and shading (scale-invariant MSE and
+LMSE) beside ``retinex`` in docs/benchmarks.md.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from scipy.fft import dctn, idctn
+
+from sunlit.errors import MissingDependencyError
+
+ALBEDO_P90 = 0.8
+
+
+@dataclass
+class Decomposition:
+    albedo: np.ndarray          # (H, W, 3) in [0, 1]
+    shading: np.ndarray         # (H, W, 3) = shading_sun + shading_env
+    shading_sun: np.ndarray
+    shading_env: np.ndarray
+    sun_alpha: np.ndarray       # (H, W) sun visibility from the matte (0 without sun)
+    method: str
+    notes: list
+
+    def record(self) -> dict:
+        return {"decomposition": self.method, "decomposition_notes": self.notes,
+                "sun_fraction": float(np.mean(self.sun_alpha > 0.5))}
+
+
+def luminance(img):
+    img = np.asarray(img, np.float32)
+    return 0.2126 * img[..., 0] + 0.7152 * img[..., 1] + 0.0722 * img[..., 2]
+
+
+def poisson_integrate(gx, gy):
+    """Least-squares ``s`` with forward differences ``(dx s, dy s) ~ (gx, gy)``
+    (Neumann boundary, DCT solve); zero mean."""
+    h, w = gx.shape
+    div = np.zeros((h, w), np.float64)
+    div[:, :-1] += gx[:, :-1]
+    div[:, 1:] -= gx[:, :-1]
+    div[:-1, :] += gy[:-1, :]
+    div[1:, :] -= gy[:-1, :]
+    ky = 2 * np.cos(np.pi * np.arange(h) / h) - 2
+    kx = 2 * np.cos(np.pi * np.arange(w) / w) - 2
+    lam = ky[:, None] + kx[None, :]
+    lam[0, 0] = 1.0
+    s = dctn(div, type=2, norm="ortho") / lam
+    s[0, 0] = 0.0
+    return idctn(s, type=2, norm="ortho")
+
+
+def retinex_log_shading(image, chroma_threshold: float = 0.075, boundaries=None):
+    """Grey log shading of colour Retinex; ``boundaries`` (H, W) bool marks
+    extra reflectance edges (e.g. between layout faces)."""
+    img = np.maximum(np.asarray(image, np.float32), 1e-4)
+    L = np.log(luminance(img))
+    chrom = img / img.sum(axis=2, keepdims=True)
+    gx, gy = np.zeros_like(L), np.zeros_like(L)
+    gx[:, :-1], gy[:-1, :] = L[:, 1:] - L[:, :-1], L[1:, :] - L[:-1, :]
+    cx = np.zeros_like(L)
+    cy = np.zeros_like(L)
+    cx[:, :-1] = np.linalg.norm(chrom[:, 1:] - chrom[:, :-1], axis=2)
+    cy[:-1, :] = np.linalg.norm(chrom[1:, :] - chrom[:-1, :], axis=2)
+    rx, ry = cx > chroma_threshold, cy > chroma_threshold
+    if boundaries is not None:
+        rx |= boundaries
+        ry |= boundaries
+    gx[rx], gy[ry] = 0.0, 0.0
+    return poisson_integrate(gx, gy)
+
+
+def _work_size(shape, max_width):
+    h, w = shape[:2]
+    s = min(1.0, max_width / w)
+    return int(round(w * s)), int(round(h * s))
+
+
+def _resize(a, size, interp=cv2.INTER_AREA):
+    out = cv2.resize(np.asarray(a, np.float32), size, interpolation=interp)
+    return out
+
+
+def _finish(image, S_env, S_sun, alpha, method, notes):
+    S = S_env + S_sun
+    A = np.asarray(image, np.float32) / np.maximum(S, 1e-6)
+    p90 = np.percentile(A.max(axis=2), 90)
+    k = p90 / ALBEDO_P90 if p90 > 0 else 1.0
+    S_env, S_sun, S = S_env * k, S_sun * k, S * k
+    A = np.clip(A / k, 0.0, 1.0)
+    return Decomposition(A.astype(np.float32), S.astype(np.float32), S_sun.astype(np.float32),
+                         S_env.astype(np.float32), alpha.astype(np.float32), method, notes)
+
+
+def retinex(image, max_width: int = 512, labels=None) -> Decomposition:
+    """The baseline: colour Retinex shading (grey), no sun/environment split."""
+    img = np.asarray(image, np.float32)
+    h, w = img.shape[:2]
+    size = _work_size(img.shape, max_width)
+    small = _resize(img, size)
+    b = None if labels is None else _label_boundaries(cv2.resize(labels.astype(np.int16), size,
+                                                                 interpolation=cv2.INTER_NEAREST))
+    logS = retinex_log_shading(small, boundaries=b)
+    S = np.exp(_resize(logS, (w, h), cv2.INTER_LINEAR))[..., None].repeat(3, axis=2)
+    return _finish(img, S, np.zeros_like(S), np.zeros((h, w), np.float32), "retinex", [])
+
+
+def _label_boundaries(labels):
+    b = np.zeros(labels.shape, bool)
+    b[:, :-1] |= labels[:, 1:] != labels[:, :-1]
+    b[:-1, :] |= labels[1:, :] != labels[:-1, :]
+    return b
+
+
+def surfaces_from_normals(normal, min_pixels: int = 200):
+    """Integer surface labels from a normal map: pixels whose normals are
+    within ~15 deg share a label (greedy clustering of the dominant normals);
+    -1 where the normal is unknown."""
+    n = np.asarray(normal, np.float32).reshape(-1, 3)
+    valid = np.linalg.norm(n, axis=1) > 0.5
+    lab = -np.ones(len(n), np.int32)
+    free = valid.copy()
+    k = 0
+    while free.sum() >= min_pixels and k < 8:
+        q = np.round(n[free] * 4) / 4
+        vals, counts = np.unique(q, axis=0, return_counts=True)
+        c = vals[np.argmax(counts)]
+        c /= max(np.linalg.norm(c), 1e-6)
+        m = free & (n @ c > np.cos(np.radians(15)))
+        if m.sum() < min_pixels:
+            break
+        lab[m] = k
+        free &= ~m
+        k += 1
+    return lab.reshape(np.shape(normal)[:2])
+
+
+def _otsu(x):
+    x = np.sort(x)
+    n = len(x)
+    best, thr = -1.0, x[n // 2]
+    cand = np.quantile(x, np.linspace(0.05, 0.95, 91))
+    for t in cand:
+        a, b = x[x <= t], x[x > t]
+        if len(a) == 0 or len(b) == 0:
+            continue
+        v = len(a) * len(b) * (a.mean() - b.mean()) ** 2
+        if v > best:
+            best, thr = v, t
+    return thr
+
+
+def shadow_trimap(log_shading, labels, min_ratio: float = 2.0, erode_px: int = 3, min_pixels: int = 200):
+    """Trimap (1 sun, 0 shadow, 0.5 unknown) per surface from a first
+    (Retinex) log shading, where most texture is already gone; None when no
+    surface shows two light levels ``min_ratio`` apart."""
+    Lm = cv2.medianBlur(np.asarray(log_shading, np.float32), 5)
+    tri = np.full(Lm.shape, 0.5, np.float32)
+    lit_any = False
+    k = np.ones((2 * erode_px + 1, 2 * erode_px + 1), np.uint8)
+    for lab in np.unique(labels):
+        if lab < 0:
+            continue
+        m = labels == lab
+        if m.sum() < min_pixels:
+            continue
+        t = _otsu(Lm[m])
+        hi, lo = Lm[m] > t, Lm[m] <= t
+        if hi.sum() < 0.02 * m.sum() or lo.sum() < 0.02 * m.sum():
+            continue
+        if np.median(Lm[m][hi]) - np.median(Lm[m][lo]) < np.log(min_ratio):
+            continue
+        lit = m & (Lm > t)
+        shd = m & (Lm <= t)
+        tri[cv2.erode(lit.astype(np.uint8), k) > 0] = 1.0
+        tri[cv2.erode(shd.astype(np.uint8), k) > 0] = 0.0
+        lit_any = True
+    if not lit_any:
+        return None
+    tri[labels < 0] = 0.0        # openings (windows, sky) carry no sun patch
+    return tri
+
+
+def sun_matte(image, trimap, max_width: int = 320):
+    """Closed-form matting of the trimap: sun visibility in [0, 1]."""
+    try:
+        from pymatting import estimate_alpha_cf
+    except ImportError as exc:   # a declared dependency; say how to get it
+        raise MissingDependencyError("the sun matte needs pymatting: pip install pymatting") from exc
+    from sunlit.io.images import linear_to_srgb
+    h, w = trimap.shape
+    size = _work_size(trimap.shape, max_width)
+    img = linear_to_srgb(np.clip(_resize(image, size), 0, 1)).astype(np.float64)
+    tri = cv2.resize(trimap, size, interpolation=cv2.INTER_NEAREST).astype(np.float64)
+    if not ((tri == 0).any() and (tri == 1).any()):
+        return (cv2.resize(tri, (w, h), interpolation=cv2.INTER_LINEAR) > 0.75).astype(np.float32)
+    import contextlib
+    import io
+    with contextlib.redirect_stdout(io.StringIO()):   # pymatting prints preconditioner warnings
+        alpha = estimate_alpha_cf(img, tri, laplacian_kwargs={"epsilon": 1e-6})
+    return np.clip(_resize(alpha, (w, h), cv2.INTER_LINEAR), 0, 1)
+
+
+def sun_ratio(image, alpha, band_px: int = 12, region=None):
+    """Per-channel lit / shadow ratio across the matte's boundary (inside
+    ``region`` when given)."""
+    lit, shd = alpha > 0.8, alpha < 0.2
+    if region is not None:
+        lit, shd = lit & region, shd & region
+    k = np.ones((2 * band_px + 1, 2 * band_px + 1), np.uint8)
+    near_lit = cv2.dilate(lit.astype(np.uint8), k) > 0
+    near_shd = cv2.dilate(shd.astype(np.uint8), k) > 0
+    a, b = lit & near_shd, shd & near_lit
+    if a.sum() < 20 or b.sum() < 20:
+        return None
+    img = np.asarray(image, np.float32)
+    r = np.median(img[a], axis=0) / np.maximum(np.median(img[b], axis=0), 1e-6)
+    return np.maximum(r, 1.0)
+
+
+def sun_matte_decomposition(image, labels=None, normal=None, max_width: int = 512) -> Decomposition:
+    """The default method (module docstring); falls back to Retinex, with a
+    note, when no sun patch is found."""
+    img = np.asarray(image, np.float32)
+    h, w = img.shape[:2]
+    notes = []
+    if labels is None:
+        labels = surfaces_from_normals(normal) if normal is not None else np.zeros((h, w), np.int32)
+    size = _work_size(img.shape, max_width)
+    lab_small = cv2.resize(labels.astype(np.int16), size, interpolation=cv2.INTER_NEAREST)
+    log_s0 = retinex_log_shading(_resize(img, size), boundaries=_label_boundaries(lab_small))
+    tri = shadow_trimap(_resize(log_s0, (w, h), cv2.INTER_LINEAR), labels)
+    alpha, r = np.zeros((h, w), np.float32), None
+    if tri is not None:
+        alpha = sun_matte(img, tri)
+        r = sun_ratio(img, alpha)
+    if r is None:
+        notes.append("no sunlit patch found (no surface with two light levels 2x apart): "
+                     "all shading is environment light")
+        alpha = np.zeros((h, w), np.float32)
+        r = np.ones(3, np.float32)
+    # the sun's share differs per surface (cosine, environment): one ratio per label
+    ratio = np.broadcast_to(r, (h, w, 3)).copy()
+    for lab in np.unique(labels):
+        if lab < 0:
+            continue
+        m = labels == lab
+        r_l = sun_ratio(img, alpha, region=m)
+        if r_l is not None:
+            ratio[m] = r_l
+    gain = 1.0 + (ratio - 1.0) * alpha[..., None]
+    free = img / gain
+    logS = retinex_log_shading(_resize(free, size), boundaries=_label_boundaries(lab_small))
+    S_env = np.exp(_resize(logS, (w, h), cv2.INTER_LINEAR))[..., None].repeat(3, axis=2)
+    S_sun = S_env * (gain - 1.0)
+    out = _finish(img, S_env, S_sun, alpha, "sun_matte", notes)
+    out.notes.append(f"sun/shadow ratio per channel {np.round(r, 3).tolist()}")
+    return out
+
+
+METHODS = {"sun_matte": sun_matte_decomposition, "retinex": retinex}
+
+
+def decompose(image, method: str = "sun_matte", labels=None, normal=None) -> Decomposition:
+    from sunlit.errors import ParameterError
+    if method not in METHODS:
+        raise ParameterError(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
+    if method == "retinex":
+        return retinex(image, labels=labels)
+    return sun_matte_decomposition(image, labels=labels, normal=normal)
+
+
+__all__ = ["Decomposition", "decompose", "retinex", "sun_matte_decomposition", "shadow_trimap",
+           "sun_matte", "sun_ratio", "retinex_log_shading", "poisson_integrate",
+           "surfaces_from_normals", "METHODS"]

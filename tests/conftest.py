@@ -1,0 +1,84 @@
+"""Shared test fixtures: an analytic photo of a box room (exact camera,
+layout, albedo, shading and sun patch) for the photo-only estimators."""
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from sunlit.geometry.camera import Camera, K_from_fov
+from sunlit.geometry.layout import box_labels
+
+
+@dataclass
+class BoxRoom:
+    image: np.ndarray        # linear RGB
+    camera: Camera
+    up: np.ndarray           # world up in camera space
+    rotation: np.ndarray     # columns a, b, up (world axes in camera space)
+    normals: np.ndarray      # the six faces' outward normals (layout order)
+    distances: np.ndarray
+    labels: np.ndarray
+    depth: np.ndarray
+    albedo: np.ndarray
+    shading: np.ndarray
+    sun: np.ndarray          # (H, W) bool: the sun patch on the floor
+    sun_ratio: float
+    window: np.ndarray       # (H, W) bool: sky seen through a window in the back wall
+
+
+def box_room_photo(width=320, height=240, fov=62.0, pitch=-24.0, yaw=18.0, roll=2.0,
+                   camera_height=1.5, sun_ratio=4.0, ss=3) -> BoxRoom:
+    """A Manhattan room seen from inside: checkered floor, pale walls with a
+    few vertical stripes, a ceiling, and a rectangular sun patch on the floor.
+    Rendered by ray casting at ``ss`` x supersampling (antialiased edges)."""
+    # world axes in camera space (columns a = right, b = forward, up) for a
+    # level camera, then yaw about up, pitch about the camera x axis, roll
+    base = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
+    R = (Rotation.from_euler("z", roll, degrees=True) * Rotation.from_euler("x", -pitch, degrees=True)
+         * Rotation.from_euler("y", yaw, degrees=True)).as_matrix()
+    axes = R @ base
+    a, b, up = axes[:, 0], axes[:, 1], axes[:, 2]
+    normals = np.stack([-up, up, a, -a, b, -b])
+    distances = np.array([camera_height, 2.7 - camera_height, 2.2, 2.6, 4.0, 1.0])
+    K = K_from_fov(width, height, fov)
+    big = Camera(K=K_from_fov(width * ss, height * ss, fov), width=width * ss, height=height * ss)
+    rays = big.pixel_rays()
+    lab, t = box_labels(rays, normals, distances)
+    P = rays * t[..., None]
+    xa, yb, zu = P @ a, P @ b, P @ up
+    albedo = np.zeros(P.shape, np.float32)
+    floor_check = ((np.floor(xa / 0.5) + np.floor(yb / 0.5)) % 2).astype(np.float32)
+    colours = {1: (0.8, 0.8, 0.78), 2: (0.7, 0.62, 0.5), 3: (0.55, 0.62, 0.7), 4: (0.68, 0.7, 0.6),
+               5: (0.6, 0.6, 0.6)}
+    fl = lab == 0
+    albedo[fl] = (0.42 + 0.16 * floor_check[fl])[:, None] * np.array([1.0, 0.95, 0.9])
+    for k, c in colours.items():
+        m = lab == k
+        albedo[m] = c
+        if k in (2, 3, 4):                     # vertical stripes (door frames, panels)
+            s = (np.floor(((yb if k in (2, 3) else xa)[m]) / 0.7) % 3 == 0)
+            albedo[m] = np.where(s[:, None], np.array(c) * 0.6, np.array(c))
+    env = np.array([0.30, 0.32, 0.36])
+    face_env = np.array([1.0, 0.45, 0.8, 0.7, 0.6, 0.9])
+    shading = face_env[lab][..., None] * env
+    sun = fl & (xa > -0.3) & (xa < 1.1) & (yb > 2.0) & (yb < 3.2)
+    shading = shading + sun[..., None] * (sun_ratio - 1.0) * face_env[0] * env
+    image = albedo * shading
+    # a window in the back wall showing a bright sky
+    window = (lab == 4) & (np.abs(xa - 0.3) < 0.6) & (zu > -0.4) & (zu < 0.6)
+    image[window] = (2.0, 2.3, 2.8)
+    down = lambda x: cv2.resize(x.astype(np.float32), (width, height), interpolation=cv2.INTER_AREA)
+    depth = down(P[..., 2])
+    lab_small = cv2.resize(lab.astype(np.int16), (width, height), interpolation=cv2.INTER_NEAREST)
+    sun_small = down(sun.astype(np.float32)) > 0.5
+    window_small = down(window.astype(np.float32)) > 0.5
+    return BoxRoom(image=down(image), camera=Camera(K=K, width=width, height=height), up=up,
+                   rotation=axes, normals=normals, distances=distances, labels=lab_small, depth=depth,
+                   albedo=down(albedo), shading=down(shading), sun=sun_small, sun_ratio=sun_ratio, window=window_small)
+
+
+@pytest.fixture(scope="session")
+def box_room():
+    return box_room_photo()

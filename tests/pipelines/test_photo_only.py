@@ -1,0 +1,118 @@
+"""Photo-only mode through the CLI as a user calls it: `sunlit calibrate`,
+`sunlit decompose` and `sunlit insert photo.png` on a bare photograph (the
+analytic box room, written as an sRGB PNG), and its error messages."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import sunlit
+from sunlit.cli import main
+from sunlit.io.images import write_image
+from sunlit.io.scene_folder import load_scene_folder
+
+BUNNY = Path(sunlit.__file__).parent / "data" / "bunny_lowres.ply"
+
+
+@pytest.fixture(scope="module")
+def photo(tmp_path_factory, box_room):
+    path = tmp_path_factory.mktemp("photo") / "room.png"
+    write_image(path, np.clip(box_room.image, 0, 1))
+    return path
+
+
+def _angle(a, b):
+    return float(np.degrees(np.arccos(np.clip(np.dot(a, b) / np.linalg.norm(a) / np.linalg.norm(b), -1, 1))))
+
+
+def test_calibrate_command(photo, box_room, tmp_path, capsys):
+    overlay, folder = tmp_path / "cal.png", tmp_path / "scene"
+    assert main(["calibrate", str(photo), "--camera-height", "1.5", "-o", str(overlay),
+                 "--scene-out", str(folder)]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["fov_deg"] == pytest.approx(62.0, abs=1.5)
+    assert _angle(rec["floor_normal"], box_room.up) < 1.5
+    assert overlay.is_file()
+    scene = load_scene_folder(folder)           # a SPEC scene folder another command can use
+    assert scene.camera is not None and scene.depth is not None and scene.normal is not None
+    m = (scene.depth > 0) & ~box_room.window
+    assert np.median(np.abs(scene.depth[m] - box_room.depth[m]) / box_room.depth[m]) < 0.06
+
+
+def test_decompose_command(photo, tmp_path, capsys):
+    out = tmp_path / "layers"
+    assert main(["decompose", str(photo), "-o", str(out)]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["decomposition"] == "sun_matte"
+    scene = load_scene_folder(out)
+    for name in ("albedo", "shading", "shading_sun", "shading_env"):
+        assert getattr(scene, name) is not None, name
+    ok = scene.albedo.max(axis=2) < 0.999
+    assert np.allclose((scene.albedo * scene.shading)[ok], scene.image[ok], rtol=2e-2, atol=2e-3)
+    assert (out / "decomposition.png").is_file()
+    assert rec["sun_fraction"] > 0.02
+
+
+def test_insert_from_the_photo_alone(photo, box_room, tmp_path, capsys):
+    out = tmp_path / "out.png"
+    code = main(["insert", str(photo), "--object", str(BUNNY), "--at", "150,200", "--height", "0.3",
+                 "--camera-height", "1.5", "--samples", "4", "--max-size", "160", "-o", str(out)])
+    assert code == 0, capsys.readouterr().err
+    rec = json.loads(out.with_suffix(".json").read_text())
+    est = rec["photo_only"]["estimated"]
+    assert {"camera", "depth", "normal", "albedo", "shading"} <= set(est)
+    assert _angle(rec["plane_normal"], box_room.up) < 2.5      # calibrated at the 160 px working size
+    # the plane point is the floor 1.5 below the camera, seen at the pixel
+    assert np.dot(rec["plane_point"], box_room.up) == pytest.approx(-1.5, rel=0.05)
+    assert out.is_file() and out.with_suffix(".mask.png").is_file()
+
+
+def _error_line(capsys):
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.startswith("sunlit: error:")]
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def test_no_lines_asks_for_fov(tmp_path, capsys):
+    blank = tmp_path / "blank.png"
+    write_image(blank, np.full((90, 120, 3), 0.3, np.float32))
+    assert main(["calibrate", str(blank)]) == 2
+    assert "--fov" in _error_line(capsys)
+    out = tmp_path / "o.png"
+    assert main(["insert", str(blank), "--object", str(BUNNY), "--at", "60,80", "--height", "0.3",
+                 "-o", str(out)]) == 2
+    assert "--fov" in _error_line(capsys)
+    assert not out.exists() and not out.with_suffix(".json").exists()
+
+
+def test_pixel_on_an_opening_suggests_plane_normal(photo, box_room, tmp_path, capsys):
+    rows, cols = np.nonzero(box_room.window)
+    at = f"{int(np.median(cols))},{int(np.median(rows))}"
+    out = tmp_path / "o.png"
+    assert main(["insert", str(photo), "--object", str(BUNNY), "--at", at, "--height", "0.3",
+                 "-o", str(out)]) == 2
+    assert "--plane-normal" in _error_line(capsys)
+    assert not out.exists()
+
+
+def test_exif_focal_length_is_used(box_room, tmp_path, capsys):
+    """A JPEG's 35 mm-equivalent focal length fixes the camera (phone photos)."""
+    from PIL import Image
+    from sunlit.io.images import linear_to_srgb
+    w, h = box_room.camera.width, box_room.camera.height
+    diag = 2 * np.arctan(0.5 * np.hypot(w, h) / box_room.camera.K[0, 0])
+    f35 = int(round(0.5 * np.hypot(36, 24) / np.tan(diag / 2)))
+    exif = Image.Exif()
+    exif.get_ifd(0x8769)[0xA405] = f35
+    path = tmp_path / "room.jpg"
+    Image.fromarray((linear_to_srgb(np.clip(box_room.image, 0, 1)) * 255).round().astype(np.uint8)).save(
+        path, quality=95, exif=exif)
+    assert main(["calibrate", str(path)]) == 0
+    rec = json.loads(capsys.readouterr().out)
+    assert rec["focal_source"] == "EXIF focal length"
+    fov_exif = np.degrees(2 * np.arctan(w / 2 / (0.5 * np.hypot(w, h) / (0.5 * np.hypot(36, 24) / f35))))
+    assert rec["fov_deg"] == pytest.approx(fov_exif, abs=1e-6)
+    assert rec["fov_deg"] == pytest.approx(62.0, abs=1.5)        # f35 is whole millimetres
+    assert _angle(rec["floor_normal"], box_room.up) < 1.5
