@@ -336,6 +336,12 @@ def _add_bench(sub):
                    help="ablation: given envmaps used as they are (METHOD-MODE-nocalib)")
     r.add_argument("--near-geometry", action="store_true",
                    help="ablation: the visible scene as a mesh for reflections (METHOD-MODE-neargeometry)")
+    r.add_argument("--decomposition", choices=["sun_matte", "retinex"], default="sun_matte",
+                   help="ablation, geometry/image modes: the intrinsic decomposition "
+                        "(non-default results in METHOD-MODE-VALUE)")
+    r.add_argument("--oracle-scale", action="store_true",
+                   help="diagnostic, image mode: give the true camera height (from the case's depth) as "
+                        "--camera-height, to separate the metric-scale error (METHOD-MODE-oraclescale)")
     r.set_defaults(func=cmd_bench_run)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
@@ -357,6 +363,10 @@ def cmd_bench_run(args):
         options["calibrate_envmap"], tags = False, tags + ["nocalib"]
     if args.near_geometry:
         options["near_geometry"], tags = True, tags + ["neargeometry"]
+    if args.oracle_scale:
+        options["oracle_scale"], tags = True, tags + ["oraclescale"]
+    if args.decomposition != "sun_matte":
+        options["decomposition"], tags = args.decomposition, tags + [args.decomposition]
     summary = run_benchmark(args.dir, args.method, args.mode, samples=args.samples,
                             limit=args.limit, jobs=args.jobs, fresh=args.fresh, say=_say,
                             options=options, tag="-".join(tags) or None)

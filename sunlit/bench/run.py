@@ -136,6 +136,14 @@ def score_case(case: Case, result_png: Path, record: dict) -> dict:
                                                                  record["sun_direction"]),
                                                       lighting["sun_direction"])}
     row["sun_source"] = sun_source_class(record.get("sun_direction_source", ""))
+    if "camera" in (record.get("photo_only") or {}).get("estimated", []):   # calibration vs the truth
+        cam = json.loads((case.scene / "camera.json").read_text())
+        f_true = float(cam["K"][0][0])
+        scale = record["working_size"][0] / float(cam["width"])
+        row["focal_error_pct"] = 100 * abs(record["camera_K"][0][0] / scale - f_true) / f_true
+        normal = read_image(case.scene / "normal.exr", allow_nonfinite=True)
+        col, row_ = case.insert["pixel"]
+        row["plane_normal_error_deg"] = angular_error_deg(record["plane_normal"], normal[row_, col, :3])
     if record.get("shading_fit_direction") is not None:   # the closed-form alternative, for comparison
         row["sun_error_shading_fit_deg"] = angular_error_deg(record["shading_fit_direction"],
                                                              lighting["sun_direction"])
@@ -168,6 +176,20 @@ def _material(info):
     return Material(**info["material"]) if info.get("material") else None
 
 
+def true_camera_height(case: Case) -> float:
+    """The camera's distance to the plane at the insertion pixel, from the
+    case's true depth and normal: the ``--oracle-scale`` diagnostic gives it to
+    a photo-only run as ``--camera-height``, separating the metric-scale error
+    (which no single photo determines) from the rest."""
+    from sunlit.geometry.camera import Camera
+    cam = Camera.from_json(json.loads((case.scene / "camera.json").read_text()))
+    depth = read_image(case.scene / "depth.exr", allow_nonfinite=True)[..., 0]
+    normal = read_image(case.scene / "normal.exr", allow_nonfinite=True)
+    col, row = case.insert["pixel"]
+    P = cam.unproject(np.array([col + 0.5, row + 0.5]), float(depth[row, col]))
+    return float(abs(np.dot(normal[row, col, :3], P)))
+
+
 def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, threads: int = 0,
              options: dict | None = None) -> dict:
     """Insert and score one case; a result already in ``out_dir`` made with the
@@ -179,6 +201,9 @@ def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, th
         if record.get("method") == method and record.get("samples") == samples:
             return score_case(case, out_dir / f"{case.name}.png", record)
     fn = methods()[method]
+    options = dict(options or {})
+    if options.pop("oracle_scale", False):
+        options["camera_height"] = true_camera_height(case)
     with tempfile.TemporaryDirectory(prefix="sunlit-bench-") as td:
         view = mode_view(case.scene, mode, Path(td) / "scene")
         mesh = (case.path / "gt" / case.insert["object"]).resolve()
@@ -187,7 +212,7 @@ def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, th
                             up_axis=case.insert.get("up", "y"),
                             rotate_deg=case.insert.get("rotate_deg", 0.0),
                             material=_material(case.insert), samples=samples, threads=threads,
-                            **(options or {}))
+                            **options)
         record = fn(req)
     return score_case(case, out_dir / f"{case.name}.png", record)
 
@@ -210,6 +235,10 @@ def summarise(rows: list) -> dict:
     if fit:
         out.update({f"sun_shading_fit_{k}": v for k, v in _sun_stats(fit).items()},
                    sun_shading_fit_cases=len(fit))
+    for key in ("focal_error_pct", "plane_normal_error_deg"):
+        vals = [r[key] for r in rows if key in r]
+        if vals:
+            out[f"{key}_median"] = float(np.median(vals))
     out["by_sun_source"] = {}
     for src in sorted({r.get("sun_source", "unknown") for r in rows}):
         sel = [r for r in rows if r.get("sun_source", "unknown") == src]
@@ -270,6 +299,10 @@ def write_tables(root: Path, out_dir: Path, method: str, mode: str, rows: list, 
           "|---|---|---|---|"]
     md += [f"| {m} | {v['cases']} | {_fmt(v['object_ssim'])} | {_fmt(v['object_mse'], 4)} |"
            for m, v in summary["by_material"].items()]
+    if "focal_error_pct_median" in summary:
+        md += ["", f"Photo-only calibration: focal length error median "
+                   f"{_fmt(summary['focal_error_pct_median'], 1)}%, plane (floor) normal error median "
+                   f"{_fmt(summary['plane_normal_error_deg_median'], 2)}°."]
     md += ["", "Sun direction by the estimator that gave the initial direction "
            "(final / initial = without the shadow-edge refinement):", "",
            "| initial from | cases | median | mean | <10° | <20° | median initial | <10° initial | "
