@@ -82,11 +82,16 @@ def test_run_scores_given_mode_and_reports_bad_cases(tiny_bench, capsys):
         assert row["sun_error_deg"] < 1e-6          # given mode: the true direction is the input
     assert (tiny_bench / "results" / "projective-given" / "contact_sheet.png").is_file()
     assert "projective | given | 2" in (tiny_bench / "results" / "summary.md").read_text()
-    # a mode whose maps the method cannot estimate yet: every case reported as failed, none scored
+    # image mode: the photo alone; a case whose photo is too small for vanishing
+    # points is reported by name with the fix (--fov), not scored
     summary = run_benchmark(tiny_bench, "projective", "image", samples=4, progress=False,
                             say=lambda m: None)
-    assert summary["cases"] == 0 and len(summary["failed"]) == 2
-    assert "camera.json" in summary["failed"][0] or "envmap" in summary["failed"][0]
+    assert summary["cases"] + len(summary["failed"]) == 2
+    for failure in summary["failed"]:
+        assert failure.startswith("case_00") and "--fov" in failure, failure
+    res = json.loads((tiny_bench / "results" / "projective-image" / "results.json").read_text())
+    for row in res["cases"]:
+        assert "focal_error_pct" in row and 0.0 < row["object_ssim"] <= 1.0
 
 
 def test_run_on_a_folder_without_cases_is_an_error(tmp_path, capsys):
