@@ -40,7 +40,7 @@ def test_floor_kept_at_the_insertion_pixel(box_room):
 def test_openings_need_a_much_brighter_patch():
     labels = np.full((40, 40), 4)
     img = np.full((40, 40, 3), 0.2, np.float32)
-    img[10:20, 10:20] = 0.5                      # 2.5x: a brighter patch of wall, not an opening
+    img[10:20, 10:20] = 0.36                     # 1.8x: a brighter patch of wall, not an opening
     assert not openings(img, labels).any()
     img[10:20, 10:20] = 0.9                      # 4.5x: a window
     assert openings(img, labels)[12:18, 12:18].all()
