@@ -42,8 +42,9 @@ def calibrate_step(scene, fov_deg=None, K=None):
     from sunlit.geometry.camera import K_from_fov
     from sunlit.geometry.vanishing import calibrate
     from sunlit.io.images import exif_fov_deg
-    K = scene.camera.K if (K is None and scene.camera is not None) else K
     source = None
+    if K is None and scene.camera is not None:
+        K, source = scene.camera.K, "camera.json"
     if K is None and fov_deg is None and scene.image_path is not None:
         exif = exif_fov_deg(scene.image_path)
         if exif is not None:
