@@ -24,11 +24,12 @@ Steps:
                      ceiling more than 2x brighter than the 75th percentile
                      of all wall and ceiling pixels (or near saturation) get
                      unknown depth, as SPEC's depth maps mark sky and window
-                     glass. Measured on the benchmark's sun estimates in
-                     image mode (no render): a per-face reference at 3x
-                     gave median 82.5 deg, this one 60.6 deg (1.6x: 54 deg
-                     but 17.5% < 10 deg against 20%; 3x: 75 deg). Sunlit
-                     wall patches are as bright and are taken for openings.
+                     glass. Measured on the benchmark's image-mode sun
+                     estimates (bench/photo_sun_eval.py --openings-ratio):
+                     a per-face reference at 3x gave median 82.5 deg, this
+                     one 60.6 deg (1.6x: 54.2 deg but 18% < 10 deg against
+                     20%; 3x: see docs/benchmarks.md). Sunlit wall patches
+                     are as bright and are taken for openings.
 
 This is the classical box-layout idea (Hedau et al. 2009) with lines only —
 no learned surface labels. What it cannot see (furniture, a table top) stays
