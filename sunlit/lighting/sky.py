@@ -1,0 +1,128 @@
+"""The Perez all-weather sky (outdoor paper §2.1, Eqs. 7-8) and the sun
+direction from a vertical object and its shadow (§2.2).
+
+- ``perez_coefficients``  a-e of the luminance distribution from turbidity T
+                          (Preetham, Shirley and Smits 1999, Table 2: the Y row)
+- ``perez_f``             ``f(theta, gamma) = (1 + a e^(b / cos theta))
+                          (1 + c e^(d gamma) + e cos^2 gamma)``
+- ``relative_luminance``  Eq. 7's ``F = f(theta_q, gamma_q) / f(0, theta_s)``:
+                          1 at the zenith by construction, 0 below the horizon
+- ``sky_envmap``          the sky's radiance ``L_z F`` as a SPEC equirect map
+                          (camera space; ``up`` is the world's up in camera
+                          space, e.g. ``Calibration.up``)
+- ``sky_sh``              ``R_lm^sky`` (Eq. 8 with ``L_z = 1``) through the SH
+                          code of the core
+- ``sun_from_shadow_lines`` the sun direction from two user lines (object
+                          base -> top, base -> shadow tip) on a calibrated
+                          ground plane, exact for exact lines
+
+Directions are SPEC's: towards the light, camera space.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from sunlit.errors import ParameterError
+from sunlit.geometry.plane import Plane, ray_plane_intersection
+from sunlit.lighting.envmap import equirect_directions
+from sunlit.lighting.sh import project_envmap_sh
+
+
+def perez_coefficients(turbidity: float = 2.5) -> tuple:
+    """(a, b, c, d, e) of Perez's luminance model for turbidity T (Preetham
+    et al. 1999; valid for about 2 <= T <= 10, clear to hazy)."""
+    T = float(turbidity)
+    if not 1.0 <= T <= 20.0:
+        raise ParameterError(f"turbidity must be between 1 and 20 (clear sky ~2-3), got {turbidity}")
+    return (0.1787 * T - 1.4630, -0.3554 * T + 0.4275, -0.0227 * T + 5.3251,
+            0.1206 * T - 2.5771, -0.0670 * T + 0.3703)
+
+
+def perez_f(theta, gamma, coeffs):
+    """Perez's relative luminance for zenith angle ``theta`` and angle to the
+    sun ``gamma`` (radians); ``theta`` must be below pi/2."""
+    a, b, c, d, e = coeffs
+    cos_t = np.maximum(np.cos(theta), 1e-3)
+    return (1.0 + a * np.exp(b / cos_t)) * (1.0 + c * np.exp(d * gamma) + e * np.cos(gamma) ** 2)
+
+
+def _unit(v, name):
+    v = np.asarray(v, np.float64)
+    n = np.linalg.norm(v)
+    if not (np.all(np.isfinite(v)) and n > 0):
+        raise ParameterError(f"{name} {v.tolist()} is not a direction")
+    return v / n
+
+
+def relative_luminance(dirs, sun_dir, up, coeffs):
+    """Eq. 7's ``F`` for directions (..., 3); 0 below the horizon."""
+    s, u = _unit(sun_dir, "sun direction"), _unit(up, "up")
+    theta_s = np.arccos(np.clip(s @ u, -1, 1))
+    if theta_s >= np.pi / 2:
+        raise ParameterError("the sun is below the horizon (sun direction . up <= 0); the sky model "
+                             "needs the sun above it")
+    d = np.asarray(dirs, np.float64)
+    cos_t = d @ u
+    theta = np.arccos(np.clip(cos_t, -1, 1))
+    gamma = np.arccos(np.clip(d @ s, -1, 1))
+    F = perez_f(np.minimum(theta, np.pi / 2 - 1e-3), gamma, coeffs) / perez_f(0.0, theta_s, coeffs)
+    return np.where(cos_t > 0, F, 0.0)
+
+
+def sky_envmap(sun_dir, up, zenith_radiance=(1.0, 1.0, 1.0), turbidity: float = 2.5, coeffs=None,
+               width: int = 128):
+    """Sky radiance ``L_z(lambda) F`` (H x W x 3, SPEC equirect, camera space);
+    black below the horizon (the ground is the surrounding objects' term)."""
+    coeffs = perez_coefficients(turbidity) if coeffs is None else coeffs
+    dirs = equirect_directions(width, width // 2)
+    F = relative_luminance(dirs, sun_dir, up, coeffs)
+    return (F[..., None] * np.asarray(zenith_radiance, np.float64)).astype(np.float32)
+
+
+def sky_sh(sun_dir, up, turbidity: float = 2.5, coeffs=None, width: int = 128):
+    """``R_lm^sky`` (9 coefficients, l <= 2) of the sky with unit zenith radiance."""
+    env = sky_envmap(sun_dir, up, (1.0, 1.0, 1.0), turbidity, coeffs, width)[..., :1]
+    return project_envmap_sh(env)[:, 0]
+
+
+def sun_from_shadow_lines(camera, ground: Plane, object_line, shadow_line, up=None,
+                          meet_tol: float = 0.05):
+    """The sun direction from a vertical object (pixel line base-top) and its
+    shadow on the ground (pixel line base-tip), outdoor paper §2.2.
+
+    The two lines share the object's base; the endpoints nearest each other
+    are taken as the base (within ``meet_tol`` x the image diagonal, else an
+    error). The base and the shadow tip are intersected with the ground; the
+    top is the point of the vertical through the base (along ``up``, default
+    the ground normal) nearest the top pixel's ray; the sun is along
+    ``top - tip``."""
+    up = ground.normal if up is None else _unit(up, "up")
+    a, b = (np.asarray(x, np.float64).reshape(2, 2) for x in (object_line, shadow_line))
+    pairs = [(i, j) for i in range(2) for j in range(2)]
+    i, j = min(pairs, key=lambda ij: np.linalg.norm(a[ij[0]] - b[ij[1]]))
+    diag = np.hypot(camera.width, camera.height)
+    if np.linalg.norm(a[i] - b[j]) > meet_tol * diag:
+        raise ParameterError("--sun-lines: the object line and the shadow line do not meet at the "
+                             "object's base; draw both from the base point")
+    base_px = 0.5 * (a[i] + b[j])
+    top_px, tip_px = a[1 - i], b[1 - j]
+    rays = camera.rays(np.stack([base_px, tip_px, top_px]))
+    t, pts = ray_plane_intersection(np.zeros(3), rays[:2], ground)
+    if not np.all(np.isfinite(t)) or np.any(t <= 0):
+        raise ParameterError("--sun-lines: the base or the shadow tip is not on the ground plane "
+                             "(above the horizon); draw the lines on the ground")
+    base, tip = pts
+    # nearest point on the vertical line base + h up to the top pixel's ray r (through the origin)
+    r = rays[2] / np.linalg.norm(rays[2])
+    M = np.array([[up @ up, -(up @ r)], [up @ r, -(r @ r)]])
+    rhs = np.array([-(base @ up), -(base @ r)])
+    h, _ = np.linalg.solve(M, rhs)
+    if h <= 0:
+        raise ParameterError("--sun-lines: the object's top is below its base; give the vertical "
+                             "object line from its base up")
+    v = base + h * up - tip
+    return v / np.linalg.norm(v)
+
+
+__all__ = ["perez_coefficients", "perez_f", "relative_luminance", "sky_envmap", "sky_sh",
+           "sun_from_shadow_lines"]

@@ -1,0 +1,81 @@
+"""Perez sky (outdoor paper Eqs. 7-8) and the sun from a vertical object and
+its shadow (§2.2): closed forms and exact synthetic lines."""
+import numpy as np
+import pytest
+
+from sunlit.errors import ParameterError
+from sunlit.geometry.camera import Camera, K_from_fov
+from sunlit.geometry.plane import Plane
+from sunlit.lighting.irradiance import irradiance_from_envmap
+from sunlit.lighting.sh import irradiance_sh
+from sunlit.lighting.sky import (perez_coefficients, relative_luminance, sky_envmap, sky_sh,
+                                 sun_from_shadow_lines)
+
+UP = np.array([0.0, -0.9, -0.4358898943540674])      # a camera pitched down ~26 deg
+UP /= np.linalg.norm(UP)
+
+
+def _sun(elev_deg, az_deg):
+    e1 = np.cross(UP, [1.0, 0, 0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(UP, e1)
+    el, az = np.radians(elev_deg), np.radians(az_deg)
+    return np.cos(el) * (np.cos(az) * e1 + np.sin(az) * e2) + np.sin(el) * UP
+
+
+def test_preetham_coefficients_at_t2():
+    a, b, c, d, e = perez_coefficients(2.0)
+    assert (a, b, c, d, e) == pytest.approx((-1.1056, -0.2833, 5.2797, -2.3359, 0.2363), abs=1e-4)
+
+
+def test_relative_luminance_is_one_at_the_zenith_and_zero_below_the_horizon():
+    s = _sun(35, 40)
+    F = relative_luminance(np.stack([UP, -UP]), s, UP, perez_coefficients(2.5))
+    assert F[0] == pytest.approx(1.0, abs=1e-12) and F[1] == 0.0
+    # clear sky: brighter towards the sun and towards the horizon than at the zenith
+    towards = relative_luminance(_sun(40, 40)[None], s, UP, perez_coefficients(2.5))[0]
+    horizon_away = relative_luminance(_sun(2, 220)[None], s, UP, perez_coefficients(2.5))[0]
+    assert towards > 3.0 and horizon_away > 1.0
+
+
+def test_uniform_sky_irradiance_closed_form():
+    """a = c = e = 0 makes the sky uniform: an upward surface gets pi L_z, a
+    vertical one pi L_z / 2, and the SH code agrees."""
+    env = sky_envmap(_sun(30, 0), UP, zenith_radiance=(2.0, 2.0, 2.0), coeffs=(0, 0, 0, 0, 0), width=256)
+    E = irradiance_from_envmap(env, np.stack([UP, np.cross(UP, [1.0, 0, 0]) / np.linalg.norm(np.cross(UP, [1.0, 0, 0]))]),
+                               max_pixels=None)
+    assert E[0, 0] == pytest.approx(2.0 * np.pi, rel=5e-3)
+    assert E[1, 0] == pytest.approx(np.pi, rel=5e-3)
+    R = sky_sh(_sun(30, 0), UP, coeffs=(0, 0, 0, 0, 0), width=256)
+    assert irradiance_sh(R[:, None] * 2.0, UP[None])[0, 0] == pytest.approx(2.0 * np.pi, rel=0.02)
+
+
+def test_sun_below_horizon_is_an_error():
+    with pytest.raises(ParameterError, match="below the horizon"):
+        sky_envmap(-UP, UP)
+
+
+def _project(cam, X):
+    x = cam.K @ X
+    return x[:2] / x[2]
+
+
+@pytest.mark.parametrize("elev,az", [(35, 30), (60, 160), (15, -70)])
+def test_sun_from_shadow_lines_is_exact(elev, az):
+    cam = Camera(K=K_from_fov(640, 480, 60), width=640, height=480)
+    ground = Plane(point=-1.6 * UP, normal=UP)
+    v = _sun(elev, az)
+    base = -1.6 * UP + np.array([0.3, 0.0, 6.0]) - (np.array([0.3, 0.0, 6.0]) @ UP) * UP
+    top = base + 1.2 * UP
+    tip = top - (1.2 / (v @ UP)) * v                      # where the sun ray through the top meets the ground
+    obj = np.concatenate([_project(cam, base), _project(cam, top)])
+    sh = np.concatenate([_project(cam, tip), _project(cam, base)])   # drawn from the tip: order is free
+    est = sun_from_shadow_lines(cam, ground, obj, sh)
+    assert np.degrees(np.arccos(np.clip(est @ v, -1, 1))) < 1e-6
+
+
+def test_shadow_lines_that_do_not_meet_are_an_error():
+    cam = Camera(K=K_from_fov(640, 480, 60), width=640, height=480)
+    ground = Plane(point=-1.6 * UP, normal=UP)
+    with pytest.raises(ParameterError, match="do not meet"):
+        sun_from_shadow_lines(cam, ground, [300, 400, 300, 300], [500, 200, 600, 250])
