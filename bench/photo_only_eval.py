@@ -35,20 +35,12 @@ from sunlit.io.scene_folder import load_scene_folder
 from sunlit.lighting.decomposition import METHODS, surfaces_from_normals
 from sunlit.lighting.envmap_from_photo import envmap_from_photo
 from sunlit.lighting.irradiance import irradiance_from_envmap
-
-
-def sphere_normals(n=256):
-    i = np.arange(n) + 0.5
-    z = 1 - 2 * i / n
-    phi = np.pi * (1 + 5 ** 0.5) * i
-    r = np.sqrt(1 - z ** 2)
-    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+from sunlit.lighting.sun_estimation import LUMA, hemisphere_directions
 
 
 def envmap_errors(est, true, normals):
-    y = np.array([0.2126, 0.7152, 0.0722])
-    e = irradiance_from_envmap(est, normals) @ y
-    t = irradiance_from_envmap(true, normals) @ y
+    e = irradiance_from_envmap(est, normals) @ LUMA
+    t = irradiance_from_envmap(true, normals) @ LUMA
     rel = np.abs(e - t) / np.maximum(t, 1e-9)
     k = float(e @ t / max(e @ e, 1e-12))
     rel_shape = np.abs(k * e - t) / np.maximum(t, 1e-9)
@@ -72,7 +64,7 @@ def evaluate(case: Path) -> dict:
     col, row = info["pixel"]
     known = sc.depth > 0
     rec = {"case": case.name}
-    normals = sphere_normals()
+    normals = hemisphere_directions([0.0, 0.0, 1.0], 256, max_zenith_deg=180.0)   # the whole sphere
     # geometry mode: true camera, depth, normals
     plane = plane_from_depth_normal(sc.camera, sc.depth, sc.normal, col, row)
     env, _ = envmap_from_photo(sc.camera, sc.depth, sc.image, plane.point, plane.normal)
@@ -126,6 +118,10 @@ def summarise(rows):
                        ("geometry_envmap_shape_rel", "envmap irradiance after one scale (true depth)")):
         m, a, n = med(key)
         lines.append(f"| {label} | {m:.3f} | {a:.3f} | {n} |")
+    gross_f = sum(r.get("focal_error_pct", 0) > 25 for r in rows)
+    gross_n = sum(r.get("floor_normal_error_deg", 0) > 15 for r in rows)
+    lines += ["", f"gross calibration failures: focal length error > 25% in {gross_f}, "
+                  f"floor normal error > 15 deg in {gross_n}"]
     failed = [r["case"] for r in rows if "calibration_error" in r]
     lines += ["", f"calibration failed (no vanishing points): {len(failed)} {failed}", ""]
     lines += ["| decomposition | surfaces | albedo si-MSE | shading si-MSE | albedo LMSE | shading LMSE |",

@@ -250,8 +250,7 @@ def _add_decompose(sub):
     p.add_argument("--scene", type=Path, metavar="DIR",
                    help="scene folder whose normal.exr gives the surfaces (else a layout is estimated)")
     p.add_argument("--method", choices=["sun_matte", "retinex"], default="sun_matte")
-    p.add_argument("--fov", type=float, metavar="DEG", help="horizontal field of view for the layout")
-    p.add_argument("--camera-height", type=float, default=1.6, metavar="M", help="for the layout")
+    _add_photo_only(p)
     p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR", help="folder to write")
     p.set_defaults(func=cmd_decompose)
 
@@ -260,8 +259,9 @@ def cmd_decompose(args):
     from sunlit.pipelines.photo_cli import decompose_cli
     if args.image is None and args.scene is None:
         raise ParameterError("give the photo (IMAGE) or --scene DIR")
+    _check_photo_only(args)
     rec = decompose_cli(args.image, args.output, scene_dir=args.scene, method=args.method,
-                        fov_deg=args.fov, camera_height=args.camera_height)
+                        fov_deg=args.fov, K=_K_matrix(args.K), camera_height=args.camera_height)
     print(json.dumps(rec, indent=2))
     return 0
 

@@ -235,6 +235,11 @@ def summarise(rows: list) -> dict:
     if fit:
         out.update({f"sun_shading_fit_{k}": v for k, v in _sun_stats(fit).items()},
                    sun_shading_fit_cases=len(fit))
+    good = [r["object_ssim"] for r in rows if r["sun_error_deg"] < 10]
+    bad = [r["object_ssim"] for r in rows if r["sun_error_deg"] >= 10]
+    out["object_ssim_sun_below_10"] = float(np.mean(good)) if good else float("nan")
+    out["object_ssim_sun_above_10"] = float(np.mean(bad)) if bad else float("nan")
+    out["cases_sun_below_10"] = len(good)
     for key in ("focal_error_pct", "plane_normal_error_deg"):
         vals = [r[key] for r in rows if key in r]
         if vals:
@@ -299,6 +304,10 @@ def write_tables(root: Path, out_dir: Path, method: str, mode: str, rows: list, 
           "|---|---|---|---|"]
     md += [f"| {m} | {v['cases']} | {_fmt(v['object_ssim'])} | {_fmt(v['object_mse'], 4)} |"
            for m, v in summary["by_material"].items()]
+    if summary.get("cases_sun_below_10") and summary["cases_sun_below_10"] < summary["cases"]:
+        md += ["", f"Object SSIM {_fmt(summary['object_ssim_sun_below_10'])} on the "
+                   f"{summary['cases_sun_below_10']} cases with the sun within 10°, "
+                   f"{_fmt(summary['object_ssim_sun_above_10'])} on the rest."]
     if "focal_error_pct_median" in summary:
         md += ["", f"Photo-only calibration: focal length error median "
                    f"{_fmt(summary['focal_error_pct_median'], 1)}%, plane (floor) normal error median "

@@ -88,11 +88,13 @@ def box_labels(rays, normals, distances):
     return lab, np.take_along_axis(t, lab[..., None], axis=-1)[..., 0]
 
 
-def layout_edges(segs: Segments, cal: Calibration, size, blur_px: float = 1.0):
-    """Edge evidence in [0, 1] at the working ``size`` (w, h)."""
+def layout_edges(segs: Segments, cal: Calibration, size, blur_px: float = 1.0, axis=None):
+    """Edge evidence in [0, 1] at the working ``size`` (w, h); ``axis`` is
+    each segment's vanishing direction (``score_frame``), computed when None."""
     w, h = size
     s = w / cal.camera.width
-    _, axis = score_frame(segs, cal.camera.K, cal.rotation)
+    if axis is None:
+        _, axis = score_frame(segs, cal.camera.K, cal.rotation)
     img = np.zeros((h, w), np.float32)
     for p0, p1, ax in zip(segs.p0 * s, segs.p1 * s, axis):
         if ax >= 0:
@@ -102,7 +104,8 @@ def layout_edges(segs: Segments, cal: Calibration, size, blur_px: float = 1.0):
     return np.clip(img / max(float(img.max()), 1e-6), 0, 1)
 
 
-def _boundaries(lab):
+def label_boundaries(lab):
+    """Pixels whose label differs from the pixel left of or above them."""
     b = np.zeros(lab.shape, bool)
     b[:, 1:] |= lab[:, 1:] != lab[:, :-1]
     b[1:, :] |= lab[1:, :] != lab[:-1, :]
@@ -110,17 +113,16 @@ def _boundaries(lab):
 
 
 def boundary_score(lab, edges, threshold=EDGE_THRESHOLD) -> float:
-    b = _boundaries(lab)
+    b = label_boundaries(lab)
     return float(np.sum(edges[b] - threshold))
 
 
 FACE_AXIS = np.array([0, 0, 1, 1, 2, 2])    # the axis of each face's normal: up, a, b
 
 
-def _segment_orientations(segs, cal, scale, size):
-    """Midpoint pixels (working size), axis (0 up, 1 a, 2 b; -1 none) and
-    working-size length of every segment."""
-    _, axis = score_frame(segs, cal.camera.K, cal.rotation)
+def _segment_orientations(segs, cal, axis, scale, size):
+    """Midpoint pixels (working size), face axis (0 up, 1 a, 2 b; -1 none)
+    and working-size length of every segment, from its vanishing direction."""
     others = [k for k in range(3) if k != cal.up_axis]
     remap = {cal.up_axis: 0, others[0]: 1, others[1]: 2}
     face_axis = np.array([remap.get(int(a), -1) for a in axis])
@@ -138,9 +140,10 @@ def fit_box(cal: Calibration, segs: Segments, camera_height: float = 1.6, work_w
     user stands the object) no box may hide the floor there."""
     cam = cal.camera.scaled(work_width / cal.camera.width)
     rays = cam.pixel_rays()
-    edges = layout_edges(segs, cal, (cam.width, cam.height))
+    _, axis = score_frame(segs, cal.camera.K, cal.rotation)
+    edges = layout_edges(segs, cal, (cam.width, cam.height), axis=axis)
     normals = face_normals(cal)
-    seg_px, seg_face_axis, seg_len = _segment_orientations(segs, cal, work_width / cal.camera.width,
+    seg_px, seg_face_axis, seg_len = _segment_orientations(segs, cal, axis, work_width / cal.camera.width,
                                                            (cam.width, cam.height))
     d = np.array([camera_height, 40.0, 40.0, 40.0, 40.0, 40.0])
     wall = GRID[GRID >= MIN_WALL * camera_height]
@@ -208,5 +211,6 @@ def estimate_layout(cal: Calibration, image, segs: Segments | None = None,
                   normal=normal, score=score)
 
 
-__all__ = ["Layout", "FACE_NAMES", "face_normals", "box_labels", "layout_edges", "boundary_score",
+__all__ = ["Layout", "FACE_NAMES", "face_normals", "box_labels", "layout_edges", "label_boundaries",
+           "boundary_score",
            "fit_box", "openings", "estimate_layout"]

@@ -133,6 +133,7 @@ def vp_candidates(segs: Segments, n_vps: int = 4, iters: int = 400, inlier_deg: 
         if len(idx) < 3:
             break
         p = length[idx] / length[idx].sum()
+        free_segs, free_len = segs.subset(idx), length[idx]
         best, best_score = None, 0.0
         for _ in range(iters):
             i, j = rng.choice(idx, 2, replace=False, p=p)
@@ -140,8 +141,7 @@ def vp_candidates(segs: Segments, n_vps: int = 4, iters: int = 400, inlier_deg: 
             if np.linalg.norm(vp) < 1e-12:
                 continue
             vp = _normalise(vp)
-            inl = vp_residual_deg(segs.subset(idx), vp) < inlier_deg
-            score = length[idx][inl].sum()
+            score = free_len[vp_residual_deg(free_segs, vp) < inlier_deg].sum()
             if score > best_score:
                 best, best_score = vp, score
         if best is None:
@@ -380,7 +380,7 @@ def calibrate_segments(segs: Segments, w: int, h: int, K=None, source: str = "va
     hyps = upright or hyps
     scored = [(score_frame(segs, Kh, Rh)[0] * roll_prior(_up_from_rotation(Rh)[0]), Kh, Rh)
               for Kh, Rh in hyps]
-    best = max(t[0] for t in scored)
+    best, Kb, Rb = max(scored, key=lambda t: t[0])
     notes = []
     if K_given is None:
         # When the lines barely constrain f (two vanishing directions, one far
@@ -393,10 +393,6 @@ def calibrate_segments(segs: Segments, w: int, h: int, K=None, source: str = "va
             notes.append(f"the lines fit fields of view from {min(fovs):.0f} to {max(fovs):.0f} deg "
                          f"equally well; took {fovs[i]:.0f} deg, nearest the {PRIOR_FOV_DEG:.0f} deg prior "
                          "(give --fov if you know it)")
-        else:
-            _, Kb, Rb = max(scored, key=lambda t: t[0])
-    else:
-        _, Kb, Rb = max(scored, key=lambda t: t[0])
     for _ in range(2):
         _, axis = score_frame(segs, Kb, Rb)
         Kb, Rb = refine_frame(segs, Kb, Rb, axis, fix_focal=K_given is not None or bool(notes))

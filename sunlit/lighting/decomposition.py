@@ -27,8 +27,8 @@ boundaries, and only the shadow-free rest goes through Retinex:
 4. the shadow-free photo ``F = I / (1 + (r - 1) alpha)`` goes through
    ``retinex`` for the environment shading ``S_env`` (grey; blurring
    ``log F`` within each surface, or adding a luminance threshold to
-   Retinex, each traded albedo error for shading error on the first 12
-   benchmark cases), and
+   Retinex, each traded albedo error for shading error on the first
+   benchmark cases - an informal check, no script kept), and
    ``S_sun = (r - 1) alpha S_env``, ``S = S_env + S_sun``, ``A = I / S``.
 
 The scale of ``A`` and ``S`` is not observable from one photo; the 90th
@@ -47,7 +47,8 @@ import cv2
 import numpy as np
 from scipy.fft import dctn, idctn
 
-from sunlit.errors import MissingDependencyError
+from sunlit.errors import MissingDependencyError, ParameterError
+from sunlit.lighting.sun_estimation import luminance
 
 ALBEDO_P90 = 0.8
 
@@ -65,11 +66,6 @@ class Decomposition:
     def record(self) -> dict:
         return {"decomposition": self.method, "decomposition_notes": self.notes,
                 "sun_fraction": float(np.mean(self.sun_alpha > 0.5))}
-
-
-def luminance(img):
-    img = np.asarray(img, np.float32)
-    return 0.2126 * img[..., 0] + 0.7152 * img[..., 1] + 0.0722 * img[..., 2]
 
 
 def poisson_integrate(gx, gy):
@@ -146,6 +142,9 @@ def retinex(image, max_width: int = 512, labels=None) -> Decomposition:
 
 
 def _label_boundaries(labels):
+    """Reflectance edges between surfaces, on the left/upper pixel of each
+    pair: aligned with the forward differences of ``retinex_log_shading``
+    (``sunlit.geometry.layout.label_boundaries`` marks the other side)."""
     b = np.zeros(labels.shape, bool)
     b[:, :-1] |= labels[:, 1:] != labels[:, :-1]
     b[:-1, :] |= labels[1:, :] != labels[:-1, :]
@@ -302,7 +301,6 @@ METHODS = {"sun_matte": sun_matte_decomposition, "retinex": retinex}
 
 
 def decompose(image, method: str = "sun_matte", labels=None, normal=None) -> Decomposition:
-    from sunlit.errors import ParameterError
     if method not in METHODS:
         raise ParameterError(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
     if method == "retinex":

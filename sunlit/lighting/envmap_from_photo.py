@@ -70,8 +70,7 @@ def calibrate_to_shadow(env, plane_normal, target, per_channel: bool = True):
     if per_channel:
         f = np.clip(np.asarray(target, np.float64) / np.maximum(s, 1e-9), 1 / 20, 20)
     else:
-        y = np.array([0.2126, 0.7152, 0.0722])
-        f = np.full(3, np.clip(float(np.asarray(target) @ y) / max(float(s @ y), 1e-9), 1 / 20, 20))
+        f = np.full(3, np.clip(float(luminance(target)) / max(float(luminance(s)), 1e-9), 1 / 20, 20))
     return (env * f.astype(np.float32)).astype(np.float32), f
 
 

@@ -62,19 +62,24 @@ def solve_diffuse(I, P_sun, P_sky, E_obj, stroke, min_inv_rho: float = 1.0) -> D
         raise ParameterError("the samples contain NaN/inf values")
     labels, k_of = np.unique(stroke, return_inverse=True)
     K = len(labels)
-    # columns: u0..u2 (sun, B->R increments), w0..w2 (sky, R->B), inv_rho[k, c]
+    # columns: u0..u2 (sun increments from B up to R), w0..w2 (sky increments
+    # from R up to B), inv_rho[k, c]. Channel c (0 R, 1 G, 2 B) of the sun is
+    # u0 + ... + u_(2-c); of the sky w0 + ... + w_c.
     rows, cols, vals = [], [], []
     idx = np.arange(n)
+
+    def add(r, col, v):
+        rows.append(r)
+        cols.append(np.broadcast_to(col, r.shape))
+        vals.append(v)
+
     for c in range(3):
         r = 3 * idx + c
-        for j in range(3):            # sun channel c = B(0 incr), G, R: L_sun[c] = sum of u_j, j <= rank
-            rank_sun = 2 - c          # R has rank 2 (all three increments), B rank 0
-            if j <= rank_sun:
-                rows.append(r), cols.append(np.full(n, j)), vals.append(P_sun)
-            rank_sky = c              # R rank 0, B rank 2
-            if j <= rank_sky:
-                rows.append(r), cols.append(np.full(n, 3 + j)), vals.append(P_sky)
-        rows.append(r), cols.append(6 + 3 * k_of + c), vals.append(-I[:, c])
+        for j in range(3 - c):
+            add(r, j, P_sun)
+        for j in range(c + 1):
+            add(r, 3 + j, P_sky)
+        add(r, 6 + 3 * k_of + c, -I[:, c])
     A = sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                           shape=(3 * n, 6 + 3 * K))
     b = -E_obj.reshape(-1)

@@ -18,7 +18,9 @@ import cv2
 import numpy as np
 
 from sunlit.errors import InputFileError, ParameterError
-from sunlit.lighting.decomposition import retinex_log_shading, shadow_trimap, sun_matte
+from sunlit.lighting.decomposition import (_resize, _work_size, retinex_log_shading, shadow_trimap,
+                                           sun_matte)
+from sunlit.lighting.sun_estimation import luminance
 
 
 def read_scribbles(path, shape) -> np.ndarray:
@@ -48,15 +50,12 @@ def auto_trimap(image, labels=None, max_width: int = 512):
     img = np.asarray(image, np.float32)
     h, w = img.shape[:2]
     labels = np.zeros((h, w), np.int32) if labels is None else labels
-    s = min(1.0, max_width / w)
-    size = (int(round(w * s)), int(round(h * s)))
-    log_s = retinex_log_shading(cv2.resize(img, size, interpolation=cv2.INTER_AREA))
-    tri = shadow_trimap(cv2.resize(log_s.astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR), labels)
+    log_s = retinex_log_shading(_resize(img, _work_size(img.shape, max_width)))
+    tri = shadow_trimap(_resize(log_s, (w, h), cv2.INTER_LINEAR), labels)
     if tri is None:
         # outdoors the shadow edge also changes colour (blue sky vs warm sun), so
         # Retinex may take it for a reflectance edge: try the photo's own luminance
-        lum = 0.2126 * img[..., 0] + 0.7152 * img[..., 1] + 0.0722 * img[..., 2]
-        tri = shadow_trimap(np.log(np.maximum(lum, 1e-5)), labels)
+        tri = shadow_trimap(np.log(np.maximum(luminance(img), 1e-5)), labels)
     return tri
 
 

@@ -228,18 +228,18 @@ def prepare(req: InsertRequest, mesh_bounds, estimates_lighting: bool = False) -
         col, row = insertion_pixel(req, scene, scale)
         if not estimates_lighting:
             scene.require("envmap", why="the environment light at the insertion point")
-    with timer.stage("photo_only"):
-        from sunlit.pipelines.photo import complete_scene
-        K = None
-        if req.K is not None:
-            fx, fy, cx, cy = (float(x) for x in req.K)
-            K = np.array([[fx * scale, 0, cx * scale], [0, fy * scale, cy * scale], [0, 0, 1.0]])
-        estimated = complete_scene(scene, (col, row), camera_height=req.camera_height,
-                                   fov_deg=req.fov_deg, K=K, plane_normal=req.plane_normal,
-                                   decomposition=req.decomposition, depth_model=req.depth_model,
-                                   intrinsics_model=req.intrinsics_model)
-    if estimated is None:
-        del timer.timings["photo_only"]
+    from sunlit.pipelines.photo import complete_scene, needs_estimation
+    estimated = None
+    if needs_estimation(scene, req.plane_normal):
+        with timer.stage("photo_only"):
+            K = None
+            if req.K is not None:
+                fx, fy, cx, cy = (float(x) for x in req.K)
+                K = np.array([[fx * scale, 0, cx * scale], [0, fy * scale, cy * scale], [0, 0, 1.0]])
+            estimated = complete_scene(scene, (col, row), camera_height=req.camera_height,
+                                       fov_deg=req.fov_deg, K=K, plane_normal=req.plane_normal,
+                                       decomposition=req.decomposition, depth_model=req.depth_model,
+                                       intrinsics_model=req.intrinsics_model)
     with timer.stage("plane"):
         plane = proxy_plane(scene, col, row)
         v, v_source = sun_direction(req, scene, required=not estimates_lighting)

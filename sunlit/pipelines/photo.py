@@ -15,9 +15,10 @@ One photo cannot tell a bright surface in dim light from a dark one in
 bright light: the shading's scale is the decomposition's albedo prior (90th
 percentile of the albedo's largest channel 0.8). Setting it instead from the photo's
 radiance (the reprojected envmap's shading on the floor, unseen directions
-the mean of those seen above the floor) was measured on the first 10
-benchmark cases: the environment shading next to the object was then off by
-a median factor 2.3, against 1.25 with the prior, so the prior stays. The
+the mean of those seen above the floor) was tried on the first benchmark
+cases and put the environment shading next to the object further from the
+truth than the prior did (an informal check; no script kept), so the prior
+stays. The
 estimated envmap is scaled to the decomposition in luminance only (its
 colour is the photo's; the estimated shading is grey).
 
@@ -76,6 +77,13 @@ def decompose_step(scene, labels=None, method="sun_matte"):
     return dec
 
 
+def needs_estimation(scene, plane_normal=None) -> bool:
+    """Whether the scene lacks a camera, geometry or intrinsic layers (or the
+    plane normal is overridden): what :func:`complete_scene` would do."""
+    return (scene.camera is None or scene.depth is None or scene.normal is None
+            or (scene.shading is None and scene.shading_sun is None) or plane_normal is not None)
+
+
 def complete_scene(scene, pixel, camera_height: float = 1.6, fov_deg=None, K=None,
                    plane_normal=None, decomposition: str = "sun_matte", depth_model=None,
                    intrinsics_model=None) -> dict | None:
@@ -88,11 +96,11 @@ def complete_scene(scene, pixel, camera_height: float = 1.6, fov_deg=None, K=Non
         adapters.require_torch("--depth-model", depth_model)
     if intrinsics_model is not None:
         adapters.require_torch("--intrinsics-model", intrinsics_model)
+    if not needs_estimation(scene, plane_normal):
+        return None
     need_cam = scene.camera is None
     need_geo = scene.depth is None or scene.normal is None
     need_int = scene.shading is None and scene.shading_sun is None   # a given sun shading is used as is
-    if not (need_cam or need_geo or need_int or plane_normal is not None):
-        return None
     rec, t = {"estimated": []}, {}
     cal = lay = None
     if need_cam or (need_geo and depth_model is None):
@@ -154,4 +162,4 @@ def complete_scene(scene, pixel, camera_height: float = 1.6, fov_deg=None, K=Non
     return rec
 
 
-__all__ = ["calibrate_step", "layout_step", "decompose_step", "complete_scene"]
+__all__ = ["calibrate_step", "layout_step", "decompose_step", "needs_estimation", "complete_scene"]

@@ -34,14 +34,12 @@ def _write_bgr(path, img):
 def draw_calibration(image, cal, layout, segs, path):
     """Segments coloured by vanishing direction (grey: none), the horizon
     (yellow) and the layout's face boundaries (white)."""
+    from sunlit.geometry.layout import label_boundaries
     from sunlit.geometry.vanishing import score_frame
     img = _bgr8(image)
     if layout is not None:
         lab = layout.labels
-        b = np.zeros(lab.shape, bool)
-        b[:, 1:] |= lab[:, 1:] != lab[:, :-1]
-        b[1:, :] |= lab[1:, :] != lab[:-1, :]
-        b = cv2.dilate(b.astype(np.uint8), np.ones((2, 2), np.uint8)) > 0
+        b = cv2.dilate(label_boundaries(lab).astype(np.uint8), np.ones((2, 2), np.uint8)) > 0
         img[b] = (255, 255, 255)
         img[lab < 0] = (0.5 * img[lab < 0] + 0.5 * np.array([255, 0, 255])).astype(np.uint8)
     _, axis = score_frame(segs, cal.camera.K, cal.rotation)
@@ -86,7 +84,7 @@ def calibrate_cli(image, fov_deg=None, K=None, camera_height=1.6, overlay=None, 
     return rec
 
 
-def decompose_cli(image, out_dir, scene_dir=None, method="sun_matte", fov_deg=None,
+def decompose_cli(image, out_dir, scene_dir=None, method="sun_matte", fov_deg=None, K=None,
                   camera_height=1.6) -> dict:
     """Albedo, shading (and its sun / environment split) of a photo into
     ``out_dir`` as SPEC maps, plus ``decomposition.png`` to look at.
@@ -106,7 +104,7 @@ def decompose_cli(image, out_dir, scene_dir=None, method="sun_matte", fov_deg=No
         from sunlit.geometry.layout import estimate_layout
         from sunlit.pipelines.photo import calibrate_step
         try:
-            cal = calibrate_step(scene, fov_deg=fov_deg)
+            cal = calibrate_step(scene, fov_deg=fov_deg, K=None if K is None else np.asarray(K, float))
             labels = estimate_layout(cal, scene.image, camera_height=camera_height).labels
         except ParameterError as exc:
             notes.append(f"no layout ({exc}); the photo is treated as one surface")

@@ -3,14 +3,11 @@ whole chain (LSD -> RANSAC -> Manhattan frame) on an analytic room photo."""
 import numpy as np
 import pytest
 
+from sunlit.bench.metrics import angular_error_deg
 from sunlit.errors import ParameterError
 from sunlit.geometry.camera import K_from_fov
 from sunlit.geometry.vanishing import (Segments, calibrate, calibrate_segments, frame_vps,
                                        roll_deg, vp_residual_deg)
-
-
-def _angle(a, b):
-    return float(np.degrees(np.arccos(np.clip(np.dot(a, b) / np.linalg.norm(a) / np.linalg.norm(b), -1, 1))))
 
 
 def test_residual_is_zero_towards_the_point_and_ninety_across():
@@ -52,12 +49,12 @@ def test_exact_segments_give_the_focal_length_and_up(fov, pitch, yaw, roll):
     segs = _box_segments(K, R, np.random.default_rng(1))
     cal = calibrate_segments(segs, w, h)
     assert cal.camera.K[0, 0] == pytest.approx(K[0, 0], rel=0.005)
-    assert _angle(cal.up, R[:, 2]) < 0.2
+    assert angular_error_deg(cal.up, R[:, 2]) < 0.2
     assert roll_deg(cal.up) == pytest.approx(roll, abs=0.3)
     # the estimated vanishing points are the true ones (as lines through them)
     true_vps = frame_vps(K, R)
     for vp in cal.vanishing_points():
-        assert min(_angle(vp, t) for t in np.vstack([true_vps, -true_vps])) < 0.5
+        assert min(angular_error_deg(vp, t) for t in np.vstack([true_vps, -true_vps])) < 0.5
 
 
 def test_known_focal_length_is_kept():
@@ -67,14 +64,14 @@ def test_known_focal_length_is_kept():
     cal = calibrate_segments(_box_segments(K, R, np.random.default_rng(2)), w, h, K=K, source="--fov")
     assert np.allclose(cal.camera.K, K)
     assert cal.focal_source == "--fov"
-    assert _angle(cal.up, R[:, 2]) < 0.2
+    assert angular_error_deg(cal.up, R[:, 2]) < 0.2
 
 
 def test_rendered_room_photo(box_room):
     cal = calibrate(box_room.image)
     assert cal.focal_source == "vanishing points"
     assert cal.camera.K[0, 0] == pytest.approx(box_room.camera.K[0, 0], rel=0.03)
-    assert _angle(cal.floor_normal, box_room.up) < 1.5
+    assert angular_error_deg(cal.floor_normal, box_room.up) < 1.5
     # the horizon passes through the (finite) horizontal vanishing points
     hz = cal.horizon()
     for k in range(3):
@@ -89,7 +86,7 @@ def test_rendered_room_photo(box_room):
 def test_fov_flag_is_used(box_room):
     cal = calibrate(box_room.image, fov_deg=62.0)
     assert cal.camera.K[0, 0] == pytest.approx(box_room.camera.K[0, 0], rel=1e-9)
-    assert _angle(cal.floor_normal, box_room.up) < 1.5
+    assert angular_error_deg(cal.floor_normal, box_room.up) < 1.5
 
 
 def test_blank_photo_asks_for_fov():

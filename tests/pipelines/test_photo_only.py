@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import sunlit
+from sunlit.bench.metrics import angular_error_deg
 from sunlit.cli import main
 from sunlit.io.images import write_image
 from sunlit.io.scene_folder import load_scene_folder
@@ -22,9 +23,6 @@ def photo(tmp_path_factory, box_room):
     return path
 
 
-def _angle(a, b):
-    return float(np.degrees(np.arccos(np.clip(np.dot(a, b) / np.linalg.norm(a) / np.linalg.norm(b), -1, 1))))
-
 
 def test_calibrate_command(photo, box_room, tmp_path, capsys):
     overlay, folder = tmp_path / "cal.png", tmp_path / "scene"
@@ -32,7 +30,7 @@ def test_calibrate_command(photo, box_room, tmp_path, capsys):
                  "--scene-out", str(folder)]) == 0
     rec = json.loads(capsys.readouterr().out)
     assert rec["fov_deg"] == pytest.approx(62.0, abs=1.5)
-    assert _angle(rec["floor_normal"], box_room.up) < 1.5
+    assert angular_error_deg(rec["floor_normal"], box_room.up) < 1.5
     assert overlay.is_file()
     scene = load_scene_folder(folder)           # a SPEC scene folder another command can use
     assert scene.camera is not None and scene.depth is not None and scene.normal is not None
@@ -62,7 +60,7 @@ def test_insert_from_the_photo_alone(photo, box_room, tmp_path, capsys):
     rec = json.loads(out.with_suffix(".json").read_text())
     est = rec["photo_only"]["estimated"]
     assert {"camera", "depth", "normal", "albedo", "shading"} <= set(est)
-    assert _angle(rec["plane_normal"], box_room.up) < 2.5      # calibrated at the 160 px working size
+    assert angular_error_deg(rec["plane_normal"], box_room.up) < 2.5      # calibrated at the 160 px working size
     # the plane point is the floor 1.5 below the camera, seen at the pixel
     assert np.dot(rec["plane_point"], box_room.up) == pytest.approx(-1.5, rel=0.05)
     assert out.is_file() and out.with_suffix(".mask.png").is_file()
@@ -115,4 +113,4 @@ def test_exif_focal_length_is_used(box_room, tmp_path, capsys):
     fov_exif = np.degrees(2 * np.arctan(w / 2 / (0.5 * np.hypot(w, h) / (0.5 * np.hypot(36, 24) / f35))))
     assert rec["fov_deg"] == pytest.approx(fov_exif, abs=1e-6)
     assert rec["fov_deg"] == pytest.approx(62.0, abs=1.5)        # f35 is whole millimetres
-    assert _angle(rec["floor_normal"], box_room.up) < 1.5
+    assert angular_error_deg(rec["floor_normal"], box_room.up) < 1.5
