@@ -61,8 +61,10 @@ def _add_insert(sub):
                    help="pixel of the photo where the object stands")
     p.add_argument("--height", type=float, required=True, help="object height in scene units (metres)")
     p.add_argument("--scene", type=Path, metavar="DIR", help="scene folder (SPEC layout)")
-    p.add_argument("--method", choices=["projective"], default="projective",
-                   help="insertion method (projective-shading sunlight map)")
+    p.add_argument("--method", choices=["projective", "outdoor"], default="projective",
+                   help="projective: indoor projective-shading sunlight map; outdoor: legacy outdoor "
+                        "photo (sun + Perez sky + surroundings solved from the photo, ground shadow "
+                        "matte cast onto the object, no double shadows)")
     p.add_argument("--up", choices=["y", "z"], default="y", help="the mesh's up axis")
     p.add_argument("--rotate", type=float, default=0.0, metavar="DEG",
                    help="turn about the up axis, counter-clockwise seen from above")
@@ -102,6 +104,7 @@ def _add_insert(sub):
     p.add_argument("--decomposition", choices=["sun_matte", "retinex"], default="sun_matte",
                    help="photo-only intrinsic layers when shading.exr is absent: sun matte "
                         "(sun patches matted, sun/shadow ratio measured) or plain Retinex")
+    _add_outdoor(p)
     p.add_argument("--samples", type=int, default=64, help="path-tracing samples per pixel")
     p.add_argument("--max-size", type=int, metavar="PX", help="downscale so the long side is at most PX")
     p.add_argument("--seed", type=int, default=0, help="render seed")
@@ -109,6 +112,32 @@ def _add_insert(sub):
     p.add_argument("-o", "--output", type=Path, required=True,
                    help="OUT.png | OUT.exr; also writes OUT.mask.png and OUT.json")
     p.set_defaults(func=cmd_insert)
+
+
+def _add_outdoor(p):
+    g = p.add_argument_group("outdoor method (--method outdoor)")
+    g.add_argument("--sun-lines", metavar="X1,Y1,X2,Y2;X3,Y3,X4,Y4",
+                   help="the sun from two lines in photo pixels: a vertical object from its base to "
+                        "its top, and its shadow on the ground from the same base to the shadow's tip")
+    g.add_argument("--sun-scribbles", type=Path, metavar="IMAGE",
+                   help="image the photo's size, non-black where the ground is sunlit (with "
+                        "--shadow-scribbles: the shadow matte by closed-form matting)")
+    g.add_argument("--shadow-scribbles", type=Path, metavar="IMAGE",
+                   help="image the photo's size, non-black where the ground is in shadow")
+    g.add_argument("--material-strokes", type=Path, metavar="IMAGE",
+                   help="image the photo's size on black, one colour per material, each stroke over "
+                        "lit and shadowed pixels of that material (default: materials grouped "
+                        "automatically from the albedo)")
+    g.add_argument("--shadows", choices=["sunlight_map", "texture"], default="sunlight_map",
+                   help="real shadows on the object: sunlight_map (the ground matte projected by a "
+                        "light; right for glossy and glass objects) or texture (Eq. 17, the matte "
+                        "mapped onto the surface; two renders)")
+    g.add_argument("--min-inv-rho", type=float, metavar="K",
+                   help="bound 1/albedo >= K in the illumination solve (default 1 when sky is "
+                        "visible, else the paper's 5)")
+    g.add_argument("--layout", choices=["box", "ground"],
+                   help="photo-only geometry: a room box or the ground plane alone (default: box "
+                        "for projective, ground for outdoor)")
 
 
 def _add_photo_only(p):
@@ -171,8 +200,15 @@ def cmd_insert(args):
                         diffusion_model=args.diffusion_model, camera_height=args.camera_height,
                         fov_deg=args.fov, K=args.K, plane_normal=args.plane_normal,
                         decomposition=args.decomposition, depth_model=args.depth_model,
-                        intrinsics_model=args.intrinsics_model)
-    record = projective.insert(req)
+                        intrinsics_model=args.intrinsics_model, layout=args.layout,
+                        sun_lines=args.sun_lines, sun_scribbles=args.sun_scribbles,
+                        shadow_scribbles=args.shadow_scribbles, material_strokes=args.material_strokes,
+                        shadows=args.shadows, min_inv_rho=args.min_inv_rho)
+    if args.method == "outdoor":
+        from sunlit.pipelines import outdoor
+        record = outdoor.insert(req)
+    else:
+        record = projective.insert(req)
     t = record["timings"]
     _say(f"wrote {args.output} (+ .mask.png, .json) in {sum(t.values()):.1f} s "
          f"(render {t.get('render', 0):.1f} s)")
@@ -320,7 +356,7 @@ def _add_bench(sub):
                     "(results.md/.csv/.json, contact_sheet.png) and DIR/results/summary.md.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     r.add_argument("dir", type=Path, help="benchmark folder made by `sunlit bench make`")
-    r.add_argument("--method", default="projective", choices=["projective", "envmap", "texture"])
+    r.add_argument("--method", default="projective", choices=["projective", "outdoor", "envmap", "texture"])
     r.add_argument("--mode", default="given", choices=["given", "intrinsics", "geometry", "image"])
     r.add_argument("--samples", type=int, default=32, help="path-tracing samples per insertion")
     r.add_argument("--limit", type=int, help="score only the first N cases")

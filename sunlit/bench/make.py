@@ -145,7 +145,10 @@ def make_case(case_dir: Path, index: int, seed: int, kind: str, res: int, sample
     atomic_write_json(tmp / "case.json", {
         "index": index, "seed": seed, "kind": kind, "size": [width, height], "samples": samples,
         "floor": spec.floor_texture, "boxes": len(spec.boxes), "lamps": len(spec.lamps),
-        "sun_direction_cam": spec.sun_direction_cam().tolist(), "checks": checks})
+        "sun_direction_cam": spec.sun_direction_cam().tolist(), "checks": checks,
+        "sun_irradiance_rgb": spec.sun_irradiance_rgb().tolist(), "up_cam": spec.up_cam().tolist(),
+        "sky": ({"model": "perez", "turbidity": spec.sky_turbidity, "zenith_radiance": list(spec.sky_zenith)}
+                if spec.sky_model == "perez" else {"model": "gradient", "color": list(spec.sky_color)})})
     shutil.rmtree(case_dir, ignore_errors=True)
     tmp.rename(case_dir)
     return checks

@@ -3,7 +3,12 @@
 Ground (paving tiles, plain asphalt or grass-like), a bright sky, and
 occluders that cast the complex shadows the outdoor paper is about: a fence
 of slats, poles, and a tree (trunk plus a canopy of leaf blocks giving dappled
-light). As for rooms, the insertion point is a ground point the camera sees
+light). The sky is the outdoor paper's model (§2.1): a Perez sky of random
+turbidity (2-5) and bluish zenith radiance (R <= G <= B), and the sun is
+warm (R >= G >= B), as the paper's colour constraints assume; the camera looks
+down 8-20 degrees so the horizon and some sky are usually in view. The true
+sky parameters go into ``case.json`` (``sky``), the scene folder keeps to
+SPEC. As for rooms, the insertion point is a ground point the camera sees
 in the lower middle of the image, and the occluder is put between it and the
 sun so a real shadow edge crosses the object.
 """
@@ -70,17 +75,20 @@ def random_outdoor(rng, width=512, height=384, samples=32, max_tries=200):
         spec = SyntheticScene(
             width=width, height=height, fov_deg=rng.uniform(50, 65),
             camera_position=(0.0, 0.0, rng.uniform(1.4, 1.8)),
-            camera_pitch_deg=rng.uniform(-35, -20), camera_yaw_deg=rng.uniform(-30, 30),
+            camera_pitch_deg=rng.uniform(-20, -8), camera_yaw_deg=rng.uniform(-30, 30),
             floor_texture=g[0], floor_albedo=g[1], floor_albedo2=g[2],
             floor_checker_size=rng.uniform(0.4, 0.8) if g[0] == "tiles" else rng.uniform(0.05, 0.1),
-            sky_color=tuple(np.array([0.45, 0.6, 0.95]) * rng.uniform(0.5, 1.0)),
+            sky_model="perez", sky_turbidity=float(rng.uniform(2.0, 5.0)),
+            sky_zenith=tuple(np.array([rng.uniform(0.45, 0.65), rng.uniform(0.65, 0.8), 1.0])
+                             * rng.uniform(0.1, 0.2)),
+            sun_color=(1.0, rng.uniform(0.9, 0.97), rng.uniform(0.78, 0.9)),
             ground_color=(0.15, 0.14, 0.12), sun_irradiance=float(rng.uniform(2.5, 4.5)),
             samples=samples, seed=int(rng.integers(1 << 30)))
-        col, row = int(rng.uniform(0.3, 0.7) * width), int(rng.uniform(0.55, 0.85) * height)
+        col, row = int(rng.uniform(0.3, 0.7) * width), int(rng.uniform(0.6, 0.88) * height)
         P = spec.floor_point_room(col, row)
         if P is None:
             continue
-        e, a = np.radians(rng.uniform(25, 65)), rng.uniform(0, 2 * np.pi)
+        e, a = np.radians(rng.uniform(25, 60)), rng.uniform(0, 2 * np.pi)
         v = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
         v_h = v[:2] / np.linalg.norm(v[:2])
         kind = rng.choice(["fence", "tree", "poles"])

@@ -48,8 +48,8 @@ REQUIRED = ("scene/camera.json", "scene/lighting.json", "gt/insert.exr", "gt/mas
 
 
 def methods() -> dict:
-    from sunlit.pipelines import baselines, projective
-    return {"projective": projective.insert, "envmap": baselines.insert_envmap,
+    from sunlit.pipelines import baselines, outdoor, projective
+    return {"projective": projective.insert, "outdoor": outdoor.insert, "envmap": baselines.insert_envmap,
             "texture": baselines.insert_texture}
 
 

@@ -174,14 +174,24 @@ def surfaces_from_normals(normal, min_pixels: int = 200):
     return lab.reshape(np.shape(normal)[:2])
 
 
-def _otsu(x):
+def _otsu(x, min_fraction=None, min_gap=None):
+    """Otsu's threshold over 91 quantile candidates (5%-95%). With
+    ``min_fraction`` the candidates reach down to that tail share, and with
+    ``min_gap`` only splits whose medians are at least that far apart count
+    (a shadow under 5% of the ground, beside stronger texture)."""
     x = np.sort(x)
     n = len(x)
     best, thr = -1.0, x[n // 2]
-    cand = np.quantile(x, np.linspace(0.05, 0.95, 91))
+    qs = np.linspace(0.05, 0.95, 91)
+    if min_fraction is not None and min_fraction < 0.05:
+        edge = np.geomspace(min_fraction, 0.05, 12)[:-1]
+        qs = np.r_[edge, qs, 1.0 - edge[::-1]]
+    cand = np.quantile(x, qs)
     for t in cand:
         a, b = x[x <= t], x[x > t]
         if len(a) == 0 or len(b) == 0:
+            continue
+        if min_gap is not None and np.median(b) - np.median(a) < min_gap:
             continue
         v = len(a) * len(b) * (a.mean() - b.mean()) ** 2
         if v > best:
@@ -189,10 +199,14 @@ def _otsu(x):
     return thr
 
 
-def shadow_trimap(log_shading, labels, min_ratio: float = 2.0, erode_px: int = 3, min_pixels: int = 200):
+def shadow_trimap(log_shading, labels, min_ratio: float = 2.0, erode_px: int = 3, min_pixels: int = 200,
+                  min_fraction: float = 0.02, constrained: bool = False):
     """Trimap (1 sun, 0 shadow, 0.5 unknown) per surface from a first
     (Retinex) log shading, where most texture is already gone; None when no
-    surface shows two light levels ``min_ratio`` apart."""
+    surface shows two light levels ``min_ratio`` apart. ``constrained``: the
+    threshold is the best Otsu split among those ``min_ratio`` apart, down to
+    ``min_fraction`` tails (outdoors, :mod:`sunlit.lighting.shadow_matte`);
+    otherwise plain Otsu, then the ratio test."""
     Lm = cv2.medianBlur(np.asarray(log_shading, np.float32), 5)
     tri = np.full(Lm.shape, 0.5, np.float32)
     lit_any = False
@@ -203,9 +217,9 @@ def shadow_trimap(log_shading, labels, min_ratio: float = 2.0, erode_px: int = 3
         m = labels == lab
         if m.sum() < min_pixels:
             continue
-        t = _otsu(Lm[m])
+        t = _otsu(Lm[m], min_fraction, np.log(min_ratio)) if constrained else _otsu(Lm[m])
         hi, lo = Lm[m] > t, Lm[m] <= t
-        if hi.sum() < 0.02 * m.sum() or lo.sum() < 0.02 * m.sum():
+        if hi.sum() < min_fraction * m.sum() or lo.sum() < min_fraction * m.sum():
             continue
         if np.median(Lm[m][hi]) - np.median(Lm[m][lo]) < np.log(min_ratio):
             continue

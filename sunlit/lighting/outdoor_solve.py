@@ -14,6 +14,16 @@ ordered channels as sums of non-negative increments (``L_sun(B) = u0``,
 up); ``1 / rho >= min_inv_rho`` is a bound (the paper: >= 1 physically,
 5 as its visual default).
 
+Sky pixels (where the photo shows the sky) can join the same system as rows
+``F(q) L_sky[c] = I[q, c]`` (Eq. 7 read directly: the sky's radiance is the
+zenith radiance times Perez's relative luminance). The paper solves without
+them; its strokes' environment term ``E_obj`` fixes the scale. On open ground
+``E_obj`` is ~0 for upward normals, and Eq. 14 then only fixes the sun/sky
+ratio: every ``(L_sun, L_sky, 1/rho)`` times k fits as well, so the bound on
+``1/rho`` alone sets the brightness. The sky rows fix it from the photo
+(Lalonde et al.'s use of the visible sky, which the paper cites for the sun
+position), and ``fit_turbidity`` picks the Perez turbidity they fit best.
+
 The problem has only ``6 + 3K`` unknowns, so it is solved on its normal
 equations: ``A^T A`` (small, dense) through a Cholesky factor ``R``, and
 ``scipy.optimize.lsq_linear`` on ``min ||R x - R^-T A^T b||`` with the bounds
@@ -46,10 +56,108 @@ def _increments_to_channels(x, reverse):
     return c[::-1] if reverse else c
 
 
-def solve_diffuse(I, P_sun, P_sky, E_obj, stroke, min_inv_rho: float = 1.0) -> DiffuseSolve:
+def fit_turbidity(I_sky, dirs, sun_dir, up, turbidities=None):
+    """The Perez turbidity whose sky shape best fits the sky pixels.
+
+    For each T, ``L_z[c]`` is the least-squares scale of ``F_T(q)`` to
+    ``I[q, c]``; the score is the relative residual after dropping the worst
+    20% of pixels (trees, wires and clouds in the sky mask) and refitting.
+    Returns ``(T, L_z (3,), relative rms, kept (N,) bool)``."""
+    from sunlit.lighting.sky import perez_coefficients, relative_luminance
+    I_sky = np.asarray(I_sky, np.float64).reshape(-1, 3)
+    if len(I_sky) < 20:
+        raise ParameterError("too few sky pixels to fit the sky model (need >= 20)")
+    turbidities = np.arange(2.0, 10.01, 0.25) if turbidities is None else np.asarray(turbidities)
+
+    def fit(T):
+        F = relative_luminance(dirs, sun_dir, up, perez_coefficients(T))
+        keep = F > 0
+        for _ in range(2):
+            Fk = F[keep]
+            Lz = (Fk[:, None] * I_sky[keep]).sum(0) / max(float((Fk ** 2).sum()), 1e-12)
+            err = np.linalg.norm(F[:, None] * Lz - I_sky, axis=1) / np.maximum(np.linalg.norm(I_sky, axis=1), 1e-6)
+            keep = (F > 0) & (err <= np.quantile(err[F > 0], 0.8))
+        return float(T), Lz, float(np.sqrt(np.mean(err[keep] ** 2))), keep
+
+    best = min((fit(T) for T in turbidities), key=lambda r: r[2])
+    if len(turbidities) > 1:     # refine between the grid's neighbours
+        from scipy.optimize import minimize_scalar
+        step = float(np.min(np.diff(np.sort(turbidities))))
+        lo, hi = max(1.0, best[0] - step), min(20.0, best[0] + step)
+        r = minimize_scalar(lambda T: fit(T)[2], bounds=(lo, hi), method="bounded",
+                            options={"xatol": 0.01})
+        cand = fit(r.x)
+        if cand[2] <= best[2]:
+            best = cand
+    return best
+
+
+def balanced_weights(P_sun, stroke, lit_fraction: float = 0.5):
+    """Row weights giving each material's sunlit and shadowed samples equal
+    total weight (``P_sun`` above / below ``lit_fraction`` of its maximum).
+
+    Eq. 14's residual is in shading units, so shrinking ``1/rho`` and
+    ``L_sun`` together shrinks the residual of sunlit samples whose albedo
+    varies inside a stroke; on ground that is mostly sunlit this pulls the
+    solution towards too bright albedos and too weak a sun. The shadowed
+    samples are what fix ``1/rho`` (``I_shadow / rho = P_sky L_sky + E_obj``),
+    so they get the same say however few they are."""
+    P_sun = np.asarray(P_sun, np.float64).reshape(-1)
+    stroke = np.asarray(stroke).reshape(-1)
+    lit = P_sun > lit_fraction * max(float(P_sun.max()), 1e-12)
+    w = np.ones(len(P_sun))
+    for k in np.unique(stroke):
+        for side in (lit, ~lit):
+            m = (stroke == k) & side
+            if m.any():
+                w[m] = np.sqrt((stroke == k).sum() / (2.0 * m.sum()))
+    return w
+
+
+def aggregate_samples(I, P_sun, P_sky, E_obj, stroke, visibility, normals, lit_min: float = 0.9,
+                      shadow_max: float = 0.1, normal_step: float = 0.1, min_count: int = 20):
+    """Average the samples of each (material, sunlit|shadowed, normal) bin.
+
+    A stroke's albedo is never quite constant (tiles, grain, grass). In
+    Eq. 14 the photo value ``I`` multiplies the unknown ``1/rho``, so that
+    variation is noise in a regressor and biases ``1/rho`` low (errors in
+    variables) - on textured benchmark ground the sun/sky ratio came out
+    half the truth. The mean of ``I`` over many pixels of the same material
+    and light averages the texture out (Eq. 14 is linear, so the means obey
+    it exactly when lit and shadowed parts share the texture's statistics).
+    Pixels of uncertain visibility (``shadow_max < s_sun < lit_min``) are
+    left out. Returns ``(I, P_sun, P_sky, E_obj, stroke, sunlit, count)`` per
+    bin with at least ``min_count`` samples."""
+    I = np.asarray(I, np.float64).reshape(-1, 3)
+    s = np.asarray(visibility, np.float64).reshape(-1)
+    side = np.where(s >= lit_min, 1, np.where(s <= shadow_max, 0, -1))
+    nq = np.round(np.asarray(normals, np.float64).reshape(-1, 3) / normal_step).astype(np.int64)
+    key = np.stack([np.asarray(stroke).reshape(-1), side, nq[:, 0], nq[:, 1], nq[:, 2]], axis=1)
+    ok = side >= 0
+    keys, inv, count = np.unique(key[ok], axis=0, return_inverse=True, return_counts=True)
+    inv = inv.reshape(-1)
+
+    def mean(a):
+        a = np.asarray(a, np.float64)[ok]
+        out = np.zeros((len(keys),) + a.shape[1:])
+        np.add.at(out, inv, a)
+        return out / count.reshape((-1,) + (1,) * (a.ndim - 1))
+    big = count >= min_count
+    return (mean(I)[big], mean(P_sun)[big], mean(P_sky)[big], mean(np.asarray(E_obj).reshape(-1, 3))[big],
+            keys[big, 0], keys[big, 1] == 1, count[big])
+
+
+def solve_diffuse(I, P_sun, P_sky, E_obj, stroke, min_inv_rho: float = 1.0, sky_F=None,
+                  sky_I=None, weights=None, sky_fixed=None) -> DiffuseSolve:
     """Eq. 14 for samples (N) with RGB values ``I`` (N, 3), ``P_sun``,
     ``P_sky`` (N,), ``E_obj`` (N, 3) and integer material labels ``stroke``
-    (N,) in 0..K-1. Returns the sun and sky (RGB) and one albedo per stroke."""
+    (N,) in 0..K-1. Returns the sun and sky (RGB) and one albedo per stroke.
+    ``sky_F`` (M,) and ``sky_I`` (M, 3): optional sky-pixel rows
+    ``F L_sky = I``, weighted so the M sky rows count as much as the N
+    sample rows. ``weights`` (N,): optional row weights of the samples
+    (e.g. :func:`balanced_weights`). ``sky_fixed`` (RGB): ``L_sky`` known
+    (from the sky pixels, :func:`fit_turbidity`); only ``L_sun`` and
+    ``1/rho`` are then solved, the sky's term moves to the right-hand side."""
     I = np.asarray(I, np.float64).reshape(-1, 3)
     n = len(I)
     P_sun = np.asarray(P_sun, np.float64).reshape(n)
@@ -73,30 +181,55 @@ def solve_diffuse(I, P_sun, P_sky, E_obj, stroke, min_inv_rho: float = 1.0) -> D
         cols.append(np.broadcast_to(col, r.shape))
         vals.append(v)
 
+    wr = np.ones(n) if weights is None else np.asarray(weights, np.float64).reshape(n)
     for c in range(3):
         r = 3 * idx + c
         for j in range(3 - c):
-            add(r, j, P_sun)
+            add(r, j, wr * P_sun)
         for j in range(c + 1):
-            add(r, 3 + j, P_sky)
-        add(r, 6 + 3 * k_of + c, -I[:, c])
+            add(r, 3 + j, wr * P_sky)
+        add(r, 6 + 3 * k_of + c, -wr * I[:, c])
+    b = -(wr[:, None] * E_obj).reshape(-1)
+    n_rows = 3 * n
+    if sky_F is not None and len(sky_F):
+        sky_F = np.asarray(sky_F, np.float64).reshape(-1)
+        sky_I = np.asarray(sky_I, np.float64).reshape(-1, 3)
+        m = len(sky_F)
+        wt = np.sqrt(n / m)
+        jdx = np.arange(m)
+        for c in range(3):
+            r = n_rows + 3 * jdx + c
+            for j in range(c + 1):
+                add(r, 3 + j, wt * sky_F)
+        b = np.r_[b, (wt * sky_I).reshape(-1)]
+        n_rows += 3 * m
     A = sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                          shape=(3 * n, 6 + 3 * K))
-    b = -E_obj.reshape(-1)
+                          shape=(n_rows, 6 + 3 * K))
+    free = np.ones(6 + 3 * K, bool)
+    w_fixed = None
+    if sky_fixed is not None:
+        Lk = np.maximum.accumulate(np.maximum(np.asarray(sky_fixed, np.float64).reshape(3), 0.0))
+        w_fixed = np.diff(np.r_[0.0, Lk])          # increments R, G-R, B-G (>= 0)
+        b = b - A[:, 3:6] @ w_fixed
+        free[3:6] = False
+        A = A[:, free]
     G = (A.T @ A).toarray()
     g = A.T @ b
     G += np.eye(G.shape[0]) * 1e-12 * max(np.trace(G), 1.0)
     R, _ = cho_factor(G, lower=False)
     R = np.triu(R)
     rhs = solve_triangular(R, g, trans="T", lower=False)
-    lo = np.r_[np.zeros(6), np.full(3 * K, float(min_inv_rho))]
-    sol = lsq_linear(R, rhs, bounds=(lo, np.full(6 + 3 * K, np.inf)), method="bvls")
-    x = sol.x
+    lo = np.r_[np.zeros(6), np.full(3 * K, float(min_inv_rho))][free]
+    sol = lsq_linear(R, rhs, bounds=(lo, np.full(len(lo), np.inf)), method="bvls")
+    res = (A @ sol.x - b)[:3 * n]
+    x = np.zeros(6 + 3 * K)
+    x[free] = sol.x
+    if w_fixed is not None:
+        x[3:6] = w_fixed
     sun = _increments_to_channels(x[0:3], reverse=True)    # (R, G, B) with R largest
     sky = _increments_to_channels(x[3:6], reverse=False)   # (R, G, B) with B largest
     inv_rho = x[6:].reshape(K, 3)
-    res = A @ x - b
     return DiffuseSolve(sun=sun, sky=sky, albedo=1.0 / inv_rho, rms=float(np.sqrt(np.mean(res ** 2))))
 
 
-__all__ = ["DiffuseSolve", "solve_diffuse"]
+__all__ = ["DiffuseSolve", "aggregate_samples", "balanced_weights", "fit_turbidity", "solve_diffuse"]

@@ -5,11 +5,10 @@ shadow image (background), so Levin et al.'s closed-form matting
 
 - ``read_scribbles``        a scribble image (any non-black pixel marks)
 - ``trimap_from_scribbles`` sun scribbles 1, shadow scribbles 0, the rest unknown
-- ``auto_trimap``           without scribbles: the sun matte decomposition's
-                            trimap (two light levels >= 2x apart on a first
-                            Retinex shading, else on the photo's luminance;
-                            the paper notes automatic matting is less stable
-                            than scribbles)
+- ``auto_trimap``           without scribbles: two light levels >= 2x apart
+                            per surface, in the photo's luminance (or a
+                            first Retinex shading); the paper notes automatic
+                            matting is less stable than scribbles
 - ``shadow_matte``          the matte (``sunlit.lighting.decomposition.sun_matte``)
 """
 from __future__ import annotations
@@ -45,18 +44,37 @@ def trimap_from_scribbles(sun, shadow) -> np.ndarray:
     return tri
 
 
-def auto_trimap(image, labels=None, max_width: int = 512):
-    """An automatic trimap, or None when no two light levels are found."""
+def auto_trimap(image, labels=None, max_width: int = 512, min_fraction: float = 0.005,
+                cue: str = "luminance"):
+    """An automatic trimap, or None when no two light levels are found.
+
+    ``cue`` "luminance": two light levels >= 2x apart in the photo's own log
+    luminance (median-filtered), per surface - outdoors the sun/shadow
+    contrast (4-13x on the benchmark) dwarfs most ground texture, and a
+    shadow edge also changes colour (warm sun, blue sky), which Retinex takes
+    for a reflectance edge; "retinex": on a first Retinex shading (the indoor
+    decomposition's cue), which keeps achromatic texture such as grey
+    paving as shading. Either falls back to the other when it finds nothing.
+    ``min_fraction``: the least share of a surface either light level must
+    cover (0.5%: a single pole's shadow on open ground; the indoor
+    decomposition asks for 2%)."""
+    if cue not in ("luminance", "retinex"):
+        raise ParameterError(f"cue must be 'luminance' or 'retinex', got {cue!r}")
     img = np.asarray(image, np.float32)
     h, w = img.shape[:2]
     labels = np.zeros((h, w), np.int32) if labels is None else labels
-    log_s = retinex_log_shading(_resize(img, _work_size(img.shape, max_width)))
-    tri = shadow_trimap(_resize(log_s, (w, h), cv2.INTER_LINEAR), labels)
-    if tri is None:
-        # outdoors the shadow edge also changes colour (blue sky vs warm sun), so
-        # Retinex may take it for a reflectance edge: try the photo's own luminance
-        tri = shadow_trimap(np.log(np.maximum(luminance(img), 1e-5)), labels)
-    return tri
+
+    def by_luminance():
+        return shadow_trimap(np.log(np.maximum(luminance(img), 1e-5)), labels, min_fraction=min_fraction,
+                             constrained=True)
+
+    def by_retinex():
+        log_s = retinex_log_shading(_resize(img, _work_size(img.shape, max_width)))
+        return shadow_trimap(_resize(log_s, (w, h), cv2.INTER_LINEAR), labels, min_fraction=min_fraction,
+                             constrained=True)
+    first, second = (by_luminance, by_retinex) if cue == "luminance" else (by_retinex, by_luminance)
+    tri = first()
+    return tri if tri is not None else second()
 
 
 def shadow_matte(image, trimap, max_width: int = 512) -> np.ndarray:

@@ -85,6 +85,39 @@ def sky_sh(sun_dir, up, turbidity: float = 2.5, coeffs=None, width: int = 128):
     return project_envmap_sh(env)[:, 0]
 
 
+def visible_sky_fraction(field, points, normals, sun_dir, up, turbidity: float = 2.5, n_dirs: int = 48,
+                         max_dist: float | None = None, chunk: int = 256):
+    """The part of the sky's irradiance each point receives, in [0, 1]:
+    ``sum_vis F (n.w) / sum F (n.w)`` over ``n_dirs`` quasi-uniform directions
+    of the upper hemisphere (about ``up``), a direction counting as open sky
+    unless a screen-space ray from the point through ``field`` (a
+    :class:`sunlit.geometry.screen_space.DepthField`) is blocked.
+
+    This is Eq. 8's ``Omega_p^sky`` - the sky part of the environment at p -
+    as far as the photo shows it: occluders outside the frame (a canopy
+    above it) are not seen, and count as open sky."""
+    from sunlit.lighting.sun_estimation import hemisphere_directions
+    pts = np.asarray(points, np.float64).reshape(-1, 3)
+    nrm = np.asarray(normals, np.float64).reshape(-1, 3)
+    dirs = hemisphere_directions(up, n_dirs, max_zenith_deg=89.0)
+    F = relative_luminance(dirs, sun_dir, up, perez_coefficients(turbidity))
+    if max_dist is None:
+        finite = field.z[np.isfinite(field.z)]
+        max_dist = 2.0 * float(np.percentile(finite, 95)) if finite.size else 10.0
+    out = np.ones(len(pts))
+    for i in range(0, len(pts), chunk):
+        p, n = pts[i:i + chunk], nrm[i:i + chunk]
+        cos = np.maximum(n @ dirs.T, 0.0)                       # (m, D)
+        w = F[None] * cos
+        origin = p + n * (0.01 * np.abs(p[:, 2:3]) + 0.01)
+        o = np.repeat(origin, len(dirs), axis=0)
+        d = np.tile(dirs, (len(p), 1))
+        blocked = field.march(o, d, max_dist, n_steps=48)[0].reshape(len(p), len(dirs))
+        tot = w.sum(1)
+        out[i:i + chunk] = np.where(tot > 0, (w * ~blocked).sum(1) / np.maximum(tot, 1e-12), 1.0)
+    return out
+
+
 def sun_from_shadow_lines(camera, ground: Plane, object_line, shadow_line, up=None,
                           meet_tol: float = 0.05):
     """The sun direction from a vertical object (pixel line base-top) and its
@@ -125,4 +158,4 @@ def sun_from_shadow_lines(camera, ground: Plane, object_line, shadow_line, up=No
 
 
 __all__ = ["perez_coefficients", "perez_f", "relative_luminance", "sky_envmap", "sky_sh",
-           "sun_from_shadow_lines"]
+           "visible_sky_fraction", "sun_from_shadow_lines"]

@@ -97,6 +97,27 @@ def project_matte_onto_object(matte, camera, plane, sun_dir, positions) -> np.nd
     return np.where(inside, sampled, 1.0).astype(np.float32)
 
 
+def texture_composite(scene, plane, sun_dir, matte, A, B):
+    """Eqs. 17-19 from two light-group renders, with (``A``) and without
+    (``B``) the object: the object's sun term darkened by the ground matte
+    projected along the sun (Eq. 17), the background scaled by the ratio of
+    (sun * matte + env) with and without the object (Eq. 18), so a virtual
+    shadow only darkens what the sun reaches; returns (image, visible)."""
+    a_sun, a_env = A.extra["Combined_sun"], A.extra["Combined_env"]
+    b_sun, b_env = B.extra["Combined_sun"], B.extra["Combined_env"]
+    m_obj = project_matte_onto_object(matte, scene.camera, plane, sun_dir, A.extra["Position"])
+    obj = m_obj[..., None] * a_sun + a_env                                  # Eq. 17
+    m = matte[..., None]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = (a_sun * m + a_env) / (b_sun * m + b_env)                   # Eq. 18
+    ratio = np.clip(np.nan_to_num(ratio, nan=1.0, posinf=1.0), 0.0, 4.0)
+    visible = visible_object_mask(A.alpha, A.object_depth_z, scene.depth)
+    if scene.depth is not None:
+        w = plane_receiver_mask(scene.depth, ins.plane_depth_map(scene.camera, plane))[..., None]
+        ratio = w * ratio + (1 - w)
+    return composite_ratio(scene.image, obj, visible, ratio), visible        # Eq. 19
+
+
 def insert_texture(req: ins.InsertRequest, render=None) -> dict:
     """Unoccluded sun darkened by the projected ground shadow matte (Eqs. 17-19)."""
     from sunlit import render as render_mod
@@ -112,19 +133,7 @@ def insert_texture(req: ins.InsertRequest, render=None) -> dict:
         desc.objects = []
         B = render(desc, progress=req.progress, light_groups=True)
     with prep.timer.stage("composite"):
-        a_sun, a_env = A.extra["Combined_sun"], A.extra["Combined_env"]
-        b_sun, b_env = B.extra["Combined_sun"], B.extra["Combined_env"]
-        m_obj = project_matte_onto_object(matte, scene.camera, plane, v, A.extra["Position"])
-        obj = m_obj[..., None] * a_sun + a_env                                  # Eq. 17
-        m = matte[..., None]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = (a_sun * m + a_env) / (b_sun * m + b_env)                   # Eq. 18
-        ratio = np.clip(np.nan_to_num(ratio, nan=1.0, posinf=1.0), 0.0, 4.0)
-        visible = visible_object_mask(A.alpha, A.object_depth_z, scene.depth)
-        if scene.depth is not None:
-            w = plane_receiver_mask(scene.depth, ins.plane_depth_map(scene.camera, plane))[..., None]
-            ratio = w * ratio + (1 - w)
-        image = composite_ratio(scene.image, obj, visible, ratio)           # Eq. 19
+        image, visible = texture_composite(scene, plane, v, matte, A, B)
     record = ins.base_record(prep, "texture")
     record.update({"mode": "given", "path_traced_renders": 2,
                    "render_timings": {"with_object": A.timings, "without_object": B.timings}})

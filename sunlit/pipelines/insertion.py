@@ -70,6 +70,14 @@ class InsertRequest:
     decomposition: str = "sun_matte"   # photo-only intrinsic layers: "sun_matte" or "retinex"
     depth_model: Path | None = None    # optional local TorchScript depth(/normal) model
     intrinsics_model: Path | None = None  # optional local TorchScript albedo/shading model
+    layout: str | None = None      # photo-only geometry: "box" (room) or "ground"; None = the method's default
+    # outdoor method (outdoor paper)
+    sun_lines: tuple | None = None         # ((x1, y1, x2, y2), (x3, y3, x4, y4)): object base->top, base->shadow tip
+    sun_scribbles: Path | None = None      # image marking sunlit pixels
+    shadow_scribbles: Path | None = None   # image marking shadowed pixels
+    material_strokes: Path | None = None   # image: one colour per material
+    shadows: str = "sunlight_map"          # real shadows on the object: "sunlight_map" or "texture" (Eq. 17)
+    min_inv_rho: float | None = None       # bound 1/rho >= this (None: 1 with sky pixels, else 5)
     extra: dict = field(default_factory=dict)
 
 
@@ -197,6 +205,7 @@ class Prepared:
     object_to_camera: np.ndarray
     corners: np.ndarray
     estimated: dict | None = None  # what the photo-only steps estimated (sunlit.pipelines.photo)
+    scale: float = 1.0             # working image / photo (--max-size)
 
 
 def sun_direction(req: InsertRequest, scene: SceneFolder, required: bool = True):
@@ -239,7 +248,8 @@ def prepare(req: InsertRequest, mesh_bounds, estimates_lighting: bool = False) -
             estimated = complete_scene(scene, (col, row), camera_height=req.camera_height,
                                        fov_deg=req.fov_deg, K=K, plane_normal=req.plane_normal,
                                        decomposition=req.decomposition, depth_model=req.depth_model,
-                                       intrinsics_model=req.intrinsics_model)
+                                       intrinsics_model=req.intrinsics_model,
+                                       layout=req.layout or "box")
     with timer.stage("plane"):
         plane = proxy_plane(scene, col, row)
         v, v_source = sun_direction(req, scene, required=not estimates_lighting)
@@ -249,7 +259,7 @@ def prepare(req: InsertRequest, mesh_bounds, estimates_lighting: bool = False) -
                                                height=req.height, up_axis=req.up_axis,
                                                rotate_deg=req.rotate_deg))
     return Prepared(req, timer, out_path, scene, (col, row), plane, v, v_source, M,
-                    object_corners(lo, hi, M), estimated)
+                    object_corners(lo, hi, M), estimated, scale)
 
 
 def backdrop_from_depth(scene: SceneFolder, plane: Plane, max_width: int = 256):

@@ -68,6 +68,29 @@ def layout_step(scene, cal, pixel, camera_height):
     return lay
 
 
+def ground_step(scene, cal, pixel, camera_height):
+    """Outdoors (``layout="ground"``): the ground plane alone, ``camera_height``
+    below the camera with the calibrated up (outdoor paper §2.2: "we set the
+    ground plane as z = 0"); pixels above the horizon (sky, buildings, trees)
+    get unknown depth. Returns the labels (0 ground, -1 unknown)."""
+    plane = cal.floor_plane(camera_height)
+    rays = scene.camera.pixel_rays()
+    down = -(rays @ plane.normal)
+    hit = down > 1e-3
+    t = np.where(hit, camera_height / np.where(hit, down, 1.0), 0.0)
+    depth = np.where(hit, t * rays[..., 2], 0.0).astype(np.float32)
+    normal = np.where(hit[..., None], plane.normal, 0.0).astype(np.float32)
+    if scene.depth is None:
+        scene.depth = depth
+    if scene.normal is None:
+        scene.normal = normal
+    col, row = pixel
+    if not hit[row, col]:
+        raise ParameterError(f"--at {col},{row} is above the horizon of the calibrated camera; "
+                             "pick a ground pixel or give --plane-normal X,Y,Z")
+    return np.where(hit, 0, -1).astype(np.int32)
+
+
 def decompose_step(scene, labels=None, method="sun_matte"):
     from sunlit.lighting.decomposition import decompose
     dec = decompose(scene.image, method, labels=labels, normal=scene.normal)
@@ -86,11 +109,15 @@ def needs_estimation(scene, plane_normal=None) -> bool:
 
 def complete_scene(scene, pixel, camera_height: float = 1.6, fov_deg=None, K=None,
                    plane_normal=None, decomposition: str = "sun_matte", depth_model=None,
-                   intrinsics_model=None) -> dict | None:
+                   intrinsics_model=None, layout: str = "box") -> dict | None:
     """Estimate the camera, geometry and intrinsic layers the scene lacks (in
     place); returns the record of what was estimated, or None when nothing was.
     ``depth_model`` / ``intrinsics_model``: local TorchScript files used instead
-    of the layout / the decomposition (:mod:`sunlit.adapters`)."""
+    of the layout / the decomposition (:mod:`sunlit.adapters`). ``layout``:
+    "box" (a Manhattan room, :mod:`sunlit.geometry.layout`) or "ground" (the
+    ground plane only, outdoors: :func:`ground_step`)."""
+    if layout not in ("box", "ground"):
+        raise ParameterError(f"layout must be 'box' or 'ground', got {layout!r}")
     from sunlit import adapters
     if depth_model is not None:
         adapters.require_torch("--depth-model", depth_model)
@@ -102,7 +129,7 @@ def complete_scene(scene, pixel, camera_height: float = 1.6, fov_deg=None, K=Non
     need_geo = scene.depth is None or scene.normal is None
     need_int = scene.shading is None and scene.shading_sun is None   # a given sun shading is used as is
     rec, t = {"estimated": []}, {}
-    cal = lay = None
+    cal = lay = ground_labels = None
     if need_cam or (need_geo and depth_model is None):
         t0 = time.perf_counter()
         cal = calibrate_step(scene, fov_deg, K)
@@ -119,6 +146,13 @@ def complete_scene(scene, pixel, camera_height: float = 1.6, fov_deg=None, K=Non
         t["depth_model"] = time.perf_counter() - t0
         rec["estimated"] += ["depth", "normal"]
         rec["depth_source"] = f"--depth-model {depth_model}"
+    elif need_geo and layout == "ground":
+        t0 = time.perf_counter()
+        ground_labels = ground_step(scene, cal, pixel, camera_height)
+        t["layout"] = time.perf_counter() - t0
+        rec["layout"] = {"kind": "ground plane", "camera_height": camera_height}
+        rec["camera_height"] = camera_height
+        rec["estimated"] += ["depth", "normal"]
     elif need_geo:
         t0 = time.perf_counter()
         lay = layout_step(scene, cal, pixel, camera_height)
@@ -152,7 +186,7 @@ def complete_scene(scene, pixel, camera_height: float = 1.6, fov_deg=None, K=Non
         rec["decomposition"] = f"--intrinsics-model {intrinsics_model}"
     elif need_int:
         t0 = time.perf_counter()
-        labels = lay.labels if lay is not None else None
+        labels = lay.labels if lay is not None else ground_labels
         dec = decompose_step(scene, labels=labels, method=decomposition)
         t["decompose"] = time.perf_counter() - t0
         rec.update(dec.record())

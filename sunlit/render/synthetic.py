@@ -50,9 +50,10 @@ def _box_mesh(name, center, size):
     return me
 
 
-def build_room(sc, spec, sky=True, lamps=True):
+def build_room(sc, spec, tmpdir, sky=True, lamps=True):
     """Floor, boxes, lamps, window portals, sun and sky, parented under the
-    room -> camera empty. ``sky=False, lamps=False`` leaves the sun alone."""
+    room -> camera empty. ``sky=False, lamps=False`` leaves the sun alone.
+    ``tmpdir`` holds the Perez sky's image until the render is done."""
     root = bpy.data.objects.new("room", None)
     sc.collection.objects.link(root)
     root.matrix_world = cy._matrix(spec.world_to_camera())
@@ -93,9 +94,13 @@ def build_room(sc, spec, sky=True, lamps=True):
         obj.matrix_world = cy._matrix(T)
     sun_cam = spec.sun_direction_cam()
     from sunlit.scene.description import Sun
-    cy.add_sun(sc, Sun(direction=sun_cam, irradiance=(spec.sun_irradiance,) * 3,
+    cy.add_sun(sc, Sun(direction=sun_cam, irradiance=tuple(spec.sun_irradiance_rgb()),
                        angle_deg=spec.sun_angle_deg))
-    _sky_world(sc, spec)
+    if spec.sky_model == "perez":
+        from sunlit.scene.description import Envmap
+        cy.set_world_envmap(sc, Envmap(spec.perez_sky_envmap()), Path(tmpdir))
+    else:
+        _sky_world(sc, spec)
     if not sky:
         sc.world.node_tree.nodes["Background"].inputs["Strength"].default_value = 0.0
     return root
@@ -183,7 +188,7 @@ def render_scene_folder(spec, envmap_size=(256, 128)) -> SceneFolder:
         td = Path(td)
         # 1. the photo and its intrinsic layers
         sc, cam = _fresh(spec, denoise=True)
-        build_room(sc, spec)
+        build_room(sc, spec, td)
         vl = sc.view_layers[0]
         for p in ("position", "normal", "diffuse_color", "diffuse_direct", "diffuse_indirect"):
             setattr(vl, f"use_pass_{p}", True)
@@ -199,7 +204,7 @@ def render_scene_folder(spec, envmap_size=(256, 128)) -> SceneFolder:
         normal[sky] = 0.0
         # 2. direct sunlight only (sky and lamps off, no bounces)
         sc, _ = _fresh(spec, samples=max(64, spec.samples), denoise=False, max_bounces=0)
-        build_room(sc, spec, sky=False, lamps=False)
+        build_room(sc, spec, td, sky=False, lamps=False)
         sc.view_layers[0].use_pass_diffuse_direct = True
         shading_sun = cy.render_passes(sc, td)["Diffuse Direct"][..., :3]
         # 3. the envmap seen from the insertion point, object absent
@@ -220,14 +225,14 @@ def render_scene_folder(spec, envmap_size=(256, 128)) -> SceneFolder:
         albedo=albedo.astype(np.float32), shading=shading.astype(np.float32),
         shading_sun=shading_sun.astype(np.float32), shading_env=shading_env.astype(np.float32),
         envmap=envmap.astype(np.float32),
-        lighting={"sun_direction": sun_dir.tolist(), "sun_irradiance": [spec.sun_irradiance] * 3,
+        lighting={"sun_direction": sun_dir.tolist(), "sun_irradiance": spec.sun_irradiance_rgb().tolist(),
                   "sun_angle_deg": spec.sun_angle_deg})
 
 
 def render_envmap(spec, td, size=(256, 128)):
     """Equirect panorama (SPEC axes) from ``envmap_height`` above the insertion point."""
     sc, _ = _fresh(spec, samples=max(16, spec.samples // 2))
-    build_room(sc, spec)
+    build_room(sc, spec, td)
     probe = np.asarray(spec.insert_point, float) + np.array([0, 0, spec.envmap_height])
     cy.setup_equirect_camera(sc, spec.to_cam(probe), *size)
     return cy.render_passes(sc, td)["Combined"][..., :3]
@@ -252,7 +257,7 @@ def render_insertion_ground_truth(spec, mesh_path, height, pixel, up_axis="y", r
                                            up_axis=up_axis, rotate_deg=rotate_deg))
     with tempfile.TemporaryDirectory(prefix="sunlit-gt-") as td:
         sc, cam = _fresh(spec, samples=samples)
-        build_room(sc, spec)
+        build_room(sc, spec, td)
         from sunlit.scene.description import SceneObject
         cy.add_object(sc, SceneObject(mesh_path=mesh_path, transform=M, material=material), 0)
         sc.view_layers[0].use_pass_object_index = True

@@ -39,9 +39,13 @@ class SyntheticScene:
     sun_elevation_deg: float = 45.0
     sun_azimuth_deg: float = 200.0           # from +X towards +Y
     sun_irradiance: float = 3.0
+    sun_color: tuple = (1.0, 1.0, 1.0)       # multiplies sun_irradiance per channel
     sun_angle_deg: float = 0.53
     sky_color: tuple = (0.25, 0.35, 0.55)    # radiance, upper hemisphere
     ground_color: tuple = (0.05, 0.05, 0.05) # radiance below the horizon
+    sky_model: str = "gradient"              # "gradient" (sky_color) or "perez" (outdoor paper Eq. 7)
+    sky_turbidity: float = 2.5               # Perez sky: Preetham turbidity
+    sky_zenith: tuple = (0.08, 0.1, 0.14)    # Perez sky: zenith radiance L_z^sky (RGB)
     insert_point: tuple = (0.0, 1.0, 0.0)    # room frame, on the floor
     envmap_height: float = 0.15              # envmap probe above the floor
     samples: int = 64
@@ -65,6 +69,24 @@ class SyntheticScene:
             return d / np.linalg.norm(d)
         e, a = np.deg2rad(self.sun_elevation_deg), np.deg2rad(self.sun_azimuth_deg)
         return np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+
+    def sun_irradiance_rgb(self) -> np.ndarray:
+        return float(self.sun_irradiance) * np.asarray(self.sun_color, dtype=np.float64)
+
+    def up_cam(self) -> np.ndarray:
+        """The room's +Z (the ground normal) in camera space."""
+        return self.world_to_camera()[:3, :3] @ np.array([0.0, 0.0, 1.0])
+
+    def perez_sky_envmap(self, width: int = 512) -> np.ndarray:
+        """The Perez sky (camera space, SPEC equirect) above the horizon and
+        ``ground_color`` below it: the world of a ``sky_model="perez"`` scene."""
+        from sunlit.lighting.envmap import equirect_directions
+        from sunlit.lighting.sky import sky_envmap
+        env = sky_envmap(self.sun_direction_cam(), self.up_cam(), self.sky_zenith,
+                         turbidity=self.sky_turbidity, width=width)
+        below = equirect_directions(width, width // 2) @ self.up_cam() <= 0
+        env[below] = np.asarray(self.ground_color, np.float32)
+        return env
 
     def sun_direction_cam(self) -> np.ndarray:
         return self.world_to_camera()[:3, :3] @ self.sun_direction_room()

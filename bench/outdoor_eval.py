@@ -1,0 +1,187 @@
+"""Outdoor method's estimates against the benchmark's truth (no rendering).
+
+For every case of an outdoor benchmark (``sunlit bench make DIR --kind outdoor``):
+
+- **sun from lines**: a virtual 1.5 m vertical pole at the insertion point,
+  its top and its shadow's tip projected with the true camera and rounded to
+  pixel centres (what a user clicks); ``sun_from_shadow_lines`` on them vs the
+  true sun.
+- **shadow matte IoU** against the true sun visibility (``pi S_sun / (E n.l)``
+  > 0.5) on the ground: the automatic trimap, and simulated scribbles (the
+  true sunlit / shadowed ground eroded by 6 px, on horizontal strokes 2 px
+  thick every 12 rows).
+- **sun/sky irradiance ratio on the ground** from the Eq. 14 solve (+ sky
+  rows) vs the truth (case.json: sun irradiance x cos, and the Perez sky of
+  the true turbidity and zenith radiance integrated over the hemisphere
+  exactly, not through SH), in ``given`` mode (true matte and albedo groups)
+  and ``geometry`` mode (photo, camera, depth, normals: the sun from the
+  lines, the automatic matte, the decomposition's albedo for the groups).
+- timings of the solve and of the per-pixel diffuse material (Eq. 13 over a
+  340 x 340 window).
+
+    .venv/bin/python bench/outdoor_eval.py bench_out/outdoor512 [--json out.json]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from sunlit.bench.metrics import angular_error_deg
+from sunlit.bench.run import discover_cases, mode_view
+from sunlit.lighting.envmap import equirect_directions, equirect_solid_angle
+from sunlit.lighting.shadow_matte import shadow_matte, trimap_from_scribbles
+from sunlit.lighting.sky import sky_envmap, sun_from_shadow_lines
+from sunlit.lighting.sun_estimation import luminance
+from sunlit.pipelines import insertion as ins
+from sunlit.pipelines import outdoor
+from sunlit.pipelines.baselines import sun_visibility_matte
+from sunlit.pipelines.projective import receiver_pixels
+from sunlit.render import mesh_bounds
+
+
+def true_ratio(case_json):
+    up, v = np.array(case_json["up_cam"]), np.array(case_json["sun_direction_cam"])
+    sky = case_json["sky"]
+    env = sky_envmap(v, up, sky["zenith_radiance"], turbidity=sky["turbidity"], width=512)
+    d, w = equirect_directions(512, 256), equirect_solid_angle(512, 256)
+    E_sky = (env * (np.maximum(d @ up, 0) * w)[..., None]).sum((0, 1))
+    E_sun = np.asarray(case_json["sun_irradiance_rgb"]) * max(float(v @ up), 0.0)
+    return float(luminance(E_sun) / luminance(E_sky))
+
+
+def pole_lines(camera, plane, v, h=1.5):
+    base = plane.point
+    top = base + h * plane.normal
+    tip = top - v * (h / float(v @ plane.normal))
+    uv = camera.project(np.stack([base, top, tip]))
+    uv = np.floor(uv) + 0.5                      # the clicked pixel's centre
+    return np.stack([uv[0], uv[1]]), np.stack([uv[0], uv[2]])
+
+
+def iou(a, b, region):
+    a, b = a & region, b & region
+    u = (a | b).sum()
+    return float((a & b).sum() / u) if u else 1.0
+
+
+def prepared(case, mode, td, **kw):
+    view = mode_view(case.scene, mode, Path(td) / mode)
+    req = ins.InsertRequest(image=None, scene_dir=view, mesh=case.path / "gt" / case.insert["object"],
+                            at=tuple(case.insert["pixel"]), height=case.insert["height"],
+                            output=Path(td) / "out.png", **kw)
+    outdoor.check_request(req)
+    return ins.prepare(req, mesh_bounds, estimates_lighting=True)
+
+
+def scribbles(lit, shadow):
+    import cv2
+    k = np.ones((13, 13), np.uint8)
+    rows = (np.arange(lit.shape[0]) % 12 < 2)[:, None]
+    a = (cv2.erode(lit.astype(np.uint8), k) > 0) & rows
+    b = (cv2.erode(shadow.astype(np.uint8), k) > 0) & rows
+    return a, b
+
+
+def eval_case(case):
+    cj = json.loads((case.path / "case.json").read_text())
+    out = {"case": case.name, "true_ratio": true_ratio(cj)}
+    with tempfile.TemporaryDirectory() as td:
+        # given mode: the true matte, the given albedo for the groups
+        prep = prepared(case, "given", td)
+        gt_scene, plane = prep.scene, prep.plane
+        v_true = np.asarray(cj["sun_direction_cam"])
+        obj, shd = pole_lines(gt_scene.camera, plane, v_true)
+        v_lines = sun_from_shadow_lines(gt_scene.camera, plane, obj, shd)
+        out["sun_lines_err_deg"] = float(angular_error_deg(v_lines, v_true))
+        t0 = time.perf_counter()
+        light = outdoor.estimate_lighting(prep)
+        out["given_estimate_s"] = time.perf_counter() - t0
+        out["given_ratio"] = light.record["solve"].get("ground_sun_sky_ratio")
+        out["given_sun"] = light.record["solve"].get("sun_irradiance")
+        out["true_sun"] = cj["sun_irradiance_rgb"]
+        out["given_turbidity"] = light.record["solve"].get("turbidity")
+        out["true_turbidity"] = cj["sky"]["turbidity"]
+        out["solve_s"] = prep.timer.timings.get("solve")
+        truth = sun_visibility_matte(gt_scene, v_true, cj["sun_irradiance_rgb"]) > 0.5
+        ground = receiver_pixels(gt_scene, plane)
+        # diffuse material (Eq. 13) over a 340 x 340 window of the photo
+        t0 = time.perf_counter()
+        outdoor.model_shading(gt_scene, light.matte, v_true, light.sun_irradiance,
+                              light.solve.sky if light.solve else np.ones(3), light.turbidity,
+                              light.surroundings, plane.normal)
+        out["diffuse_material_s_per_px"] = (time.perf_counter() - t0) / gt_scene.image[..., 0].size
+        # geometry mode: lines for the sun, automatic matte, decomposition albedo
+        line_text = ";".join(",".join(f"{x:.1f}" for x in ln.ravel()) for ln in (obj, shd))
+        prep = prepared(case, "geometry", td, sun_lines=line_text)
+        t0 = time.perf_counter()
+        light = outdoor.estimate_lighting(prep)
+        out["geometry_estimate_s"] = time.perf_counter() - t0
+        out["geometry_ratio"] = light.record["solve"].get("ground_sun_sky_ratio")
+        out["geometry_sun"] = light.record["solve"].get("sun_irradiance")
+        out["geometry_matte_source"] = light.record["shadow_matte_source"]
+        out["matte_iou_auto"] = iou(light.matte > 0.5, truth, ground)
+        a, b = scribbles(truth & ground, ~truth & ground)
+        if a.any() and b.any():
+            m = shadow_matte(prep.scene.image, trimap_from_scribbles(a, b))
+            out["matte_iou_scribbles"] = iou(m > 0.5, truth, ground)
+        out["lit_fraction"] = float((truth & ground).sum() / max(ground.sum(), 1))
+    for mode in ("given", "geometry"):
+        r = out.get(f"{mode}_ratio")
+        out[f"{mode}_ratio_rel_err"] = None if r is None else abs(r / out["true_ratio"] - 1)
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("dir", type=Path)
+    ap.add_argument("--json", type=Path)
+    ap.add_argument("--limit", type=int)
+    args = ap.parse_args(argv)
+    cases, _ = discover_cases(args.dir)
+    rows = []
+    for case in cases[:args.limit]:
+        try:
+            r = eval_case(case)
+        except Exception as exc:  # noqa: BLE001 - report and go on
+            print(f"{case.name}: failed: {type(exc).__name__}: {exc}", file=sys.stderr)
+            rows.append({"case": case.name, "error": str(exc)})
+            continue
+        rows.append(r)
+        print(f"{case.name}: lines {r['sun_lines_err_deg']:.3f} deg | ratio true {r['true_ratio']:.2f} "
+              f"given {r['given_ratio']:.2f} geometry {r['geometry_ratio']:.2f} | IoU auto "
+              f"{r['matte_iou_auto']:.3f} scribbles {r.get('matte_iou_scribbles', float('nan')):.3f} "
+              f"| lit {r['lit_fraction']:.2f}", flush=True)
+    ok = [r for r in rows if "error" not in r]
+
+    def med(key):
+        vals = [r[key] for r in ok if r.get(key) is not None]
+        return (float(np.median(vals)), float(np.max(vals)), len(vals)) if vals else (None, None, 0)
+
+    print(f"\n{len(ok)} cases ({len(rows) - len(ok)} failed)")
+    for key in ("sun_lines_err_deg", "given_ratio_rel_err", "geometry_ratio_rel_err", "matte_iou_auto",
+                "matte_iou_scribbles", "solve_s", "given_estimate_s", "geometry_estimate_s"):
+        m, mx, n = med(key)
+        print(f"{key:28s} median {m if m is None else round(m, 4)}  max {mx if mx is None else round(mx, 4)}  (n={n})")
+    for key in ("matte_iou_auto", "matte_iou_scribbles"):
+        vals = [r[key] for r in ok if r.get(key) is not None]
+        if vals:
+            print(f"{key:28s} min {min(vals):.3f}, >= 0.9 in {sum(v >= 0.9 for v in vals)}/{len(vals)}")
+    for key in ("given_ratio_rel_err", "geometry_ratio_rel_err"):
+        vals = [r[key] for r in ok if r.get(key) is not None]
+        if vals:
+            print(f"{key:28s} within 10% in {sum(v <= 0.1 for v in vals)}/{len(vals)}")
+    px = med("diffuse_material_s_per_px")[0]
+    if px is not None:
+        print(f"diffuse material (Eq. 13) at 340x340 px: {px * 340 * 340:.3f} s (median per-pixel rate x 115600)")
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()
