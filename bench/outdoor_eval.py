@@ -33,35 +33,15 @@ from pathlib import Path
 import numpy as np
 
 from sunlit.bench.metrics import angular_error_deg
+from sunlit.bench.outdoor import pole_lines, sun_lines_text, true_ground_ratio
 from sunlit.bench.run import discover_cases, mode_view
-from sunlit.lighting.envmap import equirect_directions, equirect_solid_angle
 from sunlit.lighting.shadow_matte import shadow_matte, trimap_from_scribbles
-from sunlit.lighting.sky import sky_envmap, sun_from_shadow_lines
-from sunlit.lighting.sun_estimation import luminance
+from sunlit.lighting.sky import sun_from_shadow_lines
 from sunlit.pipelines import insertion as ins
 from sunlit.pipelines import outdoor
 from sunlit.pipelines.baselines import sun_visibility_matte
 from sunlit.pipelines.projective import receiver_pixels
 from sunlit.render import mesh_bounds
-
-
-def true_ratio(case_json):
-    up, v = np.array(case_json["up_cam"]), np.array(case_json["sun_direction_cam"])
-    sky = case_json["sky"]
-    env = sky_envmap(v, up, sky["zenith_radiance"], turbidity=sky["turbidity"], width=512)
-    d, w = equirect_directions(512, 256), equirect_solid_angle(512, 256)
-    E_sky = (env * (np.maximum(d @ up, 0) * w)[..., None]).sum((0, 1))
-    E_sun = np.asarray(case_json["sun_irradiance_rgb"]) * max(float(v @ up), 0.0)
-    return float(luminance(E_sun) / luminance(E_sky))
-
-
-def pole_lines(camera, plane, v, h=1.5):
-    base = plane.point
-    top = base + h * plane.normal
-    tip = top - v * (h / float(v @ plane.normal))
-    uv = camera.project(np.stack([base, top, tip]))
-    uv = np.floor(uv) + 0.5                      # the clicked pixel's centre
-    return np.stack([uv[0], uv[1]]), np.stack([uv[0], uv[2]])
 
 
 def iou(a, b, region):
@@ -90,7 +70,7 @@ def scribbles(lit, shadow):
 
 def eval_case(case):
     cj = json.loads((case.path / "case.json").read_text())
-    out = {"case": case.name, "true_ratio": true_ratio(cj)}
+    out = {"case": case.name, "true_ratio": true_ground_ratio(cj)}
     with tempfile.TemporaryDirectory() as td:
         # given mode: the true matte, the given albedo for the groups
         prep = prepared(case, "given", td)
@@ -117,8 +97,7 @@ def eval_case(case):
                               light.surroundings, plane.normal)
         out["diffuse_material_s_per_px"] = (time.perf_counter() - t0) / gt_scene.image[..., 0].size
         # geometry mode: lines for the sun, automatic matte, decomposition albedo
-        line_text = ";".join(",".join(f"{x:.1f}" for x in ln.ravel()) for ln in (obj, shd))
-        prep = prepared(case, "geometry", td, sun_lines=line_text)
+        prep = prepared(case, "geometry", td, sun_lines=sun_lines_text(obj, shd))
         t0 = time.perf_counter()
         light = outdoor.estimate_lighting(prep)
         out["geometry_estimate_s"] = time.perf_counter() - t0

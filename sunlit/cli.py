@@ -215,6 +215,76 @@ def cmd_insert(args):
     return 0
 
 
+def _add_animate(sub):
+    p = sub.add_parser(
+        "animate", help="move an object through an outdoor photo along a ground path (video or frames)",
+        description="Animate a mesh through a photograph (outdoor paper §4): the outdoor method "
+                    "estimates the sun, sky, surroundings and the ground's shadow matte once, then "
+                    "every frame places the object on the ground along the keyframed path and "
+                    "renders it with the same light - real shadows fall on it as it moves through "
+                    "them, its own shadow only darkens sunlit ground. Frames render in parallel "
+                    "processes. Path file: {\"fps\": 24, \"keyframes\": [{\"frame\": 0, \"at\": "
+                    "[COL, ROW]}, {\"frame\": 47, \"at\": [COL, ROW], \"rotate\": 90, \"lift\": 0.2}]} "
+                    "(pixels of the photo; positions interpolated on the ground plane; lift in scene "
+                    "units above the ground).",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("image", nargs="?", type=Path,
+                   help="the photograph (PNG/JPEG sRGB, or EXR linear); default: the scene folder's image")
+    p.add_argument("--object", "--mesh", dest="mesh", type=Path, required=True,
+                   help="mesh file: OBJ, PLY, STL, glTF or GLB")
+    p.add_argument("--path", type=Path, required=True, metavar="keyframes.json", help="the keyframed path")
+    p.add_argument("--height", type=float, required=True, help="object height in scene units (metres)")
+    p.add_argument("--scene", type=Path, metavar="DIR", help="scene folder (SPEC layout)")
+    p.add_argument("--up", choices=["y", "z"], default="y", help="the mesh's up axis")
+    p.add_argument("--albedo", type=_floats(3, "--albedo"), metavar="R,G,B",
+                   help="override the mesh's materials: linear base colour")
+    p.add_argument("--roughness", type=float, help="override: Principled roughness [0,1]")
+    p.add_argument("--metallic", type=float, help="override: metallic [0,1]")
+    p.add_argument("--transmission", type=float, help="override: transmission [0,1] (glass)")
+    p.add_argument("--sun-dir", type=_floats(3, "--sun-dir"), metavar="X,Y,Z",
+                   help="sun direction in camera space (towards the sun); overrides lighting.json")
+    _add_photo_only(p)
+    p.add_argument("--plane-normal", type=_floats(3, "--plane-normal"), metavar="X,Y,Z",
+                   help="ground normal (camera space), instead of normal.exr or the calibration")
+    _add_outdoor(p)
+    p.add_argument("--samples", type=int, default=32, help="path-tracing samples per pixel per frame")
+    p.add_argument("--max-size", type=int, metavar="PX", help="downscale so the long side is at most PX")
+    p.add_argument("--jobs", type=int, default=0,
+                   help="frames rendered at once, in separate processes (0: min(4, cores))")
+    p.add_argument("--seed", type=int, default=0, help="render seed")
+    p.add_argument("-o", "--output", type=Path, required=True,
+                   help="OUT.mp4 (H.264, needs imageio-ffmpeg) or a new/empty folder for "
+                        "frame_00000.png ...; also writes OUT.json / FOLDER/animation.json")
+    p.set_defaults(func=cmd_animate)
+
+
+def cmd_animate(args):
+    from sunlit.pipelines.animate import animate
+    from sunlit.pipelines.insertion import InsertRequest
+    if not (0 < args.height < float("inf")):
+        raise ParameterError(f"--height must be a positive number of scene units, got {args.height}")
+    if args.jobs < 0:
+        raise ParameterError(f"--jobs must be 0 (automatic) or more, got {args.jobs}")
+    if args.samples < 1:
+        raise ParameterError(f"--samples must be at least 1, got {args.samples}")
+    if args.max_size is not None and args.max_size < 16:
+        raise ParameterError(f"--max-size must be at least 16 pixels, got {args.max_size}")
+    _check_photo_only(args)
+    req = InsertRequest(image=args.image, mesh=args.mesh, at=(0, 0), height=args.height,
+                        output=Path("unused.png"), scene_dir=args.scene, up_axis=args.up,
+                        material=_material(args), samples=args.samples, max_size=args.max_size,
+                        seed=args.seed, sun_dir=args.sun_dir, camera_height=args.camera_height,
+                        fov_deg=args.fov, K=args.K, plane_normal=args.plane_normal, layout=args.layout,
+                        sun_lines=args.sun_lines, sun_scribbles=args.sun_scribbles,
+                        shadow_scribbles=args.shadow_scribbles, material_strokes=args.material_strokes,
+                        shadows=args.shadows, min_inv_rho=args.min_inv_rho)
+    rec = animate(req, args.path, args.output, jobs=args.jobs)
+    t = rec["timings"]
+    _say(f"wrote {args.output} ({rec['frames']} frames at {rec['fps']:g} fps) in {t['total']:.1f} s "
+         f"(estimate {t['estimate']:.1f} s, frames {t['render']:.1f} s on {rec['jobs']} processes)")
+    return 0
+
+
 def _add_sun(sub):
     p = sub.add_parser(
         "sun", help="estimate the sun direction from the shadows in a photo",
@@ -422,6 +492,7 @@ def build_parser():
     parser.add_argument("--version", action="version", version=f"sunlit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     _add_insert(sub)
+    _add_animate(sub)
     _add_sun(sub)
     _add_calibrate(sub)
     _add_decompose(sub)

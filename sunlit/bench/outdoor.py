@@ -111,3 +111,37 @@ def random_outdoor(rng, width=512, height=384, samples=32, max_tries=200):
         spec.insert_point = tuple(P)
         return spec, (col, row)
     raise RuntimeError("could not place an outdoor scene; try another seed")
+
+
+def true_ground_ratio(case_json: dict, width: int = 512) -> float:
+    """The true sun / sky irradiance ratio on open ground (luminance) of an
+    outdoor case: the sun's irradiance times cos, over the Perez sky of the
+    case's turbidity and zenith radiance integrated over the hemisphere
+    directly (not through SH)."""
+    from sunlit.lighting.envmap import equirect_directions, equirect_solid_angle
+    from sunlit.lighting.sky import sky_envmap
+    from sunlit.lighting.sun_estimation import luminance
+    up, v = np.array(case_json["up_cam"]), np.array(case_json["sun_direction_cam"])
+    sky = case_json["sky"]
+    env = sky_envmap(v, up, sky["zenith_radiance"], turbidity=sky["turbidity"], width=width)
+    d, w = equirect_directions(width, width // 2), equirect_solid_angle(width, width // 2)
+    E_sky = (env * (np.maximum(d @ up, 0) * w)[..., None]).sum((0, 1))
+    E_sun = np.asarray(case_json["sun_irradiance_rgb"]) * max(float(v @ up), 0.0)
+    return float(luminance(E_sun) / luminance(E_sky))
+
+
+def pole_lines(camera, plane, sun_dir, h: float = 1.5):
+    """What a user draws for ``--sun-lines``, simulated: a virtual ``h``-metre
+    vertical pole at the plane's point, its top and its shadow's tip projected
+    with ``camera`` and rounded to the clicked pixels' centres. Returns the
+    object line (base, top) and the shadow line (base, tip), (2, 2) each."""
+    base = np.asarray(plane.point, np.float64)
+    top = base + h * np.asarray(plane.normal)
+    tip = top - np.asarray(sun_dir) * (h / float(np.asarray(sun_dir) @ plane.normal))
+    uv = np.floor(camera.project(np.stack([base, top, tip]))) + 0.5
+    return np.stack([uv[0], uv[1]]), np.stack([uv[0], uv[2]])
+
+
+def sun_lines_text(obj, shd) -> str:
+    """``--sun-lines`` text for two (2, 2) lines."""
+    return ";".join(",".join(f"{x:.1f}" for x in np.ravel(ln)) for ln in (obj, shd))

@@ -348,6 +348,10 @@ def model_shading(scene, matte, sun_dir, L_sun, L_sky, turbidity, E_env, up):
     return S.reshape(scene.image.shape[:2] + (3,)).astype(np.float32)
 
 
+class _NotAsked(Exception):
+    """The solve was not asked for (given lighting)."""
+
+
 @dataclass
 class OutdoorLighting:
     """What the estimation steps found: enough to light and composite any object."""
@@ -363,8 +367,10 @@ class OutdoorLighting:
     sun_estimate: object = None     # SunEstimate when the direction was estimated
 
 
-def estimate_lighting(prep) -> OutdoorLighting:
-    """Steps 2-7 on a prepared scene (the sun direction is set on ``prep``)."""
+def estimate_lighting(prep, solve: bool = True) -> OutdoorLighting:
+    """Steps 2-7 on a prepared scene (the sun direction is set on ``prep``).
+    ``solve`` False skips Eq. 14 when the folder gives the lighting (the
+    animation's frames)."""
     req, scene, plane, timer = prep.req, prep.scene, prep.plane, prep.timer
     up = plane.normal
     receiver = receiver_pixels(scene, plane)
@@ -379,11 +385,13 @@ def estimate_lighting(prep) -> OutdoorLighting:
         solve_rec, sol, T = {}, None, DEFAULT_TURBIDITY
         given_light = scene.envmap is not None and "sun_irradiance" in scene.lighting
         try:
+            if not solve and given_light:
+                raise _NotAsked("not asked for")
             estimated = bool(prep.estimated and "albedo" in prep.estimated.get("estimated", []))
             labels, mat_source = material_step(req, scene, receiver, matte, albedo_estimated=estimated)
             sol, T, solve_rec = solve_step(req, scene, plane, v, matte, labels, E_env)
             solve_rec["materials_source"] = mat_source
-        except ParameterError as exc:
+        except (ParameterError, _NotAsked) as exc:
             if not given_light:
                 raise
             solve_rec = {"skipped": f"{exc}; the given lighting is used"}

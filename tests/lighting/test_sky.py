@@ -79,3 +79,29 @@ def test_shadow_lines_that_do_not_meet_are_an_error():
     ground = Plane(point=-1.6 * UP, normal=UP)
     with pytest.raises(ParameterError, match="do not meet"):
         sun_from_shadow_lines(cam, ground, [300, 400, 300, 300], [500, 200, 600, 250])
+
+
+def test_visible_sky_fraction_beside_a_wall():
+    """A ground point 0.3 m in front of a tall wall the camera faces sees the
+    sky on its side only: the Perez-weighted half-space share (to 0.05:
+    directions that leave the frame count as open)."""
+    from sunlit.geometry.screen_space import DepthField
+    from sunlit.lighting.sky import visible_sky_fraction
+    from sunlit.lighting.sun_estimation import hemisphere_directions
+    W, H, h, D = 160, 120, 1.6, 6.0
+    cam = Camera(K=K_from_fov(W, H, 100.0), width=W, height=H)
+    rays = cam.pixel_rays()
+    up = np.array([0.0, -1.0, 0.0])
+    down = rays[..., 1] > 1e-6
+    zg = np.where(down, h / np.where(down, rays[..., 1], 1.0) * rays[..., 2], np.inf)
+    sun = np.array([0.3, -0.8, 0.5]) / np.linalg.norm([0.3, -0.8, 0.5])
+    p, n = np.array([[0.0, h, D - 0.3]]), up[None]
+    d = hemisphere_directions(up, 48, 89.0)
+    w = relative_luminance(d, sun, up, perez_coefficients(3.0)) * np.maximum(d @ up, 0)
+    half = (w * (d[:, 2] < 0)).sum() / w.sum()
+    fractions = []
+    for z in (np.where(down, zg, 0.0), np.where(zg > D, D, zg)):
+        field = DepthField(cam, z.astype(np.float32), max_width=160, thickness_rel=1e3, thickness_abs=1e3)
+        fractions.append(visible_sky_fraction(field, p, n, sun, up, turbidity=3.0)[0])
+    assert fractions[0] > 0.99
+    assert fractions[1] == pytest.approx(half, abs=0.05)

@@ -114,3 +114,25 @@ def test_exif_focal_length_is_used(box_room, tmp_path, capsys):
     assert rec["fov_deg"] == pytest.approx(fov_exif, abs=1e-6)
     assert rec["fov_deg"] == pytest.approx(62.0, abs=1.5)        # f35 is whole millimetres
     assert angular_error_deg(rec["floor_normal"], box_room.up) < 1.5
+
+
+def test_ground_layout_depth_closed_form():
+    """layout="ground": the centre pixel of a camera pitched down by p at
+    height h sees the ground at z-depth h / sin(p); the sky has no depth."""
+    from types import SimpleNamespace
+
+    from sunlit.geometry.camera import Camera, K_from_fov
+    from sunlit.geometry.plane import Plane
+    from sunlit.errors import ParameterError
+    from sunlit.pipelines.photo import ground_step
+    p, h = np.radians(20.0), 1.5
+    up = np.array([0.0, -np.cos(p), -np.sin(p)])          # camera looks down by p
+    cal = SimpleNamespace(floor_plane=lambda ch: Plane(point=-ch * up, normal=up))
+    cam = Camera(K=K_from_fov(81, 61, 60.0), width=81, height=61)
+    scene = SimpleNamespace(camera=cam, depth=None, normal=None)
+    labels = ground_step(scene, cal, (40, 50), h)
+    assert scene.depth[30, 40] == pytest.approx(h / np.sin(p), rel=1e-3)
+    assert scene.depth[0, 40] == 0 and labels[0, 40] == -1          # above the horizon
+    assert np.allclose(scene.normal[50, 40], up, atol=1e-6)
+    with pytest.raises(ParameterError, match="above the horizon"):
+        ground_step(SimpleNamespace(camera=cam, depth=None, normal=None), cal, (40, 0), h)

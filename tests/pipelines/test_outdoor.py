@@ -1,0 +1,159 @@
+"""The outdoor method through the CLI on a small rendered outdoor case
+(Perez sky, a fence's shadow): given and geometry modes, texture shadows,
+the animation, and the bad inputs of issue 6."""
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sunlit.bench.make import make_case, prepare_objects
+from sunlit.bench.outdoor import pole_lines, random_outdoor, sun_lines_text, true_ground_ratio
+from sunlit.cli import main
+from sunlit.io.images import read_image, read_mask, write_image
+from sunlit.lighting.envmap import equirect_directions
+from sunlit.lighting.sun_estimation import luminance
+
+INDEX, RES = 8, 96          # bench case 8 of seed 0: a fence shading ~35% of the ground in view
+
+
+@pytest.fixture(scope="module")
+def case(tmp_path_factory):
+    root = tmp_path_factory.mktemp("outdoor")
+    make_case(root / "case_000", INDEX, 0, "outdoor", RES, 4, prepare_objects(root))
+    c = root / "case_000"
+    return {"dir": c, "scene": c / "scene", "json": json.loads((c / "case.json").read_text()),
+            "insert": json.loads((c / "gt" / "insert.json").read_text()), "mesh": root / "objects" / "sphere.obj"}
+
+
+def _at(case):
+    return ",".join(str(v) for v in case["insert"]["pixel"])
+
+
+def _geometry_view(case, tmp_path):
+    view = tmp_path / "view"
+    view.mkdir()
+    for name in ("image.exr", "camera.json", "depth.exr", "normal.exr"):
+        shutil.copy(case["scene"] / name, view / name)
+    return view
+
+
+def _sun_lines(case):
+    from sunlit.geometry.plane import plane_from_depth_normal
+    from sunlit.io.scene_folder import load_scene_folder
+    sf = load_scene_folder(case["scene"])
+    col, row = case["insert"]["pixel"]
+    plane = plane_from_depth_normal(sf.camera, sf.depth, sf.normal, col, row)
+    return sun_lines_text(*pole_lines(sf.camera, plane, np.asarray(case["json"]["sun_direction_cam"])))
+
+
+def test_perez_world_is_the_sky_model(case):
+    """The benchmark's Cycles world is the Perez sky it claims (camera-space
+    equirect): the probe envmap's sky matches the model to 1%."""
+    spec, _ = random_outdoor(np.random.default_rng([0, INDEX]), RES, RES * 3 // 4, 4)
+    env = read_image(case["scene"] / "envmap.exr")
+    ref = spec.perez_sky_envmap(env.shape[1])
+    sky = (equirect_directions(env.shape[1], env.shape[0]) @ spec.up_cam() > 0.05) & (ref.max(axis=2) > 0)
+    assert np.median(env[sky] / ref[sky], axis=0) == pytest.approx([1, 1, 1], abs=0.01)
+
+
+def test_given_mode(case, tmp_path):
+    out = tmp_path / "out.png"
+    assert main(["insert", "--scene", str(case["scene"]), "--method", "outdoor", "--object", str(case["mesh"]),
+                 "--at", _at(case), "--height", str(case["insert"]["height"]), "--samples", "4",
+                 "-o", str(out)]) == 0
+    rec = json.loads(out.with_suffix(".json").read_text())
+    assert rec["method"] == "outdoor" and rec["mode"] == "given"
+    assert rec["sun_irradiance_used"] == pytest.approx(case["json"]["sun_irradiance_rgb"])
+    # the solve runs for the record: sun/sky ratio on the ground against the truth
+    assert rec["solve"]["ground_sun_sky_ratio"] == pytest.approx(true_ground_ratio(case["json"]), rel=0.15)
+    assert rec["solve"]["turbidity"] == pytest.approx(case["json"]["sky"]["turbidity"], abs=0.3)
+    for suffix in (".mask.png", ".envmap.exr", ".matte.png"):
+        assert out.with_suffix(suffix).exists()
+    assert read_mask(out.with_suffix(".mask.png")).sum() > 20
+
+
+def test_geometry_mode_with_sun_lines(case, tmp_path):
+    """Photo, camera, depth and normals only: the sun from a pole and its
+    shadow, the matte from an automatic trimap, sun and sky solved."""
+    out = tmp_path / "geo.png"
+    assert main(["insert", "--scene", str(_geometry_view(case, tmp_path)), "--method", "outdoor",
+                 "--object", str(case["mesh"]), "--at", _at(case), "--height", "0.3", "--samples", "4",
+                 "--sun-lines", _sun_lines(case), "-o", str(out)]) == 0
+    rec = json.loads(out.with_suffix(".json").read_text())
+    true_sun = np.asarray(case["json"]["sun_direction_cam"])
+    err = np.degrees(np.arccos(np.clip(np.dot(rec["sun_direction"], true_sun), -1, 1)))
+    assert err < 1.5                             # 96 px clicks
+    assert rec["sun_direction_source"] == "--sun-lines"
+    assert rec["lighting_source"].startswith("solved")
+    assert rec["solve"]["ground_sun_sky_ratio"] == pytest.approx(true_ground_ratio(case["json"]), rel=0.2)
+    L = luminance(np.asarray(rec["sun_irradiance_used"]))
+    assert L == pytest.approx(luminance(np.asarray(case["json"]["sun_irradiance_rgb"])), rel=0.2)
+    env = read_image(out.with_suffix(".envmap.exr"))
+    assert env.shape[1] == 2 * env.shape[0] and np.isfinite(env).all()
+
+
+def test_texture_shadows(case, tmp_path):
+    out = tmp_path / "tex.png"
+    assert main(["insert", "--scene", str(case["scene"]), "--method", "outdoor", "--object", str(case["mesh"]),
+                 "--at", _at(case), "--height", "0.3", "--samples", "2", "--shadows", "texture",
+                 "-o", str(out)]) == 0
+    rec = json.loads(out.with_suffix(".json").read_text())
+    assert rec["shadows"] == "texture" and rec["path_traced_renders"] == 2
+
+
+def test_animate_png_frames(case, tmp_path):
+    col, row = case["insert"]["pixel"]
+    path = tmp_path / "path.json"
+    path.write_text(json.dumps({"fps": 10, "keyframes": [{"frame": 0, "at": [col - 10, row]},
+                                                         {"frame": 1, "at": [col + 10, row], "lift": 0.1}]}))
+    out = tmp_path / "frames"
+    assert main(["animate", "--scene", str(case["scene"]), "--object", str(case["mesh"]), "--path", str(path),
+                 "--height", "0.3", "--samples", "2", "--jobs", "1", "-o", str(out)]) == 0
+    a, b = (read_image(out / f"frame_{i:05d}.png") for i in (0, 1))
+    photo = read_image(case["scene"] / "image.exr")
+    assert a.shape == photo.shape and np.abs(a - b).max() > 0.1          # the object moved
+    rec = json.loads((out / "animation.json").read_text())
+    assert rec["frames"] == 2 and rec["fps"] == 10
+
+
+def _fails(capsys, args, *words):
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("sunlit: error:"), err
+    for w in words:
+        assert w in err[0]
+
+
+def test_bad_inputs(case, tmp_path, capsys):
+    base = ["insert", "--scene", str(_geometry_view(case, tmp_path)), "--method", "outdoor",
+            "--object", str(case["mesh"]), "--at", _at(case), "--height", "0.3", "--samples", "2"]
+    out = tmp_path / "bad.png"
+    _fails(capsys, base + ["--sun-lines", "1,2,3", "-o", str(out)], "two lines")
+    _fails(capsys, base + ["--sun-lines", "10,60,10,20;80,65,90,70", "-o", str(out)], "do not meet")
+    up = np.asarray(case["json"]["up_cam"])
+    _fails(capsys, base + ["--sun-dir=" + ",".join(str(-x) for x in up), "-o", str(out)], "below the horizon")
+    black = tmp_path / "strokes.png"
+    write_image(black, np.zeros((RES * 3 // 4, RES, 3), np.float32))
+    _fails(capsys, base + ["--sun-lines", _sun_lines(case), "--material-strokes", str(black), "-o", str(out)],
+           "no strokes")
+    _fails(capsys, base + ["--min-inv-rho", "0.5", "-o", str(out)], "--min-inv-rho")
+    assert not any(tmp_path.glob("bad*"))
+    anim = ["animate", "--scene", str(case["scene"]), "--object", str(case["mesh"]), "--height", "0.3"]
+    _fails(capsys, anim + ["--path", str(tmp_path / "none.json"), "-o", str(tmp_path / "a.mp4")], "no such file")
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps({"keyframes": [{"frame": 0, "at": [40, 60]}]}))
+    _fails(capsys, anim + ["--path", str(path), "-o", str(tmp_path / "a.mp4")], "at least two")
+    _fails(capsys, anim + ["--path", str(path), "-o", str(tmp_path / "a.avi")], "OUT.mp4")
+    assert not (tmp_path / "a.mp4").exists()
+
+
+def test_mp4_without_imageio_ffmpeg(case, tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps({"keyframes": [{"frame": 0, "at": [40, 60]}, {"frame": 2, "at": [50, 60]}]}))
+    _fails(capsys, ["animate", "--scene", str(case["scene"]), "--object", str(case["mesh"]), "--height", "0.3",
+                    "--path", str(path), "-o", str(tmp_path / "a.mp4")], "imageio-ffmpeg", "PNG")
+    assert not list(Path(tmp_path).glob("a.mp4*"))
