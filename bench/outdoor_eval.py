@@ -17,9 +17,11 @@ For every case of an outdoor benchmark (``sunlit bench make DIR --kind outdoor``
   and ``geometry`` mode (photo, camera, depth, normals: the sun from the
   lines, the automatic matte, the decomposition's albedo for the groups).
 - timings of the solve and of the per-pixel diffuse material (Eq. 13 over a
-  340 x 340 window).
+  340 x 340 window); with ``--specular`` the alternation of Eqs. 15-16 runs
+  after the diffuse solve (ratios then include it) and its seconds per
+  iteration on the strokes' box (at most 340 x 340) are reported.
 
-    .venv/bin/python bench/outdoor_eval.py bench_out/outdoor512 [--json out.json]
+    .venv/bin/python bench/outdoor_eval.py bench_out/outdoor512 [--specular] [--json out.json]
 """
 from __future__ import annotations
 
@@ -68,12 +70,12 @@ def scribbles(lit, shadow):
     return a, b
 
 
-def eval_case(case):
+def eval_case(case, specular=False):
     cj = json.loads((case.path / "case.json").read_text())
     out = {"case": case.name, "true_ratio": true_ground_ratio(cj)}
     with tempfile.TemporaryDirectory() as td:
         # given mode: the true matte, the given albedo for the groups
-        prep = prepared(case, "given", td)
+        prep = prepared(case, "given", td, specular=specular)
         gt_scene, plane = prep.scene, prep.plane
         v_true = np.asarray(cj["sun_direction_cam"])
         obj, shd = pole_lines(gt_scene.camera, plane, v_true)
@@ -88,6 +90,12 @@ def eval_case(case):
         out["given_turbidity"] = light.record["solve"].get("turbidity")
         out["true_turbidity"] = cj["sky"]["turbidity"]
         out["solve_s"] = prep.timer.timings.get("solve")
+        spec = light.record["solve"].get("specular")
+        if spec:
+            out["specular_s_per_iteration"] = float(np.median(spec["seconds_per_iteration"]))
+            out["specular_iterations"] = spec["iterations"]
+            out["specular_window"] = spec["window_size"]
+            out["specular_k_median"] = spec["k_median"]
         truth = sun_visibility_matte(gt_scene, v_true, cj["sun_irradiance_rgb"]) > 0.5
         ground = receiver_pixels(gt_scene, plane)
         # diffuse material (Eq. 13) over a 340 x 340 window of the photo
@@ -97,7 +105,7 @@ def eval_case(case):
                               light.surroundings, plane.normal)
         out["diffuse_material_s_per_px"] = (time.perf_counter() - t0) / gt_scene.image[..., 0].size
         # geometry mode: lines for the sun, automatic matte, decomposition albedo
-        prep = prepared(case, "geometry", td, sun_lines=sun_lines_text(obj, shd))
+        prep = prepared(case, "geometry", td, sun_lines=sun_lines_text(obj, shd), specular=specular)
         t0 = time.perf_counter()
         light = outdoor.estimate_lighting(prep)
         out["geometry_estimate_s"] = time.perf_counter() - t0
@@ -121,12 +129,13 @@ def main(argv=None):
     ap.add_argument("dir", type=Path)
     ap.add_argument("--json", type=Path)
     ap.add_argument("--limit", type=int)
+    ap.add_argument("--specular", action="store_true", help="run the specular alternation (Eqs. 15-16) too")
     args = ap.parse_args(argv)
     cases, _ = discover_cases(args.dir)
     rows = []
     for case in cases[:args.limit]:
         try:
-            r = eval_case(case)
+            r = eval_case(case, specular=args.specular)
         except Exception as exc:  # noqa: BLE001 - report and go on
             print(f"{case.name}: failed: {type(exc).__name__}: {exc}", file=sys.stderr)
             rows.append({"case": case.name, "error": str(exc)})
@@ -144,7 +153,8 @@ def main(argv=None):
 
     print(f"\n{len(ok)} cases ({len(rows) - len(ok)} failed)")
     for key in ("sun_lines_err_deg", "given_ratio_rel_err", "geometry_ratio_rel_err", "matte_iou_auto",
-                "matte_iou_scribbles", "solve_s", "given_estimate_s", "geometry_estimate_s"):
+                "matte_iou_scribbles", "solve_s", "given_estimate_s", "geometry_estimate_s",
+                "specular_s_per_iteration", "specular_iterations"):
         m, mx, n = med(key)
         print(f"{key:28s} median {m if m is None else round(m, 4)}  max {mx if mx is None else round(mx, 4)}  (n={n})")
     for key in ("matte_iou_auto", "matte_iou_scribbles"):

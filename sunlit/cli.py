@@ -135,6 +135,11 @@ def _add_outdoor(p):
     g.add_argument("--min-inv-rho", type=float, metavar="K",
                    help="bound 1/albedo >= K in the illumination solve (default 1 when sky is "
                         "visible, else the paper's 5)")
+    g.add_argument("--specular", action="store_true",
+                   help="glossy ground (wet asphalt, polished stone): after the diffuse solve, alternate "
+                        "the material (Eq. 15) and illumination (Eq. 16) updates on the strokes' box")
+    g.add_argument("--specular-exponent", type=float, metavar="ALPHA",
+                   help="the constant Phong exponent of --specular (default 20)")
     g.add_argument("--layout", choices=["box", "ground"],
                    help="photo-only geometry: a room box or the ground plane alone (default: box "
                         "for projective, ground for outdoor)")
@@ -203,7 +208,8 @@ def cmd_insert(args):
                         intrinsics_model=args.intrinsics_model, layout=args.layout,
                         sun_lines=args.sun_lines, sun_scribbles=args.sun_scribbles,
                         shadow_scribbles=args.shadow_scribbles, material_strokes=args.material_strokes,
-                        shadows=args.shadows, min_inv_rho=args.min_inv_rho)
+                        shadows=args.shadows, min_inv_rho=args.min_inv_rho, specular=args.specular,
+                        specular_exponent=args.specular_exponent)
     if args.method == "outdoor":
         from sunlit.pipelines import outdoor
         record = outdoor.insert(req)
@@ -277,7 +283,8 @@ def cmd_animate(args):
                         fov_deg=args.fov, K=args.K, plane_normal=args.plane_normal, layout=args.layout,
                         sun_lines=args.sun_lines, sun_scribbles=args.sun_scribbles,
                         shadow_scribbles=args.shadow_scribbles, material_strokes=args.material_strokes,
-                        shadows=args.shadows, min_inv_rho=args.min_inv_rho)
+                        shadows=args.shadows, min_inv_rho=args.min_inv_rho, specular=args.specular,
+                        specular_exponent=args.specular_exponent)
     rec = animate(req, args.path, args.output, jobs=args.jobs)
     t = rec["timings"]
     _say(f"wrote {args.output} ({rec['frames']} frames at {rec['fps']:g} fps) in {t['total']:.1f} s "
@@ -448,6 +455,12 @@ def _add_bench(sub):
     r.add_argument("--oracle-scale", action="store_true",
                    help="diagnostic, image mode: give the true camera height (from the case's depth) as "
                         "--camera-height, to separate the metric-scale error (METHOD-MODE-oraclescale)")
+    r.add_argument("--user-sun-lines", action="store_true",
+                   help="outdoor method: give --sun-lines as a user would draw them (a 1.5 m pole at the "
+                        "insertion point and its shadow, clicked to the pixel; METHOD-MODE-sunlines)")
+    r.add_argument("--shadows", choices=["sunlight_map", "texture"], default="sunlight_map",
+                   help="outdoor method: real shadows on the object (non-default results in "
+                        "METHOD-MODE-texture)")
     r.set_defaults(func=cmd_bench_run)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
@@ -473,6 +486,13 @@ def cmd_bench_run(args):
         options["oracle_scale"], tags = True, tags + ["oraclescale"]
     if args.decomposition != "sun_matte":
         options["decomposition"], tags = args.decomposition, tags + [args.decomposition]
+    if args.user_sun_lines or args.shadows != "sunlight_map":
+        if args.method != "outdoor":
+            raise ParameterError("--user-sun-lines and --shadows are options of --method outdoor")
+    if args.user_sun_lines:
+        options["user_sun_lines"], tags = True, tags + ["sunlines"]
+    if args.shadows != "sunlight_map":
+        options["shadows"], tags = args.shadows, tags + [args.shadows]
     summary = run_benchmark(args.dir, args.method, args.mode, samples=args.samples,
                             limit=args.limit, jobs=args.jobs, fresh=args.fresh, say=_say,
                             options=options, tag="-".join(tags) or None)

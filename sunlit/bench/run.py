@@ -190,6 +190,19 @@ def true_camera_height(case: Case) -> float:
     return float(abs(np.dot(normal[row, col, :3], P)))
 
 
+def user_sun_lines(case: Case) -> str:
+    """``--sun-lines`` as a user would draw them on the case's photo: a 1.5 m
+    vertical pole at the insertion point and its shadow from the true sun,
+    endpoints rounded to pixel centres (:func:`sunlit.bench.outdoor.pole_lines`)."""
+    from sunlit.bench.outdoor import pole_lines, sun_lines_text
+    from sunlit.geometry.plane import plane_from_depth_normal
+    from sunlit.io.scene_folder import load_scene_folder
+    sf = load_scene_folder(case.scene)
+    col, row = case.insert["pixel"]
+    plane = plane_from_depth_normal(sf.camera, sf.depth, sf.normal, col, row)
+    return sun_lines_text(*pole_lines(sf.camera, plane, np.asarray(sf.lighting["sun_direction"])))
+
+
 def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, threads: int = 0,
              options: dict | None = None) -> dict:
     """Insert and score one case; a result already in ``out_dir`` made with the
@@ -204,6 +217,8 @@ def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, th
     options = dict(options or {})
     if options.pop("oracle_scale", False):
         options["camera_height"] = true_camera_height(case)
+    if options.pop("user_sun_lines", False):
+        options["sun_lines"] = user_sun_lines(case)
     with tempfile.TemporaryDirectory(prefix="sunlit-bench-") as td:
         view = mode_view(case.scene, mode, Path(td) / "scene")
         mesh = (case.path / "gt" / case.insert["object"]).resolve()

@@ -49,6 +49,7 @@ class DiffuseSolve:
     sky: np.ndarray          # L_z^sky (RGB)
     albedo: np.ndarray       # (K, 3) rho per stroke
     rms: float               # residual of Eq. 14, root mean square over the samples
+    labels: np.ndarray | None = None   # the stroke label of each albedo row
 
 
 def _increments_to_channels(x, reverse):
@@ -229,7 +230,8 @@ def solve_diffuse(I, P_sun, P_sky, E_obj, stroke, min_inv_rho: float = 1.0, sky_
     sun = _increments_to_channels(x[0:3], reverse=True)    # (R, G, B) with R largest
     sky = _increments_to_channels(x[3:6], reverse=False)   # (R, G, B) with B largest
     inv_rho = x[6:].reshape(K, 3)
-    return DiffuseSolve(sun=sun, sky=sky, albedo=1.0 / inv_rho, rms=float(np.sqrt(np.mean(res ** 2))))
+    return DiffuseSolve(sun=sun, sky=sky, albedo=1.0 / inv_rho, rms=float(np.sqrt(np.mean(res ** 2))),
+                        labels=labels)
 
 
 __all__ = ["DiffuseSolve", "aggregate_samples", "balanced_weights", "fit_turbidity", "solve_diffuse"]

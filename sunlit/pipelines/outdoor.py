@@ -318,6 +318,54 @@ def obj_shading(E_env, normals):
     return irradiance_sh(project_envmap_sh(E_env), np.asarray(normals, np.float64)) / np.pi
 
 
+def specular_step(scene, plane, sun_dir, matte, labels, E_env, sol, turbidity, sky_fixed: bool,
+                  max_side: int = 340, alpha: float | None = None):
+    """§2.3.1's specular case on the strokes' bounding box (at most
+    ``max_side`` pixels a side): the alternation of Eqs. 15-16
+    (:func:`sunlit.lighting.specular.refine_specular`) from the diffuse
+    solution, ``rho0`` each material's albedo. Returns (result, record)."""
+    import cv2
+
+    from sunlit.io.images import linear_to_srgb
+    from sunlit.lighting.specular import DEFAULT_ALPHA, refine_specular
+    alpha = DEFAULT_ALPHA if alpha is None else float(alpha)
+    rows, cols = np.nonzero(labels >= 0)
+    r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+    f = min(1.0, max_side / max(r1 - r0, c1 - c0))
+    size = (max(2, int(round((c1 - c0) * f))), max(2, int(round((r1 - r0) * f))))
+
+    def crop(a, interp=cv2.INTER_AREA):
+        out = cv2.resize(np.ascontiguousarray(a[r0:r1, c0:c1]).astype(np.float32), size, interpolation=interp)
+        return out
+    I = crop(scene.image[..., :3]).astype(np.float64)
+    lab = crop(labels.astype(np.float32), cv2.INTER_NEAREST).astype(np.int64)
+    n = crop(scene.normal, cv2.INTER_NEAREST).astype(np.float64)
+    d2 = scene.depth[..., 0] if scene.depth.ndim == 3 else scene.depth
+    pts = crop(scene.camera.points_from_depth(d2), cv2.INTER_NEAREST).astype(np.float64)
+    s_sun = crop(matte).astype(np.float64)
+    view = -pts / np.maximum(np.linalg.norm(pts, axis=-1, keepdims=True), 1e-9)
+    hv = view + sun_dir
+    hv /= np.maximum(np.linalg.norm(hv, axis=-1, keepdims=True), 1e-9)
+    nn = n.reshape(-1, 3)
+    cos_l = np.maximum(nn @ sun_dir, 0).reshape(lab.shape)
+    cos_h = np.maximum(np.einsum("ij,ij->i", nn, hv.reshape(-1, 3)), 0).reshape(lab.shape)
+    P_sky = (irradiance_sh(sky_sh(sun_dir, plane.normal, turbidity=turbidity)[:, None], nn)[:, 0]
+             / np.pi).reshape(lab.shape)
+    E = obj_shading(E_env, nn).reshape(lab.shape + (3,))
+    row = np.searchsorted(sol.labels, lab)
+    row = np.clip(row, 0, len(sol.labels) - 1)
+    mask = (lab >= 0) & (sol.labels[row] == lab)          # materials the diffuse solve had samples of
+    rho0 = np.where(mask[..., None], sol.albedo[row], 0.5)
+    luma = linear_to_srgb(np.clip(luminance(I), 0, 1))
+    res = refine_specular(I, s_sun, cos_l, cos_h, P_sky, E, sol.sun, sol.sky, mask, rho0, luma, alpha=alpha,
+                          sky_fixed=sky_fixed)
+    rec = {"window": [int(c0), int(r0), int(c1), int(r1)], "window_size": list(size), "alpha": alpha,
+           "iterations": res.iterations, "seconds_per_iteration": res.seconds_per_iteration,
+           "sun_diffuse": np.asarray(sol.sun).tolist(), "sun_specular": res.sun.tolist(),
+           "k_median": np.median(res.k[mask], axis=0).tolist()}
+    return res, rec
+
+
 def ground_ratio(L_sun, L_sky, sun_dir, up, turbidity):
     """Sun / sky irradiance on the open ground, in luminance."""
     E_sun = luminance(np.asarray(L_sun)) * max(float(sun_dir @ up), 0.0)
@@ -391,6 +439,14 @@ def estimate_lighting(prep, solve: bool = True) -> OutdoorLighting:
             labels, mat_source = material_step(req, scene, receiver, matte, albedo_estimated=estimated)
             sol, T, solve_rec = solve_step(req, scene, plane, v, matte, labels, E_env)
             solve_rec["materials_source"] = mat_source
+            if req.specular:
+                res, spec_rec = specular_step(scene, plane, v, matte, labels, E_env, sol, T,
+                                              sky_fixed=solve_rec["sky_zenith_source"].startswith("fit"),
+                                              alpha=req.specular_exponent)
+                sol.sun, sol.sky = res.sun, res.sky
+                solve_rec["specular"] = spec_rec
+                solve_rec["sun_irradiance"], solve_rec["sky_zenith_radiance"] = res.sun.tolist(), res.sky.tolist()
+                solve_rec["ground_sun_sky_ratio"] = ground_ratio(res.sun, res.sky, v, up, T)
         except (ParameterError, _NotAsked) as exc:
             if not given_light:
                 raise

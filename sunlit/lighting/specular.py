@@ -1,0 +1,194 @@
+"""The outdoor paper's specular refinement (§2.3.1, "The Case of Specular
+Material"): starting from the diffuse solution, alternate
+
+- the **material update** (Eq. 15): per pixel ``rho`` and ``k`` (``alpha``
+  constant) minimising ``|I - I*|^2 + mu1 w |grad rho|^2 + mu2 (rho - rho0)^2
+  + mu3 |grad k|`` with ``mu1 = 5, mu2 = 3, mu3 = 5`` and the edge weight
+  ``w = 1 - 1 / (1 + exp(-s (|grad I|^2 - c)))``, ``s = 20, c = 0.15``;
+- the **illumination update** (Eq. 16): ``M_sun L_sun + M_sky L_sky = B`` on
+  pixels sampled uniformly (every 5th), with the daylight colour order;
+
+until the sun changes by less than ``tol`` (5-10 iterations in the paper).
+
+Choices the paper leaves open, written down here:
+
+- ``I* = rho D + k G`` in shading units: ``D = s_sun L_sun (n.l) / pi + P_sky
+  L_sky + E_obj`` is the diffuse shading and ``G = s_sun L_sun (n.h)^alpha / pi``
+  the specular lobe (``k`` absorbs the lobe's normalisation), as in Eq. 11.
+- ``alpha`` = 20 by default (a moderately glossy Phong lobe; the paper only
+  says it is one constant).
+- ``|grad I|^2`` is taken on the sRGB-encoded luminance in [0, 1] (``c = 0.15``
+  is then a strong edge), forward differences on the pixel grid.
+- ``|grad k|`` (an L1 / total-variation term) by iteratively reweighted least
+  squares, ``|d| ~ d^2 / (|d_prev| + eps)`` with ``eps = 1e-3``: one
+  reweighting per material update, the alternation's outer loop carrying the
+  IRLS on (two per update cost 2x and moved the result by < 0.1%).
+- Each channel is one sparse SPD system in ``(rho, k)`` over the window,
+  solved by conjugate gradients (relative tolerance 1e-4) warm-started from
+  the previous iterate and preconditioned by algebraic multigrid (pyamg).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import sparse
+from scipy.optimize import lsq_linear
+from scipy.sparse.linalg import cg
+
+from sunlit.errors import ParameterError
+
+MU1, MU2, MU3 = 5.0, 3.0, 5.0
+W_S, W_C = 20.0, 0.15
+DEFAULT_ALPHA = 20.0
+
+
+def edge_weight(image_srgb_luma, s: float = W_S, c: float = W_C) -> np.ndarray:
+    """``w_p = 1 - 1 / (1 + exp(-s (|grad I|^2 - c)))`` per pixel."""
+    Y = np.asarray(image_srgb_luma, np.float64)
+    gx = np.zeros_like(Y)
+    gy = np.zeros_like(Y)
+    gx[:, :-1] = Y[:, 1:] - Y[:, :-1]
+    gy[:-1] = Y[1:] - Y[:-1]
+    g2 = gx ** 2 + gy ** 2
+    return 1.0 - 1.0 / (1.0 + np.exp(-s * (g2 - c)))
+
+
+def _grid_edges(h, w, mask):
+    idx = np.arange(h * w).reshape(h, w)
+    a = np.r_[idx[:, :-1].ravel(), idx[:-1].ravel()]
+    b = np.r_[idx[:, 1:].ravel(), idx[1:].ravel()]
+    m = mask.ravel()
+    keep = m[a] & m[b]
+    return a[keep], b[keep]
+
+
+def _laplacian(n, a, b, wt):
+    """Graph Laplacian sum_e wt_e (x_a - x_b)^2 as a sparse n x n matrix."""
+    W = sparse.coo_matrix((wt, (a, b)), shape=(n, n))
+    W = W + W.T
+    d = np.asarray(W.sum(axis=1)).ravel()
+    return sparse.diags(d) - W
+
+
+def _spd_solve(A, rhs, x0, tol):
+    """Conjugate gradients, preconditioned by smoothed-aggregation algebraic
+    multigrid (pyamg) when it is installed - the weighted grid Laplacians
+    make plain Jacobi-preconditioned CG take hundreds of iterations (4.5 s per
+    alternation at 340 x 340 against ~0.5 s, docs/benchmarks.md)."""
+    try:
+        import pyamg
+    except ImportError:
+        M = sparse.diags(1.0 / np.maximum(A.diagonal(), 1e-12))
+    else:
+        M = pyamg.smoothed_aggregation_solver(A, max_coarse=500).aspreconditioner(cycle="V")
+    x, _ = cg(A, rhs, x0=x0, rtol=tol, maxiter=500, M=M)
+    return x
+
+
+def material_update(I, D, G, rho0, w, mask, rho=None, k=None, mu1=MU1, mu2=MU2, mu3=MU3,
+                    reweightings: int = 1, eps: float = 1e-3, tol: float = 1e-4):
+    """Eq. 15 for one channel on an (h, w) window: returns (rho, k).
+    ``I, D, G, rho0`` (h, w); ``w`` the edge weight; ``mask`` the pixels
+    that take part (others keep rho0 and k = 0)."""
+    h, wd = I.shape
+    n = h * wd
+    m = mask.ravel()
+    a, b = _grid_edges(h, wd, mask)
+    w_edge = 0.5 * (w.ravel()[a] + w.ravel()[b])
+    L_rho = _laplacian(n, a, b, mu1 * w_edge)
+    Iv, Dv, Gv = (np.where(m, x.ravel(), 0.0) for x in (I, D, G))
+    r0 = rho0.ravel()
+    rho = r0.copy() if rho is None else rho.ravel().copy()
+    k = np.zeros(n) if k is None else k.ravel().copy()
+    inside = np.where(m, 1.0, 0.0)
+    prior = mu2 * inside + (1 - inside)                      # outside: rho pinned to rho0
+    for _ in range(max(1, reweightings)):
+        gk = np.abs(k[a] - k[b])
+        L_k = _laplacian(n, a, b, mu3 / (gk + eps))
+        A = sparse.bmat([[sparse.diags(Dv * Dv + prior) + L_rho, sparse.diags(Dv * Gv)],
+                         [sparse.diags(Dv * Gv), sparse.diags(Gv * Gv + (1 - inside) + 1e-9) + L_k]]).tocsr()
+        rhs = np.r_[Dv * Iv + prior * r0, Gv * Iv]
+        x = _spd_solve(A, rhs, np.r_[rho, k], tol)
+        rho, k = x[:n], x[n:]
+    return np.clip(rho, 0.0, 1.0).reshape(h, wd), np.maximum(k, 0.0).reshape(h, wd)
+
+
+def solve_illumination(M_sun, M_sky, B, sky_fixed=None):
+    """Eq. 16 on samples: ``M_sun[p, c] L_sun[c] + M_sky[p, c] L_sky[c] = B[p, c]``
+    with ``L_sun(R) >= L_sun(G) >= L_sun(B) >= 0`` and ``0 <= L_sky(R) <= L_sky(G)
+    <= L_sky(B)`` (ordered channels as non-negative increments), or with the
+    sky fixed. Returns (L_sun, L_sky)."""
+    M_sun, M_sky, B = (np.asarray(x, np.float64).reshape(-1, 3) for x in (M_sun, M_sky, B))
+    n = len(B)
+    if n == 0:
+        raise ParameterError("no samples for the illumination update")
+    if sky_fixed is not None:
+        B = B - M_sky * np.asarray(sky_fixed, np.float64)
+    sun_cols = np.zeros((3 * n, 3))
+    sky_cols = np.zeros((3 * n, 3))
+    for c in range(3):
+        r = slice(c, 3 * n, 3)
+        for j in range(3 - c):
+            sun_cols[r, j] = M_sun[:, c]
+        for j in range(c + 1):
+            sky_cols[r, j] = M_sky[:, c]
+    A = sun_cols if sky_fixed is not None else np.c_[sun_cols, sky_cols]
+    x = lsq_linear(A, B.reshape(-1), bounds=(0.0, np.inf), method="bvls").x
+    sun = np.cumsum(x[:3])[::-1]
+    sky = np.asarray(sky_fixed, np.float64) if sky_fixed is not None else np.cumsum(x[3:6])
+    return sun, sky
+
+
+@dataclass
+class SpecularResult:
+    sun: np.ndarray
+    sky: np.ndarray
+    rho: np.ndarray          # (h, w, 3)
+    k: np.ndarray            # (h, w, 3)
+    iterations: int
+    history: list            # L_sun after each iteration
+    seconds_per_iteration: list
+
+
+def refine_specular(I, s_sun, cos_l, cos_h, P_sky, E_obj, L_sun, L_sky, mask, rho0, luma_srgb,
+                    alpha: float = DEFAULT_ALPHA, max_iter: int = 10, tol: float = 1e-3,
+                    sky_fixed: bool = False, stride: int = 5):
+    """The alternation on an (h, w) window. ``I`` (h, w, 3) linear, ``s_sun``,
+    ``cos_l = max(n.l, 0)``, ``cos_h = max(n.h, 0)``, ``P_sky`` (h, w),
+    ``E_obj`` (h, w, 3) in shading units, ``rho0`` (h, w, 3) the diffuse
+    albedo, ``mask`` the pixels of the strokes. ``sky_fixed``: keep ``L_sky``
+    (measured on the sky pixels) and update the sun only."""
+    import time
+    I, rho0, E_obj = (np.asarray(x, np.float64) for x in (I, rho0, E_obj))
+    L_sun, L_sky = np.asarray(L_sun, np.float64), np.asarray(L_sky, np.float64)
+    w = edge_weight(luma_srgb)
+    lobe = s_sun * np.power(np.clip(cos_h, 0, 1), alpha) / np.pi
+    diff_sun = s_sun * cos_l / np.pi
+    rho, k = rho0.copy(), np.zeros_like(rho0)
+    sample = np.zeros(mask.shape, bool)
+    sample.ravel()[np.flatnonzero(mask.ravel())[::stride]] = True
+    history, times = [L_sun.copy()], []
+    it = 0
+    for it in range(1, max_iter + 1):
+        t0 = time.perf_counter()
+        for c in range(3):
+            D = diff_sun * L_sun[c] + P_sky * L_sky[c] + E_obj[..., c]
+            G = lobe * L_sun[c]
+            rho[..., c], k[..., c] = material_update(I[..., c], D, G, rho0[..., c], w, mask,
+                                                     rho=rho[..., c], k=k[..., c])
+        M_sun = (rho * diff_sun[..., None] + k * lobe[..., None])[sample]
+        M_sky = (rho * P_sky[..., None])[sample]
+        B = (I - rho * E_obj)[sample]
+        new_sun, new_sky = solve_illumination(M_sun, M_sky, B, sky_fixed=L_sky if sky_fixed else None)
+        times.append(time.perf_counter() - t0)
+        change = float(np.abs(new_sun - L_sun).max() / max(float(np.abs(L_sun).max()), 1e-12))
+        L_sun, L_sky = new_sun, new_sky
+        history.append(L_sun.copy())
+        if change < tol:
+            break
+    return SpecularResult(L_sun, L_sky, rho, k, it, history, times)
+
+
+__all__ = ["edge_weight", "material_update", "solve_illumination", "refine_specular", "SpecularResult",
+           "MU1", "MU2", "MU3", "DEFAULT_ALPHA"]
