@@ -135,6 +135,9 @@ def _add_outdoor(p):
     g.add_argument("--min-inv-rho", type=float, metavar="K",
                    help="bound 1/albedo >= K in the illumination solve (default 1 when sky is "
                         "visible, else the paper's 5)")
+    g.add_argument("--no-sky-sun", action="store_true",
+                   help="automatic sun from the shadows alone (by default the visible sky's Perez fit "
+                        "weighs in, Lalonde et al.)")
     g.add_argument("--specular", action="store_true",
                    help="glossy ground (wet asphalt, polished stone): after the diffuse solve, alternate "
                         "the material (Eq. 15) and illumination (Eq. 16) updates on the strokes' box")
@@ -209,7 +212,7 @@ def cmd_insert(args):
                         sun_lines=args.sun_lines, sun_scribbles=args.sun_scribbles,
                         shadow_scribbles=args.shadow_scribbles, material_strokes=args.material_strokes,
                         shadows=args.shadows, min_inv_rho=args.min_inv_rho, specular=args.specular,
-                        specular_exponent=args.specular_exponent)
+                        specular_exponent=args.specular_exponent, sky_sun=not args.no_sky_sun)
     if args.method == "outdoor":
         from sunlit.pipelines import outdoor
         record = outdoor.insert(req)
@@ -284,7 +287,7 @@ def cmd_animate(args):
                         sun_lines=args.sun_lines, sun_scribbles=args.sun_scribbles,
                         shadow_scribbles=args.shadow_scribbles, material_strokes=args.material_strokes,
                         shadows=args.shadows, min_inv_rho=args.min_inv_rho, specular=args.specular,
-                        specular_exponent=args.specular_exponent)
+                        specular_exponent=args.specular_exponent, sky_sun=not args.no_sky_sun)
     rec = animate(req, args.path, args.output, jobs=args.jobs)
     t = rec["timings"]
     _say(f"wrote {args.output} ({rec['frames']} frames at {rec['fps']:g} fps) in {t['total']:.1f} s "
@@ -458,6 +461,8 @@ def _add_bench(sub):
     r.add_argument("--user-sun-lines", action="store_true",
                    help="outdoor method: give --sun-lines as a user would draw them (a 1.5 m pole at the "
                         "insertion point and its shadow, clicked to the pixel; METHOD-MODE-sunlines)")
+    r.add_argument("--no-sky-sun", action="store_true",
+                   help="outdoor method, ablation: the automatic sun from the shadows alone (METHOD-MODE-noskysun)")
     r.add_argument("--shadows", choices=["sunlight_map", "texture"], default="sunlight_map",
                    help="outdoor method: real shadows on the object (non-default results in "
                         "METHOD-MODE-texture)")
@@ -486,9 +491,11 @@ def cmd_bench_run(args):
         options["oracle_scale"], tags = True, tags + ["oraclescale"]
     if args.decomposition != "sun_matte":
         options["decomposition"], tags = args.decomposition, tags + [args.decomposition]
-    if args.user_sun_lines or args.shadows != "sunlight_map":
+    if args.user_sun_lines or args.shadows != "sunlight_map" or args.no_sky_sun:
         if args.method != "outdoor":
-            raise ParameterError("--user-sun-lines and --shadows are options of --method outdoor")
+            raise ParameterError("--user-sun-lines, --no-sky-sun and --shadows are options of --method outdoor")
+    if args.no_sky_sun:
+        options["sky_sun"], tags = False, tags + ["noskysun"]
     if args.user_sun_lines:
         options["user_sun_lines"], tags = True, tags + ["sunlines"]
     if args.shadows != "sunlight_map":

@@ -200,14 +200,18 @@ def _otsu(x, min_fraction=None, min_gap=None):
 
 
 def shadow_trimap(log_shading, labels, min_ratio: float = 2.0, erode_px: int = 3, min_pixels: int = 200,
-                  min_fraction: float = 0.02, constrained: bool = False):
+                  min_fraction: float = 0.02, constrained: bool = False, median_px: int = 5):
     """Trimap (1 sun, 0 shadow, 0.5 unknown) per surface from a first
     (Retinex) log shading, where most texture is already gone; None when no
     surface shows two light levels ``min_ratio`` apart. ``constrained``: the
     threshold is the best Otsu split among those ``min_ratio`` apart, down to
     ``min_fraction`` tails (outdoors, :mod:`sunlit.lighting.shadow_matte`);
-    otherwise plain Otsu, then the ratio test."""
-    Lm = cv2.medianBlur(np.asarray(log_shading, np.float32), 5)
+    otherwise plain Otsu, then the ratio test. ``median_px``: the median
+    filter applied first (5; thin light stripes between fence slats need 3
+    or less) and ``erode_px`` the erosion of each side."""
+    Lm = np.asarray(log_shading, np.float32)
+    if median_px > 1:
+        Lm = cv2.medianBlur(Lm, median_px)
     tri = np.full(Lm.shape, 0.5, np.float32)
     lit_any = False
     k = np.ones((2 * erode_px + 1, 2 * erode_px + 1), np.uint8)

@@ -116,8 +116,12 @@ def balanced_weights(P_sun, stroke, lit_fraction: float = 0.5):
 
 
 def aggregate_samples(I, P_sun, P_sky, E_obj, stroke, visibility, normals, lit_min: float = 0.9,
-                      shadow_max: float = 0.1, normal_step: float = 0.1, min_count: int = 20):
-    """Average the samples of each (material, sunlit|shadowed, normal) bin.
+                      shadow_max: float = 0.1, normal_step: float = 0.1, sky_step: float = 0.1,
+                      min_count: int = 20):
+    """Average the samples of each (material, sunlit|shadowed, normal, sky
+    factor) bin - ``P_sky / max P_sky`` in steps of ``sky_step``, so the sky
+    occlusion's variation, which is what separates ``L_sky`` from ``1/rho``
+    when no sky is in view, survives the averaging.
 
     A stroke's albedo is never quite constant (tiles, grain, grass). In
     Eq. 14 the photo value ``I`` multiplies the unknown ``1/rho``, so that
@@ -133,7 +137,9 @@ def aggregate_samples(I, P_sun, P_sky, E_obj, stroke, visibility, normals, lit_m
     s = np.asarray(visibility, np.float64).reshape(-1)
     side = np.where(s >= lit_min, 1, np.where(s <= shadow_max, 0, -1))
     nq = np.round(np.asarray(normals, np.float64).reshape(-1, 3) / normal_step).astype(np.int64)
-    key = np.stack([np.asarray(stroke).reshape(-1), side, nq[:, 0], nq[:, 1], nq[:, 2]], axis=1)
+    ps = np.asarray(P_sky, np.float64).reshape(-1)
+    sq = np.round(ps / max(float(ps.max()), 1e-12) / sky_step).astype(np.int64)
+    key = np.stack([np.asarray(stroke).reshape(-1), side, nq[:, 0], nq[:, 1], nq[:, 2], sq], axis=1)
     ok = side >= 0
     keys, inv, count = np.unique(key[ok], axis=0, return_inverse=True, return_counts=True)
     inv = inv.reshape(-1)

@@ -45,7 +45,7 @@ def trimap_from_scribbles(sun, shadow) -> np.ndarray:
 
 
 def auto_trimap(image, labels=None, max_width: int = 512, min_fraction: float = 0.005,
-                cue: str = "luminance"):
+                cue: str = "luminance", median_px: int = 3, erode_px: int = 1):
     """An automatic trimap, or None when no two light levels are found.
 
     ``cue`` "luminance": two light levels >= 2x apart in the photo's own log
@@ -57,7 +57,10 @@ def auto_trimap(image, labels=None, max_width: int = 512, min_fraction: float = 
     paving as shading. Either falls back to the other when it finds nothing.
     ``min_fraction``: the least share of a surface either light level must
     cover (0.5%: a single pole's shadow on open ground; the indoor
-    decomposition asks for 2%)."""
+    decomposition asks for 2%). ``median_px`` 3 and ``erode_px`` 1 (the
+    indoor decomposition: 5 and 3) keep the lit gaps of a fence's shadow,
+    a few pixels wide, in the trimap: with 5 and 3 a slatted shadow was matted
+    as one dark block on the benchmark (an object in it came out unlit)."""
     if cue not in ("luminance", "retinex"):
         raise ParameterError(f"cue must be 'luminance' or 'retinex', got {cue!r}")
     img = np.asarray(image, np.float32)
@@ -66,12 +69,12 @@ def auto_trimap(image, labels=None, max_width: int = 512, min_fraction: float = 
 
     def by_luminance():
         return shadow_trimap(np.log(np.maximum(luminance(img), 1e-5)), labels, min_fraction=min_fraction,
-                             constrained=True)
+                             constrained=True, median_px=median_px, erode_px=erode_px)
 
     def by_retinex():
         log_s = retinex_log_shading(_resize(img, _work_size(img.shape, max_width)))
         return shadow_trimap(_resize(log_s, (w, h), cv2.INTER_LINEAR), labels, min_fraction=min_fraction,
-                             constrained=True)
+                             constrained=True, median_px=median_px, erode_px=erode_px)
     first, second = (by_luminance, by_retinex) if cue == "luminance" else (by_retinex, by_luminance)
     tri = first()
     return tri if tri is not None else second()

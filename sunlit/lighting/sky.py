@@ -85,6 +85,73 @@ def sky_sh(sun_dir, up, turbidity: float = 2.5, coeffs=None, width: int = 128):
     return project_envmap_sh(env)[:, 0]
 
 
+def sky_fit_error(dirs, rgb, up, suns, turbidities=(2.0, 2.5, 3.0, 4.0, 5.0, 6.5, 8.0)):
+    """How well a Perez sky with the sun at each of ``suns`` (K, 3) explains
+    the sky pixels (``dirs`` (N, 3), linear ``rgb`` (N, 3)): the relative rms
+    of the luminance after the best zenith scale, minimised over
+    ``turbidities``. (K,) array; the sun below the horizon scores inf."""
+    from sunlit.lighting.sun_estimation import LUMA
+    d = np.asarray(dirs, np.float64).reshape(-1, 3)
+    Y = np.maximum(np.asarray(rgb, np.float64).reshape(-1, 3) @ LUMA.astype(np.float64), 1e-9)
+    S = np.atleast_2d(np.asarray(suns, np.float64))
+    u = _unit(up, "up")
+    theta = np.arccos(np.clip(d @ u, 1e-3, 1.0))
+    ts = np.arccos(np.clip(S @ u, -1.0, 1.0))
+    best = np.full(len(S), np.inf)
+    ok = ts < np.pi / 2
+    for i0 in range(0, len(S), 512):
+        sl = slice(i0, i0 + 512)
+        g = np.arccos(np.clip(S[sl] @ d.T, -1, 1))
+        for T in turbidities:
+            co = perez_coefficients(T)
+            F = perez_f(theta[None], g, co) / perez_f(0.0, np.minimum(ts[sl], np.pi / 2 - 1e-3), co)[:, None]
+            Lz = (F * Y).sum(1) / np.maximum((F * F).sum(1), 1e-12)
+            err = np.sqrt(np.mean(((F * Lz[:, None] - Y) / Y) ** 2, axis=1))
+            best[sl] = np.minimum(best[sl], err)
+    return np.where(ok, best, np.inf)
+
+
+def sun_from_sky(dirs, rgb, up, step_deg: float = 2.0, n_candidates: int = 1, min_sep_deg: float = 15.0):
+    """The sun position whose Perez sky best fits the visible sky (the cue of
+    Lalonde et al., which the outdoor paper adopts for the automatic sun):
+    a grid over the upper hemisphere every ``step_deg`` (elevations 3-87),
+    then a finer grid (step / 8) around the best. Returns (direction, error);
+    with ``n_candidates`` > 1 lists of the best directions at least
+    ``min_sep_deg`` apart (a strip of sky near the horizon often fits a
+    mirrored sun almost as well), each refined."""
+    u = _unit(up, "up")
+    e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(u, e1)
+
+    def grid(el, az):
+        E, A = np.meshgrid(np.radians(el), np.radians(az), indexing="ij")
+        return (np.cos(E)[..., None] * (np.cos(A)[..., None] * e1 + np.sin(A)[..., None] * e2)
+                + np.sin(E)[..., None] * u).reshape(-1, 3)
+    cand = grid(np.arange(3.0, 87.01, step_deg), np.arange(0.0, 360.0, step_deg))
+    err = sky_fit_error(dirs, rgb, u, cand)
+    picks = []
+    for i in np.argsort(err):
+        if len(picks) == n_candidates:
+            break
+        if all(cand[i] @ cand[j] < np.cos(np.radians(min_sep_deg)) for j in picks):
+            picks.append(i)
+    out = []
+    f = step_deg / 8
+    for i in picks:
+        v = cand[i]
+        el0 = np.degrees(np.arcsin(np.clip(v @ u, -1, 1)))
+        az0 = np.degrees(np.arctan2(v @ e2, v @ e1))
+        fine = grid(np.clip(el0 + np.arange(-step_deg, step_deg + 1e-9, f), 1.0, 89.0),
+                    az0 + np.arange(-step_deg, step_deg + 1e-9, f))
+        ef = sky_fit_error(dirs, rgb, u, fine)
+        j = int(np.argmin(ef))
+        out.append((fine[j], float(ef[j])))
+    if n_candidates == 1:
+        return out[0]
+    return [o[0] for o in out], [o[1] for o in out]
+
+
 def visible_sky_fraction(field, points, normals, sun_dir, up, turbidity: float = 2.5, n_dirs: int = 48,
                          max_dist: float | None = None, chunk: int = 256):
     """The part of the sky's irradiance each point receives, in [0, 1]:
@@ -158,4 +225,4 @@ def sun_from_shadow_lines(camera, ground: Plane, object_line, shadow_line, up=No
 
 
 __all__ = ["perez_coefficients", "perez_f", "relative_luminance", "sky_envmap", "sky_sh",
-           "visible_sky_fraction", "sun_from_shadow_lines"]
+           "sky_fit_error", "sun_from_sky", "visible_sky_fraction", "sun_from_shadow_lines"]

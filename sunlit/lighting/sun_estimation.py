@@ -192,10 +192,12 @@ def near_point_mask(camera, depth, point, radius_factor: float = 0.75):
 
 
 def visibility_scorer(camera, depth, normal, regions: SunlitRegions, receiver=None, n_points: int = 192,
-                      seed: int = 0, max_width: int = 320, point=None):
+                      seed: int = 0, max_width: int = 320, point=None, solid: bool = False):
     """A function scoring sun directions (K x 3) by how well screen-space sun
     visibility explains the sunlit and shadowed pixels; see the module docstring.
-    Returns ``(score, lit_blocked_fraction)``, each of length K."""
+    Returns ``(score, lit_blocked_fraction)``, each of length K. ``solid``:
+    the depth map as a height field (whatever is seen is solid behind it:
+    outdoors, walls and fences stand on the ground) instead of thin shells."""
     d = np.asarray(depth, np.float32)
     d = d[..., 0] if d.ndim == 3 else d
     rng = np.random.default_rng(seed)
@@ -209,7 +211,8 @@ def visibility_scorer(camera, depth, normal, regions: SunlitRegions, receiver=No
         if region is not None and (lit & region).sum() >= 30 and (shadow & region).sum() >= 30:
             lit, shadow = lit & region, shadow & region
             break
-    field = DepthField(camera, d, max_width=max_width)
+    field = DepthField(camera, d, max_width=max_width, **({"thickness_rel": 1e3, "thickness_abs": 1e3}
+                                                          if solid else {}))
     # pixels seen through an opening (the ground outside a window) are not part
     # of the geometry the rays test, so they are not samples
     inside = np.isfinite(d) & (d > 0) & (d < field.far)

@@ -78,6 +78,7 @@ class InsertRequest:
     material_strokes: Path | None = None   # image: one colour per material
     shadows: str = "sunlight_map"          # real shadows on the object: "sunlight_map" or "texture" (Eq. 17)
     min_inv_rho: float | None = None       # bound 1/rho >= this (None: 1 with sky pixels, else 5)
+    sky_sun: bool = True                   # automatic sun: check the shadows' estimate against the sky
     specular: bool = False                 # alternate Eqs. 15-16 after the diffuse solve
     specular_exponent: float | None = None  # the constant alpha (None: sunlit.lighting.specular.DEFAULT_ALPHA)
     extra: dict = field(default_factory=dict)

@@ -111,11 +111,65 @@ def sun_step(prep, receiver):
         prep.sun_dir_source = "--sun-lines"
     elif prep.sun_dir is None:
         est = estimate_sun_step(prep, receiver)
+        rec_sky = combine_with_sky(prep, est, receiver) if req.sky_sun else {"used": False, "why": "--no-sky-sun"}
     if float(prep.sun_dir @ up) <= 0:
         raise ParameterError("the sun direction is below the horizon (sun . ground normal <= 0): "
                              "check --sun-dir/--sun-lines, or give the sun direction")
     rec = {"sun_elevation_deg": float(np.degrees(np.arcsin(np.clip(prep.sun_dir @ up, -1, 1))))}
+    if est is not None:
+        rec["sun_from_sky"] = rec_sky
     return rec, est
+
+
+def combine_with_sky(prep, est, receiver, min_sky_pixels: int = 200, sky_weight: float = 0.1):
+    """The automatic sun: the shadows' estimate (``est``, the indoor method's
+    §3.1.2 estimator) checked against the visible sky. Candidates: the
+    shadow estimate (refined and initial), the four suns whose Perez skies
+    fit the sky pixels best, 15 degrees apart or more
+    (:func:`sunlit.lighting.sky.sun_from_sky`), and each of them refined with
+    the shadow edges. Each is scored by how well screen-space visibility
+    through the depth map (a height field) explains the sunlit and shadowed
+    pixels, minus ``sky_weight`` per doubling of its sky-fit error over the
+    best candidate's; the best score wins (without a usable visibility
+    score: the sky's best, refined). A real sky that no Perez sky fits well
+    (clouds, haze) gives every candidate a similar error and so little say.
+    ``sky_weight`` = 0.1 was chosen among 0.05 / 0.1 / 0.2 on the 12 outdoor
+    benchmark cases (docs/benchmarks.md), whose skies *are* Perez skies: the
+    sky cue is stronger there than on photos. Sets ``prep.sun_dir``; returns
+    the record."""
+    from sunlit.lighting.sky import sky_fit_error, sun_from_sky
+    from sunlit.lighting.sun_estimation import refine_with_edges, visibility_scorer
+    scene, up = prep.scene, prep.plane.normal
+    dirs, rgb, n_sky = sky_pixels(scene, up, max_pixels=400)
+    if n_sky < min_sky_pixels:
+        return {"used": False, "why": f"{n_sky} sky pixels (< {min_sky_pixels})"}
+    skies, _ = sun_from_sky(dirs, rgb, up, n_candidates=4)
+    v_sky = skies[0]
+    cands = {"shadows": est.direction, "shadows (initial)": est.initial}
+    for i, vs in enumerate(skies):
+        cands[f"sky {i + 1}"] = vs
+        if est.edges:
+            cands[f"sky {i + 1} + shadow edges"] = refine_with_edges(vs, est.edges).direction
+    names = list(cands)
+    V = np.stack([cands[k] for k in names])
+    V = V[:, :] / np.linalg.norm(V, axis=1, keepdims=True)
+    sky_err = sky_fit_error(dirs, rgb, up, V)
+    vis = None
+    if est.regions is not None and scene.depth is not None:
+        scorer = visibility_scorer(scene.camera, scene.depth, scene.normal, est.regions, receiver=receiver,
+                                   point=prep.plane.point, solid=True)
+        vis = scorer(V)[0]
+    if vis is not None and vis.max() > 0:
+        score = vis - sky_weight * np.log2(np.maximum(sky_err, 1e-12) / max(float(sky_err.min()), 1e-12))
+        pick = int(np.argmax(score))
+    else:
+        pick = names.index("sky 1 + shadow edges" if "sky 1 + shadow edges" in cands else "sky 1")
+    prep.sun_dir = V[pick]
+    prep.sun_dir_source = f"{est.initial_source}; checked against the sky: {names[pick]}"
+    return {"used": True, "sky_pixels": n_sky, "sky_direction": v_sky.tolist(), "choice": names[pick],
+            "candidates": {k: {"direction": V[i].tolist(), "sky_fit_error": float(sky_err[i]),
+                               "visibility_score": None if vis is None else float(vis[i])}
+                           for i, k in enumerate(names)}}
 
 
 def matte_step(req, scene, sun_dir, receiver):
@@ -542,6 +596,9 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
     record = ins.base_record(prep, "outdoor")
     if light.sun_estimate is not None:
         record.update(light.sun_estimate.record())
+        # the shadows' estimate may have been overruled by the sky check
+        record.update({"sun_direction": prep.sun_dir.tolist(), "sun_direction_source": prep.sun_dir_source,
+                       "sun_direction_shadows": light.sun_estimate.direction.tolist()})
     record.update({**light.record, **render_rec})
     stem = prep.out_path.with_suffix("")
     with prep.timer.stage("write"):

@@ -105,3 +105,18 @@ def test_visible_sky_fraction_beside_a_wall():
         fractions.append(visible_sky_fraction(field, p, n, sun, up, turbidity=3.0)[0])
     assert fractions[0] > 0.99
     assert fractions[1] == pytest.approx(half, abs=0.05)
+
+
+def test_sun_from_sky_recovers_the_sun():
+    """Sky pixels of a Perez sky in a camera's upper field of view give the
+    sun back (the sun itself out of view, 30 degrees above the horizon)."""
+    from sunlit.lighting.sky import sky_fit_error, sun_from_sky
+    sun = _sun(30.0, 40.0)
+    rng = np.random.default_rng(3)
+    d = rng.normal(size=(4000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d = d[(d @ UP > 0.02) & (d @ UP < 0.4) & (d[:, 2] > 0.5)]          # a strip above the horizon, ahead
+    rgb = relative_luminance(d, sun, UP, perez_coefficients(3.0))[:, None] * np.array([0.06, 0.09, 0.13])
+    v, err = sun_from_sky(d, rgb, UP)
+    assert np.degrees(np.arccos(np.clip(v @ sun, -1, 1))) < 1.0
+    assert err < 0.01 and sky_fit_error(d, rgb, UP, -UP[None])[0] == np.inf   # below the horizon

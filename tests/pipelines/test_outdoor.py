@@ -157,3 +157,16 @@ def test_mp4_without_imageio_ffmpeg(case, tmp_path, capsys, monkeypatch):
     _fails(capsys, ["animate", "--scene", str(case["scene"]), "--object", str(case["mesh"]), "--height", "0.3",
                     "--path", str(path), "-o", str(tmp_path / "a.mp4")], "imageio-ffmpeg", "PNG")
     assert not list(Path(tmp_path).glob("a.mp4*"))
+
+
+def test_geometry_mode_automatic_sun(case, tmp_path):
+    """No lines: the shadows' estimate checked against the visible sky."""
+    out = tmp_path / "auto.png"
+    assert main(["insert", "--scene", str(_geometry_view(case, tmp_path)), "--method", "outdoor",
+                 "--object", str(case["mesh"]), "--at", _at(case), "--height", "0.3", "--samples", "2",
+                 "-o", str(out)]) == 0
+    rec = json.loads(out.with_suffix(".json").read_text())
+    true_sun = np.asarray(case["json"]["sun_direction_cam"])
+    err = np.degrees(np.arccos(np.clip(np.dot(rec["sun_direction"], true_sun), -1, 1)))
+    assert rec["sun_from_sky"]["used"] and "checked against the sky" in rec["sun_direction_source"]
+    assert err < 15.0                 # 96 x 72 px, 4 spp: a few hundred sky pixels (512 px: docs/benchmarks.md)
