@@ -53,10 +53,7 @@ def _add_insert(sub):
                     "(`sunlit sun`), the envmap by reprojecting the photo. A bare photo works: "
                     "sunlit insert photo.jpg --object bunny.ply --at X,Y --height 0.3 -o out.png",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("image", nargs="?", type=Path,
-                   help="the photograph (PNG/JPEG sRGB, or EXR linear); default: the scene folder's image")
-    p.add_argument("--object", "--mesh", dest="mesh", type=Path, required=True,
-                   help="mesh file: OBJ, PLY, STL, glTF or GLB")
+    _add_photo_and_mesh(p)
     p.add_argument("--at", type=_pixel, required=True, metavar="COL,ROW",
                    help="pixel of the photo where the object stands")
     p.add_argument("--height", type=float, required=True, help="object height in scene units (metres)")
@@ -68,13 +65,7 @@ def _add_insert(sub):
     p.add_argument("--up", choices=["y", "z"], default="y", help="the mesh's up axis")
     p.add_argument("--rotate", type=float, default=0.0, metavar="DEG",
                    help="turn about the up axis, counter-clockwise seen from above")
-    p.add_argument("--albedo", type=_floats(3, "--albedo"), metavar="R,G,B",
-                   help="override the mesh's materials: linear base colour")
-    p.add_argument("--roughness", type=float, help="override: Principled roughness [0,1]")
-    p.add_argument("--metallic", type=float, help="override: metallic [0,1]")
-    p.add_argument("--transmission", type=float, help="override: transmission [0,1] (glass)")
-    p.add_argument("--sun-dir", type=_floats(3, "--sun-dir"), metavar="X,Y,Z",
-                   help="sun direction in camera space (towards the sun); overrides lighting.json")
+    _add_material_and_sun(p)
     p.add_argument("--composite", choices=["ratio", "additive"], default="ratio",
                    help="ratio: photo x (plane with / without object), one render with Cycles' "
                         "shadow catcher (outdoor paper Eq. 18-19); additive: Debevec's "
@@ -112,6 +103,31 @@ def _add_insert(sub):
     p.add_argument("-o", "--output", type=Path, required=True,
                    help="OUT.png | OUT.exr; also writes OUT.mask.png and OUT.json")
     p.set_defaults(func=cmd_insert)
+
+
+def _add_photo_and_mesh(p):
+    p.add_argument("image", nargs="?", type=Path,
+                   help="the photograph (PNG/JPEG sRGB, or EXR linear); default: the scene folder's image")
+    p.add_argument("--object", "--mesh", dest="mesh", type=Path, required=True,
+                   help="mesh file: OBJ, PLY, STL, glTF or GLB")
+
+
+def _add_material_and_sun(p):
+    p.add_argument("--albedo", type=_floats(3, "--albedo"), metavar="R,G,B",
+                   help="override the mesh's materials: linear base colour")
+    p.add_argument("--roughness", type=float, help="override: Principled roughness [0,1]")
+    p.add_argument("--metallic", type=float, help="override: metallic [0,1]")
+    p.add_argument("--transmission", type=float, help="override: transmission [0,1] (glass)")
+    p.add_argument("--sun-dir", type=_floats(3, "--sun-dir"), metavar="X,Y,Z",
+                   help="sun direction in camera space (towards the sun); overrides lighting.json")
+
+
+def _outdoor_kwargs(args) -> dict:
+    """InsertRequest fields of the outdoor flags (and the photo-only layout)."""
+    return dict(layout=args.layout, sun_lines=args.sun_lines, sun_scribbles=args.sun_scribbles,
+                shadow_scribbles=args.shadow_scribbles, material_strokes=args.material_strokes,
+                shadows=args.shadows, min_inv_rho=args.min_inv_rho, specular=args.specular,
+                specular_exponent=args.specular_exponent, sky_sun=not args.no_sky_sun)
 
 
 def _add_outdoor(p):
@@ -208,11 +224,7 @@ def cmd_insert(args):
                         diffusion_model=args.diffusion_model, camera_height=args.camera_height,
                         fov_deg=args.fov, K=args.K, plane_normal=args.plane_normal,
                         decomposition=args.decomposition, depth_model=args.depth_model,
-                        intrinsics_model=args.intrinsics_model, layout=args.layout,
-                        sun_lines=args.sun_lines, sun_scribbles=args.sun_scribbles,
-                        shadow_scribbles=args.shadow_scribbles, material_strokes=args.material_strokes,
-                        shadows=args.shadows, min_inv_rho=args.min_inv_rho, specular=args.specular,
-                        specular_exponent=args.specular_exponent, sky_sun=not args.no_sky_sun)
+                        intrinsics_model=args.intrinsics_model, **_outdoor_kwargs(args))
     if args.method == "outdoor":
         from sunlit.pipelines import outdoor
         record = outdoor.insert(req)
@@ -237,21 +249,12 @@ def _add_animate(sub):
                     "(pixels of the photo; positions interpolated on the ground plane; lift in scene "
                     "units above the ground).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("image", nargs="?", type=Path,
-                   help="the photograph (PNG/JPEG sRGB, or EXR linear); default: the scene folder's image")
-    p.add_argument("--object", "--mesh", dest="mesh", type=Path, required=True,
-                   help="mesh file: OBJ, PLY, STL, glTF or GLB")
+    _add_photo_and_mesh(p)
     p.add_argument("--path", type=Path, required=True, metavar="keyframes.json", help="the keyframed path")
     p.add_argument("--height", type=float, required=True, help="object height in scene units (metres)")
     p.add_argument("--scene", type=Path, metavar="DIR", help="scene folder (SPEC layout)")
     p.add_argument("--up", choices=["y", "z"], default="y", help="the mesh's up axis")
-    p.add_argument("--albedo", type=_floats(3, "--albedo"), metavar="R,G,B",
-                   help="override the mesh's materials: linear base colour")
-    p.add_argument("--roughness", type=float, help="override: Principled roughness [0,1]")
-    p.add_argument("--metallic", type=float, help="override: metallic [0,1]")
-    p.add_argument("--transmission", type=float, help="override: transmission [0,1] (glass)")
-    p.add_argument("--sun-dir", type=_floats(3, "--sun-dir"), metavar="X,Y,Z",
-                   help="sun direction in camera space (towards the sun); overrides lighting.json")
+    _add_material_and_sun(p)
     _add_photo_only(p)
     p.add_argument("--plane-normal", type=_floats(3, "--plane-normal"), metavar="X,Y,Z",
                    help="ground normal (camera space), instead of normal.exr or the calibration")
@@ -283,11 +286,7 @@ def cmd_animate(args):
                         output=Path("unused.png"), scene_dir=args.scene, up_axis=args.up,
                         material=_material(args), samples=args.samples, max_size=args.max_size,
                         seed=args.seed, sun_dir=args.sun_dir, camera_height=args.camera_height,
-                        fov_deg=args.fov, K=args.K, plane_normal=args.plane_normal, layout=args.layout,
-                        sun_lines=args.sun_lines, sun_scribbles=args.sun_scribbles,
-                        shadow_scribbles=args.shadow_scribbles, material_strokes=args.material_strokes,
-                        shadows=args.shadows, min_inv_rho=args.min_inv_rho, specular=args.specular,
-                        specular_exponent=args.specular_exponent, sky_sun=not args.no_sky_sun)
+                        fov_deg=args.fov, K=args.K, plane_normal=args.plane_normal, **_outdoor_kwargs(args))
     rec = animate(req, args.path, args.output, jobs=args.jobs)
     t = rec["timings"]
     _say(f"wrote {args.output} ({rec['frames']} frames at {rec['fps']:g} fps) in {t['total']:.1f} s "
