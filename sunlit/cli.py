@@ -124,7 +124,7 @@ def _add_material_and_sun(p):
 
 def _outdoor_kwargs(args) -> dict:
     """InsertRequest fields of the outdoor flags (and the photo-only layout)."""
-    return dict(layout=args.layout, sun_lines=args.sun_lines, sun_scribbles=args.sun_scribbles,
+    return dict(layout=args.layout, wall_lines=args.wall_lines, sun_lines=args.sun_lines, sun_scribbles=args.sun_scribbles,
                 shadow_scribbles=args.shadow_scribbles, material_strokes=args.material_strokes,
                 shadows=args.shadows, min_inv_rho=args.min_inv_rho, specular=args.specular,
                 specular_exponent=args.specular_exponent, sky_sun=not args.no_sky_sun)
@@ -135,6 +135,9 @@ def _add_outdoor(p):
     g.add_argument("--sun-lines", metavar="X1,Y1,X2,Y2;X3,Y3,X4,Y4",
                    help="the sun from two lines in photo pixels: a vertical object from its base to "
                         "its top, and its shadow on the ground from the same base to the shadow's tip")
+    g.add_argument("--wall-lines", metavar="X1,Y1,X2,Y2[;...]",
+                   help="photo-only ground layout: lines on the ground (photo pixels) where vertical "
+                        "planes - walls, fences, facades - stand on it (§2.2's coarse geometry)")
     g.add_argument("--sun-scribbles", type=Path, metavar="IMAGE",
                    help="image the photo's size, non-black where the ground is sunlit (with "
                         "--shadow-scribbles: the shadow matte by closed-form matting)")

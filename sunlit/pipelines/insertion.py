@@ -71,6 +71,7 @@ class InsertRequest:
     depth_model: Path | None = None    # optional local TorchScript depth(/normal) model
     intrinsics_model: Path | None = None  # optional local TorchScript albedo/shading model
     layout: str | None = None      # photo-only geometry: "box" (room) or "ground"; None = the method's default
+    wall_lines: tuple | None = None  # layout "ground": lines on the ground where vertical planes stand
     # outdoor method (outdoor paper)
     sun_lines: tuple | None = None         # ((x1, y1, x2, y2), (x3, y3, x4, y4)): object base->top, base->shadow tip
     sun_scribbles: Path | None = None      # image marking sunlit pixels
@@ -252,7 +253,9 @@ def prepare(req: InsertRequest, mesh_bounds, estimates_lighting: bool = False) -
                                        fov_deg=req.fov_deg, K=K, plane_normal=req.plane_normal,
                                        decomposition=req.decomposition, depth_model=req.depth_model,
                                        intrinsics_model=req.intrinsics_model,
-                                       layout=req.layout or "box")
+                                       layout=req.layout or "box",
+                                       wall_lines=None if req.wall_lines is None else
+                                       [np.asarray(ln, np.float64) * scale for ln in req.wall_lines])
     with timer.stage("plane"):
         plane = proxy_plane(scene, col, row)
         v, v_source = sun_direction(req, scene, required=not estimates_lighting)

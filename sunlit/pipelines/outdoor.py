@@ -87,16 +87,27 @@ DEFAULT_TURBIDITY = 2.5     # Preetham's clear sky, when no sky pixel is seen
 SAMPLE_STRIDE = 5           # "one for every 5 pixels" (§4)
 
 
-def parse_sun_lines(text):
-    """``x1,y1,x2,y2;x3,y3,x4,y4`` -> two (2, 2) arrays (object, shadow)."""
+def parse_lines(text, flag: str, count: int | None = None):
+    """``x1,y1,x2,y2;x3,y3,x4,y4;...`` -> a tuple of (2, 2) arrays."""
     try:
-        parts = [[float(v) for v in p.split(",")] for p in str(text).split(";")]
+        parts = [[float(v) for v in p.split(",")] for p in str(text).strip().strip(";").split(";")]
     except ValueError:
         parts = []
-    if len(parts) != 2 or any(len(p) != 4 for p in parts) or not np.all(np.isfinite(parts)):
-        raise ParameterError(f"--sun-lines {text!r}: give two lines as x1,y1,x2,y2;x3,y3,x4,y4 "
-                             "(a vertical object base->top; its shadow base->tip)")
+    if (not parts or any(len(p) != 4 for p in parts) or not np.all(np.isfinite(parts))
+            or (count is not None and len(parts) != count)):
+        what = f"{count} lines" if count else "one or more lines"
+        raise ParameterError(f"{flag} {text!r}: give {what} as x1,y1,x2,y2;x3,y3,x4,y4 (photo pixels)")
     return tuple(np.asarray(p).reshape(2, 2) for p in parts)
+
+
+def parse_sun_lines(text):
+    """``x1,y1,x2,y2;x3,y3,x4,y4`` -> two (2, 2) arrays (object base->top,
+    shadow base->tip)."""
+    try:
+        return parse_lines(text, "--sun-lines", 2)
+    except ParameterError:
+        raise ParameterError(f"--sun-lines {text!r}: give two lines as x1,y1,x2,y2;x3,y3,x4,y4 "
+                             "(a vertical object base->top; its shadow base->tip)") from None
 
 
 def sun_step(prep, receiver):
@@ -582,6 +593,8 @@ def check_request(req):
         req.layout = "ground"
     if req.sun_lines is not None and isinstance(req.sun_lines, str):
         req.sun_lines = parse_sun_lines(req.sun_lines)
+    if req.wall_lines is not None and isinstance(req.wall_lines, str):
+        req.wall_lines = parse_lines(req.wall_lines, "--wall-lines")
 
 
 def insert(req: ins.InsertRequest, render=None) -> dict:
@@ -609,6 +622,6 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
     return ins.finish(prep, image, visible, record)
 
 
-__all__ = ["OutdoorLighting", "parse_sun_lines", "sun_step", "matte_step", "material_step", "sky_pixels",
+__all__ = ["OutdoorLighting", "parse_lines", "parse_sun_lines", "sun_step", "matte_step", "material_step", "sky_pixels",
            "surroundings_step", "sample_pixels", "solve_step", "ground_ratio", "hdr_envmap", "model_shading",
            "estimate_lighting", "light_scene", "render_and_composite", "check_request", "insert"]

@@ -68,27 +68,57 @@ def layout_step(scene, cal, pixel, camera_height):
     return lay
 
 
-def ground_step(scene, cal, pixel, camera_height):
-    """Outdoors (``layout="ground"``): the ground plane alone, ``camera_height``
+def ground_step(scene, cal, pixel, camera_height, wall_lines=None):
+    """Outdoors (``layout="ground"``): the ground plane, ``camera_height``
     below the camera with the calibrated up (outdoor paper §2.2: "we set the
-    ground plane as z = 0"); pixels above the horizon (sky, buildings, trees)
-    get unknown depth. Returns the labels (0 ground, -1 unknown)."""
+    ground plane as z = 0"), and optionally vertical planes from user lines
+    drawn on the ground where each meets it (``wall_lines``: (2, 2) pixel
+    endpoints each; §2.2's coarse geometry). A wall covers the pixels whose
+    ray meets it above the ground between its two endpoints, nearer than the
+    ground (its height is unbounded). Everything else above the horizon
+    (sky, trees) gets unknown depth. Returns the labels (0 ground, 1.. the
+    walls, -1 unknown)."""
     plane = cal.floor_plane(camera_height)
+    up = plane.normal
     rays = scene.camera.pixel_rays()
-    down = -(rays @ plane.normal)
+    down = -(rays @ up)
     hit = down > 1e-3
-    t = np.where(hit, camera_height / np.where(hit, down, 1.0), 0.0)
-    depth = np.where(hit, t * rays[..., 2], 0.0).astype(np.float32)
-    normal = np.where(hit[..., None], plane.normal, 0.0).astype(np.float32)
+    t = np.where(hit, camera_height / np.where(hit, down, 1.0), np.inf)
+    labels = np.where(hit, 0, -1).astype(np.int32)
+    normal = np.where(hit[..., None], up, 0.0)
+    for i, line in enumerate(wall_lines or []):
+        ends = np.asarray(line, np.float64).reshape(2, 2)
+        r = scene.camera.rays(ends)
+        dn = -(r @ up)
+        if np.any(dn <= 1e-3):
+            raise ParameterError(f"--wall-lines line {i + 1}: an endpoint is above the horizon; draw each "
+                                 "line on the ground, where the wall stands on it")
+        A, B = (r * (camera_height / dn)[:, None])
+        n = np.cross(B - A, up)
+        if np.linalg.norm(n) < 1e-9:
+            raise ParameterError(f"--wall-lines line {i + 1}: its two endpoints are the same ground point")
+        n /= np.linalg.norm(n)
+        if n @ A > 0:
+            n = -n                                    # SPEC: facing the camera
+        denom = rays @ n
+        tw = np.where(np.abs(denom) > 1e-9, (n @ A) / np.where(np.abs(denom) > 1e-9, denom, 1.0), np.inf)
+        X = rays * tw[..., None]
+        along = ((X - A) @ (B - A)) / float((B - A) @ (B - A))
+        on = (tw > 0) & (tw < t) & (along >= 0) & (along <= 1) & ((X - A) @ up >= 0)
+        t = np.where(on, tw, t)
+        labels[on] = i + 1
+        normal[on] = n
+    known = np.isfinite(t)
+    depth = np.where(known, t * rays[..., 2], 0.0).astype(np.float32)
     if scene.depth is None:
         scene.depth = depth
     if scene.normal is None:
-        scene.normal = normal
+        scene.normal = normal.astype(np.float32)
     col, row = pixel
-    if not hit[row, col]:
+    if labels[row, col] < 0:
         raise ParameterError(f"--at {col},{row} is above the horizon of the calibrated camera; "
                              "pick a ground pixel or give --plane-normal X,Y,Z")
-    return np.where(hit, 0, -1).astype(np.int32)
+    return labels
 
 
 def decompose_step(scene, labels=None, method="sun_matte"):
@@ -109,7 +139,7 @@ def needs_estimation(scene, plane_normal=None) -> bool:
 
 def complete_scene(scene, pixel, camera_height: float = 1.6, fov_deg=None, K=None,
                    plane_normal=None, decomposition: str = "sun_matte", depth_model=None,
-                   intrinsics_model=None, layout: str = "box") -> dict | None:
+                   intrinsics_model=None, layout: str = "box", wall_lines=None) -> dict | None:
     """Estimate the camera, geometry and intrinsic layers the scene lacks (in
     place); returns the record of what was estimated, or None when nothing was.
     ``depth_model`` / ``intrinsics_model``: local TorchScript files used instead
@@ -148,9 +178,10 @@ def complete_scene(scene, pixel, camera_height: float = 1.6, fov_deg=None, K=Non
         rec["depth_source"] = f"--depth-model {depth_model}"
     elif need_geo and layout == "ground":
         t0 = time.perf_counter()
-        ground_labels = ground_step(scene, cal, pixel, camera_height)
+        ground_labels = ground_step(scene, cal, pixel, camera_height, wall_lines)
         t["layout"] = time.perf_counter() - t0
-        rec["layout"] = {"kind": "ground plane", "camera_height": camera_height}
+        rec["layout"] = {"kind": "ground plane" + (f" + {len(wall_lines)} walls" if wall_lines else ""),
+                         "camera_height": camera_height}
         rec["camera_height"] = camera_height
         rec["estimated"] += ["depth", "normal"]
     elif need_geo:

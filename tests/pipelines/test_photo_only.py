@@ -136,3 +136,29 @@ def test_ground_layout_depth_closed_form():
     assert np.allclose(scene.normal[50, 40], up, atol=1e-6)
     with pytest.raises(ParameterError, match="above the horizon"):
         ground_step(SimpleNamespace(camera=cam, depth=None, normal=None), cal, (40, 0), h)
+
+
+def test_ground_layout_with_a_wall_line():
+    """A line drawn on the ground where a wall stands, 6 m ahead across the
+    view: pixels above it see the wall at z-depth 6 with the normal facing
+    the camera; the ground in front keeps its depth."""
+    from types import SimpleNamespace
+
+    from sunlit.errors import ParameterError
+    from sunlit.geometry.camera import Camera, K_from_fov
+    from sunlit.geometry.plane import Plane
+    from sunlit.pipelines.photo import ground_step
+    h, D = 1.5, 6.0
+    up = np.array([0.0, -1.0, 0.0])                      # a level camera
+    cal = SimpleNamespace(floor_plane=lambda ch: Plane(point=-ch * up, normal=up))
+    cam = Camera(K=K_from_fov(81, 61, 70.0), width=81, height=61)
+    ends = cam.project(np.array([[-2.0, h, D], [2.0, h, D]]))
+    scene = SimpleNamespace(camera=cam, depth=None, normal=None)
+    labels = ground_step(scene, cal, (40, 58), h, wall_lines=[ends])
+    assert labels[20, 40] == 1 and scene.depth[20, 40] == pytest.approx(D, rel=1e-4)
+    assert np.allclose(scene.normal[20, 40], [0, 0, -1], atol=1e-6)
+    assert labels[58, 40] == 0 and scene.depth[58, 40] < D
+    assert labels[20, 2] == -1                             # beyond the wall's end: sky
+    with pytest.raises(ParameterError, match="above the horizon"):
+        ground_step(SimpleNamespace(camera=cam, depth=None, normal=None), cal, (40, 58), h,
+                    wall_lines=[np.array([[10.0, 5.0], [70.0, 5.0]])])
