@@ -25,10 +25,10 @@ ratio: every ``(L_sun, L_sky, 1/rho)`` times k fits as well, so the bound on
 position), and ``fit_turbidity`` picks the Perez turbidity they fit best.
 
 The problem has only ``6 + 3K`` unknowns, so it is solved on its normal
-equations: ``A^T A`` (small, dense) through a Cholesky factor ``R``, and
-``scipy.optimize.lsq_linear`` on ``min ||R x - R^-T A^T b||`` with the bounds
-- the same minimiser as on ``A`` itself, without the 3N-row matrix in the
-bounded solver (measured in docs/benchmarks.md against the paper's 3.0 s for
+equations: ``A^T A`` and ``A^T b`` summed in closed form (per-material sums
+by ``np.bincount``; the 3N-row matrix is never built), a Cholesky factor
+``R``, and ``scipy.optimize.lsq_linear`` on ``min ||R x - R^-T A^T b||`` with
+the bounds - the same minimiser as on ``A`` itself (measured in docs/benchmarks.md against the paper's 3.0 s for
 340 x 340 samples).
 """
 from __future__ import annotations
@@ -36,7 +36,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import sparse
 from scipy.linalg import cho_factor, solve_triangular
 from scipy.optimize import lsq_linear
 
@@ -141,7 +140,13 @@ def aggregate_samples(I, P_sun, P_sky, E_obj, stroke, visibility, normals, lit_m
     sq = np.round(ps / max(float(ps.max()), 1e-12) / sky_step).astype(np.int64)
     key = np.stack([np.asarray(stroke).reshape(-1), side, nq[:, 0], nq[:, 1], nq[:, 2], sq], axis=1)
     ok = side >= 0
-    keys, inv, count = np.unique(key[ok], axis=0, return_inverse=True, return_counts=True)
+    # one int64 per row (np.unique over rows is ~10x slower)
+    k_ok = key[ok]
+    lo = k_ok.min(axis=0) if len(k_ok) else np.zeros(key.shape[1], np.int64)
+    span = (k_ok.max(axis=0) - lo + 1) if len(k_ok) else np.ones(key.shape[1], np.int64)
+    flat = np.ravel_multi_index(tuple((k_ok - lo).T), tuple(span))
+    _, first, inv, count = np.unique(flat, return_index=True, return_inverse=True, return_counts=True)
+    keys = k_ok[first]
     inv = inv.reshape(-1)
 
     def mean(a):
@@ -177,65 +182,66 @@ def solve_diffuse(I, P_sun, P_sky, E_obj, stroke, min_inv_rho: float = 1.0, sky_
         raise ParameterError("the samples contain NaN/inf values")
     labels, k_of = np.unique(stroke, return_inverse=True)
     K = len(labels)
+    nv = 6 + 3 * K
     # columns: u0..u2 (sun increments from B up to R), w0..w2 (sky increments
     # from R up to B), inv_rho[k, c]. Channel c (0 R, 1 G, 2 B) of the sun is
-    # u0 + ... + u_(2-c); of the sky w0 + ... + w_c.
-    rows, cols, vals = [], [], []
-    idx = np.arange(n)
-
-    def add(r, col, v):
-        rows.append(r)
-        cols.append(np.broadcast_to(col, r.shape))
-        vals.append(v)
-
-    wr = np.ones(n) if weights is None else np.asarray(weights, np.float64).reshape(n)
+    # u0 + ... + u_(2-c); of the sky w0 + ... + w_c. A row of channel c is
+    # w (P_sun on its sun increments, P_sky on its sky increments, -I_c on
+    # inv_rho[k, c]) with right-hand side -w E_c; A^T A and A^T b are summed
+    # in closed form (per material by bincount), without the 3N-row matrix.
+    w2 = (np.ones(n) if weights is None else np.asarray(weights, np.float64).reshape(n)) ** 2
+    G = np.zeros((nv, nv))
+    g = np.zeros(nv)
+    S_ss, S_sk, S_kk = (w2 * P_sun * P_sun).sum(), (w2 * P_sun * P_sky).sum(), (w2 * P_sky * P_sky).sum()
     for c in range(3):
-        r = 3 * idx + c
-        for j in range(3 - c):
-            add(r, j, wr * P_sun)
-        for j in range(c + 1):
-            add(r, 3 + j, wr * P_sky)
-        add(r, 6 + 3 * k_of + c, -wr * I[:, c])
-    b = -(wr[:, None] * E_obj).reshape(-1)
-    n_rows = 3 * n
+        su = np.arange(3 - c)                       # this channel's sun increments
+        sk = 3 + np.arange(c + 1)                   # and sky increments
+        rc = 6 + 3 * np.arange(K) + c               # inv_rho[:, c]
+        Ic, Ec = I[:, c], E_obj[:, c]
+        T_s = np.bincount(k_of, w2 * P_sun * Ic, K)
+        T_k = np.bincount(k_of, w2 * P_sky * Ic, K)
+        G[np.ix_(su, su)] += S_ss
+        G[np.ix_(su, sk)] += S_sk
+        G[np.ix_(sk, su)] += S_sk
+        G[np.ix_(sk, sk)] += S_kk
+        G[np.ix_(su, rc)] -= T_s[None]
+        G[np.ix_(rc, su)] -= T_s[:, None]
+        G[np.ix_(sk, rc)] -= T_k[None]
+        G[np.ix_(rc, sk)] -= T_k[:, None]
+        G[rc, rc] += np.bincount(k_of, w2 * Ic * Ic, K)
+        g[su] -= (w2 * P_sun * Ec).sum()
+        g[sk] -= (w2 * P_sky * Ec).sum()
+        g[rc] += np.bincount(k_of, w2 * Ic * Ec, K)
     if sky_F is not None and len(sky_F):
         sky_F = np.asarray(sky_F, np.float64).reshape(-1)
         sky_I = np.asarray(sky_I, np.float64).reshape(-1, 3)
-        m = len(sky_F)
-        wt = np.sqrt(n / m)
-        jdx = np.arange(m)
+        wt2 = n / len(sky_F)                        # the M sky rows weigh as much as the N samples
         for c in range(3):
-            r = n_rows + 3 * jdx + c
-            for j in range(c + 1):
-                add(r, 3 + j, wt * sky_F)
-        b = np.r_[b, (wt * sky_I).reshape(-1)]
-        n_rows += 3 * m
-    A = sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                          shape=(n_rows, 6 + 3 * K))
-    free = np.ones(6 + 3 * K, bool)
+            sk = 3 + np.arange(c + 1)
+            G[np.ix_(sk, sk)] += wt2 * (sky_F ** 2).sum()
+            g[sk] += wt2 * (sky_F * sky_I[:, c]).sum()
+    free = np.ones(nv, bool)
     w_fixed = None
     if sky_fixed is not None:
         Lk = np.maximum.accumulate(np.maximum(np.asarray(sky_fixed, np.float64).reshape(3), 0.0))
         w_fixed = np.diff(np.r_[0.0, Lk])          # increments R, G-R, B-G (>= 0)
-        b = b - A[:, 3:6] @ w_fixed
         free[3:6] = False
-        A = A[:, free]
-    G = (A.T @ A).toarray()
-    g = A.T @ b
+        g = g[free] - G[np.ix_(free, ~free)] @ w_fixed
+        G = G[np.ix_(free, free)]
     G += np.eye(G.shape[0]) * 1e-12 * max(np.trace(G), 1.0)
     R, _ = cho_factor(G, lower=False)
     R = np.triu(R)
     rhs = solve_triangular(R, g, trans="T", lower=False)
     lo = np.r_[np.zeros(6), np.full(3 * K, float(min_inv_rho))][free]
     sol = lsq_linear(R, rhs, bounds=(lo, np.full(len(lo), np.inf)), method="bvls")
-    res = (A @ sol.x - b)[:3 * n]
-    x = np.zeros(6 + 3 * K)
+    x = np.zeros(nv)
     x[free] = sol.x
     if w_fixed is not None:
         x[3:6] = w_fixed
     sun = _increments_to_channels(x[0:3], reverse=True)    # (R, G, B) with R largest
     sky = _increments_to_channels(x[3:6], reverse=False)   # (R, G, B) with B largest
     inv_rho = x[6:].reshape(K, 3)
+    res = np.sqrt(w2)[:, None] * (P_sun[:, None] * sun + P_sky[:, None] * sky - I * inv_rho[k_of] + E_obj)
     return DiffuseSolve(sun=sun, sky=sky, albedo=1.0 / inv_rho, rms=float(np.sqrt(np.mean(res ** 2))),
                         labels=labels)
 

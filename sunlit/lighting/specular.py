@@ -71,26 +71,34 @@ def _laplacian(n, a, b, wt):
     return sparse.diags(d) - W
 
 
-def _spd_solve(A, rhs, x0, tol):
+def _spd_solve(A, rhs, x0, tol, cache=None):
     """Conjugate gradients, preconditioned by smoothed-aggregation algebraic
     multigrid (pyamg) when it is installed - the weighted grid Laplacians
     make plain Jacobi-preconditioned CG take hundreds of iterations (4.5 s per
-    alternation at 340 x 340 against ~0.5 s, docs/benchmarks.md)."""
-    try:
-        import pyamg
-    except ImportError:
-        M = sparse.diags(1.0 / np.maximum(A.diagonal(), 1e-12))
-    else:
-        M = pyamg.smoothed_aggregation_solver(A, max_coarse=500).aspreconditioner(cycle="V")
+    alternation at 340 x 340 against ~2 s). The multigrid hierarchy is most
+    of the cost; with a ``cache`` dict it is built once and reused for the
+    other channels' systems (same grid, similar weights: a preconditioner
+    need not be exact)."""
+    M = None if cache is None else cache.get("M")
+    if M is None:
+        try:
+            import pyamg
+        except ImportError:
+            M = sparse.diags(1.0 / np.maximum(A.diagonal(), 1e-12))
+        else:
+            M = pyamg.smoothed_aggregation_solver(A, max_coarse=500).aspreconditioner(cycle="V")
+        if cache is not None:
+            cache["M"] = M
     x, _ = cg(A, rhs, x0=x0, rtol=tol, maxiter=500, M=M)
     return x
 
 
 def material_update(I, D, G, rho0, w, mask, rho=None, k=None, mu1=MU1, mu2=MU2, mu3=MU3,
-                    reweightings: int = 1, eps: float = 1e-3, tol: float = 1e-4):
+                    reweightings: int = 1, eps: float = 1e-3, tol: float = 1e-4, cache=None):
     """Eq. 15 for one channel on an (h, w) window: returns (rho, k).
     ``I, D, G, rho0`` (h, w); ``w`` the edge weight; ``mask`` the pixels
-    that take part (others keep rho0 and k = 0)."""
+    that take part (others keep rho0 and k = 0). ``cache``: a dict shared by
+    calls whose systems may share one preconditioner (the three channels)."""
     h, wd = I.shape
     n = h * wd
     m = mask.ravel()
@@ -109,7 +117,7 @@ def material_update(I, D, G, rho0, w, mask, rho=None, k=None, mu1=MU1, mu2=MU2, 
         A = sparse.bmat([[sparse.diags(Dv * Dv + prior) + L_rho, sparse.diags(Dv * Gv)],
                          [sparse.diags(Dv * Gv), sparse.diags(Gv * Gv + (1 - inside) + 1e-9) + L_k]]).tocsr()
         rhs = np.r_[Dv * Iv + prior * r0, Gv * Iv]
-        x = _spd_solve(A, rhs, np.r_[rho, k], tol)
+        x = _spd_solve(A, rhs, np.r_[rho, k], tol, cache)
         rho, k = x[:n], x[n:]
     return np.clip(rho, 0.0, 1.0).reshape(h, wd), np.maximum(k, 0.0).reshape(h, wd)
 
@@ -172,11 +180,12 @@ def refine_specular(I, s_sun, cos_l, cos_h, P_sky, E_obj, L_sun, L_sky, mask, rh
     it = 0
     for it in range(1, max_iter + 1):
         t0 = time.perf_counter()
-        for c in range(3):
+        cache = {}
+        for c in (1, 0, 2):         # the green channel's system builds the shared preconditioner
             D = diff_sun * L_sun[c] + P_sky * L_sky[c] + E_obj[..., c]
             G = lobe * L_sun[c]
             rho[..., c], k[..., c] = material_update(I[..., c], D, G, rho0[..., c], w, mask,
-                                                     rho=rho[..., c], k=k[..., c])
+                                                     rho=rho[..., c], k=k[..., c], cache=cache)
         M_sun = (rho * diff_sun[..., None] + k * lobe[..., None])[sample]
         M_sky = (rho * P_sky[..., None])[sample]
         B = (I - rho * E_obj)[sample]

@@ -5,14 +5,17 @@ onto the object and the object's shadow blended with the real ones.
 The method as named steps (each reusable on its own):
 
 1. ``prepare``            inputs, photo-only completion with a *ground-plane*
-                          layout (§2.2 "we set the ground plane as z = 0"), the
-                          proxy plane and the placed object (shared steps).
+                          layout (§2.2 "we set the ground plane as z = 0"; walls
+                          from ``--wall-lines``, :func:`sunlit.pipelines.photo.ground_step`),
+                          the proxy plane and the placed object (shared steps).
 2. ``sun_step``           the sun direction: ``--sun-dir`` / lighting.json, two
                           user lines (a vertical object and its shadow,
-                          ``--sun-lines``, §2.2), or automatically from the
-                          shading and shadow edges (the indoor method's
-                          estimator, :func:`sunlit.lighting.sun_estimation.estimate_sun`).
-                          A sun below the horizon is an error.
+                          ``--sun-lines``, §2.2), or automatically: the
+                          shadows' estimate (the indoor method's
+                          :func:`sunlit.lighting.sun_estimation.estimate_sun`)
+                          checked against the Perez fit of the visible sky
+                          (:func:`combine_with_sky`). A sun below the horizon
+                          is an error.
 3. ``matte_step``         ``s_sun`` = ``M_S^img`` (Eq. 12): closed-form matting
                           from ``--sun-scribbles``/``--shadow-scribbles``, or
                           read off a given ``shading_sun.exr``, or from an
@@ -30,20 +33,28 @@ The method as named steps (each reusable on its own):
                           with the upper hemisphere removed (that is the sky's
                           term).
 6. ``solve_step``         Eq. 14 (:func:`sunlit.lighting.outdoor_solve.solve_diffuse`)
-                          on every 5th stroke pixel (the paper's sampling),
-                          with ``P_sun = s_sun (n.l) / pi``, ``P_sky`` from
-                          ``R_lm^sky`` through the SH code (Eq. 10). When the
-                          photo shows sky, ``L_z`` and the turbidity are
-                          first fitted to the sky pixels (``F L_z = I``,
+                          on every 5th stroke pixel (the paper's sampling; at
+                          most 4000, half sunlit, half shadowed), with
+                          ``P_sun = s_sun (n.l) / pi`` and ``P_sky`` from
+                          ``R_lm^sky`` through the SH code (Eq. 10) times the
+                          visible sky fraction (Eq. 8's ``Omega_p^sky``,
+                          :func:`sunlit.lighting.sky.visible_sky_fraction`).
+                          When the photo shows sky, ``L_z`` and the turbidity
+                          are first fitted to the sky pixels (``F L_z = I``,
                           :func:`~sunlit.lighting.outdoor_solve.fit_turbidity`)
                           and Eq. 14 solves ``L_sun`` and ``1/rho`` with that
                           sky (as joint rows, the ground's model errors pulled
-                          ``L_z`` 15% off on the benchmark); each material's sunlit and
-                          shadowed samples weigh the same
-                          (:func:`~sunlit.lighting.outdoor_solve.balanced_weights`). Units: ``L_sun`` is the sun's
-                          irradiance (SPEC ``sun_irradiance``), ``L_z`` the
-                          zenith radiance, and Eq. 14 reads in shading units
-                          (``I / rho = S``, SPEC).
+                          ``L_z`` 15% off on the benchmark). Samples are
+                          averaged per material, light, normal and sky factor
+                          first (:func:`~sunlit.lighting.outdoor_solve.aggregate_samples`:
+                          texture inside a stroke otherwise biases ``1/rho``)
+                          and each material's sunlit and shadowed bins weigh
+                          the same (:func:`~sunlit.lighting.outdoor_solve.balanced_weights`).
+                          Units: ``L_sun`` is the sun's irradiance (SPEC
+                          ``sun_irradiance``), ``L_z`` the zenith radiance, and
+                          Eq. 14 reads in shading units (``I / rho = S``,
+                          SPEC). ``--specular`` then alternates Eqs. 15-16 on
+                          the strokes' box (:func:`specular_step`).
 7. ``hdr_envmap``         the HDR environment (Fig. 4): ``L_z F`` above the
                           horizon, ``E_obj``'s surroundings below; the sun is a
                           separate directional light of irradiance ``L_sun``.
@@ -58,8 +69,7 @@ The method as named steps (each reusable on its own):
 
 Anything the scene folder gives is used as given (the '*' rows): a given
 envmap and ``sun_irradiance`` light the object; the solve then only goes in
-the record. Not built: the specular alternation (Eqs. 15-16) and user lines
-for vertical planes (§2.2); the README says so.
+the record.
 """
 from __future__ import annotations
 
