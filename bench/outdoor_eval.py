@@ -21,7 +21,8 @@ For every case of an outdoor benchmark (``sunlit bench make DIR --kind outdoor``
   after the diffuse solve (ratios then include it) and its seconds per
   iteration on the strokes' box (at most 340 x 340) are reported.
 
-    .venv/bin/python bench/outdoor_eval.py bench_out/outdoor512 [--specular] [--json out.json]
+    .venv/bin/python bench/outdoor_eval.py bench_out/outdoor512 [--specular] [--sky-weights 0.05,0.1,0.2]
+        [--no-sky-bins] [--json out.json]
 """
 from __future__ import annotations
 
@@ -70,7 +71,27 @@ def scribbles(lit, shadow):
     return a, b
 
 
-def eval_case(case, specular=False):
+def auto_sun_errors(case, td, weights):
+    """Automatic sun (geometry mode, no lines): the shadows alone and with the
+    sky check at each ``sky_weight``; errors in degrees."""
+    import functools
+    cj = json.loads((case.path / "case.json").read_text())
+    v_true = np.asarray(cj["sun_direction_cam"])
+    out = {}
+    sub = Path(td) / "auto"
+    sub.mkdir()
+    prep = prepared(case, "geometry", sub)
+    receiver = receiver_pixels(prep.scene, prep.plane)
+    est = outdoor.estimate_sun_step(prep, receiver)
+    out["auto_sun_err_shadows_only"] = float(angular_error_deg(est.direction, v_true))
+    for w in weights:
+        prep.sun_dir = None
+        functools.partial(outdoor.combine_with_sky, sky_weight=w)(prep, est, receiver)
+        out[f"auto_sun_err_w{w:g}"] = float(angular_error_deg(prep.sun_dir, v_true))
+    return out
+
+
+def eval_case(case, specular=False, sky_weights=()):
     cj = json.loads((case.path / "case.json").read_text())
     out = {"case": case.name, "true_ratio": true_ground_ratio(cj)}
     with tempfile.TemporaryDirectory() as td:
@@ -118,9 +139,15 @@ def eval_case(case, specular=False):
             m = shadow_matte(prep.scene.image, trimap_from_scribbles(a, b))
             out["matte_iou_scribbles"] = iou(m > 0.5, truth, ground)
         out["lit_fraction"] = float((truth & ground).sum() / max(ground.sum(), 1))
+        if sky_weights:
+            out.update(auto_sun_errors(case, td, sky_weights))
+    luma = np.array([0.2126, 0.7152, 0.0722])
     for mode in ("given", "geometry"):
         r = out.get(f"{mode}_ratio")
         out[f"{mode}_ratio_rel_err"] = None if r is None else abs(r / out["true_ratio"] - 1)
+        sun = out.get(f"{mode}_sun")
+        out[f"{mode}_sun_rel_err"] = None if sun is None else \
+            abs(float(np.asarray(sun) @ luma) / float(np.asarray(out["true_sun"]) @ luma) - 1)
     return out
 
 
@@ -130,12 +157,23 @@ def main(argv=None):
     ap.add_argument("--json", type=Path)
     ap.add_argument("--limit", type=int)
     ap.add_argument("--specular", action="store_true", help="run the specular alternation (Eqs. 15-16) too")
+    ap.add_argument("--sky-weights", default="",
+                    help="also score the automatic sun (geometry mode, no lines) with the sky check at these "
+                         "comma-separated sky_weight values, and from the shadows alone")
+    ap.add_argument("--no-sky-bins", action="store_true",
+                    help="ablation: average the samples without the sky-factor bins (sky_step infinite)")
     args = ap.parse_args(argv)
     cases, _ = discover_cases(args.dir)
+    weights = [float(w) for w in args.sky_weights.split(",") if w.strip()]
+    if args.no_sky_bins:
+        import functools
+
+        from sunlit.lighting import outdoor_solve
+        outdoor.aggregate_samples = functools.partial(outdoor_solve.aggregate_samples, sky_step=1e9)
     rows = []
     for case in cases[:args.limit]:
         try:
-            r = eval_case(case, specular=args.specular)
+            r = eval_case(case, specular=args.specular, sky_weights=weights)
         except Exception as exc:  # noqa: BLE001 - report and go on
             print(f"{case.name}: failed: {type(exc).__name__}: {exc}", file=sys.stderr)
             rows.append({"case": case.name, "error": str(exc)})
@@ -152,16 +190,18 @@ def main(argv=None):
         return (float(np.median(vals)), float(np.max(vals)), len(vals)) if vals else (None, None, 0)
 
     print(f"\n{len(ok)} cases ({len(rows) - len(ok)} failed)")
-    for key in ("sun_lines_err_deg", "given_ratio_rel_err", "geometry_ratio_rel_err", "matte_iou_auto",
+    for key in ("sun_lines_err_deg", "given_ratio_rel_err", "geometry_ratio_rel_err", "given_sun_rel_err",
+                "geometry_sun_rel_err", "matte_iou_auto",
                 "matte_iou_scribbles", "solve_s", "given_estimate_s", "geometry_estimate_s",
-                "specular_s_per_iteration", "specular_iterations"):
+                "specular_s_per_iteration", "specular_iterations", "auto_sun_err_shadows_only",
+                *[f"auto_sun_err_w{w:g}" for w in weights]):
         m, mx, n = med(key)
         print(f"{key:28s} median {m if m is None else round(m, 4)}  max {mx if mx is None else round(mx, 4)}  (n={n})")
     for key in ("matte_iou_auto", "matte_iou_scribbles"):
         vals = [r[key] for r in ok if r.get(key) is not None]
         if vals:
             print(f"{key:28s} min {min(vals):.3f}, >= 0.9 in {sum(v >= 0.9 for v in vals)}/{len(vals)}")
-    for key in ("given_ratio_rel_err", "geometry_ratio_rel_err"):
+    for key in ("given_ratio_rel_err", "geometry_ratio_rel_err", "given_sun_rel_err", "geometry_sun_rel_err"):
         vals = [r[key] for r in ok if r.get(key) is not None]
         if vals:
             print(f"{key:28s} within 10% in {sum(v <= 0.1 for v in vals)}/{len(vals)}")

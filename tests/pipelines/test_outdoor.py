@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from sunlit.bench.make import make_case, prepare_objects
-from sunlit.bench.outdoor import pole_lines, random_outdoor, sun_lines_text, true_ground_ratio
+from sunlit.bench.outdoor import random_outdoor, true_ground_ratio
 from sunlit.cli import main
 from sunlit.io.images import read_image, read_mask, write_image
 from sunlit.lighting.envmap import equirect_directions
@@ -41,12 +41,8 @@ def _geometry_view(case, tmp_path):
 
 
 def _sun_lines(case):
-    from sunlit.geometry.plane import plane_from_depth_normal
-    from sunlit.io.scene_folder import load_scene_folder
-    sf = load_scene_folder(case["scene"])
-    col, row = case["insert"]["pixel"]
-    plane = plane_from_depth_normal(sf.camera, sf.depth, sf.normal, col, row)
-    return sun_lines_text(*pole_lines(sf.camera, plane, np.asarray(case["json"]["sun_direction_cam"])))
+    from sunlit.bench.run import Case, user_sun_lines
+    return user_sun_lines(Case(name="case_000", path=case["dir"], insert=case["insert"]))
 
 
 def test_perez_world_is_the_sky_model(case):
