@@ -75,6 +75,7 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -216,7 +217,7 @@ def matte_step(req, scene, sun_dir, receiver):
 
 
 def _scribbles(path, scene, flag):
-    if not path or not __import__("pathlib").Path(path).is_file():
+    if not path or not Path(path).is_file():
         raise InputFileError(f"{flag} {path}: no such file")
     img_shape = scene.image.shape
     try:
@@ -243,7 +244,6 @@ def shadow_free(image, matte, region):
 def material_step(req, scene, receiver, matte=None, albedo_estimated: bool = False, max_k: int = 4):
     """Material labels (H, W; -1 = not a sample) and their source."""
     if req.material_strokes is not None:
-        from pathlib import Path
         from sunlit.io.images import read_image
         if not Path(req.material_strokes).is_file():
             raise InputFileError(f"--material-strokes {req.material_strokes}: no such file")
@@ -333,7 +333,8 @@ def sample_pixels(labels, matte=None, stride: int = SAMPLE_STRIDE, max_samples: 
 
 
 def solve_step(req, scene, plane, sun_dir, matte, labels, E_env, sky_occlusion: bool = True):
-    """Eq. 14 (+ sky rows); returns (DiffuseSolve, turbidity, record)."""
+    """Eq. 14 with the sky fitted to the sky pixels first; returns
+    (DiffuseSolve, turbidity, record)."""
     up = plane.normal
     idx = sample_pixels(labels, matte)
     if len(idx) < 10:
@@ -343,11 +344,10 @@ def solve_step(req, scene, plane, sun_dir, matte, labels, E_env, sky_occlusion: 
     I = scene.image[..., :3].reshape(-1, 3)[idx]
     dirs, I_sky, n_sky = sky_pixels(scene, up)
     if len(dirs) >= 20:
-        T, Lz0, sky_rms, keep = fit_turbidity(I_sky, dirs, sun_dir, up)
-        sky_rows, I_rows, sky_fixed = None, None, Lz0
+        T, sky_fixed, sky_rms, _ = fit_turbidity(I_sky, dirs, sun_dir, up)
         bound = 1.0 if req.min_inv_rho is None else req.min_inv_rho
     else:
-        T, sky_rms, sky_rows, I_rows, sky_fixed = DEFAULT_TURBIDITY, None, None, None, None
+        T, sky_rms, sky_fixed = DEFAULT_TURBIDITY, None, None
         bound = 5.0 if req.min_inv_rho is None else req.min_inv_rho
     R_sky = sky_sh(sun_dir, up, turbidity=T)
     P_sky = irradiance_sh(R_sky[:, None], n)[:, 0] / np.pi
@@ -366,13 +366,13 @@ def solve_step(req, scene, plane, sun_dir, matte, labels, E_env, sky_occlusion: 
     P_sun = matte.reshape(-1)[idx] * np.maximum(n @ sun_dir, 0.0) / np.pi
     E_obj = obj_shading(E_env, n)
     k = labels.reshape(-1)[idx]
-    Ia, Psa, Pka, Ea, ka, lit, count = aggregate_samples(I, P_sun, P_sky, E_obj, k, matte.reshape(-1)[idx], n)
+    Ia, Psa, Pka, Ea, ka, lit, _ = aggregate_samples(I, P_sun, P_sky, E_obj, k, matte.reshape(-1)[idx], n)
     both = [m for m in np.unique(ka) if lit[ka == m].any() and (~lit[ka == m]).any()]
     if not both:
         raise ParameterError("the illumination solve needs sunlit and shadowed pixels of the same "
                              "material: check the shadow matte, or draw --material-strokes over both")
-    sol = solve_diffuse(Ia, Psa, Pka, Ea, ka, min_inv_rho=bound, sky_F=sky_rows, sky_I=I_rows,
-                        weights=balanced_weights(Psa, ka), sky_fixed=sky_fixed)
+    sol = solve_diffuse(Ia, Psa, Pka, Ea, ka, min_inv_rho=bound, weights=balanced_weights(Psa, ka),
+                        sky_fixed=sky_fixed)
     if not (luminance(sol.sun) > 0):
         raise ParameterError("the illumination solve found no sunlight: the samples need both sunlit "
                              "and shadowed pixels (check the shadow matte / scribbles)")
@@ -399,8 +399,6 @@ def specular_step(scene, plane, sun_dir, matte, labels, E_env, sol, turbidity, s
     ``max_side`` pixels a side): the alternation of Eqs. 15-16
     (:func:`sunlit.lighting.specular.refine_specular`) from the diffuse
     solution, ``rho0`` each material's albedo. Returns (result, record)."""
-    import cv2
-
     from sunlit.io.images import linear_to_srgb
     from sunlit.lighting.specular import DEFAULT_ALPHA, refine_specular
     alpha = DEFAULT_ALPHA if alpha is None else float(alpha)
@@ -410,8 +408,7 @@ def specular_step(scene, plane, sun_dir, matte, labels, E_env, sol, turbidity, s
     size = (max(2, int(round((c1 - c0) * f))), max(2, int(round((r1 - r0) * f))))
 
     def crop(a, interp=cv2.INTER_AREA):
-        out = cv2.resize(np.ascontiguousarray(a[r0:r1, c0:c1]).astype(np.float32), size, interpolation=interp)
-        return out
+        return cv2.resize(np.ascontiguousarray(a[r0:r1, c0:c1]).astype(np.float32), size, interpolation=interp)
     I = crop(scene.image[..., :3]).astype(np.float64)
     lab = crop(labels.astype(np.float32), cv2.INTER_NEAREST).astype(np.int64)
     n = crop(scene.normal, cv2.INTER_NEAREST).astype(np.float64)

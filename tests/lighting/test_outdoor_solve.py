@@ -100,3 +100,13 @@ def test_balanced_weights_give_lit_and_shadow_equal_say():
     P = np.r_[np.ones(90), np.zeros(10)]
     w = balanced_weights(P, np.zeros(100, int))
     assert (w[:90] ** 2).sum() == pytest.approx((w[90:] ** 2).sum())
+
+
+def test_joint_sky_rows_recover_the_sky():
+    """Sky pixels as rows F L_sky = I in the same system (the alternative to
+    fitting the sky first): exact data, exact answer."""
+    sun, sky = np.array([9.0, 8.5, 7.6]), np.array([0.8, 1.0, 1.3])
+    rho = np.array([[0.5, 0.4, 0.3], [0.2, 0.25, 0.3]])
+    F = np.linspace(0.5, 3.0, 200)
+    res = solve_diffuse(*_samples(sun, sky, rho), sky_F=F, sky_I=F[:, None] * sky)
+    assert res.sky == pytest.approx(sky, rel=1e-6) and res.sun == pytest.approx(sun, rel=1e-6)
