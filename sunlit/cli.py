@@ -127,7 +127,8 @@ def _outdoor_kwargs(args) -> dict:
     return dict(layout=args.layout, wall_lines=args.wall_lines, sun_lines=args.sun_lines, sun_scribbles=args.sun_scribbles,
                 shadow_scribbles=args.shadow_scribbles, material_strokes=args.material_strokes,
                 shadows=args.shadows, min_inv_rho=args.min_inv_rho, specular=args.specular,
-                specular_exponent=args.specular_exponent, sky_sun=not args.no_sky_sun)
+                specular_exponent=args.specular_exponent, sky_sun=not args.no_sky_sun,
+                plane_reflects_photo=args.plane_photo)
 
 
 def _add_outdoor(p):
@@ -154,6 +155,10 @@ def _add_outdoor(p):
     g.add_argument("--min-inv-rho", type=float, metavar="K",
                    help="bound 1/albedo >= K in the illumination solve (default 1 when sky is "
                         "visible, else the paper's 5)")
+    g.add_argument("--plane-photo", action="store_true",
+                   help="reflections and refractions in the object see the photo's ground instead of the "
+                        "proxy plane lit by the estimate (better for metal and glass, slightly worse "
+                        "for diffuse and glossy objects on the benchmark)")
     g.add_argument("--no-sky-sun", action="store_true",
                    help="automatic sun from the shadows alone (by default the visible sky's Perez fit "
                         "weighs in, Lalonde et al.)")
@@ -465,6 +470,8 @@ def _add_bench(sub):
                         "insertion point and its shadow, clicked to the pixel; METHOD-MODE-sunlines)")
     r.add_argument("--no-sky-sun", action="store_true",
                    help="outdoor method, ablation: the automatic sun from the shadows alone (METHOD-MODE-noskysun)")
+    r.add_argument("--plane-photo", action="store_true",
+                   help="outdoor method: reflections and refractions see the photo's ground (METHOD-MODE-planephoto)")
     r.add_argument("--shadows", choices=["sunlight_map", "texture"], default="sunlight_map",
                    help="outdoor method: real shadows on the object (non-default results in "
                         "METHOD-MODE-texture)")
@@ -493,11 +500,14 @@ def cmd_bench_run(args):
         options["oracle_scale"], tags = True, tags + ["oraclescale"]
     if args.decomposition != "sun_matte":
         options["decomposition"], tags = args.decomposition, tags + [args.decomposition]
-    if args.user_sun_lines or args.shadows != "sunlight_map" or args.no_sky_sun:
+    if args.user_sun_lines or args.shadows != "sunlight_map" or args.no_sky_sun or args.plane_photo:
         if args.method != "outdoor":
-            raise ParameterError("--user-sun-lines, --no-sky-sun and --shadows are options of --method outdoor")
+            raise ParameterError("--user-sun-lines, --no-sky-sun, --plane-photo and --shadows are options of "
+                                 "--method outdoor")
     if args.no_sky_sun:
         options["sky_sun"], tags = False, tags + ["noskysun"]
+    if args.plane_photo:
+        options["plane_reflects_photo"], tags = True, tags + ["planephoto"]
     if args.user_sun_lines:
         options["user_sun_lines"], tags = True, tags + ["sunlines"]
     if args.shadows != "sunlight_map":

@@ -80,6 +80,7 @@ class InsertRequest:
     shadows: str = "sunlight_map"          # real shadows on the object: "sunlight_map" or "texture" (Eq. 17)
     min_inv_rho: float | None = None       # bound 1/rho >= this (None: 1 with sky pixels, else 5)
     sky_sun: bool = True                   # automatic sun: check the shadows' estimate against the sky
+    plane_reflects_photo: bool = False     # outdoor: glossy/glass objects reflect the photo's ground
     specular: bool = False                 # alternate Eqs. 15-16 after the diffuse solve
     specular_exponent: float | None = None  # the constant alpha (None: sunlit.lighting.specular.DEFAULT_ALPHA)
     extra: dict = field(default_factory=dict)

@@ -569,7 +569,8 @@ def render_and_composite(prep, light: OutdoorLighting, render):
     desc = Scene(camera=scene.camera,
                  objects=[SceneObject(mesh_path=req.mesh, transform=prep.object_to_camera, material=req.material)],
                  plane=ProxyPlane(point=plane.point, normal=plane.normal, albedo=albedo,
-                                  shadow_catcher=slm is not None),
+                                  shadow_catcher=slm is not None,
+                                  radiance=scene.image if req.plane_reflects_photo else None),
                  envmap=Envmap(light.envmap), sunlight_map=slm, sun=None if slm is not None else sun,
                  settings=RenderSettings(samples=req.samples, seed=req.seed, denoise=req.denoise,
                                          threads=req.threads))

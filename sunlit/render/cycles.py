@@ -350,6 +350,26 @@ def add_plane(sc, plane, camera, tmpdir: Path):
         nt.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
     else:
         bsdf.inputs["Base Color"].default_value = (*plane.albedo, 1.0)
+    if plane.radiance is not None:
+        # glossy / transmission rays see the photo itself on the plane
+        out = next(x for x in nt.nodes if x.type == "OUTPUT_MATERIAL")
+        rad = nt.nodes.new("ShaderNodeTexImage")
+        rad.image = _image_from_array(np.asarray(plane.radiance, np.float32), "plane_radiance", tmpdir)
+        rad.extension = "EXTEND"
+        tc2 = nt.nodes.new("ShaderNodeTexCoord")
+        nt.links.new(tc2.outputs["Window"], rad.inputs["Vector"])
+        emit = nt.nodes.new("ShaderNodeEmission")
+        nt.links.new(rad.outputs["Color"], emit.inputs["Color"])
+        lp = nt.nodes.new("ShaderNodeLightPath")
+        either = nt.nodes.new("ShaderNodeMath")
+        either.operation = "MAXIMUM"
+        nt.links.new(lp.outputs["Is Glossy Ray"], either.inputs[0])
+        nt.links.new(lp.outputs["Is Transmission Ray"], either.inputs[1])
+        mix = nt.nodes.new("ShaderNodeMixShader")
+        nt.links.new(either.outputs[0], mix.inputs["Fac"])
+        nt.links.new(bsdf.outputs["BSDF"], mix.inputs[1])
+        nt.links.new(emit.outputs["Emission"], mix.inputs[2])
+        nt.links.new(mix.outputs["Shader"], out.inputs["Surface"])
     me.materials.append(mat)
     obj.is_shadow_catcher = bool(plane.shadow_catcher)
     return obj

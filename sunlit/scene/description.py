@@ -81,7 +81,10 @@ class ProxyPlane:
     ``albedo`` is a constant RGB or an H x W x 3 image seen from the camera
     (projected onto the plane along camera rays). ``shadow_catcher`` renders it
     as a Cycles shadow catcher so the compositor gets the with/without-object
-    ratio in one render.
+    ratio in one render. ``radiance`` (optional, the photo projected like the
+    albedo) is what glossy and transmission rays see where they hit the
+    plane - the real ground in a metal or glass object - while camera and
+    diffuse rays see the lit albedo.
     """
 
     point: np.ndarray
@@ -89,6 +92,7 @@ class ProxyPlane:
     albedo: object = (0.5, 0.5, 0.5)
     half_size: float = 1000.0
     shadow_catcher: bool = True
+    radiance: np.ndarray | None = None   # H x W x 3 photo: what glossy / transmission rays see on the plane
 
     def __post_init__(self):
         self.point = np.asarray(self.point, dtype=np.float64).reshape(3)

@@ -221,3 +221,32 @@ def test_backdrop_is_seen_through_glass_but_not_by_the_camera(sphere_obj):
     assert r_with[0] > 3 * r_with[1]                   # red seen through the glass
     assert abs(r_without[0] - r_without[1]) < 0.1 * r_without[0]   # white envmap without it
     assert with_wall.alpha[:, :8].max() < 1e-3        # the wall itself is invisible to the camera
+
+
+def test_plane_radiance_is_what_a_mirror_sees(sphere_obj):
+    """ProxyPlane.radiance (the photo) is what glossy rays see on the plane:
+    a mirror sphere's lower half reflects it (red), while the camera sees
+    the plane's lit white albedo as before."""
+    M = np.eye(4)
+    M[:3, :3] *= 0.5
+    M[:3, 3] = [0.0, 0.5, 5.0]                       # resting on the floor
+    mirror = Material(base_color=(0.95, 0.95, 0.95), metallic=1.0, roughness=0.0)
+    red = np.zeros((H, W, 3), np.float32)
+    red[..., 0] = 1.0
+
+    def render(radiance):
+        plane = ProxyPlane(point=FLOOR.point, normal=FLOOR.normal, albedo=(0.8, 0.8, 0.8),
+                           shadow_catcher=False, radiance=radiance)
+        return cy.render_scene(Scene(camera=CAM, objects=[SceneObject(mesh_path=sphere_obj, transform=M,
+                                                                      material=mirror)],
+                                     plane=plane, envmap=Envmap(np.full((16, 32, 3), 1.0, np.float32)),
+                                     settings=FAST))
+    photo, lit = render(red), render(None)
+    u, v = CAM.project(np.array([[0.0, 0.85, 4.6]]))[0].astype(int)   # the sphere's lower front
+    r_photo = photo.combined[v - 1:v + 2, u - 2:u + 3, :3].mean(axis=(0, 1))
+    r_lit = lit.combined[v - 1:v + 2, u - 2:u + 3, :3].mean(axis=(0, 1))
+    assert r_photo[0] > 3 * max(r_photo[1], 1e-3)        # the red photo in the reflection
+    assert abs(r_lit[0] - r_lit[1]) < 0.1 * r_lit[0]     # the white lit plane without it
+    floor = (slice(H - 10, H), slice(0, 20))             # the camera still sees the lit albedo
+    assert np.allclose(photo.combined[floor][..., :3].mean((0, 1)), lit.combined[floor][..., :3].mean((0, 1)),
+                       rtol=0.05)
