@@ -10,6 +10,7 @@ for m in outdoor projective texture envmap; do
     $S bench run "$D" --method $m --mode given --samples 16 --fresh
 done
 $S bench run "$D" --method outdoor --mode given --shadows texture --samples 16 --fresh
+$S bench run "$D" --method outdoor --mode given --plane-photo --samples 16 --fresh
 $S bench run "$D" --method outdoor --mode geometry --user-sun-lines --samples 16 --fresh
 $S bench run "$D" --method outdoor --mode geometry --samples 16 --fresh
 $S bench run "$D" --method outdoor --mode geometry --no-sky-sun --samples 16 --fresh
