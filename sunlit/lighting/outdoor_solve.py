@@ -14,15 +14,15 @@ ordered channels as sums of non-negative increments (``L_sun(B) = u0``,
 up); ``1 / rho >= min_inv_rho`` is a bound (the paper: >= 1 physically,
 5 as its visual default).
 
-Sky pixels (where the photo shows the sky) can join the same system as rows
-``F(q) L_sky[c] = I[q, c]`` (Eq. 7 read directly: the sky's radiance is the
-zenith radiance times Perez's relative luminance). The paper solves without
-them; its strokes' environment term ``E_obj`` fixes the scale. On open ground
-``E_obj`` is ~0 for upward normals, and Eq. 14 then only fixes the sun/sky
-ratio: every ``(L_sun, L_sky, 1/rho)`` times k fits as well, so the bound on
-``1/rho`` alone sets the brightness. The sky rows fix it from the photo
-(Lalonde et al.'s use of the visible sky, which the paper cites for the sun
-position), and ``fit_turbidity`` picks the Perez turbidity they fit best.
+On open ground ``E_obj`` is ~0 for upward normals, and Eq. 14 then only
+fixes the sun/sky ratio: every ``(L_sun, L_sky, 1/rho)`` times k fits as
+well, so the bound on ``1/rho`` alone would set the brightness (the paper's
+strokes' ``E_obj`` fixes the scale). The visible sky fixes it from the photo
+(Lalonde et al.'s use of the sky, which the paper cites for the sun):
+``fit_turbidity`` fits Eq. 7 (``F(q) L_z = I[q]``) to the sky pixels, and
+the pipeline passes that ``L_z`` as ``sky_fixed``. Sky pixels can also join
+Eq. 14 as rows (``sky_F``, ``sky_I``), the alternative the pipeline does not
+take (the ground's model errors then pull ``L_z`` off).
 
 The problem has only ``6 + 3K`` unknowns, so it is solved on its normal
 equations: ``A^T A`` and ``A^T b`` summed in closed form (per-material sums
@@ -93,14 +93,15 @@ def fit_turbidity(I_sky, dirs, sun_dir, up, turbidities=None):
 
 
 def balanced_weights(P_sun, stroke, lit_fraction: float = 0.5):
-    """Row weights giving each material's sunlit and shadowed samples equal
-    total weight (``P_sun`` above / below ``lit_fraction`` of its maximum).
+    """Row weights giving each material's sunlit and shadowed rows (samples,
+    or bins of :func:`aggregate_samples`) equal total weight (``P_sun``
+    above / below ``lit_fraction`` of its maximum).
 
     Eq. 14's residual is in shading units, so shrinking ``1/rho`` and
-    ``L_sun`` together shrinks the residual of sunlit samples whose albedo
+    ``L_sun`` together shrinks the residual of sunlit rows whose albedo
     varies inside a stroke; on ground that is mostly sunlit this pulls the
     solution towards too bright albedos and too weak a sun. The shadowed
-    samples are what fix ``1/rho`` (``I_shadow / rho = P_sky L_sky + E_obj``),
+    rows are what fix ``1/rho`` (``I_shadow / rho = P_sky L_sky + E_obj``),
     so they get the same say however few they are."""
     P_sun = np.asarray(P_sun, np.float64).reshape(-1)
     stroke = np.asarray(stroke).reshape(-1)

@@ -85,6 +85,17 @@ def sky_sh(sun_dir, up, turbidity: float = 2.5, coeffs=None, width: int = 128):
     return project_envmap_sh(env)[:, 0]
 
 
+def sky_shading(sun_dir, up, normals, turbidity: float = 2.5):
+    """Eq. 10's ``P_p^sky / pi`` for unit zenith radiance at ``normals``
+    (..., 3): the shading the whole (unoccluded) sky gives a white
+    Lambertian surface per unit ``L_z``, through ``R_lm^sky`` and the SH
+    irradiance of the core."""
+    from sunlit.lighting.sh import irradiance_sh
+    n = np.asarray(normals, np.float64)
+    E = irradiance_sh(sky_sh(sun_dir, up, turbidity=turbidity)[:, None], n.reshape(-1, 3))[:, 0]
+    return (E / np.pi).reshape(n.shape[:-1])
+
+
 def sky_fit_error(dirs, rgb, up, suns, turbidities=(2.0, 2.5, 3.0, 4.0, 5.0, 6.5, 8.0)):
     """How well a Perez sky with the sun at each of ``suns`` (K, 3) explains
     the sky pixels (``dirs`` (N, 3), linear ``rgb`` (N, 3)): the relative rms
@@ -112,13 +123,13 @@ def sky_fit_error(dirs, rgb, up, suns, turbidities=(2.0, 2.5, 3.0, 4.0, 5.0, 6.5
 
 
 def sun_from_sky(dirs, rgb, up, step_deg: float = 2.0, n_candidates: int = 1, min_sep_deg: float = 15.0):
-    """The sun position whose Perez sky best fits the visible sky (the cue of
-    Lalonde et al., which the outdoor paper adopts for the automatic sun):
+    """The sun positions whose Perez skies best fit the visible sky (the cue
+    of Lalonde et al., which the outdoor paper adopts for the automatic sun):
     a grid over the upper hemisphere every ``step_deg`` (elevations 3-87),
-    then a finer grid (step / 8) around the best. Returns (direction, error);
-    with ``n_candidates`` > 1 lists of the best directions at least
-    ``min_sep_deg`` apart (a strip of sky near the horizon often fits a
-    mirrored sun almost as well), each refined."""
+    then a finer grid (step / 8) around each of the ``n_candidates`` best,
+    at least ``min_sep_deg`` apart (a strip of sky near the horizon often
+    fits a mirrored sun almost as well). Returns (directions, errors), lists
+    best first."""
     u = _unit(up, "up")
     e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
     e1 /= np.linalg.norm(e1)
@@ -147,8 +158,6 @@ def sun_from_sky(dirs, rgb, up, step_deg: float = 2.0, n_candidates: int = 1, mi
         ef = sky_fit_error(dirs, rgb, u, fine)
         j = int(np.argmin(ef))
         out.append((fine[j], float(ef[j])))
-    if n_candidates == 1:
-        return out[0]
     return [o[0] for o in out], [o[1] for o in out]
 
 
@@ -224,5 +233,5 @@ def sun_from_shadow_lines(camera, ground: Plane, object_line, shadow_line, up=No
     return v / np.linalg.norm(v)
 
 
-__all__ = ["perez_coefficients", "perez_f", "relative_luminance", "sky_envmap", "sky_sh",
+__all__ = ["perez_coefficients", "perez_f", "relative_luminance", "sky_envmap", "sky_sh", "sky_shading",
            "sky_fit_error", "sun_from_sky", "visible_sky_fraction", "sun_from_shadow_lines"]

@@ -148,8 +148,9 @@ def render_frame(args):
     req = replace(req, image=None, scene_dir=Path(folder), at=tuple(key0_at), output=Path(out_png),
                   max_size=None, sun_dir=None, sun_lines=None, sun_scribbles=None, shadow_scribbles=None,
                   material_strokes=None, rotate_deg=frame.rotate_deg, progress=False)
-    prep = ins.prepare(req, render_mod.mesh_bounds, estimates_lighting=True)
-    lo, hi, _ = render_mod.mesh_bounds(req.mesh)
+    bounds = render_mod.mesh_bounds(req.mesh)                 # read the mesh once per frame
+    prep = ins.prepare(req, lambda _mesh: bounds, estimates_lighting=True)
+    lo, hi, _ = bounds
     prep.object_to_camera = placement_matrix(lo, hi, Placement(point=frame.point, normal=prep.plane.normal,
                                                                height=req.height, up_axis=req.up_axis,
                                                                rotate_deg=frame.rotate_deg))

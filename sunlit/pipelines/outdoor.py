@@ -87,7 +87,7 @@ from sunlit.lighting.irradiance import shading_from_envmap
 from sunlit.lighting.outdoor_solve import aggregate_samples, balanced_weights, fit_turbidity, solve_diffuse
 from sunlit.lighting.sh import irradiance_sh, project_envmap_sh
 from sunlit.lighting.shadow_matte import auto_trimap, read_scribbles, shadow_matte, trimap_from_scribbles
-from sunlit.lighting.sky import sky_sh, sun_from_shadow_lines, visible_sky_fraction
+from sunlit.lighting.sky import sky_shading, sun_from_shadow_lines, visible_sky_fraction
 from sunlit.lighting.sun_estimation import luminance
 from sunlit.pipelines import insertion as ins
 from sunlit.pipelines.baselines import sun_visibility_matte, texture_composite
@@ -349,8 +349,7 @@ def solve_step(req, scene, plane, sun_dir, matte, labels, E_env, sky_occlusion: 
     else:
         T, sky_rms, sky_fixed = DEFAULT_TURBIDITY, None, None
         bound = 5.0 if req.min_inv_rho is None else req.min_inv_rho
-    R_sky = sky_sh(sun_dir, up, turbidity=T)
-    P_sky = irradiance_sh(R_sky[:, None], n)[:, 0] / np.pi
+    P_sky = sky_shading(sun_dir, up, n, turbidity=T)
     vis = None
     if sky_occlusion and scene.depth is not None:
         from sunlit.geometry.screen_space import DepthField
@@ -421,8 +420,7 @@ def specular_step(scene, plane, sun_dir, matte, labels, E_env, sol, turbidity, s
     nn = n.reshape(-1, 3)
     cos_l = np.maximum(nn @ sun_dir, 0).reshape(lab.shape)
     cos_h = np.maximum(np.einsum("ij,ij->i", nn, hv.reshape(-1, 3)), 0).reshape(lab.shape)
-    P_sky = (irradiance_sh(sky_sh(sun_dir, plane.normal, turbidity=turbidity)[:, None], nn)[:, 0]
-             / np.pi).reshape(lab.shape)
+    P_sky = sky_shading(sun_dir, plane.normal, nn, turbidity=turbidity).reshape(lab.shape)
     E = obj_shading(E_env, nn).reshape(lab.shape + (3,))
     row = np.searchsorted(sol.labels, lab)
     row = np.clip(row, 0, len(sol.labels) - 1)
@@ -438,11 +436,22 @@ def specular_step(scene, plane, sun_dir, matte, labels, E_env, sol, turbidity, s
     return res, rec
 
 
+def specular_update(scene, plane, sun_dir, matte, labels, E_env, sol, turbidity, solve_rec, alpha=None):
+    """``--specular``: :func:`specular_step` after the diffuse solve; updates
+    ``sol`` and the solve's record in place and returns the step's record."""
+    res, rec = specular_step(scene, plane, sun_dir, matte, labels, E_env, sol, turbidity,
+                             sky_fixed=solve_rec["sky_zenith_source"].startswith("fit"), alpha=alpha)
+    sol.sun, sol.sky = res.sun, res.sky
+    solve_rec.update({"sun_irradiance": res.sun.tolist(), "sky_zenith_radiance": res.sky.tolist(),
+                      "ground_sun_sky_ratio": ground_ratio(res.sun, res.sky, sun_dir, plane.normal, turbidity)})
+    return rec
+
+
 def ground_ratio(L_sun, L_sky, sun_dir, up, turbidity):
     """Sun / sky irradiance on the open ground, in luminance."""
     E_sun = luminance(np.asarray(L_sun)) * max(float(sun_dir @ up), 0.0)
-    P = float(irradiance_sh(sky_sh(sun_dir, up, turbidity=turbidity)[:, None], up[None])[0, 0])
-    return float(E_sun / max(luminance(np.asarray(L_sky)) * P, 1e-12))
+    E_sky = np.pi * float(sky_shading(sun_dir, up, up[None], turbidity=turbidity)[0])
+    return float(E_sun / max(luminance(np.asarray(L_sky)) * E_sky, 1e-12))
 
 
 def hdr_envmap(sun_dir, up, L_sky, turbidity, E_env, width: int = 256):
@@ -463,13 +472,9 @@ def model_shading(scene, matte, sun_dir, L_sun, L_sky, turbidity, E_env, up):
     S = np.zeros((len(n), 3))
     nn = n[ok]
     S_sun = (matte.reshape(-1)[ok] * np.maximum(nn @ sun_dir, 0))[:, None] * np.asarray(L_sun) / np.pi
-    P = irradiance_sh(sky_sh(sun_dir, up, turbidity=turbidity)[:, None], nn)[:, 0] / np.pi
+    P = sky_shading(sun_dir, up, nn, turbidity=turbidity)
     S[ok] = S_sun + P[:, None] * np.asarray(L_sky) + obj_shading(E_env, nn)
     return S.reshape(scene.image.shape[:2] + (3,)).astype(np.float32)
-
-
-class _NotAsked(Exception):
-    """The solve was not asked for (given lighting)."""
 
 
 @dataclass
@@ -504,25 +509,21 @@ def estimate_lighting(prep, solve: bool = True) -> OutdoorLighting:
     with timer.stage("solve"):
         solve_rec, sol, T = {}, None, DEFAULT_TURBIDITY
         given_light = scene.envmap is not None and "sun_irradiance" in scene.lighting
-        try:
-            if not solve and given_light:
-                raise _NotAsked("not asked for")
-            estimated = bool(prep.estimated and "albedo" in prep.estimated.get("estimated", []))
-            labels, mat_source = material_step(req, scene, receiver, matte, albedo_estimated=estimated)
-            sol, T, solve_rec = solve_step(req, scene, plane, v, matte, labels, E_env)
-            solve_rec["materials_source"] = mat_source
-            if req.specular:
-                res, spec_rec = specular_step(scene, plane, v, matte, labels, E_env, sol, T,
-                                              sky_fixed=solve_rec["sky_zenith_source"].startswith("fit"),
-                                              alpha=req.specular_exponent)
-                sol.sun, sol.sky = res.sun, res.sky
-                solve_rec["specular"] = spec_rec
-                solve_rec["sun_irradiance"], solve_rec["sky_zenith_radiance"] = res.sun.tolist(), res.sky.tolist()
-                solve_rec["ground_sun_sky_ratio"] = ground_ratio(res.sun, res.sky, v, up, T)
-        except (ParameterError, _NotAsked) as exc:
-            if not given_light:
-                raise
-            solve_rec = {"skipped": f"{exc}; the given lighting is used"}
+        if solve or not given_light:
+            try:
+                labels, mat_source = material_step(req, scene, receiver, matte,
+                                                   albedo_estimated=albedo_estimated(prep))
+                sol, T, solve_rec = solve_step(req, scene, plane, v, matte, labels, E_env)
+                solve_rec["materials_source"] = mat_source
+                if req.specular:
+                    solve_rec["specular"] = specular_update(scene, plane, v, matte, labels, E_env, sol, T,
+                                                            solve_rec, req.specular_exponent)
+            except ParameterError as exc:
+                if not given_light:
+                    raise
+                solve_rec = {"skipped": f"{exc}; the given lighting is used"}
+        else:
+            solve_rec = {"skipped": "the given lighting is used"}
     with timer.stage("envmap"):
         if given_light:
             env, L_sun = scene.envmap, np.asarray(scene.lighting["sun_irradiance"], np.float64)
@@ -536,13 +537,17 @@ def estimate_lighting(prep, solve: bool = True) -> OutdoorLighting:
     return OutdoorLighting(v, matte, env, L_sun, E_env, T, sol, record, est)
 
 
+def albedo_estimated(prep) -> bool:
+    """Whether the scene's albedo came from the photo-only decomposition."""
+    return bool(prep.estimated and "albedo" in prep.estimated.get("estimated", []))
+
+
 def light_scene(prep, light: OutdoorLighting):
     """Fill the scene's plane albedo and direct sun shading from the estimate
     (in place): an estimated albedo is replaced by the photo over Eq. 11's
     shading, and ``shading_sun = s_sun L_sun (n.l) / pi``."""
     scene, v = prep.scene, light.sun_dir
-    if light.solve is not None and (scene.albedo is None or
-                                    (prep.estimated and "albedo" in prep.estimated.get("estimated", []))):
+    if light.solve is not None and (scene.albedo is None or albedo_estimated(prep)):
         S = model_shading(scene, light.matte, v, light.sun_irradiance, light.solve.sky, light.turbidity,
                           light.surroundings, prep.plane.normal)
         scene.albedo = np.clip(scene.image / np.maximum(S, 1e-4), 0, 1).astype(np.float32)
@@ -632,4 +637,4 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
 
 __all__ = ["OutdoorLighting", "parse_lines", "parse_sun_lines", "sun_step", "matte_step", "material_step", "sky_pixels",
            "surroundings_step", "sample_pixels", "solve_step", "ground_ratio", "hdr_envmap", "model_shading",
-           "estimate_lighting", "light_scene", "render_and_composite", "check_request", "insert"]
+           "estimate_lighting", "albedo_estimated", "light_scene", "render_and_composite", "check_request", "insert"]

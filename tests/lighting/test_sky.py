@@ -117,6 +117,6 @@ def test_sun_from_sky_recovers_the_sun():
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     d = d[(d @ UP > 0.02) & (d @ UP < 0.4) & (d[:, 2] > 0.5)]          # a strip above the horizon, ahead
     rgb = relative_luminance(d, sun, UP, perez_coefficients(3.0))[:, None] * np.array([0.06, 0.09, 0.13])
-    v, err = sun_from_sky(d, rgb, UP)
+    (v, *_), (err, *_) = sun_from_sky(d, rgb, UP)
     assert np.degrees(np.arccos(np.clip(v @ sun, -1, 1))) < 1.0
     assert err < 0.01 and sky_fit_error(d, rgb, UP, -UP[None])[0] == np.inf   # below the horizon
