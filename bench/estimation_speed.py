@@ -23,8 +23,8 @@ import cv2
 import numpy as np
 
 from sunlit.io.scene_folder import load_scene_folder, write_scene_folder
+from sunlit.options import InsertRequest, PlacementOptions
 from sunlit.pipelines import projective
-from sunlit.pipelines.insertion import InsertRequest
 from sunlit.render.result import RenderResult
 
 MODES = {"intrinsics": ("depth", "normal", "albedo", "shading"), "geometry": ("depth", "normal"),
@@ -75,8 +75,8 @@ def main():
             info = json.loads((case / "gt" / "insert.json").read_text())
             mesh = (case / "gt" / info["object"]).resolve()
             for _ in range(args.repeats):
-                req = InsertRequest(image=None, scene_dir=folder, mesh=mesh, at=at, height=info["height"],
-                                    output=Path(td) / "out.png")
+                req = InsertRequest(PlacementOptions(mesh=mesh, at=at, height=info["height"]),
+                                    output=Path(td) / "out.png", scene_dir=folder)
                 t = projective.insert(req, render=no_render)["timings"]
                 est = {k: v for k, v in t.items() if k not in ("render", "load", "write", "mesh")}
                 for k, v in est.items():

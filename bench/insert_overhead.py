@@ -41,13 +41,12 @@ def main():
     work = args.work or Path(tempfile.mkdtemp(prefix="sunlit-bench-"))
     work.mkdir(parents=True, exist_ok=True)
 
-    from sunlit.demo import bundled_mesh
+    from sunlit.bench.synthetic import demo_scene, insertion_pixel, render_scene_folder
+    from sunlit.data import bundled_mesh
     from sunlit.io.scene_folder import write_scene_folder
+    from sunlit.options import InsertRequest, PlacementOptions, RenderOptions
     from sunlit.pipelines import projective
-    from sunlit.pipelines.insertion import InsertRequest
     from sunlit.render import cycles
-    from sunlit.render.synthetic import insertion_pixel, render_scene_folder
-    from sunlit.scene.synthetic import demo_scene
 
     spec = demo_scene(args.size, args.size * 3 // 4, samples=args.samples)
     scene_dir = work / "scene"
@@ -83,9 +82,9 @@ def main():
         finally:
             cycles.render_passes = real
 
-    projective.insert(InsertRequest(image=None, scene_dir=scene_dir, mesh=bundled_mesh(),
-                                    at=(col, row), height=0.45, output=work / "capture.png",
-                                    samples=args.samples), render=save_instead)
+    projective.insert(InsertRequest(PlacementOptions(mesh=bundled_mesh(), at=(col, row), height=0.45),
+                                    output=work / "capture.png", scene_dir=scene_dir,
+                                    render=RenderOptions(samples=args.samples)), render=save_instead)
 
     cli_s, bare_s, bare_wall = [], [], []
     for i in range(args.repeats):

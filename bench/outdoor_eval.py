@@ -35,15 +35,17 @@ from pathlib import Path
 
 import numpy as np
 
-from sunlit.bench.metrics import angular_error_deg
-from sunlit.bench.outdoor import pole_lines, sun_lines_text, true_ground_ratio
+from sunlit.bench.outdoor import pole_lines, true_ground_ratio
 from sunlit.bench.run import discover_cases, mode_view
-from sunlit.lighting.shadow_matte import shadow_matte, trimap_from_scribbles
-from sunlit.lighting.sky import sun_from_shadow_lines
+from sunlit.geometry.directions import angular_error_deg
+from sunlit.geometry.plane import receiver_pixels
+from sunlit.lighting import outdoor_solve
+from sunlit.lighting.shadow_matte import matte_from_sun_shading, shadow_matte, trimap_from_scribbles
+from sunlit.lighting.sky import sky_pixels, sun_from_shadow_lines
+from sunlit.lighting.sun_from_shadows_and_sky import sun_from_shadows_and_sky
+from sunlit.options import InsertRequest, PlacementOptions
 from sunlit.pipelines import insertion as ins
 from sunlit.pipelines import outdoor
-from sunlit.pipelines.baselines import sun_visibility_matte
-from sunlit.pipelines.projective import receiver_pixels
 from sunlit.render import mesh_bounds
 
 
@@ -55,11 +57,10 @@ def iou(a, b, region):
 
 def prepared(case, mode, td, **kw):
     view = mode_view(case.scene, mode, Path(td) / mode)
-    req = ins.InsertRequest(image=None, scene_dir=view, mesh=case.path / "gt" / case.insert["object"],
-                            at=tuple(case.insert["pixel"]), height=case.insert["height"],
-                            output=Path(td) / "out.png", **kw)
-    outdoor.check_request(req)
-    return ins.prepare(req, mesh_bounds, estimates_lighting=True)
+    placement = PlacementOptions(mesh=case.path / "gt" / case.insert["object"], at=tuple(case.insert["pixel"]),
+                                 height=case.insert["height"])
+    req = InsertRequest(placement, output=Path(td) / "out.png", scene_dir=view).replace(**kw)
+    return ins.prepare(req, mesh_bounds, layout="ground")
 
 
 def scribbles(lit, shadow):
@@ -74,20 +75,22 @@ def scribbles(lit, shadow):
 def auto_sun_errors(case, td, weights):
     """Automatic sun (geometry mode, no lines): the shadows alone and with the
     sky check at each ``sky_weight``; errors in degrees."""
-    import functools
     cj = json.loads((case.path / "case.json").read_text())
     v_true = np.asarray(cj["sun_direction_cam"])
     out = {}
     sub = Path(td) / "auto"
     sub.mkdir()
     prep = prepared(case, "geometry", sub)
-    receiver = receiver_pixels(prep.scene, prep.plane)
-    est = outdoor.estimate_sun_step(prep, receiver)
+    sc, up = prep.scene, prep.plane.normal
+    receiver = ins.receiver(prep)
+    est = ins.estimate_sun_step(prep, receiver)
     out["auto_sun_err_shadows_only"] = float(angular_error_deg(est.direction, v_true))
+    sky = sky_pixels(sc.camera, sc.image, sc.depth, up, ldr=sc.image_path.suffix.lower() != ".exr")
     for w in weights:
-        prep.sun_dir = None
-        functools.partial(outdoor.combine_with_sky, sky_weight=w)(prep, est, receiver)
-        out[f"auto_sun_err_w{w:g}"] = float(angular_error_deg(prep.sun_dir, v_true))
+        checked = sun_from_shadows_and_sky(est, sc.camera, sc.depth, sc.normal, sky, up, receiver=receiver,
+                                           point=prep.plane.point, sky_weight=w)
+        v = est.direction if checked.direction is None else checked.direction
+        out[f"auto_sun_err_w{w:g}"] = float(angular_error_deg(v, v_true))
     return out
 
 
@@ -117,16 +120,16 @@ def eval_case(case, specular=False, sky_weights=()):
             out["specular_iterations"] = spec["iterations"]
             out["specular_window"] = spec["window_size"]
             out["specular_k_median"] = spec["k_median"]
-        truth = sun_visibility_matte(gt_scene, v_true, cj["sun_irradiance_rgb"]) > 0.5
-        ground = receiver_pixels(gt_scene, plane)
+        truth = matte_from_sun_shading(gt_scene.shading_sun, gt_scene.normal, v_true, cj["sun_irradiance_rgb"]) > 0.5
+        ground = receiver_pixels(gt_scene.camera, gt_scene.depth, plane)
         # diffuse material (Eq. 13) over a 340 x 340 window of the photo
         t0 = time.perf_counter()
-        outdoor.model_shading(gt_scene, light.matte, v_true, light.sun_irradiance,
+        outdoor_solve.model_shading(gt_scene.normal, light.matte, v_true, light.sun_irradiance,
                               light.solve.sky if light.solve else np.ones(3), light.turbidity,
                               light.surroundings, plane.normal)
         out["diffuse_material_s_per_px"] = (time.perf_counter() - t0) / gt_scene.image[..., 0].size
         # geometry mode: lines for the sun, automatic matte, decomposition albedo
-        prep = prepared(case, "geometry", td, sun_lines=sun_lines_text(obj, shd), specular=specular)
+        prep = prepared(case, "geometry", td, sun_lines=(obj, shd), specular=specular)
         t0 = time.perf_counter()
         light = outdoor.estimate_lighting(prep)
         out["geometry_estimate_s"] = time.perf_counter() - t0
@@ -167,14 +170,12 @@ def main(argv=None):
     weights = [float(w) for w in args.sky_weights.split(",") if w.strip()]
     if args.no_sky_bins:
         import functools
-
-        from sunlit.lighting import outdoor_solve
-        outdoor.aggregate_samples = functools.partial(outdoor_solve.aggregate_samples, sky_step=1e9)
+        outdoor_solve.aggregate_samples = functools.partial(outdoor_solve.aggregate_samples, sky_step=1e9)
     rows = []
     for case in cases[:args.limit]:
         try:
             r = eval_case(case, specular=args.specular, sky_weights=weights)
-        except Exception as exc:  # noqa: BLE001 - report and go on
+        except Exception as exc:
             print(f"{case.name}: failed: {type(exc).__name__}: {exc}", file=sys.stderr)
             rows.append({"case": case.name, "error": str(exc)})
             continue

@@ -21,7 +21,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from sunlit.io.images import linear_to_srgb, read_image
+from sunlit.colour import linear_to_srgb
+from sunlit.io.images import read_image
 
 
 def _png(a):

@@ -66,7 +66,7 @@ def illumination(size, repeats):
 
 def diffuse_material(size, repeats):
     from sunlit.lighting.envmap import equirect_directions
-    from sunlit.pipelines.outdoor import model_shading
+    from sunlit.lighting.outdoor_solve import model_shading
     rng = np.random.default_rng(1)
     up = np.array([0.0, -1.0, 0.0])
     sun_dir = np.array([0.3, -0.8, 0.5]) / np.linalg.norm([0.3, -0.8, 0.5])
@@ -77,11 +77,11 @@ def diffuse_material(size, repeats):
     L_sun, L_sky = np.array([3.5, 3.3, 3.0]), np.array([0.07, 0.09, 0.13])
     albedo = np.array([0.4, 0.35, 0.3])
     scene = SimpleNamespace(normal=normal, image=np.zeros((size, size, 3), np.float32))
-    S = model_shading(scene, matte, sun_dir, L_sun, L_sky, 2.5, E_env, up)
+    S = model_shading(scene.normal, matte, sun_dir, L_sun, L_sky, 2.5, E_env, up)
     scene.image = (albedo * S).astype(np.float32)
 
     def run():
-        S = model_shading(scene, matte, sun_dir, L_sun, L_sky, 2.5, E_env, up)
+        S = model_shading(scene.normal, matte, sun_dir, L_sun, L_sky, 2.5, E_env, up)
         return scene.image / np.maximum(S, 1e-6)
     med, mn, rho = _median_time(run, repeats)
     print(f"diffuse material, Eq. 13 per pixel, {size} x {size} pixels: median {med:.3f} s (min {mn:.3f}); "

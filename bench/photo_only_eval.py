@@ -27,7 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from sunlit.bench.metrics import lmse, si_mse
+from sunlit.colour import LUMA
 from sunlit.errors import SunlitError
+from sunlit.geometry.directions import hemisphere_directions
 from sunlit.geometry.layout import estimate_layout
 from sunlit.geometry.plane import plane_from_depth_normal
 from sunlit.geometry.vanishing import calibrate, detect_segments
@@ -35,7 +37,6 @@ from sunlit.io.scene_folder import load_scene_folder
 from sunlit.lighting.decomposition import METHODS, surfaces_from_normals
 from sunlit.lighting.envmap_from_photo import envmap_from_photo
 from sunlit.lighting.irradiance import irradiance_from_envmap
-from sunlit.lighting.sun_estimation import LUMA, hemisphere_directions
 
 
 def envmap_errors(est, true, normals):

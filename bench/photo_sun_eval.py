@@ -15,12 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
+from sunlit.estimation.photo_only import complete_scene
 from sunlit.geometry import layout
-from sunlit.geometry.plane import plane_from_depth_normal
+from sunlit.geometry.plane import plane_from_depth_normal, receiver_pixels
 from sunlit.io.scene_folder import load_scene_folder
 from sunlit.lighting.sun_estimation import estimate_sun
-from sunlit.pipelines.photo import complete_scene
-from sunlit.pipelines.projective import receiver_pixels
+from sunlit.options import PhotoOptions
 
 
 def main():
@@ -39,10 +39,10 @@ def main():
         for name in ("camera", "depth", "normal", "albedo", "shading", "shading_sun", "shading_env", "envmap"):
             setattr(sc, name, None)
         px = tuple(json.loads((case / "gt" / "insert.json").read_text())["pixel"])
-        complete_scene(sc, px)
+        complete_scene(sc, px, PhotoOptions(), px)
         plane = plane_from_depth_normal(sc.camera, sc.depth, sc.normal, *px)
         est = estimate_sun(sc.camera, sc.depth, sc.normal, sc.shading, plane.normal,
-                           receiver=receiver_pixels(sc, plane), point=plane.point)
+                           receiver=receiver_pixels(sc.camera, sc.depth, plane), point=plane.point)
         err = float(np.degrees(np.arccos(np.clip(est.direction @ truth, -1, 1))))
         errors.append(err)
         print(f"{case.name} {err:6.1f} deg  {est.initial_source}")

@@ -53,7 +53,8 @@ def _load(flag, path):
 
 def _to_tensor(image_linear):
     import torch
-    from sunlit.io.images import linear_to_srgb
+
+    from sunlit.colour import linear_to_srgb
     srgb = linear_to_srgb(np.clip(np.asarray(image_linear, np.float32), 0, 1))
     return torch.from_numpy(np.ascontiguousarray(srgb.transpose(2, 0, 1)))[None]
 

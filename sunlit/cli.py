@@ -1,134 +1,174 @@
 """The ``sunlit`` command line: parse, call the library, report.
 
-Every subcommand has ``--help``. User mistakes (bad files, bad flags, missing
-optional dependencies) are printed as one line ``sunlit: error: ...`` with exit
-status 2; nothing half-written is left behind (outputs are written to a
-temporary file and renamed).
+Every subcommand has ``--help``. Flags come in argument groups that are the
+library's option groups (:mod:`sunlit.options`), defined once and shared by
+``insert`` and ``animate``; flag text is parsed here (numbers, pixels,
+lines) and every value is checked once, by the option groups. User mistakes
+(bad files, bad flags, missing optional dependencies, unwritable outputs)
+are printed as one line ``sunlit: error: ...`` with exit status 2; nothing
+half-written is left behind. Library warnings are printed as one line
+``sunlit: warning: ...``. Ctrl-C exits with status 130 and SIGTERM with 143,
+removing temporary files.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import warnings
 from pathlib import Path
 
 from sunlit import __version__
-from sunlit.errors import ParameterError, SunlitError
+from sunlit.errors import ParameterError, SunlitError, SunlitWarning
+from sunlit.options import (
+    AnimateRequest,
+    EstimationOptions,
+    InsertRequest,
+    OutdoorOptions,
+    PhotoOptions,
+    PlacementOptions,
+    RenderOptions,
+    check_number,
+    check_numbers,
+)
 
 
-def _floats(n, name):
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``sunlit: error: ...``, exit 2)."""
+
+    def error(self, message):
+        self.exit(2, f"sunlit: error: {self.prog}: {message} (see {self.prog} --help)\n")
+
+
+# ---------------------------------------------------------------------------
+# Parsing flag text (values are checked by the option groups)
+# ---------------------------------------------------------------------------
+
+
+def numbers(n: int, what: str):
+    """argparse type: ``n`` comma-separated numbers."""
     def parse(text):
         try:
-            vals = [float(x) for x in text.replace(" ", "").split(",")]
+            vals = tuple(float(x) for x in text.replace(" ", "").split(","))
         except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"{name} must be {n} comma-separated numbers, got {text!r}") from None
+            vals = ()
         if len(vals) != n:
-            raise argparse.ArgumentTypeError(f"{name} must be {n} comma-separated numbers, got {text!r}")
-        return tuple(vals)
+            raise argparse.ArgumentTypeError(f"must be {what} ({n} comma-separated numbers), got {text!r}")
+        return vals
     return parse
 
 
-def _pixel(text):
+def parse_lines(text, flag: str, count: int | None = None) -> tuple:
+    """``x1,y1,x2,y2;x3,y3,x4,y4;...`` -> a tuple of (2, 2) arrays."""
+    import numpy as np
+
+    from sunlit.options import check_lines
     try:
-        col, row = (int(round(float(x))) for x in text.split(","))
+        parts = [[float(v) for v in p.split(",")] for p in str(text).strip().strip(";").split(";")]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--at must be COL,ROW in pixels, got {text!r}") from None
-    return col, row
+        parts = []
+    if not parts or any(len(p) != 4 for p in parts):
+        parts = []                                  # check_lines gives the message
+    return check_lines(f"{flag} {text!r}", [np.asarray(p) for p in parts], count)
 
 
-def _add_insert(sub):
-    p = sub.add_parser(
-        "insert", help="insert a 3D object into a photo with consistent sun and shadows",
-        description="Insert a mesh into a photograph. The object stands on the surface seen at "
-                    "--at (the proxy plane), is lit by the environment map and the sunlight map "
-                    "(real shadows fall on it) and casts its shadow into the photo through the "
-                    "shadow-catcher ratio (no double shadows). Maps come from --scene DIR "
-                    "(camera.json, depth.exr, normal.exr, shading.exr and optionally albedo.exr, "
-                    "shading_sun.exr, envmap.exr, lighting.json). Whatever is missing is estimated "
-                    "from the photo: the camera from vanishing points (`sunlit calibrate`; "
-                    "--fov/--K override), depth and normals from a box layout with the floor "
-                    "--camera-height below the camera, albedo and shading by the sun-matte "
-                    "decomposition (`sunlit decompose`), the sun direction from the shadows "
-                    "(`sunlit sun`), the envmap by reprojecting the photo. A bare photo works: "
-                    "sunlit insert photo.jpg --object bunny.ply --at X,Y --height 0.3 -o out.png",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    _add_photo_and_mesh(p)
-    p.add_argument("--at", type=_pixel, required=True, metavar="COL,ROW",
-                   help="pixel of the photo where the object stands")
-    p.add_argument("--height", type=float, required=True, help="object height in scene units (metres)")
-    p.add_argument("--scene", type=Path, metavar="DIR", help="scene folder (SPEC layout)")
-    p.add_argument("--method", choices=["projective", "outdoor"], default="projective",
-                   help="projective: indoor projective-shading sunlight map; outdoor: legacy outdoor "
-                        "photo (sun + Perez sky + surroundings solved from the photo, ground shadow "
-                        "matte cast onto the object, no double shadows)")
-    p.add_argument("--up", choices=["y", "z"], default="y", help="the mesh's up axis")
-    p.add_argument("--rotate", type=float, default=0.0, metavar="DEG",
-                   help="turn about the up axis, counter-clockwise seen from above")
-    _add_material_and_sun(p)
-    p.add_argument("--composite", choices=["ratio", "additive"], default="ratio",
-                   help="ratio: photo x (plane with / without object), one render with Cycles' "
-                        "shadow catcher (outdoor paper Eq. 18-19); additive: Debevec's "
-                        "photo + (with - without), two renders")
-    p.add_argument("--near-geometry", action="store_true",
-                   help="mesh the visible scene from depth.exr, textured with the photo, so "
-                        "reflections and refractions in the object show it with parallax")
-    p.add_argument("--shadow-refine", choices=["auto", "global", "none"], default="auto",
-                   help="shadow refinement step 1: match the virtual shadow's darkness to the real "
-                        "shadows nearby (auto: only when the envmap is estimated)")
-    p.add_argument("--no-envmap-calibration", action="store_true",
-                   help="use a given envmap as it is (by default it is scaled so its shading on the "
-                        "plane equals the photo's environment shading next to the object)")
-    p.add_argument("--diffusion-model", type=Path, metavar="DIR",
-                   help="shadow refinement step 2: a local diffusers inpainting model folder "
-                        "(needs diffusers + torch; nothing is downloaded)")
-    _add_photo_only(p)
-    p.add_argument("--plane-normal", type=_floats(3, "--plane-normal"), metavar="X,Y,Z",
+# ---------------------------------------------------------------------------
+# Argument groups = option groups
+# ---------------------------------------------------------------------------
+
+
+def _add_inputs(p, scene_required=False):
+    g = p.add_argument_group("inputs")
+    g.add_argument("image", nargs="?", type=Path,
+                   help="the photograph (PNG/JPEG sRGB, or EXR linear); default: the scene folder's image")
+    g.add_argument("--scene", type=Path, metavar="DIR", required=scene_required,
+                   help="scene folder (SPEC layout)")
+    g.add_argument("--max-size", type=int, metavar="PX",
+                   help="work at a long side of at most PX pixels (large JPEGs are decoded reduced: "
+                        "bounds time and memory)")
+
+
+def _add_object(p, animate=False):
+    g = p.add_argument_group("object")
+    g.add_argument("--object", "--mesh", dest="mesh", type=Path, required=True,
+                   help="mesh file: OBJ, PLY, STL, glTF or GLB")
+    if not animate:
+        g.add_argument("--at", type=numbers(2, "COL,ROW"), required=True, metavar="COL,ROW",
+                       help="pixel of the photo where the object stands (fractional values allowed: "
+                            "integers are pixel centres)")
+    g.add_argument("--height", type=float, required=True, help="object height in scene units (metres)")
+    g.add_argument("--up", choices=["y", "z"], default="y", help="the mesh's up axis")
+    if not animate:
+        g.add_argument("--rotate", type=float, default=0.0, metavar="DEG",
+                       help="turn about the up axis, counter-clockwise seen from above")
+    g.add_argument("--albedo", type=numbers(3, "R,G,B"), metavar="R,G,B",
+                   help="override the mesh's materials: linear base colour")
+    g.add_argument("--roughness", type=float, help="override: Principled roughness [0,1]")
+    g.add_argument("--metallic", type=float, help="override: metallic [0,1]")
+    g.add_argument("--transmission", type=float, help="override: transmission [0,1] (glass)")
+
+
+def _add_render(p, samples: int, compositing=True):
+    g = p.add_argument_group("rendering")
+    g.add_argument("--samples", type=int, default=samples, help="path-tracing samples per pixel")
+    g.add_argument("--seed", type=int, default=0, help="render seed")
+    g.add_argument("--no-denoise", action="store_true", help="turn OpenImageDenoise off")
+    if compositing:
+        g.add_argument("--composite", choices=["ratio", "additive"], default="ratio",
+                       help="ratio: photo x (plane with / without object), one render with Cycles' "
+                            "shadow catcher (outdoor paper Eq. 18-19); additive: Debevec's "
+                            "photo + (with - without), two renders")
+        g.add_argument("--near-geometry", action="store_true",
+                       help="mesh the visible scene from depth.exr, textured with the photo, so "
+                            "reflections and refractions in the object show it with parallax")
+
+
+def _add_estimation(p, projective=True):
+    g = p.add_argument_group("estimation")
+    g.add_argument("--sun-dir", type=numbers(3, "X,Y,Z"), metavar="X,Y,Z",
+                   help="sun direction in camera space (towards the sun); overrides lighting.json")
+    if projective:
+        g.add_argument("--shadow-refine", choices=["auto", "global", "none"], default="auto",
+                       help="shadow refinement step 1: match the virtual shadow's darkness to the real "
+                            "shadows nearby (auto: only when the envmap is estimated)")
+        g.add_argument("--no-envmap-calibration", action="store_true",
+                       help="use a given envmap as it is (by default it is scaled so its shading on the "
+                            "plane equals the photo's environment shading next to the object)")
+        g.add_argument("--diffusion-model", type=Path, metavar="DIR",
+                       help="shadow refinement step 2: a local diffusers inpainting model folder "
+                            "(needs diffusers + torch; nothing is downloaded)")
+
+
+def _add_photo_only(p, models=True):
+    g = p.add_argument_group("photo-only estimation (what the scene folder lacks)")
+    g.add_argument("--fov", type=float, metavar="DEG",
+                   help="horizontal field of view, when camera.json is absent (otherwise from "
+                        "vanishing points)")
+    g.add_argument("--K", type=numbers(4, "FX,FY,CX,CY"), metavar="FX,FY,CX,CY",
+                   help="intrinsics in pixels of the photo, when camera.json is absent")
+    g.add_argument("--camera-height", type=float, default=1.6, metavar="M",
+                   help="photo-only scale: the camera's height above the floor in scene units")
+    if not models:
+        return
+    g.add_argument("--plane-normal", type=numbers(3, "X,Y,Z"), metavar="X,Y,Z",
                    help="normal of the surface at --at (camera space), instead of normal.exr or the "
                         "estimated layout (e.g. a table top)")
-    p.add_argument("--depth-model", type=Path, metavar="FILE",
+    g.add_argument("--depth-model", type=Path, metavar="FILE",
                    help="optional learned depth (and normal) estimator: a local TorchScript file "
                         "(see sunlit.adapters) instead of the classical layout")
-    p.add_argument("--intrinsics-model", type=Path, metavar="FILE",
+    g.add_argument("--intrinsics-model", type=Path, metavar="FILE",
                    help="optional learned albedo/shading estimator: a local TorchScript file "
                         "instead of the classical decomposition")
-    p.add_argument("--decomposition", choices=["sun_matte", "retinex"], default="sun_matte",
+    g.add_argument("--decomposition", choices=["sun_matte", "retinex"], default="sun_matte",
                    help="photo-only intrinsic layers when shading.exr is absent: sun matte "
                         "(sun patches matted, sun/shadow ratio measured) or plain Retinex")
-    _add_outdoor(p)
-    p.add_argument("--samples", type=int, default=64, help="path-tracing samples per pixel")
-    p.add_argument("--max-size", type=int, metavar="PX", help="downscale so the long side is at most PX")
-    p.add_argument("--seed", type=int, default=0, help="render seed")
-    p.add_argument("--no-denoise", action="store_true", help="turn OpenImageDenoise off")
-    p.add_argument("-o", "--output", type=Path, required=True,
-                   help="OUT.png | OUT.exr; also writes OUT.mask.png and OUT.json")
-    p.set_defaults(func=cmd_insert)
-
-
-def _add_photo_and_mesh(p):
-    p.add_argument("image", nargs="?", type=Path,
-                   help="the photograph (PNG/JPEG sRGB, or EXR linear); default: the scene folder's image")
-    p.add_argument("--object", "--mesh", dest="mesh", type=Path, required=True,
-                   help="mesh file: OBJ, PLY, STL, glTF or GLB")
-
-
-def _add_material_and_sun(p):
-    p.add_argument("--albedo", type=_floats(3, "--albedo"), metavar="R,G,B",
-                   help="override the mesh's materials: linear base colour")
-    p.add_argument("--roughness", type=float, help="override: Principled roughness [0,1]")
-    p.add_argument("--metallic", type=float, help="override: metallic [0,1]")
-    p.add_argument("--transmission", type=float, help="override: transmission [0,1] (glass)")
-    p.add_argument("--sun-dir", type=_floats(3, "--sun-dir"), metavar="X,Y,Z",
-                   help="sun direction in camera space (towards the sun); overrides lighting.json")
-
-
-def _outdoor_kwargs(args) -> dict:
-    """InsertRequest fields of the outdoor flags (and the photo-only layout)."""
-    return dict(layout=args.layout, wall_lines=args.wall_lines, sun_lines=args.sun_lines, sun_scribbles=args.sun_scribbles,
-                shadow_scribbles=args.shadow_scribbles, material_strokes=args.material_strokes,
-                shadows=args.shadows, min_inv_rho=args.min_inv_rho, specular=args.specular,
-                specular_exponent=args.specular_exponent, sky_sun=not args.no_sky_sun,
-                plane_reflects_photo=args.plane_photo)
+    g.add_argument("--layout", choices=["box", "ground"],
+                   help="photo-only geometry: a room box or the ground plane alone (default: box "
+                        "for projective, ground for outdoor)")
+    g.add_argument("--wall-lines", metavar="X1,Y1,X2,Y2[;...]",
+                   help="photo-only ground layout: lines on the ground (photo pixels) where vertical "
+                        "planes - walls, fences, facades - stand on it (§2.2's coarse geometry)")
 
 
 def _add_outdoor(p):
@@ -136,9 +176,6 @@ def _add_outdoor(p):
     g.add_argument("--sun-lines", metavar="X1,Y1,X2,Y2;X3,Y3,X4,Y4",
                    help="the sun from two lines in photo pixels: a vertical object from its base to "
                         "its top, and its shadow on the ground from the same base to the shadow's tip")
-    g.add_argument("--wall-lines", metavar="X1,Y1,X2,Y2[;...]",
-                   help="photo-only ground layout: lines on the ground (photo pixels) where vertical "
-                        "planes - walls, fences, facades - stand on it (§2.2's coarse geometry)")
     g.add_argument("--sun-scribbles", type=Path, metavar="IMAGE",
                    help="image the photo's size, non-black where the ground is sunlit (with "
                         "--shadow-scribbles: the shadow matte by closed-form matting)")
@@ -167,77 +204,91 @@ def _add_outdoor(p):
                         "the material (Eq. 15) and illumination (Eq. 16) updates on the strokes' box")
     g.add_argument("--specular-exponent", type=float, metavar="ALPHA",
                    help="the constant Phong exponent of --specular (default 20)")
-    g.add_argument("--layout", choices=["box", "ground"],
-                   help="photo-only geometry: a room box or the ground plane alone (default: box "
-                        "for projective, ground for outdoor)")
-
-
-def _add_photo_only(p):
-    p.add_argument("--fov", type=float, metavar="DEG",
-                   help="horizontal field of view, when camera.json is absent (otherwise from "
-                        "vanishing points)")
-    p.add_argument("--K", type=_floats(4, "--K"), metavar="FX,FY,CX,CY",
-                   help="intrinsics in pixels of the photo, when camera.json is absent")
-    p.add_argument("--camera-height", type=float, default=1.6, metavar="M",
-                   help="photo-only scale: the camera's height above the floor in scene units")
-
-
-def _check_photo_only(args):
-    if args.fov is not None and args.K is not None:
-        raise ParameterError("give --fov or --K, not both")
-    if not (0 < args.camera_height < float("inf")):
-        raise ParameterError(f"--camera-height must be a positive number, got {args.camera_height}")
-
-
-def _K_matrix(K):
-    if K is None:
-        return None
-    fx, fy, cx, cy = K
-    if not (fx > 0 and fy > 0):
-        raise ParameterError(f"--K focal lengths must be positive, got {fx}, {fy}")
-    return [[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]]
 
 
 def _material(args):
-    if all(v is None for v in (args.albedo, args.roughness, args.metallic, args.transmission)):
+    if all(getattr(args, k) is None for k in ("albedo", "roughness", "metallic", "transmission")):
         return None
     from sunlit.scene import Material
-    kw = {}
-    if args.albedo is not None:
-        kw["base_color"] = args.albedo
-    for name in ("roughness", "metallic", "transmission"):
-        if getattr(args, name) is not None:
-            kw[name] = getattr(args, name)
+    kw = {"base_color": args.albedo} if args.albedo is not None else {}
+    kw.update({k: getattr(args, k) for k in ("roughness", "metallic", "transmission") if getattr(args, k) is not None})
+    for k, v in kw.items():
+        if k != "base_color":
+            check_number(f"--{k}", v, 0, 1)
     return Material(**kw)
 
 
+def _options(args) -> dict:
+    """The option groups from the parsed flags (absent flags: the defaults)."""
+    a = vars(args)
+    lines = a.get("wall_lines")
+    sun_lines = a.get("sun_lines")
+    return {
+        "render": RenderOptions(samples=args.samples, seed=args.seed, denoise=not args.no_denoise,
+                                progress=True, composite=a.get("composite", "ratio"),
+                                near_geometry=a.get("near_geometry", False)),
+        "estimation": EstimationOptions(sun_dir=args.sun_dir, shadow_refine=a.get("shadow_refine", "auto"),
+                                        calibrate_envmap=not a.get("no_envmap_calibration", False),
+                                        diffusion_model=a.get("diffusion_model")),
+        "photo": PhotoOptions(camera_height=args.camera_height, fov_deg=args.fov, K=args.K,
+                              plane_normal=a.get("plane_normal"), decomposition=a.get("decomposition", "sun_matte"),
+                              depth_model=a.get("depth_model"), intrinsics_model=a.get("intrinsics_model"),
+                              layout=a.get("layout"),
+                              wall_lines=None if lines is None else parse_lines(lines, "--wall-lines")),
+        "outdoor": OutdoorOptions(sun_lines=None if sun_lines is None else parse_lines(sun_lines, "--sun-lines", 2),
+                                  sun_scribbles=args.sun_scribbles, shadow_scribbles=args.shadow_scribbles,
+                                  material_strokes=args.material_strokes, shadows=args.shadows,
+                                  min_inv_rho=args.min_inv_rho, sky_sun=not args.no_sky_sun,
+                                  plane_reflects_photo=args.plane_photo, specular=args.specular,
+                                  specular_exponent=args.specular_exponent)}
+
+
+# ---------------------------------------------------------------------------
+# Commands
+# ---------------------------------------------------------------------------
+
+
+def _add_insert(sub):
+    p = sub.add_parser(
+        "insert", help="insert a 3D object into a photo with consistent sun and shadows",
+        description="Insert a mesh into a photograph. The object stands on the surface seen at "
+                    "--at (the proxy plane), is lit by the environment map and the sunlight map "
+                    "(real shadows fall on it) and casts its shadow into the photo through the "
+                    "shadow-catcher ratio (no double shadows). Maps come from --scene DIR "
+                    "(camera.json, depth.exr, normal.exr, shading.exr and optionally albedo.exr, "
+                    "shading_sun.exr, envmap.exr, lighting.json). Whatever is missing is estimated "
+                    "from the photo: the camera from vanishing points (`sunlit calibrate`; "
+                    "--fov/--K override), depth and normals from a box layout with the floor "
+                    "--camera-height below the camera, albedo and shading by the sun-matte "
+                    "decomposition (`sunlit decompose`), the sun direction from the shadows "
+                    "(`sunlit sun`), the envmap by reprojecting the photo. A bare photo works: "
+                    "sunlit insert photo.jpg --object bunny.ply --at X,Y --height 0.3 -o out.png",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    _add_inputs(p)
+    p.add_argument("--method", choices=["projective", "outdoor"], default="projective",
+                   help="projective: indoor projective-shading sunlight map; outdoor: legacy outdoor "
+                        "photo (sun + Perez sky + surroundings solved from the photo, ground shadow "
+                        "matte cast onto the object, no double shadows)")
+    _add_object(p)
+    _add_render(p, samples=64)
+    _add_estimation(p)
+    _add_photo_only(p)
+    _add_outdoor(p)
+    p.add_argument("-o", "--output", type=Path, required=True,
+                   help="OUT.png | OUT.exr; also writes OUT.mask.png and OUT.json")
+    p.set_defaults(func=cmd_insert)
+
+
+def insert_request(args) -> InsertRequest:
+    placement = PlacementOptions(mesh=args.mesh, at=args.at, height=args.height, up_axis=args.up,
+                                 rotate_deg=args.rotate, material=_material(args))
+    return InsertRequest(placement, output=args.output, image=args.image, scene_dir=args.scene,
+                         max_size=args.max_size, **_options(args))
+
+
 def cmd_insert(args):
-    from sunlit.pipelines.insertion import InsertRequest
-    from sunlit.pipelines import projective
-    if args.max_size is not None and args.max_size < 16:
-        raise ParameterError(f"--max-size must be at least 16 pixels, got {args.max_size}")
-    if not (0 < args.height < float("inf")):
-        raise ParameterError(f"--height must be a positive number of scene units, got {args.height}")
-    _check_photo_only(args)
-    if args.K is not None:
-        _K_matrix(args.K)
-    req = InsertRequest(image=args.image, mesh=args.mesh, at=args.at, height=args.height,
-                        output=args.output, scene_dir=args.scene, up_axis=args.up,
-                        rotate_deg=args.rotate, material=_material(args), samples=args.samples,
-                        max_size=args.max_size, seed=args.seed, denoise=not args.no_denoise,
-                        sun_dir=args.sun_dir, progress=True, composite=args.composite,
-                        near_geometry=args.near_geometry,
-                        shadow_refine=args.shadow_refine,
-                        calibrate_envmap=not args.no_envmap_calibration,
-                        diffusion_model=args.diffusion_model, camera_height=args.camera_height,
-                        fov_deg=args.fov, K=args.K, plane_normal=args.plane_normal,
-                        decomposition=args.decomposition, depth_model=args.depth_model,
-                        intrinsics_model=args.intrinsics_model, **_outdoor_kwargs(args))
-    if args.method == "outdoor":
-        from sunlit.pipelines import outdoor
-        record = outdoor.insert(req)
-    else:
-        record = projective.insert(req)
+    from sunlit.pipelines import outdoor, projective
+    record = (outdoor if args.method == "outdoor" else projective).insert(insert_request(args))
     t = record["timings"]
     _say(f"wrote {args.output} (+ .mask.png, .json) in {sum(t.values()):.1f} s "
          f"(render {t.get('render', 0):.1f} s)")
@@ -255,23 +306,17 @@ def _add_animate(sub):
                     "processes. Path file: {\"fps\": 24, \"keyframes\": [{\"frame\": 0, \"at\": "
                     "[COL, ROW]}, {\"frame\": 47, \"at\": [COL, ROW], \"rotate\": 90, \"lift\": 0.2}]} "
                     "(pixels of the photo; positions interpolated on the ground plane; lift in scene "
-                    "units above the ground).",
+                    "units above the ground; at most 10000 frames).",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    _add_photo_and_mesh(p)
+    _add_inputs(p)
     p.add_argument("--path", type=Path, required=True, metavar="keyframes.json", help="the keyframed path")
-    p.add_argument("--height", type=float, required=True, help="object height in scene units (metres)")
-    p.add_argument("--scene", type=Path, metavar="DIR", help="scene folder (SPEC layout)")
-    p.add_argument("--up", choices=["y", "z"], default="y", help="the mesh's up axis")
-    _add_material_and_sun(p)
+    _add_object(p, animate=True)
+    _add_render(p, samples=32, compositing=False)
+    _add_estimation(p, projective=False)
     _add_photo_only(p)
-    p.add_argument("--plane-normal", type=_floats(3, "--plane-normal"), metavar="X,Y,Z",
-                   help="ground normal (camera space), instead of normal.exr or the calibration")
     _add_outdoor(p)
-    p.add_argument("--samples", type=int, default=32, help="path-tracing samples per pixel per frame")
-    p.add_argument("--max-size", type=int, metavar="PX", help="downscale so the long side is at most PX")
     p.add_argument("--jobs", type=int, default=0,
                    help="frames rendered at once, in separate processes (0: min(4, cores))")
-    p.add_argument("--seed", type=int, default=0, help="render seed")
     p.add_argument("-o", "--output", type=Path, required=True,
                    help="OUT.mp4 (H.264, needs imageio-ffmpeg) or a new/empty folder for "
                         "frame_00000.png ...; also writes OUT.json / FOLDER/animation.json")
@@ -279,23 +324,12 @@ def _add_animate(sub):
 
 
 def cmd_animate(args):
+    from sunlit.pipelines import outdoor
     from sunlit.pipelines.animate import animate
-    from sunlit.pipelines.insertion import InsertRequest
-    if not (0 < args.height < float("inf")):
-        raise ParameterError(f"--height must be a positive number of scene units, got {args.height}")
-    if args.jobs < 0:
-        raise ParameterError(f"--jobs must be 0 (automatic) or more, got {args.jobs}")
-    if args.samples < 1:
-        raise ParameterError(f"--samples must be at least 1, got {args.samples}")
-    if args.max_size is not None and args.max_size < 16:
-        raise ParameterError(f"--max-size must be at least 16 pixels, got {args.max_size}")
-    _check_photo_only(args)
-    req = InsertRequest(image=args.image, mesh=args.mesh, at=(0, 0), height=args.height,
-                        output=Path("unused.png"), scene_dir=args.scene, up_axis=args.up,
-                        material=_material(args), samples=args.samples, max_size=args.max_size,
-                        seed=args.seed, sun_dir=args.sun_dir, camera_height=args.camera_height,
-                        fov_deg=args.fov, K=args.K, plane_normal=args.plane_normal, **_outdoor_kwargs(args))
-    rec = animate(req, args.path, args.output, jobs=args.jobs)
+    req = AnimateRequest(mesh=args.mesh, height=args.height, path=args.path, output=args.output,
+                         image=args.image, scene_dir=args.scene, max_size=args.max_size, up_axis=args.up,
+                         material=_material(args), jobs=args.jobs, **_options(args))
+    rec = animate(req, outdoor)
     t = rec["timings"]
     _say(f"wrote {args.output} ({rec['frames']} frames at {rec['fps']:g} fps) in {t['total']:.1f} s "
          f"(estimate {t['estimate']:.1f} s, frames {t['render']:.1f} s on {rec['jobs']} processes)")
@@ -316,8 +350,9 @@ def _add_sun(sub):
     p.add_argument("--scene", type=Path, metavar="DIR", required=True,
                    help="scene folder with camera.json, depth.exr, normal.exr, shading.exr "
                         "(envmap.exr used when present)")
-    p.add_argument("--at", type=_pixel, metavar="COL,ROW",
+    p.add_argument("--at", type=numbers(2, "COL,ROW"), metavar="COL,ROW",
                    help="a pixel on the receiving plane (default: the lowest-middle pixel with depth)")
+    p.add_argument("--max-size", type=int, metavar="PX", help="work at a long side of at most PX pixels")
     p.add_argument("--no-refine", action="store_true", help="report the initial direction only")
     p.add_argument("-o", "--output", type=Path, metavar="overlay.png", help="draw the edges and direction")
     p.set_defaults(func=cmd_sun)
@@ -325,8 +360,12 @@ def _add_sun(sub):
 
 def cmd_sun(args):
     from sunlit.pipelines.sun import estimate_sun_cli
+    if args.at is not None:
+        check_numbers("--at", args.at, 2, "COL,ROW (pixels)")
+    max_size = None if args.max_size is None else check_number("--max-size", args.max_size, 16, 1 << 15,
+                                                                 integer=True)
     record = estimate_sun_cli(args.image, args.scene, at=args.at, refine=not args.no_refine,
-                              overlay=args.output)
+                              overlay=args.output, max_size=max_size)
     print(json.dumps(record, indent=2))
     return 0
 
@@ -342,17 +381,24 @@ def _add_calibrate(sub):
                     "folder (image, camera.json, depth.exr, normal.exr) for --scene.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("image", type=Path, help="the photograph (PNG/JPEG sRGB, or EXR linear)")
-    _add_photo_only(p)
+    p.add_argument("--max-size", type=int, metavar="PX", help="work at a long side of at most PX pixels")
+    _add_photo_only(p, models=False)
     p.add_argument("-o", "--output", type=Path, metavar="overlay.png", help="draw lines, horizon, layout")
     p.add_argument("--scene-out", type=Path, metavar="DIR", help="write a SPEC scene folder")
     p.set_defaults(func=cmd_calibrate)
 
 
+def _photo(args) -> tuple:
+    photo = PhotoOptions(camera_height=args.camera_height, fov_deg=args.fov, K=args.K)
+    max_size = None if args.max_size is None else check_number("--max-size", args.max_size, 16, 1 << 15,
+                                                                 integer=True)
+    return photo, max_size
+
+
 def cmd_calibrate(args):
     from sunlit.pipelines.photo_cli import calibrate_cli
-    _check_photo_only(args)
-    rec = calibrate_cli(args.image, fov_deg=args.fov, K=_K_matrix(args.K),
-                        camera_height=args.camera_height, overlay=args.output, scene_out=args.scene_out)
+    photo, max_size = _photo(args)
+    rec = calibrate_cli(args.image, photo, overlay=args.output, scene_out=args.scene_out, max_size=max_size)
     print(json.dumps(rec, indent=2))
     return 0
 
@@ -373,7 +419,8 @@ def _add_decompose(sub):
     p.add_argument("--scene", type=Path, metavar="DIR",
                    help="scene folder whose normal.exr gives the surfaces (else a layout is estimated)")
     p.add_argument("--method", choices=["sun_matte", "retinex"], default="sun_matte")
-    _add_photo_only(p)
+    p.add_argument("--max-size", type=int, metavar="PX", help="work at a long side of at most PX pixels")
+    _add_photo_only(p, models=False)
     p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR", help="folder to write")
     p.set_defaults(func=cmd_decompose)
 
@@ -382,9 +429,9 @@ def cmd_decompose(args):
     from sunlit.pipelines.photo_cli import decompose_cli
     if args.image is None and args.scene is None:
         raise ParameterError("give the photo (IMAGE) or --scene DIR")
-    _check_photo_only(args)
-    rec = decompose_cli(args.image, args.output, scene_dir=args.scene, method=args.method,
-                        fov_deg=args.fov, K=_K_matrix(args.K), camera_height=args.camera_height)
+    photo, max_size = _photo(args)
+    rec = decompose_cli(args.image, args.output, scene_dir=args.scene, method=args.method, photo=photo,
+                        max_size=max_size)
     print(json.dumps(rec, indent=2))
     return 0
 
@@ -406,19 +453,33 @@ def _add_demo(sub):
 
 
 def cmd_demo(args):
-    from sunlit.demo import run_demo
-    if args.size < 32:
-        raise ParameterError(f"--size must be at least 32, got {args.size}")
+    from sunlit.bench.demo import run_demo
+    check_number("--size", args.size, 32, 4096, integer=True)
+    check_number("--samples", args.samples, 1, 1 << 16, integer=True)
     summary = run_demo(args.output, size=args.size, samples=args.samples,
                        ground_truth=not args.no_ground_truth, say=_say)
     print(json.dumps(summary, indent=2))
     return 0
 
 
+# bench run ablations: (flag's dest, its value when set, the option it sets, the run's tag, methods it fits)
+ABLATIONS = [
+    ("shadow_refine", lambda v: v != "auto", "shadow_refine", lambda v: f"shadow{v}", None),
+    ("no_envmap_calibration", bool, "calibrate_envmap", lambda v: "nocalib", None),
+    ("near_geometry", bool, "near_geometry", lambda v: "neargeometry", None),
+    ("oracle_scale", bool, "oracle_scale", lambda v: "oraclescale", None),
+    ("decomposition", lambda v: v != "sun_matte", "decomposition", lambda v: v, None),
+    ("no_sky_sun", bool, "sky_sun", lambda v: "noskysun", ("outdoor",)),
+    ("plane_photo", bool, "plane_reflects_photo", lambda v: "planephoto", ("outdoor",)),
+    ("user_sun_lines", bool, "user_sun_lines", lambda v: "sunlines", ("outdoor",)),
+    ("shadows", lambda v: v != "sunlight_map", "shadows", lambda v: v, ("outdoor",)),
+]
+
+
 def _add_bench(sub):
     p = sub.add_parser("bench", help="make benchmark cases with ground truth, and score methods on them",
                        description="Ground-truth benchmark (LightSOC-style synthetic sunlit rooms).")
-    bsub = p.add_subparsers(dest="bench_command", metavar="SUBCOMMAND")
+    bsub = p.add_subparsers(dest="bench_command", metavar="SUBCOMMAND", parser_class=Parser)
     m = bsub.add_parser(
         "make", help="render benchmark cases (scene folders + path-traced insertions)",
         description="Render N procedural sunlit rooms as SPEC scene folders, each with the fully "
@@ -453,34 +514,36 @@ def _add_bench(sub):
     r.add_argument("--fresh", action="store_true",
                    help="re-render every case (by default results of an earlier run with the "
                         "same samples are reused)")
-    r.add_argument("--shadow-refine", choices=["auto", "global", "none"], default="auto",
-                   help="ablation: shadow refinement step 1 (non-auto results in METHOD-MODE-shadowVALUE)")
-    r.add_argument("--no-envmap-calibration", action="store_true",
-                   help="ablation: given envmaps used as they are (METHOD-MODE-nocalib)")
-    r.add_argument("--near-geometry", action="store_true",
-                   help="ablation: the visible scene as a mesh for reflections (METHOD-MODE-neargeometry)")
-    r.add_argument("--decomposition", choices=["sun_matte", "retinex"], default="sun_matte",
-                   help="ablation, geometry/image modes: the intrinsic decomposition "
-                        "(non-default results in METHOD-MODE-VALUE)")
-    r.add_argument("--oracle-scale", action="store_true",
+    g = r.add_argument_group("ablations (each writes METHOD-MODE-TAG)")
+    g.add_argument("--shadow-refine", choices=["auto", "global", "none"], default="auto",
+                   help="shadow refinement step 1 (tag shadowVALUE)")
+    g.add_argument("--no-envmap-calibration", action="store_true", help="given envmaps used as they are (nocalib)")
+    g.add_argument("--near-geometry", action="store_true",
+                   help="the visible scene as a mesh for reflections (neargeometry)")
+    g.add_argument("--decomposition", choices=["sun_matte", "retinex"], default="sun_matte",
+                   help="geometry/image modes: the intrinsic decomposition (tag VALUE)")
+    g.add_argument("--oracle-scale", action="store_true",
                    help="diagnostic, image mode: give the true camera height (from the case's depth) as "
-                        "--camera-height, to separate the metric-scale error (METHOD-MODE-oraclescale)")
-    r.add_argument("--user-sun-lines", action="store_true",
+                        "--camera-height, to separate the metric-scale error (oraclescale)")
+    g.add_argument("--user-sun-lines", action="store_true",
                    help="outdoor method: give --sun-lines as a user would draw them (a 1.5 m pole at the "
-                        "insertion point and its shadow, clicked to the pixel; METHOD-MODE-sunlines)")
-    r.add_argument("--no-sky-sun", action="store_true",
-                   help="outdoor method, ablation: the automatic sun from the shadows alone (METHOD-MODE-noskysun)")
-    r.add_argument("--plane-photo", action="store_true",
-                   help="outdoor method: reflections and refractions see the photo's ground (METHOD-MODE-planephoto)")
-    r.add_argument("--shadows", choices=["sunlight_map", "texture"], default="sunlight_map",
-                   help="outdoor method: real shadows on the object (non-default results in "
-                        "METHOD-MODE-texture)")
+                        "insertion point and its shadow, clicked to the pixel; sunlines)")
+    g.add_argument("--no-sky-sun", action="store_true",
+                   help="outdoor method: the automatic sun from the shadows alone (noskysun)")
+    g.add_argument("--plane-photo", action="store_true",
+                   help="outdoor method: reflections and refractions see the photo's ground (planephoto)")
+    g.add_argument("--shadows", choices=["sunlight_map", "texture"], default="sunlight_map",
+                   help="outdoor method: real shadows on the object (tag texture)")
     r.set_defaults(func=cmd_bench_run)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
 def cmd_bench_make(args):
     from sunlit.bench.make import make_benchmark
+    check_number("--cases", args.cases, 1, 100_000, integer=True)
+    check_number("--seed", args.seed, 0, (1 << 31) - 1, integer=True)
+    check_number("--res", args.res, 32, 8192, integer=True)
+    check_number("--samples", args.samples, 1, 1 << 16, integer=True)
     summary = make_benchmark(args.out, args.cases, seed=args.seed, kind=args.kind, res=args.res,
                              samples=args.samples, meshes_dir=args.meshes, say=_say)
     print(json.dumps(summary, indent=2))
@@ -489,32 +552,22 @@ def cmd_bench_make(args):
 
 def cmd_bench_run(args):
     from sunlit.bench.run import run_benchmark
+    check_number("--samples", args.samples, 1, 1 << 16, integer=True)
+    check_number("--jobs", args.jobs, 1, 256, integer=True)
+    if args.limit is not None:
+        check_number("--limit", args.limit, 1, 1_000_000, integer=True)
     options, tags = {}, []
-    if args.shadow_refine != "auto":
-        options["shadow_refine"], tags = args.shadow_refine, tags + [f"shadow{args.shadow_refine}"]
-    if args.no_envmap_calibration:
-        options["calibrate_envmap"], tags = False, tags + ["nocalib"]
-    if args.near_geometry:
-        options["near_geometry"], tags = True, tags + ["neargeometry"]
-    if args.oracle_scale:
-        options["oracle_scale"], tags = True, tags + ["oraclescale"]
-    if args.decomposition != "sun_matte":
-        options["decomposition"], tags = args.decomposition, tags + [args.decomposition]
-    if args.user_sun_lines or args.shadows != "sunlight_map" or args.no_sky_sun or args.plane_photo:
-        if args.method != "outdoor":
-            raise ParameterError("--user-sun-lines, --no-sky-sun, --plane-photo and --shadows are options of "
-                                 "--method outdoor")
-    if args.no_sky_sun:
-        options["sky_sun"], tags = False, tags + ["noskysun"]
-    if args.plane_photo:
-        options["plane_reflects_photo"], tags = True, tags + ["planephoto"]
-    if args.user_sun_lines:
-        options["user_sun_lines"], tags = True, tags + ["sunlines"]
-    if args.shadows != "sunlight_map":
-        options["shadows"], tags = args.shadows, tags + [args.shadows]
-    summary = run_benchmark(args.dir, args.method, args.mode, samples=args.samples,
-                            limit=args.limit, jobs=args.jobs, fresh=args.fresh, say=_say,
-                            options=options, tag="-".join(tags) or None)
+    for dest, is_set, option, tag, fits in ABLATIONS:
+        value = getattr(args, dest)
+        if not is_set(value):
+            continue
+        if fits is not None and args.method not in fits:
+            raise ParameterError(f"--{dest.replace('_', '-')} is an option of --method {' / '.join(fits)}")
+        options[option] = (not value) if dest.startswith("no_") else value
+        tags.append(tag(value))
+    summary = run_benchmark(args.dir, args.method, args.mode, samples=args.samples, limit=args.limit,
+                            jobs=args.jobs, fresh=args.fresh, say=_say, options=options,
+                            tag="-".join(tags) or None)
     print(json.dumps(summary, indent=2))
     return 0
 
@@ -523,37 +576,59 @@ def _say(msg):
     print(f"sunlit: {msg}", file=sys.stderr, flush=True)
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    if issubclass(category, SunlitWarning):
+        print(f"sunlit: warning: {message}", file=sys.stderr, flush=True)
+    else:
+        _default_showwarning(message, category, filename, lineno, file, line)
+
+
+_default_showwarning = warnings.showwarning
+
+
 def build_parser():
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="sunlit",
         description="Estimate how a photographed scene is lit (sun, sky, environment, shadows) "
                     "and insert virtual 3D objects with consistent shadows.")
     parser.add_argument("--version", action="version", version=f"sunlit {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    _add_insert(sub)
-    _add_animate(sub)
-    _add_sun(sub)
-    _add_calibrate(sub)
-    _add_decompose(sub)
-    _add_demo(sub)
-    _add_bench(sub)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+    for add in (_add_insert, _add_animate, _add_sun, _add_calibrate, _add_decompose, _add_demo, _add_bench):
+        add(sub)
     return parser
 
 
+def _terminate(signum, frame):
+    raise SystemExit(128 + signum)
+
+
 def main(argv=None):
+    from sunlit.io.atomic import remove_temporaries
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    old_term = signal.signal(signal.SIGTERM, _terminate) if _main_thread() else None
+    warnings.showwarning = _show_warning
     try:
         return args.func(args)
     except SunlitError as exc:
         print(f"sunlit: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("sunlit: interrupted", file=sys.stderr)
+        print("sunlit: interrupted; nothing written", file=sys.stderr)
         return 130
+    finally:
+        remove_temporaries()
+        warnings.showwarning = _default_showwarning
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
+
+
+def _main_thread() -> bool:
+    import threading
+    return threading.current_thread() is threading.main_thread()
 
 
 if __name__ == "__main__":

@@ -1,7 +1,10 @@
-"""The kinds of user mistake sunlit reports, one exception type each.
+"""The kinds of user mistake sunlit reports, one exception type each, and
+the warning category the library uses for results the user should know about.
 
-The CLI prints ``str(exc)`` on one line and exits non-zero; library callers
-can catch :class:`SunlitError` to handle them all.
+The CLI prints ``str(exc)`` on one line and exits with status 2; library
+callers can catch :class:`SunlitError` to handle them all. The library never
+prints: it warns with :class:`SunlitWarning` (the CLI shows each warning as
+one ``sunlit: warning: ...`` line) and returns records.
 """
 
 
@@ -19,5 +22,16 @@ class ParameterError(SunlitError):
     (pixel outside the image, non-positive height...). The message names it."""
 
 
+class OutputFileError(SunlitError):
+    """An output cannot be written: the path is a folder, the folder is
+    read-only or missing, the disk is full, or the output would overwrite an
+    input. The message names the path; nothing half-written is left."""
+
+
 class MissingDependencyError(SunlitError):
     """An optional dependency (``bpy``, ``diffusers``...) is not installed."""
+
+
+class SunlitWarning(UserWarning):
+    """Something the user should know about a result (an estimate that fell
+    back to a prior, a light that could not be shadowed); the run goes on."""

@@ -1,5 +1,6 @@
 """Shared test fixtures: an analytic photo of a box room (exact camera,
-layout, albedo, shading and sun patch) for the photo-only estimators."""
+layout, albedo, shading and sun patch) for the photo-only estimators, and a
+tiny scene folder of a floor under the camera for the command-line tests."""
 from dataclasses import dataclass
 
 import cv2
@@ -82,3 +83,32 @@ def box_room_photo(width=320, height=240, fov=62.0, pitch=-24.0, yaw=18.0, roll=
 @pytest.fixture(scope="session")
 def box_room():
     return box_room_photo()
+
+
+FLOOR_W, FLOOR_H, FLOOR_F = 32, 24, 30.0
+
+
+def write_floor_scene(folder):
+    """A floor 1 unit below the camera (OpenCV y down): rows >= H/2 see it, the
+    rows above are sky (depth 0 = unknown); given sun shading, envmap and sun
+    direction, so an insertion needs no estimation."""
+    from sunlit.io.scene_folder import SceneFolder, write_scene_folder
+    W, H, F = FLOOR_W, FLOOR_H, FLOOR_F
+    K = np.array([[F, 0, W / 2], [0, F, H / 2], [0, 0, 1.0]])
+    rows = np.arange(H) + 0.5
+    dy = (rows - H / 2) / F                        # ray y per unit z
+    z = np.where(dy > 0, 1.0 / np.where(dy > 0, dy, 1.0), 0.0)   # y = 1 on the floor
+    depth = np.repeat(z[:, None], W, axis=1).astype(np.float32)
+    normal = np.zeros((H, W, 3), np.float32)
+    normal[...] = [0.0, -1.0, 0.0]
+    img = np.full((H, W, 3), 0.4, np.float32)
+    write_scene_folder(folder, SceneFolder(
+        path=None, image=img, camera=Camera(K=K, width=W, height=H), depth=depth, normal=normal,
+        shading_sun=np.full((H, W, 3), 0.8, np.float32), envmap=np.full((16, 32, 3), 0.3, np.float32),
+        lighting={"sun_direction": [0.3, -1.0, 0.2]}))
+    return folder
+
+
+@pytest.fixture
+def floor_scene(tmp_path):
+    return write_floor_scene(tmp_path / "scene")

@@ -1,19 +1,18 @@
 """Optional learned adapters: never downloaded, a clear one-line error when the
 file or PyTorch is missing, and the depth-to-normal step they share."""
 import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-import sunlit
 from sunlit.adapters import normals_from_depth, require_torch
 from sunlit.cli import main
+from sunlit.data import bundled_mesh
 from sunlit.errors import InputFileError, MissingDependencyError
 from sunlit.geometry.camera import Camera, K_from_fov
 from sunlit.io.images import write_image
 
-BUNNY = Path(sunlit.__file__).parent / "data" / "bunny_lowres.ply"
+BUNNY = bundled_mesh()
 
 
 def test_normals_of_a_tilted_plane():

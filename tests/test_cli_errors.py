@@ -10,38 +10,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import sunlit
 from sunlit.cli import main
-from sunlit.geometry.camera import Camera
+from sunlit.data import bundled_mesh
 from sunlit.io.images import write_exr
-from sunlit.io.scene_folder import SceneFolder, write_scene_folder
 
-W, H = 32, 24
-F = 30.0
-BUNNY = Path(sunlit.__file__).parent / "data" / "bunny_lowres.ply"
-
-
-def _scene(folder: Path) -> Path:
-    """A floor 1 unit below the camera (OpenCV y down): rows >= H/2 see it, the
-    rows above are sky (depth 0 = unknown)."""
-    K = np.array([[F, 0, W / 2], [0, F, H / 2], [0, 0, 1.0]])
-    rows = np.arange(H) + 0.5
-    dy = (rows - H / 2) / F                        # ray y per unit z
-    z = np.where(dy > 0, 1.0 / np.where(dy > 0, dy, 1.0), 0.0)   # y = 1 on the floor
-    depth = np.repeat(z[:, None], W, axis=1).astype(np.float32)
-    normal = np.zeros((H, W, 3), np.float32)
-    normal[...] = [0.0, -1.0, 0.0]
-    img = np.full((H, W, 3), 0.4, np.float32)
-    write_scene_folder(folder, SceneFolder(
-        path=None, image=img, camera=Camera(K=K, width=W, height=H), depth=depth, normal=normal,
-        shading_sun=np.full((H, W, 3), 0.8, np.float32), envmap=np.full((16, 32, 3), 0.3, np.float32),
-        lighting={"sun_direction": [0.3, -1.0, 0.2]}))
-    return folder
+W, H = 32, 24          # the floor scene of conftest.write_floor_scene
+BUNNY = bundled_mesh()
 
 
 @pytest.fixture
-def scene(tmp_path):
-    return _scene(tmp_path / "scene")
+def scene(floor_scene):
+    return floor_scene
 
 
 def _run(capsys, scene, out, *extra, mesh=BUNNY, at="16,20", height="0.3"):

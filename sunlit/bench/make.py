@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from sunlit.errors import ParameterError
-from sunlit.io.atomic import atomic_write_json
+from sunlit.io.atomic import atomic_write_json, temporary
 from sunlit.io.images import write_exr, write_image, write_mask_png
 from sunlit.io.scene_folder import write_scene_folder
 from sunlit.scene.description import Material
@@ -66,7 +66,7 @@ def write_sphere_obj(path, n_lat=32, n_lon=64):
 
 def prepare_objects(out: Path, meshes_dir=None) -> dict:
     """Copy/make the meshes into OUT/objects; returns {name: [paths]}."""
-    from sunlit.demo import bundled_mesh
+    from sunlit.data import bundled_mesh
     obj_dir = out / "objects"
     obj_dir.mkdir(parents=True, exist_ok=True)
     sphere = obj_dir / "sphere.obj"
@@ -107,7 +107,7 @@ def identity_checks(sf) -> dict:
 
 def make_case(case_dir: Path, index: int, seed: int, kind: str, res: int, samples: int, objects: dict):
     from sunlit.bench.rooms import random_room
-    from sunlit.render.synthetic import render_insertion_ground_truth, render_scene_folder
+    from sunlit.bench.synthetic import render_insertion_ground_truth, render_scene_folder
     rng = np.random.default_rng([seed, index])
     width, height = res, res * 3 // 4
     if kind == "indoor":
@@ -119,7 +119,7 @@ def make_case(case_dir: Path, index: int, seed: int, kind: str, res: int, sample
         raise ParameterError(f"--kind must be indoor or outdoor, got {kind!r}")
     sf = render_scene_folder(spec)
     checks = identity_checks(sf)
-    tmp = case_dir.with_name(case_dir.name + ".partial")
+    tmp = case_dir.with_name(case_dir.name + ".partial")     # renamed onto case_dir when complete
     shutil.rmtree(tmp, ignore_errors=True)
     write_scene_folder(tmp / "scene", sf, image_format="exr")   # linear: I = A*S holds exactly
     obj_name, mat_name = ROTATION[index % len(ROTATION)]
@@ -161,6 +161,22 @@ def make_benchmark(out, cases: int, seed: int = 0, kind: str = "indoor", res: in
         raise ParameterError(f"--cases must be at least 1, got {cases}")
     if res < 32:
         raise ParameterError(f"--res must be at least 32, got {res}")
+    if kind not in ("indoor", "outdoor"):
+        raise ParameterError(f"--kind must be indoor or outdoor, got {kind!r}")
+    if meshes_dir is not None and not Path(meshes_dir).is_dir():
+        raise ParameterError(f"--meshes {meshes_dir}: not a folder")
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"{out}: exists and is not a folder")
+    created = not out.exists()
+    try:
+        return _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress, say)
+    except BaseException:
+        if created and not any(out.glob("case_*/case.json")):   # nothing made: leave nothing
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+
+
+def _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress, say) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     objects = prepare_objects(out, meshes_dir)
     from tqdm import tqdm
@@ -170,7 +186,13 @@ def make_benchmark(out, cases: int, seed: int = 0, kind: str = "indoor", res: in
         if (case_dir / "case.json").exists():
             kept += 1
             continue
-        checks = make_case(case_dir, i, seed, kind, res, samples, objects)
+        partial = case_dir.with_name(case_dir.name + ".partial")
+        try:
+            with temporary(partial):
+                checks = make_case(case_dir, i, seed, kind, res, samples, objects)
+        except BaseException:
+            shutil.rmtree(partial, ignore_errors=True)
+            raise
         made += 1
         if not (checks["I_eq_AS_ok"] and checks["shading_split_ok"]):
             failed_checks.append(case_dir.name)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from skimage.metrics import structural_similarity
 
-from sunlit.io.images import linear_to_srgb
+from sunlit.colour import linear_to_srgb
 
 
 def _encode(img):
@@ -29,12 +29,6 @@ def masked_ssim(pred, gt, mask) -> float:
     _, smap = structural_similarity(_encode(pred), _encode(gt), channel_axis=2,
                                     data_range=1.0, full=True)
     return float(smap.mean(axis=2)[m].mean())
-
-
-def angular_error_deg(a, b) -> float:
-    a = np.asarray(a, float) / np.linalg.norm(a)
-    b = np.asarray(b, float) / np.linalg.norm(b)
-    return float(np.degrees(np.arccos(np.clip(np.dot(a, b), -1.0, 1.0))))
 
 
 def si_mse(pred, gt, mask=None) -> float:

@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from sunlit.bench.rooms import _segment_hits_box
-from sunlit.scene.synthetic import Box, SyntheticScene
+from sunlit.bench.rooms import segment_hits_box
+from sunlit.bench.synthetic import Box, SyntheticScene
 
 GROUNDS = [("tiles", (0.50, 0.48, 0.45), (0.38, 0.36, 0.34)),
            ("plain", (0.20, 0.20, 0.21), (0.20, 0.20, 0.21)),
@@ -39,7 +39,8 @@ def _fence(rng, P, v_h, d, height):
         sy = abs(side[1]) * slat_w + abs(v_h[1]) * 0.03
         boxes.append(Box((c[0], c[1], height / 2), (max(sx, 0.03), max(sy, 0.03), height), col))
     rail = base
-    boxes.append(Box((rail[0], rail[1], height * 0.8), (abs(side[0]) * 2.6 + 0.04, abs(side[1]) * 2.6 + 0.04, 0.05), col))
+    boxes.append(Box((rail[0], rail[1], height * 0.8),
+                     (abs(side[0]) * 2.6 + 0.04, abs(side[1]) * 2.6 + 0.04, 0.05), col))
     return boxes
 
 
@@ -101,7 +102,7 @@ def random_outdoor(rng, width=512, height=384, samples=32, max_tries=200):
             h = rng.uniform(2.0, 3.5)
             occ = _poles(rng, P, v_h, rng.uniform(0.3, 0.8) * h / np.tan(e), h)
         cam_pos = np.asarray(spec.camera_position)
-        if any(_segment_hits_box(cam_pos, P + [0, 0, 0.2], b, pad=0.05) for b in occ):
+        if any(segment_hits_box(cam_pos, P + [0, 0, 0.2], b, pad=0.05) for b in occ):
             continue
         if any(np.hypot(*(np.asarray(b.center[:2]) - P[:2])) < 0.45 and b.center[2] - b.size[2] / 2 < 0.6
                for b in occ):
@@ -118,9 +119,9 @@ def true_ground_ratio(case_json: dict, width: int = 512) -> float:
     outdoor case: the sun's irradiance times cos, over the Perez sky of the
     case's turbidity and zenith radiance integrated over the hemisphere
     directly (not through SH)."""
+    from sunlit.colour import luminance
     from sunlit.lighting.envmap import equirect_directions, equirect_solid_angle
     from sunlit.lighting.sky import sky_envmap
-    from sunlit.lighting.sun_estimation import luminance
     up, v = np.array(case_json["up_cam"]), np.array(case_json["sun_direction_cam"])
     sky = case_json["sky"]
     env = sky_envmap(v, up, sky["zenith_radiance"], turbidity=sky["turbidity"], width=width)

@@ -1,5 +1,5 @@
 """Procedural sunlit rooms for the benchmark (LightSOC-style, projective-shading
-paper §4.1), as :class:`~sunlit.scene.synthetic.SyntheticScene` descriptions.
+paper §4.1), as :class:`~sunlit.bench.synthetic.SyntheticScene` descriptions.
 
 A room (+Z up, floor z = 0, camera near the front wall looking in) has
 walls, a ceiling and one window in the left, right or back wall, with a frame
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sunlit.scene.synthetic import Box, SyntheticScene
+from sunlit.bench.synthetic import Box, SyntheticScene
 
 T_WALL = 0.1          # wall thickness
 PALE = [(0.75, 0.72, 0.66), (0.68, 0.70, 0.72), (0.78, 0.74, 0.70), (0.62, 0.66, 0.60)]
@@ -161,7 +161,7 @@ def furniture(rng, room, keep_clear, n):
     return [b for parts in out for b in parts]
 
 
-def _segment_hits_box(p, q, box, pad=0.02):
+def segment_hits_box(p, q, box, pad=0.02):
     """Whether segment p-q passes through the (padded) axis-aligned box."""
     c, s = np.asarray(box.center), np.asarray(box.size) / 2 + pad
     d = q - p
@@ -213,7 +213,7 @@ def random_room(rng, width=512, height=384, samples=32, max_tries=200):
         keep = [P, P + 0.5 * (target - P)]
         boxes = wall_boxes(room, H, win, PALE[rng.integers(len(PALE))]) + win.bars
         furn = [b for b in furniture(rng, room, keep, int(rng.integers(0, 4)))
-                if not _segment_hits_box(P + 0.6 * v * 0, target - 0.05 * v, b)]
+                if not segment_hits_box(P + 0.6 * v * 0, target - 0.05 * v, b)]
         spec.boxes = boxes + furn
         spec.sun_dir_room = tuple(v)
         spec.insert_point = tuple(P)

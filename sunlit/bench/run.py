@@ -31,10 +31,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from sunlit.bench.metrics import angular_error_deg, masked_mse, masked_ssim
+from sunlit.bench.metrics import masked_mse, masked_ssim
+from sunlit.colour import linear_to_srgb
 from sunlit.errors import InputFileError, ParameterError, SunlitError
+from sunlit.geometry.directions import angular_error_deg
 from sunlit.io.atomic import atomic_write_json, atomic_write_text
-from sunlit.io.images import linear_to_srgb, read_image, read_mask, write_image
+from sunlit.io.images import read_image, read_mask, write_image
+from sunlit.parallel import map_in_processes
 
 # What each mode gives the method (SPEC "Benchmark modes").
 MODE_FILES = {
@@ -190,24 +193,24 @@ def true_camera_height(case: Case) -> float:
     return float(abs(np.dot(normal[row, col, :3], P)))
 
 
-def user_sun_lines(case: Case) -> str:
+def user_sun_lines(case: Case) -> tuple:
     """``--sun-lines`` as a user would draw them on the case's photo: a 1.5 m
     vertical pole at the insertion point and its shadow from the true sun,
     endpoints rounded to pixel centres (:func:`sunlit.bench.outdoor.pole_lines`)."""
-    from sunlit.bench.outdoor import pole_lines, sun_lines_text
+    from sunlit.bench.outdoor import pole_lines
     from sunlit.geometry.plane import plane_from_depth_normal
     from sunlit.io.scene_folder import load_scene_folder
     sf = load_scene_folder(case.scene)
     col, row = case.insert["pixel"]
     plane = plane_from_depth_normal(sf.camera, sf.depth, sf.normal, col, row)
-    return sun_lines_text(*pole_lines(sf.camera, plane, np.asarray(sf.lighting["sun_direction"])))
+    return pole_lines(sf.camera, plane, np.asarray(sf.lighting["sun_direction"]))
 
 
 def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, threads: int = 0,
              options: dict | None = None) -> dict:
     """Insert and score one case; a result already in ``out_dir`` made with the
     same method and samples is scored again without re-rendering."""
-    from sunlit.pipelines.insertion import InsertRequest
+    from sunlit.options import InsertRequest, PlacementOptions, RenderOptions
     done = out_dir / f"{case.name}.json"
     if done.exists() and (out_dir / f"{case.name}.png").exists():
         record = json.loads(done.read_text())
@@ -222,12 +225,11 @@ def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, th
     with tempfile.TemporaryDirectory(prefix="sunlit-bench-") as td:
         view = mode_view(case.scene, mode, Path(td) / "scene")
         mesh = (case.path / "gt" / case.insert["object"]).resolve()
-        req = InsertRequest(image=None, scene_dir=view, mesh=mesh, at=tuple(case.insert["pixel"]),
-                            height=case.insert["height"], output=out_dir / f"{case.name}.png",
-                            up_axis=case.insert.get("up", "y"),
-                            rotate_deg=case.insert.get("rotate_deg", 0.0),
-                            material=_material(case.insert), samples=samples, threads=threads,
-                            **options)
+        placement = PlacementOptions(mesh=mesh, at=tuple(case.insert["pixel"]), height=case.insert["height"],
+                                     up_axis=case.insert.get("up", "y"),
+                                     rotate_deg=case.insert.get("rotate_deg", 0.0), material=_material(case.insert))
+        req = InsertRequest(placement, output=out_dir / f"{case.name}.png", scene_dir=view,
+                            render=RenderOptions(samples=samples, threads=threads)).replace(**options)
         record = fn(req)
     return score_case(case, out_dir / f"{case.name}.png", record)
 
@@ -292,7 +294,7 @@ def contact_sheet(cases, out_dir: Path, path: Path, max_rows=12, width=256):
         tiles.append(cv2.resize(err, (width, h), interpolation=cv2.INTER_AREA))
         rows.append(np.concatenate(tiles, axis=1))
     if rows:
-        from sunlit.io.images import srgb_to_linear
+        from sunlit.colour import srgb_to_linear
         write_image(path, srgb_to_linear(np.concatenate(rows, axis=0)))
 
 
@@ -313,7 +315,8 @@ def write_tables(root: Path, out_dir: Path, method: str, mode: str, rows: list, 
           "| object SSIM | object MSE | shadow SSIM | shadow MSE | sun mean | sun median | <10° | <20° | s/case |",
           "|---|---|---|---|---|---|---|---|---|",
           f"| {_fmt(summary['object_ssim'])} | {_fmt(summary['object_mse'], 4)} | {_fmt(summary['shadow_ssim'])} "
-          f"| {_fmt(summary['shadow_mse'], 4)} | {_fmt(summary['sun_mean_deg'], 1)}° | {_fmt(summary['sun_median_deg'], 1)}° "
+          f"| {_fmt(summary['shadow_mse'], 4)} | {_fmt(summary['sun_mean_deg'], 1)}° "
+          f"| {_fmt(summary['sun_median_deg'], 1)}° "
           f"| {_fmt(summary['sun_pct_below_10'], 0)}% | {_fmt(summary['sun_pct_below_20'], 0)}% "
           f"| {_fmt(summary['seconds_per_case'], 1)} |", "", "| material | cases | object SSIM | object MSE |",
           "|---|---|---|---|"]
@@ -396,25 +399,20 @@ def run_benchmark(root, method: str, mode: str = "given", samples: int = 32, lim
     if not cases:
         raise InputFileError(f"{root}: no benchmark cases to score (make some with `sunlit bench make`)")
     cases = cases[:limit] if limit else cases
+    if jobs < 1:
+        raise ParameterError(f"--jobs must be at least 1, got {jobs}")
     out_dir = root / "results" / (f"{method}-{mode}" + (f"-{tag}" if tag else ""))
     if fresh:
         shutil.rmtree(out_dir, ignore_errors=True)
+    created = not out_dir.exists()
     out_dir.mkdir(parents=True, exist_ok=True)
-    if jobs < 1:
-        raise ParameterError(f"--jobs must be at least 1, got {jobs}")
     from tqdm import tqdm
     rows, failures = [], []
     t0 = time.perf_counter()
     threads = 0 if jobs == 1 else max(1, (os.cpu_count() or 1) // jobs)
     work = [(c, method, mode, out_dir, samples, threads, options) for c in cases]
     bar = tqdm(total=len(cases), desc=f"bench run {method}/{mode}", unit="case", disable=not progress)
-    if jobs == 1:
-        results = map(_run_case_safely, work)
-    else:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
-        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"))
-        results = pool.map(_run_case_safely, work)
+    results = map(_run_case_safely, work) if jobs == 1 else map_in_processes(_run_case_safely, work, jobs)
     for row, failure in results:
         bar.update(1)
         if row is not None:
@@ -423,6 +421,11 @@ def run_benchmark(root, method: str, mode: str = "given", samples: int = 32, lim
             failures.append(failure)
             say(f"{method}/{mode} failed on {failure}")
     bar.close()
+    if not rows:       # nothing scored: no table that looks like a result
+        if created:
+            shutil.rmtree(out_dir, ignore_errors=True)
+        raise InputFileError(f"{root}: no case could be scored with --method {method} --mode {mode} "
+                             f"({len(failures)} failed; the first: {failures[0] if failures else 'none'})")
     rows.sort(key=lambda r: r["case"])
     summary = summarise(rows)
     summary.update(failed=failures, skipped=problems, wall_s=time.perf_counter() - t0, samples=samples)

@@ -49,19 +49,6 @@ def visible_object_mask(alpha, object_depth_z, depth_z=None, rel_tol=0.01):
     return np.where(hidden, 0.0, alpha).astype(np.float32)
 
 
-def plane_receiver_mask(depth_z, plane_depth_z, rel_tol=0.05):
-    """Where the photo shows the proxy plane itself (depth agrees within
-    ``rel_tol``; 5% absorbs the noise of estimated depth maps), or depth is
-    unknown: only there may virtual shadows fall."""
-    if depth_z is None:
-        return None
-    d = np.asarray(depth_z, dtype=np.float32)
-    known = np.isfinite(d) & (d > 0)
-    p = np.asarray(plane_depth_z, dtype=np.float32)
-    on_plane = np.isfinite(p) & (np.abs(d - p) <= rel_tol * p)
-    return (~known | on_plane).astype(np.float32)
-
-
 def composite_shadow_catcher(photo, combined_rgba, shadow_ratio, visible=None, receiver=None):
     """Eq. 19 with the shadow-catcher pass: ``v*C.rgb + (1 - v*C.a) * I * R``.
 
@@ -100,3 +87,40 @@ def composite_additive(photo, object_rgb, mask, plane_with, plane_without):
     M = np.asarray(mask, np.float32)[..., None]
     out = M * object_rgb + (1.0 - M) * (photo + plane_with - plane_without)
     return np.clip(out, 0.0, None).astype(np.float32)
+
+
+def composite_insertion(photo, with_object, without_object=None, depth=None, receiver=None):
+    """The insertion composite from the render(s) of the insertion scene.
+
+    Parameters
+    ----------
+    photo : (H, W, 3) linear background
+    with_object : RenderResult
+        The scene with the object; with a shadow-catcher plane its
+        ``shadow_catcher`` pass is the ratio of Eq. 18.
+    without_object : RenderResult, optional
+        The scene without the object (opaque plane): given, Debevec's
+        additive form is used instead of the ratio.
+    depth : (H, W) array, optional
+        The scene's depth: real surfaces in front of the object hide it.
+    receiver : (H, W) array, optional
+        Where virtual shadows may fall (:func:`sunlit.geometry.plane.plane_receiver_mask`).
+
+    Returns
+    -------
+    (image, visible) : (H, W, 3) composite and (H, W) visible object mask.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, Eqs. 18-19 (ratio); Debevec, "Rendering
+    synthetic objects into real scenes", SIGGRAPH 1998 (additive).
+    """
+    visible = visible_object_mask(with_object.alpha, with_object.object_depth_z, depth)
+    if without_object is not None:
+        w = 1.0 if receiver is None else receiver[..., None]
+        rgb_with, rgb_without = with_object.combined[..., :3], without_object.combined[..., :3]
+        out = composite_additive(photo, rgb_with, visible, w * rgb_with + (1 - w) * rgb_without, rgb_without)
+        return out, visible
+    out = composite_shadow_catcher(photo, with_object.combined, with_object.shadow_catcher,
+                                   visible=visible, receiver=receiver)
+    return out, visible

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from sunlit.errors import InputFileError, MissingDependencyError
-from sunlit.lighting.sun_estimation import median_near
+from sunlit.geometry.pixels import median_near
 
 PROMPT = "A photorealistic, highly detailed image with hard shadows"
 

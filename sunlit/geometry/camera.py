@@ -79,7 +79,7 @@ class Camera:
             self.world_to_camera = np.asarray(self.world_to_camera, dtype=np.float64).reshape(4, 4)
 
     @classmethod
-    def from_json(cls, data: dict) -> "Camera":
+    def from_json(cls, data: dict) -> Camera:
         return cls(K=data["K"], width=data["width"], height=data["height"],
                    world_to_camera=data.get("world_to_camera"))
 
@@ -200,7 +200,7 @@ class Camera:
         inside = (c >= 0) & (c < self.width) & (r >= 0) & (r < self.height)
         return bool(inside) if inside.ndim == 0 else inside
 
-    def scaled(self, factor: float) -> "Camera":
+    def scaled(self, factor: float) -> Camera:
         """The camera of the same view resized by ``factor``.
 
         Continuous pixel coordinates scale by ``factor`` (SPEC centres at +0.5

@@ -31,6 +31,10 @@ Steps:
                      20%; 3x: see docs/benchmarks.md). Sunlit wall patches
                      are as bright and are taken for openings.
 
+Outdoors, ``ground_layout`` is the outdoor paper's coarse geometry: the
+ground plane ``camera_height`` below the camera and vertical planes where
+the user drew lines on the ground.
+
 This is the classical box-layout idea (Hedau et al. 2009) with lines only —
 no learned surface labels. What it cannot see (furniture, a table top) stays
 on the box faces; ``--plane-normal`` overrides the normal at the clicked
@@ -43,7 +47,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from sunlit.errors import ParameterError
 from sunlit.geometry.camera import Camera
+from sunlit.geometry.pixels import label_boundaries
 from sunlit.geometry.vanishing import Calibration, Segments, score_frame
 
 FACE_NAMES = ("floor", "ceiling", "wall +a", "wall -a", "wall +b", "wall -b")
@@ -104,14 +110,6 @@ def layout_edges(segs: Segments, cal: Calibration, size, blur_px: float = 1.0, a
     return np.clip(img / max(float(img.max()), 1e-6), 0, 1)
 
 
-def label_boundaries(lab):
-    """Pixels whose label differs from the pixel left of or above them."""
-    b = np.zeros(lab.shape, bool)
-    b[:, 1:] |= lab[:, 1:] != lab[:, :-1]
-    b[1:, :] |= lab[1:, :] != lab[:-1, :]
-    return b
-
-
 def boundary_score(lab, edges, threshold=EDGE_THRESHOLD) -> float:
     b = label_boundaries(lab)
     return float(np.sum(edges[b] - threshold))
@@ -146,8 +144,8 @@ def fit_box(cal: Calibration, segs: Segments, camera_height: float = 1.6, work_w
     seg_px, seg_face_axis, seg_len = _segment_orientations(segs, cal, axis, work_width / cal.camera.width,
                                                            (cam.width, cam.height))
     d = np.array([camera_height, 40.0, 40.0, 40.0, 40.0, 40.0])
-    wall = GRID[GRID >= MIN_WALL * camera_height]
-    grids = [None, GRID[GRID >= 0.3 * camera_height], wall, wall, wall, wall]
+    wall = GRID[MIN_WALL * camera_height <= GRID]
+    grids = [None, GRID[0.3 * camera_height <= GRID], wall, wall, wall, wall]
     keep = None
     if floor_at is not None:
         s = work_width / cal.camera.width
@@ -211,6 +209,84 @@ def estimate_layout(cal: Calibration, image, segs: Segments | None = None,
                   normal=normal, score=score)
 
 
-__all__ = ["Layout", "FACE_NAMES", "face_normals", "box_labels", "layout_edges", "label_boundaries",
-           "boundary_score",
-           "fit_box", "openings", "estimate_layout"]
+
+
+
+@dataclass
+class GroundLayout:
+    """Depth, normals and labels of the ground plane and vertical planes
+    (0 ground, 1.. the walls, -1 unknown: sky, trees)."""
+
+    depth: np.ndarray
+    normal: np.ndarray
+    labels: np.ndarray
+
+
+def ground_layout(camera: Camera, up, camera_height: float, wall_lines=None) -> GroundLayout:
+    """Outdoor coarse geometry: the ground plane ``camera_height`` below the
+    camera (normal ``up``), and optionally vertical planes standing on it
+    where the user drew lines on the ground.
+
+    Parameters
+    ----------
+    camera : Camera
+    up : (3,) unit ground normal in camera space (the calibrated up)
+    camera_height : float
+        The camera's height above the ground: the scene's metric scale.
+    wall_lines : sequence of (2, 2) arrays, optional
+        Pixel endpoints (continuous coordinates) of lines on the ground
+        where walls, fences or facades meet it. A wall covers the pixels
+        whose ray meets it above the ground between its two endpoints,
+        nearer than the ground (its height is unbounded).
+
+    Returns
+    -------
+    GroundLayout; depth 0 where no plane is seen (above the horizon).
+
+    Raises
+    ------
+    ParameterError
+        A wall line's endpoint above the horizon, or its two endpoints the
+        same ground point.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.2 ("we set the ground plane as z = 0";
+    vertical planes as the coarse geometry).
+    """
+    up = np.asarray(up, np.float64)
+    rays = camera.pixel_rays()
+    down = -(rays @ up)
+    hit = down > 1e-3
+    t = np.where(hit, camera_height / np.where(hit, down, 1.0), np.inf)
+    labels = np.where(hit, 0, -1).astype(np.int32)
+    normal = np.where(hit[..., None], up, 0.0)
+    for i, line in enumerate(wall_lines or []):
+        ends = np.asarray(line, np.float64).reshape(2, 2)
+        r = camera.rays(ends)
+        dn = -(r @ up)
+        if np.any(dn <= 1e-3):
+            raise ParameterError(f"--wall-lines line {i + 1}: an endpoint is above the horizon; draw each "
+                                 "line on the ground, where the wall stands on it")
+        A, B = (r * (camera_height / dn)[:, None])
+        n = np.cross(B - A, up)
+        if np.linalg.norm(n) < 1e-9:
+            raise ParameterError(f"--wall-lines line {i + 1}: its two endpoints are the same ground point")
+        n /= np.linalg.norm(n)
+        if n @ A > 0:
+            n = -n                                    # SPEC: facing the camera
+        denom = rays @ n
+        tw = np.where(np.abs(denom) > 1e-9, (n @ A) / np.where(np.abs(denom) > 1e-9, denom, 1.0), np.inf)
+        X = rays * tw[..., None]
+        along = ((X - A) @ (B - A)) / float((B - A) @ (B - A))
+        on = (tw > 0) & (tw < t) & (along >= 0) & (along <= 1) & ((X - A) @ up >= 0)
+        t = np.where(on, tw, t)
+        labels[on] = i + 1
+        normal[on] = n
+    known = np.isfinite(t)
+    depth = np.where(known, t * rays[..., 2], 0.0).astype(np.float32)
+    return GroundLayout(depth, normal.astype(np.float32), labels)
+
+
+__all__ = ["FACE_NAMES", "GroundLayout", "Layout", "boundary_score", "box_labels", "estimate_layout",
+           "face_normals", "fit_box", "ground_layout", "layout_edges", "openings"]

@@ -103,3 +103,20 @@ def placement_matrix(bbox_min, bbox_max, placement: Placement) -> np.ndarray:
     M[:3, :3] = s * R
     M[:3, 3] = placement.point - s * R @ bottom_f
     return M
+
+
+def object_corners(bbox_min, bbox_max, M) -> np.ndarray:
+    """The 8 corners of a mesh's bounding box after the placement ``M``.
+
+    Parameters
+    ----------
+    bbox_min, bbox_max : (3,) array, mesh-file frame
+    M : (4, 4) array, mesh file -> world (:func:`placement_matrix`)
+
+    Returns
+    -------
+    (8, 3) world points.
+    """
+    lo, hi = np.asarray(bbox_min), np.asarray(bbox_max)
+    c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    return c @ M[:3, :3].T + M[:3, 3]

@@ -163,3 +163,57 @@ def plane_from_depth_normal(camera: Camera, depth_z: np.ndarray, normal_map: np.
     if n @ point > 0.0:
         n = -n
     return Plane(point=point, normal=n)
+
+
+def plane_depth_map(camera: Camera, plane: Plane) -> np.ndarray:
+    """z-depth of ``plane`` along every pixel ray (through the pixel centres).
+
+    Returns
+    -------
+    (H, W) float32, inf where the ray misses the plane (parallel or behind).
+    """
+    rays = camera.pixel_rays()
+    t, pts = ray_plane_intersection(np.zeros(3), rays, plane)
+    z = pts[..., 2]
+    return np.where(np.isfinite(t), z, np.inf).astype(np.float32)
+
+
+def plane_receiver_mask(depth_z, plane_depth_z, rel_tol: float = 0.05):
+    """Where the photo shows the plane itself (depth agrees within
+    ``rel_tol``; 5% absorbs the noise of estimated depth maps), or the
+    depth is unknown: where virtual shadows may fall.
+
+    Parameters
+    ----------
+    depth_z : (H, W) array or None
+        The scene's z-depth (0 or non-finite = unknown).
+    plane_depth_z : (H, W) array
+        :func:`plane_depth_map` of the plane.
+
+    Returns
+    -------
+    (H, W) float32 in {0, 1}, or None without a depth map.
+    """
+    if depth_z is None:
+        return None
+    d = np.asarray(depth_z, dtype=np.float32)
+    known = np.isfinite(d) & (d > 0)
+    p = np.asarray(plane_depth_z, dtype=np.float32)
+    on_plane = np.isfinite(p) & (np.abs(d - p) <= rel_tol * p)
+    return (~known | on_plane).astype(np.float32)
+
+
+def receiver_pixels(camera: Camera, depth_z, plane: Plane):
+    """Pixels that show ``plane``: known depth that agrees with it
+    (:func:`plane_receiver_mask` without the unknown pixels).
+
+    Returns
+    -------
+    (H, W) bool, or None without a depth map.
+    """
+    if depth_z is None:
+        return None
+    d = np.asarray(depth_z)
+    d = d[..., 0] if d.ndim == 3 else d
+    known = np.isfinite(d) & (d > 0)
+    return known & (plane_receiver_mask(depth_z, plane_depth_map(camera, plane)) > 0)

@@ -88,7 +88,7 @@ def detect_segments(image, min_length_rel: float = 0.04, max_width: int = 1024) 
     """LSD segments of a linear RGB photo: sRGB-encoded grey, local contrast
     equalised (CLAHE, so edges in dark shadow count) and blurred by 1 px (so
     fine texture such as wood grain does not break into short segments)."""
-    from sunlit.io.images import linear_to_srgb
+    from sunlit.colour import linear_to_srgb
     img = np.asarray(image, np.float32)
     grey = linear_to_srgb(np.clip(img, 0, 1)).mean(axis=2) if img.ndim == 3 else img
     h, w = grey.shape
@@ -407,5 +407,5 @@ def calibrate_segments(segs: Segments, w: int, h: int, K=None, source: str = "va
                        inlier_fraction=total / float(segs.length.sum()), notes=notes)
 
 
-__all__ = ["Segments", "detect_segments", "calibrate_segments", "vp_residual_deg", "vp_candidates", "manhattan_hypotheses",
-           "score_frame", "refine_frame", "frame_vps", "Calibration", "calibrate"]
+__all__ = ["Calibration", "Segments", "calibrate", "calibrate_segments", "detect_segments", "frame_vps",
+           "manhattan_hypotheses", "refine_frame", "score_frame", "vp_candidates", "vp_residual_deg"]

@@ -10,14 +10,107 @@ in place, never a half-written one.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import math
 import os
 import secrets
+import shutil
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
+
+from sunlit.errors import OutputFileError
+
+#: Temporary files and folders to remove if the process is interrupted
+#: (SIGINT / SIGTERM during a render: see :func:`remove_temporaries`).
+_TEMPORARIES: set = set()
+
+
+@contextlib.contextmanager
+def temporary(path) -> Iterator[Path]:
+    """Register ``path`` (a temporary file or folder) for removal on an
+    interruption while the block runs; it is not removed on normal exit."""
+    p = Path(path)
+    _TEMPORARIES.add(p)
+    try:
+        yield p
+    finally:
+        _TEMPORARIES.discard(p)
+
+
+def remove_temporaries() -> None:
+    """Remove every registered temporary (best effort; safe from a signal
+    watchdog thread)."""
+    for p in list(_TEMPORARIES):
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p, ignore_errors=True)
+        else:
+            with contextlib.suppress(OSError):
+                p.unlink()
+
+
+@contextlib.contextmanager
+def exit_on_signal() -> Iterator[None]:
+    """While the block runs, SIGINT / SIGTERM remove the registered
+    temporaries and end the process at once with status 130 / 143.
+
+    For blocking C calls that hold no Python frame a signal handler could
+    run in - a Cycles render: Python runs its handlers only when the call
+    returns, seconds or minutes later, and Blender swallows the
+    KeyboardInterrupt. A watchdog thread, woken through
+    :func:`signal.set_wakeup_fd`, does the cleanup and ``os._exit`` instead
+    (the render releases the GIL). Outside such blocks the CLI turns the
+    signals into exceptions, so ``finally`` blocks clean up as usual.
+    Only usable from the main thread; elsewhere the block runs unguarded.
+    """
+    import signal
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    signals = (signal.SIGINT, signal.SIGTERM)
+    r, w = os.pipe()
+    os.set_blocking(w, False)
+    old_fd = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+    old = {s: signal.signal(s, lambda *_: None) for s in signals}
+
+    def watchdog():
+        while True:
+            b = os.read(r, 1)
+            if not b or b[0] == 0:             # 0: the block ended normally
+                return
+            if b[0] in signals:
+                break
+        remove_temporaries()
+        os.write(2, b"\nsunlit: interrupted; temporary files removed, nothing written\n")
+        os._exit(128 + b[0])
+
+    t = threading.Thread(target=watchdog, daemon=True)
+    t.start()
+    try:
+        yield
+    finally:
+        signal.set_wakeup_fd(old_fd)
+        for sig, handler in old.items():
+            signal.signal(sig, handler)
+        os.write(w, b"\0")
+        t.join()
+        os.close(r)
+        os.close(w)
+
+
+def output_error(path, exc: OSError) -> OutputFileError:
+    """A one-line OutputFileError for an OSError writing ``path``."""
+    why = {errno.ENOSPC: "no space left on the device", errno.EDQUOT: "disk quota exceeded",
+           errno.EROFS: "the file system is read-only", errno.EACCES: "permission denied",
+           errno.EPERM: "permission denied", errno.EFBIG: "the file is too large for the device",
+           errno.EISDIR: "it is a folder", errno.ENOENT: "its folder does not exist"}.get(
+        exc.errno, exc.strerror or str(exc))
+    return OutputFileError(f"{path}: cannot be written ({why}); nothing was written - free space, "
+                           "fix the permissions or choose another -o")
 
 
 @contextlib.contextmanager
@@ -35,15 +128,24 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
     ...     cv2.imwrite(str(tmp), image)
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise output_error(path, exc) from exc
     # Not created here (mkstemp would give the final file mode 0600): the
     # writer creates it with the usual umask-derived permissions.
     tmp = path.with_name(f"{path.stem}.tmp-{secrets.token_hex(4)}{path.suffix}")
     try:
-        yield tmp
-        if not tmp.exists():
-            raise RuntimeError(f"{path}: the writer produced no file at {tmp}")
-        os.replace(tmp, path)
+        with temporary(tmp):
+            yield tmp
+            if not tmp.exists():
+                raise OutputFileError(f"{path}: the writer produced no file; nothing was written - "
+                                      "check the free space and permissions of the folder")
+            os.replace(tmp, path)
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise output_error(path, exc) from exc
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
@@ -53,11 +155,10 @@ def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically; return ``path``."""
     path = Path(path)
-    with atomic_output(path) as tmp:
-        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
+    with atomic_output(path) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
     return path
 
 

@@ -12,14 +12,20 @@ is written atomically (see :mod:`sunlit.io.atomic`).
 """
 from __future__ import annotations
 
+import contextlib
+import os
+import sys
+import tempfile
 from pathlib import Path
 
 import cv2
 import numpy as np
 import OpenEXR
 
+from sunlit.colour import linear_to_srgb, srgb_to_linear
 from sunlit.errors import InputFileError, ParameterError
 from sunlit.io.atomic import atomic_output
+from sunlit.io.files import check_input_file
 
 LDR_EXTENSIONS = (".png", ".jpg", ".jpeg")
 EXR_EXTENSIONS = (".exr",)
@@ -27,56 +33,6 @@ HDR_EXTENSIONS = (".hdr", ".pic")
 IMAGE_EXTENSIONS = LDR_EXTENSIONS + EXR_EXTENSIONS + HDR_EXTENSIONS
 
 _HALF_MAX = float(np.finfo(np.float16).max)  # 65504
-
-# ---------------------------------------------------------------------------
-# sRGB transfer functions (IEC 61966-2-1)
-# ---------------------------------------------------------------------------
-
-
-def _as_float(x) -> np.ndarray:
-    x = np.asarray(x)
-    if not np.issubdtype(x.dtype, np.floating):
-        x = x.astype(np.float32)
-    return x
-
-
-def srgb_to_linear(x) -> np.ndarray:
-    """sRGB EOTF: encoded value in [0,1] -> linear value.
-
-    ``L = V / 12.92`` for ``V <= 0.04045``, else ``((V + 0.055) / 1.055) ** 2.4``
-    (IEC 61966-2-1). Values outside [0, 1] follow the same curve, mirrored for
-    negatives (``f(-V) = -f(V)``). Keeps a float dtype (float32 stays float32);
-    other input is converted to float32 as is (scale 8-bit codes by 1/255 first).
-
-    Example
-    -------
-    >>> float(srgb_to_linear(0.04045)) == 0.04045 / 12.92
-    True
-    """
-    v = _as_float(x)
-    t = v.dtype.type
-    a = np.abs(v)
-    out = np.where(a <= t(0.04045), a / t(12.92), ((a + t(0.055)) / t(1.055)) ** t(2.4))
-    return np.copysign(out, v).astype(v.dtype, copy=False)
-
-
-def linear_to_srgb(x) -> np.ndarray:
-    """sRGB OETF: linear value -> encoded value (inverse of :func:`srgb_to_linear`).
-
-    ``V = 12.92 L`` for ``L <= 0.0031308``, else ``1.055 L ** (1/2.4) - 0.055``.
-    No clipping: values above 1 follow the curve, negatives are mirrored.
-
-    Example
-    -------
-    >>> round(float(linear_to_srgb(0.5)), 6)
-    0.735357
-    """
-    lin = _as_float(x)
-    t = lin.dtype.type
-    a = np.abs(lin)
-    out = np.where(a <= t(0.0031308), a * t(12.92), t(1.055) * a ** t(1.0 / 2.4) - t(0.055))
-    return np.copysign(out, lin).astype(lin.dtype, copy=False)
-
 
 # ---------------------------------------------------------------------------
 # Shared checks
@@ -97,25 +53,52 @@ def check_finite(array: np.ndarray, path, what: str = "the image") -> None:
 
 
 def _require_file(path: Path, allowed: tuple[str, ...], kind: str) -> None:
-    """Existence and extension checks shared by all readers."""
+    """Extension and file checks shared by all readers (a FIFO, a folder,
+    a dangling or looping link are refused before anything is opened)."""
     if path.suffix.lower() not in allowed:
         raise InputFileError(
             f"{path}: unsupported extension {path.suffix!r} for {kind}; "
             f"use one of {', '.join(allowed)}")
-    if not path.exists():
-        raise InputFileError(f"{path}: file not found; check the path")
-    if not path.is_file():
-        raise InputFileError(f"{path}: is not a file (a directory?); give the path of an image file")
+    check_input_file(path, "image file")
+
+
+# libjpeg's warnings for damaged data (the decoder goes on and fills the rest)
+_CORRUPT = ("Premature end of JPEG file", "Corrupt JPEG data")
+
+
+@contextlib.contextmanager
+def _captured_stderr():
+    """The C-level stderr (fd 2) of the block, as a list holding its text
+    once the block ends: OpenCV's JPEG decoder reports damaged data only
+    there."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    out = []
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield out
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            out.append(sink.read().decode("utf-8", "replace"))
 
 
 def _imread(path: Path, flags: int, kind: str) -> np.ndarray:
     try:
-        img = cv2.imread(str(path), flags)
+        with _captured_stderr() as err:
+            img = cv2.imread(str(path), flags)
     except cv2.error as exc:  # pragma: no cover - OpenCV rarely raises here
         img = None
         detail = f" ({exc})"
     else:
         detail = ""
+    warnings = err[0] if err else ""
+    damaged = [ln.strip() for ln in warnings.splitlines() if ln.strip().startswith(_CORRUPT)]
+    if damaged:
+        raise InputFileError(f"{path}: is damaged ({damaged[0]}); the file is truncated or corrupt - "
+                             "re-export or copy it again")
     if img is None or img.size == 0:
         raise InputFileError(
             f"{path}: cannot be decoded as {kind}{detail}; the file is corrupt, "
@@ -133,8 +116,22 @@ def _bgr_to_rgb(img: np.ndarray) -> np.ndarray:
 # LDR: PNG / JPEG (sRGB)
 # ---------------------------------------------------------------------------
 
+_REDUCED = {2: (cv2.IMREAD_REDUCED_COLOR_2, cv2.IMREAD_REDUCED_GRAYSCALE_2),
+            4: (cv2.IMREAD_REDUCED_COLOR_4, cv2.IMREAD_REDUCED_GRAYSCALE_4),
+            8: (cv2.IMREAD_REDUCED_COLOR_8, cv2.IMREAD_REDUCED_GRAYSCALE_8)}
 
-def read_ldr_rgba(path, linear: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+
+def _to_float(codes: np.ndarray, scale: float, linear: bool, rows: int = 256) -> np.ndarray:
+    """Integer codes / scale (sRGB-decoded when ``linear``), in row strips so
+    a large photo never has more than one float copy plus a strip."""
+    out = np.empty(codes.shape, np.float32)
+    for r0 in range(0, codes.shape[0], rows):
+        strip = codes[r0:r0 + rows].astype(np.float32) / np.float32(scale)
+        out[r0:r0 + rows] = srgb_to_linear(strip) if linear else strip
+    return out
+
+
+def read_ldr_rgba(path, linear: bool = True, reduce: int = 1) -> tuple[np.ndarray, np.ndarray | None]:
     """Read a PNG/JPEG (8 or 16 bit; grey, grey+alpha, RGB or RGBA).
 
     Parameters
@@ -143,6 +140,10 @@ def read_ldr_rgba(path, linear: bool = True) -> tuple[np.ndarray, np.ndarray | N
     linear : bool
         Decode the colour with the sRGB EOTF (default). ``False`` returns the
         encoded values scaled to [0,1].
+    reduce : 1, 2, 4 or 8
+        Decode at 1/reduce of the size (JPEG: DCT scaling in the decoder;
+        PNG: decoded, then averaged), for photos much larger than needed
+        (``--max-size``). Reduced reads have no alpha.
 
     Returns
     -------
@@ -151,11 +152,17 @@ def read_ldr_rgba(path, linear: bool = True) -> tuple[np.ndarray, np.ndarray | N
         Alpha is never sRGB-decoded.
 
     JPEGs are read with their EXIF orientation applied (what image viewers
-    show); PNGs are read as stored.
+    show); PNGs are read as stored. A JPEG the decoder reports as truncated
+    or corrupt is refused (InputFileError) instead of being half-filled.
     """
     path = Path(path)
     _require_file(path, LDR_EXTENSIONS, "an LDR image (PNG/JPEG)")
-    if path.suffix.lower() == ".png":
+    if reduce not in (1, 2, 4, 8):
+        raise ParameterError(f"reduce must be 1, 2, 4 or 8, got {reduce}")
+    png = path.suffix.lower() == ".png"
+    if reduce > 1:
+        img = _imread(path, _REDUCED[reduce][0], "a PNG image" if png else "a JPEG image")
+    elif png:
         img = _imread(path, cv2.IMREAD_UNCHANGED, "a PNG image")
     else:
         img = _imread(path, cv2.IMREAD_COLOR | cv2.IMREAD_ANYDEPTH, "a JPEG image")
@@ -181,11 +188,9 @@ def read_ldr_rgba(path, linear: bool = True) -> tuple[np.ndarray, np.ndarray | N
         rgb, alpha = img[..., :3], img[..., 3]
     else:  # pragma: no cover - OpenCV does not produce this for PNG/JPEG
         raise InputFileError(f"{path}: has {c} channels; expected 1 to 4")
-    rgb = rgb.astype(np.float32) / np.float32(scale)
+    rgb = _to_float(rgb, scale, linear)
     if rgb.shape[2] == 1:
         rgb = np.repeat(rgb, 3, axis=2)
-    if linear:
-        rgb = srgb_to_linear(rgb)
     if alpha is not None:
         alpha = alpha.astype(np.float32) / np.float32(scale)
     return np.ascontiguousarray(rgb, dtype=np.float32), alpha
@@ -262,7 +267,7 @@ def _imwrite(path: Path, img: np.ndarray, params=()) -> None:
     with atomic_output(path) as tmp:
         ok = cv2.imwrite(str(tmp), np.ascontiguousarray(img), list(params))
         if not ok:
-            raise OSError(f"{path}: OpenCV failed to write the image")
+            raise OSError("OpenCV could not write the image")
 
 
 def write_mask_png(path, mask) -> Path:
@@ -406,9 +411,11 @@ def write_exr(path, image, half: bool = False, channel_names: list[str] | None =
     dtype = np.float16 if half else np.float32
     data = {name: np.ascontiguousarray(img[..., i].astype(dtype)) for i, name in enumerate(channel_names)}
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    with atomic_output(path) as tmp:
-        with OpenEXR.File(header, data) as f:
+    with atomic_output(path) as tmp, OpenEXR.File(header, data) as f:
+        try:
             f.write(str(tmp))
+        except RuntimeError as exc:      # OpenEXR reports I/O failures (a full disk) this way
+            raise OSError(f"OpenEXR could not write the file: {exc}") from exc
     return path
 
 
@@ -453,12 +460,14 @@ def write_hdr(path, image) -> Path:
 
 def to_rgb(image: np.ndarray, path, names: list[str] | None = None) -> np.ndarray:
     """Reduce an (H, W, C) array read from ``path`` to (H, W, 3): one channel is
-    repeated, alpha dropped; with ``names``, R, G, B are picked by name."""
+    repeated, alpha dropped. With ``names`` (an EXR's channels) three or more
+    channels must include R, G, B (or X, Y, Z, as normal passes are named),
+    picked by name; a file with other channels only is refused."""
     c = image.shape[2]
-    if c == 3:
-        return image
     if c == 1:
         return np.repeat(image, 3, axis=2)
+    if c == 3 and names is None:
+        return image
     if names is not None:
         bases = [n.rpartition(".")[2].upper() for n in names]
         if c == 2 and "A" in bases:  # grey + alpha
@@ -469,19 +478,35 @@ def to_rgb(image: np.ndarray, path, names: list[str] | None = None) -> np.ndarra
     elif c == 4:
         return np.ascontiguousarray(image[..., :3])
     raise InputFileError(
-        f"{path}: has {c} channels {names if names else ''}; expected 1 (grey), 3 (RGB) "
-        "or 4 (RGBA) - re-export it as RGB")
+        f"{path}: has {c} channels {names if names else ''} and no R, G, B; expected 1 (grey), "
+        "3 (RGB) or 4 (RGBA) - re-export it as RGB")
 
 
-def read_image(path, linear: bool = True, allow_nonfinite: bool = False) -> np.ndarray:
+def reduction_for(size, max_size: int | None) -> int:
+    """The largest JPEG decode reduction (1, 2, 4, 8) that keeps the long
+    side of an image of ``size`` = (width, height) at least ``max_size``."""
+    if not max_size:
+        return 1
+    k = 1
+    while k < 8 and max(size) // (2 * k) >= max_size:
+        k *= 2
+    return k
+
+
+def read_image(path, linear: bool = True, allow_nonfinite: bool = False, max_size: int | None = None) -> np.ndarray:
     """Read any supported image as (H, W, 3) float32, dispatching on extension.
 
     ``.png .jpg .jpeg`` -> sRGB-decoded to linear (unless ``linear=False``);
     ``.exr`` -> as stored; ``.hdr .pic`` -> as stored. One channel is expanded
-    to three, alpha is dropped.
+    to three, alpha is dropped. ``max_size``: a JPEG whose long side is at
+    least twice that is decoded reduced (1/2, 1/4 or 1/8, still at least
+    ``max_size``; :func:`reduction_for`), which bounds the memory of huge
+    photos; the caller resizes to the exact size.
     """
     path = Path(path)
     ext = path.suffix.lower()
+    if ext in (".jpg", ".jpeg") and max_size:
+        return read_ldr_rgba(path, linear=linear, reduce=reduction_for(image_size(path), max_size))[0]
     if ext in LDR_EXTENSIONS:
         return read_ldr(path, linear=linear)
     if ext in EXR_EXTENSIONS:
@@ -508,6 +533,55 @@ def write_image(path, image_linear, **kwargs) -> Path:
     raise ParameterError(
         f"{path}: cannot choose an image format for extension {path.suffix!r}; "
         f"use one of {', '.join(IMAGE_EXTENSIONS)}")
+
+
+def check_drawing(path, flag: str, photo_size, size=None) -> None:
+    """An image the user drew on the photo (scribbles, strokes) must have the
+    photo's size ``photo_size`` = (width, height) (``size``: the drawing's,
+    read from its header when not given)."""
+    w, h = size or image_size(path)
+    if (w, h) != tuple(photo_size):
+        raise InputFileError(f"{flag} {path}: is {w}x{h}, the photo {photo_size[0]}x{photo_size[1]}; "
+                             "draw on an image the photo's size")
+
+
+def read_drawing(path, flag: str, photo_size, working_size=None) -> np.ndarray:
+    """An image the user drew on the photo (scribbles, material strokes):
+    (H, W, 3) sRGB-encoded values in [0, 1], at ``working_size`` (nearest
+    neighbour). Its size must be the photo's, ``photo_size`` = (width,
+    height) (:func:`check_drawing`)."""
+    img = read_image(path, linear=False)
+    w0, h0 = photo_size
+    check_drawing(path, flag, photo_size, (img.shape[1], img.shape[0]))
+    if working_size is not None and tuple(working_size) != (w0, h0):
+        img = cv2.resize(img, tuple(working_size), interpolation=cv2.INTER_NEAREST)
+    return img
+
+
+def image_size(path) -> tuple[int, int]:
+    """(width, height) of an image file as :func:`read_image` returns it,
+    from its header (EXIF orientation applied for JPEG), without decoding."""
+    path = Path(path)
+    ext = path.suffix.lower()
+    _require_file(path, IMAGE_EXTENSIONS, "an image")
+    if ext in EXR_EXTENSIONS:
+        if not OpenEXR.isOpenExrFile(str(path)):
+            raise InputFileError(f"{path}: is not an OpenEXR file; re-export or replace it")
+        try:
+            with OpenEXR.File(str(path), header_only=True) as f:
+                (x0, y0), (x1, y1) = f.header()["dataWindow"]
+        except Exception as exc:
+            raise InputFileError(f"{path}: cannot be read as OpenEXR ({exc}); re-export or replace it") from exc
+        return int(x1 - x0 + 1), int(y1 - y0 + 1)
+    try:
+        from PIL import Image, UnidentifiedImageError
+        with Image.open(path) as im:
+            w, h = im.size
+            orientation = im.getexif().get(0x0112, 1) if ext in (".jpg", ".jpeg") else 1
+    except (OSError, UnidentifiedImageError, ValueError):
+        img = read_image(path)          # let the decoder give its message
+        return img.shape[1], img.shape[0]
+    return (h, w) if orientation in (5, 6, 7, 8) else (w, h)
 
 
 def exif_fov_deg(path) -> float | None:

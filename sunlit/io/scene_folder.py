@@ -20,13 +20,14 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from sunlit.errors import InputFileError, ParameterError
 from sunlit.geometry.camera import Camera
 from sunlit.io.atomic import atomic_write_json
-from sunlit.io.images import (read_exr_channels, read_image, to_rgb, write_exr,
-                              write_image)
+from sunlit.io.files import optional_input, read_json
+from sunlit.io.images import read_exr_channels, read_image, to_rgb, write_exr, write_image
 
 # Per-pixel maps (H x W like the image) and their file names.
 PIXEL_MAP_FILES = {
@@ -64,6 +65,9 @@ class SceneFolder:
     albedo, shading, shading_sun, shading_env : (H, W, 3) intrinsic layers
     envmap : (He, We, 3) equirectangular radiance in camera space
     lighting : contents of lighting.json; ``sun_direction`` is a unit list
+    given : the items read from files (the rest were set in memory, e.g. estimated)
+    scale : working size / the photo's size (``max_size``); 1 at full size
+    original_size : (width, height) of the photo as the user gave it
     """
 
     path: Path | None
@@ -78,6 +82,9 @@ class SceneFolder:
     shading_env: np.ndarray | None = None
     envmap: np.ndarray | None = None
     lighting: dict = field(default_factory=dict)
+    given: frozenset = frozenset()
+    scale: float = 1.0
+    original_size: tuple | None = None
 
     @property
     def height(self) -> int:
@@ -116,22 +123,6 @@ class SceneFolder:
 # ---------------------------------------------------------------------------
 # Loading
 # ---------------------------------------------------------------------------
-
-
-def read_json(path: Path):
-    """Parse a JSON file; malformed or unreadable -> InputFileError naming it."""
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputFileError(f"{path}: file not found; check the path") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"{path}: cannot be read as UTF-8 text ({exc}); replace the file") from exc
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputFileError(
-            f"{path}: is not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno}); "
-            "fix the syntax") from exc
 
 
 def _size(a: np.ndarray) -> str:
@@ -196,9 +187,7 @@ def _read_depth(file: Path) -> np.ndarray:
     """depth.exr -> (H, W) z-depth, non-finite and <= 0 -> 0 (unknown, SPEC)."""
     names, arr = read_exr_channels(file, allow_nonfinite=True)
     c = arr.shape[2]
-    if c == 1:
-        depth = arr[..., 0]
-    elif c in (3, 4) and np.array_equal(arr[..., 0], arr[..., 1], equal_nan=True) \
+    if c == 1 or c in (3, 4) and np.array_equal(arr[..., 0], arr[..., 1], equal_nan=True) \
             and np.array_equal(arr[..., 0], arr[..., 2], equal_nan=True):
         depth = arr[..., 0]
     else:
@@ -237,7 +226,7 @@ def _finite_vector(value, n: int):
 
 
 def _read_lighting(file: Path) -> dict:
-    data = read_json(file)
+    data = read_json(file, "lighting.json")
     if not isinstance(data, dict):
         raise InputFileError(f"{file}: must hold a JSON object (e.g. {{\"sun_direction\": [x, y, z]}}); "
                              f"got {type(data).__name__}")
@@ -261,7 +250,7 @@ def _read_lighting(file: Path) -> dict:
 
 
 def _one_of(folder: Path, names: tuple[str, ...], what: str) -> Path | None:
-    present = [folder / n for n in names if (folder / n).exists()]
+    present = [folder / n for n in names if optional_input(folder / n) is not None]
     if len(present) > 1:
         raise InputFileError(
             f"{folder}: holds both {' and '.join(p.name for p in present)}; keep one {what}")
@@ -279,7 +268,22 @@ def _image_from_array(image) -> np.ndarray:
     return np.ascontiguousarray(np.repeat(img, 3, axis=2) if img.shape[2] == 1 else img)
 
 
-def load_scene_folder(path, image=None) -> SceneFolder:
+def working_size(width: int, height: int, max_size: int | None) -> tuple[int, int]:
+    """The size an image is worked at: its long side at most ``max_size``."""
+    if not max_size or max(width, height) <= max_size:
+        return width, height
+    f = max_size / max(width, height)
+    return round(width * f), round(height * f)
+
+
+def _resize(a, w, h, interp):
+    out = cv2.resize(a, (w, h), interpolation=interp)
+    if a.ndim == 3 and out.ndim == 2:
+        out = out[..., None]
+    return out
+
+
+def load_scene_folder(path, image=None, max_size: int | None = None) -> SceneFolder:
     """Read a scene folder (layout above); every file but the image is optional.
 
     Parameters
@@ -290,11 +294,19 @@ def load_scene_folder(path, image=None) -> SceneFolder:
         Use this photograph instead of the folder's ``image.png``/``image.exr``
         (which then need not exist). Files are decoded per SPEC (PNG/JPEG are
         sRGB -> linear).
+    max_size : int, optional
+        Work at a long side of at most ``max_size`` pixels: a large JPEG is
+        decoded reduced, then the photo (area average in linear RGB) and
+        every map (depth and normals nearest-neighbour, the rest area
+        average) are resized, and the camera scaled. ``scene.scale`` and
+        ``scene.original_size`` say how.
 
     Checks (each failure is an :class:`InputFileError` naming the file): every
-    per-pixel map has the image's width x height; camera.json matches the image
+    per-pixel map has the photo's width x height; camera.json matches the photo
     size and K is a finite 3x3 with positive focal lengths; all maps but depth
-    are finite (non-finite or <= 0 depth = unknown -> 0); JSON is well-formed.
+    are finite (non-finite or <= 0 depth = unknown -> 0); JSON is well-formed,
+    of bounded size and depth; a dangling or looping link is an error, not an
+    absent file.
     """
     folder = Path(path) if path is not None else None
     if folder is not None:
@@ -307,6 +319,7 @@ def load_scene_folder(path, image=None) -> SceneFolder:
     # The photograph.
     if image is not None and not isinstance(image, (str, os.PathLike)):
         img, image_path = _image_from_array(image), None
+        size0 = (img.shape[1], img.shape[0])
     else:
         if image is not None:
             image_path = Path(image)
@@ -318,35 +331,53 @@ def load_scene_folder(path, image=None) -> SceneFolder:
                 raise InputFileError(
                     f"{folder}: has no image.png or image.exr; the photograph is required - "
                     "add it or give the image explicitly")
-        img = read_image(image_path)
-    scene = SceneFolder(path=folder, image=img, image_path=image_path)
+        from sunlit.io.images import image_size
+        size0 = image_size(image_path) if max_size else None
+        img = read_image(image_path, max_size=max_size)
+        size0 = size0 or (img.shape[1], img.shape[0])
+    w, h = working_size(*size0, max_size)
+    if (img.shape[1], img.shape[0]) != (w, h):
+        img = _resize(img, w, h, cv2.INTER_AREA)
+    scene = SceneFolder(path=folder, image=img, image_path=image_path, scale=w / size0[0],
+                        original_size=tuple(size0))
     if folder is None:
         return scene
     image_name = image_path if image_path is not None else "(given array)"
+    given = {"image"}
+    full = np.empty((size0[1], size0[0], 0), np.float32)     # the photo's size, for the checks
 
-    camera_file = folder / CAMERA_FILE
-    if camera_file.exists():
-        scene.camera = camera_from_json(read_json(camera_file), camera_file, scene.width, scene.height)
+    camera_file = optional_input(folder / CAMERA_FILE)
+    if camera_file is not None:
+        camera = camera_from_json(read_json(camera_file, "camera.json"), camera_file, *size0)
+        scene.camera = camera if (w, h) == size0 else camera.scaled(w / camera.width)
+        given.add("camera")
 
     readers = {"depth": _read_depth, "normal": _read_normal}
+    nearest = ("depth", "normal")
     for name, filename in PIXEL_MAP_FILES.items():
-        file = folder / filename
-        if file.exists():
+        file = optional_input(folder / filename)
+        if file is not None:
             arr = readers.get(name, _read_rgb_map)(file)
-            _check_size(arr, file, img, image_name)
+            _check_size(arr, file, full, image_name)
+            if arr.shape[:2] != (h, w):
+                arr = _resize(arr, w, h, cv2.INTER_NEAREST if name in nearest else cv2.INTER_AREA)
             setattr(scene, name, arr)
+            given.add(name)
 
     envmap_file = _one_of(folder, ENVMAP_FILES, "envmap")
     if envmap_file is not None:
         scene.envmap = read_image(envmap_file)
-        h, w = scene.envmap.shape[:2]
-        if abs(w / h - 2.0) > 0.05:
-            raise InputFileError(f"{envmap_file}: is {w}x{h}; an equirectangular envmap is twice "
+        eh, ew = scene.envmap.shape[:2]
+        if abs(ew / eh - 2.0) > 0.05:
+            raise InputFileError(f"{envmap_file}: is {ew}x{eh}; an equirectangular envmap is twice "
                                  "as wide as it is high (SPEC)")
+        given.add("envmap")
 
-    lighting_file = folder / LIGHTING_FILE
-    if lighting_file.exists():
+    lighting_file = optional_input(folder / LIGHTING_FILE)
+    if lighting_file is not None:
         scene.lighting = _read_lighting(lighting_file)
+        given.add("lighting")
+    scene.given = frozenset(given)
     return scene
 
 
@@ -406,5 +437,5 @@ def write_scene_folder(path, scene: SceneFolder, image_format: str = "png") -> P
     return folder
 
 
-__all__ = ["SceneFolder", "load_scene_folder", "write_scene_folder", "read_json",
-           "camera_from_json", "PIXEL_MAP_FILES", "FIELD_FILES"]
+__all__ = ["FIELD_FILES", "PIXEL_MAP_FILES", "SceneFolder", "camera_from_json", "load_scene_folder",
+           "working_size", "write_scene_folder"]

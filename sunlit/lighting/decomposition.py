@@ -47,8 +47,9 @@ import cv2
 import numpy as np
 from scipy.fft import dctn, idctn
 
+from sunlit.colour import linear_to_srgb, luminance
 from sunlit.errors import MissingDependencyError, ParameterError
-from sunlit.lighting.sun_estimation import luminance
+from sunlit.geometry.pixels import label_boundaries, resize_map, work_size
 
 ALBEDO_P90 = 0.8
 
@@ -106,17 +107,6 @@ def retinex_log_shading(image, chroma_threshold: float = 0.075, boundaries=None)
     return poisson_integrate(gx, gy)
 
 
-def _work_size(shape, max_width):
-    h, w = shape[:2]
-    s = min(1.0, max_width / w)
-    return int(round(w * s)), int(round(h * s))
-
-
-def _resize(a, size, interp=cv2.INTER_AREA):
-    out = cv2.resize(np.asarray(a, np.float32), size, interpolation=interp)
-    return out
-
-
 def _finish(image, S_env, S_sun, alpha, method, notes):
     S = S_env + S_sun
     A = np.asarray(image, np.float32) / np.maximum(S, 1e-6)
@@ -132,23 +122,14 @@ def retinex(image, max_width: int = 512, labels=None) -> Decomposition:
     """The baseline: colour Retinex shading (grey), no sun/environment split."""
     img = np.asarray(image, np.float32)
     h, w = img.shape[:2]
-    size = _work_size(img.shape, max_width)
-    small = _resize(img, size)
-    b = None if labels is None else _label_boundaries(cv2.resize(labels.astype(np.int16), size,
-                                                                 interpolation=cv2.INTER_NEAREST))
+    size = work_size(img.shape, max_width)
+    small = resize_map(img, size)
+    b = None if labels is None else label_boundaries(cv2.resize(labels.astype(np.int16), size,
+                                                                interpolation=cv2.INTER_NEAREST),
+                                                     side="first")
     logS = retinex_log_shading(small, boundaries=b)
-    S = np.exp(_resize(logS, (w, h), cv2.INTER_LINEAR))[..., None].repeat(3, axis=2)
+    S = np.exp(resize_map(logS, (w, h), cv2.INTER_LINEAR))[..., None].repeat(3, axis=2)
     return _finish(img, S, np.zeros_like(S), np.zeros((h, w), np.float32), "retinex", [])
-
-
-def _label_boundaries(labels):
-    """Reflectance edges between surfaces, on the left/upper pixel of each
-    pair: aligned with the forward differences of ``retinex_log_shading``
-    (``sunlit.geometry.layout.label_boundaries`` marks the other side)."""
-    b = np.zeros(labels.shape, bool)
-    b[:, :-1] |= labels[:, 1:] != labels[:, :-1]
-    b[:-1, :] |= labels[1:, :] != labels[:-1, :]
-    return b
 
 
 def surfaces_from_normals(normal, min_pixels: int = 200):
@@ -244,10 +225,9 @@ def sun_matte(image, trimap, max_width: int = 320):
         from pymatting import estimate_alpha_cf
     except ImportError as exc:   # a declared dependency; say how to get it
         raise MissingDependencyError("the sun matte needs pymatting: pip install pymatting") from exc
-    from sunlit.io.images import linear_to_srgb
     h, w = trimap.shape
-    size = _work_size(trimap.shape, max_width)
-    img = linear_to_srgb(np.clip(_resize(image, size), 0, 1)).astype(np.float64)
+    size = work_size(trimap.shape, max_width)
+    img = linear_to_srgb(np.clip(resize_map(image, size), 0, 1)).astype(np.float64)
     tri = cv2.resize(trimap, size, interpolation=cv2.INTER_NEAREST).astype(np.float64)
     if not ((tri == 0).any() and (tri == 1).any()):
         return (cv2.resize(tri, (w, h), interpolation=cv2.INTER_LINEAR) > 0.75).astype(np.float32)
@@ -255,7 +235,7 @@ def sun_matte(image, trimap, max_width: int = 320):
     import io
     with contextlib.redirect_stdout(io.StringIO()):   # pymatting prints preconditioner warnings
         alpha = estimate_alpha_cf(img, tri, laplacian_kwargs={"epsilon": 1e-6})
-    return np.clip(_resize(alpha, (w, h), cv2.INTER_LINEAR), 0, 1)
+    return np.clip(resize_map(alpha, (w, h), cv2.INTER_LINEAR), 0, 1)
 
 
 def sun_ratio(image, alpha, band_px: int = 12, region=None):
@@ -283,10 +263,10 @@ def sun_matte_decomposition(image, labels=None, normal=None, max_width: int = 51
     notes = []
     if labels is None:
         labels = surfaces_from_normals(normal) if normal is not None else np.zeros((h, w), np.int32)
-    size = _work_size(img.shape, max_width)
+    size = work_size(img.shape, max_width)
     lab_small = cv2.resize(labels.astype(np.int16), size, interpolation=cv2.INTER_NEAREST)
-    log_s0 = retinex_log_shading(_resize(img, size), boundaries=_label_boundaries(lab_small))
-    tri = shadow_trimap(_resize(log_s0, (w, h), cv2.INTER_LINEAR), labels)
+    log_s0 = retinex_log_shading(resize_map(img, size), boundaries=label_boundaries(lab_small, side="first"))
+    tri = shadow_trimap(resize_map(log_s0, (w, h), cv2.INTER_LINEAR), labels)
     alpha, r = np.zeros((h, w), np.float32), None
     if tri is not None:
         alpha = sun_matte(img, tri)
@@ -307,12 +287,51 @@ def sun_matte_decomposition(image, labels=None, normal=None, max_width: int = 51
             ratio[m] = r_l
     gain = 1.0 + (ratio - 1.0) * alpha[..., None]
     free = img / gain
-    logS = retinex_log_shading(_resize(free, size), boundaries=_label_boundaries(lab_small))
-    S_env = np.exp(_resize(logS, (w, h), cv2.INTER_LINEAR))[..., None].repeat(3, axis=2)
+    logS = retinex_log_shading(resize_map(free, size), boundaries=label_boundaries(lab_small, side="first"))
+    S_env = np.exp(resize_map(logS, (w, h), cv2.INTER_LINEAR))[..., None].repeat(3, axis=2)
     S_sun = S_env * (gain - 1.0)
     out = _finish(img, S_env, S_sun, alpha, "sun_matte", notes)
     out.notes.append(f"sun/shadow ratio per channel {np.round(r, 3).tolist()}")
     return out
+
+
+def shadow_free(image, matte, region=None):
+    """The photo with its shadows lifted: ``I r / (1 + (r - 1) s_sun)``.
+
+    Parameters
+    ----------
+    image : (H, W, 3) linear photo
+    matte : (H, W) ``s_sun`` in [0, 1] (1 sunlit)
+    region : (H, W) bool, optional
+        Where to measure ``r``, the per-channel sunlit / shadowed ratio
+        across the matte's edges (:func:`sun_ratio`).
+
+    Returns
+    -------
+    (H, W, 3) array, or None when the matte has no sun/shadow edge.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, Eq. 12 (``I = rho (s_sun E_sun + E_env)``):
+    dividing by ``1 + (r - 1) s_sun`` leaves the shadowed level everywhere.
+    """
+    r = sun_ratio(image, matte, region=region)
+    if r is None:
+        return None
+    s = np.clip(matte, 0, 1)[..., None]
+    return image[..., :3] * r / (1.0 + (r - 1.0) * s)
+
+
+def albedo_for_plane(image, albedo=None, shading=None):
+    """The proxy plane's albedo seen from the camera, and its source: the
+    albedo map (clipped to [0, 1]), else the photo divided by the shading,
+    else a constant 0.5. FACTS.md measured ~0.01 object SSIM gained by the
+    projected albedo over a constant one (projective-shading paper §3.2)."""
+    if albedo is not None:
+        return np.clip(albedo, 0.0, 1.0), "albedo.exr"
+    if shading is not None:
+        return np.clip(image / np.maximum(shading, 1e-4), 0.0, 1.0), "image / shading"
+    return (0.5, 0.5, 0.5), "constant 0.5"
 
 
 METHODS = {"sun_matte": sun_matte_decomposition, "retinex": retinex}
@@ -326,6 +345,6 @@ def decompose(image, method: str = "sun_matte", labels=None, normal=None) -> Dec
     return sun_matte_decomposition(image, labels=labels, normal=normal)
 
 
-__all__ = ["Decomposition", "decompose", "retinex", "sun_matte_decomposition", "shadow_trimap",
-           "sun_matte", "sun_ratio", "retinex_log_shading", "poisson_integrate",
-           "surfaces_from_normals", "METHODS"]
+__all__ = ["METHODS", "Decomposition", "albedo_for_plane", "decompose", "poisson_integrate", "retinex",
+           "retinex_log_shading", "shadow_free", "shadow_trimap", "sun_matte", "sun_matte_decomposition",
+           "sun_ratio", "surfaces_from_normals"]

@@ -15,7 +15,8 @@ import numpy as np
 from sunlit.errors import ParameterError
 
 
-def _size(width, height) -> tuple[int, int]:
+def equirect_size(width, height) -> tuple[int, int]:
+    """``(width, height)`` as positive ints; ParameterError otherwise."""
     if int(width) != width or int(width) <= 0:
         raise ParameterError(f"width must be a positive integer, got {width}")
     if int(height) != height or int(height) <= 0:
@@ -23,7 +24,9 @@ def _size(width, height) -> tuple[int, int]:
     return int(width), int(height)
 
 
-def _as_hwc(env, name: str = "env") -> tuple[np.ndarray, bool]:
+def as_hwc(env, name: str = "env") -> tuple[np.ndarray, bool]:
+    """An envmap as ``H x W x C`` and whether it was ``H x W`` (to return
+    results in the caller's shape); ParameterError for any other shape."""
     e = np.asarray(env)
     if e.ndim not in (2, 3) or e.shape[0] == 0 or e.shape[1] == 0:
         raise ParameterError(f"{name} must be H x W or H x W x C, got shape {e.shape}")
@@ -32,7 +35,8 @@ def _as_hwc(env, name: str = "env") -> tuple[np.ndarray, bool]:
     return e, False
 
 
-def _dirs(dirs, name: str = "dirs") -> np.ndarray:
+def as_directions(dirs, name: str = "dirs") -> np.ndarray:
+    """Directions as a float64 ``(..., 3)`` array; ParameterError otherwise."""
     d = np.asarray(dirs, dtype=np.float64)
     if d.shape[-1:] != (3,):
         raise ParameterError(f"{name} must have shape (..., 3), got {d.shape}")
@@ -58,8 +62,8 @@ def direction_to_equirect(dirs, width: int, height: int) -> tuple[np.ndarray, np
     >>> direction_to_equirect([1.0, 0.0, 0.0], 64, 32)   # camera right
     (48.0, 16.0)
     """
-    W, H = _size(width, height)
-    d = _dirs(dirs)
+    W, H = equirect_size(width, height)
+    d = as_directions(dirs)
     d = d / np.linalg.norm(d, axis=-1, keepdims=True)
     phi = np.arctan2(d[..., 0], d[..., 2])
     theta = np.arcsin(np.clip(-d[..., 1], -1.0, 1.0))
@@ -74,7 +78,7 @@ def equirect_to_direction(u, v, width: int, height: int) -> np.ndarray:
     Inverse of :func:`direction_to_equirect`:
     ``(x, y, z) = (cos th sin phi, -sin th, cos th cos phi)``.
     """
-    W, H = _size(width, height)
+    W, H = equirect_size(width, height)
     u = np.asarray(u, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
     phi = (u / W - 0.5) * 2.0 * np.pi
@@ -86,7 +90,7 @@ def equirect_to_direction(u, v, width: int, height: int) -> np.ndarray:
 
 def equirect_directions(width: int, height: int) -> np.ndarray:
     """``H x W x 3`` unit directions through the pixel centres."""
-    W, H = _size(width, height)
+    W, H = equirect_size(width, height)
     u = np.arange(W, dtype=np.float64) + 0.5
     v = np.arange(H, dtype=np.float64) + 0.5
     return equirect_to_direction(u[None, :], v[:, None], W, H)
@@ -105,7 +109,7 @@ def equirect_solid_angle(width: int, height: int) -> np.ndarray:
     ``[theta_bottom, theta_top]`` in latitude, so
     ``dOmega = (2 pi / W) (sin theta_top - sin theta_bottom)``.
     """
-    W, H = _size(width, height)
+    W, H = equirect_size(width, height)
     s = _row_sin_edges(H)
     row_sr = (2.0 * np.pi / W) * (s[:-1] - s[1:])
     return np.repeat(row_sr[:, None], W, axis=1)
@@ -133,9 +137,9 @@ def sample_envmap(env, dirs, interpolation: str = "bilinear") -> np.ndarray:
     """
     if interpolation not in _INTERP:
         raise ParameterError(f"interpolation must be one of {_INTERP}, got {interpolation!r}")
-    e, was_2d = _as_hwc(env)
+    e, was_2d = as_hwc(env)
     H, W = e.shape[:2]
-    u, v = direction_to_equirect(_dirs(dirs), W, H)
+    u, v = direction_to_equirect(as_directions(dirs), W, H)
     if interpolation == "nearest":
         col = np.floor(u).astype(np.int64) % W
         row = np.clip(np.floor(v).astype(np.int64), 0, H - 1)
@@ -178,7 +182,7 @@ def rotate_envmap(env, R) -> np.ndarray:
     if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-6) \
             or np.linalg.det(R) < 0:
         raise ParameterError("R must be a 3x3 rotation matrix (orthonormal, det +1)")
-    e, _ = _as_hwc(env)
+    e, _ = as_hwc(env)
     H, W = e.shape[:2]
     d = equirect_directions(W, H)
     return sample_envmap(env, d @ R)  # row-vector form of R^T d
@@ -227,8 +231,8 @@ def resample_envmap(env, width: int, height: int) -> np.ndarray:
     -------
     resampled : ndarray, float32, shape (height, width[, C])
     """
-    W_out, H_out = _size(width, height)
-    e, was_2d = _as_hwc(env)
+    W_out, H_out = equirect_size(width, height)
+    e, was_2d = as_hwc(env)
     H, W = e.shape[:2]
     W_mid, H_mid = min(W, W_out), min(H, H_out)
     out = e.astype(np.float64)

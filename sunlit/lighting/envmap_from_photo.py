@@ -22,10 +22,11 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from sunlit.colour import luminance
+from sunlit.geometry.pixels import median_near
 from sunlit.geometry.screen_space import DepthField
 from sunlit.lighting.envmap import equirect_directions, equirect_solid_angle
 from sunlit.lighting.irradiance import shading_from_envmap
-from sunlit.lighting.sun_estimation import luminance, median_near
 
 
 def reproject_photo(camera, depth, image, point, normal, width: int = 64, max_width: int = 192):
@@ -88,4 +89,30 @@ def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, s
         env, f = calibrate_to_shadow(env, plane_normal, target, per_channel=per_channel)
         info["calibration"] = np.asarray(f).tolist()
         info["shading_env_o_target"] = np.asarray(target).tolist()
+    return env, info
+
+
+def surroundings_envmap(camera, depth, image, point, up, width: int = 64):
+    """``E_obj``'s environment: the photo reprojected around ``point``
+    (:func:`envmap_from_photo`) with the upper hemisphere removed (that is
+    the sky's term).
+
+    Parameters
+    ----------
+    camera, depth, image : the scene's camera, z-depth and linear photo
+    point : (3,) the insertion point
+    up : (3,) the ground normal
+    width : int
+
+    Returns
+    -------
+    (envmap (width / 2, width, 3), info dict)
+
+    References
+    ----------
+    Outdoor legacy-photo paper, Eqs. 6 and 10 (``E_p^obj``).
+    """
+    env, info = envmap_from_photo(camera, depth, image, point, up, width=width)
+    above = equirect_directions(width, width // 2) @ up > 0
+    env[above] = 0.0
     return env, info

@@ -11,8 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from sunlit.errors import ParameterError
-from sunlit.lighting.envmap import _as_hwc, _dirs, equirect_directions, \
-    equirect_solid_angle, resample_envmap
+from sunlit.lighting.envmap import as_directions, as_hwc, equirect_directions, equirect_solid_angle, resample_envmap
 
 #: Default cap on envmap pixels for the direct sum: 128 x 64 (~2.8 deg pixels).
 DEFAULT_MAX_PIXELS = 128 * 64
@@ -50,17 +49,17 @@ def irradiance_from_envmap(env, normals, max_pixels: int | None = DEFAULT_MAX_PI
     -------
     irradiance : ndarray, float32, shape (..., C)
     """
-    e, _ = _as_hwc(env)
+    e, _ = as_hwc(env)
     H, W, C = e.shape
     if max_pixels is not None:
         if int(max_pixels) < 2:
             raise ParameterError(f"max_pixels must be >= 2 or None, got {max_pixels}")
-        if H * W > int(max_pixels):
+        if int(max_pixels) < H * W:
             s = np.sqrt(int(max_pixels) / (H * W))
             W2, H2 = max(1, int(np.floor(W * s))), max(1, int(np.floor(H * s)))
             e = resample_envmap(e, W2, H2)
             H, W = H2, W2
-    n = _dirs(normals, "normals")
+    n = as_directions(normals, "normals")
     lead = n.shape[:-1]
     n = n.reshape(-1, 3)
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -247,4 +247,173 @@ def solve_diffuse(I, P_sun, P_sky, E_obj, stroke, min_inv_rho: float = 1.0, sky_
                         labels=labels)
 
 
-__all__ = ["DiffuseSolve", "aggregate_samples", "balanced_weights", "fit_turbidity", "solve_diffuse"]
+DEFAULT_TURBIDITY = 2.5     # Preetham's clear sky, when no sky pixel is seen
+SAMPLE_STRIDE = 5           # "one for every 5 pixels" (§4)
+
+
+def sample_pixels(labels, matte=None, stride: int = SAMPLE_STRIDE, max_samples: int = 4000) -> np.ndarray:
+    """The pixels Eq. 14 is written for: every ``stride``-th labelled pixel
+    (the paper's "one for every 5 pixels"), at most ``max_samples``; half
+    from the sunlit and half from the shadowed pixels when ``matte`` is
+    given (a pole's shadow is under 1% of the ground).
+
+    Parameters
+    ----------
+    labels : (H, W) int, -1 = no material
+    matte : (H, W) ``s_sun``, optional
+
+    Returns
+    -------
+    (N,) sorted flat pixel indices.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §4 (sampling).
+    """
+    idx = np.flatnonzero(labels.ravel() >= 0)[::stride]
+    if matte is None:
+        groups = [idx]
+    else:
+        s = np.asarray(matte).reshape(-1)[idx]
+        groups = [idx[s >= 0.5], idx[s < 0.5]]
+    out = []
+    for g in groups:
+        cap = max_samples // len(groups)
+        out.append(g[np.linspace(0, len(g) - 1, cap).astype(int)] if len(g) > cap else g)
+    return np.sort(np.concatenate(out))
+
+
+def surroundings_shading(E_env, normals) -> np.ndarray:
+    """``E_p^obj / pi`` (Eq. 10) at ``normals`` (..., 3) through the nine SH
+    coefficients of the surroundings' envmap, as the paper does for both
+    environment terms.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, Eq. 10; Ramamoorthi & Hanrahan, "An
+    efficient representation for irradiance environment maps", SIGGRAPH 2001.
+    """
+    from sunlit.lighting.sh import irradiance_sh, project_envmap_sh
+    return irradiance_sh(project_envmap_sh(E_env), np.asarray(normals, np.float64)) / np.pi
+
+
+@dataclass
+class IlluminationSolve:
+    """Eq. 14's answer on a photo: ``solve`` (None when it could not be
+    set up: ``failure`` says why), the turbidity used, and the record."""
+
+    solve: DiffuseSolve | None
+    turbidity: float
+    record: dict
+    failure: str | None = None
+
+
+def solve_illumination(image, normal, points, labels, matte, sun_dir, up, E_env, sky=None,
+                       field=None, min_inv_rho=None) -> IlluminationSolve:
+    """The outdoor illumination solve on a photo: the sky's zenith radiance
+    and turbidity fitted to the sky pixels first (:func:`fit_turbidity`),
+    then Eq. 14 for ``L_sun`` and one ``1/rho`` per material.
+
+    Parameters
+    ----------
+    image : (H, W, 3) linear photo
+    normal : (H, W, 3) camera-space normals
+    points : (H, W, 3) camera-space points (for the visible sky), or None
+    labels : (H, W) int materials, -1 = not a sample
+    matte : (H, W) ``s_sun``
+    sun_dir, up : (3,) the sun direction and the ground normal
+    E_env : the surroundings' envmap (:func:`sunlit.lighting.envmap_from_photo.surroundings_envmap`)
+    sky : (dirs, rgb, n_sky) of :func:`sunlit.lighting.sky.sky_pixels`, or None
+    field : DepthField, optional
+        The depth as a height field: each sample's ``P_sky`` is scaled by the
+        part of the sky it sees (Eq. 8's ``Omega_p^sky``,
+        :func:`sunlit.lighting.sky.visible_sky_fraction`).
+    min_inv_rho : float, optional
+        The bound ``1/rho >= min_inv_rho``; default 1 with sky pixels (the
+        sky fixes the scale), else the paper's 5.
+
+    Returns
+    -------
+    IlluminationSolve; ``failure`` is one of "samples" (too few), "lit and
+    shadowed" (no material seen both sunlit and shadowed), "no sun" (the
+    solve found no sunlight).
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.3.1, Eqs. 7-10 and 14.
+    """
+    from sunlit.colour import luminance
+    from sunlit.lighting.sky import ground_sun_sky_ratio, sky_shading, visible_sky_fraction
+    idx = sample_pixels(labels, matte)
+    if len(idx) < 10:
+        return IlluminationSolve(None, DEFAULT_TURBIDITY, {}, "samples")
+    n = normal.reshape(-1, 3)[idx].astype(np.float64)
+    I = image[..., :3].reshape(-1, 3)[idx]
+    dirs, I_sky, n_sky = sky if sky is not None else (np.zeros((0, 3)), np.zeros((0, 3)), 0)
+    if len(dirs) >= 20:
+        T, sky_fixed, sky_rms, _ = fit_turbidity(I_sky, dirs, sun_dir, up)
+        bound = 1.0 if min_inv_rho is None else min_inv_rho
+    else:
+        T, sky_rms, sky_fixed = DEFAULT_TURBIDITY, None, None
+        bound = 5.0 if min_inv_rho is None else min_inv_rho
+    P_sky = sky_shading(sun_dir, up, n, turbidity=T)
+    vis = None
+    if field is not None and points is not None:
+        vis = visible_sky_fraction(field, points.reshape(-1, 3)[idx], n, sun_dir, up, turbidity=T)
+        P_sky = P_sky * vis
+    s = matte.reshape(-1)[idx]
+    P_sun = s * np.maximum(n @ sun_dir, 0.0) / np.pi
+    E_obj = surroundings_shading(E_env, n)
+    k = labels.reshape(-1)[idx]
+    Ia, Psa, Pka, Ea, ka, lit, _ = aggregate_samples(I, P_sun, P_sky, E_obj, k, s, n)
+    if not [m for m in np.unique(ka) if lit[ka == m].any() and (~lit[ka == m]).any()]:
+        return IlluminationSolve(None, T, {}, "lit and shadowed")
+    sol = solve_diffuse(Ia, Psa, Pka, Ea, ka, min_inv_rho=bound, weights=balanced_weights(Psa, ka),
+                        sky_fixed=sky_fixed)
+    if not (luminance(sol.sun) > 0):
+        return IlluminationSolve(None, T, {}, "no sun")
+    rec = {"samples": int(len(idx)), "sample_bins": int(len(ka)), "sky_pixels": n_sky,
+           "sky_zenith_source": "fit to the sky pixels" if sky_fixed is not None else "Eq. 14 (no sky seen)",
+           "turbidity": T,
+           "turbidity_source": "fit to the sky pixels" if sky_rms is not None else "default (no sky seen)",
+           "sky_fit_rel_rms": sky_rms, "min_inv_rho": bound,
+           "visible_sky_mean": None if vis is None else float(vis.mean()),
+           "sun_irradiance": sol.sun.tolist(), "sky_zenith_radiance": sol.sky.tolist(),
+           "albedo_per_material": sol.albedo.tolist(), "solve_rms": sol.rms,
+           "ground_sun_sky_ratio": ground_sun_sky_ratio(sol.sun, sol.sky, sun_dir, up, T)}
+    return IlluminationSolve(sol, T, rec)
+
+
+def model_shading(normal, matte, sun_dir, L_sun, L_sky, turbidity, E_env, up) -> np.ndarray:
+    """Eq. 11's diffuse shading per pixel (where the normal is known):
+    ``s_sun (n.l) L_sun / pi + P_sky L_sky + E_obj / pi``; the plane's albedo
+    is then the photo divided by it.
+
+    Parameters
+    ----------
+    normal : (H, W, 3); matte : (H, W) ``s_sun``; sun_dir, up : (3,)
+    L_sun, L_sky : (3,) sun irradiance and sky zenith radiance
+    turbidity : float; E_env : the surroundings' envmap
+
+    Returns
+    -------
+    (H, W, 3) float32, 0 where the normal is unknown.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, Eqs. 10-11.
+    """
+    from sunlit.lighting.sky import sky_shading
+    n = normal.reshape(-1, 3).astype(np.float64)
+    ok = np.linalg.norm(n, axis=1) > 0.5
+    S = np.zeros((len(n), 3))
+    nn = n[ok]
+    S_sun = (matte.reshape(-1)[ok] * np.maximum(nn @ sun_dir, 0))[:, None] * np.asarray(L_sun) / np.pi
+    P = sky_shading(sun_dir, up, nn, turbidity=turbidity)
+    S[ok] = S_sun + P[:, None] * np.asarray(L_sky) + surroundings_shading(E_env, nn)
+    return S.reshape(normal.shape[:2] + (3,)).astype(np.float32)
+
+
+__all__ = ["DEFAULT_TURBIDITY", "DiffuseSolve", "IlluminationSolve", "aggregate_samples", "balanced_weights",
+           "fit_turbidity", "model_shading", "sample_pixels", "solve_diffuse", "solve_illumination",
+           "surroundings_shading"]

@@ -15,8 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from sunlit.errors import ParameterError
-from sunlit.lighting.envmap import _as_hwc, _dirs, _size, equirect_directions, \
-    equirect_solid_angle
+from sunlit.lighting.envmap import as_directions, as_hwc, equirect_directions, equirect_size, equirect_solid_angle
 
 # Exact values of the constants RH01 print rounded
 # (0.282095, 0.488603, 1.092548, 0.315392, 0.546274).
@@ -53,7 +52,7 @@ def sh_basis(dirs) -> np.ndarray:
     -------
     Y : ndarray, shape (..., 9), float64
     """
-    d = _dirs(dirs)
+    d = as_directions(dirs)
     with np.errstate(invalid="ignore", divide="ignore"):
         d = d / np.linalg.norm(d, axis=-1, keepdims=True)
     x, y, z = d[..., 0], d[..., 1], d[..., 2]
@@ -80,7 +79,7 @@ def project_envmap_sh(env) -> np.ndarray:
     -------
     coeffs : ndarray, shape (9, C), float64 (C = 1 for a 2-D env)
     """
-    e, _ = _as_hwc(env)
+    e, _ = as_hwc(env)
     H, W, C = e.shape
     Y = sh_basis(equirect_directions(W, H))                    # H x W x 9
     w = equirect_solid_angle(W, H)[..., None]                  # H x W x 1
@@ -122,6 +121,6 @@ def irradiance_sh(coeffs, normals) -> np.ndarray:
 
 def sh_to_envmap(coeffs, width: int, height: int) -> np.ndarray:
     """Radiance ``sum_lm L_lm Y_lm(w)`` on an equirect grid, ``H x W x C`` float32."""
-    W, H = _size(width, height)
+    W, H = equirect_size(width, height)
     c = _coeffs(coeffs)
     return (sh_basis(equirect_directions(W, H)) @ c).astype(np.float32)

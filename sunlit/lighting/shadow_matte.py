@@ -3,33 +3,25 @@ shadow matte: the photo is the shadow-free image (foreground) over the
 shadow image (background), so Levin et al.'s closed-form matting
 (``pymatting``) of a trimap gives ``s_sun`` in [0, 1].
 
-- ``read_scribbles``        a scribble image (any non-black pixel marks)
 - ``trimap_from_scribbles`` sun scribbles 1, shadow scribbles 0, the rest unknown
+                            (the masks of scribble images: any non-black pixel marks)
 - ``auto_trimap``           without scribbles: two light levels >= 2x apart
                             per surface, in the photo's luminance (or a
                             first Retinex shading); the paper notes automatic
                             matting is less stable than scribbles
 - ``shadow_matte``          the matte (``sunlit.lighting.decomposition.sun_matte``)
+- ``matte_from_sun_shading`` the matte read off a known direct-sun shading
+                            (``pi S_sun / (E n.l)``)
 """
 from __future__ import annotations
 
 import cv2
 import numpy as np
 
-from sunlit.errors import InputFileError, ParameterError
-from sunlit.lighting.decomposition import (_resize, _work_size, retinex_log_shading, shadow_trimap,
-                                           sun_matte)
-from sunlit.lighting.sun_estimation import luminance
-
-
-def read_scribbles(path, shape) -> np.ndarray:
-    """(H, W) bool of the marked pixels of a scribble image the photo's size."""
-    from sunlit.io.images import read_image
-    img = read_image(path, linear=False)
-    if img.shape[:2] != tuple(shape[:2]):
-        raise InputFileError(f"{path}: is {img.shape[1]}x{img.shape[0]}, the photo {shape[1]}x{shape[0]}; "
-                             "draw the scribbles on an image the photo's size")
-    return img.max(axis=2) > 0.5
+from sunlit.colour import luminance
+from sunlit.errors import ParameterError
+from sunlit.geometry.pixels import resize_map, work_size
+from sunlit.lighting.decomposition import retinex_log_shading, shadow_trimap, sun_matte
 
 
 def trimap_from_scribbles(sun, shadow) -> np.ndarray:
@@ -72,8 +64,8 @@ def auto_trimap(image, labels=None, max_width: int = 512, min_fraction: float = 
                              constrained=True, median_px=median_px, erode_px=erode_px)
 
     def by_retinex():
-        log_s = retinex_log_shading(_resize(img, _work_size(img.shape, max_width)))
-        return shadow_trimap(_resize(log_s, (w, h), cv2.INTER_LINEAR), labels, min_fraction=min_fraction,
+        log_s = retinex_log_shading(resize_map(img, work_size(img.shape, max_width)))
+        return shadow_trimap(resize_map(log_s, (w, h), cv2.INTER_LINEAR), labels, min_fraction=min_fraction,
                              constrained=True, median_px=median_px, erode_px=erode_px)
     first, second = (by_luminance, by_retinex) if cue == "luminance" else (by_retinex, by_luminance)
     tri = first()
@@ -85,4 +77,35 @@ def shadow_matte(image, trimap, max_width: int = 512) -> np.ndarray:
     return sun_matte(image, np.asarray(trimap, np.float32), max_width=max_width)
 
 
-__all__ = ["read_scribbles", "trimap_from_scribbles", "auto_trimap", "shadow_matte"]
+def matte_from_sun_shading(shading_sun, normal, sun_dir, irradiance) -> np.ndarray:
+    """``M_S^img``, the fraction of the sun each pixel receives, from a known
+    direct-sun shading: ``pi S_sun / (E n.l)`` in [0, 1].
+
+    Parameters
+    ----------
+    shading_sun : (H, W, 3) direct sun shading (SPEC radiance units)
+    normal : (H, W, 3) normals, or None (then the matte is all 1)
+    sun_dir : (3,) towards the sun
+    irradiance : (3,) the sun's irradiance on a facing surface (``E`` is its mean)
+
+    Returns
+    -------
+    (H, W) float32; 0 where ``n.l <= 0.05`` (grazing or facing away), 1
+    where it is undefined.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, Eq. 12 (``s_sun``) and Eq. 17's ``M_S^img``.
+    """
+    E = float(np.mean(irradiance))
+    S = np.asarray(shading_sun).mean(axis=2)
+    if normal is None:
+        return np.ones(S.shape, np.float32)
+    cos = np.einsum("hwc,c->hw", normal, sun_dir)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = np.pi * S / (E * cos)
+    m = np.where(cos > 0.05, m, 0.0)
+    return np.clip(np.nan_to_num(m, nan=1.0), 0.0, 1.0).astype(np.float32)
+
+
+__all__ = ["auto_trimap", "matte_from_sun_shading", "shadow_matte", "trimap_from_scribbles"]

@@ -15,6 +15,11 @@ direction from a vertical object and its shadow (§2.2).
 - ``sun_from_shadow_lines`` the sun direction from two user lines (object
                           base -> top, base -> shadow tip) on a calibrated
                           ground plane, exact for exact lines
+- ``sky_pixels``          the photo's sky pixels (no depth, above the
+                          horizon, unsaturated, bluer than red)
+- ``hdr_envmap``          Fig. 4: ``L_z F`` above the horizon, the
+                          surroundings below (the sun is a separate light)
+- ``ground_sun_sky_ratio`` sun / sky irradiance on open ground
 
 Directions are SPEC's: towards the light, camera space.
 """
@@ -23,6 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from sunlit.errors import ParameterError
+from sunlit.geometry.directions import hemisphere_directions, unit_vector
 from sunlit.geometry.plane import Plane, ray_plane_intersection
 from sunlit.lighting.envmap import equirect_directions
 from sunlit.lighting.sh import project_envmap_sh
@@ -46,17 +52,9 @@ def perez_f(theta, gamma, coeffs):
     return (1.0 + a * np.exp(b / cos_t)) * (1.0 + c * np.exp(d * gamma) + e * np.cos(gamma) ** 2)
 
 
-def _unit(v, name):
-    v = np.asarray(v, np.float64)
-    n = np.linalg.norm(v)
-    if not (np.all(np.isfinite(v)) and n > 0):
-        raise ParameterError(f"{name} {v.tolist()} is not a direction")
-    return v / n
-
-
 def relative_luminance(dirs, sun_dir, up, coeffs):
     """Eq. 7's ``F`` for directions (..., 3); 0 below the horizon."""
-    s, u = _unit(sun_dir, "sun direction"), _unit(up, "up")
+    s, u = unit_vector(sun_dir, "sun direction"), unit_vector(up, "up")
     theta_s = np.arccos(np.clip(s @ u, -1, 1))
     if theta_s >= np.pi / 2:
         raise ParameterError("the sun is below the horizon (sun direction . up <= 0); the sky model "
@@ -101,11 +99,11 @@ def sky_fit_error(dirs, rgb, up, suns, turbidities=(2.0, 2.5, 3.0, 4.0, 5.0, 6.5
     the sky pixels (``dirs`` (N, 3), linear ``rgb`` (N, 3)): the relative rms
     of the luminance after the best zenith scale, minimised over
     ``turbidities``. (K,) array; the sun below the horizon scores inf."""
-    from sunlit.lighting.sun_estimation import LUMA
+    from sunlit.colour import LUMA
     d = np.asarray(dirs, np.float64).reshape(-1, 3)
     Y = np.maximum(np.asarray(rgb, np.float64).reshape(-1, 3) @ LUMA.astype(np.float64), 1e-9)
     S = np.atleast_2d(np.asarray(suns, np.float64))
-    u = _unit(up, "up")
+    u = unit_vector(up, "up")
     theta = np.arccos(np.clip(d @ u, 1e-3, 1.0))
     ts = np.arccos(np.clip(S @ u, -1.0, 1.0))
     best = np.full(len(S), np.inf)
@@ -130,7 +128,7 @@ def sun_from_sky(dirs, rgb, up, step_deg: float = 2.0, n_candidates: int = 1, mi
     at least ``min_sep_deg`` apart (a strip of sky near the horizon often
     fits a mirrored sun almost as well). Returns (directions, errors), lists
     best first."""
-    u = _unit(up, "up")
+    u = unit_vector(up, "up")
     e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
     e1 /= np.linalg.norm(e1)
     e2 = np.cross(u, e1)
@@ -172,7 +170,6 @@ def visible_sky_fraction(field, points, normals, sun_dir, up, turbidity: float =
     This is Eq. 8's ``Omega_p^sky`` - the sky part of the environment at p -
     as far as the photo shows it: occluders outside the frame (a canopy
     above it) are not seen, and count as open sky."""
-    from sunlit.lighting.sun_estimation import hemisphere_directions
     pts = np.asarray(points, np.float64).reshape(-1, 3)
     nrm = np.asarray(normals, np.float64).reshape(-1, 3)
     dirs = hemisphere_directions(up, n_dirs, max_zenith_deg=89.0)
@@ -205,7 +202,7 @@ def sun_from_shadow_lines(camera, ground: Plane, object_line, shadow_line, up=No
     top is the point of the vertical through the base (along ``up``, default
     the ground normal) nearest the top pixel's ray; the sun is along
     ``top - tip``."""
-    up = ground.normal if up is None else _unit(up, "up")
+    up = ground.normal if up is None else unit_vector(up, "up")
     a, b = (np.asarray(x, np.float64).reshape(2, 2) for x in (object_line, shadow_line))
     pairs = [(i, j) for i in range(2) for j in range(2)]
     i, j = min(pairs, key=lambda ij: np.linalg.norm(a[ij[0]] - b[ij[1]]))
@@ -233,5 +230,91 @@ def sun_from_shadow_lines(camera, ground: Plane, object_line, shadow_line, up=No
     return v / np.linalg.norm(v)
 
 
-__all__ = ["perez_coefficients", "perez_f", "relative_luminance", "sky_envmap", "sky_sh", "sky_shading",
-           "sky_fit_error", "sun_from_sky", "visible_sky_fraction", "sun_from_shadow_lines"]
+def sky_pixels(camera, image, depth, up, ldr: bool = True, max_pixels: int = 4000):
+    """The pixels that show the sky: no depth, above the horizon, not
+    saturated (LDR photos), bluer than red (the sky colour constraint),
+    away from the skyline (one pixel eroded).
+
+    Parameters
+    ----------
+    camera : Camera
+    image : (H, W, 3) linear photo
+    depth : (H, W) array or None (None: every pixel may be sky)
+    up : (3,) the ground normal, camera space
+    ldr : bool
+        The photo was 8-bit: values >= 0.98 are clipped and left out.
+    max_pixels : int
+        At most this many, evenly spread over the sky.
+
+    Returns
+    -------
+    (dirs (N, 3), rgb (N, 3) float64, n_sky) with ``n_sky`` all the sky pixels.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.3 (the sky in the photo constrains
+    ``L_sky``); Lalonde et al., "Estimating the natural illumination
+    conditions from a single outdoor image", IJCV 2012.
+    """
+    import cv2
+
+    from sunlit.colour import luminance
+    rays = camera.pixel_rays()
+    rays = rays / np.linalg.norm(rays, axis=2, keepdims=True)
+    d = np.asarray(depth)[..., 0] if depth is not None and np.ndim(depth) == 3 else depth
+    unknown = np.ones(rays.shape[:2], bool) if d is None else ~(np.isfinite(d) & (d > 0))
+    I = image[..., :3]
+    m = unknown & (rays @ up > 0.02) & (I.max(axis=2) < 0.98 if ldr else True)
+    m &= (I[..., 2] >= I[..., 0]) & (luminance(I) > 1e-4)
+    m = cv2.erode(m.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0   # not the skyline's mixed pixels
+    idx = np.flatnonzero(m)
+    if len(idx) > max_pixels:
+        idx = idx[np.linspace(0, len(idx) - 1, max_pixels).astype(int)]
+    return rays.reshape(-1, 3)[idx], I.reshape(-1, 3)[idx].astype(np.float64), int(m.sum())
+
+
+def hdr_envmap(sun_dir, up, L_sky, turbidity, surroundings, width: int = 256) -> np.ndarray:
+    """The HDR environment of Fig. 4: the Perez sky ``L_z F`` above the
+    horizon, the surroundings' envmap below (no sun disk: the sun is a
+    separate directional light).
+
+    Parameters
+    ----------
+    sun_dir, up : (3,) camera space
+    L_sky : (3,) zenith radiance ``L_z``
+    turbidity : float
+    surroundings : (h, 2h, 3) envmap of ``E_obj`` (below the horizon)
+    width : int
+
+    Returns
+    -------
+    (width / 2, width, 3) float32 SPEC equirect map.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, Fig. 4 and Eq. 7.
+    """
+    from sunlit.lighting.envmap import resample_envmap
+    sky = sky_envmap(sun_dir, up, L_sky, turbidity=turbidity, width=width)
+    below = equirect_directions(width, width // 2) @ up <= 0
+    ground = resample_envmap(surroundings, width, width // 2)
+    return np.where(below[..., None], ground, sky).astype(np.float32)
+
+
+def ground_sun_sky_ratio(L_sun, L_sky, sun_dir, up, turbidity) -> float:
+    """Sun / sky irradiance on open ground, in luminance: ``Y(L_sun) max(v.up, 0)``
+    over ``Y(L_z) pi P_sky(up)`` (Eq. 10 through SH).
+
+    References
+    ----------
+    Outdoor legacy-photo paper, Eqs. 8-10.
+    """
+    from sunlit.colour import luminance
+    E_sun = luminance(np.asarray(L_sun)) * max(float(sun_dir @ up), 0.0)
+    E_sky = np.pi * float(sky_shading(sun_dir, up, up[None], turbidity=turbidity)[0])
+    return float(E_sun / max(luminance(np.asarray(L_sky)) * E_sky, 1e-12))
+
+
+__all__ = ["ground_sun_sky_ratio", "hdr_envmap", "perez_coefficients", "perez_f", "relative_luminance",
+           "sky_envmap", "sky_fit_error", "sky_pixels", "sky_sh", "sky_shading", "sun_from_shadow_lines",
+           "sun_from_sky", "visible_sky_fraction"]

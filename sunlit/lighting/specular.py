@@ -178,7 +178,7 @@ def refine_specular(I, s_sun, cos_l, cos_h, P_sky, E_obj, L_sun, L_sky, mask, rh
     sample.ravel()[np.flatnonzero(mask.ravel())[::stride]] = True
     history, times = [L_sun.copy()], []
     it = 0
-    for it in range(1, max_iter + 1):
+    for it in range(1, max_iter + 1):  # noqa: B007 - the count is returned
         t0 = time.perf_counter()
         cache = {}
         for c in (1, 0, 2):         # the green channel's system builds the shared preconditioner
@@ -199,5 +199,70 @@ def refine_specular(I, s_sun, cos_l, cos_h, P_sky, E_obj, L_sun, L_sky, mask, rh
     return SpecularResult(L_sun, L_sky, rho, k, it, history, times)
 
 
-__all__ = ["edge_weight", "material_update", "solve_illumination", "refine_specular", "SpecularResult",
-           "MU1", "MU2", "MU3", "DEFAULT_ALPHA"]
+def refine_specular_window(image, normal, points, labels, matte, sun_dir, up, E_env, sol, turbidity,
+                           sky_fixed: bool, max_side: int = 340, alpha: float | None = None):
+    """§2.3.1's specular case on the bounding box of the material samples
+    (at most ``max_side`` pixels a side): :func:`refine_specular` from the
+    diffuse solution, ``rho0`` each material's albedo.
+
+    Parameters
+    ----------
+    image, normal, points : (H, W, 3) photo, normals, camera-space points
+    labels : (H, W) materials (-1 none); matte : (H, W) ``s_sun``
+    sun_dir, up : (3,); E_env : surroundings' envmap
+    sol : DiffuseSolve of the diffuse step; turbidity : float
+    sky_fixed : bool
+        The sky's radiance was fitted to the sky pixels (kept fixed).
+    alpha : float, optional
+        The constant Phong exponent (default :data:`DEFAULT_ALPHA`).
+
+    Returns
+    -------
+    (SpecularResult, record dict)
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.3.1, Eqs. 15-16.
+    """
+    import cv2
+
+    from sunlit.colour import linear_to_srgb, luminance
+    from sunlit.lighting.outdoor_solve import surroundings_shading
+    from sunlit.lighting.sky import sky_shading
+    alpha = DEFAULT_ALPHA if alpha is None else float(alpha)
+    rows, cols = np.nonzero(labels >= 0)
+    r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+    f = min(1.0, max_side / max(r1 - r0, c1 - c0))
+    size = (max(2, round((c1 - c0) * f)), max(2, round((r1 - r0) * f)))
+
+    def crop(a, interp=cv2.INTER_AREA):
+        return cv2.resize(np.ascontiguousarray(a[r0:r1, c0:c1]).astype(np.float32), size, interpolation=interp)
+    I = crop(image[..., :3]).astype(np.float64)
+    lab = crop(labels.astype(np.float32), cv2.INTER_NEAREST).astype(np.int64)
+    n = crop(normal, cv2.INTER_NEAREST).astype(np.float64)
+    pts = crop(points, cv2.INTER_NEAREST).astype(np.float64)
+    s_sun = crop(matte).astype(np.float64)
+    view = -pts / np.maximum(np.linalg.norm(pts, axis=-1, keepdims=True), 1e-9)
+    hv = view + sun_dir
+    hv /= np.maximum(np.linalg.norm(hv, axis=-1, keepdims=True), 1e-9)
+    nn = n.reshape(-1, 3)
+    cos_l = np.maximum(nn @ sun_dir, 0).reshape(lab.shape)
+    cos_h = np.maximum(np.einsum("ij,ij->i", nn, hv.reshape(-1, 3)), 0).reshape(lab.shape)
+    P_sky = sky_shading(sun_dir, up, nn, turbidity=turbidity).reshape(lab.shape)
+    E = surroundings_shading(E_env, nn).reshape(lab.shape + (3,))
+    row = np.searchsorted(sol.labels, lab)
+    row = np.clip(row, 0, len(sol.labels) - 1)
+    mask = (lab >= 0) & (sol.labels[row] == lab)          # materials the diffuse solve had samples of
+    rho0 = np.where(mask[..., None], sol.albedo[row], 0.5)
+    luma = linear_to_srgb(np.clip(luminance(I), 0, 1))
+    res = refine_specular(I, s_sun, cos_l, cos_h, P_sky, E, sol.sun, sol.sky, mask, rho0, luma, alpha=alpha,
+                          sky_fixed=sky_fixed)
+    rec = {"window": [int(c0), int(r0), int(c1), int(r1)], "window_size": list(size), "alpha": alpha,
+           "iterations": res.iterations, "seconds_per_iteration": res.seconds_per_iteration,
+           "sun_diffuse": np.asarray(sol.sun).tolist(), "sun_specular": res.sun.tolist(),
+           "k_median": np.median(res.k[mask], axis=0).tolist()}
+    return res, rec
+
+
+__all__ = ["DEFAULT_ALPHA", "MU1", "MU2", "MU3", "SpecularResult", "edge_weight", "material_update",
+           "refine_specular", "refine_specular_window", "solve_illumination"]

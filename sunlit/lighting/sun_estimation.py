@@ -1,7 +1,9 @@
 """Sun-direction estimation (projective-shading paper §3.1.2), as named steps.
 
 1. ``sunlit_mask``          sunlit vs shadowed pixels by thresholding the shading.
-2. Initial direction v', one of
+2. Initial direction v': the first answer of the estimators in
+   :data:`INITIAL_ESTIMATORS` (functions of one :class:`SunEvidence`, tried in
+   order and recorded by name), which use
    - ``sun_from_envmap``        the brightest direction of a given envmap (the paper);
    - ``sun_visibility_search``  with no envmap: the paper averages spatially
      varying environment maps over the sunlit region and takes the brightest
@@ -46,42 +48,12 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from sunlit.colour import luminance
 from sunlit.errors import ParameterError
+from sunlit.geometry.directions import hemisphere_directions, normalize
+from sunlit.geometry.pixels import valid_geometry
 from sunlit.geometry.screen_space import DepthField
 from sunlit.lighting.envmap import equirect_directions, equirect_solid_angle
-
-LUMA = np.array([0.2126, 0.7152, 0.0722], np.float32)
-
-
-def luminance(rgb) -> np.ndarray:
-    a = np.asarray(rgb, np.float32)
-    return a if a.ndim == 2 else (a[..., :3] @ LUMA if a.shape[-1] >= 3 else a[..., 0])
-
-
-def _unit(v):
-    v = np.asarray(v, np.float64)
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
-
-
-def valid_geometry(depth, normal) -> np.ndarray:
-    """Pixels with a known depth and normal."""
-    ok = np.ones(np.asarray(depth).shape[:2], bool)
-    if depth is not None:
-        d = np.asarray(depth)[..., 0] if np.asarray(depth).ndim == 3 else np.asarray(depth)
-        ok &= np.isfinite(d) & (d > 0)
-    if normal is not None:
-        ok &= np.isfinite(normal).all(axis=2) & (np.linalg.norm(normal, axis=2) > 0.5)
-    return ok
-
-
-def median_near(values, mask, at, n: int = 400):
-    """Per-channel median of ``values`` over the ``n`` pixels of ``mask`` nearest
-    the pixel ``at`` (col, row); None when ``mask`` is empty."""
-    rows, cols = np.nonzero(mask)
-    if rows.size == 0:
-        return None
-    k = np.argsort((cols - at[0]) ** 2 + (rows - at[1]) ** 2)[:n]
-    return np.median(np.asarray(values)[rows[k], cols[k]], axis=0)
 
 
 @dataclass
@@ -112,8 +84,8 @@ def sunlit_mask(shading, valid=None, min_contrast: float = 1.5, region=None) -> 
     q = np.clip((logy - lo) / (hi - lo) * 255.0, 0, 255).astype(np.uint8)
     t, _ = cv2.threshold(q.reshape(-1, 1), 0, 255, cv2.THRESH_BINARY | cv2.THRESH_OTSU)
     thr = float(np.exp(lo + (t + 0.5) / 255.0 * (hi - lo)))
-    lit = ok & (Y > thr)
-    shadow = ok & (Y <= thr)
+    lit = ok & (thr < Y)
+    shadow = ok & (thr >= Y)
     if (lit & pick).sum() < 20 or (shadow & pick).sum() < 20:
         return None
     contrast = float(Y[lit & pick].mean() / max(Y[shadow & pick].mean(), 1e-12))
@@ -141,26 +113,6 @@ def sun_from_envmap(env, blur_deg: float = 0.5, min_peak: float = 50.0, max_sr: 
     if equirect_solid_angle(w, h)[b > 0.5 * b[r, c]].sum() > max_sr:
         return None
     return equirect_directions(w, h)[r, c].astype(np.float64)
-
-
-def hemisphere_directions(normal, n: int, max_zenith_deg: float = 87.0, cone=None):
-    """Quasi-uniform directions (Fibonacci) with angle to ``normal`` below
-    ``max_zenith_deg``; with ``cone=(axis, deg)`` only those within that cone."""
-    axis, half = (normal, max_zenith_deg) if cone is None else cone
-    axis = _unit(axis)
-    k = np.arange(n) + 0.5
-    cos_max = np.cos(np.radians(half))
-    z = 1.0 - k / n * (1.0 - cos_max)
-    r = np.sqrt(np.clip(1 - z * z, 0, 1))
-    phi = np.pi * (3 - np.sqrt(5)) * k
-    local = np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
-    a = np.array([1.0, 0, 0]) if abs(axis[0]) < 0.9 else np.array([0, 1.0, 0])
-    t1 = _unit(np.cross(axis, a))
-    t2 = np.cross(axis, t1)
-    d = local @ np.stack([t1, t2, axis])
-    if cone is not None:
-        d = d[d @ _unit(normal) > np.cos(np.radians(max_zenith_deg))]
-    return d
 
 
 @dataclass
@@ -268,13 +220,13 @@ def sun_visibility_search(scorer, plane_normal) -> VisibilitySearch:
     all_s = np.concatenate([s, sf])
     # the direction: score-weighted mean of the top directions (within 0.01 of the best)
     top = all_s >= all_s.max() - 0.01
-    v = _unit((all_d[top] * (all_s[top, None] + 1e-6)).sum(axis=0))
+    v = normalize((all_d[top] * (all_s[top, None] + 1e-6)).sum(axis=0))
     return VisibilitySearch(v, float(all_s.max()), all_d, all_s, scorer.n_lit, scorer.n_shadow)
 
 
 def wall_normals(normal, valid, plane_normal, k: int = 4, min_frac: float = 0.02) -> list:
     """Normals of the large surfaces perpendicular to the receiving plane (walls)."""
-    n_o = _unit(plane_normal)
+    n_o = normalize(plane_normal)
     N = normal[valid].astype(np.float32)
     N = N[np.abs(N @ n_o) < 0.2]
     if len(N) < max(50, int(min_frac * valid.sum())):
@@ -284,7 +236,7 @@ def wall_normals(normal, valid, plane_normal, k: int = 4, min_frac: float = 0.02
     k = min(k, len(sub))
     labels, centers = cv2.kmeans(sub, k, None, crit, 2, cv2.KMEANS_PP_CENTERS)[1:]
     counts = np.bincount(labels.ravel(), minlength=k) * (len(N) / len(sub))
-    return [_unit(c) for c, n in zip(centers, counts) if n >= min_frac * valid.sum()]
+    return [normalize(c) for c, n in zip(centers, counts) if n >= min_frac * valid.sum()]
 
 
 def mark_wall_parallel(edges: list, walls: list, tol_deg: float = 5.0) -> None:
@@ -311,12 +263,12 @@ def edge_families(edges: list, max_families: int = 3, tol_deg: float = 4.0) -> l
         total, h = max(sup)
         member = free & (np.abs(M @ M[h]) > np.cos(np.radians(tol_deg)))
         signs = np.sign(M[member] @ M[h])
-        fams.append((float(total), _unit((M[member] * (signs * w[member])[:, None]).sum(axis=0))))
+        fams.append((float(total), normalize((M[member] * (signs * w[member])[:, None]).sum(axis=0))))
         free &= ~member
     return [m for _, m in fams]
 
 
-def sun_from_shading_and_edges(fit: "ShadingFit", families: list, plane_normal, scorer=None):
+def sun_from_shading_and_edges(fit: ShadingFit, families: list, plane_normal, scorer=None):
     """The shading fit's rows ``n_k . b = d_k`` plus one edge family's plane
     (``m . b = 0``): with two surface orientations lit (floor and a wall) this
     fixes all three components of ``b = L v``. Every family is tried; the
@@ -334,8 +286,8 @@ def sun_from_shading_and_edges(fit: "ShadingFit", families: list, plane_normal, 
         b, *_ = np.linalg.lstsq(A, np.append(r0, 0.0), rcond=None)
         if np.linalg.norm(b) == 0:
             continue
-        v = _unit(b)
-        if v @ _unit(plane_normal) > 0.05:
+        v = normalize(b)
+        if v @ normalize(plane_normal) > 0.05:
             cands.append(v)
     if not cands:
         return None
@@ -354,7 +306,7 @@ def sun_from_edge_plane(edges: list, plane_normal, scorer=None, zenith_deg: floa
     Returns None without edges."""
     if not edges:
         return None
-    n = _unit(plane_normal)
+    n = normalize(plane_normal)
     M = np.array([e.m for e in edges])
     w = np.array([e.weight for e in edges])
     # the edge whose plane the most edge weight shares (its own plane, not the
@@ -363,7 +315,7 @@ def sun_from_edge_plane(edges: list, plane_normal, scorer=None, zenith_deg: floa
     t = np.cross(M[max(support)[1]], n)
     if np.linalg.norm(t) < 1e-6:
         return None
-    t = _unit(t)
+    t = normalize(t)
     a = np.radians(zenith_deg)
     if scorer is None:
         return np.cos(a) * n + np.sin(a) * t
@@ -405,7 +357,7 @@ def sun_from_shading(shading, normal, regions: SunlitRegions, k: int = 6, min_pi
         lit, sh = m & regions.lit, m & regions.shadow
         if lit.sum() < min_pixels or sh.sum() < min_pixels:
             continue
-        n = _unit(normal[lit].mean(axis=0))
+        n = normalize(normal[lit].mean(axis=0))
         dlt = float(np.median(Y[lit]) - np.median(Y[sh]))
         if dlt <= 0:
             continue
@@ -461,7 +413,7 @@ def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float 
     for x0, y0, x1, y1 in lines.reshape(-1, 4):
         p0, p1 = np.array([x0, y0]), np.array([x1, y1])
         L = float(np.linalg.norm(p1 - p0))
-        if L < min_len:
+        if min_len > L:
             continue
         t = (p1 - p0) / L
         side = np.array([-t[1], t[0]]) * 3.0
@@ -478,7 +430,7 @@ def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float 
         if not ok:
             continue
         nrm, pts = np.array(nrm, np.float64), np.array(pts)
-        mean_n = _unit(nrm.mean(axis=0))
+        mean_n = normalize(nrm.mean(axis=0))
         # one surface: the same normal, and the points across the edge on one plane
         off = np.abs((pts[1::2] - pts[0::2]) @ mean_n) / pts[0::2, 2]
         if (nrm @ mean_n).min() < np.cos(np.radians(15)) or (off > 0.02).any():
@@ -489,9 +441,9 @@ def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float 
         e_s = e_s - (e_s @ mean_n) * mean_n        # keep it in the receiving surface
         if np.linalg.norm(e_s) < 1e-9:
             continue
-        e_s = _unit(e_s)
+        e_s = normalize(e_s)
         m = np.cross(mean_n, e_s)
-        out.append(ShadowEdge(p0, p1, e_s, mean_n, _unit(m), L))
+        out.append(ShadowEdge(p0, p1, e_s, mean_n, normalize(m), L))
     return out
 
 
@@ -508,7 +460,7 @@ def refine_with_edges(v_init, edges: list, inlier_deg: float = 4.0,
     edge's plane; inliers: edges whose plane holds that direction within
     ``inlier_deg``; most weight wins), then v' projected onto the inliers'
     mean plane."""
-    v0 = _unit(v_init)
+    v0 = normalize(v_init)
     if not edges:
         return Refinement(v0, 0, "no usable shadow edges")
     M = np.array([e.m for e in edges])
@@ -520,7 +472,7 @@ def refine_with_edges(v_init, edges: list, inlier_deg: float = 4.0,
         vh = v0 - (v0 @ mh) * mh
         if np.linalg.norm(vh) < 1e-9:
             continue
-        vh = _unit(vh)
+        vh = normalize(vh)
         if np.degrees(np.arccos(np.clip(vh @ v0, -1, 1))) > max_plane_dev_deg:
             continue
         inl = np.abs(M @ vh) < sin_in
@@ -536,21 +488,21 @@ def refine_with_edges(v_init, edges: list, inlier_deg: float = 4.0,
     # project v' onto the inliers' plane: their weighted mean normal (signs aligned)
     Mi, wi = M[best], wts[best]
     ref = Mi[np.argmax(wi)]
-    m = _unit((Mi * (np.sign(Mi @ ref) * wi)[:, None]).sum(axis=0))
-    v = _unit(v0 - (v0 @ m) * m)
+    m = normalize((Mi * (np.sign(Mi @ ref) * wi)[:, None]).sum(axis=0))
+    v = normalize(v0 - (v0 @ m) * m)
     return Refinement(v, int(best.sum()), f"{int(best.sum())} of {len(edges)} shadow edges")
 
 
 def limit_to_normal(v, normal, max_deg: float = 70.0) -> np.ndarray:
     """Rotate v towards the plane normal so that it is at most ``max_deg`` from it."""
-    v, n = _unit(v), _unit(normal)
+    v, n = normalize(v), normalize(normal)
     ang = np.degrees(np.arccos(np.clip(v @ n, -1, 1)))
     if ang <= max_deg:
         return v
     t = v - (v @ n) * n
     if np.linalg.norm(t) < 1e-9:
         return n
-    t = _unit(t)
+    t = normalize(t)
     a = np.radians(max_deg)
     return np.cos(a) * n + np.sin(a) * t
 
@@ -566,11 +518,12 @@ class SunEstimate:
     edges: list = field(default_factory=list)
     search: VisibilitySearch | None = None
     shading_fit: ShadingFit | None = None
+    tried: list = field(default_factory=list)    # names of the initial estimators tried, in order
 
     def record(self) -> dict:
         rec = {"sun_direction": self.direction.tolist(), "sun_direction_initial": self.initial.tolist(),
                "sun_direction_source": self.initial_source, "sun_refined": self.refined,
-               "sun_notes": list(self.notes),
+               "sun_estimators_tried": list(self.tried), "sun_notes": list(self.notes),
                "shadow_edges": {"total": len(self.edges), "inliers": sum(e.inlier for e in self.edges)}}
         if self.regions is not None:
             rec["sunlit_threshold"] = self.regions.threshold
@@ -583,77 +536,190 @@ class SunEstimate:
         return rec
 
 
+@dataclass
+class SunEvidence:
+    """What the initial estimators look at: the scene, the sunlit regions,
+    the shadow edges, and what earlier estimators computed (the visibility
+    scorer, the shading fit), shared so that each is computed once."""
+
+    camera: object
+    depth: np.ndarray            # (H, W) z-depth
+    normal: np.ndarray
+    shading: np.ndarray
+    plane_normal: np.ndarray     # unit
+    envmap: np.ndarray | None
+    receiver: np.ndarray | None
+    point: np.ndarray | None
+    min_score: float
+    regions: SunlitRegions | None
+    edges: list
+    notes: list
+    scorer: object = None
+    search: VisibilitySearch | None = None
+    fit: ShadingFit | None = None
+
+    def shading_fit(self) -> ShadingFit:
+        if self.fit is None:
+            self.fit = sun_from_shading(self.shading, self.normal, self.regions)
+        return self.fit
+
+
+def from_envmap(ev: SunEvidence):
+    """The paper's initial direction: the envmap's brightest direction."""
+    if ev.envmap is None:
+        return None
+    v = sun_from_envmap(ev.envmap)
+    if v is None:
+        ev.notes.append("the envmap shows no sun (no small peak 50x its mean)")
+        return None
+    return v, "envmap brightest direction"
+
+
+def from_visibility(ev: SunEvidence):
+    """The visibility search through the depth map (the opening the sun
+    comes through and the occluders in view)."""
+    if ev.regions is None:
+        return None
+    ev.scorer = visibility_scorer(ev.camera, ev.depth, ev.normal, ev.regions, receiver=ev.receiver,
+                                  point=ev.point)
+    ev.search = sun_visibility_search(ev.scorer, ev.plane_normal)
+    if ev.search.score >= ev.min_score:
+        return ev.search.direction, f"visibility search (score {ev.search.score:.2f})"
+    ev.notes.append(f"visibility search inconclusive (score {ev.search.score:.2f} < {ev.min_score})")
+    return None
+
+
+def from_shading_fit(ev: SunEvidence):
+    """The closed-form shading fit, when the normals in view fix all three
+    components (rank 3) and it points above the plane."""
+    if ev.regions is None:
+        return None
+    fit = ev.shading_fit()
+    if fit.direction is not None and fit.direction @ ev.plane_normal > 0 and fit.rank >= 3:
+        return fit.direction, "shading fit"
+    return None
+
+
+def from_shading_and_edge_plane(ev: SunEvidence):
+    """The shading fit's components combined with the plane of a family of
+    shadow edges (a lit wall and the floor)."""
+    if ev.regions is None:
+        return None
+    v = sun_from_shading_and_edges(ev.shading_fit(), edge_families(ev.edges), ev.plane_normal, ev.scorer)
+    return None if v is None else (v, "shading fit + shadow-edge plane")
+
+
+def from_edge_plane_prior(ev: SunEvidence):
+    """The shadow edges' plane with a 45-degree elevation prior (the floor
+    alone: the elevation is not observable)."""
+    if ev.regions is None:
+        return None
+    v = sun_from_edge_plane(ev.edges, ev.plane_normal, ev.scorer)
+    if v is None:
+        return None
+    ev.notes.append("the sun's elevation is a prior: neither an envmap nor the geometry in view determines it")
+    return v, "shadow-edge plane with a 45-degree elevation prior"
+
+
+def from_low_rank_shading_fit(ev: SunEvidence):
+    """Last: the shading fit even when the normals leave a component open."""
+    if ev.regions is None:
+        return None
+    fit = ev.shading_fit()
+    if fit.direction is not None and fit.direction @ ev.plane_normal > 0:
+        return fit.direction, f"shading fit (rank {fit.rank})"
+    return None
+
+
+#: The initial estimators, tried in this order; the first answer is refined.
+INITIAL_ESTIMATORS = (from_envmap, from_visibility, from_shading_fit, from_shading_and_edge_plane,
+                      from_edge_plane_prior, from_low_rank_shading_fit)
+
+
 def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, receiver=None,
-                 refine: bool = True, initial: str = "auto", max_deg: float = 70.0,
+                 refine: bool = True, estimators=INITIAL_ESTIMATORS, max_deg: float = 70.0,
                  min_score: float = 0.3, point=None) -> SunEstimate:
-    """The whole §3.1.2 estimate. ``initial``: "auto" (envmap if given, else the
-    visibility search, else the shading fit), "envmap", "visibility", "shading"."""
-    n_o = _unit(plane_normal)
+    """The whole §3.1.2 estimate: sunlit regions, an initial direction from
+    the first of ``estimators`` that gives one, refinement by the shadow
+    edges, and at most ``max_deg`` from the plane normal.
+
+    Parameters
+    ----------
+    camera : Camera
+    depth : (H, W) z-depth; normal : (H, W, 3); shading : (H, W, 3)
+    plane_normal : (3,) the receiving plane's normal
+    envmap : equirect envmap, optional (:func:`from_envmap` uses it)
+    receiver : (H, W) bool, optional; the plane's pixels (the threshold is
+        chosen there)
+    refine : bool
+        Project the initial direction onto the shadow edges' plane (Fig. 5).
+    estimators : sequence of functions ``f(SunEvidence) -> (direction, source) | None``
+        Tried in order (default :data:`INITIAL_ESTIMATORS`); the names of
+        those tried are recorded in ``SunEstimate.tried`` (the last one gave
+        the direction).
+    max_deg, min_score : float
+        The elevation limit and the visibility search's least score.
+    point : (3,) the insertion point (samples near it weigh more)
+
+    Returns
+    -------
+    SunEstimate
+
+    Raises
+    ------
+    ParameterError
+        When no estimator gives a direction (no sunlit region, envmap or
+        usable geometry).
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 and Fig. 5.
+    """
+    n_o = normalize(plane_normal)
     d = np.asarray(depth, np.float32)
     d = d[..., 0] if d.ndim == 3 else d
     notes = []
     regions = sunlit_mask(shading, valid_geometry(d, normal), region=receiver)
     if regions is None:
         notes.append("no sunlit region found in the shading")
-    search = fit = scorer = None
-    v0, source = None, None
-    edges, walls = [], []
+    edges = []
     if regions is not None:
         edges = shadow_edges(regions, camera, d, normal)
-        walls = wall_normals(normal, valid_geometry(d, normal), n_o)
-        mark_wall_parallel(edges, walls)
-    order = {"auto": ["envmap", "visibility", "shading"], "envmap": ["envmap"],
-             "visibility": ["visibility"], "shading": ["shading"]}.get(initial)
-    if order is None:
-        raise ParameterError(f"initial sun estimate must be auto|envmap|visibility|shading, got {initial!r}")
-    for way in order:
-        if way == "envmap" and envmap is not None:
-            v0, source = sun_from_envmap(envmap), "envmap brightest direction"
-            if v0 is None:
-                notes.append("the envmap shows no sun (no small peak 50x its mean)")
-        elif way == "visibility" and regions is not None:
-            scorer = visibility_scorer(camera, d, normal, regions, receiver=receiver, point=point)
-            search = sun_visibility_search(scorer, n_o)
-            if search.score >= min_score:
-                v0, source = search.direction, f"visibility search (score {search.score:.2f})"
-            else:
-                notes.append(f"visibility search inconclusive (score {search.score:.2f} < {min_score})")
-        elif way == "shading" and regions is not None:
-            fit = sun_from_shading(shading, normal, regions)
-            if fit.direction is not None and fit.direction @ n_o > 0 and fit.rank >= 3:
-                v0, source = fit.direction, "shading fit"
-            else:
-                v0 = sun_from_shading_and_edges(fit, edge_families(edges), n_o, scorer)
-                source = "shading fit + shadow-edge plane"
-                if v0 is None:
-                    v0 = sun_from_edge_plane(edges, n_o, scorer)
-                    source = "shadow-edge plane with a 45-degree elevation prior"
-                    notes.append("the sun's elevation is a prior: neither an envmap nor the "
-                                 "geometry in view determines it")
-                if v0 is None and fit.direction is not None and fit.direction @ n_o > 0:
-                    v0, source = fit.direction, f"shading fit (rank {fit.rank})"
-        if v0 is not None:
+        mark_wall_parallel(edges, wall_normals(normal, valid_geometry(d, normal), n_o))
+    ev = SunEvidence(camera, d, normal, shading, n_o, envmap, receiver, point, min_score, regions, edges, notes)
+    v0, source, tried = None, None, []
+    for estimator in estimators:
+        found = estimator(ev)
+        tried.append(estimator.__name__)
+        if found is not None:
+            v0, source = found
             break
     if v0 is None:
         raise ParameterError("could not estimate the sun direction (no sunlit region, envmap or usable "
-                             "geometry); give --sun-dir X,Y,Z")
-    v0 = _unit(v0)
+                             "geometry)")
+    v0 = normalize(v0)
     v, refined = v0, False
     if refine and regions is not None:
         ref = refine_with_edges(v0, edges)
         notes.append(ref.note)
         if ref.used_edges:
             v, refined = ref.direction, True
-            if search is not None and search.score >= min_score:
+            if ev.search is not None and ev.search.score >= min_score:
                 # the geometry in view can check the refinement: keep it only if it
                 # explains the shadows about as well as the initial direction
-                s0, s1 = scorer(np.stack([v0, v]))[0]
+                s0, s1 = ev.scorer(np.stack([v0, v]))[0]
                 if s1 < s0 - 0.05:
                     v, refined = v0, False
                     notes.append(f"refinement rejected: visibility score {s0:.2f} -> {s1:.2f}")
     if not refined:
         notes.append("using the initial sun direction")
     v = limit_to_normal(v, n_o, max_deg)
-    if fit is None and regions is not None:      # for the record: the closed-form alternative
-        fit = sun_from_shading(shading, normal, regions)
-    return SunEstimate(v, v0, source, refined, notes, regions, edges, search, fit)
+    fit = ev.shading_fit() if regions is not None else None   # for the record: the closed-form alternative
+    return SunEstimate(v, v0, source, refined, notes, regions, edges, ev.search, fit, tried)
+
+
+__all__ = ["INITIAL_ESTIMATORS", "ShadingFit", "ShadowEdge", "SunEstimate", "SunEvidence", "SunlitRegions",
+           "VisibilitySearch", "estimate_sun", "from_edge_plane_prior", "from_envmap", "from_low_rank_shading_fit",
+           "from_shading_and_edge_plane", "from_shading_fit", "from_visibility", "limit_to_normal",
+           "refine_with_edges", "shadow_edges", "sun_from_edge_plane", "sun_from_envmap", "sun_from_shading",
+           "sun_from_shading_and_edges", "sun_visibility_search", "sunlit_mask", "visibility_scorer"]

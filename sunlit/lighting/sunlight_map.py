@@ -1,4 +1,5 @@
-"""Sunlight-map computation (projective-shading paper §3.2.2), as named steps.
+"""Sunlight-map computation (projective-shading paper §3.2.2), as named steps
+(:func:`build_sunlight_map` runs them in order).
 
 1. ``direct_shading``        Eq. 1: S_direct = S - S_env_o
 2. ``camera_view_sunlight``  Eq. 3: L_cam = S_direct / (N_o . v) where N_o . v > 0
@@ -26,23 +27,57 @@ from scipy import ndimage
 
 from sunlit.errors import ParameterError
 from sunlit.geometry.homography import homography_from_projections, warp_image
-from sunlit.geometry.plane import Plane
+from sunlit.geometry.plane import Plane, plane_depth_map, plane_receiver_mask
 from sunlit.scene.description import SunlightMap
 
 
 def direct_shading(shading, shading_env_o):
     """Eq. 1: direct sun shading as total shading minus the (constant, Eq. 2)
-    environment shading at the insertion point, clipped at 0."""
+    environment shading at the insertion point, clipped at 0.
+
+    Parameters
+    ----------
+    shading : (H, W, 3) array, SPEC radiance units
+    shading_env_o : (3,) array, Eq. 2's ``S_env_o``
+
+    Returns
+    -------
+    (H, W, 3) float32
+
+    References
+    ----------
+    Projective-shading paper, Eq. 1.
+    """
     return np.clip(np.asarray(shading, np.float32) - np.asarray(shading_env_o, np.float32), 0.0, None)
 
 
 def camera_view_sunlight(shading_direct, plane_normal, sun_dir):
-    """Eq. 3: ``L_cam = S_direct / (N_o . v)``; raises if the sun is below the plane."""
+    """Eq. 3: ``L_cam = S_direct / (N_o . v)``.
+
+    Parameters
+    ----------
+    shading_direct : (H, W, 3) array
+    plane_normal, sun_dir : (3,) unit vectors (camera space)
+
+    Returns
+    -------
+    (H, W, 3) float32
+
+    Raises
+    ------
+    ParameterError
+        When the sun is below the plane (``N_o . v <= 0``).
+
+    References
+    ----------
+    Projective-shading paper, Eq. 3.
+    """
     cos = float(np.dot(plane_normal, sun_dir))
     if cos <= 1e-6:
         raise ParameterError(
             f"the sun direction {np.round(sun_dir, 4).tolist()} is below the proxy plane "
-            f"(N_o . v = {cos:.3f} <= 0); give --sun-dir or check the plane normal")
+            f"(N_o . v = {cos:.3f} <= 0): the sun must light the plane the object stands on; "
+            "check the sun direction and the plane normal at the insertion pixel")
     return (np.asarray(shading_direct, np.float32) / cos).astype(np.float32)
 
 
@@ -132,3 +167,37 @@ def warp_to_sun_view(L_cam, camera, plane: Plane, sun_dir, frame, known_cam=None
     img = np.where(good[..., None], warped[..., :3] / np.maximum(weight, 1e-6)[..., None], 0.0)
     slm.image = _fill_unknown(img.astype(np.float32), good)
     return slm
+
+
+def build_sunlight_map(camera, plane: Plane, sun_dir, object_corners, shading_direct,
+                       depth=None) -> SunlightMap:
+    """The sunlight map X = {L_sun, v, t} of §3.2: Eq. 3 on the direct
+    shading, the frame over the object and its shadow, and the camera ->
+    sun view warp.
+
+    Parameters
+    ----------
+    camera : Camera
+    plane : Plane
+        The proxy plane.
+    sun_dir : (3,) unit vector towards the sun.
+    object_corners : (8, 3) world points of the placed object's bounding box.
+    shading_direct : (H, W, 3) array
+        ``S_direct`` (Eq. 1): ``shading_sun.exr``, or :func:`direct_shading`.
+    depth : (H, W) array, optional
+        With it, only pixels that show the plane are read (the rest is
+        filled from the nearest known pixel).
+
+    Returns
+    -------
+    SunlightMap
+
+    References
+    ----------
+    Projective-shading paper, §3.2.1-3.2.2, Eqs. 1-3; Hartley & Zisserman,
+    Multiple View Geometry, §13.1 (the plane-induced homography).
+    """
+    L_cam = camera_view_sunlight(shading_direct, plane.normal, sun_dir)
+    known = None if depth is None else plane_receiver_mask(depth, plane_depth_map(camera, plane)) > 0
+    frame = sunlight_map_frame(plane, sun_dir, object_corners, camera)
+    return warp_to_sun_view(L_cam, camera, plane, sun_dir, frame, known_cam=known)

@@ -1,24 +1,51 @@
-"""Steps every insertion method shares: reading the inputs, resizing them,
-the proxy plane and object placement, compositing the render, and writing
-the SPEC outputs (OUT, OUT.mask.png, OUT.json) without half-written files."""
+"""The steps every insertion method shares, in the order a method calls them:
+
+1. ``prepare``            the inputs (photo and scene folder, at most
+                          ``--max-size``), the photo-only completion of what
+                          they lack (``complete_scene``: the camera, the
+                          geometry, the plane normal, the intrinsic layers),
+                          the proxy plane at the clicked pixel and the placed
+                          object, and the output files checked before any work;
+2. ``estimate_sun_step``  the sun direction from the shadows when it is not
+                          given (projective-shading §3.1.2);
+3. ``insertion_scene``    the one place an insertion :class:`~sunlit.scene.Scene`
+                          is assembled: object, proxy plane, envmap, sunlight
+                          map or sun, backdrop, settings;
+4. ``render_insertion``   the scene rendered with the object (and, for the
+                          additive and light-group forms, without it);
+5. ``composite``          Eq. 19 (shadow-catcher ratio) or Debevec's additive form;
+6. ``finish``             ``OUT``, ``OUT.mask.png``, ``OUT.json`` (and extras)
+                          written as a group: all or none.
+"""
 from __future__ import annotations
 
 import time
+import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
 import numpy as np
 
-from sunlit.compositing.differential import (composite_additive, composite_shadow_catcher,
-                                             plane_receiver_mask, visible_object_mask)
-from sunlit.errors import InputFileError, ParameterError
-from sunlit.geometry.placement import Placement, placement_matrix
-from sunlit.geometry.plane import Plane, plane_from_depth_normal, ray_plane_intersection
+from sunlit.compositing.differential import composite_insertion
+from sunlit.errors import InputFileError, ParameterError, SunlitWarning
+from sunlit.estimation.photo_only import complete_scene, needs_estimation
+from sunlit.geometry.placement import Placement, object_corners, placement_matrix
+from sunlit.geometry.plane import (
+    Plane,
+    plane_depth_map,
+    plane_from_depth_normal,
+    plane_receiver_mask,
+    ray_plane_intersection,
+    receiver_pixels,
+)
 from sunlit.io.atomic import atomic_write_json
-from sunlit.io.images import write_image, write_mask_png
+from sunlit.io.images import check_drawing, write_image, write_mask_png
+from sunlit.io.meshes import check_mesh_file
+from sunlit.io.outputs import OutputGroup
 from sunlit.io.scene_folder import SceneFolder, load_scene_folder
+from sunlit.options import InsertRequest, check_pixel
+from sunlit.scene import Envmap, ProxyPlane, RenderSettings, Scene, SceneObject
 
 OUTPUT_EXTENSIONS = (".png", ".jpg", ".jpeg", ".exr")
 
@@ -38,161 +65,11 @@ class Timer:
             self.timings[name] = self.timings.get(name, 0.0) + time.perf_counter() - t0
 
 
-@dataclass
-class InsertRequest:
-    """What the user asked for (``sunlit insert`` flags)."""
-
-    image: Path | None
-    mesh: Path
-    at: tuple                     # (col, row) in the original photo's pixels
-    height: float
-    output: Path
-    scene_dir: Path | None = None
-    up_axis: str = "y"
-    rotate_deg: float = 0.0
-    material: object = None       # sunlit.scene.Material or None (file's own)
-    samples: int = 64
-    max_size: int | None = None
-    seed: int = 0
-    denoise: bool = True
-    sun_dir: tuple | None = None  # overrides the scene's sun direction
-    progress: bool = False        # a samples bar on stderr while path tracing
-    composite: str = "ratio"      # "ratio" (shadow catcher, Eq. 19) or "additive" (Debevec)
-    threads: int = 0              # render threads, 0 = every core
-    near_geometry: bool = False   # the visible scene as a mesh for reflections/refraction
-    shadow_refine: str = "auto"    # "global" (§3.3 step 1), "none", or "auto": global when the envmap is estimated
-    calibrate_envmap: bool = True  # scale a given envmap to the photo's environment shading at the object
-    diffusion_model: Path | None = None  # local diffusers inpainting model (§3.3 step 2)
-    camera_height: float = 1.6     # photo-only: the floor this far below the camera (scene units)
-    fov_deg: float | None = None   # photo-only: horizontal field of view instead of vanishing points
-    K: tuple | None = None         # photo-only: fx, fy, cx, cy
-    plane_normal: tuple | None = None  # overrides the normal at the --at pixel
-    decomposition: str = "sun_matte"   # photo-only intrinsic layers: "sun_matte" or "retinex"
-    depth_model: Path | None = None    # optional local TorchScript depth(/normal) model
-    intrinsics_model: Path | None = None  # optional local TorchScript albedo/shading model
-    layout: str | None = None      # photo-only geometry: "box" (room) or "ground"; None = the method's default
-    wall_lines: tuple | None = None  # layout "ground": lines on the ground where vertical planes stand
-    # outdoor method (outdoor paper)
-    sun_lines: tuple | None = None         # ((x1, y1, x2, y2), (x3, y3, x4, y4)): object base->top, base->shadow tip
-    sun_scribbles: Path | None = None      # image marking sunlit pixels
-    shadow_scribbles: Path | None = None   # image marking shadowed pixels
-    material_strokes: Path | None = None   # image: one colour per material
-    shadows: str = "sunlight_map"          # real shadows on the object: "sunlight_map" or "texture" (Eq. 17)
-    min_inv_rho: float | None = None       # bound 1/rho >= this (None: 1 with sky pixels, else 5)
-    sky_sun: bool = True                   # automatic sun: check the shadows' estimate against the sky
-    plane_reflects_photo: bool = False     # outdoor: glossy/glass objects reflect the photo's ground
-    specular: bool = False                 # alternate Eqs. 15-16 after the diffuse solve
-    specular_exponent: float | None = None  # the constant alpha (None: sunlit.lighting.specular.DEFAULT_ALPHA)
-    extra: dict = field(default_factory=dict)
-
-
-def check_output_path(path) -> Path:
-    path = Path(path)
-    if path.suffix.lower() not in OUTPUT_EXTENSIONS:
-        raise ParameterError(f"-o {path}: output must end in {', '.join(OUTPUT_EXTENSIONS)}")
-    if not path.parent.exists():
-        raise ParameterError(f"-o {path}: folder {path.parent} does not exist")
-    return path
-
-
-def output_paths(path: Path) -> dict:
-    stem = path.with_suffix("")
-    return {"image": path, "mask": Path(f"{stem}.mask.png"), "json": Path(f"{stem}.json")}
-
-
-def load_inputs(req: InsertRequest) -> SceneFolder:
-    """The photo and scene folder, checked against each other (SPEC)."""
-    if req.scene_dir is None and req.image is None:
-        raise ParameterError("give the photo (IMAGE) or --scene DIR")
-    if req.scene_dir is not None and not Path(req.scene_dir).is_dir():
-        raise InputFileError(f"--scene {req.scene_dir}: not a folder")
-    return load_scene_folder(req.scene_dir, image=req.image)
-
-
-def _resize(a, w, h, interp):
-    if a is None:
-        return None
-    out = cv2.resize(a, (w, h), interpolation=interp)
-    if a.ndim == 3 and out.ndim == 2:
-        out = out[..., None]
-    return out
-
-
-def resize_scene(scene: SceneFolder, max_size: int | None) -> tuple[SceneFolder, float]:
-    """Downscale every per-pixel map so the long side is at most ``max_size``.
-
-    Depth and normals use nearest-neighbour (no blending across edges); the
-    rest area averaging. Returns the scene and the scale factor applied.
-    """
-    if not max_size or max(scene.width, scene.height) <= max_size:
-        return scene, 1.0
-    f = max_size / max(scene.width, scene.height)
-    w, h = int(round(scene.width * f)), int(round(scene.height * f))
-    area, near = cv2.INTER_AREA, cv2.INTER_NEAREST
-    scene.image = _resize(scene.image, w, h, area)
-    for name in ("albedo", "shading", "shading_sun", "shading_env"):
-        setattr(scene, name, _resize(getattr(scene, name), w, h, area))
-    scene.depth = _resize(scene.depth, w, h, near)
-    scene.normal = _resize(scene.normal, w, h, near)
-    if scene.camera is not None:
-        scene.camera = scene.camera.scaled(w / scene.camera.width)
-    return scene, f
-
-
-def insertion_pixel(req: InsertRequest, scene: SceneFolder, scale: float) -> tuple[int, int]:
-    """The --at pixel, checked, in the (possibly resized) working image."""
-    col, row = req.at
-    W0, H0 = round(scene.width / scale), round(scene.height / scale)
-    if not (0 <= col < W0 and 0 <= row < H0):
-        raise ParameterError(f"--at {col},{row} is outside the {W0}x{H0} image")
-    c = min(int((col + 0.5) * scale), scene.width - 1)
-    r = min(int((row + 0.5) * scale), scene.height - 1)
-    return c, r
-
-
-def proxy_plane(scene: SceneFolder, col: int, row: int) -> Plane:
-    scene.require("camera", "depth", "normal", why="the proxy plane at the --at pixel")
-    d = scene.depth[row, col]
-    if not (np.isfinite(d) and d > 0):
-        raise ParameterError(
-            f"--at pixel has no depth in {scene.path / 'depth.exr' if scene.path else 'depth'}; "
-            "pick a pixel on a visible surface")
-    return plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
-
-
-def object_corners(bbox_min, bbox_max, M) -> np.ndarray:
-    """The 8 bounding-box corners of the placed mesh, world space."""
-    lo, hi = np.asarray(bbox_min), np.asarray(bbox_max)
-    c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-    return c @ M[:3, :3].T + M[:3, 3]
-
-
-def plane_depth_map(camera, plane: Plane) -> np.ndarray:
-    """z-depth of the proxy plane along every pixel ray (inf where missed)."""
-    rays = camera.pixel_rays()
-    t, pts = ray_plane_intersection(np.zeros(3), rays, plane)
-    z = pts[..., 2]
-    return np.where(np.isfinite(t), z, np.inf).astype(np.float32)
-
-
-def composite(scene: SceneFolder, result, plane: Plane, empty=None):
-    """Eq. 19 with the shadow-catcher ratio; real surfaces in front of the
-    object hide it, and virtual shadows only fall on pixels of the plane.
-    With ``empty`` (the scene rendered without the object, opaque plane) the
-    additive differential form is used instead."""
-    visible = visible_object_mask(result.alpha, result.object_depth_z, scene.depth)
-    receiver = None
-    if scene.depth is not None:
-        receiver = plane_receiver_mask(scene.depth, plane_depth_map(scene.camera, plane))
-    if empty is not None:
-        w = 1.0 if receiver is None else receiver[..., None]
-        rgb_with, rgb_without = result.combined[..., :3], empty.combined[..., :3]
-        out = composite_additive(scene.image, rgb_with, visible,
-                                 w * rgb_with + (1 - w) * rgb_without, rgb_without)
-        return out, visible
-    out = composite_shadow_catcher(scene.image, result.combined, result.shadow_catcher,
-                                   visible=visible, receiver=receiver)
-    return out, visible
+def output_paths(path: Path, extras=()) -> dict:
+    """``OUT``, ``OUT.mask.png``, ``OUT.json`` and ``OUT.<extra>`` by name."""
+    stem = Path(path).with_suffix("")
+    return {"image": Path(path), "mask": Path(f"{stem}.mask.png"), "json": Path(f"{stem}.json"),
+            **{k: Path(f"{stem}.{name}") for k, name in extras}}
 
 
 @dataclass
@@ -201,89 +78,196 @@ class Prepared:
 
     req: InsertRequest
     timer: Timer
-    out_path: Path
+    outputs: dict                  # name -> path (output_paths), checked
     scene: SceneFolder
-    pixel: tuple                   # (col, row) in the working image
-    plane: Plane
-    sun_dir: np.ndarray
-    sun_dir_source: str
-    object_to_camera: np.ndarray
-    corners: np.ndarray
-    estimated: dict | None = None  # what the photo-only steps estimated (sunlit.pipelines.photo)
-    scale: float = 1.0             # working image / photo (--max-size)
+    pixel: tuple                   # (col, row) of the working image holding the clicked point
+    plane: Plane                   # through the 3D point seen at the exact clicked coordinate
+    sun_dir: np.ndarray | None
+    sun_dir_source: str | None
+    bounds: tuple                  # the mesh's (bbox_min, bbox_max, n_vertices), file frame
+    object_to_camera: np.ndarray = None
+    corners: np.ndarray = None
+    estimated: dict | None = None  # what complete_scene estimated
+
+    @property
+    def scale(self) -> float:
+        return self.scene.scale
 
 
-def sun_direction(req: InsertRequest, scene: SceneFolder, required: bool = True):
-    """The sun direction (camera space, towards the sun) and where it came from;
-    ``(None, None)`` when neither is given and ``required`` is False (the
-    method estimates it)."""
-    if req.sun_dir is not None:
-        v = np.asarray(req.sun_dir, dtype=np.float64)
-        if not (np.all(np.isfinite(v)) and np.linalg.norm(v) > 0):
-            raise ParameterError(f"--sun-dir {req.sun_dir} is not a direction")
-        return v / np.linalg.norm(v), "--sun-dir"
+def _inputs(req: InsertRequest) -> list:
+    o = req.outdoor
+    return [req.image, req.placement.mesh, o.sun_scribbles, o.shadow_scribbles, o.material_strokes]
+
+
+def prepare(req: InsertRequest, mesh_bounds, extras=(), layout: str = "box",
+            needs_envmap: bool = False) -> Prepared:
+    """Steps 1: check the outputs, load the inputs, complete the scene from
+    the photo where it lacks maps, build the proxy plane at ``--at`` and
+    place the object. ``extras``: further ``(name, suffix)`` outputs of the
+    method; ``layout``: the photo-only geometry ("box" or "ground") when
+    ``--layout`` is not given; ``needs_envmap``: the method cannot estimate
+    the envmap (the baselines)."""
+    timer = Timer()
+    if req.output.suffix.lower() not in OUTPUT_EXTENSIONS:
+        raise ParameterError(f"-o {req.output}: output must end in {', '.join(OUTPUT_EXTENSIONS)}")
+    outputs = output_paths(req.output, extras)
+    OutputGroup(outputs.values(), inputs=_inputs(req), input_folders=[req.scene_dir])
+    check_mesh_file(req.placement.mesh)
+    with timer.stage("load"):
+        if req.scene_dir is not None and not Path(req.scene_dir).is_dir():
+            raise InputFileError(f"--scene {req.scene_dir}: not a folder")
+        scene = load_scene_folder(req.scene_dir, image=req.image, max_size=req.max_size)
+        check_pixel("--at", req.placement.at, *scene.original_size)
+        o = req.outdoor
+        for flag, drawing in (("--sun-scribbles", o.sun_scribbles), ("--shadow-scribbles", o.shadow_scribbles),
+                              ("--material-strokes", o.material_strokes)):
+            if drawing is not None:
+                check_drawing(drawing, flag, scene.original_size)
+        at = (np.asarray(req.placement.at, np.float64) + 0.5) * scene.scale   # continuous, working image
+        pixel = (min(int(at[0]), scene.width - 1), min(int(at[1]), scene.height - 1))
+        if needs_envmap:
+            scene.require("envmap", why="the environment light at the insertion point")
+    estimated = None
+    if needs_estimation(scene, req.photo.plane_normal):
+        with timer.stage("photo_only"):
+            estimated = complete_scene(scene, pixel, req.photo, req.placement.at, req.photo.layout or layout)
+    with timer.stage("plane"):
+        plane = proxy_plane(scene, pixel, at, req.placement.at)
+        sun_dir, source = given_sun_direction(req, scene)
+    with timer.stage("mesh"):
+        bounds = mesh_bounds(req.placement.mesh)
+    prep = Prepared(req, timer, outputs, scene, pixel, plane, sun_dir, source, bounds, estimated=estimated)
+    place_object(prep, plane.point, req.placement.rotate_deg)
+    return prep
+
+
+def place_object(prep: Prepared, point, rotate_deg: float) -> None:
+    """The object standing at ``point`` on the plane, turned ``rotate_deg``
+    (SPEC "Object insertion"); sets ``object_to_camera`` and ``corners``."""
+    lo, hi, _ = prep.bounds
+    p = prep.req.placement
+    prep.object_to_camera = placement_matrix(lo, hi, Placement(point=point, normal=prep.plane.normal,
+                                                               height=p.height, up_axis=p.up_axis,
+                                                               rotate_deg=rotate_deg))
+    prep.corners = object_corners(lo, hi, prep.object_to_camera)
+
+
+def proxy_plane(scene: SceneFolder, pixel, at, at_user) -> Plane:
+    """The plane at the working pixel holding the clicked point (its depth
+    and normal), through the 3D point seen at the exact continuous
+    coordinate ``at`` of the working image (SPEC); ``at_user`` is the click
+    in the photo's pixels, for messages."""
+    scene.require("camera", "depth", "normal", why="the proxy plane at the --at pixel")
+    col, row = pixel
+    where = {n: (scene.path / f"{n}.exr" if n in scene.given else f"the estimated {n}") for n in ("depth", "normal")}
+    if not (np.isfinite(scene.depth[row, col]) and scene.depth[row, col] > 0):
+        raise ParameterError(f"--at {at_user[0]:g},{at_user[1]:g} has no depth in {where['depth']}; "
+                             "pick a pixel on a visible surface")
+    n = scene.normal[row, col]
+    if not (np.all(np.isfinite(n)) and np.linalg.norm(n) > 0):
+        raise ParameterError(f"--at {at_user[0]:g},{at_user[1]:g} has no normal in {where['normal']}; "
+                             "pick a pixel on a visible surface or give --plane-normal X,Y,Z")
+    plane = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
+    if at[0] == col + 0.5 and at[1] == row + 0.5:
+        return plane                                     # the pixel centre: the plane's own point
+    t, p = ray_plane_intersection(np.zeros(3), scene.camera.rays(np.asarray(at)[None]), plane)
+    return Plane(point=p[0], normal=plane.normal) if np.isfinite(t[0]) else plane
+
+
+def given_sun_direction(req: InsertRequest, scene: SceneFolder):
+    """``--sun-dir``, else lighting.json's ``sun_direction``, with its
+    source; ``(None, None)`` when neither is given (the method estimates it)."""
+    if req.estimation.sun_dir is not None:
+        return np.asarray(req.estimation.sun_dir, np.float64), "--sun-dir"
     if "sun_direction" in scene.lighting:
         return np.asarray(scene.lighting["sun_direction"], dtype=np.float64), "lighting.json"
-    if not required:
-        return None, None
-    scene.require("lighting", why="the sun direction (lighting.json 'sun_direction'), or give --sun-dir")
-    raise InputFileError(f"{scene.path}/lighting.json has no 'sun_direction'; add it or give --sun-dir")
+    return None, None
 
 
-def prepare(req: InsertRequest, mesh_bounds, estimates_lighting: bool = False) -> Prepared:
-    """Load and check the inputs, build the proxy plane and place the object.
-    With ``estimates_lighting`` the envmap and sun direction may be missing
-    (``sun_dir`` is then None: the method estimates them)."""
-    timer = Timer()
-    out_path = check_output_path(req.output)
-    with timer.stage("load"):
-        scene = load_inputs(req)
-        scene, scale = resize_scene(scene, req.max_size)
-        col, row = insertion_pixel(req, scene, scale)
-        if not estimates_lighting:
-            scene.require("envmap", why="the environment light at the insertion point")
-    from sunlit.pipelines.photo import complete_scene, needs_estimation
-    estimated = None
-    if needs_estimation(scene, req.plane_normal):
-        with timer.stage("photo_only"):
-            K = None
-            if req.K is not None:
-                fx, fy, cx, cy = (float(x) for x in req.K)
-                K = np.array([[fx * scale, 0, cx * scale], [0, fy * scale, cy * scale], [0, 0, 1.0]])
-            estimated = complete_scene(scene, (col, row), camera_height=req.camera_height,
-                                       fov_deg=req.fov_deg, K=K, plane_normal=req.plane_normal,
-                                       decomposition=req.decomposition, depth_model=req.depth_model,
-                                       intrinsics_model=req.intrinsics_model,
-                                       layout=req.layout or "box",
-                                       wall_lines=None if req.wall_lines is None else
-                                       [np.asarray(ln, np.float64) * scale for ln in req.wall_lines])
-    with timer.stage("plane"):
-        plane = proxy_plane(scene, col, row)
-        v, v_source = sun_direction(req, scene, required=not estimates_lighting)
-    with timer.stage("mesh"):
-        lo, hi, _ = mesh_bounds(req.mesh)
-        M = placement_matrix(lo, hi, Placement(point=plane.point, normal=plane.normal,
-                                               height=req.height, up_axis=req.up_axis,
-                                               rotate_deg=req.rotate_deg))
-    return Prepared(req, timer, out_path, scene, (col, row), plane, v, v_source, M,
-                    object_corners(lo, hi, M), estimated, scale)
+# ---------------------------------------------------------------------------
+# Estimation shared by the methods
+# ---------------------------------------------------------------------------
 
 
-def backdrop_from_depth(scene: SceneFolder, plane: Plane, max_width: int = 256):
-    """The visible scene off the proxy plane as a :class:`Backdrop` mesh
-    (depth map unprojected, at most ``max_width`` vertices across), textured
-    with the photo; None without a depth map."""
-    from sunlit.scene import Backdrop
-    if scene.depth is None or scene.camera is None:
+def receiver(prep: Prepared):
+    """The pixels that show the proxy plane (None without depth)."""
+    return receiver_pixels(prep.scene.camera, prep.scene.depth, prep.plane)
+
+
+def estimate_sun_step(prep: Prepared, receiver_mask):
+    """§3.1.2 when the sun direction is not given: sets ``prep.sun_dir`` and
+    returns the :class:`~sunlit.lighting.sun_estimation.SunEstimate` (None
+    when the direction was given). Warns when the edges did not refine it."""
+    from sunlit.lighting.sun_estimation import estimate_sun
+    if prep.sun_dir is not None:
         return None
-    f = min(1.0, max_width / scene.width)
-    w, h = max(2, int(round(scene.width * f))), max(2, int(round(scene.height * f)))
-    depth = cv2.resize(scene.depth, (w, h), interpolation=cv2.INTER_NEAREST)
-    cam = scene.camera.scaled(w / scene.width)
-    on_plane = plane_receiver_mask(depth, plane_depth_map(cam, plane)) > 0
-    known = np.isfinite(depth) & (depth > 0)
-    return Backdrop(points=cam.points_from_depth(np.where(known, depth, 1.0)),
-                    radiance=scene.image, valid=known & ~on_plane)
+    scene = prep.scene
+    scene.require("camera", "depth", "normal", "shading",
+                  why="estimating the sun direction (or give --sun-dir X,Y,Z)")
+    try:
+        est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, prep.plane.normal,
+                           envmap=scene.envmap, receiver=receiver_mask, point=prep.plane.point)
+    except ParameterError as exc:
+        raise ParameterError(f"{exc}; give --sun-dir X,Y,Z") from None
+    prep.sun_dir, prep.sun_dir_source = est.direction, est.initial_source
+    if not est.refined:
+        warnings.warn("; ".join(est.notes), SunlitWarning, stacklevel=2)
+    return est
+
+
+# ---------------------------------------------------------------------------
+# Assembly, rendering, compositing, outputs
+# ---------------------------------------------------------------------------
+
+
+def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None, shadow_catcher: bool = True,
+                    plane_radiance=None, backdrop=None, lights=()) -> Scene:
+    """The insertion :class:`~sunlit.scene.Scene`: the placed object, the
+    proxy plane (albedo seen from the camera; a shadow catcher for the ratio
+    form), the environment, the sunlight map or sun, and the settings."""
+    req, plane = prep.req, prep.plane
+    r = req.render
+    return Scene(camera=prep.scene.camera,
+                 objects=[SceneObject(mesh_path=req.placement.mesh, transform=prep.object_to_camera,
+                                      material=req.placement.material)],
+                 plane=ProxyPlane(point=plane.point, normal=plane.normal, albedo=albedo,
+                                  shadow_catcher=shadow_catcher, radiance=plane_radiance),
+                 envmap=Envmap(envmap), sunlight_map=sunlight_map, sun=sun, lights=list(lights),
+                 backdrop=backdrop,
+                 settings=RenderSettings(samples=r.samples, seed=r.seed, denoise=r.denoise, threads=r.threads))
+
+
+@dataclass
+class Renders:
+    with_object: object
+    without_object: object = None
+    count: int = 1
+    timings: dict = field(default_factory=dict)
+
+
+def render_insertion(desc: Scene, render, progress: bool = False, form: str = "ratio") -> Renders:
+    """The insertion rendered: "ratio" once with the shadow-catcher plane;
+    "additive" and "light_groups" (the sun's and the environment's light
+    apart, Eqs. 17-18) with and without the object, the plane opaque."""
+    if form == "ratio":
+        a = render(desc, progress=progress)
+        return Renders(a, None, a.path_traced_renders, a.timings)
+    desc.plane.shadow_catcher = False
+    kw = {"light_groups": True} if form == "light_groups" else {}
+    a = render(desc, progress=progress, **kw)
+    desc.objects = []
+    b = render(desc, progress=progress, **kw)
+    return Renders(a, b, 2, {"with_object": a.timings, "without_object": b.timings})
+
+
+def composite(prep: Prepared, renders: Renders):
+    """Eq. 19 with the shadow-catcher ratio (or the additive form with two
+    renders); real surfaces in front hide the object, virtual shadows only
+    fall on pixels of the plane. Returns (image, visible mask)."""
+    scene = prep.scene
+    recv = None if scene.depth is None else plane_receiver_mask(scene.depth, plane_depth_map(scene.camera, prep.plane))
+    return composite_insertion(scene.image, renders.with_object, renders.without_object, depth=scene.depth,
+                               receiver=recv)
 
 
 def base_record(prep: Prepared, method: str) -> dict:
@@ -296,30 +280,26 @@ def base_record(prep: Prepared, method: str) -> dict:
         "sun_direction_source": prep.sun_dir_source,
         "plane_normal": prep.plane.normal.tolist(),
         "plane_point": prep.plane.point.tolist(),
-        "pixel": [int(req.at[0]), int(req.at[1])],
+        "pixel": [float(v) if not float(v).is_integer() else int(v) for v in req.placement.at],
         "working_size": [prep.scene.width, prep.scene.height],
-        "height": req.height,
+        "height": req.placement.height,
         "object_to_camera": prep.object_to_camera.tolist(),
-        "samples": req.samples,
-        "seed": req.seed,
+        "samples": req.render.samples,
+        "seed": req.render.seed,
         "camera_K": prep.scene.camera.K.tolist(),
         **({"photo_only": prep.estimated} if prep.estimated else {}),
     }
 
 
-def finish(prep: Prepared, image, visible, record: dict) -> dict:
-    """Write OUT, OUT.mask.png, OUT.json; returns the record with timings."""
+def finish(prep: Prepared, image, visible, record: dict, extras: dict | None = None) -> dict:
+    """Write OUT, OUT.mask.png, OUT.json and the method's ``extras``
+    ({name: writer(path)}) as one group; returns the record with timings."""
+    o = prep.outputs
+    writers = {o["image"]: lambda p: write_image(p, image), o["mask"]: lambda p: write_mask_png(p, visible)}
+    writers.update({o[k]: w for k, w in (extras or {}).items()})
     with prep.timer.stage("write"):
         record["timings"] = dict(prep.timer.timings)
-        write_outputs(prep.out_path, image, visible, record)
+        writers[o["json"]] = lambda p: atomic_write_json(p, record)
+        OutputGroup(writers, inputs=_inputs(prep.req), input_folders=[prep.req.scene_dir]).write(writers)
     record["timings"] = dict(prep.timer.timings)
     return record
-
-
-def write_outputs(path: Path, image, mask, record: dict) -> dict:
-    """OUT, OUT.mask.png and OUT.json, each written atomically (temp + rename)."""
-    paths = output_paths(path)
-    write_image(paths["image"], image)
-    write_mask_png(paths["mask"], mask)
-    atomic_write_json(paths["json"], record)
-    return paths

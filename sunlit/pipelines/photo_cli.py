@@ -8,10 +8,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from sunlit.colour import linear_to_srgb, srgb_to_linear
 from sunlit.errors import ParameterError
+from sunlit.estimation.photo_only import camera_step
 from sunlit.io.atomic import atomic_output
-from sunlit.io.images import linear_to_srgb, srgb_to_linear, write_image
+from sunlit.io.images import write_image
+from sunlit.io.outputs import check_output_folder, check_output_path, write_folder_atomically
 from sunlit.io.scene_folder import SceneFolder, load_scene_folder, write_scene_folder
+from sunlit.options import PhotoOptions
 
 AXIS_COLOURS = [(0, 0, 255), (0, 200, 0), (255, 128, 0)]   # BGR per vanishing direction
 
@@ -28,13 +32,13 @@ def _bgr8(image):
 def _write_bgr(path, img):
     with atomic_output(path) as tmp:
         if not cv2.imwrite(str(tmp), img):
-            raise ParameterError(f"{path}: could not write the picture")
+            raise OSError("OpenCV could not write the picture")
 
 
 def draw_calibration(image, cal, layout, segs, path):
     """Segments coloured by vanishing direction (grey: none), the horizon
     (yellow) and the layout's face boundaries (white)."""
-    from sunlit.geometry.layout import label_boundaries
+    from sunlit.geometry.pixels import label_boundaries
     from sunlit.geometry.vanishing import score_frame
     img = _bgr8(image)
     if layout is not None:
@@ -58,69 +62,76 @@ def draw_calibration(image, cal, layout, segs, path):
     _write_bgr(path, img)
 
 
-def calibrate_cli(image, fov_deg=None, K=None, camera_height=1.6, overlay=None, scene_out=None) -> dict:
+def calibrate_cli(image, photo: PhotoOptions | None = None, overlay=None, scene_out=None,
+                  max_size: int | None = None) -> dict:
     """Camera, up direction and layout of a photo; JSON record, optional
     overlay picture and a SPEC scene folder (camera.json, depth.exr,
-    normal.exr and the image)."""
+    normal.exr and the image), written complete or not at all."""
     from sunlit.geometry.layout import estimate_layout
     from sunlit.geometry.vanishing import detect_segments
-    from sunlit.pipelines.photo import calibrate_step
+    photo = photo or PhotoOptions()
     _check_picture(overlay)
-    scene = load_scene_folder(None, image=image)
-    cal = calibrate_step(scene, fov_deg=fov_deg, K=None if K is None else np.asarray(K, float))
+    if overlay is not None:
+        check_output_path(overlay, inputs=[image])
+    if scene_out is not None:
+        check_output_folder(scene_out, inputs=[image])
+    scene = load_scene_folder(None, image=image, max_size=max_size)
+    cal = camera_step(scene, fov_deg=photo.fov_deg, K=photo.K_matrix(scene.scale))
     segs = detect_segments(scene.image)
-    layout = estimate_layout(cal, scene.image, segs=segs, camera_height=camera_height)
+    layout = estimate_layout(cal, scene.image, segs=segs, camera_height=photo.camera_height)
     rec = cal.to_json()
-    rec.update({"camera_height": camera_height, "layout": layout.to_json(),
-                "floor_plane": {"point": cal.floor_plane(camera_height).point.tolist(),
+    rec.update({"camera_height": photo.camera_height, "layout": layout.to_json(),
+                "floor_plane": {"point": cal.floor_plane(photo.camera_height).point.tolist(),
                                 "normal": cal.floor_normal.tolist()}})
     if overlay is not None:
         draw_calibration(scene.image, cal, layout, segs, overlay)
         rec["overlay"] = str(overlay)
     if scene_out is not None:
-        write_scene_folder(scene_out, SceneFolder(path=None, image=scene.image, camera=cal.camera,
-                                                  depth=layout.depth, normal=layout.normal))
+        write_folder_atomically(scene_out, lambda d: write_scene_folder(d, SceneFolder(
+            path=None, image=scene.image, camera=cal.camera, depth=layout.depth, normal=layout.normal)))
         rec["scene_folder"] = str(scene_out)
     return rec
 
 
-def decompose_cli(image, out_dir, scene_dir=None, method="sun_matte", fov_deg=None, K=None,
-                  camera_height=1.6) -> dict:
+def decompose_cli(image, out_dir, scene_dir=None, method="sun_matte", photo: PhotoOptions | None = None,
+                  max_size: int | None = None) -> dict:
     """Albedo, shading (and its sun / environment split) of a photo into
-    ``out_dir`` as SPEC maps, plus ``decomposition.png`` to look at.
+    ``out_dir`` as SPEC maps, plus ``decomposition.png`` to look at; the
+    folder's files appear complete or not at all.
 
     Surfaces (where reflectance may change and each sun/shadow ratio holds)
     come from the scene folder's normals when given, else from the layout of
     ``sunlit calibrate``; when no vanishing points are found the whole photo
     is one surface (noted)."""
     from sunlit.lighting.decomposition import decompose
+    photo = photo or PhotoOptions()
     out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise ParameterError(f"-o {out_dir}: exists and is not a folder")
-    scene = load_scene_folder(scene_dir, image=image) if scene_dir is not None \
-        else load_scene_folder(None, image=image)
+    check_output_folder(out_dir, inputs=[image], input_folders=[scene_dir])
+    scene = load_scene_folder(scene_dir, image=image, max_size=max_size)
     notes, labels = [], None
     if scene.normal is None:
         from sunlit.geometry.layout import estimate_layout
-        from sunlit.pipelines.photo import calibrate_step
         try:
-            cal = calibrate_step(scene, fov_deg=fov_deg, K=None if K is None else np.asarray(K, float))
-            labels = estimate_layout(cal, scene.image, camera_height=camera_height).labels
+            cal = camera_step(scene, fov_deg=photo.fov_deg, K=photo.K_matrix(scene.scale))
+            labels = estimate_layout(cal, scene.image, camera_height=photo.camera_height).labels
         except ParameterError as exc:
             notes.append(f"no layout ({exc}); the photo is treated as one surface")
     dec = decompose(scene.image, method, labels=labels, normal=scene.normal)
     out = SceneFolder(path=None, image=scene.image, albedo=dec.albedo, shading=dec.shading,
                       shading_sun=dec.shading_sun if method != "retinex" else None,
                       shading_env=dec.shading_env if method != "retinex" else None)
-    write_scene_folder(out_dir, out)
-    enc = lambda x: linear_to_srgb(np.clip(x, 0, 1))
+
+    def enc(x):
+        return linear_to_srgb(np.clip(x, 0, 1))
     s_max = max(float(np.percentile(dec.shading, 99)), 1e-6)
     tiles = [enc(scene.image), enc(dec.albedo), enc(dec.shading / s_max),
              np.repeat(dec.sun_alpha[..., None], 3, axis=2)]
-    write_image(out_dir / "decomposition.png", srgb_to_linear(np.concatenate(tiles, axis=1)))
-    rec = {"folder": str(out_dir), **dec.record(), "notes": notes + dec.notes,
-           "files": sorted(p.name for p in out_dir.iterdir())}
-    return rec
+
+    def write(d):
+        write_scene_folder(d, out)
+        write_image(d / "decomposition.png", srgb_to_linear(np.concatenate(tiles, axis=1)))
+    files = write_folder_atomically(out_dir, write)
+    return {"folder": str(out_dir), **dec.record(), "notes": notes + dec.notes, "files": sorted(files)}
 
 
 __all__ = ["calibrate_cli", "decompose_cli", "draw_calibration"]

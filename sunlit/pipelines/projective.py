@@ -3,13 +3,19 @@ by the environment map seen from the insertion point plus the *sunlight map*,
 a spread-0 area light projecting the camera-view direct shading, warped into
 the sun's view, onto the scene; it is composited with the shadow-catcher ratio.
 
-This module is the method as a sequence of named steps: the sun direction
-(given, or estimated by :mod:`sunlit.lighting.sun_estimation`, §3.1.2), the
-environment map (given, or reprojected from the photo by
-:mod:`sunlit.lighting.envmap_from_photo`), the sunlight map (§3.2.2), one
-path-traced render, shadow refinement (§3.3,
-:mod:`sunlit.compositing.shadow_refinement`) and compositing. Maps in the
-scene folder are used as given (the paper's '*' rows).
+The method as a sequence of named steps (:func:`insert`):
+
+1. ``prepare``                the inputs, the photo-only completion, the proxy
+                              plane and the placed object (shared steps);
+2. ``estimate_sun_step``      the sun direction from the shadows (§3.1.2,
+                              :mod:`sunlit.lighting.sun_estimation`) unless given;
+3. ``estimate_envmap_step``   the envmap reprojected from the photo
+                              (:mod:`sunlit.lighting.envmap_from_photo`) unless
+                              given, else ``calibrate_envmap_step``;
+4. ``sunlight_map_step``      Eqs. 1-3 and the camera -> sun warp (§3.2.2,
+                              :func:`sunlit.lighting.sunlight_map.build_sunlight_map`);
+5. render (one path trace), ``refine_shadows_step`` (§3.3 step 1,
+   :mod:`sunlit.compositing.shadow_refinement`), composite, write.
 
 ``S_direct`` (Eq. 1) is taken from ``shading_sun.exr`` when the folder has it;
 otherwise ``shading.exr`` minus ``S_env_o`` from the envmap (Eq. 2). With
@@ -21,80 +27,53 @@ photo divided by the shading where no albedo map is given): FACTS.md measured
 """
 from __future__ import annotations
 
-import sys
+import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
-from sunlit.compositing.shadow_refinement import (diffusion_inpaint, match_shadow_darkness,
-                                                  real_shadow_ratio, require_diffusion,
-                                                  virtual_shadow_mask)
-from sunlit.io.images import linear_to_srgb, srgb_to_linear
+from sunlit.colour import linear_to_srgb, srgb_to_linear
+from sunlit.compositing.shadow_refinement import (
+    diffusion_inpaint,
+    match_shadow_darkness,
+    real_shadow_ratio,
+    require_diffusion,
+    virtual_shadow_mask,
+)
+from sunlit.errors import SunlitWarning
+from sunlit.geometry.pixels import median_near, valid_geometry
+from sunlit.lighting.decomposition import albedo_for_plane
 from sunlit.lighting.envmap_from_photo import calibrate_to_shadow, envmap_from_photo
 from sunlit.lighting.irradiance import shading_from_envmap
-from sunlit.lighting.sun_estimation import estimate_sun, median_near, sunlit_mask, valid_geometry
-from sunlit.lighting.sunlight_map import (camera_view_sunlight, direct_shading, sunlight_map_frame,
-                                          warp_to_sun_view)
+from sunlit.lighting.sun_estimation import sunlit_mask
+from sunlit.lighting.sunlight_map import build_sunlight_map, direct_shading
 from sunlit.pipelines import insertion as ins
-from sunlit.scene import Envmap, ProxyPlane, RenderSettings, Scene, SceneObject, Sun
+from sunlit.scene import Backdrop, Sun
 
 
-def plane_albedo(scene):
-    if scene.albedo is not None:
-        return np.clip(scene.albedo, 0.0, 1.0), "albedo.exr"
-    if scene.shading is not None:
-        return np.clip(scene.image / np.maximum(scene.shading, 1e-4), 0.0, 1.0), "image / shading"
-    return (0.5, 0.5, 0.5), "constant 0.5"
+@dataclass
+class ProjectiveLighting:
+    """What the estimation steps found: enough to light and composite any object
+    standing on the same plane (the animation renders many from one)."""
 
-
-def build_sunlight_map(scene, plane, v, corners, S_env_o):
-    """Eqs. 1-3 and the camera -> sun view homography."""
-    if scene.shading_sun is not None:
-        S_direct, source = scene.shading_sun, "shading_sun.exr"
-    else:
-        scene.require("shading", why="the sunlight map (Eq. 1: S_direct = S - S_env_o)")
-        S_direct, source = direct_shading(scene.shading, S_env_o), "shading.exr - S_env_o"
-    L_cam = camera_view_sunlight(S_direct, plane.normal, v)
-    known = None
-    if scene.depth is not None:
-        known = ins.plane_receiver_mask(scene.depth, ins.plane_depth_map(scene.camera, plane)) > 0
-    frame = sunlight_map_frame(plane, v, corners, scene.camera)
-    return warp_to_sun_view(L_cam, scene.camera, plane, v, frame, known_cam=known), source
-
-
-def receiver_pixels(scene, plane):
-    """Pixels that show the proxy plane (known depth on the plane)."""
-    if scene.depth is None:
-        return None
-    d = scene.depth[..., 0] if scene.depth.ndim == 3 else scene.depth
-    known = np.isfinite(d) & (d > 0)
-    return known & (ins.plane_receiver_mask(scene.depth, ins.plane_depth_map(scene.camera, plane)) > 0)
-
-
-def estimate_sun_step(prep, receiver):
-    """§3.1.2 when the sun direction is not given; updates ``prep`` and
-    returns the estimate (None when the direction was given)."""
-    if prep.sun_dir is not None:
-        return None
-    scene = prep.scene
-    scene.require("camera", "depth", "normal", "shading",
-                  why="estimating the sun direction (or give --sun-dir X,Y,Z)")
-    est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, prep.plane.normal,
-                       envmap=scene.envmap, receiver=receiver, point=prep.plane.point)
-    prep.sun_dir, prep.sun_dir_source = est.direction, est.initial_source
-    if not est.refined:
-        print(f"sunlit: warning: {'; '.join(est.notes)}", file=sys.stderr)
-    return est
+    envmap: np.ndarray
+    regions: object                 # SunlitRegions or None
+    receiver: np.ndarray | None
+    env_estimated: bool
+    record: dict
+    sun_estimate: object = None
 
 
 def estimate_envmap_step(prep, regions, receiver):
-    """The envmap from the photo (reprojected and calibrated) when none is given."""
+    """The envmap from the photo (reprojected and calibrated) when none is
+    given; returns its record, or None when the envmap was given."""
     scene = prep.scene
     if scene.envmap is not None:
         return None
     scene.require("camera", "depth", why="the environment light from the photo (or give envmap.exr)")
     shadow = None if regions is None or receiver is None else regions.shadow & receiver
     # An estimated (photo-only) shading is grey: scale the envmap to it in
-    # luminance only, keeping the photo's colour (sunlit.pipelines.photo).
+    # luminance only, keeping the photo's colour (sunlit.estimation.photo_only).
     estimated = prep.estimated is not None and "shading" in prep.estimated.get("estimated", [])
     env, info = envmap_from_photo(scene.camera, scene.depth, scene.image, prep.plane.point, prep.plane.normal,
                                   shading=scene.shading, shadow=shadow, at=prep.pixel,
@@ -103,17 +82,18 @@ def estimate_envmap_step(prep, regions, receiver):
     return info
 
 
-def calibrate_envmap_step(req, scene, plane, regions, receiver, pixel):
+def calibrate_envmap_step(prep, regions, receiver):
     """Scale a given envmap per channel so its plane shading (Eq. 2) equals the
     environment shading the photo shows near the object: ``shading_env.exr``
     there when given, else the shading of the shadowed plane pixels nearest it.
     A probe's envmap and the plane's measured indirect light disagree (the
     per-case factors on the benchmark average 0.85-1.43: parallax, nearby
-    bright surfaces); the sunlight map
-    (Eq. 1) and the rendered object then start from the photo's own number.
-    Measured in given mode: object SSIM 0.9322 with it, 0.9303 without
-    (docs/benchmarks.md). Returns the record, or None when nothing was changed."""
-    if not req.calibrate_envmap or receiver is None:
+    bright surfaces); the sunlight map (Eq. 1) and the rendered object then
+    start from the photo's own number. Measured in given mode: object SSIM
+    0.9322 with it, 0.9303 without (docs/benchmarks.md). Returns the record,
+    or None when nothing was changed."""
+    scene, pixel = prep.scene, prep.pixel
+    if not prep.req.estimation.calibrate_envmap or receiver is None:
         return None
     target, source = None, None
     if scene.shading_env is not None:
@@ -124,40 +104,17 @@ def calibrate_envmap_step(req, scene, plane, regions, receiver, pixel):
         source = "shadowed plane shading near the object"
     if target is None:
         return None
-    scene.envmap, f = calibrate_to_shadow(scene.envmap, plane.normal, target)
+    scene.envmap, f = calibrate_to_shadow(scene.envmap, prep.plane.normal, target)
     return {"envmap_calibration": np.asarray(f).tolist(), "envmap_calibration_source": source}
 
 
-def refine_shadows_step(req, scene, result, regions, receiver, pixel, env_estimated):
-    """§3.3 step 1 on the shadow-catcher ratio (in place); returns the record.
-    "auto" runs it only when the envmap was estimated: with a given envmap it
-    made shadows worse on the benchmark (docs/benchmarks.md)."""
-    mode = req.shadow_refine
-    if mode == "auto":
-        mode = "global" if env_estimated else "none"
-    if mode == "none" or regions is None or scene.shading is None:
-        return {"shadow_refinement": "none"}
-    lit = regions.lit & receiver
-    real = real_shadow_ratio(scene.shading, lit, regions.shadow & receiver, pixel)
-    R, k = match_shadow_darkness(result.shadow_catcher, lit, real)
-    result.shadow_catcher = np.concatenate([R, result.shadow_catcher[..., 3:]], axis=2) \
-        if result.shadow_catcher.shape[2] > 3 else R
-    return {"shadow_refinement": "global", "shadow_darkness_k": np.asarray(k).tolist(),
-            "real_shadow_ratio": None if real is None else np.asarray(real).tolist()}
-
-
-def insert(req: ins.InsertRequest, render=None) -> dict:
-    """Run the whole insertion; returns the JSON record (also written)."""
-    from sunlit import render as render_mod
-    render = render or render_mod.render_scene
-    if req.diffusion_model:
-        require_diffusion(req.diffusion_model)     # fail before minutes of rendering
-    prep = ins.prepare(req, render_mod.mesh_bounds, estimates_lighting=True)
-    scene, plane, timer = prep.scene, prep.plane, prep.timer
-    receiver = receiver_pixels(scene, plane)
+def estimate_lighting(prep) -> ProjectiveLighting:
+    """Steps 2-3 on a prepared scene: the sun direction, the sunlit regions and
+    the envmap (the scene's envmap is set in place)."""
+    scene, timer = prep.scene, prep.timer
+    receiver = ins.receiver(prep)
     with timer.stage("sun"):
-        est = estimate_sun_step(prep, receiver)
-        v = prep.sun_dir
+        est = ins.estimate_sun_step(prep, receiver)
         regions = est.regions if est is not None else None
         if regions is None and scene.shading is not None:
             regions = sunlit_mask(scene.shading, valid_geometry(scene.depth, scene.normal)
@@ -165,71 +122,102 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
                                   region=receiver)
     with timer.stage("envmap"):
         env_info = estimate_envmap_step(prep, regions, receiver)
-        calib = calibrate_envmap_step(req, scene, plane, regions, receiver, prep.pixel) \
-            if env_info is None else None
+        calib = calibrate_envmap_step(prep, regions, receiver) if env_info is None else None
+    given = [n for n in ("sun_direction",) if n in scene.lighting] + (["envmap"] if env_info is None else [])
+    record = {**(est.record() if est is not None else {}),
+              "mode": "estimated" if (est is not None or env_info is not None) else "given", "given": given,
+              "envmap_source": "envmap.exr" if env_info is None else "reprojected photo",
+              "envmap_estimate": env_info, **(calib or {})}
+    return ProjectiveLighting(scene.envmap, regions, receiver, env_info is not None, record, est)
+
+
+def sunlight_map_step(prep, envmap):
+    """Eq. 2's ``S_env_o``, then the sunlight map from ``S_direct`` (Eqs. 1, 3);
+    without any shading but a known ``sun_irradiance``, an unoccluded SUN.
+    Returns (sunlight map or None, sun or None, S_env_o, direct source)."""
+    scene, plane, v = prep.scene, prep.plane, prep.sun_dir
+    S_env_o = shading_from_envmap(envmap, plane.normal[None])[0]   # Eq. 2
+    if scene.shading_sun is not None:
+        S_direct, source = scene.shading_sun, "shading_sun.exr"
+    elif scene.shading is not None:
+        S_direct, source = direct_shading(scene.shading, S_env_o), "shading.exr - S_env_o"
+    elif "sun_irradiance" in scene.lighting:
+        warnings.warn("no shading_sun.exr or shading.exr: the sun is not occluded by real objects "
+                      "(no real shadows on the object)", SunlitWarning, stacklevel=2)
+        sun = Sun(direction=v, irradiance=scene.lighting["sun_irradiance"],
+                  angle_deg=scene.lighting.get("sun_angle_deg", 0.53))
+        return None, sun, S_env_o, "lighting.json sun_irradiance (unoccluded sun: no shading map given)"
+    else:
+        scene.require("shading", why="the sunlight map (Eq. 1: S_direct = S - S_env_o)")
+    slm = build_sunlight_map(scene.camera, plane, v, prep.corners, S_direct, depth=scene.depth)
+    return slm, None, S_env_o, source
+
+
+def refine_shadows_step(prep, result, light: ProjectiveLighting):
+    """§3.3 step 1 on the shadow-catcher ratio (in place); returns the record.
+    "auto" runs it only when the envmap was estimated: with a given envmap it
+    made shadows worse on the benchmark (docs/benchmarks.md)."""
+    scene, regions, receiver = prep.scene, light.regions, light.receiver
+    mode = prep.req.estimation.shadow_refine
+    if mode == "auto":
+        mode = "global" if light.env_estimated else "none"
+    if mode == "none" or regions is None or scene.shading is None or receiver is None:
+        return {"shadow_refinement": "none"}
+    lit = regions.lit & receiver
+    real = real_shadow_ratio(scene.shading, lit, regions.shadow & receiver, prep.pixel)
+    R, k = match_shadow_darkness(result.shadow_catcher, lit, real)
+    result.shadow_catcher = np.concatenate([R, result.shadow_catcher[..., 3:]], axis=2) \
+        if result.shadow_catcher.shape[2] > 3 else R
+    return {"shadow_refinement": "global", "shadow_darkness_k": np.asarray(k).tolist(),
+            "real_shadow_ratio": None if real is None else np.asarray(real).tolist()}
+
+
+def render_and_composite(prep, light: ProjectiveLighting, render):
+    """Steps 4-5 for the object as placed in ``prep``; returns (image, visible, record)."""
+    req, scene, plane, timer = prep.req, prep.scene, prep.plane, prep.timer
     with timer.stage("sunlight_map"):
-        S_env_o = shading_from_envmap(scene.envmap, plane.normal[None])[0]   # Eq. 2
-        slm, sun = None, None
-        if scene.shading_sun is None and scene.shading is None and "sun_irradiance" in scene.lighting:
-            # No shading to read occlusion from: an unoccluded sun of the given strength.
-            sun = Sun(direction=v, irradiance=scene.lighting["sun_irradiance"],
-                      angle_deg=scene.lighting.get("sun_angle_deg", 0.53))
-            direct_source = "lighting.json sun_irradiance (unoccluded sun: no shading map given)"
-            print("sunlit: warning: no shading_sun.exr or shading.exr: the sun is not occluded "
-                  "by real objects (no real shadows on the object)", file=sys.stderr)
-        else:
-            slm, direct_source = build_sunlight_map(scene, plane, v, prep.corners, S_env_o)
-        albedo, albedo_source = plane_albedo(scene)
-    desc = Scene(camera=scene.camera,
-                 objects=[SceneObject(mesh_path=req.mesh, transform=prep.object_to_camera,
-                                      material=req.material)],
-                 plane=ProxyPlane(point=plane.point, normal=plane.normal, albedo=albedo),
-                 envmap=Envmap(scene.envmap), sunlight_map=slm, sun=sun,
-                 backdrop=ins.backdrop_from_depth(scene, plane) if req.near_geometry else None,
-                 settings=RenderSettings(samples=req.samples, seed=req.seed, denoise=req.denoise,
-                                         threads=req.threads))
+        slm, sun, S_env_o, direct_source = sunlight_map_step(prep, light.envmap)
+        albedo, albedo_source = albedo_for_plane(scene.image, scene.albedo, scene.shading)
+    backdrop = Backdrop.from_depth(scene.camera, scene.depth, scene.image, plane) \
+        if req.render.near_geometry else None
+    desc = ins.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=sun, backdrop=backdrop)
     with timer.stage("render"):
-        result = render(desc, progress=req.progress)
-        if req.composite == "additive":   # Debevec: plane rendered with and without the object
-            desc.plane.shadow_catcher = False
-            result = render(desc, progress=req.progress)
-            desc.objects = []
-            empty = render(desc, progress=req.progress)
-            renders = 2
-        else:
-            empty, renders = None, result.path_traced_renders
+        renders = ins.render_insertion(desc, render, req.render.progress, form=req.render.composite)
     with timer.stage("shadow_refinement"):
         refine_rec = {"shadow_refinement": "none"}
-        if empty is None and receiver is not None:
-            refine_rec = refine_shadows_step(req, scene, result, regions, receiver, prep.pixel,
-                                             env_estimated=env_info is not None)
+        if renders.without_object is None:
+            refine_rec = refine_shadows_step(prep, renders.with_object, light)
     with timer.stage("composite"):
-        image, visible = ins.composite(scene, result, plane, empty=empty)
-        if req.diffusion_model:
-            virt = virtual_shadow_mask(result.shadow_catcher) & ~(visible > 0)
+        image, visible = ins.composite(prep, renders)
+        if req.estimation.diffusion_model:
+            virt = virtual_shadow_mask(renders.with_object.shadow_catcher) & ~(visible > 0)
             image = srgb_to_linear(diffusion_inpaint(linear_to_srgb(np.clip(image, 0, 1)), virt,
-                                                     req.diffusion_model, seed=req.seed))
+                                                     req.estimation.diffusion_model, seed=req.render.seed))
             refine_rec["shadow_refinement"] += "+diffusion"
+    record = {"shading_env_o": np.asarray(S_env_o).tolist(), "direct_shading_source": direct_source,
+              "plane_albedo_source": albedo_source,
+              "sunlight_map": None if slm is None else {
+                  "center": slm.center.tolist(), "axis_x": slm.axis_x.tolist(),
+                  "size": list(slm.size), "resolution": list(slm.resolution)},
+              **refine_rec, "near_geometry": bool(req.render.near_geometry and backdrop is not None),
+              "compositing": req.render.composite, "path_traced_renders": renders.count,
+              "render_timings": renders.timings}
+    return image, visible, record
+
+
+def insert(req: ins.InsertRequest, render=None) -> dict:
+    """Run the whole insertion; returns the JSON record (also written)."""
+    from sunlit import render as render_mod
+    render = render or render_mod.render_scene
+    if req.estimation.diffusion_model:
+        require_diffusion(req.estimation.diffusion_model)     # fail before minutes of rendering
+    prep = ins.prepare(req, render_mod.mesh_bounds)
+    light = estimate_lighting(prep)
+    image, visible, render_rec = render_and_composite(prep, light, render)
     record = ins.base_record(prep, "projective")
-    if est is not None:
-        record.update(est.record())
-    given = [n for n in ("sun_direction",) if n in scene.lighting] + (["envmap"] if env_info is None else [])
-    record.update({
-        "mode": "estimated" if (est is not None or env_info is not None) else "given",
-        "given": given,
-        "envmap_source": "envmap.exr" if env_info is None else "reprojected photo",
-        "envmap_estimate": env_info,
-        **(calib or {}),
-        "shading_env_o": np.asarray(S_env_o).tolist(),
-        "direct_shading_source": direct_source,
-        "plane_albedo_source": albedo_source,
-        "sunlight_map": None if slm is None else {
-            "center": slm.center.tolist(), "axis_x": slm.axis_x.tolist(),
-            "size": list(slm.size), "resolution": list(slm.resolution)},
-        **refine_rec,
-        "near_geometry": bool(req.near_geometry and desc.backdrop is not None),
-        "compositing": req.composite,
-        "path_traced_renders": renders,
-        "render_timings": result.timings,
-    })
+    record.update({**light.record, **render_rec})
     return ins.finish(prep, image, visible, record)
+
+
+__all__ = ["ProjectiveLighting", "calibrate_envmap_step", "estimate_envmap_step", "estimate_lighting", "insert",
+           "refine_shadows_step", "render_and_composite", "sunlight_map_step"]

@@ -8,13 +8,16 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from sunlit.colour import linear_to_srgb
 from sunlit.errors import ParameterError
-from sunlit.geometry.plane import plane_from_depth_normal
+from sunlit.geometry.directions import angular_error_deg
+from sunlit.geometry.pixels import valid_geometry
+from sunlit.geometry.plane import plane_from_depth_normal, receiver_pixels
 from sunlit.io.atomic import atomic_output
-from sunlit.io.images import linear_to_srgb
+from sunlit.io.outputs import check_output_path
 from sunlit.io.scene_folder import load_scene_folder
-from sunlit.lighting.sun_estimation import SunEstimate, estimate_sun, valid_geometry
-from sunlit.pipelines.projective import receiver_pixels
+from sunlit.lighting.sun_estimation import SunEstimate, estimate_sun
+from sunlit.options import check_pixel
 
 
 def default_pixel(scene) -> tuple[int, int]:
@@ -59,28 +62,39 @@ def draw_overlay(scene, est: SunEstimate, plane, path):
                 cv2.FONT_HERSHEY_SIMPLEX, 0.4 * lw, (255, 255, 255), 1, cv2.LINE_AA)
     with atomic_output(path) as tmp:
         if not cv2.imwrite(str(tmp), img):
-            raise ParameterError(f"-o {path}: could not write the overlay image")
+            raise OSError("OpenCV could not write the overlay image")
 
 
-def estimate_sun_cli(image, scene_dir, at=None, refine=True, overlay=None) -> dict:
-    if overlay is not None and Path(overlay).suffix.lower() not in (".png", ".jpg", ".jpeg"):
-        raise ParameterError(f"-o {overlay}: the overlay must be .png or .jpg")
-    scene = load_scene_folder(scene_dir, image=image)
+def estimate_sun_cli(image, scene_dir, at=None, refine=True, overlay=None, max_size=None) -> dict:
+    """``sunlit sun``: the estimate at the plane under ``at`` (the photo's
+    pixels; default :func:`default_pixel`), as a record; ``overlay`` draws it."""
+    if overlay is not None:
+        if Path(overlay).suffix.lower() not in (".png", ".jpg", ".jpeg"):
+            raise ParameterError(f"-o {overlay}: the overlay must be .png or .jpg")
+        check_output_path(overlay, inputs=[image], input_folders=[scene_dir])
+    scene = load_scene_folder(scene_dir, image=image, max_size=max_size)
     scene.require("camera", "depth", "normal", "shading", why="estimating the sun direction")
-    col, row = default_pixel(scene) if at is None else at
-    if not (0 <= col < scene.width and 0 <= row < scene.height):
-        raise ParameterError(f"--at {col},{row} is outside the {scene.width}x{scene.height} image")
+    if at is None:
+        col, row = default_pixel(scene)
+        at = ((col + 0.5) / scene.scale - 0.5, (row + 0.5) / scene.scale - 0.5)
+    else:
+        check_pixel("--at", at, *scene.original_size)
+        col = min(int((at[0] + 0.5) * scene.scale), scene.width - 1)
+        row = min(int((at[1] + 0.5) * scene.scale), scene.height - 1)
     if not valid_geometry(scene.depth, scene.normal)[row, col]:
-        raise ParameterError(f"--at {col},{row} has no depth/normal; pick a pixel on a visible surface")
+        raise ParameterError(f"--at {at[0]:g},{at[1]:g} has no depth/normal; pick a pixel on a visible surface")
     plane = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
     est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane.normal,
-                       envmap=scene.envmap, receiver=receiver_pixels(scene, plane), refine=refine,
-                       point=plane.point)
-    rec = {"pixel": [int(col), int(row)], "plane_normal": plane.normal.tolist(), **est.record()}
+                       envmap=scene.envmap, receiver=receiver_pixels(scene.camera, scene.depth, plane),
+                       refine=refine, point=plane.point)
+    rec = {"pixel": [int(v) if float(v).is_integer() else float(v) for v in at],
+           "plane_normal": plane.normal.tolist(), **est.record()}
     if "sun_direction" in scene.lighting:
-        from sunlit.bench.metrics import angular_error_deg
         rec["error_vs_lighting_json_deg"] = angular_error_deg(est.direction, scene.lighting["sun_direction"])
     if overlay is not None:
         draw_overlay(scene, est, plane, overlay)
         rec["overlay"] = str(overlay)
     return rec
+
+
+__all__ = ["default_pixel", "draw_overlay", "estimate_sun_cli"]

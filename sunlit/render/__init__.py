@@ -1,7 +1,14 @@
 """Rendering with Blender Cycles. ``sunlit.render.cycles`` is the only module in
 sunlit that imports ``bpy``; everything here loads it lazily so the rest of the
-package works (and reports a clear error) without it."""
+package works (and reports a clear error) without it.
+
+The package itself is callable: ``sunlit.render(scene)`` is
+:func:`render_scene` (the facade name of ``sunlit/__init__.py``).
+"""
 from __future__ import annotations
+
+import sys
+import types
 
 from sunlit.errors import MissingDependencyError
 from sunlit.render.result import RenderResult
@@ -18,7 +25,8 @@ def _cycles():
 
 
 def render_scene(scene, **kwargs) -> RenderResult:
-    """Render a :class:`sunlit.scene.Scene` with Cycles (see ``cycles.render_scene``)."""
+    """Render a :class:`sunlit.scene.Scene` with Cycles, path-tracing once
+    (keywords: ``progress``, ``light_groups``; see ``cycles.render_scene``)."""
     return _cycles().render_scene(scene, **kwargs)
 
 
@@ -27,4 +35,13 @@ def mesh_bounds(path):
     return _cycles().mesh_bounds(path)
 
 
-__all__ = ["RenderResult", "render_scene", "mesh_bounds"]
+class _RenderPackage(types.ModuleType):
+    """``sunlit.render(scene, **kw)`` == ``sunlit.render.render_scene(scene, **kw)``."""
+
+    def __call__(self, scene, **kwargs) -> RenderResult:
+        return render_scene(scene, **kwargs)
+
+
+sys.modules[__name__].__class__ = _RenderPackage
+
+__all__ = ["RenderResult", "mesh_bounds", "render_scene"]

@@ -32,12 +32,13 @@ import mathutils
 import numpy as np
 import OpenEXR
 
-from sunlit.errors import InputFileError
+from sunlit.errors import InputFileError, OutputFileError
 from sunlit.geometry.placement import placement_matrix
+from sunlit.io.atomic import exit_on_signal, temporary
 from sunlit.io.images import write_exr
+from sunlit.io.meshes import check_mesh_file
 from sunlit.render.result import RenderResult
 
-MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".gltf", ".glb")
 LINEAR = "Linear Rec.709"
 
 # Blender's glTF importer turns +Y-up into +Z-up: (x, y, z)_blender = (x, -z, y)_gltf.
@@ -222,12 +223,8 @@ def import_mesh(path) -> tuple[list, list, np.ndarray]:
     matrix taking their Blender coordinates back to the file's frame
     (identity but for glTF).
     """
-    path = Path(path)
+    path = check_mesh_file(path, flag=None)
     ext = path.suffix.lower()
-    if not path.is_file():
-        raise InputFileError(f"{path}: mesh file not found")
-    if ext not in MESH_EXTENSIONS:
-        raise InputFileError(f"{path}: unsupported mesh format {ext!r}; use one of {', '.join(MESH_EXTENSIONS)}")
     before = set(bpy.data.objects)
     importers = {".obj": bpy.ops.wm.obj_import, ".ply": bpy.ops.wm.ply_import,
                  ".stl": bpy.ops.wm.stl_import}
@@ -244,6 +241,8 @@ def import_mesh(path) -> tuple[list, list, np.ndarray]:
     meshes = [o for o in new if o.type == "MESH" and len(o.data.vertices) > 0]
     if not meshes:
         raise InputFileError(f"{path}: the file holds no mesh vertices (empty or unreadable mesh)")
+    if not any(len(o.data.polygons) for o in meshes):
+        raise InputFileError(f"{path}: has no faces (a point cloud?); sunlit inserts surface meshes")
     back = _GLTF_BACK if ext in (".gltf", ".glb") else np.eye(4)
     top = [o for o in new if o.parent is None or o.parent not in new]
     return top, meshes, back
@@ -273,6 +272,8 @@ def mesh_bounds(path):
 
 
 def principled_material(name, material):
+    """A Principled BSDF material; a :class:`CheckerTexture` or
+    :class:`BandsTexture` drives its base colour in object coordinates."""
     mat = bpy.data.materials.new(name)
     mat.use_nodes = True
     bsdf = next(n for n in mat.node_tree.nodes if n.type == "BSDF_PRINCIPLED")
@@ -282,12 +283,59 @@ def principled_material(name, material):
     bsdf.inputs["Transmission Weight"].default_value = material.transmission
     bsdf.inputs["IOR"].default_value = material.ior
     bsdf.inputs["Specular IOR Level"].default_value = material.specular
+    if material.texture is not None:
+        _base_colour_texture(mat.node_tree, bsdf, material.texture)
     return mat
 
 
-def add_object(sc, obj_desc, index: int):
-    """Import, place and (optionally) re-material one :class:`SceneObject`."""
-    top, meshes, back = import_mesh(obj_desc.mesh_path)
+def _base_colour_texture(nt, bsdf, texture):
+    """Checker squares, or wood-like bands along y from a distorted wave."""
+    from sunlit.scene.description import CheckerTexture
+    tc = nt.nodes.new("ShaderNodeTexCoord")
+    if isinstance(texture, CheckerTexture):
+        tex = nt.nodes.new("ShaderNodeTexChecker")
+        tex.inputs["Color1"].default_value = (*texture.color1, 1)
+        tex.inputs["Color2"].default_value = (*texture.color2, 1)
+        tex.inputs["Scale"].default_value = 1.0 / texture.square_size   # squares of side 1/scale
+        nt.links.new(tc.outputs["Object"], tex.inputs["Vector"])
+        nt.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+        return
+    wave = nt.nodes.new("ShaderNodeTexWave")
+    wave.wave_type = "BANDS"
+    wave.bands_direction = "Y"
+    wave.inputs["Scale"].default_value = 1.0 / texture.band_size
+    wave.inputs["Distortion"].default_value = texture.distortion
+    wave.inputs["Detail"].default_value = texture.detail
+    mix = nt.nodes.new("ShaderNodeMix")
+    mix.data_type = "RGBA"
+    mix.inputs["A"].default_value = (*texture.color1, 1)
+    mix.inputs["B"].default_value = (*texture.color2, 1)
+    nt.links.new(tc.outputs["Object"], wave.inputs["Vector"])
+    nt.links.new(wave.outputs["Fac"], mix.inputs["Factor"])
+    nt.links.new(mix.outputs["Result"], bsdf.inputs["Base Color"])
+
+
+def inline_mesh_object(sc, name: str, mesh):
+    """A Blender object holding an inline :class:`sunlit.scene.Mesh` (faces
+    as given), at the origin."""
+    me = bpy.data.meshes.new(name)
+    me.from_pydata([tuple(v) for v in mesh.vertices], [], mesh.faces)
+    me.update()
+    me.validate()
+    obj = bpy.data.objects.new(name, me)
+    sc.collection.objects.link(obj)
+    return obj
+
+
+def add_object(sc, obj_desc, index: int, name: str = "object", pass_index: int = 1):
+    """Import (or build, for an inline mesh), place and (optionally)
+    re-material one :class:`SceneObject`. ``pass_index`` 1 marks a virtual
+    object (its coverage is the render's alpha and mask), 0 scenery."""
+    if obj_desc.mesh is not None:
+        o = inline_mesh_object(sc, f"{name}{index}", obj_desc.mesh)
+        top, meshes, back = [o], [o], np.eye(4)
+    else:
+        top, meshes, back = import_mesh(obj_desc.mesh_path)
     if obj_desc.placement is not None:
         pts = _world_vertices(meshes) @ back[:3, :3].T
         M = placement_matrix(pts.min(axis=0), pts.max(axis=0), obj_desc.placement)
@@ -295,21 +343,25 @@ def add_object(sc, obj_desc, index: int):
         M = obj_desc.transform
     else:
         M = np.eye(4)
-    root = bpy.data.objects.new(f"object{index}", None)
-    sc.collection.objects.link(root)
-    root.matrix_world = _matrix(M @ back)
-    for o in top:
-        o.parent = root
-        o.matrix_parent_inverse = mathutils.Matrix.Identity(4)
+    if obj_desc.mesh is not None:
+        root = top[0]
+        root.matrix_world = _matrix(M)
+    else:
+        root = bpy.data.objects.new(f"{name}{index}", None)
+        sc.collection.objects.link(root)
+        root.matrix_world = _matrix(M @ back)
+        for o in top:
+            o.parent = root
+            o.matrix_parent_inverse = mathutils.Matrix.Identity(4)
     if obj_desc.material is not None or any(len(o.data.materials) == 0 for o in meshes):
-        mat = principled_material(f"object{index}_material",
+        mat = principled_material(f"{name}{index}_material",
                                   obj_desc.material or _default_material())
         for o in meshes:
             if obj_desc.material is not None or len(o.data.materials) == 0:
                 o.data.materials.clear()
                 o.data.materials.append(mat)
     for o in meshes:
-        o.pass_index = 1
+        o.pass_index = pass_index
     return root, M
 
 
@@ -521,7 +573,7 @@ def add_sun(sc, sun):
 
 
 def add_lamp(sc, light, i):
-    from sunlit.scene.description import AreaLight, PointLight, SpotLight
+    from sunlit.scene.description import AreaLight, PointLight, Portal, SpotLight
     if isinstance(light, PointLight):
         o = _add_light(sc, f"point{i}", "POINT", light.position, (0, 0, 1), light.color, light.power_w)
         o.data.shadow_soft_size = light.radius
@@ -536,9 +588,44 @@ def add_lamp(sc, light, i):
                        light.color, light.power_w)
         o.data.shape = "RECTANGLE"
         o.data.size, o.data.size_y = light.size
+    elif isinstance(light, Portal):
+        data = bpy.data.lights.new(f"portal{i}", "AREA")
+        data.shape = "RECTANGLE"
+        data.size, data.size_y = light.size
+        data.cycles.is_portal = True
+        o = bpy.data.objects.new(f"portal{i}", data)
+        sc.collection.objects.link(o)
+        M = np.eye(4)               # the light's -Z = the way light passes through it
+        M[:3, :3] = _rotation_with_z(-np.asarray(light.direction, float), light.axis_x)
+        M[:3, 3] = light.position
+        o.matrix_world = _matrix(M)
     else:
         raise TypeError(f"unknown light {light!r}")
     return o
+
+
+def set_world_sky(sc, sky):
+    """World = a :class:`GradientSky`: ground radiance below the horizon,
+    sky above, blended linearly over ``direction . up`` in +-blend (world
+    directions are camera space)."""
+    nt = sc.world.node_tree
+    bg = next(n for n in nt.nodes if n.type == "BACKGROUND")
+    tc = nt.nodes.new("ShaderNodeTexCoord")
+    dot = nt.nodes.new("ShaderNodeVectorMath")
+    dot.operation = "DOT_PRODUCT"
+    dot.inputs[1].default_value = tuple(sky.up)
+    ramp = nt.nodes.new("ShaderNodeMapRange")
+    ramp.inputs["From Min"].default_value = -sky.blend
+    ramp.inputs["From Max"].default_value = sky.blend
+    mix = nt.nodes.new("ShaderNodeMix")
+    mix.data_type = "RGBA"
+    mix.inputs["A"].default_value = (*sky.ground_radiance, 1)
+    mix.inputs["B"].default_value = (*sky.sky_radiance, 1)
+    nt.links.new(tc.outputs["Generated"], dot.inputs[0])
+    nt.links.new(dot.outputs["Value"], ramp.inputs["Value"])
+    nt.links.new(ramp.outputs["Result"], mix.inputs["Factor"])
+    nt.links.new(mix.outputs["Result"], bg.inputs["Color"])
+    bg.inputs["Strength"].default_value = 1.0
 
 
 def configure_render(sc, settings, film_transparent=True):
@@ -581,56 +668,83 @@ def render_passes(sc, tmpdir: Path, progress: bool = False) -> dict:
     ims.exr_codec = "ZIP"
     out = tmpdir / "render.exr"
     sc.render.filepath = str(out)
-    with quiet_blender() as err, _progress_bar(err, progress, "path tracing"):
+    with quiet_blender() as err, _progress_bar(err, progress, "path tracing"), exit_on_signal():
         bpy.ops.render.render(write_still=True)
     if not out.is_file():
-        raise RuntimeError("Cycles wrote no output")
+        raise OutputFileError(f"{tmpdir}: Cycles wrote no render there; check the free space of the "
+                              "temporary folder (TMPDIR)")
     return read_multilayer_exr(out)
+
+
+def build_scene(sc, scene, tmpdir: Path, light_groups: bool = False):
+    """Translate a :class:`sunlit.scene.Scene` into the (fresh) Cycles scene
+    ``sc``: camera, settings and passes, scenery, objects, proxy plane,
+    backdrop, lamps and portals, sunlight map, sun and the world. Returns
+    whether the camera was stretched to square pixels (see
+    :func:`square_pixel_camera`)."""
+    from sunlit.scene.description import PanoramaCamera
+    stretched = False
+    if isinstance(scene.camera, PanoramaCamera):
+        setup_equirect_camera(sc, scene.camera.position, scene.camera.width, scene.camera.height)
+    else:
+        render_camera, stretched = square_pixel_camera(scene.camera)
+        setup_camera(sc, render_camera)
+    configure_render(sc, scene.settings, film_transparent=scene.settings.transparent_film)
+    vl = sc.view_layers[0]
+    vl.use_pass_position = True
+    vl.use_pass_object_index = True
+    vl.cycles.use_pass_shadow_catcher = True
+    for p in scene.settings.passes:
+        setattr(vl, f"use_pass_{p}", True)
+    for i, obj in enumerate(scene.scenery):
+        add_object(sc, obj, i, name="scenery", pass_index=0)
+    for i, obj in enumerate(scene.objects):
+        add_object(sc, obj, i)
+    if scene.plane is not None:
+        add_plane(sc, scene.plane, scene.camera, tmpdir)
+    if scene.backdrop is not None:
+        add_backdrop(sc, scene.backdrop, tmpdir)
+    for i, light in enumerate(scene.lights):
+        add_lamp(sc, light, i)
+    if scene.sunlight_map is not None:
+        add_sunlight_map(sc, scene.sunlight_map, tmpdir)
+    if scene.sun is not None:
+        add_sun(sc, scene.sun)
+    if scene.sky is not None:
+        set_world_sky(sc, scene.sky)
+    else:
+        set_world_envmap(sc, scene.envmap, tmpdir)
+    if light_groups:
+        vl.lightgroups.add(name="sun")
+        vl.lightgroups.add(name="env")
+        sc.world.lightgroup = "env"
+        for obj in sc.objects:
+            if obj.type == "LIGHT":
+                obj.lightgroup = "sun" if obj.name in ("sun", "sunlight_map") else "env"
+    return stretched
 
 
 def render_scene(scene, tmpdir: str | os.PathLike | None = None, progress: bool = False,
                  light_groups: bool = False) -> RenderResult:
     """Build ``scene`` in Cycles and path-trace it exactly once.
 
-    Returns the passes for compositing: premultiplied object RGBA (the proxy
-    plane is a shadow catcher), the shadow-catcher ratio, object alpha and the
-    object's z-depth (Position pass; the Blender world is camera space).
-    ``light_groups`` also returns, in ``extra``, the radiance due to the sun
-    (SUN lamp and sunlight map: "Combined_sun") and to everything else
-    ("Combined_env"), and the "Position" pass.
+    Returns the passes for compositing: premultiplied object RGBA (with a
+    transparent film and a shadow-catcher plane, the object alone), the
+    shadow-catcher ratio, object alpha and the object's z-depth (Position
+    pass; the Blender world is camera space), and in ``extra`` the passes
+    ``scene.settings.passes`` asks for, by their names in
+    :data:`sunlit.scene.PASS_NAMES` ("Diffuse Color", ...).
+    ``light_groups`` also returns the radiance due to the sun (SUN lamp and
+    sunlight map: "Combined_sun") and to everything else ("Combined_env"),
+    and the "Position" pass.
     """
+    from sunlit.scene.description import PASS_NAMES
     timings = {}
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="sunlit-render-", dir=tmpdir) as td:
+    with tempfile.TemporaryDirectory(prefix="sunlit-render-", dir=tmpdir) as td, temporary(td):
         td = Path(td)
         sc = reset_scene()
-        render_camera, stretched = square_pixel_camera(scene.camera)
-        setup_camera(sc, render_camera)
-        configure_render(sc, scene.settings)
-        vl = sc.view_layers[0]
-        vl.use_pass_position = True
-        vl.use_pass_object_index = True
-        vl.cycles.use_pass_shadow_catcher = True
-        for i, obj in enumerate(scene.objects):
-            add_object(sc, obj, i)
-        if scene.plane is not None:
-            add_plane(sc, scene.plane, scene.camera, td)
-        if scene.backdrop is not None:
-            add_backdrop(sc, scene.backdrop, td)
-        set_world_envmap(sc, scene.envmap, td)
-        if scene.sunlight_map is not None:
-            add_sunlight_map(sc, scene.sunlight_map, td)
-        if scene.sun is not None:
-            add_sun(sc, scene.sun)
-        lamps = [add_lamp(sc, light, i) for i, light in enumerate(scene.lights)]
-        if light_groups:
-            vl.lightgroups.add(name="sun")
-            vl.lightgroups.add(name="env")
-            sc.world.lightgroup = "env"
-            for obj in sc.objects:
-                if obj.type == "LIGHT":
-                    obj.lightgroup = "sun" if obj.name in ("sun", "sunlight_map") else "env"
-        del lamps
+        stretched = build_scene(sc, scene, td, light_groups=light_groups)
         timings["build"] = time.perf_counter() - t0
         t1 = time.perf_counter()
         passes = render_passes(sc, td, progress=progress)
@@ -646,15 +760,17 @@ def render_scene(scene, tmpdir: str | os.PathLike | None = None, progress: bool 
     catcher = passes.get("Shadow Catcher")
     catcher = np.ones((H, W, 3), np.float32) if catcher is None else catcher[..., :3]
     index_mask = np.abs(passes["Object Index"][..., 0] - 1.0) < 0.5
-    catcher_plane = scene.plane is None or scene.plane.shadow_catcher
+    catcher_plane = (scene.settings.transparent_film and not scene.scenery
+                     and (scene.plane is None or scene.plane.shadow_catcher))
     # With a shadow-catcher plane the film is transparent but for the object, so
-    # alpha is its antialiased coverage; an opaque plane leaves only the index pass.
+    # alpha is its antialiased coverage; an opaque plane, scenery or an opaque
+    # film leave only the index pass.
     alpha = combined[..., 3] if catcher_plane else index_mask.astype(np.float32)
     z = passes["Position"][..., 2]
     obj_z = np.where(index_mask | (catcher_plane & (alpha > 0)), z, np.inf).astype(np.float32)
-    extra = {}
+    extra = {PASS_NAMES[p]: passes[PASS_NAMES[p]][..., :3] for p in scene.settings.passes}
     if light_groups:
-        extra = {k: passes[k][..., :3] for k in ("Combined_sun", "Combined_env") if k in passes}
+        extra.update({k: passes[k][..., :3] for k in ("Combined_sun", "Combined_env") if k in passes})
         extra["Position"] = passes["Position"][..., :3]
     return RenderResult(combined=combined, shadow_catcher=np.nan_to_num(catcher, nan=1.0),
                         alpha=alpha, object_depth_z=obj_z, extra=extra, timings=timings)

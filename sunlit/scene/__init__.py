@@ -1,7 +1,26 @@
 """Renderer-agnostic scene description."""
-from sunlit.scene.description import (AreaLight, Backdrop, Envmap, Material, PointLight, ProxyPlane,
-                                      RenderSettings, Scene, SceneObject, SpotLight, Sun,
-                                      SunlightMap)
+from sunlit.scene.description import (
+                                      PASS_NAMES,
+                                      AreaLight,
+                                      Backdrop,
+                                      BandsTexture,
+                                      CheckerTexture,
+                                      Envmap,
+                                      GradientSky,
+                                      Material,
+                                      Mesh,
+                                      PanoramaCamera,
+                                      PointLight,
+                                      Portal,
+                                      ProxyPlane,
+                                      RenderSettings,
+                                      Scene,
+                                      SceneObject,
+                                      SpotLight,
+                                      Sun,
+                                      SunlightMap,
+)
 
-__all__ = ["AreaLight", "Backdrop", "Envmap", "Material", "PointLight", "ProxyPlane", "RenderSettings",
+__all__ = ["PASS_NAMES", "AreaLight", "Backdrop", "BandsTexture", "CheckerTexture", "Envmap", "GradientSky",
+           "Material", "Mesh", "PanoramaCamera", "PointLight", "Portal", "ProxyPlane", "RenderSettings",
            "Scene", "SceneObject", "SpotLight", "Sun", "SunlightMap"]

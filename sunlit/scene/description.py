@@ -1,10 +1,14 @@
 """The renderer-agnostic scene description (no Blender here).
 
 A :class:`Scene` is what :func:`sunlit.render.render_scene` turns into a Cycles
-scene: camera, proxy plane, environment map, sunlight map (projective-shading
-paper §3.2.1), sun and lamps, virtual objects and render settings. All
-positions and directions are in camera (= world) space, OpenCV axes; light
-directions point from the surface towards the light (SPEC).
+scene: a camera (pinhole or equirectangular panorama), virtual objects, the
+proxy plane, an environment (envmap or gradient sky), the sunlight map
+(projective-shading paper §3.2.1), a sun, lamps and portals, and render
+settings. Synthetic ground-truth scenes (benchmark rooms, the demo) add
+*scenery*: real surfaces given as inline meshes with Lambertian or
+procedurally textured materials. All positions and directions are in camera
+(= world) space, OpenCV axes; light directions point from the surface towards
+the light (SPEC).
 """
 from __future__ import annotations
 
@@ -15,15 +19,8 @@ import numpy as np
 
 from sunlit.errors import ParameterError
 from sunlit.geometry.camera import Camera
+from sunlit.geometry.directions import unit_vector
 from sunlit.geometry.placement import Placement
-
-
-def _unit(v, name) -> np.ndarray:
-    v = np.asarray(v, dtype=np.float64).reshape(3)
-    n = np.linalg.norm(v)
-    if not np.isfinite(n) or n < 1e-12:
-        raise ParameterError(f"{name} {v.tolist()} is not a direction")
-    return v / n
 
 
 def _rgb(c) -> np.ndarray:
@@ -31,6 +28,29 @@ def _rgb(c) -> np.ndarray:
     if c.size == 1:
         c = np.repeat(c, 3)
     return c[:3]
+
+
+@dataclass
+class CheckerTexture:
+    """A two-colour checkerboard in object coordinates (squares of side
+    ``square_size`` scene units), as a base colour."""
+
+    color1: tuple
+    color2: tuple
+    square_size: float = 0.5
+
+
+@dataclass
+class BandsTexture:
+    """Wood-like bands along the object's y axis (period ``band_size`` scene
+    units), distorted by noise (``distortion``, ``detail``), mixing two
+    colours: a procedural base colour in object coordinates."""
+
+    color1: tuple
+    color2: tuple
+    band_size: float = 0.5
+    distortion: float = 6.0
+    detail: float = 2.0
 
 
 @dataclass
@@ -43,6 +63,7 @@ class Material:
     transmission: float = 0.0
     ior: float = 1.45
     specular: float = 0.5          # Principled "Specular IOR Level"; 0 = Lambertian diffuse
+    texture: CheckerTexture | BandsTexture | None = None   # replaces base_color when given
 
     def __post_init__(self):
         self.base_color = tuple(float(x) for x in _rgb(self.base_color))
@@ -56,20 +77,45 @@ class Material:
 
 
 @dataclass
+class Mesh:
+    """An inline polygon mesh: ``vertices`` (N x 3) and ``faces``, each a
+    sequence of vertex indices (triangles or quads), counter-clockwise seen
+    from the side the face's normal points to."""
+
+    vertices: np.ndarray
+    faces: list
+
+    def __post_init__(self):
+        self.vertices = np.asarray(self.vertices, dtype=np.float64).reshape(-1, 3)
+        self.faces = [tuple(int(i) for i in f) for f in self.faces]
+        n = len(self.vertices)
+        if not self.faces or any(len(f) < 3 or min(f) < 0 or max(f) >= n for f in self.faces):
+            raise ParameterError(f"mesh faces must index its {n} vertices, three or more each")
+        if not np.all(np.isfinite(self.vertices)):
+            raise ParameterError("mesh vertices must be finite")
+
+
+@dataclass
 class SceneObject:
-    """A virtual object: a mesh file placed by ``placement`` (or ``transform``).
+    """A mesh placed in the scene: a file (``mesh_path``) or an inline
+    :class:`Mesh` (``mesh``), placed by ``placement`` or ``transform``
+    (mesh frame -> world).
 
     ``material=None`` keeps the file's own materials (glTF PBR honoured); a
     :class:`Material` replaces them all.
     """
 
-    mesh_path: Path
+    mesh_path: Path | None = None
     placement: Placement | None = None
     transform: np.ndarray | None = None   # 4x4 mesh-file -> world, if no placement
     material: Material | None = None
+    mesh: Mesh | None = None
 
     def __post_init__(self):
-        self.mesh_path = Path(self.mesh_path)
+        if (self.mesh_path is None) == (self.mesh is None):
+            raise ParameterError("a scene object needs exactly one of mesh_path and mesh")
+        if self.mesh_path is not None:
+            self.mesh_path = Path(self.mesh_path)
         if self.transform is not None:
             self.transform = np.asarray(self.transform, dtype=np.float64).reshape(4, 4)
 
@@ -96,7 +142,7 @@ class ProxyPlane:
 
     def __post_init__(self):
         self.point = np.asarray(self.point, dtype=np.float64).reshape(3)
-        self.normal = _unit(self.normal, "plane normal")
+        self.normal = unit_vector(self.normal, "plane normal")
         if isinstance(self.albedo, np.ndarray) and self.albedo.ndim == 3:
             self.albedo = np.clip(self.albedo.astype(np.float32), 0.0, 1.0)
         else:
@@ -120,6 +166,25 @@ class Backdrop:
     radiance: np.ndarray
     valid: np.ndarray
     max_depth_jump: float = 0.05     # relative z step that breaks the mesh
+
+    @classmethod
+    def from_depth(cls, camera, depth, image, plane, max_width: int = 256):
+        """The visible scene off the proxy ``plane``: the depth map
+        unprojected (at most ``max_width`` vertices across), textured with
+        ``image``; None without depth."""
+        import cv2
+
+        from sunlit.geometry.plane import plane_depth_map, plane_receiver_mask
+        if depth is None or camera is None:
+            return None
+        f = min(1.0, max_width / camera.width)
+        w, h = max(2, round(camera.width * f)), max(2, round(camera.height * f))
+        d = cv2.resize(np.asarray(depth, np.float32), (w, h), interpolation=cv2.INTER_NEAREST)
+        cam = camera.scaled(w / camera.width)
+        on_plane = plane_receiver_mask(d, plane_depth_map(cam, plane)) > 0
+        known = np.isfinite(d) & (d > 0)
+        return cls(points=cam.points_from_depth(np.where(known, d, 1.0)), radiance=image,
+                   valid=known & ~on_plane)
 
 
 @dataclass
@@ -161,11 +226,11 @@ class SunlightMap:
         self.image = np.asarray(self.image, dtype=np.float32)
         if self.image.ndim == 2:
             self.image = np.repeat(self.image[..., None], 3, axis=2)
-        self.direction = _unit(self.direction, "sunlight direction")
+        self.direction = unit_vector(self.direction, "sunlight direction")
         self.center = np.asarray(self.center, dtype=np.float64).reshape(3)
         ax = np.asarray(self.axis_x, dtype=np.float64).reshape(3)
         ax = ax - np.dot(ax, self.direction) * self.direction
-        self.axis_x = _unit(ax, "sunlight map x axis")
+        self.axis_x = unit_vector(ax, "sunlight map x axis")
         self.size = (float(self.size[0]), float(self.size[1]))
 
     @property
@@ -204,7 +269,7 @@ class Sun:
     angle_deg: float = 0.53
 
     def __post_init__(self):
-        self.direction = _unit(self.direction, "sun direction")
+        self.direction = unit_vector(self.direction, "sun direction")
         self.irradiance = tuple(float(x) for x in _rgb(self.irradiance))
 
 
@@ -237,22 +302,80 @@ class AreaLight:
 
 
 @dataclass
+class Portal:
+    """A light portal over an opening (a window): no light of its own, it
+    tells the renderer where the sky's light comes in (Cycles portals).
+    ``direction``: the way light passes through it (into the room);
+    ``size``: extents along ``axis_x`` and ``direction x axis_x``."""
+
+    position: np.ndarray
+    direction: np.ndarray
+    size: tuple = (1.0, 1.0)
+    axis_x: np.ndarray | None = None      # None: any axis perpendicular to direction
+
+
+@dataclass
+class GradientSky:
+    """A uniform sky above the horizon and a uniform ground below it,
+    blended linearly where ``direction . up`` is within +-``blend``."""
+
+    up: np.ndarray
+    sky_radiance: tuple = (0.25, 0.35, 0.55)
+    ground_radiance: tuple = (0.05, 0.05, 0.05)
+    blend: float = 0.05
+
+    def __post_init__(self):
+        self.up = unit_vector(self.up, "sky up direction")
+
+
+@dataclass
+class PanoramaCamera:
+    """An equirectangular camera at ``position`` with SPEC envmap axes
+    (centre column forward +z, top row up -y): renders an envmap."""
+
+    position: np.ndarray
+    width: int = 256
+    height: int = 128
+
+
+@dataclass
 class RenderSettings:
+    """How to render. ``transparent_film``: the background is transparent
+    (insertion renders: only the object and the shadow catcher's ratio
+    matter) or shows the environment (ground-truth photos). ``passes``:
+    extra render passes returned by name in ``RenderResult.extra``
+    ("position", "normal", "diffuse_color", "diffuse_direct",
+    "diffuse_indirect")."""
+
     samples: int = 64
     seed: int = 0
     denoise: bool = True
     max_bounces: int = 8
     threads: int = 0               # 0 = all cores
+    transparent_film: bool = True
+    passes: tuple = ()
 
     def __post_init__(self):
         if int(self.samples) < 1:
             raise ParameterError(f"--samples must be >= 1, got {self.samples}")
         self.samples = int(self.samples)
+        unknown = set(self.passes) - set(PASS_NAMES)
+        if unknown:
+            raise ParameterError(f"unknown render passes {sorted(unknown)}; use {', '.join(PASS_NAMES)}")
+
+
+#: Extra passes a render can return, and their names in ``RenderResult.extra``.
+PASS_NAMES = {"position": "Position", "normal": "Normal", "diffuse_color": "Diffuse Color",
+              "diffuse_direct": "Diffuse Direct", "diffuse_indirect": "Diffuse Indirect"}
 
 
 @dataclass
 class Scene:
-    camera: Camera
+    """Everything a render needs. ``objects`` are the virtual objects (their
+    coverage is the render's alpha and object mask); ``scenery`` are real
+    surfaces of a synthetic scene (rendered, never masked)."""
+
+    camera: Camera | PanoramaCamera
     objects: list = field(default_factory=list)
     plane: ProxyPlane | None = None
     envmap: Envmap | None = None
@@ -261,3 +384,9 @@ class Scene:
     lights: list = field(default_factory=list)
     backdrop: Backdrop | None = None
     settings: RenderSettings = field(default_factory=RenderSettings)
+    scenery: list = field(default_factory=list)
+    sky: GradientSky | None = None
+
+    def __post_init__(self):
+        if self.envmap is not None and self.sky is not None:
+            raise ParameterError("a scene has one environment: an envmap or a gradient sky, not both")

@@ -4,10 +4,9 @@ and scoring writes the tables."""
 import json
 import shutil
 
+import bpy  # noqa: F401  (a hard dependency: fail, do not skip, if it is broken)
 import numpy as np
 import pytest
-
-import bpy  # noqa: F401  (a hard dependency: fail, do not skip, if it is broken)
 
 from sunlit.bench.make import make_benchmark
 from sunlit.bench.run import discover_cases, mode_view, run_benchmark, shadow_region

@@ -2,8 +2,9 @@
 import numpy as np
 import pytest
 
-from sunlit.bench.metrics import angular_error_deg, masked_mse, masked_ssim
-from sunlit.io.images import srgb_to_linear
+from sunlit.bench.metrics import masked_mse, masked_ssim
+from sunlit.colour import srgb_to_linear
+from sunlit.geometry.directions import angular_error_deg
 
 RNG = np.random.default_rng(7)
 ENC = RNG.uniform(0.2, 0.6, (24, 32, 3))          # sRGB-encoded values

@@ -2,9 +2,12 @@
 import numpy as np
 import pytest
 
-from sunlit.compositing.differential import (composite_additive, composite_ratio,
-                                             composite_shadow_catcher, plane_receiver_mask,
-                                             visible_object_mask)
+from sunlit.compositing.differential import (
+    composite_additive,
+    composite_ratio,
+    composite_shadow_catcher,
+    visible_object_mask,
+)
 from sunlit.errors import ParameterError
 
 H, W = 6, 8
@@ -70,15 +73,6 @@ def test_visible_object_mask_occlusion():
                                [[1.0, 0.0]])
     # No object at the pixel (object depth inf): nothing to hide.
     np.testing.assert_allclose(visible_object_mask(alpha, np.full((1, 6), np.inf), depth), alpha)
-
-
-def test_plane_receiver_mask():
-    plane_z = np.full((1, 5), 4.0, np.float32)
-    depth = np.array([[4.0, 4.1, 3.0, 0.0, np.nan]], np.float32)   # 4.1 is within 3%
-    np.testing.assert_allclose(plane_receiver_mask(depth, plane_z), [[1, 1, 0, 1, 1]])
-    assert plane_receiver_mask(None, plane_z) is None
-    # Plane not hit by the ray (inf): a known depth there is not the plane.
-    np.testing.assert_allclose(plane_receiver_mask(np.array([[2.0]]), np.array([[np.inf]])), [[0]])
 
 
 def test_composite_ratio():

@@ -5,8 +5,12 @@ from scipy.spatial.transform import Rotation
 
 from sunlit.errors import ParameterError
 from sunlit.geometry.camera import K_from_fov
-from sunlit.geometry.homography import (apply_homography, homography_from_projections,
-                                        plane_induced_homography, warp_image)
+from sunlit.geometry.homography import (
+    apply_homography,
+    homography_from_projections,
+    plane_induced_homography,
+    warp_image,
+)
 from sunlit.geometry.plane import Plane
 
 

@@ -3,8 +3,7 @@ import numpy as np
 import pytest
 
 from sunlit.errors import ParameterError
-from sunlit.geometry.placement import (MESH_AXES, Placement, facing_direction, placement_matrix,
-                                       rotation_about_axis)
+from sunlit.geometry.placement import MESH_AXES, Placement, facing_direction, placement_matrix, rotation_about_axis
 
 # A mesh box that is neither centred nor symmetric, so swapped axes show.
 LO = np.array([-1.0, 0.5, -2.0])

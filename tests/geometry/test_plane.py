@@ -4,7 +4,14 @@ import pytest
 
 from sunlit.errors import ParameterError
 from sunlit.geometry.camera import Camera, K_from_fov
-from sunlit.geometry.plane import Plane, plane_from_depth_normal, ray_plane_intersection
+from sunlit.geometry.plane import (
+    Plane,
+    plane_depth_map,
+    plane_from_depth_normal,
+    plane_receiver_mask,
+    ray_plane_intersection,
+    receiver_pixels,
+)
 
 
 def test_plane_normalises_and_offsets():
@@ -86,3 +93,30 @@ def test_plane_from_depth_normal_errors():
     depth[30, 40] = np.nan
     with pytest.raises(ParameterError, match="depth"):
         plane_from_depth_normal(cam, depth, normals, 40, 30)
+
+
+def test_plane_receiver_mask():
+    plane_z = np.full((1, 5), 4.0, np.float32)
+    depth = np.array([[4.0, 4.1, 3.0, 0.0, np.nan]], np.float32)   # 4.1 is within 3%
+    np.testing.assert_allclose(plane_receiver_mask(depth, plane_z), [[1, 1, 0, 1, 1]])
+    assert plane_receiver_mask(None, plane_z) is None
+    # Plane not hit by the ray (inf): a known depth there is not the plane.
+    np.testing.assert_allclose(plane_receiver_mask(np.array([[2.0]]), np.array([[np.inf]])), [[0]])
+
+
+def test_plane_depth_map_and_receiver_pixels():
+    """A floor y = 1 below a pinhole camera: the plane's depth along the ray
+    through pixel centre (c + 0.5, r + 0.5) is F / (r + 0.5 - cy) (closed form),
+    and only known depths agreeing with it are receiver pixels."""
+    K = np.array([[10.0, 0, 4.0], [0, 10.0, 3.0], [0, 0, 1]])
+    cam = Camera(K=K, width=8, height=6)
+    floor = Plane(point=[0, 1.0, 0], normal=[0, -1.0, 0])
+    z = plane_depth_map(cam, floor)
+    rows = np.arange(6) + 0.5 - 3.0
+    expect = np.where(rows > 0, 10.0 / np.where(rows > 0, rows, 1), np.inf)
+    np.testing.assert_allclose(z, np.repeat(expect[:, None], 8, axis=1).astype(np.float32), rtol=1e-6)
+    depth = np.where(np.isfinite(z), z, 0.0).astype(np.float32)
+    depth[5, 0] *= 1.5                      # a surface above the floor there
+    rec = receiver_pixels(cam, depth, floor)
+    assert rec[3:, 1:].all() and not rec[5, 0] and not rec[:3].any()
+    assert receiver_pixels(cam, None, floor) is None

@@ -3,11 +3,10 @@ whole chain (LSD -> RANSAC -> Manhattan frame) on an analytic room photo."""
 import numpy as np
 import pytest
 
-from sunlit.bench.metrics import angular_error_deg
 from sunlit.errors import ParameterError
 from sunlit.geometry.camera import K_from_fov
-from sunlit.geometry.vanishing import (Segments, calibrate, calibrate_segments, frame_vps,
-                                       roll_deg, vp_residual_deg)
+from sunlit.geometry.directions import angular_error_deg
+from sunlit.geometry.vanishing import Segments, calibrate, calibrate_segments, frame_vps, roll_deg, vp_residual_deg
 
 
 def test_residual_is_zero_towards_the_point_and_ninety_across():

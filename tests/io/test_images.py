@@ -6,12 +6,24 @@ import numpy as np
 import OpenEXR
 import pytest
 
+from sunlit.colour import linear_to_srgb, srgb_to_linear
 from sunlit.errors import InputFileError, ParameterError
 from sunlit.io.atomic import atomic_output, atomic_write_json, atomic_write_text
-from sunlit.io.images import (check_finite, linear_to_srgb, read_exr, read_exr_channels,
-                              read_hdr, read_image, read_ldr, read_ldr_rgba, read_mask,
-                              srgb_to_linear, write_exr, write_hdr, write_image, write_ldr,
-                              write_mask_png)
+from sunlit.io.images import (
+    check_finite,
+    read_exr,
+    read_exr_channels,
+    read_hdr,
+    read_image,
+    read_ldr,
+    read_ldr_rgba,
+    read_mask,
+    write_exr,
+    write_hdr,
+    write_image,
+    write_ldr,
+    write_mask_png,
+)
 
 
 def _rng():
@@ -236,19 +248,17 @@ def test_missing_file_and_wrong_extension(tmp_path):
 
 def test_atomic_output_leaves_no_file_when_body_raises(tmp_path):
     target = tmp_path / "out.png"
-    with pytest.raises(RuntimeError, match="boom"):
-        with atomic_output(target) as tmp:
-            assert tmp.parent == tmp_path and tmp.suffix == ".png" and tmp != target
-            tmp.write_bytes(b"half written")
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError, match="boom"), atomic_output(target) as tmp:
+        assert tmp.parent == tmp_path and tmp.suffix == ".png" and tmp != target
+        tmp.write_bytes(b"half written")
+        raise RuntimeError("boom")
     assert list(tmp_path.iterdir()) == []
 
     # An existing file survives a failed rewrite untouched.
     target.write_bytes(b"old")
-    with pytest.raises(RuntimeError):
-        with atomic_output(target) as tmp:
-            tmp.write_bytes(b"new")
-            raise RuntimeError("boom")
+    with pytest.raises(RuntimeError), atomic_output(target) as tmp:
+        tmp.write_bytes(b"new")
+        raise RuntimeError("boom")
     assert target.read_bytes() == b"old" and list(tmp_path.iterdir()) == [target]
 
     with atomic_output(target) as tmp:

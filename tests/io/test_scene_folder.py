@@ -23,7 +23,7 @@ def _full_scene():
     n[0, 0] = 0  # unknown normal
     depth = (rng.random((H, W)) * 5 + 1).astype(np.float32)
     depth[1, 2] = 0  # unknown depth
-    rgb = lambda s: (rng.random((H, W, 3)) * s).astype(np.float32)  # noqa: E731
+    rgb = lambda s: (rng.random((H, W, 3)) * s).astype(np.float32)
     sun, env = rgb(3), rgb(1)
     return SceneFolder(
         path=None, image=rgb(1), camera=_camera(), depth=depth, normal=n,
@@ -183,6 +183,7 @@ def test_image_argument_and_missing_image(tmp_path):
 def test_envmap_that_is_not_equirectangular_is_named(tmp_path):
     import numpy as np
     import pytest
+
     from sunlit.errors import InputFileError
     from sunlit.io.images import write_exr, write_ldr
     from sunlit.io.scene_folder import load_scene_folder

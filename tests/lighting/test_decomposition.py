@@ -4,8 +4,7 @@ import numpy as np
 import pytest
 
 from sunlit.bench.metrics import lmse, si_mse
-from sunlit.lighting.decomposition import (decompose, poisson_integrate, retinex,
-                                           sun_matte_decomposition)
+from sunlit.lighting.decomposition import decompose, poisson_integrate, retinex, sun_matte_decomposition
 
 
 def test_poisson_round_trip():

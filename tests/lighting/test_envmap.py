@@ -4,9 +4,15 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from sunlit.errors import ParameterError
-from sunlit.lighting.envmap import (direction_to_equirect, equirect_directions,
-                                    equirect_solid_angle, equirect_to_direction,
-                                    resample_envmap, rotate_envmap, sample_envmap)
+from sunlit.lighting.envmap import (
+    direction_to_equirect,
+    equirect_directions,
+    equirect_solid_angle,
+    equirect_to_direction,
+    resample_envmap,
+    rotate_envmap,
+    sample_envmap,
+)
 
 W, H = 64, 32
 

@@ -69,7 +69,7 @@ def test_fit_turbidity_recovers_the_sky():
     I = relative_luminance(d, sun, up, perez_coefficients(3.3))[:, None] * Lz
     I[:100] *= 0.3                                  # a few dark pixels (a branch): trimmed
     T, Lz_fit, rms, keep = fit_turbidity(I, d, sun, up)
-    assert T == pytest.approx(3.3, abs=0.02)
+    assert pytest.approx(3.3, abs=0.02) == T
     assert Lz_fit == pytest.approx(Lz, rel=0.01)
     assert not keep[:100].any()
 

@@ -8,8 +8,7 @@ from sunlit.geometry.camera import Camera, K_from_fov
 from sunlit.geometry.plane import Plane
 from sunlit.lighting.irradiance import irradiance_from_envmap
 from sunlit.lighting.sh import irradiance_sh
-from sunlit.lighting.sky import (perez_coefficients, relative_luminance, sky_envmap, sky_sh,
-                                 sun_from_shadow_lines)
+from sunlit.lighting.sky import perez_coefficients, relative_luminance, sky_envmap, sky_sh, sun_from_shadow_lines
 
 UP = np.array([0.0, -0.9, -0.4358898943540674])      # a camera pitched down ~26 deg
 UP /= np.linalg.norm(UP)
@@ -42,7 +41,8 @@ def test_uniform_sky_irradiance_closed_form():
     """a = c = e = 0 makes the sky uniform: an upward surface gets pi L_z, a
     vertical one pi L_z / 2, and the SH code agrees."""
     env = sky_envmap(_sun(30, 0), UP, zenith_radiance=(2.0, 2.0, 2.0), coeffs=(0, 0, 0, 0, 0), width=256)
-    E = irradiance_from_envmap(env, np.stack([UP, np.cross(UP, [1.0, 0, 0]) / np.linalg.norm(np.cross(UP, [1.0, 0, 0]))]),
+    side = np.cross(UP, [1.0, 0, 0]) / np.linalg.norm(np.cross(UP, [1.0, 0, 0]))
+    E = irradiance_from_envmap(env, np.stack([UP, side]),
                                max_pixels=None)
     assert E[0, 0] == pytest.approx(2.0 * np.pi, rel=5e-3)
     assert E[1, 0] == pytest.approx(np.pi, rel=5e-3)
@@ -85,9 +85,9 @@ def test_visible_sky_fraction_beside_a_wall():
     """A ground point 0.3 m in front of a tall wall the camera faces sees the
     sky on its side only: the Perez-weighted half-space share (to 0.05:
     directions that leave the frame count as open)."""
+    from sunlit.geometry.directions import hemisphere_directions
     from sunlit.geometry.screen_space import DepthField
     from sunlit.lighting.sky import visible_sky_fraction
-    from sunlit.lighting.sun_estimation import hemisphere_directions
     W, H, h, D = 160, 120, 1.6, 6.0
     cam = Camera(K=K_from_fov(W, H, 100.0), width=W, height=H)
     rays = cam.pixel_rays()

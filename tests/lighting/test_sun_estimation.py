@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sunlit.bench.metrics import angular_error_deg
 from sunlit.geometry.camera import Camera
+from sunlit.geometry.directions import angular_error_deg
 from sunlit.lighting import sun_estimation as se
 from sunlit.lighting.envmap import direction_to_equirect
 

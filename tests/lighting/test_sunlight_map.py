@@ -5,8 +5,13 @@ import pytest
 from sunlit.errors import ParameterError
 from sunlit.geometry.camera import Camera, K_from_fov
 from sunlit.geometry.plane import Plane, ray_plane_intersection
-from sunlit.lighting.sunlight_map import (camera_view_sunlight, direct_shading, shadow_on_plane,
-                                          sunlight_map_frame, warp_to_sun_view)
+from sunlit.lighting.sunlight_map import (
+    camera_view_sunlight,
+    direct_shading,
+    shadow_on_plane,
+    sunlight_map_frame,
+    warp_to_sun_view,
+)
 from sunlit.scene import SunlightMap
 
 FLOOR = Plane(point=[0.0, 1.0, 0.0], normal=[0.0, -1.0, 0.0])      # 1 unit below the camera

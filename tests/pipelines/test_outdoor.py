@@ -12,9 +12,9 @@ import pytest
 from sunlit.bench.make import make_case, prepare_objects
 from sunlit.bench.outdoor import random_outdoor, true_ground_ratio
 from sunlit.cli import main
+from sunlit.colour import luminance
 from sunlit.io.images import read_image, read_mask, write_image
 from sunlit.lighting.envmap import equirect_directions
-from sunlit.lighting.sun_estimation import luminance
 
 INDEX, RES = 8, 96          # bench case 8 of seed 0: a fence shading ~35% of the ground in view
 
@@ -41,8 +41,9 @@ def _geometry_view(case, tmp_path):
 
 
 def _sun_lines(case):
+    from sunlit.bench.outdoor import sun_lines_text
     from sunlit.bench.run import Case, user_sun_lines
-    return user_sun_lines(Case(name="case_000", path=case["dir"], insert=case["insert"]))
+    return sun_lines_text(*user_sun_lines(Case(name="case_000", path=case["dir"], insert=case["insert"])))
 
 
 def test_perez_world_is_the_sky_model(case):
@@ -86,7 +87,7 @@ def test_geometry_mode_with_sun_lines(case, tmp_path):
     assert rec["lighting_source"].startswith("solved")
     assert rec["solve"]["ground_sun_sky_ratio"] == pytest.approx(true_ground_ratio(case["json"]), rel=0.2)
     L = luminance(np.asarray(rec["sun_irradiance_used"]))
-    assert L == pytest.approx(luminance(np.asarray(case["json"]["sun_irradiance_rgb"])), rel=0.2)
+    assert pytest.approx(luminance(np.asarray(case["json"]["sun_irradiance_rgb"])), rel=0.2) == L
     env = read_image(out.with_suffix(".envmap.exr"))
     assert env.shape[1] == 2 * env.shape[0] and np.isfinite(env).all()
 
@@ -138,7 +139,8 @@ def test_bad_inputs(case, tmp_path, capsys):
     _fails(capsys, base + ["--min-inv-rho", "0.5", "-o", str(out)], "--min-inv-rho")
     assert not any(tmp_path.glob("bad*"))
     anim = ["animate", "--scene", str(case["scene"]), "--object", str(case["mesh"]), "--height", "0.3"]
-    _fails(capsys, anim + ["--path", str(tmp_path / "none.json"), "-o", str(tmp_path / "a.mp4")], "no such file")
+    _fails(capsys, anim + ["--path", str(tmp_path / "none.json"), "-o", str(tmp_path / "a.mp4")], "--path",
+           "not found")
     path = tmp_path / "p.json"
     path.write_text(json.dumps({"keyframes": [{"frame": 0, "at": [40, 60]}]}))
     _fails(capsys, anim + ["--path", str(path), "-o", str(tmp_path / "a.mp4")], "at least two")

@@ -2,18 +2,17 @@
 `sunlit decompose` and `sunlit insert photo.png` on a bare photograph (the
 analytic box room, written as an sRGB PNG), and its error messages."""
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-import sunlit
-from sunlit.bench.metrics import angular_error_deg
 from sunlit.cli import main
+from sunlit.data import bundled_mesh
+from sunlit.geometry.directions import angular_error_deg
 from sunlit.io.images import write_image
 from sunlit.io.scene_folder import load_scene_folder
 
-BUNNY = Path(sunlit.__file__).parent / "data" / "bunny_lowres.ply"
+BUNNY = bundled_mesh()
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +97,8 @@ def test_pixel_on_an_opening_suggests_plane_normal(photo, box_room, tmp_path, ca
 def test_exif_focal_length_is_used(box_room, tmp_path, capsys):
     """A JPEG's 35 mm-equivalent focal length fixes the camera (phone photos)."""
     from PIL import Image
-    from sunlit.io.images import linear_to_srgb
+
+    from sunlit.colour import linear_to_srgb
     w, h = box_room.camera.width, box_room.camera.height
     diag = 2 * np.arctan(0.5 * np.hypot(w, h) / box_room.camera.K[0, 0])
     f35 = int(round(0.5 * np.hypot(36, 24) / np.tan(diag / 2)))
@@ -118,47 +118,47 @@ def test_exif_focal_length_is_used(box_room, tmp_path, capsys):
 
 def test_ground_layout_depth_closed_form():
     """layout="ground": the centre pixel of a camera pitched down by p at
-    height h sees the ground at z-depth h / sin(p); the sky has no depth."""
+    height h sees the ground at z-depth h / sin(p); the sky has no depth;
+    a click above the horizon is refused with the user's coordinates."""
     from types import SimpleNamespace
 
-    from sunlit.geometry.camera import Camera, K_from_fov
-    from sunlit.geometry.plane import Plane
     from sunlit.errors import ParameterError
-    from sunlit.pipelines.photo import ground_step
+    from sunlit.estimation.photo_only import geometry_step
+    from sunlit.geometry.camera import Camera, K_from_fov
+    from sunlit.geometry.layout import ground_layout
+    from sunlit.geometry.plane import Plane
+    from sunlit.options import PhotoOptions
     p, h = np.radians(20.0), 1.5
     up = np.array([0.0, -np.cos(p), -np.sin(p)])          # camera looks down by p
-    cal = SimpleNamespace(floor_plane=lambda ch: Plane(point=-ch * up, normal=up))
     cam = Camera(K=K_from_fov(81, 61, 60.0), width=81, height=61)
-    scene = SimpleNamespace(camera=cam, depth=None, normal=None)
-    labels = ground_step(scene, cal, (40, 50), h)
-    assert scene.depth[30, 40] == pytest.approx(h / np.sin(p), rel=1e-3)
-    assert scene.depth[0, 40] == 0 and labels[0, 40] == -1          # above the horizon
-    assert np.allclose(scene.normal[50, 40], up, atol=1e-6)
-    with pytest.raises(ParameterError, match="above the horizon"):
-        ground_step(SimpleNamespace(camera=cam, depth=None, normal=None), cal, (40, 0), h)
+    g = ground_layout(cam, up, h)
+    assert g.depth[30, 40] == pytest.approx(h / np.sin(p), rel=1e-3)
+    assert g.depth[0, 40] == 0 and g.labels[0, 40] == -1          # above the horizon
+    assert np.allclose(g.normal[50, 40], up, atol=1e-6)
+    cal = SimpleNamespace(floor_plane=lambda ch: Plane(point=-ch * up, normal=up))
+    scene = SimpleNamespace(camera=cam, depth=None, normal=None, scale=0.5)
+    rec, labels = geometry_step(scene, cal, (40, 50), PhotoOptions(camera_height=h), (80.5, 100.5), "ground")
+    assert scene.depth[30, 40] == pytest.approx(h / np.sin(p), rel=1e-3) and labels[50, 40] == 0
+    with pytest.raises(ParameterError, match="--at 80.5,0.5 is above the horizon"):
+        geometry_step(SimpleNamespace(camera=cam, depth=None, normal=None, scale=0.5), cal, (40, 0),
+                      PhotoOptions(camera_height=h), (80.5, 0.5), "ground")
 
 
 def test_ground_layout_with_a_wall_line():
     """A line drawn on the ground where a wall stands, 6 m ahead across the
     view: pixels above it see the wall at z-depth 6 with the normal facing
     the camera; the ground in front keeps its depth."""
-    from types import SimpleNamespace
-
     from sunlit.errors import ParameterError
     from sunlit.geometry.camera import Camera, K_from_fov
-    from sunlit.geometry.plane import Plane
-    from sunlit.pipelines.photo import ground_step
+    from sunlit.geometry.layout import ground_layout
     h, D = 1.5, 6.0
     up = np.array([0.0, -1.0, 0.0])                      # a level camera
-    cal = SimpleNamespace(floor_plane=lambda ch: Plane(point=-ch * up, normal=up))
     cam = Camera(K=K_from_fov(81, 61, 70.0), width=81, height=61)
     ends = cam.project(np.array([[-2.0, h, D], [2.0, h, D]]))
-    scene = SimpleNamespace(camera=cam, depth=None, normal=None)
-    labels = ground_step(scene, cal, (40, 58), h, wall_lines=[ends])
-    assert labels[20, 40] == 1 and scene.depth[20, 40] == pytest.approx(D, rel=1e-4)
-    assert np.allclose(scene.normal[20, 40], [0, 0, -1], atol=1e-6)
-    assert labels[58, 40] == 0 and scene.depth[58, 40] < D
-    assert labels[20, 2] == -1                             # beyond the wall's end: sky
+    g = ground_layout(cam, up, h, wall_lines=[ends])
+    assert g.labels[20, 40] == 1 and g.depth[20, 40] == pytest.approx(D, rel=1e-4)
+    assert np.allclose(g.normal[20, 40], [0, 0, -1], atol=1e-6)
+    assert g.labels[58, 40] == 0 and g.depth[58, 40] < D
+    assert g.labels[20, 2] == -1                             # beyond the wall's end: sky
     with pytest.raises(ParameterError, match="above the horizon"):
-        ground_step(SimpleNamespace(camera=cam, depth=None, normal=None), cal, (40, 58), h,
-                    wall_lines=[np.array([[10.0, 5.0], [70.0, 5.0]])])
+        ground_layout(cam, up, h, wall_lines=[np.array([[10.0, 5.0], [70.0, 5.0]])])

@@ -3,21 +3,18 @@ must match the fully path-traced insertion (rendered ground truth), with
 exactly one path-traced render per insertion."""
 import json
 
+import bpy  # noqa: F401  (a hard dependency: fail, do not skip, if it is broken)
 import numpy as np
 import pytest
 
-import bpy  # noqa: F401  (a hard dependency: fail, do not skip, if it is broken)
-
 from sunlit.bench.metrics import masked_mse, masked_ssim
+from sunlit.bench.synthetic import demo_scene, insertion_pixel, render_insertion_ground_truth, render_scene_folder
 from sunlit.cli import main
-from sunlit.demo import bundled_mesh
+from sunlit.data import bundled_mesh
 from sunlit.io.images import read_image, read_mask
 from sunlit.io.scene_folder import write_scene_folder
 from sunlit.render import cycles
-from sunlit.render.synthetic import (insertion_pixel, render_insertion_ground_truth,
-                                     render_scene_folder)
 from sunlit.scene import Material
-from sunlit.scene.synthetic import demo_scene
 
 
 @pytest.fixture(scope="module")

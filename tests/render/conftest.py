@@ -1,8 +1,7 @@
 """Shared fixtures for the Cycles tests: tiny renders (<= 128 px, few samples)."""
+import bpy  # noqa: F401  (a hard dependency: fail, do not skip, if it is broken)
 import numpy as np
 import pytest
-
-import bpy  # noqa: F401  (a hard dependency: fail, do not skip, if it is broken)
 
 
 def write_sphere_obj(path, radius=1.0, n_lat=24, n_lon=48):

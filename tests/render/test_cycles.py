@@ -10,8 +10,7 @@ from sunlit.geometry.homography import apply_homography, homography_from_project
 from sunlit.geometry.plane import Plane, ray_plane_intersection
 from sunlit.lighting.envmap import equirect_directions, sample_envmap
 from sunlit.render import cycles as cy
-from sunlit.scene import (Envmap, Material, ProxyPlane, RenderSettings, Scene, SceneObject,
-                          SunlightMap)
+from sunlit.scene import Envmap, Material, ProxyPlane, RenderSettings, Scene, SceneObject, SunlightMap
 
 W, H, F = 128, 96, 100.0
 CAM = Camera(K=[[F, 0, W / 2], [0, F, H / 2], [0, 0, 1]], width=W, height=H)

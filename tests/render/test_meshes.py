@@ -42,7 +42,7 @@ def test_bounds_are_in_the_files_own_frame(tmp_path, writer, ext):
 
 
 def test_ply_bounds_match_the_vertices(tmp_path):
-    from sunlit.demo import bundled_mesh
+    from sunlit.data import bundled_mesh
     lines = bundled_mesh().read_text().splitlines()
     n = int(next(l for l in lines if l.startswith("element vertex")).split()[-1])
     start = lines.index("end_header") + 1

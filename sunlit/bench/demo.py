@@ -1,32 +1,26 @@
 """``sunlit demo``: a sunlit scene sunlit renders itself, an object inserted.
 
 Everything comes from the package: the courtyard is rendered with Cycles
-(:func:`sunlit.scene.synthetic.demo_scene`), the mesh is the bundled
-Stanford bunny (``sunlit/data``).
+(:func:`sunlit.bench.synthetic.demo_scene`), the mesh is the bundled
+Stanford bunny (:func:`sunlit.data.bundled_mesh`).
 """
 from __future__ import annotations
 
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from sunlit.data import bundled_mesh
 from sunlit.io.images import write_image
-
-
-def bundled_mesh() -> Path:
-    return Path(resources.files("sunlit") / "data" / "bunny_lowres.ply")
 
 
 def run_demo(out_dir, size=320, samples=32, ground_truth=True, say=print) -> dict:
     from sunlit.bench.metrics import masked_mse, masked_ssim
+    from sunlit.bench.synthetic import demo_scene, insertion_pixel, render_insertion_ground_truth, render_scene_folder
     from sunlit.io.scene_folder import write_scene_folder
     from sunlit.pipelines import projective
     from sunlit.pipelines.insertion import InsertRequest
-    from sunlit.render.synthetic import (insertion_pixel, render_insertion_ground_truth,
-                                         render_scene_folder)
     from sunlit.scene import Material
-    from sunlit.scene.synthetic import demo_scene
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

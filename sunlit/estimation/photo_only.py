@@ -1,0 +1,175 @@
+"""Photo-only estimation (projective-shading paper, its fully estimated
+mode; outdoor paper §2.2 for the ground plane): what a scene folder lacks,
+estimated from the photo with classical methods (no downloaded weights),
+as named steps over the scene, each calling its role folder's algorithm:
+
+1. ``camera_step``       camera (focal length) and up direction from vanishing
+                         points (:mod:`sunlit.geometry.vanishing`), unless
+                         camera.json, ``--fov``, ``--K`` or the EXIF focal
+                         length gives the focal length;
+2. ``geometry_step``     depth and normals: a Manhattan box layout
+                         (:mod:`sunlit.geometry.layout`) with the floor
+                         ``--camera-height`` (default 1.6 m) below the
+                         camera, or outdoors the ground plane and walls from
+                         ``--wall-lines`` (:func:`~sunlit.geometry.layout.ground_layout`),
+                         or a local ``--depth-model`` (:mod:`sunlit.adapters`);
+3. ``plane_normal_step`` ``--plane-normal`` at the clicked pixel;
+4. ``intrinsics_step``   albedo, shading and the sun / environment split
+                         (:mod:`sunlit.lighting.decomposition`), or a local
+                         ``--intrinsics-model``.
+
+One photo cannot tell a bright surface in dim light from a dark one in
+bright light: the shading's scale is the decomposition's albedo prior (90th
+percentile of the albedo's largest channel 0.8). Setting it instead from the
+photo's radiance (the reprojected envmap's shading on the floor, unseen
+directions the mean of those seen above the floor) was tried on the first
+benchmark cases and put the environment shading next to the object further
+from the truth than the prior did (an informal check; no script kept), so
+the prior stays. The estimated envmap is scaled to the decomposition in
+luminance only (its colour is the photo's; the estimated shading is grey).
+
+Maps given in the scene folder are used as given; learned estimates enter
+through ``--scene DIR`` or the optional adapters. The sun direction and
+envmap are then estimated by the insertion method from these maps, as in
+``intrinsics`` mode.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from sunlit.errors import ParameterError
+from sunlit.options import PhotoOptions
+
+
+def needs_estimation(scene, plane_normal=None) -> bool:
+    """Whether the scene lacks a camera, geometry or intrinsic layers (or the
+    plane normal is overridden): what :func:`complete_scene` would do."""
+    return (scene.camera is None or scene.depth is None or scene.normal is None
+            or (scene.shading is None and scene.shading_sun is None) or plane_normal is not None)
+
+
+def camera_step(scene, fov_deg=None, K=None):
+    """Vanishing-point calibration; the focal length is taken as known from
+    camera.json, ``--K``/``--fov``, or a JPEG's EXIF 35 mm-equivalent focal
+    length (in that order), else estimated from the lines."""
+    from sunlit.geometry.camera import K_from_fov
+    from sunlit.geometry.vanishing import calibrate
+    from sunlit.io.images import exif_fov_deg
+    source = None
+    if K is None and scene.camera is not None:
+        K, source = scene.camera.K, "camera.json"
+    if K is None and fov_deg is None and scene.image_path is not None:
+        exif = exif_fov_deg(scene.image_path)
+        if exif is not None:
+            K, source = K_from_fov(scene.width, scene.height, exif, axis="diagonal"), "EXIF focal length"
+    cal = calibrate(scene.image, fov_deg=fov_deg, K=K)
+    if source is not None:
+        cal.focal_source = source
+    if scene.camera is None:
+        scene.camera = cal.camera
+    return cal
+
+
+def geometry_step(scene, cal, pixel, photo: PhotoOptions, at, layout: str) -> tuple:
+    """Depth and normals: the ``--depth-model``, the ground plane (+ walls,
+    outdoor paper §2.2), or the box layout. ``at`` is the click in the
+    photo's pixels (for messages). Returns (record, surface labels or None)."""
+    from sunlit import adapters
+    if photo.depth_model is not None:
+        depth, normal = adapters.run_depth_model(photo.depth_model, scene.image, scene.camera)
+        rec, labels = {"depth_source": f"--depth-model {photo.depth_model}"}, None
+    elif layout == "ground":
+        from sunlit.geometry.layout import ground_layout
+        lines = [np.asarray(ln) * scene.scale for ln in photo.wall_lines or []]
+        g = ground_layout(scene.camera, cal.floor_plane(photo.camera_height).normal, photo.camera_height, lines)
+        depth, normal, labels = g.depth, g.normal, g.labels
+        rec = {"layout": {"kind": "ground plane" + (f" + {len(lines)} walls" if lines else ""),
+                          "camera_height": photo.camera_height}, "camera_height": photo.camera_height}
+        if labels[pixel[1], pixel[0]] < 0:
+            raise ParameterError(f"--at {at[0]:g},{at[1]:g} is above the horizon of the calibrated camera; "
+                                 "pick a ground pixel or give --plane-normal X,Y,Z")
+    else:
+        from sunlit.geometry.layout import estimate_layout
+        lay = estimate_layout(cal, scene.image, camera_height=photo.camera_height, floor_at=pixel)
+        depth, normal, labels = lay.depth, lay.normal, lay.labels
+        rec = {"layout": lay.to_json(), "camera_height": photo.camera_height}
+        if labels[pixel[1], pixel[0]] < 0:
+            raise ParameterError(f"--at {at[0]:g},{at[1]:g} is on no detected surface (an opening or the sky); "
+                                 "pick a floor pixel or give --plane-normal X,Y,Z")
+    scene.depth = scene.depth if scene.depth is not None else depth
+    scene.normal = scene.normal if scene.normal is not None else normal
+    return rec, labels
+
+
+def plane_normal_step(scene, pixel, plane_normal, at) -> dict:
+    """``--plane-normal`` at the clicked pixel (turned to face the camera)."""
+    nv = np.asarray(plane_normal, np.float64)
+    col, row = pixel
+    if not scene.depth[row, col] > 0:
+        raise ParameterError(f"--at {at[0]:g},{at[1]:g} has no depth; pick a pixel on a visible surface")
+    if float(nv @ scene.camera.pixel_rays()[row, col]) > 0:
+        nv = -nv                       # SPEC: normals face the camera
+    scene.normal = scene.normal.copy()
+    scene.normal[row, col] = nv
+    return {"plane_normal_given": nv.tolist()}
+
+
+def intrinsics_step(scene, photo, labels=None) -> dict:
+    """Albedo and shading: the ``--intrinsics-model`` or the decomposition."""
+    if photo.intrinsics_model is not None:
+        from sunlit import adapters
+        scene.albedo, scene.shading = adapters.run_intrinsics_model(photo.intrinsics_model, scene.image)
+        return {"decomposition": f"--intrinsics-model {photo.intrinsics_model}", "estimated": ["albedo", "shading"]}
+    from sunlit.lighting.decomposition import decompose
+    dec = decompose(scene.image, photo.decomposition, labels=labels, normal=scene.normal)
+    scene.albedo, scene.shading = dec.albedo, dec.shading
+    split = dec.method != "retinex"
+    if split:
+        scene.shading_sun, scene.shading_env = dec.shading_sun, dec.shading_env
+    return {**dec.record(), "estimated": ["albedo", "shading"] + (["shading_sun", "shading_env"] if split else [])}
+
+
+def complete_scene(scene, pixel, photo: PhotoOptions, at, layout: str = "box") -> dict:
+    """Estimate the camera, geometry and intrinsic layers the scene lacks (in
+    place; maps given in the folder are used as given) at the working pixel
+    ``pixel`` (``at``: the click in the photo's pixels, for messages).
+    Returns the record of what was estimated, with seconds per step."""
+    from sunlit import adapters
+    for flag, model in (("--depth-model", photo.depth_model), ("--intrinsics-model", photo.intrinsics_model)):
+        if model is not None:
+            adapters.require_torch(flag, model)
+    need_cam = scene.camera is None
+    need_geo = scene.depth is None or scene.normal is None
+    need_int = scene.shading is None and scene.shading_sun is None   # a given sun shading is used as is
+    rec, t = {"estimated": []}, {}
+    cal = labels = None
+
+    def timed(name, fn, *args):
+        t0 = time.perf_counter()
+        out = fn(*args)
+        t[name] = time.perf_counter() - t0
+        return out
+    if need_cam or (need_geo and photo.depth_model is None):
+        cal = timed("calibrate", camera_step, scene, photo.fov_deg, photo.K_matrix(scene.scale))
+        rec.update(calibration=cal.to_json(), estimated=["camera"] if need_cam else [],
+                   **({"calibration_notes": cal.notes} if cal.notes else {}))
+    if need_geo:
+        geo, labels = timed("layout" if photo.depth_model is None else "depth_model", geometry_step,
+                            scene, cal, pixel, photo, at, layout)
+        rec.update(geo)
+        rec["estimated"] += ["depth", "normal"]
+    if photo.plane_normal is not None:
+        rec.update(plane_normal_step(scene, pixel, photo.plane_normal, at))
+    if need_int:
+        intr = timed("decompose" if photo.intrinsics_model is None else "intrinsics_model",
+                     intrinsics_step, scene, photo, labels)
+        rec["estimated"] += intr.pop("estimated")
+        rec.update(intr)
+    rec["timings"] = t
+    return rec
+
+
+__all__ = ["camera_step", "complete_scene", "geometry_step", "intrinsics_step", "needs_estimation",
+           "plane_normal_step"]

@@ -1,0 +1,138 @@
+"""Checking a mesh file before the renderer imports it.
+
+Blender's importers read ``nan`` and ``inf`` coordinates of text formats as
+0 (OBJ, ASCII PLY) without a word, and a file can hold points but no faces;
+an object made of either renders as garbage or nothing. :func:`check_mesh_file`
+refuses both with one message naming the file: it reads the vertex
+coordinates of OBJ, PLY (ASCII and binary) and STL (ASCII and binary)
+itself; glTF/GLB are checked after import (the renderer checks every
+imported vertex and face as well).
+"""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from sunlit.errors import InputFileError
+from sunlit.io.files import check_input_file
+
+MESH_EXTENSIONS = (".obj", ".ply", ".stl", ".gltf", ".glb")
+MAX_MESH_BYTES = 2 << 30
+_SUSPECT = re.compile(rb"nan|inf|[eE]\+?[3-9]\d\d", re.IGNORECASE)
+_PLY_TYPES = {"char": "i1", "uchar": "u1", "short": "i2", "ushort": "u2", "int": "i4", "uint": "u4",
+              "float": "f4", "double": "f8", "int8": "i1", "uint8": "u1", "int16": "i2", "uint16": "u2",
+              "int32": "i4", "uint32": "u4", "float32": "f4", "float64": "f8"}
+
+
+def _bad(path, flag, what):
+    label = f"{flag} {path}" if flag else str(path)
+    return InputFileError(f"{label}: {what}; re-export the mesh")
+
+
+def _check_coordinates(xyz, path, flag):
+    xyz = np.asarray(xyz, np.float64)
+    if xyz.size and not np.all(np.isfinite(xyz)):
+        n = int(np.count_nonzero(~np.isfinite(xyz).all(axis=-1)))
+        raise _bad(path, flag, f"has {n} vertices with NaN/inf coordinates")
+
+
+def _obj(data: bytes, path, flag):
+    faces = re.search(rb"^\s*f\s", data, re.MULTILINE) is not None
+    if not faces:
+        raise _bad(path, flag, "has no faces (a point cloud?); sunlit inserts surface meshes")
+    if _SUSPECT.search(data):
+        rows = [ln.split()[1:4] for ln in data.splitlines() if ln.lstrip().startswith(b"v ")]
+        try:
+            _check_coordinates([[float(v) for v in r] for r in rows if len(r) == 3], path, flag)
+        except ValueError:
+            raise _bad(path, flag, "has a vertex line that is not three numbers") from None
+
+
+def _ply(data: bytes, path, flag):
+    end = data.find(b"end_header")
+    if not data.startswith(b"ply") or end < 0:
+        raise _bad(path, flag, "is not a PLY file (no 'ply' header)")
+    header = data[:end].decode("ascii", "replace").splitlines()
+    body = data[data.index(b"\n", end) + 1:]
+    fmt, elements = None, []
+    for ln in header:
+        t = ln.split()
+        if t[:1] == ["format"] and len(t) > 1:
+            fmt = t[1]
+        elif t[:1] == ["element"] and len(t) == 3:
+            elements.append([t[1], int(t[2]) if t[2].isdigit() else -1, []])
+        elif t[:1] == ["property"] and elements:
+            elements[-1][2].append(t[1:])
+    counts = {e[0]: e[1] for e in elements}
+    if counts.get("face", 0) <= 0 and counts.get("tristrips", 0) <= 0:
+        raise _bad(path, flag, "has no faces (a point cloud?); sunlit inserts surface meshes")
+    if not elements or elements[0][0] != "vertex" or elements[0][1] < 0:
+        return                                  # unusual layouts: left to the importer's checks
+    n, props = elements[0][1], elements[0][2]
+    names = [p[-1] for p in props]
+    if any(p[0] == "list" for p in props) or not all(k in names for k in "xyz"):
+        return
+    cols = [names.index(k) for k in "xyz"]
+    if fmt == "ascii":
+        if not _SUSPECT.search(body):
+            return
+        rows = body.split(b"\n", n)[:n]
+        try:
+            _check_coordinates([[float(r.split()[c]) for c in cols] for r in rows], path, flag)
+        except (ValueError, IndexError):
+            raise _bad(path, flag, "has vertex rows that do not match its header") from None
+    elif fmt in ("binary_little_endian", "binary_big_endian"):
+        order = "<" if fmt == "binary_little_endian" else ">"
+        try:
+            dt = np.dtype([(nm, order + _PLY_TYPES[p[0]]) for nm, p in zip(names, props)])
+        except (KeyError, TypeError):
+            return
+        if len(body) < n * dt.itemsize:
+            raise _bad(path, flag, f"is truncated ({n} vertices in the header, fewer in the file)")
+        v = np.frombuffer(body, dt, count=n)
+        _check_coordinates(np.stack([v["x"], v["y"], v["z"]], axis=1), path, flag)
+
+
+def _stl(data: bytes, path, flag):
+    if data[:5].lower() == b"solid" and b"facet" in data[:1024].lower():
+        verts = re.findall(rb"vertex\s+(\S+)\s+(\S+)\s+(\S+)", data)
+        if not verts:
+            raise _bad(path, flag, "has no faces")
+        try:
+            _check_coordinates([[float(x) for x in v] for v in verts], path, flag)
+        except ValueError:
+            raise _bad(path, flag, "has a vertex line that is not three numbers") from None
+        return
+    if len(data) < 84:
+        raise _bad(path, flag, "is not an STL file (shorter than its header)")
+    n = int(np.frombuffer(data[80:84], "<u4")[0])
+    if n == 0:
+        raise _bad(path, flag, "has no faces")
+    if len(data) < 84 + 50 * n:
+        raise _bad(path, flag, f"is truncated ({n} triangles in the header, fewer in the file)")
+    tri = np.frombuffer(data[84:84 + 50 * n], np.dtype([("n", "<f4", 3), ("v", "<f4", 9), ("a", "<u2")]))
+    _check_coordinates(tri["v"].reshape(-1, 3), path, flag)
+
+
+def check_mesh_file(path, flag: str | None = "--object") -> Path:
+    """``path`` after checking it is a mesh file sunlit can insert: a known
+    extension, a regular file, faces, finite coordinates (OBJ, PLY, STL)."""
+    path = Path(path)
+    label = f"{flag} {path}" if flag else str(path)
+    if path.suffix.lower() not in MESH_EXTENSIONS:
+        raise InputFileError(f"{label}: unsupported mesh format {path.suffix.lower()!r}; use one of "
+                             f"{', '.join(MESH_EXTENSIONS)}")
+    check_input_file(path, "mesh file", max_bytes=MAX_MESH_BYTES, flag=flag)
+    ext = path.suffix.lower()
+    if ext in (".gltf", ".glb"):
+        return path
+    data = path.read_bytes()
+    if not data.strip():
+        raise _bad(path, flag, "is empty")
+    {".obj": _obj, ".ply": _ply, ".stl": _stl}[ext](data, path, flag)
+    return path
+
+
+__all__ = ["MESH_EXTENSIONS", "check_mesh_file"]

@@ -1,0 +1,89 @@
+"""The automatic outdoor sun: the shadows' estimate (the projective-shading
+method's §3.1.2 estimator) checked against the Perez fit of the visible sky
+(Lalonde et al.'s cue, which the outdoor paper cites for the sun)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sunlit.lighting.sky import sky_fit_error, sun_from_sky
+from sunlit.lighting.sun_estimation import refine_with_edges, visibility_scorer
+
+
+@dataclass
+class SkyCheckedSun:
+    direction: np.ndarray | None      # None when the sky could not be used (``record["why"]``)
+    choice: str | None
+    record: dict
+
+
+def sun_from_shadows_and_sky(est, camera, depth, normal, sky, up, receiver=None, point=None,
+                             min_sky_pixels: int = 200, sky_weight: float = 0.1) -> SkyCheckedSun:
+    """Pick the sun among the shadows' and the sky's candidates.
+
+    Candidates: the shadow estimate (refined and initial), the four suns
+    whose Perez skies fit the sky pixels best, 15 degrees apart or more
+    (:func:`sunlit.lighting.sky.sun_from_sky`), and each of them refined with
+    the shadow edges. Each is scored by how well screen-space visibility
+    through the depth map (a height field) explains the sunlit and shadowed
+    pixels, minus ``sky_weight`` per doubling of its sky-fit error over the
+    best candidate's; the best score wins (without a usable visibility
+    score: the sky's best, refined). A real sky that no Perez sky fits well
+    (clouds, haze) gives every candidate a similar error and so little say.
+
+    Parameters
+    ----------
+    est : SunEstimate
+        The shadows' estimate (:func:`sunlit.lighting.sun_estimation.estimate_sun`).
+    camera, depth, normal : the scene's camera, z-depth and normals
+    sky : (dirs, rgb, n_sky) from :func:`sunlit.lighting.sky.sky_pixels`
+    up : (3,) ground normal
+    receiver : (H, W) bool, the ground pixels; point : (3,) the insertion point
+    min_sky_pixels : int
+        With fewer sky pixels the sky is not used.
+    sky_weight : float
+        0.1, chosen among 0.05 / 0.1 / 0.2 on the 12 outdoor benchmark
+        cases (docs/benchmarks.md), whose skies *are* Perez skies: the sky
+        cue is stronger there than on photographs.
+
+    Returns
+    -------
+    SkyCheckedSun
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.2; Lalonde, Efros & Narasimhan,
+    "Estimating the natural illumination conditions from a single outdoor
+    image", IJCV 2012.
+    """
+    dirs, rgb, n_sky = sky
+    if n_sky < min_sky_pixels:
+        return SkyCheckedSun(None, None, {"used": False, "why": f"{n_sky} sky pixels (< {min_sky_pixels})"})
+    skies, _ = sun_from_sky(dirs, rgb, up, n_candidates=4)
+    cands = {"shadows": est.direction, "shadows (initial)": est.initial}
+    for i, vs in enumerate(skies):
+        cands[f"sky {i + 1}"] = vs
+        if est.edges:
+            cands[f"sky {i + 1} + shadow edges"] = refine_with_edges(vs, est.edges).direction
+    names = list(cands)
+    V = np.stack([cands[k] for k in names])
+    V = V / np.linalg.norm(V, axis=1, keepdims=True)
+    sky_err = sky_fit_error(dirs, rgb, up, V)
+    vis = None
+    if est.regions is not None and depth is not None:
+        scorer = visibility_scorer(camera, depth, normal, est.regions, receiver=receiver, point=point, solid=True)
+        vis = scorer(V)[0]
+    if vis is not None and vis.max() > 0:
+        score = vis - sky_weight * np.log2(np.maximum(sky_err, 1e-12) / max(float(sky_err.min()), 1e-12))
+        pick = int(np.argmax(score))
+    else:
+        pick = names.index("sky 1 + shadow edges" if "sky 1 + shadow edges" in cands else "sky 1")
+    record = {"used": True, "sky_pixels": n_sky, "sky_direction": skies[0].tolist(), "choice": names[pick],
+              "candidates": {k: {"direction": V[i].tolist(), "sky_fit_error": float(sky_err[i]),
+                                 "visibility_score": None if vis is None else float(vis[i])}
+                             for i, k in enumerate(names)}}
+    return SkyCheckedSun(V[pick], names[pick], record)
+
+
+__all__ = ["SkyCheckedSun", "sun_from_shadows_and_sky"]
