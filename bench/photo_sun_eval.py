@@ -39,7 +39,7 @@ def main():
         for name in ("camera", "depth", "normal", "albedo", "shading", "shading_sun", "shading_env", "envmap"):
             setattr(sc, name, None)
         px = tuple(json.loads((case / "gt" / "insert.json").read_text())["pixel"])
-        complete_scene(sc, px, PhotoOptions(), px)
+        complete_scene(sc, px, PhotoOptions())
         plane = plane_from_depth_normal(sc.camera, sc.depth, sc.normal, *px)
         est = estimate_sun(sc.camera, sc.depth, sc.normal, sc.shading, plane.normal,
                            receiver=receiver_pixels(sc.camera, sc.depth, plane), point=plane.point)

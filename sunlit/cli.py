@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import warnings
 from pathlib import Path
@@ -29,9 +28,8 @@ from sunlit.options import (
     PhotoOptions,
     PlacementOptions,
     RenderOptions,
-    check_number,
-    check_numbers,
 )
+from sunlit.validate import MAX_SAMPLES, MAX_SEED, MAX_SIZE_PX, check_number, check_numbers
 
 
 class Parser(argparse.ArgumentParser):
@@ -63,7 +61,7 @@ def parse_lines(text, flag: str, count: int | None = None) -> tuple:
     """``x1,y1,x2,y2;x3,y3,x4,y4;...`` -> a tuple of (2, 2) arrays."""
     import numpy as np
 
-    from sunlit.options import check_lines
+    from sunlit.validate import check_lines
     try:
         parts = [[float(v) for v in p.split(",")] for p in str(text).strip().strip(";").split(";")]
     except ValueError:
@@ -362,7 +360,7 @@ def cmd_sun(args):
     from sunlit.pipelines.sun import estimate_sun_cli
     if args.at is not None:
         check_numbers("--at", args.at, 2, "COL,ROW (pixels)")
-    max_size = None if args.max_size is None else check_number("--max-size", args.max_size, 16, 1 << 15,
+    max_size = None if args.max_size is None else check_number("--max-size", args.max_size, 16, MAX_SIZE_PX,
                                                                  integer=True)
     record = estimate_sun_cli(args.image, args.scene, at=args.at, refine=not args.no_refine,
                               overlay=args.output, max_size=max_size)
@@ -390,7 +388,7 @@ def _add_calibrate(sub):
 
 def _photo(args) -> tuple:
     photo = PhotoOptions(camera_height=args.camera_height, fov_deg=args.fov, K=args.K)
-    max_size = None if args.max_size is None else check_number("--max-size", args.max_size, 16, 1 << 15,
+    max_size = None if args.max_size is None else check_number("--max-size", args.max_size, 16, MAX_SIZE_PX,
                                                                  integer=True)
     return photo, max_size
 
@@ -455,7 +453,7 @@ def _add_demo(sub):
 def cmd_demo(args):
     from sunlit.bench.demo import run_demo
     check_number("--size", args.size, 32, 4096, integer=True)
-    check_number("--samples", args.samples, 1, 1 << 16, integer=True)
+    check_number("--samples", args.samples, 1, MAX_SAMPLES, integer=True)
     summary = run_demo(args.output, size=args.size, samples=args.samples,
                        ground_truth=not args.no_ground_truth, say=_say)
     print(json.dumps(summary, indent=2))
@@ -541,9 +539,9 @@ def _add_bench(sub):
 def cmd_bench_make(args):
     from sunlit.bench.make import make_benchmark
     check_number("--cases", args.cases, 1, 100_000, integer=True)
-    check_number("--seed", args.seed, 0, (1 << 31) - 1, integer=True)
+    check_number("--seed", args.seed, 0, MAX_SEED, integer=True)
     check_number("--res", args.res, 32, 8192, integer=True)
-    check_number("--samples", args.samples, 1, 1 << 16, integer=True)
+    check_number("--samples", args.samples, 1, MAX_SAMPLES, integer=True)
     summary = make_benchmark(args.out, args.cases, seed=args.seed, kind=args.kind, res=args.res,
                              samples=args.samples, meshes_dir=args.meshes, say=_say)
     print(json.dumps(summary, indent=2))
@@ -552,7 +550,7 @@ def cmd_bench_make(args):
 
 def cmd_bench_run(args):
     from sunlit.bench.run import run_benchmark
-    check_number("--samples", args.samples, 1, 1 << 16, integer=True)
+    check_number("--samples", args.samples, 1, MAX_SAMPLES, integer=True)
     check_number("--jobs", args.jobs, 1, 256, integer=True)
     if args.limit is not None:
         check_number("--limit", args.limit, 1, 1_000_000, integer=True)
@@ -598,37 +596,40 @@ def build_parser():
     return parser
 
 
-def _terminate(signum, frame):
-    raise SystemExit(128 + signum)
-
-
-def main(argv=None):
-    from sunlit.io.atomic import remove_temporaries
+def main(argv=None, standalone: bool | None = None):
+    """Run the command line; returns the exit status. ``standalone`` (default:
+    when ``argv`` is None, i.e. the ``sunlit`` program) installs the
+    process-wide signal guard (:func:`sunlit.io.atomic.install_exit_on_signal`)."""
+    from sunlit.io.atomic import install_exit_on_signal, remove_temporaries, stopping, wait_for_exit
+    standalone = argv is None if standalone is None else standalone
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:          # a flag error was printed in one line: exit 2; --help, --version: 0
+        if exc.code == 2:
+            return 2
+        raise
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
-    old_term = signal.signal(signal.SIGTERM, _terminate) if _main_thread() else None
+    if standalone:
+        install_exit_on_signal()      # Ctrl-C (130) and SIGTERM (143) remove the temporaries, anywhere
     warnings.showwarning = _show_warning
     try:
         return args.func(args)
-    except SunlitError as exc:
-        print(f"sunlit: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("sunlit: interrupted; nothing written", file=sys.stderr)
-        return 130
+    except BaseException as exc:
+        if stopping():               # the signal guard is ending the process: its exit status, not this error
+            wait_for_exit()
+        if isinstance(exc, SunlitError):
+            print(f"sunlit: error: {exc}", file=sys.stderr)
+            return 2
+        if isinstance(exc, KeyboardInterrupt):
+            print("sunlit: interrupted; nothing written", file=sys.stderr)
+            return 130
+        raise
     finally:
         remove_temporaries()
         warnings.showwarning = _default_showwarning
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
-
-
-def _main_thread() -> bool:
-    import threading
-    return threading.current_thread() is threading.main_thread()
 
 
 if __name__ == "__main__":

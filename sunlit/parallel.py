@@ -23,7 +23,9 @@ def _clean_path() -> list:
 
 
 def _init(path, initializer, initargs):
+    from sunlit.io.atomic import install_exit_on_signal
     sys.path[:] = path
+    install_exit_on_signal()          # terminated mid-work: the worker's temporaries go too
     if initializer is not None:
         initializer(*initargs)
 

@@ -18,8 +18,8 @@ def run_demo(out_dir, size=320, samples=32, ground_truth=True, say=print) -> dic
     from sunlit.bench.metrics import masked_mse, masked_ssim
     from sunlit.bench.synthetic import demo_scene, insertion_pixel, render_insertion_ground_truth, render_scene_folder
     from sunlit.io.scene_folder import write_scene_folder
+    from sunlit.options import InsertRequest, PlacementOptions, RenderOptions
     from sunlit.pipelines import projective
-    from sunlit.pipelines.insertion import InsertRequest
     from sunlit.scene import Material
 
     out = Path(out_dir)
@@ -31,9 +31,9 @@ def run_demo(out_dir, size=320, samples=32, ground_truth=True, say=print) -> dic
     material = Material(base_color=(0.75, 0.75, 0.75), roughness=0.4)
     height = 0.45
     say(f"inserting the bunny at pixel {pixel[0]},{pixel[1]}...")
-    req = InsertRequest(image=None, scene_dir=scene_dir, mesh=bundled_mesh(), at=pixel,
-                        height=height, output=out / "composite.png", material=material,
-                        samples=max(samples, 16), progress=True)
+    req = InsertRequest(PlacementOptions(mesh=bundled_mesh(), at=pixel, height=height, material=material),
+                        output=out / "composite.png", scene_dir=scene_dir,
+                        render=RenderOptions(samples=max(samples, 16), progress=True))
     record = projective.insert(req)
     summary = {"scene": str(scene_dir), "composite": str(out / "composite.png"),
                "pixel": list(pixel), "timings": record["timings"]}

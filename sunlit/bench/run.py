@@ -20,6 +20,7 @@ summary.md`` gathers every method and mode run so far in one table.
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 import shutil
@@ -35,7 +36,7 @@ from sunlit.bench.metrics import masked_mse, masked_ssim
 from sunlit.colour import linear_to_srgb
 from sunlit.errors import InputFileError, ParameterError, SunlitError
 from sunlit.geometry.directions import angular_error_deg
-from sunlit.io.atomic import atomic_write_json, atomic_write_text
+from sunlit.io.atomic import atomic_write_json, atomic_write_text, temporary
 from sunlit.io.images import read_image, read_mask, write_image
 from sunlit.parallel import map_in_processes
 
@@ -222,7 +223,7 @@ def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, th
         options["camera_height"] = true_camera_height(case)
     if options.pop("user_sun_lines", False):
         options["sun_lines"] = user_sun_lines(case)
-    with tempfile.TemporaryDirectory(prefix="sunlit-bench-") as td:
+    with tempfile.TemporaryDirectory(prefix="sunlit-bench-") as td, temporary(td):
         view = mode_view(case.scene, mode, Path(td) / "scene")
         mesh = (case.path / "gt" / case.insert["object"]).resolve()
         placement = PlacementOptions(mesh=mesh, at=tuple(case.insert["pixel"]), height=case.insert["height"],
@@ -306,11 +307,11 @@ def write_tables(root: Path, out_dir: Path, method: str, mode: str, rows: list, 
     atomic_write_json(out_dir / "results.json", {"method": method, "mode": mode,
                                                  "summary": summary, "cases": rows})
     keys = sorted({k for r in rows for k in r}, key=lambda k: (k.startswith("t_"), k))
-    with tempfile.NamedTemporaryFile("w", delete=False, dir=out_dir, suffix=".csv", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
-    Path(f.name).replace(out_dir / "results.csv")
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=keys)
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(out_dir / "results.csv", buf.getvalue())
     md = [f"# {method} — {mode} mode ({summary['cases']} cases)", "",
           "| object SSIM | object MSE | shadow SSIM | shadow MSE | sun mean | sun median | <10° | <20° | s/case |",
           "|---|---|---|---|---|---|---|---|---|",

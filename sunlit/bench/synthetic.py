@@ -16,7 +16,7 @@ space, SPEC axes), and the functions below render it through
   an object standing on the floor, and its mask.
 
 Ground truth: shading = photo / albedo (Diffuse Direct + Indirect where the
-albedo is ~0; radiance units, FACTS.md), albedo = Diffuse Color;
+albedo is ~0; radiance units, SPEC), albedo = Diffuse Color;
 shading_sun = Diffuse Direct of a render lit by the sun alone with no
 bounces; shading_env = shading - shading_sun. All surfaces are Lambertian
 (Principled with no specular), so I = A * S.

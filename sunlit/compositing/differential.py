@@ -39,6 +39,24 @@ def visible_object_mask(alpha, object_depth_z, depth_z=None, rel_tol=0.01):
     Where the depth map puts a real surface nearer than the object (by more
     than ``rel_tol`` relative depth) the object is hidden. Depth 0 or
     non-finite = unknown: the object is kept.
+
+    Parameters
+    ----------
+    alpha : (H, W) object coverage, clipped to [0, 1]
+    object_depth_z : (H, W) camera z of the object's surface (non-finite
+        where there is none)
+    depth_z : (H, W) camera z of the photo's scene, optional
+        None: nothing hides the object.
+    rel_tol : float
+
+    Returns
+    -------
+    (H, W) float32: ``alpha``, 0 where a real surface is in front.
+
+    References
+    ----------
+    Debevec, "Rendering synthetic objects into real scenes", SIGGRAPH 1998
+    (local scene geometry occluding the object).
     """
     alpha = np.clip(alpha, 0.0, 1.0)
     if depth_z is None:
@@ -54,12 +72,29 @@ def composite_shadow_catcher(photo, combined_rgba, shadow_ratio, visible=None, r
 
     Parameters
     ----------
-    photo : H x W x 3 linear background ``I``
-    combined_rgba : H x W x 4 premultiplied object render ``C``
-    shadow_ratio : H x W x 3 ratio ``R`` (plane with / without the object)
-    visible : H x W, optional visibility ``v`` of the object (default C.a > 0)
-    receiver : H x W, optional; where 0 the ratio is not applied (pixels that
+    photo : (H, W, 3) linear background ``I``
+    combined_rgba : (H, W, 4) premultiplied object render ``C``
+    shadow_ratio : (H, W, 3) ratio ``R`` (plane with / without the object)
+        NaN and +inf count as 1; negative values as 0.
+    visible : (H, W), optional visibility ``v`` of the object (default C.a > 0)
+        Thresholded at 0. Without it ``v`` is 1 everywhere, which for a
+        premultiplied ``C`` amounts to C.a > 0.
+    receiver : (H, W), optional; where 0 the ratio is not applied (pixels that
         are not the proxy plane in the photo)
+        Fractional values blend: ``R' = w R + (1 - w)``.
+
+    Returns
+    -------
+    (H, W, 3) float32 composite.
+
+    Raises
+    ------
+    ParameterError
+        ``combined_rgba`` or ``shadow_ratio`` differs in size from the photo.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, Eqs. 18-19.
     """
     _check_same_size(photo, combined_rgba, shadow_ratio)
     C = np.asarray(combined_rgba, dtype=np.float32)
@@ -75,14 +110,58 @@ def composite_shadow_catcher(photo, combined_rgba, shadow_ratio, visible=None, r
 
 
 def composite_ratio(photo, object_rgb, mask, ratio):
-    """Eq. 19 of the outdoor paper: ``M * I_obj + (1 - M) * I_S * I``."""
+    """Eq. 19 of the outdoor paper: ``M * I_obj + (1 - M) * I_S * I``.
+
+    Parameters
+    ----------
+    photo : (H, W, 3) linear background ``I``
+    object_rgb : (H, W, 3) object render ``I_obj``
+    mask : (H, W) object mask ``M`` in [0, 1]
+    ratio : (H, W, 3) shadow ratio ``I_S`` (Eq. 18)
+
+    Returns
+    -------
+    (H, W, 3) float32
+
+    Raises
+    ------
+    ParameterError
+        ``object_rgb`` or ``ratio`` differs in size from the photo.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, Eq. 19.
+    """
     _check_same_size(photo, object_rgb, ratio)
     M = np.asarray(mask, np.float32)[..., None]
     return (M * object_rgb + (1.0 - M) * ratio * photo).astype(np.float32)
 
 
 def composite_additive(photo, object_rgb, mask, plane_with, plane_without):
-    """Debevec's differential rendering: ``M*I_obj + (1-M)*(I + P_with - P_without)``."""
+    """Debevec's differential rendering: ``M*I_obj + (1-M)*(I + P_with - P_without)``.
+
+    Parameters
+    ----------
+    photo : (H, W, 3) linear background ``I``
+    object_rgb : (H, W, 3) object render ``I_obj``
+    mask : (H, W) object mask ``M`` in [0, 1]
+    plane_with, plane_without : (H, W, 3) local scene (proxy plane) rendered
+        with and without the object
+
+    Returns
+    -------
+    (H, W, 3) float32, clipped at 0.
+
+    Raises
+    ------
+    ParameterError
+        A render differs in size from the photo.
+
+    References
+    ----------
+    Debevec, "Rendering synthetic objects into real scenes", SIGGRAPH 1998
+    (differential rendering).
+    """
     _check_same_size(photo, object_rgb, plane_with, plane_without)
     M = np.asarray(mask, np.float32)[..., None]
     out = M * object_rgb + (1.0 - M) * (photo + plane_with - plane_without)

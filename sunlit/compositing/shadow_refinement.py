@@ -31,7 +31,26 @@ PROMPT = "A photorealistic, highly detailed image with hard shadows"
 
 def real_shadow_ratio(shading, lit, shadow, at, n: int = 400):
     """``S_shadow / S_lit`` per channel from the plane pixels nearest ``at``; None if
-    either class is missing."""
+    either class is missing.
+
+    Parameters
+    ----------
+    shading : (H, W, 3) shading of the photo
+    lit, shadow : (H, W) bool sunlit / shadowed plane pixels
+    at : (col, row) pixel, the object's insertion point
+    n : int
+        Each median is over the ``n`` pixels of the class nearest ``at``.
+
+    Returns
+    -------
+    (3,) float array in [0, 1], or None when either class has fewer than 20
+    pixels.
+
+    References
+    ----------
+    Projective-shading paper, §3.3 (first step: align virtual shadows with
+    nearby real shadows).
+    """
     if shadow.sum() < 20 or lit.sum() < 20:
         return None
     s_shadow, s_lit = (median_near(shading, mask, at, n) for mask in (shadow, lit))
@@ -39,12 +58,48 @@ def real_shadow_ratio(shading, lit, shadow, at, n: int = 400):
 
 
 def virtual_shadow_mask(ratio, threshold: float = 0.98):
+    """Where the rendered ratio darkens the plane: the virtual shadow.
+
+    Parameters
+    ----------
+    ratio : (H, W, C >= 3) shadow-catcher ratio ``R``
+    threshold : float
+        A pixel is in the shadow when the mean of ``R``'s RGB is below it.
+
+    Returns
+    -------
+    (H, W) bool
+
+    References
+    ----------
+    Projective-shading paper, §3.3 (the shadow mask ``M^T``).
+    """
     R = np.asarray(ratio, np.float32)[..., :3]
     return R.mean(axis=2) < threshold
 
 
 def match_shadow_darkness(ratio, lit, real_ratio, k_range=(0.5, 2.0)):
-    """Step 1; returns ``(R', k)`` (k per channel, 1 where nothing was changed)."""
+    """Step 1; returns ``(R', k)`` (k per channel, 1 where nothing was changed).
+
+    Parameters
+    ----------
+    ratio : (H, W, C >= 3) shadow-catcher ratio ``R``; RGB is used
+    lit : (H, W) bool plane pixels the photo shows sunlit
+    real_ratio : (3,) ``S_shadow / S_lit`` (:func:`real_shadow_ratio`), or None
+    k_range : (float, float)
+        Bounds on ``k``.
+
+    Returns
+    -------
+    R' : (H, W, 3) float32 ratio; only sunlit pixels with ``R < 1`` change,
+        ``1 - k (1 - R)`` clipped to [0, 1]
+    k : (3,) float; all 1 (``R`` unchanged) when ``real_ratio`` is None or
+        fewer than 20 sunlit pixels are in the virtual shadow
+
+    References
+    ----------
+    Projective-shading paper, §3.3 (first step, after Valença et al.).
+    """
     R = np.asarray(ratio, np.float32)[..., :3].copy()
     virt = virtual_shadow_mask(R) & lit
     if real_ratio is None or virt.sum() < 20:
@@ -58,7 +113,28 @@ def match_shadow_darkness(ratio, lit, real_ratio, k_range=(0.5, 2.0)):
 
 def require_diffusion(model_path):
     """Check, before any rendering, that step 2 can run: the model folder exists
-    and diffusers / torch import. Raises a one-line error otherwise."""
+    and diffusers / torch import. Raises a one-line error otherwise.
+
+    Parameters
+    ----------
+    model_path : str or Path
+        Folder of a local diffusers inpainting model.
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    InputFileError
+        ``model_path`` is not a folder.
+    MissingDependencyError
+        torch or diffusers cannot be found (checked without importing them).
+
+    References
+    ----------
+    Projective-shading paper, §3.3 (second step).
+    """
     model_path = Path(model_path)
     if not model_path.is_dir():
         raise InputFileError(f"--diffusion-model {model_path}: not a folder (a local diffusers "
@@ -75,7 +151,50 @@ def diffusion_inpaint(image_srgb, mask, model_path, seed: int = 0, steps: int = 
                       strength: float = 0.2, guidance: float = 7.5, prompt: str = PROMPT):
     """Step 2 with a local ``diffusers`` inpainting model; returns the sRGB image
     with the masked region replaced. Raises a one-line error when diffusers /
-    torch or the model folder is missing."""
+    torch or the model folder is missing.
+
+    Parameters
+    ----------
+    image_srgb : (H, W, 3) sRGB-encoded guidance image, clipped to [0, 1]
+    mask : (H, W) inpainting region ``M^T`` (non-zero = inpaint)
+    model_path : str or Path
+        Local ``StableDiffusionInpaintPipeline`` folder (loaded with
+        ``local_files_only``; nothing is downloaded).
+    seed : int
+        Seed of the torch generator.
+    steps : int
+        Denoising steps (100).
+    strength : float
+        Share of the steps that are noised and denoised (0.2: the last 20).
+    guidance : float
+        Classifier-free guidance scale (7.5).
+    prompt : str
+
+    Returns
+    -------
+    (H, W, 3) float32 sRGB in [0, 1]: the model's output inside ``mask``,
+    ``image_srgb`` elsewhere.
+
+    Raises
+    ------
+    InputFileError
+        ``model_path`` is not a folder.
+    MissingDependencyError
+        torch, diffusers or PIL is missing.
+
+    Notes
+    -----
+    Runs on CUDA when available, else on the CPU. The image is resized to
+    a multiple of 8 (at least 64) a side for the model, and the output back
+    to (H, W) before it is pasted.
+
+    References
+    ----------
+    Projective-shading paper, §3.3 (guided inpainting); Meng et al.,
+    "SDEdit: guided image synthesis and editing with stochastic
+    differential equations", ICLR 2022; Rombach et al., "High-resolution
+    image synthesis with latent diffusion models", CVPR 2022.
+    """
     require_diffusion(model_path)
     try:
         import torch

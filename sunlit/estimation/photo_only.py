@@ -50,10 +50,11 @@ def needs_estimation(scene, plane_normal=None) -> bool:
             or (scene.shading is None and scene.shading_sun is None) or plane_normal is not None)
 
 
-def camera_step(scene, fov_deg=None, K=None):
+def camera_step(scene, fov_deg=None, K=None, hint: str | None = None):
     """Vanishing-point calibration; the focal length is taken as known from
     camera.json, ``--K``/``--fov``, or a JPEG's EXIF 35 mm-equivalent focal
-    length (in that order), else estimated from the lines."""
+    length (in that order), else estimated from the lines. ``hint``: what the
+    calling command offers instead when the lines give no up direction."""
     from sunlit.geometry.camera import K_from_fov
     from sunlit.geometry.vanishing import calibrate
     from sunlit.io.images import exif_fov_deg
@@ -64,7 +65,12 @@ def camera_step(scene, fov_deg=None, K=None):
         exif = exif_fov_deg(scene.image_path)
         if exif is not None:
             K, source = K_from_fov(scene.width, scene.height, exif, axis="diagonal"), "EXIF focal length"
-    cal = calibrate(scene.image, fov_deg=fov_deg, K=K)
+    try:
+        cal = calibrate(scene.image, fov_deg=fov_deg, K=K)
+    except ParameterError as exc:
+        if hint is None or K is None and fov_deg is None:
+            raise
+        raise ParameterError(f"{exc}; {hint}") from None
     if source is not None:
         cal.focal_source = source
     if scene.camera is None:
@@ -72,10 +78,10 @@ def camera_step(scene, fov_deg=None, K=None):
     return cal
 
 
-def geometry_step(scene, cal, pixel, photo: PhotoOptions, at, layout: str) -> tuple:
+def geometry_step(scene, cal, pixel, photo: PhotoOptions, at_label: str, layout: str) -> tuple:
     """Depth and normals: the ``--depth-model``, the ground plane (+ walls,
-    outdoor paper §2.2), or the box layout. ``at`` is the click in the
-    photo's pixels (for messages). Returns (record, surface labels or None)."""
+    outdoor paper §2.2), or the box layout. ``at_label`` names the click in
+    the photo's pixels, for messages. Returns (record, surface labels or None)."""
     from sunlit import adapters
     if photo.depth_model is not None:
         depth, normal = adapters.run_depth_model(photo.depth_model, scene.image, scene.camera)
@@ -88,7 +94,7 @@ def geometry_step(scene, cal, pixel, photo: PhotoOptions, at, layout: str) -> tu
         rec = {"layout": {"kind": "ground plane" + (f" + {len(lines)} walls" if lines else ""),
                           "camera_height": photo.camera_height}, "camera_height": photo.camera_height}
         if labels[pixel[1], pixel[0]] < 0:
-            raise ParameterError(f"--at {at[0]:g},{at[1]:g} is above the horizon of the calibrated camera; "
+            raise ParameterError(f"{at_label} is above the horizon of the calibrated camera; "
                                  "pick a ground pixel or give --plane-normal X,Y,Z")
     else:
         from sunlit.geometry.layout import estimate_layout
@@ -96,19 +102,19 @@ def geometry_step(scene, cal, pixel, photo: PhotoOptions, at, layout: str) -> tu
         depth, normal, labels = lay.depth, lay.normal, lay.labels
         rec = {"layout": lay.to_json(), "camera_height": photo.camera_height}
         if labels[pixel[1], pixel[0]] < 0:
-            raise ParameterError(f"--at {at[0]:g},{at[1]:g} is on no detected surface (an opening or the sky); "
+            raise ParameterError(f"{at_label} is on no detected surface (an opening or the sky); "
                                  "pick a floor pixel or give --plane-normal X,Y,Z")
     scene.depth = scene.depth if scene.depth is not None else depth
     scene.normal = scene.normal if scene.normal is not None else normal
     return rec, labels
 
 
-def plane_normal_step(scene, pixel, plane_normal, at) -> dict:
+def plane_normal_step(scene, pixel, plane_normal, at_label: str) -> dict:
     """``--plane-normal`` at the clicked pixel (turned to face the camera)."""
     nv = np.asarray(plane_normal, np.float64)
     col, row = pixel
     if not scene.depth[row, col] > 0:
-        raise ParameterError(f"--at {at[0]:g},{at[1]:g} has no depth; pick a pixel on a visible surface")
+        raise ParameterError(f"{at_label} has no depth; pick a pixel on a visible surface")
     if float(nv @ scene.camera.pixel_rays()[row, col]) > 0:
         nv = -nv                       # SPEC: normals face the camera
     scene.normal = scene.normal.copy()
@@ -131,10 +137,10 @@ def intrinsics_step(scene, photo, labels=None) -> dict:
     return {**dec.record(), "estimated": ["albedo", "shading"] + (["shading_sun", "shading_env"] if split else [])}
 
 
-def complete_scene(scene, pixel, photo: PhotoOptions, at, layout: str = "box") -> dict:
+def complete_scene(scene, pixel, photo: PhotoOptions, at_label: str = "--at", layout: str = "box") -> dict:
     """Estimate the camera, geometry and intrinsic layers the scene lacks (in
     place; maps given in the folder are used as given) at the working pixel
-    ``pixel`` (``at``: the click in the photo's pixels, for messages).
+    ``pixel`` (``at_label``: the click as the user gave it, for messages).
     Returns the record of what was estimated, with seconds per step."""
     from sunlit import adapters
     for flag, model in (("--depth-model", photo.depth_model), ("--intrinsics-model", photo.intrinsics_model)):
@@ -152,16 +158,17 @@ def complete_scene(scene, pixel, photo: PhotoOptions, at, layout: str = "box") -
         t[name] = time.perf_counter() - t0
         return out
     if need_cam or (need_geo and photo.depth_model is None):
-        cal = timed("calibrate", camera_step, scene, photo.fov_deg, photo.K_matrix(scene.scale))
+        cal = timed("calibrate", camera_step, scene, photo.fov_deg, photo.K_matrix(scene.scale),
+                    "give --plane-normal X,Y,Z (the surface's normal at the pixel)")
         rec.update(calibration=cal.to_json(), estimated=["camera"] if need_cam else [],
                    **({"calibration_notes": cal.notes} if cal.notes else {}))
     if need_geo:
         geo, labels = timed("layout" if photo.depth_model is None else "depth_model", geometry_step,
-                            scene, cal, pixel, photo, at, layout)
+                            scene, cal, pixel, photo, at_label, layout)
         rec.update(geo)
         rec["estimated"] += ["depth", "normal"]
     if photo.plane_normal is not None:
-        rec.update(plane_normal_step(scene, pixel, photo.plane_normal, at))
+        rec.update(plane_normal_step(scene, pixel, photo.plane_normal, at_label))
     if need_int:
         intr = timed("decompose" if photo.intrinsics_model is None else "intrinsics_model",
                      intrinsics_step, scene, photo, labels)

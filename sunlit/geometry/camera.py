@@ -41,6 +41,11 @@ def K_from_fov(width: int, height: int, fov_deg: float, axis: str = "horizontal"
     -------
     K : ndarray, shape (3, 3), float64
 
+    Raises
+    ------
+    ParameterError
+        If ``axis`` is not one of the three, a size is not > 0 or ``fov_deg`` is outside (0, 180).
+
     Examples
     --------
     >>> K_from_fov(640, 480, 90.0)[0, 0]
@@ -72,6 +77,7 @@ class Camera:
     world_to_camera: np.ndarray | None = field(default=None)
 
     def __post_init__(self):
+        """Coerce ``K`` to (3, 3) and ``world_to_camera`` to (4, 4) float64, and the sizes to int."""
         self.K = np.asarray(self.K, dtype=np.float64).reshape(3, 3)
         self.width = int(self.width)
         self.height = int(self.height)
@@ -80,10 +86,28 @@ class Camera:
 
     @classmethod
     def from_json(cls, data: dict) -> Camera:
+        """Camera from the dict that :meth:`to_json` writes.
+
+        Parameters
+        ----------
+        data : dict
+            ``"K"`` (3x3 nested lists, pixels), ``"width"``, ``"height"`` and optionally ``"world_to_camera"``
+            (4x4 nested lists).
+
+        Returns
+        -------
+        Camera
+
+        Raises
+        ------
+        KeyError
+            If ``"K"``, ``"width"`` or ``"height"`` is missing.
+        """
         return cls(K=data["K"], width=data["width"], height=data["height"],
                    world_to_camera=data.get("world_to_camera"))
 
     def to_json(self) -> dict:
+        """JSON-ready dict: ``width``, ``height``, ``K`` (nested lists) and ``world_to_camera`` when set."""
         out = {"width": self.width, "height": self.height, "K": self.K.tolist()}
         if self.world_to_camera is not None:
             out["world_to_camera"] = self.world_to_camera.tolist()
@@ -96,6 +120,20 @@ class Camera:
         ``"diagonal"`` uses the half-diagonal in normalised image coordinates,
         ``sqrt((W/2fx)^2 + (H/2fy)^2)``, so it is exact for non-square pixels
         too. Assumes a centred principal point (as :func:`K_from_fov`).
+
+        Parameters
+        ----------
+        axis : {"horizontal", "vertical", "diagonal"}
+
+        Returns
+        -------
+        float
+            Degrees.
+
+        Raises
+        ------
+        ParameterError
+            If ``axis`` is not one of the three.
         """
         _check_axis(axis)
         tan_x = 0.5 * self.width / self.K[0, 0]
@@ -118,6 +156,11 @@ class Camera:
         Returns
         -------
         pixels : ndarray, shape (..., 2), continuous coordinates (SPEC)
+
+        Raises
+        ------
+        ParameterError
+            If the last axis of ``points_cam`` is not 3.
         """
         p = np.asarray(points_cam, dtype=np.float64)
         if p.shape[-1:] != (3,):
@@ -140,6 +183,11 @@ class Camera:
         Returns
         -------
         points_cam : ndarray, shape (..., 3)
+
+        Raises
+        ------
+        ParameterError
+            If the last axis of ``pixels`` is not 2.
         """
         pix = np.asarray(pixels, dtype=np.float64)
         if pix.shape[-1:] != (2,):
@@ -155,9 +203,19 @@ class Camera:
     def rays(self, pixels: np.ndarray) -> np.ndarray:
         """Unit viewing directions (camera space) through continuous ``pixels``.
 
+        Parameters
+        ----------
+        pixels : array_like, shape (..., 2)
+            Continuous SPEC coordinates (pixel centres at +0.5).
+
         Returns
         -------
         dirs : ndarray, shape (..., 3), unit length, z > 0
+
+        Raises
+        ------
+        ParameterError
+            If the last axis of ``pixels`` is not 2.
         """
         pix = np.asarray(pixels, dtype=np.float64)
         if pix.shape[-1:] != (2,):
@@ -181,6 +239,21 @@ class Camera:
 
         Unknown depth (0 or non-finite, SPEC) gives the point 0 or non-finite
         values; mask them with the depth map.
+
+        Parameters
+        ----------
+        depth_z : array_like, shape (H, W) or (H, W, C)
+            z-depth in scene units; the first channel is used.
+
+        Returns
+        -------
+        points_cam : ndarray, shape (H, W, 3), float64
+            Through the pixel centres.
+
+        Raises
+        ------
+        ParameterError
+            If the depth map is not ``height`` x ``width``.
         """
         z = np.asarray(depth_z, dtype=np.float64)
         if z.ndim == 3 and z.shape[2] >= 1:
@@ -194,6 +267,16 @@ class Camera:
         """Whether integer pixel indices ``(col, row)`` lie inside the image.
 
         Works element-wise on arrays; returns a bool (or bool array).
+
+        Parameters
+        ----------
+        col, row : int or array_like of int
+            Pixel indices (values are compared as given: ``0 <= col < width``, ``0 <= row < height``).
+
+        Returns
+        -------
+        bool or ndarray of bool
+            A bool for scalar input, else the broadcast shape of ``col`` and ``row``.
         """
         c = np.asarray(col)
         r = np.asarray(row)
@@ -206,6 +289,21 @@ class Camera:
         Continuous pixel coordinates scale by ``factor`` (SPEC centres at +0.5
         make this exact: the image edges map to the image edges), so rows 0 and
         1 of K are multiplied by ``factor``; width and height are rounded.
+
+        Parameters
+        ----------
+        factor : float
+            Positive and finite; < 1 shrinks.
+
+        Returns
+        -------
+        Camera
+            A new camera; ``world_to_camera`` is copied unchanged.
+
+        Raises
+        ------
+        ParameterError
+            If ``factor`` is not a positive finite number.
         """
         factor = float(factor)
         if not (factor > 0.0 and np.isfinite(factor)):

@@ -54,6 +54,16 @@ def angular_error_deg(a, b) -> float:
     """The angle between two directions in degrees (SPEC "Metrics": sun
     direction error). Neither needs to be normalised.
 
+    Parameters
+    ----------
+    a, b : array_like, shape (3,)
+        Non-zero vectors (a zero one gives nan).
+
+    Returns
+    -------
+    float
+        Degrees, in [0, 180].
+
     Examples
     --------
     >>> angular_error_deg([1, 0, 0], [0, 0, 2])

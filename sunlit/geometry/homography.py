@@ -64,6 +64,16 @@ def plane_induced_homography(K1, K2, R, t, n, d) -> np.ndarray:
     Returns
     -------
     H : ndarray, shape (3, 3), not rescaled.
+
+    Raises
+    ------
+    ParameterError
+        If a matrix or vector has the wrong shape or non-finite entries, or ``d`` is 0 or non-finite.
+
+    References
+    ----------
+    Hartley & Zisserman, *Multiple View Geometry*, 2nd ed., §13.1, result 13.1. The projective-shading paper,
+    §3.2.2 ("Sunlight map in the sun's view"), carries the sunlight map between the views with such a homography.
     """
     K1 = _mat(K1, (3, 3), "K1")
     K2 = _mat(K2, (3, 3), "K2")
@@ -123,7 +133,13 @@ def homography_from_projections(P1, P2, plane) -> np.ndarray:
     Raises
     ------
     ParameterError
-        If view 1 sees the plane edge-on (``P1 M`` singular).
+        If view 1 sees the plane edge-on (``P1 M`` singular), a projection is not a finite 3x4 array, or
+        ``plane`` is neither a :class:`Plane` nor 4 finite numbers with a non-zero normal.
+
+    References
+    ----------
+    Hartley & Zisserman, *Multiple View Geometry*, 2nd ed., §13.1. The projective-shading paper, §3.2.2
+    ("Sunlight map in the sun's view"): camera view to orthographic sun view through the proxy plane.
     """
     P1 = _mat(P1, (3, 4), "P1")
     P2 = _mat(P2, (3, 4), "P2")
@@ -141,6 +157,22 @@ def apply_homography(H, pts) -> np.ndarray:
     """Map continuous pixel coordinates ``pts`` (..., 2) by ``H``: ``x' ~ H [x, y, 1]``.
 
     Points mapped to infinity come back as inf/nan.
+
+    Parameters
+    ----------
+    H : array_like, shape (3, 3)
+    pts : array_like, shape (..., 2)
+        Continuous SPEC coordinates in the source view.
+
+    Returns
+    -------
+    ndarray, shape (..., 2), float64
+        Continuous coordinates in the destination view.
+
+    Raises
+    ------
+    ParameterError
+        If ``H`` is not a finite 3x3 array or the last axis of ``pts`` is not 2.
     """
     H = _mat(H, (3, 3), "H")
     p = np.asarray(pts, dtype=np.float64)
@@ -179,6 +211,12 @@ def warp_image(image, H, out_width: int, out_height: int,
     -------
     warped : ndarray, float32, shape (out_height, out_width[, C]) — same
         number of dimensions and channels as ``image``.
+
+    Raises
+    ------
+    ParameterError
+        If ``H`` is not a finite 3x3 array, ``interpolation`` is unknown, an output size is not > 0, ``image`` is
+        not a non-empty H x W or H x W x C array, or ``border`` has neither 1 nor C values.
     """
     H = _mat(H, (3, 3), "H")
     if interpolation not in _INTERPOLATION:

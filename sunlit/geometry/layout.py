@@ -72,13 +72,26 @@ class Layout:
     score: float
 
     def to_json(self) -> dict:
+        """JSON-ready summary: each face's name, outward normal and distance, the opening fraction, the score."""
         return {"faces": [{"name": n, "normal_out": self.normals[i].tolist(),
                            "distance": float(self.distances[i])} for i, n in enumerate(FACE_NAMES)],
                 "opening_fraction": float(np.mean(self.labels < 0)), "score": self.score}
 
 
 def face_normals(cal: Calibration) -> np.ndarray:
-    """Outward normals of the six faces from the Manhattan frame."""
+    """Outward normals of the six faces from the Manhattan frame.
+
+    Parameters
+    ----------
+    cal : Calibration
+        Gives ``up`` and the two other columns ``a``, ``b`` of ``cal.rotation``.
+
+    Returns
+    -------
+    ndarray, shape (6, 3)
+        Unit camera-space normals in ``FACE_NAMES`` order: floor ``-up``, ceiling ``up``, walls ``a``, ``-a``,
+        ``b``, ``-b``.
+    """
     up = cal.up
     others = [k for k in range(3) if k != cal.up_axis]
     a, b = cal.rotation[:, others[0]], cal.rotation[:, others[1]]
@@ -86,7 +99,27 @@ def face_normals(cal: Calibration) -> np.ndarray:
 
 
 def box_labels(rays, normals, distances):
-    """Index of the face each ray (..., 3) meets first, and the ray parameter."""
+    """Index of the face each ray (..., 3) meets first, and the ray parameter.
+
+    Face ``k`` is the plane ``normals[k] . X = distances[k]`` (the camera at the origin, inside the box); a ray
+    meets it at ``t = distances[k] / (normals[k] . ray)`` where ``normals[k] . ray > 1e-9``.
+
+    Parameters
+    ----------
+    rays : ndarray, shape (..., 3)
+        Camera-space directions (unit rays make ``t`` the Euclidean distance).
+    normals : ndarray, shape (6, 3)
+        Outward face normals (:func:`face_normals`).
+    distances : ndarray, shape (6,)
+        Positive distances of the faces from the camera, scene units.
+
+    Returns
+    -------
+    labels : ndarray, shape (...), int
+        Face index (``FACE_NAMES`` order); 0 for a ray that meets no face.
+    t : ndarray, shape (...)
+        Ray parameter of that hit, in units of ``|ray|``; inf for a ray that meets no face.
+    """
     den = rays @ normals.T                        # (..., 6)
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.where(den > 1e-9, distances / den, np.inf)
@@ -96,7 +129,33 @@ def box_labels(rays, normals, distances):
 
 def layout_edges(segs: Segments, cal: Calibration, size, blur_px: float = 1.0, axis=None):
     """Edge evidence in [0, 1] at the working ``size`` (w, h); ``axis`` is
-    each segment's vanishing direction (``score_frame``), computed when None."""
+    each segment's vanishing direction (``score_frame``), computed when None.
+
+    The segments that point at one of the frame's vanishing points (``axis >= 0``) are drawn 1 px wide,
+    anti-aliased, between their end points scaled by ``w / cal.camera.width`` and rounded; the map is blurred by a
+    Gaussian and divided by its maximum.
+
+    Parameters
+    ----------
+    segs : Segments
+        In the photo's pixel coordinates.
+    cal : Calibration
+    size : (int, int)
+        Working ``(w, h)`` in pixels.
+    blur_px : float
+        Gaussian sigma in working pixels.
+    axis : ndarray, shape (N,), int, optional
+        Per segment 0-2 or -1 (none), as :func:`score_frame` returns.
+
+    Returns
+    -------
+    (h, w) float32 in [0, 1]; all 0 without assigned segments.
+
+    References
+    ----------
+    Hedau, Hoiem and Forsyth, "Recovering the spatial layout of cluttered rooms", ICCV 2009 (line evidence for the
+    boundaries of the box faces).
+    """
     w, h = size
     s = w / cal.camera.width
     if axis is None:
@@ -111,6 +170,22 @@ def layout_edges(segs: Segments, cal: Calibration, size, blur_px: float = 1.0, a
 
 
 def boundary_score(lab, edges, threshold=EDGE_THRESHOLD) -> float:
+    """Boundary score of a labelling: the sum over label boundaries of ``edges - threshold``.
+
+    Parameters
+    ----------
+    lab : ndarray, shape (H, W), int
+        Face labels (:func:`box_labels`); boundaries as :func:`~sunlit.geometry.pixels.label_boundaries`
+        (``side="second"``).
+    edges : ndarray, shape (H, W)
+        Edge evidence in [0, 1] (:func:`layout_edges`).
+    threshold : float
+        Boundary pixels with less evidence lose, those with more gain (default ``EDGE_THRESHOLD`` = 0.3).
+
+    Returns
+    -------
+    float
+    """
     b = label_boundaries(lab)
     return float(np.sum(edges[b] - threshold))
 
@@ -135,7 +210,43 @@ def fit_box(cal: Calibration, segs: Segments, camera_height: float = 1.6, work_w
 
     Walls start out of view (40 m) and stay at least ``MIN_WALL`` x the camera
     height away; with ``floor_at`` (col, row in the photo's pixels: where the
-    user stands the object) no box may hide the floor there."""
+    user stands the object) no box may hide the floor there.
+
+    Coordinate ascent at ``work_width`` pixels across: each round tries every value of the log-spaced ``GRID``
+    (0.4 to 40, 56 values) for the ceiling (at least 0.3 x the camera height away) and each wall in turn, keeping a
+    change that raises the score by more than 1e-6; it stops after ``rounds`` rounds or a round without change.
+    The score is :func:`boundary_score` minus ``ORIENTATION_WEIGHT`` x the working-size length of the segments
+    whose midpoint lies in a face their vanishing direction is normal to.
+
+    Parameters
+    ----------
+    cal : Calibration
+    segs : Segments
+        In the photo's pixel coordinates.
+    camera_height : float
+        Height of the camera above the floor, scene units (metres): the floor's distance and the scale.
+    work_width : int
+        Width in pixels of the working image the score is computed on.
+    rounds : int
+        Most rounds of coordinate ascent.
+    floor_at : (col, row), optional
+        Photo pixel that must stay on the floor.
+
+    Returns
+    -------
+    normals : ndarray, shape (6, 3)
+        :func:`face_normals`.
+    distances : ndarray, shape (6,)
+        Face distances in scene units, floor first (``camera_height``).
+    score : float
+        The best score; ``-inf`` when no box tried keeps the floor at ``floor_at``.
+
+    References
+    ----------
+    Hedau, Hoiem and Forsyth, "Recovering the spatial layout of cluttered rooms", ICCV 2009 (a box layout scored
+    against image evidence); Lee, Hebert and Kanade, "Geometric reasoning for single image structure recovery",
+    CVPR 2009 (the orientation-map constraint).
+    """
     cam = cal.camera.scaled(work_width / cal.camera.width)
     rays = cam.pixel_rays()
     _, axis = score_frame(segs, cal.camera.K, cal.rotation)
@@ -178,7 +289,24 @@ def openings(image, labels, ratio: float = 2.0, saturated: float = 0.95):
     """Pixels of walls/ceiling much brighter than the walls as a whole: more
     than ``ratio`` x the 75th percentile of all wall and ceiling pixels, or
     near saturation - windows, sky. (The reference is over every wall, not
-    per face: a window can fill most of the face it is in.)"""
+    per face: a window can fill most of the face it is in.)
+
+    Parameters
+    ----------
+    image : array_like, shape (H, W, C)
+        Linear RGB; the luminance is the channel mean.
+    labels : ndarray, shape (H, W), int
+        Face labels (0 floor, 1 ceiling, 2-5 walls).
+    ratio : float
+        Brightness ratio to the 75th percentile of the wall and ceiling luminance.
+    saturated : float
+        Luminance at or above which a wall or ceiling pixel is an opening.
+
+    Returns
+    -------
+    (H, W) bool
+        After a 3x3 morphological opening; all False with fewer than 20 wall and ceiling pixels.
+    """
     lum = np.asarray(image, np.float32).mean(axis=2)
     walls = labels >= 1
     if walls.sum() < 20:
@@ -191,7 +319,31 @@ def openings(image, labels, ratio: float = 2.0, saturated: float = 0.95):
 
 def estimate_layout(cal: Calibration, image, segs: Segments | None = None,
                     camera_height: float = 1.6, floor_at=None) -> Layout:
-    """The box layout, depth and normals at the photo's size."""
+    """The box layout, depth and normals at the photo's size.
+
+    Parameters
+    ----------
+    cal : Calibration
+        Of this photo (:func:`~sunlit.geometry.vanishing.calibrate`).
+    image : array_like, shape (H, W, 3)
+        Linear RGB, at the size of ``cal.camera``.
+    segs : Segments, optional
+        The photo's line segments; detected with :func:`~sunlit.geometry.vanishing.detect_segments` when None.
+    camera_height : float
+        Height of the camera above the floor, scene units (metres).
+    floor_at : (col, row), optional
+        Photo pixel that must stay on the floor (:func:`fit_box`).
+
+    Returns
+    -------
+    Layout
+        ``depth`` (H, W) float32 z-depth and ``normal`` (H, W, 3) float32 camera-facing (inward) normals, both 0
+        where ``labels`` is -1 (:func:`openings`, or no face hit).
+
+    References
+    ----------
+    Hedau et al. 2009 and Lee et al. 2009, as in :func:`fit_box`.
+    """
     from sunlit.geometry.vanishing import detect_segments
     segs = detect_segments(image) if segs is None else segs
     normals, dist, score = fit_box(cal, segs, camera_height, floor_at=floor_at)

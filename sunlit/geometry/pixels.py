@@ -16,7 +16,8 @@ def valid_geometry(depth, normal) -> np.ndarray:
 
     Returns
     -------
-    (H, W) bool; with both None, all True (for the shape of ``depth``).
+    (H, W) bool; with ``depth`` None the shape comes from ``normal``, and with both None the result is a 0-d
+    ``True`` array.
     """
     ok = np.ones(np.asarray(depth).shape[:2], bool)
     if depth is not None:
@@ -36,7 +37,9 @@ def median_near(values, mask, at, n: int = 400):
     values : (H, W[, C]) array
     mask : (H, W) bool
     at : (col, row)
+        Integer pixel indices.
     n : int
+        How many of the nearest ``mask`` pixels (squared pixel distance) to take.
 
     Returns
     -------
@@ -51,7 +54,20 @@ def median_near(values, mask, at, n: int = 400):
 
 def work_size(shape, max_width: int) -> tuple[int, int]:
     """(width, height) of an image of ``shape`` scaled down so its width is
-    at most ``max_width`` (aspect kept; never enlarged)."""
+    at most ``max_width`` (aspect kept; never enlarged).
+
+    Parameters
+    ----------
+    shape : tuple
+        ``(H, W, ...)``, e.g. ``image.shape``.
+    max_width : int
+        Largest width, pixels.
+
+    Returns
+    -------
+    (int, int)
+        ``(width, height)`` in pixels, each rounded to the nearest integer (the order ``cv2.resize`` takes).
+    """
     h, w = shape[:2]
     f = min(1.0, max_width / w)
     return round(w * f), round(h * f)
@@ -59,7 +75,21 @@ def work_size(shape, max_width: int) -> tuple[int, int]:
 
 def resize_map(a, size, interp=cv2.INTER_AREA) -> np.ndarray:
     """``cv2.resize`` to ``size`` = (width, height) keeping a trailing
-    channel axis of length 1 (OpenCV drops it)."""
+    channel axis of length 1 (OpenCV drops it).
+
+    Parameters
+    ----------
+    a : array_like, shape (H, W) or (H, W, C)
+        Converted to float32 first.
+    size : (int, int)
+        ``(width, height)`` of the result, pixels.
+    interp : int
+        OpenCV interpolation flag (default ``cv2.INTER_AREA``, for shrinking).
+
+    Returns
+    -------
+    ndarray, float32, shape (height, width) or (height, width, C)
+    """
     a = np.asarray(a, np.float32)
     out = cv2.resize(a, size, interpolation=interp)
     return out[..., None] if a.ndim == 3 and out.ndim == 2 else out
@@ -76,6 +106,11 @@ def label_boundaries(labels, side: str = "second") -> np.ndarray:
         Mark the pixel right of / below the change ("second", as drawn in
         overlays and scored against edges), or the one left of / above it
         ("first": aligned with forward differences, as Retinex's gradients).
+        Any value other than "second" acts as "first".
+
+    Returns
+    -------
+    (H, W) bool
     """
     lab = np.asarray(labels)
     b = np.zeros(lab.shape, bool)

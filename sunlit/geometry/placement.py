@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sunlit.errors import ParameterError
+from sunlit.validate import check_choice, check_number
 
 #: Per up-axis convention: (right, up, front) unit vectors in the mesh's frame.
 #: +Y up (glTF, PLY scans): front +Z.  +Z up (Blender): front -Y.
@@ -34,23 +35,40 @@ class Placement:
     camera_center: np.ndarray = None  # defaults to the origin (single view)
 
     def __post_init__(self):
+        """Normalise ``normal``, check ``height`` and ``up_axis``, and default ``camera_center`` to the origin."""
         self.point = np.asarray(self.point, dtype=np.float64).reshape(3)
         n = np.asarray(self.normal, dtype=np.float64).reshape(3)
         norm = np.linalg.norm(n)
         if not np.isfinite(norm) or norm < 1e-12:
             raise ParameterError(f"placement normal {n.tolist()} is not a direction")
         self.normal = n / norm
-        if not (np.isfinite(self.height) and self.height > 0):
-            raise ParameterError(f"--height must be a positive number of scene units, got {self.height}")
-        self.up_axis = str(self.up_axis).lower()
-        if self.up_axis not in MESH_AXES:
-            raise ParameterError(f"--up must be 'y' or 'z', got {self.up_axis!r}")
+        self.height = check_number("--height", self.height, 0, None, lo_open=True)
+        self.up_axis = check_choice("--up", str(self.up_axis).lower(), tuple(MESH_AXES))
         self.camera_center = (np.zeros(3) if self.camera_center is None
                               else np.asarray(self.camera_center, dtype=np.float64).reshape(3))
 
 
 def rotation_about_axis(axis: np.ndarray, angle_rad: float) -> np.ndarray:
-    """Rodrigues' rotation matrix, counter-clockwise about ``axis`` seen from its tip."""
+    """Rodrigues' rotation matrix, counter-clockwise about ``axis`` seen from its tip.
+
+    ``R = I + sin(a) [k]_x + (1 - cos(a)) [k]_x^2`` with ``k`` the unit axis.
+
+    Parameters
+    ----------
+    axis : array_like, shape (3,)
+        Non-zero; need not be unit length.
+    angle_rad : float
+        Radians.
+
+    Returns
+    -------
+    ndarray, shape (3, 3), float64
+        The rotation matrix (``R @ x`` turns ``x``).
+
+    References
+    ----------
+    O. Rodrigues, J. Math. Pures Appl. 5 (1840) (Rodrigues' rotation formula).
+    """
     a = np.asarray(axis, dtype=np.float64)
     a = a / np.linalg.norm(a)
     k = np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
@@ -59,7 +77,19 @@ def rotation_about_axis(axis: np.ndarray, angle_rad: float) -> np.ndarray:
 
 def facing_direction(placement: Placement) -> np.ndarray:
     """Unit vector along the plane from the object towards the camera, turned by
-    ``rotate_deg`` about the normal."""
+    ``rotate_deg`` about the normal.
+
+    Parameters
+    ----------
+    placement : Placement
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        The object's front, unit length and perpendicular to ``placement.normal``. When the camera lies on the
+        normal through the point, it faces the image's bottom edge (+y projected onto the plane; -z when the
+        normal is along y).
+    """
     n = placement.normal
     to_cam = placement.camera_center - placement.point
     d = to_cam - np.dot(to_cam, n) * n
@@ -84,6 +114,11 @@ def placement_matrix(bbox_min, bbox_max, placement: Placement) -> np.ndarray:
     Returns
     -------
     (4, 4) array ``M`` with ``x_world = M @ [x_mesh, 1]``.
+
+    Raises
+    ------
+    ParameterError
+        If the mesh has zero extent along its up axis.
     """
     lo = np.asarray(bbox_min, dtype=np.float64)
     hi = np.asarray(bbox_max, dtype=np.float64)

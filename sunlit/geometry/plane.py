@@ -37,6 +37,7 @@ class Plane:
     normal: np.ndarray
 
     def __post_init__(self):
+        """Check ``point`` and ``normal`` (3 finite numbers, normal non-zero) and normalise ``normal``."""
         self.point = _vec3(self.point, "point")
         n = _vec3(self.normal, "normal")
         norm = np.linalg.norm(n)
@@ -50,7 +51,22 @@ class Plane:
         return float(-self.normal @ self.point)
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
-        """``n . X + d`` for points of shape (..., 3): positive on the normal's side."""
+        """``n . X + d`` for points of shape (..., 3): positive on the normal's side.
+
+        Parameters
+        ----------
+        points : array_like, shape (..., 3)
+
+        Returns
+        -------
+        ndarray, shape (...), float64
+            In the points' units (``normal`` is unit length).
+
+        Raises
+        ------
+        ParameterError
+            If the last axis of ``points`` is not 3.
+        """
         p = np.asarray(points, dtype=np.float64)
         if p.shape[-1:] != (3,):
             raise ParameterError(f"points must have shape (..., 3), got {p.shape}")
@@ -89,6 +105,11 @@ def ray_plane_intersection(origins: np.ndarray, directions: np.ndarray,
         the hit is behind the origin (``t < 0``).
     points : ndarray, shape (..., 3)
         Hit points, NaN where ``t`` is NaN.
+
+    Raises
+    ------
+    ParameterError
+        If the last axis of ``origins`` or ``directions`` is not 3.
     """
     o = np.asarray(origins, dtype=np.float64)
     v = np.asarray(directions, dtype=np.float64)
@@ -131,7 +152,14 @@ def plane_from_depth_normal(camera: Camera, depth_z: np.ndarray, normal_map: np.
     ------
     ParameterError
         If the pixel is outside the image, the depth there is 0 or
-        non-finite, or the normal there is zero or non-finite.
+        non-finite, or the normal there is zero or non-finite; also if
+        the maps do not match the camera's size or ``col``, ``row`` are
+        not integers.
+
+    References
+    ----------
+    The projective-shading paper, §3.1.1: the proxy plane is defined by the normal and depth at the
+    user-specified pixel ``x_o``.
     """
     depth = np.asarray(depth_z)
     if depth.ndim == 3:
@@ -168,6 +196,12 @@ def plane_from_depth_normal(camera: Camera, depth_z: np.ndarray, normal_map: np.
 def plane_depth_map(camera: Camera, plane: Plane) -> np.ndarray:
     """z-depth of ``plane`` along every pixel ray (through the pixel centres).
 
+    Parameters
+    ----------
+    camera : Camera
+    plane : Plane
+        In camera space.
+
     Returns
     -------
     (H, W) float32, inf where the ray misses the plane (parallel or behind).
@@ -189,6 +223,8 @@ def plane_receiver_mask(depth_z, plane_depth_z, rel_tol: float = 0.05):
         The scene's z-depth (0 or non-finite = unknown).
     plane_depth_z : (H, W) array
         :func:`plane_depth_map` of the plane.
+    rel_tol : float
+        A pixel shows the plane where ``|depth_z - plane_depth_z| <= rel_tol * plane_depth_z``.
 
     Returns
     -------
@@ -207,6 +243,14 @@ def receiver_pixels(camera: Camera, depth_z, plane: Plane):
     """Pixels that show ``plane``: known depth that agrees with it
     (:func:`plane_receiver_mask` without the unknown pixels).
 
+    Parameters
+    ----------
+    camera : Camera
+    depth_z : (H, W) or (H, W, 1) array or None
+        The scene's z-depth (0 or non-finite = unknown).
+    plane : Plane
+        In camera space.
+
     Returns
     -------
     (H, W) bool, or None without a depth map.
@@ -216,4 +260,4 @@ def receiver_pixels(camera: Camera, depth_z, plane: Plane):
     d = np.asarray(depth_z)
     d = d[..., 0] if d.ndim == 3 else d
     known = np.isfinite(d) & (d > 0)
-    return known & (plane_receiver_mask(depth_z, plane_depth_map(camera, plane)) > 0)
+    return known & (plane_receiver_mask(d, plane_depth_map(camera, plane)) > 0)

@@ -29,7 +29,35 @@ from sunlit.geometry.camera import Camera
 
 
 class DepthField:
-    """A downscaled depth map with its camera, for marching many rays at once."""
+    """A downscaled depth map with its camera, for marching many rays at once.
+
+    Parameters
+    ----------
+    camera : Camera
+        The camera of ``depth`` (same size).
+    depth : array_like, shape (H, W) or (H, W, C)
+        z-depth in scene units (first channel); 0 or non-finite = unknown.
+    max_width : int
+        Sampled (nearest) down to at most this many pixels across; ``camera`` is scaled to match.
+    thickness_rel, thickness_abs : float
+        Shell thickness ``max(thickness_rel * d, thickness_abs)`` behind a surface of depth ``d`` (scene units).
+    far_factor : float
+        Depths at or beyond ``far_factor`` x the median known depth are openings too.
+
+    Attributes
+    ----------
+    camera : Camera
+        At the working resolution.
+    z : ndarray, shape (h, w), float32
+        Working depth, inf where unknown.
+    open : ndarray, shape (h, w), bool
+        Openings: unknown or far depth.
+    z_surface : ndarray, shape (h, w), float32
+        ``z`` with each opening given the depth of the nearest pixel that is not one (inf everywhere when every
+        pixel is an opening).
+    far : float
+        The far threshold, scene units (inf without known depth).
+    """
 
     def __init__(self, camera: Camera, depth, max_width: int = 320,
                  thickness_rel: float = 0.03, thickness_abs: float = 0.05, far_factor: float = 3.0):
@@ -61,7 +89,23 @@ class DepthField:
         self._k = (float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]))
 
     def lookup(self, points):
-        """(col, row, inside-image) of camera-space points (..., 3)."""
+        """(col, row, inside-image) of camera-space points (..., 3).
+
+        Projected with the working-resolution camera: ``col = floor(u)``, ``row = floor(v)`` of the continuous
+        SPEC coordinates ``(u, v)``.
+
+        Parameters
+        ----------
+        points : array_like, shape (..., 3)
+            Camera space.
+
+        Returns
+        -------
+        col, row : ndarray, shape (...), int32
+            Working-resolution pixel indices, clipped into the image (0 for nan).
+        inside : ndarray, shape (...), bool
+            ``z > 1e-3`` and the projection inside the image.
+        """
         fx, fy, cx, cy = self._k
         p = np.asarray(points)
         z = p[..., 2]
@@ -82,10 +126,34 @@ class DepthField:
         when the previous step was in front (it crossed the surface). It has
         *escaped* when it is behind an opening (unknown or far depth, placed at
         the depth of the surface around it): it went out through a window or
-        into the sky in view. Both end the ray. Returns ``(blocked, escaped,
-        t_hit, col, row)``: the first two per ray, the distance of the ending
-        step (inf if neither) and its pixel (working resolution). Free rays
+        into the sky in view. Both end the ray. Free rays
         that leave the image are neither: nothing is known about them.
+
+        Steps are at ``t_k = t_min + (max_dist - t_min) (k / n_steps)^1.5``, k = 1..n_steps. Where a step crossed
+        behind the surface, 5 bisections find where, and whether that point is behind an opening decides
+        between blocked and escaped.
+
+        Parameters
+        ----------
+        origins, dirs : array_like, shape (..., 3), broadcastable
+            Camera space, scene units; ``t`` is in units of ``|dirs|``.
+        max_dist : float or array_like, shape (...)
+            Largest ``t``, per ray.
+        n_steps : int
+        t_min : float
+            ``t`` of step 0 (not tested): the march starts there.
+
+        Returns
+        -------
+        blocked, escaped : ndarray, shape (...), bool
+        t_hit : ndarray, shape (...), float32
+            ``t`` of the ending step (not the bisected point); inf if neither.
+        col, row : ndarray, shape (...), int32
+            Pixel of the ending step (working resolution); 0 if neither.
+
+        References
+        ----------
+        M. McGuire and M. Mara, "Efficient GPU screen-space ray tracing", JCGT 3(4), 2014.
         """
         o = np.asarray(origins, np.float32)
         d = np.asarray(dirs, np.float32)

@@ -18,7 +18,7 @@ step, made automatic), as named steps:
 
 Choices the papers leave open: the principal point is the image centre and
 pixels are square (both true of phone and DSLR JPEGs after the usual
-processing); segments shorter than 2.5% of the image diagonal are ignored;
+processing); segments shorter than 4% of the image diagonal are ignored;
 the inlier angle is 2 deg; when the lines fit a wide range of focal lengths
 equally (within 2% of the best score over more than 15 deg of field of
 view: two vanishing directions, one nearly at infinity, no verticals) the
@@ -58,14 +58,17 @@ class Segments:
 
     @property
     def mid(self):
+        """(N, 2) midpoints."""
         return 0.5 * (self.p0 + self.p1)
 
     @property
     def length(self):
+        """(N,) lengths in pixels."""
         return np.linalg.norm(self.p1 - self.p0, axis=1)
 
     @property
     def direction(self):
+        """(N, 2) unit directions from ``p0`` to ``p1``."""
         d = self.p1 - self.p0
         return d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
 
@@ -78,19 +81,56 @@ class Segments:
         return ln / np.maximum(np.linalg.norm(ln[:, :2], axis=1, keepdims=True), 1e-12)
 
     def __len__(self):
+        """Number of segments."""
         return len(self.p0)
 
     def subset(self, keep):
+        """The segments selected by ``keep``.
+
+        Parameters
+        ----------
+        keep : array_like
+            Boolean mask of shape (N,), or integer indices.
+
+        Returns
+        -------
+        Segments
+        """
         return Segments(self.p0[keep], self.p1[keep])
 
 
 def detect_segments(image, min_length_rel: float = 0.04, max_width: int = 1024) -> Segments:
     """LSD segments of a linear RGB photo: sRGB-encoded grey, local contrast
     equalised (CLAHE, so edges in dark shadow count) and blurred by 1 px (so
-    fine texture such as wood grain does not break into short segments)."""
+    fine texture such as wood grain does not break into short segments).
+
+    Parameters
+    ----------
+    image : array_like, shape (H, W, 3) or (H, W)
+        Linear RGB, clipped to [0, 1]; a single-channel image is used as sRGB-encoded grey, clipped to
+        [0, 1] (not encoded).
+    min_length_rel : float
+        Drop segments shorter than this fraction of the image diagonal (full size).
+    max_width : int
+        LSD runs on the grey image shrunk (area interpolation) to at most this width; the blur's sigma is
+        ``max(1, width / 512)`` px at that size.
+
+    Returns
+    -------
+    Segments
+        End points in the photo's pixels: OpenCV's coordinates at the working size (pixel centres at integers)
+        divided by the scale ``s``, i.e. about ``0.5 / s`` px above and left of SPEC continuous coordinates (a
+        vertical edge at x = 1000 of a 2048 px wide photo comes back at x = 998.75). Empty when LSD finds nothing.
+
+    References
+    ----------
+    R. Grompone von Gioi, J. Jakubowicz, J.-M. Morel and G. Randall, "LSD: a fast line segment detector with a
+    false detection control", IEEE TPAMI 32(4), 2010. K. Zuiderveld, "Contrast limited adaptive histogram
+    equalization", Graphics Gems IV, 1994 (CLAHE).
+    """
     from sunlit.colour import linear_to_srgb
     img = np.asarray(image, np.float32)
-    grey = linear_to_srgb(np.clip(img, 0, 1)).mean(axis=2) if img.ndim == 3 else img
+    grey = linear_to_srgb(np.clip(img, 0, 1)).mean(axis=2) if img.ndim == 3 else np.clip(img, 0, 1)
     h, w = grey.shape
     s = min(1.0, max_width / w)
     if s < 1.0:
@@ -108,7 +148,19 @@ def detect_segments(image, min_length_rel: float = 0.04, max_width: int = 1024) 
 
 def vp_residual_deg(segs: Segments, vp) -> np.ndarray:
     """Angle (deg, 0-90) between each segment and the line from its midpoint
-    to the homogeneous vanishing point ``vp`` (finite or at infinity)."""
+    to the homogeneous vanishing point ``vp`` (finite or at infinity).
+
+    Parameters
+    ----------
+    segs : Segments
+    vp : array_like, shape (3,)
+        Homogeneous pixel coordinates ``(x, y, w)``, ``w = 0`` at infinity; scale and sign do not matter.
+
+    Returns
+    -------
+    ndarray, shape (N,), float64
+        Degrees in [0, 90].
+    """
     vp = np.asarray(vp, np.float64)
     to_vp = vp[:2][None] - segs.mid * vp[2]
     n = np.linalg.norm(to_vp, axis=1)
@@ -123,7 +175,34 @@ def _normalise(vp):
 def vp_candidates(segs: Segments, n_vps: int = 4, iters: int = 400, inlier_deg: float = INLIER_DEG,
                   seed: int = 0) -> list:
     """Up to ``n_vps`` vanishing points by sequential RANSAC, each with the
-    summed length of its inlier segments (strongest first)."""
+    summed length of its inlier segments (strongest first).
+
+    Each round samples ``iters`` pairs of the segments not yet taken (weighted by length), scores the point their
+    lines meet in by the summed length of the segments within ``inlier_deg`` of it, refits the best by least
+    squares on its inliers (smallest singular vector of their length-weighted lines) and takes the refit point's
+    inliers out. It stops early when fewer than 3 segments are left or the best point has fewer than 3 inliers.
+
+    Parameters
+    ----------
+    segs : Segments
+    n_vps : int
+        Most vanishing points.
+    iters : int
+        RANSAC samples per vanishing point.
+    inlier_deg : float
+        Inlier threshold on :func:`vp_residual_deg`, degrees.
+    seed : int
+        Seed of the sampler (same seed, same result).
+
+    Returns
+    -------
+    list of (ndarray (3,), float)
+        Unit homogeneous vanishing point and its support: summed inlier length in pixels (before the refit).
+
+    References
+    ----------
+    M. A. Fischler and R. C. Bolles, "Random sample consensus", Comm. ACM 24(6), 1981.
+    """
     rng = np.random.default_rng(seed)
     lines, length = segs.lines, segs.length
     free = np.ones(len(segs), bool)
@@ -163,7 +242,23 @@ def _fit_vp(segs: Segments):
 
 
 def frame_vps(K, R) -> np.ndarray:
-    """Homogeneous vanishing points (3, 3) of the frame's axes (columns of R)."""
+    """Homogeneous vanishing points (3, 3) of the frame's axes (columns of R).
+
+    Parameters
+    ----------
+    K : array_like, shape (3, 3)
+    R : array_like, shape (3, 3)
+        Columns: the frame's axes in camera space.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        Row ``k`` is ``K @ R[:, k]`` scaled to unit norm, the vanishing point of axis ``k``.
+
+    References
+    ----------
+    Hartley & Zisserman, *Multiple View Geometry*, 2nd ed., §8.6 (``v = K d``).
+    """
     vps = (K @ R).T
     return vps / np.linalg.norm(vps, axis=1, keepdims=True)
 
@@ -189,7 +284,37 @@ def manhattan_hypotheses(candidates, width, height, K=None, fov_range=(30.0, 110
     length the pair's orthogonality gives (both finite), plus, since that one
     equation is noisy when a point is far away, every focal length of a
     horizontal field of view in ``fov_range`` (``fov_step`` apart); with a
-    known ``K`` one hypothesis per pair."""
+    known ``K`` one hypothesis per pair.
+
+    With the principal point ``c`` at the image centre and square pixels, the vanishing points of two orthogonal
+    directions satisfy ``(v1 - c) . (v2 - c) + f^2 = 0``; that ``f`` is kept when its field of view lies in
+    ``fov_range``. A (pair, K) whose back-projected directions are more than about 15 deg from orthogonal
+    (``|cos| > 0.26``) is skipped; R is the symmetric orthogonalisation of the two directions, third column
+    their cross product.
+
+    Parameters
+    ----------
+    candidates : list of (ndarray (3,), float)
+        Homogeneous vanishing points with their support (:func:`vp_candidates`).
+    width, height : int
+        Image size in pixels.
+    K : array_like, shape (3, 3), optional
+        Known intrinsics.
+    fov_range : (float, float)
+        Horizontal fields of view tried, degrees (both ends included).
+    fov_step : float
+        Degrees between the fields of view tried.
+
+    Returns
+    -------
+    list of (ndarray (3, 3), ndarray (3, 3))
+        ``(K, R)``, R's columns the frame's axes in camera space.
+
+    References
+    ----------
+    Hartley & Zisserman, *Multiple View Geometry*, 2nd ed., §8.8 (K from the vanishing points of orthogonal
+    directions); B. Caprile and V. Torre, "Using vanishing points for camera calibration", IJCV 4(2), 1990.
+    """
     c = np.array([0.5 * width, 0.5 * height])
     f_lo, f_hi = (0.5 * width / np.tan(np.radians(a) / 2) for a in fov_range[::-1])
     grid = [0.5 * width / np.tan(np.radians(a) / 2)
@@ -217,7 +342,25 @@ def manhattan_hypotheses(candidates, width, height, K=None, fov_range=(30.0, 110
 
 
 def score_frame(segs: Segments, K, R, inlier_deg: float = INLIER_DEG):
-    """Summed inlier length and each segment's axis (-1 = none)."""
+    """Summed inlier length and each segment's axis (-1 = none).
+
+    A segment goes to the axis whose vanishing point it points at most nearly, if within ``inlier_deg``.
+
+    Parameters
+    ----------
+    segs : Segments
+    K, R : array_like, shape (3, 3)
+        Intrinsics and the frame's axes (columns of R).
+    inlier_deg : float
+        Degrees.
+
+    Returns
+    -------
+    score : float
+        Summed length of the assigned segments, pixels.
+    axis : ndarray, shape (N,), int
+        Column of ``R`` per segment, -1 for none.
+    """
     res = np.stack([vp_residual_deg(segs, vp) for vp in frame_vps(K, R)], axis=1)
     axis = np.argmin(res, axis=1)
     axis[res[np.arange(len(segs)), axis] >= inlier_deg] = -1
@@ -226,7 +369,26 @@ def score_frame(segs: Segments, K, R, inlier_deg: float = INLIER_DEG):
 
 def refine_frame(segs: Segments, K, R, axis, fix_focal: bool = False):
     """Soft-L1 least squares on (rotation vector, log f) of the segments'
-    angular residuals to their assigned vanishing points."""
+    angular residuals to their assigned vanishing points.
+
+    Residuals (degrees, :func:`vp_residual_deg`) are weighted by ``sqrt(length / mean length)``; the soft-L1
+    scale is 1 deg. The principal point stays fixed and the refined K has square pixels.
+
+    Parameters
+    ----------
+    segs : Segments
+    K, R : ndarray, shape (3, 3)
+        Start values.
+    axis : ndarray, shape (N,), int
+        Assigned axis per segment (:func:`score_frame`); segments with -1 are left out.
+    fix_focal : bool
+        Refine the rotation only.
+
+    Returns
+    -------
+    K, R : ndarray, shape (3, 3)
+        Refined; the inputs unchanged when fewer than 4 segments are assigned.
+    """
     use = axis >= 0
     s, ax = segs.subset(use), axis[use]
     if len(s) < 4:
@@ -263,7 +425,7 @@ class Calibration:
     rotation: np.ndarray          # columns: Manhattan axes in camera space
     up: np.ndarray                # world up in camera space (towards the image top)
     up_axis: int                  # which column of ``rotation`` is up
-    focal_source: str             # "vanishing points" | "--fov" | "--K"
+    focal_source: str             # "vanishing points" | "--fov" | "--K" | "prior" (camera.json, EXIF: set by callers)
     segments: int                 # segments detected
     inliers: int                  # segments on the three vanishing points
     inlier_fraction: float        # of the detected segment length
@@ -271,6 +433,7 @@ class Calibration:
 
     @property
     def floor_normal(self):
+        """The floor's normal: a copy of ``up``."""
         return self.up.copy()
 
     def horizon(self):
@@ -279,15 +442,33 @@ class Calibration:
         return ln / np.linalg.norm(ln[:2])
 
     def floor_plane(self, camera_height: float = 1.6) -> Plane:
-        """The floor ``camera_height`` below the camera (scene units)."""
+        """The floor ``camera_height`` below the camera (scene units).
+
+        Parameters
+        ----------
+        camera_height : float
+            Positive, scene units (default 1.6, eye level in metres).
+
+        Returns
+        -------
+        Plane
+            Through ``-camera_height * up`` with normal ``up`` (facing the camera).
+
+        Raises
+        ------
+        ParameterError
+            If ``camera_height`` is not positive.
+        """
         if not camera_height > 0:
             raise ParameterError(f"--camera-height must be positive, got {camera_height}")
         return Plane(point=-camera_height * self.up, normal=self.up)
 
     def vanishing_points(self):
+        """(3, 3) unit homogeneous vanishing points of the Manhattan axes, one per row (:func:`frame_vps`)."""
         return frame_vps(self.camera.K, self.rotation)
 
     def to_json(self) -> dict:
+        """JSON-ready dict: camera, horizontal fov, up, rotation, horizon, vanishing points, counts and notes."""
         return {"camera": self.camera.to_json(), "fov_deg": self.camera.fov_deg("horizontal"),
                 "focal_source": self.focal_source, "up": self.up.tolist(),
                 "floor_normal": self.floor_normal.tolist(), "rotation": self.rotation.tolist(),
@@ -298,12 +479,37 @@ class Calibration:
 
 
 def roll_deg(up) -> float:
-    """Camera roll: the angle of the world's up from the image's up."""
+    """Camera roll: the angle of the world's up from the image's up.
+
+    Parameters
+    ----------
+    up : array_like, shape (3,)
+        World up in camera space.
+
+    Returns
+    -------
+    float
+        Degrees in [-180, 180], ``atan2(up_x, -up_y)``: 0 when up points to the image's top, positive when it
+        leans towards the image's right.
+    """
     return float(np.degrees(np.arctan2(up[0], -up[1])))
 
 
 def roll_prior(up, sigma_deg: float = ROLL_SIGMA_DEG) -> float:
-    """Weak Gaussian prior on the camera roll, multiplying a frame's score."""
+    """Weak Gaussian prior on the camera roll, multiplying a frame's score.
+
+    Parameters
+    ----------
+    up : array_like, shape (3,)
+        World up in camera space.
+    sigma_deg : float
+        Degrees.
+
+    Returns
+    -------
+    float
+        ``exp(-roll^2 / (2 sigma^2))`` with the roll of :func:`roll_deg`, in (0, 1].
+    """
     return float(np.exp(-0.5 * (roll_deg(up) / sigma_deg) ** 2))
 
 
@@ -348,7 +554,36 @@ def calibrate(image, fov_deg: float | None = None, K=None, min_segments: int = 1
               seed: int = 0) -> Calibration:
     """Focal length (unless ``fov_deg``/``K`` given), Manhattan rotation and up
     direction of a photo; raises a ParameterError asking for ``--fov`` when
-    the lines do not give vanishing points."""
+    the lines do not give vanishing points.
+
+    Parameters
+    ----------
+    image : array_like, shape (H, W, 3)
+        Linear RGB photo (:func:`detect_segments`).
+    fov_deg : float, optional
+        Known horizontal field of view, degrees in (1, 179); fixes the focal length.
+    K : array_like, shape (3, 3), optional
+        Known intrinsics, pixels; takes precedence over ``fov_deg``.
+    min_segments : int
+        Fewest detected segments to go on with.
+    seed : int
+        RANSAC seed (:func:`vp_candidates`).
+
+    Returns
+    -------
+    Calibration
+
+    Raises
+    ------
+    ParameterError
+        If ``fov_deg`` is outside (1, 179), or as :func:`calibrate_segments`.
+
+    References
+    ----------
+    The outdoor legacy-photo paper, §2.2 ("Geometry Estimation": the camera is calibrated from vanishing points
+    found automatically [HHF09] or interactively); Hedau, Hoiem and Forsyth, "Recovering the spatial layout of
+    cluttered rooms", ICCV 2009; Hartley & Zisserman, *Multiple View Geometry*, 2nd ed., §8.6-8.8.
+    """
     img = np.asarray(image, np.float32)
     h, w = img.shape[:2]
     K_given, source = None, "vanishing points"
@@ -364,9 +599,43 @@ def calibrate(image, fov_deg: float | None = None, K=None, min_segments: int = 1
 
 def calibrate_segments(segs: Segments, w: int, h: int, K=None, source: str = "vanishing points",
                        min_segments: int = 12, seed: int = 0) -> Calibration:
-    """:func:`calibrate` on given segments (``K`` known, or None to estimate f)."""
+    """:func:`calibrate` on given segments (``K`` known, or None to estimate f).
+
+    Among the :func:`manhattan_hypotheses`, frames rolled more than ``MAX_ROLL_DEG`` are dropped when any other
+    is left; the best by :func:`score_frame` x :func:`roll_prior` is taken (with f free, when the frames within 2%
+    of the best span more than 15 deg of field of view, the one nearest ``PRIOR_FOV_DEG``, its focal length then
+    kept fixed) and refined twice by :func:`refine_frame`. Without an orthogonal pair, up comes from one
+    vanishing point (the first vertical one, else the strongest taken as horizontal with zero roll) with the
+    known focal length or the ``PRIOR_FOV_DEG`` prior (``focal_source`` ``"prior"``).
+
+    Parameters
+    ----------
+    segs : Segments
+    w, h : int
+        Image size in pixels.
+    K : array_like, shape (3, 3), optional
+        Known intrinsics, pixels.
+    source : str
+        Recorded as ``focal_source`` (``"vanishing points"``, ``"--fov"``, ``"--K"``).
+    min_segments : int
+        Fewest segments to go on with.
+    seed : int
+        RANSAC seed (:func:`vp_candidates`).
+
+    Returns
+    -------
+    Calibration
+        Its notes say when the focal length came from the prior or is weakly determined.
+
+    Raises
+    ------
+    ParameterError
+        With fewer than ``min_segments`` segments, or when no vanishing point is found; the message suggests
+        ``--fov`` when the focal length is unknown (the caller adds what else its command offers).
+    """
     K_given = None if K is None else np.asarray(K, np.float64)
-    hint = " give --fov DEG (horizontal field of view)" if K_given is None else " give --plane-normal X,Y,Z"
+    hint = (" give --fov DEG (horizontal field of view)" if K_given is None
+            else " the lines give no up direction (the floor normal)")
     if len(segs) < min_segments:
         raise ParameterError(f"only {len(segs)} straight line segments found in the photo; too few for "
                              f"vanishing points:{hint}")

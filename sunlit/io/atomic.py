@@ -16,6 +16,7 @@ import math
 import os
 import secrets
 import shutil
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -52,43 +53,112 @@ def remove_temporaries() -> None:
                 p.unlink()
 
 
-@contextlib.contextmanager
-def exit_on_signal() -> Iterator[None]:
-    """While the block runs, SIGINT / SIGTERM remove the registered
-    temporaries and end the process at once with status 130 / 143.
+_GUARD: dict = {}
 
-    For blocking C calls that hold no Python frame a signal handler could
-    run in - a Cycles render: Python runs its handlers only when the call
-    returns, seconds or minutes later, and Blender swallows the
-    KeyboardInterrupt. A watchdog thread, woken through
+
+def _blender_session_folder():
+    bpy = sys.modules.get("bpy")
+    try:
+        return getattr(getattr(bpy, "app", None), "tempdir", None) or None
+    except Exception:      # a half-imported bpy: nothing to remove
+        return None
+
+
+def _watch(r, err, signals):
+    """The watchdog: on SIGINT / SIGTERM remove the temporaries (and
+    Blender's session folder) and end the process at once."""
+    while True:
+        b = os.read(r, 1)
+        if not b or b[0] == 0:                 # 0: a local guard's block ended normally
+            return
+        if b[0] in signals:
+            break
+    _GUARD["stopping"] = True
+    _stop_children(b[0])
+    remove_temporaries()
+    folder = _blender_session_folder()
+    if folder:
+        shutil.rmtree(folder, ignore_errors=True)
+    os.write(err, b"\nsunlit: interrupted; temporary files removed, nothing written\n")
+    os._exit(128 + b[0])
+
+
+def _stop_children(signum, wait_s: float = 10.0) -> None:
+    """Pass the signal on to this process's worker processes (each removes
+    its own temporaries and exits) and wait for them."""
+    if "multiprocessing" not in sys.modules:
+        return
+    import multiprocessing as mp
+    kids = mp.active_children()
+    for k in kids:
+        with contextlib.suppress(OSError):
+            os.kill(k.pid, signum)
+    for k in kids:
+        k.join(wait_s)
+
+
+def stopping() -> bool:
+    """Whether a signal is being handled: the process is about to end (the
+    main thread should wait instead of reporting the errors this causes,
+    e.g. its worker processes ending)."""
+    return bool(_GUARD.get("stopping"))
+
+
+def wait_for_exit(timeout_s: float = 30.0) -> None:
+    """Block while the signal watchdog cleans up and ends the process."""
+    import time
+    time.sleep(timeout_s)
+
+
+def install_exit_on_signal() -> bool:
+    """For the rest of the process, SIGINT / SIGTERM remove the registered
+    temporaries (and Blender's session folder) and end the process at once
+    with status 130 / 143, wherever the main thread is.
+
+    Python runs signal handlers only in the main thread between bytecodes:
+    not during a Cycles render (a C call that holds no Python frame, seconds
+    or minutes long), and a KeyboardInterrupt or SystemExit raised inside
+    one of Blender's Python callbacks is swallowed, or ends the process
+    without running ``finally`` blocks. A watchdog thread, woken through
     :func:`signal.set_wakeup_fd`, does the cleanup and ``os._exit`` instead
-    (the render releases the GIL). Outside such blocks the CLI turns the
-    signals into exceptions, so ``finally`` blocks clean up as usual.
-    Only usable from the main thread; elsewhere the block runs unguarded.
+    (the render releases the GIL). Every temporary file or folder sunlit
+    makes is registered (:func:`temporary`), so nothing is left. The CLI
+    installs it; so do worker processes. Returns False off the main thread.
     """
     import signal
     import threading
+    if _GUARD:
+        return True
     if threading.current_thread() is not threading.main_thread():
+        return False
+    signals = (signal.SIGINT, signal.SIGTERM)
+    r, w = os.pipe()
+    os.set_blocking(w, False)
+    signal.set_wakeup_fd(w, warn_on_full_buffer=False)
+    for sig in signals:
+        signal.signal(sig, lambda *_: None)
+    threading.Thread(target=_watch, args=(r, os.dup(2), signals), daemon=True).start()
+    _GUARD["pipe"] = (r, w)
+    return True
+
+
+@contextlib.contextmanager
+def exit_on_signal() -> Iterator[None]:
+    """:func:`install_exit_on_signal` for the block only (a library user's
+    render); nothing to do when the process-wide guard is installed.
+    Only usable from the main thread; elsewhere the block runs unguarded."""
+    import signal
+    import threading
+    if _GUARD or threading.current_thread() is not threading.main_thread():
         yield
         return
     signals = (signal.SIGINT, signal.SIGTERM)
+    err = os.dup(2)                       # the real stderr, even if the block redirects fd 2
     r, w = os.pipe()
     os.set_blocking(w, False)
     old_fd = signal.set_wakeup_fd(w, warn_on_full_buffer=False)
     old = {s: signal.signal(s, lambda *_: None) for s in signals}
-
-    def watchdog():
-        while True:
-            b = os.read(r, 1)
-            if not b or b[0] == 0:             # 0: the block ended normally
-                return
-            if b[0] in signals:
-                break
-        remove_temporaries()
-        os.write(2, b"\nsunlit: interrupted; temporary files removed, nothing written\n")
-        os._exit(128 + b[0])
-
-    t = threading.Thread(target=watchdog, daemon=True)
+    t = threading.Thread(target=_watch, args=(r, err, signals), daemon=True)
     t.start()
     try:
         yield
@@ -98,8 +168,8 @@ def exit_on_signal() -> Iterator[None]:
             signal.signal(sig, handler)
         os.write(w, b"\0")
         t.join()
-        os.close(r)
-        os.close(w)
+        for fd in (r, w, err):
+            os.close(fd)
 
 
 def output_error(path, exc: OSError) -> OutputFileError:

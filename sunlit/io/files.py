@@ -100,15 +100,16 @@ def read_json(path, what: str = "JSON file", max_bytes: int = MAX_JSON_BYTES, ma
     """Parse a JSON file (at most ``max_bytes``, nested at most
     ``max_depth`` deep); anything else is an InputFileError naming it."""
     text = read_text(path, what, max_bytes, flag=flag)
+    label = f"{flag} {path}" if flag else str(path)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise InputFileError(f"{path}: is not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno}); "
+        raise InputFileError(f"{label}: is not valid JSON ({exc.msg} at line {exc.lineno}, column {exc.colno}); "
                              "fix the syntax") from None
     except RecursionError:
-        raise InputFileError(f"{path}: nests deeper than {max_depth} levels; this is not a sunlit {what}") from None
-    if _depth(data, max_depth) > max_depth:
-        raise InputFileError(f"{path}: nests deeper than {max_depth} levels; this is not a sunlit {what}")
+        data = None
+    if data is None and text.strip() != "null" or _depth(data, max_depth) > max_depth:
+        raise InputFileError(f"{label}: nests deeper than {max_depth} levels; this is not a sunlit {what}")
     return data
 
 

@@ -27,23 +27,18 @@ def require_video_writer(output: Path):
 def check_video_output(output) -> str:
     """"mp4" or "frames" (a new or empty folder); OutputFileError otherwise."""
     output = Path(output)
-    if output.suffix.lower() == ".mp4":
-        if output.is_dir():
-            raise OutputFileError(f"-o {output}: is a folder; give OUT.mp4 or a new folder for PNG frames")
-        if not output.parent.is_dir():
-            raise OutputFileError(f"-o {output}: folder {output.parent} does not exist; create it first")
-        if not os.access(output.parent, os.W_OK):
-            raise OutputFileError(f"-o {output}: folder {output.parent} is not writable; choose another -o")
-        return "mp4"
-    if output.suffix:
+    mp4 = output.suffix.lower() == ".mp4"
+    if mp4 and output.is_dir():
+        raise OutputFileError(f"-o {output}: is a folder; give OUT.mp4 or a new folder for PNG frames")
+    if not mp4 and output.suffix:
         raise OutputFileError(f"-o {output}: give OUT.mp4 or a folder for PNG frames")
-    if output.exists() and (not output.is_dir() or any(output.iterdir())):
+    if not mp4 and output.exists() and (not output.is_dir() or any(output.iterdir())):
         raise OutputFileError(f"-o {output}: exists and is not an empty folder")
     if not output.parent.is_dir():
         raise OutputFileError(f"-o {output}: folder {output.parent} does not exist; create it first")
     if not os.access(output.parent, os.W_OK):
         raise OutputFileError(f"-o {output}: folder {output.parent} is not writable; choose another -o")
-    return "frames"
+    return "mp4" if mp4 else "frames"
 
 
 def write_mp4(frames_dir: Path, n: int, output: Path, fps: float) -> Path:

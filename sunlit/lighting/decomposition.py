@@ -65,13 +65,43 @@ class Decomposition:
     notes: list
 
     def record(self) -> dict:
+        """The decomposition's entry for a run record.
+
+        Returns
+        -------
+        dict
+            ``decomposition`` (the method), ``decomposition_notes`` and
+            ``sun_fraction``, the share of pixels with ``sun_alpha > 0.5``.
+        """
         return {"decomposition": self.method, "decomposition_notes": self.notes,
                 "sun_fraction": float(np.mean(self.sun_alpha > 0.5))}
 
 
 def poisson_integrate(gx, gy):
     """Least-squares ``s`` with forward differences ``(dx s, dy s) ~ (gx, gy)``
-    (Neumann boundary, DCT solve); zero mean."""
+    (Neumann boundary, DCT solve); zero mean.
+
+    Parameters
+    ----------
+    gx, gy : (H, W) arrays
+        Target forward differences ``s[:, j+1] - s[:, j]`` and
+        ``s[i+1] - s[i]``; the last column of ``gx`` and the last row of
+        ``gy`` are not used.
+
+    Returns
+    -------
+    (H, W) float64, zero mean (the constant is not observable).
+
+    Notes
+    -----
+    Solves the Poisson equation ``lap s = div g`` by a type-II DCT, whose
+    basis satisfies the Neumann boundary condition.
+
+    References
+    ----------
+    Horn, "Determining lightness from an image", CGIP 1974 (Retinex as the
+    integration of a thresholded gradient field).
+    """
     h, w = gx.shape
     div = np.zeros((h, w), np.float64)
     div[:, :-1] += gx[:, :-1]
@@ -89,7 +119,31 @@ def poisson_integrate(gx, gy):
 
 def retinex_log_shading(image, chroma_threshold: float = 0.075, boundaries=None):
     """Grey log shading of colour Retinex; ``boundaries`` (H, W) bool marks
-    extra reflectance edges (e.g. between layout faces)."""
+    extra reflectance edges (e.g. between layout faces).
+
+    Parameters
+    ----------
+    image : (H, W, 3) linear photo
+        Values below 1e-4 are raised to 1e-4 before the log.
+    chroma_threshold : float
+        A neighbour step whose chromaticity ``rgb / (r + g + b)`` changes by
+        more than this (L2 norm) is a reflectance edge: its log-luminance
+        gradient is set to 0.
+    boundaries : (H, W) bool, optional
+        Further reflectance edges; both the horizontal and the vertical
+        gradient leaving a marked pixel are set to 0.
+
+    Returns
+    -------
+    (H, W) float64 log luminance shading, zero mean (:func:`poisson_integrate`).
+
+    References
+    ----------
+    Land & McCann, "Lightness and Retinex theory", JOSA 1971; Horn,
+    "Determining lightness from an image", CGIP 1974; Grosse et al., "Ground
+    truth dataset and baseline evaluations for intrinsic image algorithms",
+    ICCV 2009 (colour Retinex).
+    """
     img = np.maximum(np.asarray(image, np.float32), 1e-4)
     L = np.log(luminance(img))
     chrom = img / img.sum(axis=2, keepdims=True)
@@ -119,7 +173,31 @@ def _finish(image, S_env, S_sun, alpha, method, notes):
 
 
 def retinex(image, max_width: int = 512, labels=None) -> Decomposition:
-    """The baseline: colour Retinex shading (grey), no sun/environment split."""
+    """The baseline: colour Retinex shading (grey), no sun/environment split.
+
+    Parameters
+    ----------
+    image : (H, W, 3) linear photo
+    max_width : int
+        Retinex runs at this width at most (aspect kept); the log shading
+        is resized back bilinearly.
+    labels : (H, W) int, optional
+        Surface labels; their boundaries are reflectance edges.
+
+    Returns
+    -------
+    Decomposition
+        ``shading = shading_env`` grey (H, W, 3) float32, ``shading_sun`` and
+        ``sun_alpha`` zero, ``albedo = I / S`` scaled so its largest channel's
+        90th percentile is :data:`ALBEDO_P90`, clipped to [0, 1];
+        ``method`` "retinex".
+
+    References
+    ----------
+    Land & McCann, "Lightness and Retinex theory", JOSA 1971; Horn,
+    "Determining lightness from an image", CGIP 1974; Grosse et al. 2009
+    (colour Retinex).
+    """
     img = np.asarray(image, np.float32)
     h, w = img.shape[:2]
     size = work_size(img.shape, max_width)
@@ -135,7 +213,27 @@ def retinex(image, max_width: int = 512, labels=None) -> Decomposition:
 def surfaces_from_normals(normal, min_pixels: int = 200):
     """Integer surface labels from a normal map: pixels whose normals are
     within ~15 deg share a label (greedy clustering of the dominant normals);
-    -1 where the normal is unknown."""
+    -1 where the normal is unknown.
+
+    Parameters
+    ----------
+    normal : (H, W, 3) normals
+        Vectors shorter than 0.5 are unknown.
+    min_pixels : int
+        Clustering stops when fewer free pixels remain, or when the next
+        cluster would be smaller.
+
+    Returns
+    -------
+    (H, W) int32 labels 0..k-1 with k <= 8; -1 for unknown normals and
+    pixels left in no cluster.
+
+    Notes
+    -----
+    Each round takes the most frequent normal (components rounded to
+    0.25) of the unassigned pixels and labels all unassigned pixels within
+    15 deg of it.
+    """
     n = np.asarray(normal, np.float32).reshape(-1, 3)
     valid = np.linalg.norm(n, axis=1) > 0.5
     lab = -np.ones(len(n), np.int32)
@@ -189,7 +287,35 @@ def shadow_trimap(log_shading, labels, min_ratio: float = 2.0, erode_px: int = 3
     ``min_fraction`` tails (outdoors, :mod:`sunlit.lighting.shadow_matte`);
     otherwise plain Otsu, then the ratio test. ``median_px``: the median
     filter applied first (5; thin light stripes between fence slats need 3
-    or less) and ``erode_px`` the erosion of each side."""
+    or less) and ``erode_px`` the erosion of each side.
+
+    Parameters
+    ----------
+    log_shading : (H, W) float log shading (or log luminance)
+    labels : (H, W) int surfaces, -1 = opening (window, sky)
+    min_ratio : float
+        The two light levels' medians must be at least this factor apart.
+    erode_px : int
+        Each side is eroded by a (2 erode_px + 1) square before it is a seed.
+    min_pixels : int
+        Surfaces with fewer pixels are skipped.
+    min_fraction : float
+        Each side must cover at least this share of its surface.
+    constrained : bool
+    median_px : int
+        Median filter size; 1 or less: none.
+
+    Returns
+    -------
+    (H, W) float32 trimap (1 sun, 0 shadow, 0.5 unknown; 0 where
+    ``labels < 0``), or None.
+
+    References
+    ----------
+    Otsu, "A threshold selection method from gray-level histograms",
+    IEEE SMC 1979; the trimap feeds the shadow matte of the outdoor
+    legacy-photo paper, Eq. 12.
+    """
     Lm = np.asarray(log_shading, np.float32)
     if median_px > 1:
         Lm = cv2.medianBlur(Lm, median_px)
@@ -220,7 +346,39 @@ def shadow_trimap(log_shading, labels, min_ratio: float = 2.0, erode_px: int = 3
 
 
 def sun_matte(image, trimap, max_width: int = 320):
-    """Closed-form matting of the trimap: sun visibility in [0, 1]."""
+    """Closed-form matting of the trimap: sun visibility in [0, 1].
+
+    Parameters
+    ----------
+    image : (H, W, 3) linear photo
+        Matted sRGB-encoded (clipped to [0, 1]), at ``max_width``.
+    trimap : (H, W) 1 sun, 0 shadow, 0.5 unknown
+    max_width : int
+        Matting width at most (aspect kept); the matte is resized back
+        bilinearly.
+
+    Returns
+    -------
+    (H, W) float32 ``alpha`` in [0, 1]. Without both a sun and a shadow
+    seed at the working size: the resized trimap thresholded at 0.75 (no
+    matting).
+
+    Raises
+    ------
+    MissingDependencyError
+        pymatting is not installed.
+
+    Notes
+    -----
+    The matting Laplacian uses ``epsilon = 1e-6``; pymatting's printed
+    preconditioner warnings are silenced.
+
+    References
+    ----------
+    Levin, Lischinski & Weiss, "A closed-form solution to natural image
+    matting", IEEE PAMI 2008; outdoor legacy-photo paper, Eq. 12 (the sun
+    occlusion coefficient as a matte).
+    """
     try:
         from pymatting import estimate_alpha_cf
     except ImportError as exc:   # a declared dependency; say how to get it
@@ -240,7 +398,27 @@ def sun_matte(image, trimap, max_width: int = 320):
 
 def sun_ratio(image, alpha, band_px: int = 12, region=None):
     """Per-channel lit / shadow ratio across the matte's boundary (inside
-    ``region`` when given)."""
+    ``region`` when given).
+
+    Parameters
+    ----------
+    image : (H, W, 3) linear photo
+    alpha : (H, W) sun matte; lit ``> 0.8``, shadow ``< 0.2``
+    band_px : int
+        Only lit pixels within ``band_px`` of a shadow pixel, and shadow
+        pixels within ``band_px`` of a lit one, are compared.
+    region : (H, W) bool, optional
+
+    Returns
+    -------
+    (3,) float32 ``median I(lit) / median I(shadow)``, at least 1; None
+    when either side of the band has fewer than 20 pixels.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, Eq. 12: ``r - 1`` is ``C_sun / I_env``,
+    the sun's share relative to the environment light.
+    """
     lit, shd = alpha > 0.8, alpha < 0.2
     if region is not None:
         lit, shd = lit & region, shd & region
@@ -257,7 +435,42 @@ def sun_ratio(image, alpha, band_px: int = 12, region=None):
 
 def sun_matte_decomposition(image, labels=None, normal=None, max_width: int = 512) -> Decomposition:
     """The default method (module docstring); falls back to Retinex, with a
-    note, when no sun patch is found."""
+    note, when no sun patch is found.
+
+    Parameters
+    ----------
+    image : (H, W, 3) linear photo
+    labels : (H, W) int surfaces, optional
+        -1 = opening. Default: :func:`surfaces_from_normals` of ``normal``,
+        else the whole image as one surface.
+    normal : (H, W, 3) normals, optional
+    max_width : int
+        Width of the Retinex passes at most.
+
+    Returns
+    -------
+    Decomposition
+        (H, W, 3) float32 ``albedo``, ``shading = shading_env + shading_sun``,
+        ``sun_alpha`` the matte, ``method`` "sun_matte"; ``notes`` gives the
+        per-channel sun/shadow ratio and, when no patch was found, why all
+        shading is environment light.
+
+    Raises
+    ------
+    MissingDependencyError
+        A trimap was found but pymatting is not installed (:func:`sun_matte`).
+
+    Notes
+    -----
+    The sun/shadow ratio is measured once over the image and again per
+    surface (the sun's share differs per surface: cosine, environment); a
+    surface without a measurable boundary keeps the global ratio.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, Eq. 12; Levin et al. 2008 (closed-form
+    matting); Land & McCann 1971 / Horn 1974 (Retinex).
+    """
     img = np.asarray(image, np.float32)
     h, w = img.shape[:2]
     notes = []
@@ -323,10 +536,25 @@ def shadow_free(image, matte, region=None):
 
 
 def albedo_for_plane(image, albedo=None, shading=None):
-    """The proxy plane's albedo seen from the camera, and its source: the
-    albedo map (clipped to [0, 1]), else the photo divided by the shading,
-    else a constant 0.5. FACTS.md measured ~0.01 object SSIM gained by the
-    projected albedo over a constant one (projective-shading paper §3.2)."""
+    """The proxy plane's albedo seen from the camera, and its source.
+
+    Parameters
+    ----------
+    image : (H, W, 3) linear photo
+    albedo : (H, W, 3) albedo map, optional
+    shading : (H, W, 3) shading map, optional
+
+    Returns
+    -------
+    (albedo, source): the albedo map clipped to [0, 1], else the photo
+    divided by the shading, else a constant 0.5; and which one.
+
+    References
+    ----------
+    Projective-shading paper, §3.2 (the proxy plane reflects light onto the
+    object). Projecting the albedo gained ~0.01 object SSIM over a constant
+    one on rendered rooms when the method was built.
+    """
     if albedo is not None:
         return np.clip(albedo, 0.0, 1.0), "albedo.exr"
     if shading is not None:
@@ -338,6 +566,33 @@ METHODS = {"sun_matte": sun_matte_decomposition, "retinex": retinex}
 
 
 def decompose(image, method: str = "sun_matte", labels=None, normal=None) -> Decomposition:
+    """Intrinsic decomposition ``I = A * S`` by the named method.
+
+    Parameters
+    ----------
+    image : (H, W, 3) linear photo
+    method : {"sun_matte", "retinex"}
+        :func:`sun_matte_decomposition` (default) or :func:`retinex`.
+    labels : (H, W) int surfaces, optional (-1 = opening)
+    normal : (H, W, 3) normals, optional
+        Used by "sun_matte" for surfaces when ``labels`` is None.
+
+    Returns
+    -------
+    Decomposition
+
+    Raises
+    ------
+    ParameterError
+        ``method`` is not in :data:`METHODS`.
+    MissingDependencyError
+        "sun_matte" found sun patches but pymatting is not installed.
+
+    References
+    ----------
+    Land & McCann 1971 / Horn 1974 (Retinex); Levin et al. 2008 (closed-form
+    matting); outdoor legacy-photo paper, Eq. 12.
+    """
     if method not in METHODS:
         raise ParameterError(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
     if method == "retinex":

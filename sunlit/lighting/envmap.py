@@ -16,7 +16,23 @@ from sunlit.errors import ParameterError
 
 
 def equirect_size(width, height) -> tuple[int, int]:
-    """``(width, height)`` as positive ints; ParameterError otherwise."""
+    """``(width, height)`` as positive ints; ParameterError otherwise.
+
+    Parameters
+    ----------
+    width, height : int or integral float
+        Envmap size in pixels.
+
+    Returns
+    -------
+    (int, int)
+        ``(width, height)``.
+
+    Raises
+    ------
+    ParameterError
+        When either is not a positive integer.
+    """
     if int(width) != width or int(width) <= 0:
         raise ParameterError(f"width must be a positive integer, got {width}")
     if int(height) != height or int(height) <= 0:
@@ -26,7 +42,25 @@ def equirect_size(width, height) -> tuple[int, int]:
 
 def as_hwc(env, name: str = "env") -> tuple[np.ndarray, bool]:
     """An envmap as ``H x W x C`` and whether it was ``H x W`` (to return
-    results in the caller's shape); ParameterError for any other shape."""
+    results in the caller's shape); ParameterError for any other shape.
+
+    Parameters
+    ----------
+    env : array_like, shape (H, W) or (H, W, C)
+    name : str
+        The argument's name in the error message.
+
+    Returns
+    -------
+    env : ndarray, shape (H, W, C)
+        The input array, dtype kept (a view with C = 1 for a 2-D input).
+    was_2d : bool
+
+    Raises
+    ------
+    ParameterError
+        When ``env`` is not 2-D or 3-D, or has no rows or no columns.
+    """
     e = np.asarray(env)
     if e.ndim not in (2, 3) or e.shape[0] == 0 or e.shape[1] == 0:
         raise ParameterError(f"{name} must be H x W or H x W x C, got shape {e.shape}")
@@ -36,7 +70,24 @@ def as_hwc(env, name: str = "env") -> tuple[np.ndarray, bool]:
 
 
 def as_directions(dirs, name: str = "dirs") -> np.ndarray:
-    """Directions as a float64 ``(..., 3)`` array; ParameterError otherwise."""
+    """Directions as a float64 ``(..., 3)`` array; ParameterError otherwise.
+
+    Parameters
+    ----------
+    dirs : array_like, shape (..., 3)
+    name : str
+        The argument's name in the error message.
+
+    Returns
+    -------
+    ndarray, float64, shape (..., 3)
+        Not normalised.
+
+    Raises
+    ------
+    ParameterError
+        When the last axis is not of length 3.
+    """
     d = np.asarray(dirs, dtype=np.float64)
     if d.shape[-1:] != (3,):
         raise ParameterError(f"{name} must have shape (..., 3), got {d.shape}")
@@ -56,6 +107,11 @@ def direction_to_equirect(dirs, width: int, height: int) -> tuple[np.ndarray, np
     -------
     u : ndarray, shape (...), in [0, W]
     v : ndarray, shape (...), in [0, H]
+
+    Raises
+    ------
+    ParameterError
+        When the size is not positive integers or ``dirs`` is not (..., 3).
 
     Examples
     --------
@@ -77,6 +133,23 @@ def equirect_to_direction(u, v, width: int, height: int) -> np.ndarray:
 
     Inverse of :func:`direction_to_equirect`:
     ``(x, y, z) = (cos th sin phi, -sin th, cos th cos phi)``.
+
+    Parameters
+    ----------
+    u, v : array_like
+        Continuous pixel coordinates (pixel centres at +0.5), broadcast together; ``u`` = 0 and W are
+        longitude -pi and +pi (backward), ``v`` = 0 is straight up.
+    width, height : int
+
+    Returns
+    -------
+    ndarray, float64, shape (..., 3)
+        Unit directions, OpenCV camera axes, over the broadcast shape of ``u`` and ``v``.
+
+    Raises
+    ------
+    ParameterError
+        When the size is not positive integers.
     """
     W, H = equirect_size(width, height)
     u = np.asarray(u, dtype=np.float64)
@@ -89,7 +162,22 @@ def equirect_to_direction(u, v, width: int, height: int) -> np.ndarray:
 
 
 def equirect_directions(width: int, height: int) -> np.ndarray:
-    """``H x W x 3`` unit directions through the pixel centres."""
+    """``H x W x 3`` unit directions through the pixel centres.
+
+    Parameters
+    ----------
+    width, height : int
+
+    Returns
+    -------
+    ndarray, float64, shape (height, width, 3)
+        Row 0 is the top (up, -y), column 0 starts at longitude -pi (backward).
+
+    Raises
+    ------
+    ParameterError
+        When the size is not positive integers.
+    """
     W, H = equirect_size(width, height)
     u = np.arange(W, dtype=np.float64) + 0.5
     v = np.arange(H, dtype=np.float64) + 0.5
@@ -108,6 +196,20 @@ def equirect_solid_angle(width: int, height: int) -> np.ndarray:
     Pixel (col, row) spans ``2 pi / W`` in longitude and
     ``[theta_bottom, theta_top]`` in latitude, so
     ``dOmega = (2 pi / W) (sin theta_top - sin theta_bottom)``.
+
+    Parameters
+    ----------
+    width, height : int
+
+    Returns
+    -------
+    ndarray, float64, shape (height, width)
+        Steradians; constant along each row.
+
+    Raises
+    ------
+    ParameterError
+        When the size is not positive integers.
     """
     W, H = equirect_size(width, height)
     s = _row_sin_edges(H)
@@ -134,6 +236,11 @@ def sample_envmap(env, dirs, interpolation: str = "bilinear") -> np.ndarray:
     Returns
     -------
     radiance : ndarray, float32, shape (..., C) (or (...) for a 2-D env)
+
+    Raises
+    ------
+    ParameterError
+        When ``interpolation`` is unknown, or ``env`` or ``dirs`` has another shape.
     """
     if interpolation not in _INTERP:
         raise ParameterError(f"interpolation must be one of {_INTERP}, got {interpolation!r}")
@@ -177,6 +284,11 @@ def rotate_envmap(env, R) -> np.ndarray:
     Returns
     -------
     rotated : ndarray, float32, same shape as ``env``
+
+    Raises
+    ------
+    ParameterError
+        When ``R`` is not a rotation (3 x 3, orthonormal, det +1) or ``env`` has another shape.
     """
     R = np.asarray(R, dtype=np.float64)
     if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-6) \
@@ -230,6 +342,11 @@ def resample_envmap(env, width: int, height: int) -> np.ndarray:
     Returns
     -------
     resampled : ndarray, float32, shape (height, width[, C])
+
+    Raises
+    ------
+    ParameterError
+        When the size is not positive integers or ``env`` has another shape.
     """
     W_out, H_out = equirect_size(width, height)
     e, was_2d = as_hwc(env)

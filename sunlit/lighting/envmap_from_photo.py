@@ -30,7 +30,34 @@ from sunlit.lighting.irradiance import shading_from_envmap
 
 
 def reproject_photo(camera, depth, image, point, normal, width: int = 64, max_width: int = 192):
-    """(envmap H x W x 3, seen H x W bool) around ``point`` from the photo."""
+    """(envmap H x W x 3, seen H x W bool) around ``point`` from the photo.
+
+    Parameters
+    ----------
+    camera : Camera
+        Of the depth map's resolution.
+    depth : (H, W) or (H, W, 1) array
+        z-depth; 0 or non-finite is unknown (an opening).
+    image : (H, W, C) array, C >= 3
+        The linear photo; resized (area) to the depth field's working resolution.
+    point : (3,) array
+        The insertion point, camera space; rays start ``0.01 z + 0.01`` off it along ``normal``.
+    normal : (3,) array
+        Unit surface normal at ``point``.
+    width : int
+        Envmap width; its height is ``width // 2``.
+    max_width : int
+        Width of the :class:`~sunlit.geometry.screen_space.DepthField` the rays march through.
+
+    Returns
+    -------
+    env : (width // 2, width, 3) float32
+        Equirectangular radiance (SPEC axes, top row = up): the photo where each ray was blocked or
+        escaped, 0 elsewhere.
+    seen : (width // 2, width) bool
+        Directions whose ray was blocked or escaped within 96 steps and 3 x the 95th percentile of the
+        known depth.
+    """
     d = np.asarray(depth, np.float32)
     d = d[..., 0] if d.ndim == 3 else d
     field = DepthField(camera, d, max_width=max_width)
@@ -52,7 +79,20 @@ def fill_unseen(env, seen):
     weighted): the room behind the camera is guessed to look like the rest.
     Measured against the true envmaps of the benchmark, copying the nearest
     seen direction instead overestimated the irradiance on vertical surfaces
-    by 30-60% (the frame's edge is often a sunlit wall or the window)."""
+    by 30-60% (the frame's edge is often a sunlit wall or the window).
+
+    Parameters
+    ----------
+    env : (h, w, 3) float32 array
+        Equirectangular radiance (:func:`reproject_photo`).
+    seen : (h, w) bool array
+
+    Returns
+    -------
+    (h, w, 3) float32
+        ``env`` unchanged when every direction was seen; all zeros when none was; otherwise the filled map
+        smoothed by a Gaussian of sigma 1 px (reflected borders).
+    """
     if seen.all():
         return env
     if not seen.any():
@@ -66,7 +106,35 @@ def fill_unseen(env, seen):
 
 def calibrate_to_shadow(env, plane_normal, target, per_channel: bool = True):
     """Scale ``env`` per channel (or by one factor on luminance) so its plane
-    shading (Eq. 2) equals ``target``."""
+    shading (Eq. 2) equals ``target``.
+
+    Parameters
+    ----------
+    env : (h, w, 3) array
+        Equirectangular radiance.
+    plane_normal : (3,) array
+        The proxy plane's normal.
+    target : (3,) array, SPEC radiance units
+        The shading the plane should get.
+    per_channel : bool
+        One factor per channel, or one factor from the luminances.
+
+    Returns
+    -------
+    env : (h, w, 3) float32
+        The scaled map.
+    factors : (3,) float64
+        The scale factors, clipped to [1/20, 20].
+
+    Raises
+    ------
+    ParameterError
+        When ``env`` is not an envmap shape (:func:`~sunlit.lighting.irradiance.shading_from_envmap`).
+
+    References
+    ----------
+    Projective-shading paper, Eq. 2 (``S_env``).
+    """
     s = shading_from_envmap(env, np.asarray(plane_normal)[None])[0]
     if per_channel:
         f = np.clip(np.asarray(target, np.float64) / np.maximum(s, 1e-9), 1 / 20, 20)
@@ -78,7 +146,43 @@ def calibrate_to_shadow(env, plane_normal, target, per_channel: bool = True):
 def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, shadow=None, at=None,
                       width: int = 64, per_channel: bool = True):
     """Steps 1-3; returns ``(envmap, info)``. ``per_channel`` False scales by
-    one factor (for an estimated, grey shading)."""
+    one factor (for an estimated, grey shading).
+
+    Parameters
+    ----------
+    camera : Camera
+        Of the depth map's resolution.
+    depth : (H, W) or (H, W, 1) array
+        z-depth.
+    image : (H, W, C) array, C >= 3
+        The linear photo.
+    point : (3,) array
+        The insertion point, camera space.
+    plane_normal : (3,) array
+        The proxy plane's unit normal (the rays' offset direction and the calibration's normal).
+    shading : (H, W, 3) array, SPEC radiance units, optional
+    shadow : (H, W) bool array, optional
+        Shadowed plane pixels.
+    at : (col, row), optional
+        The insertion pixel. With ``shading`` and ``shadow``, the calibration target is the per-channel
+        median shading of the 400 ``shadow`` pixels nearest it.
+    width : int
+        Envmap width; its height is ``width // 2``.
+    per_channel : bool
+
+    Returns
+    -------
+    envmap : (width // 2, width, 3) float32
+        Equirectangular radiance, SPEC axes; no direct sun.
+    info : dict
+        ``seen_fraction``, ``resolution`` ``[width, height]``; when calibrated, ``calibration`` (the
+        factors) and ``shading_env_o_target``.
+
+    References
+    ----------
+    Projective-shading paper, §3.1.1 (the environment map ``E_o``) and Eq. 2 (``S_env_o``, matched to the
+    shadowed plane).
+    """
     env, seen = reproject_photo(camera, depth, image, point, plane_normal, width=width)
     env = fill_unseen(env, seen)
     info = {"seen_fraction": float(seen.mean()), "resolution": [width, width // 2]}

@@ -2,8 +2,8 @@
 
 References
 ----------
-.. [PS] Projective shading with an indoor sunlight map (shared/papers/
-   projective-shading-indoor-sunlight-map.md), Eq. 2:
+.. [PS] The projective-shading paper (single-view indoor insertion with a
+   projected sunlight map), Eq. 2:
    ``S_env(x) = int_Omega E_x(w) max(0, N_x . w) dw``.
 """
 from __future__ import annotations
@@ -48,6 +48,15 @@ def irradiance_from_envmap(env, normals, max_pixels: int | None = DEFAULT_MAX_PI
     Returns
     -------
     irradiance : ndarray, float32, shape (..., C)
+
+    Raises
+    ------
+    ParameterError
+        When ``max_pixels`` is below 2, or ``env`` or ``normals`` has another shape.
+
+    References
+    ----------
+    Projective-shading paper, Eq. 2 ([PS]_).
     """
     e, _ = as_hwc(env)
     H, W, C = e.shape
@@ -81,5 +90,28 @@ def shading_from_envmap(env, normals, max_pixels: int | None = DEFAULT_MAX_PIXEL
     The paper's Eq. 2 ``S_env`` ([PS]_) expressed in SPEC shading units
     (radiance reflected by albedo 1, i.e. irradiance / pi). See
     :func:`irradiance_from_envmap` for the parameters.
+
+    Parameters
+    ----------
+    env : array_like, shape (H, W[, C])
+        Equirectangular radiance.
+    normals : array_like, shape (..., 3)
+        Surface normals, camera space (normalised here; zero/non-finite ones give NaN).
+    max_pixels : int or None
+        Envmap pixels above which the map is first reduced (:func:`irradiance_from_envmap`).
+
+    Returns
+    -------
+    shading : ndarray, float32, shape (..., C)
+        SPEC radiance units (irradiance / pi).
+
+    Raises
+    ------
+    ParameterError
+        As :func:`irradiance_from_envmap`.
+
+    References
+    ----------
+    Projective-shading paper, Eq. 2 ([PS]_).
     """
     return (irradiance_from_envmap(env, normals, max_pixels) / np.pi).astype(np.float32)

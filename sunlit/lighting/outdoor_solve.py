@@ -62,7 +62,41 @@ def fit_turbidity(I_sky, dirs, sun_dir, up, turbidities=None):
     For each T, ``L_z[c]`` is the least-squares scale of ``F_T(q)`` to
     ``I[q, c]``; the score is the relative residual after dropping the worst
     20% of pixels (trees, wires and clouds in the sky mask) and refitting.
-    Returns ``(T, L_z (3,), relative rms, kept (N,) bool)``."""
+    Returns ``(T, L_z (3,), relative rms, kept (N,) bool)``.
+
+    Parameters
+    ----------
+    I_sky : (N, 3) linear RGB of the sky pixels
+    dirs : (N, 3) unit view directions of those pixels (camera space)
+    sun_dir, up : (3,) towards the sun, and the world's up (camera space)
+    turbidities : (T,) array, optional
+        The grid searched (default 2 to 10 in steps of 0.25); the best is
+        then refined between its grid neighbours (bounded scalar search,
+        within [1, 20]).
+
+    Returns
+    -------
+    T : float
+    L_z : (3,) float64 zenith radiance per channel
+    rel_rms : float
+        RMS of ``|F L_z - I| / |I|`` over the kept pixels.
+    kept : (N,) bool
+        The pixels the fit kept (``F > 0`` and not among the worst 20%).
+
+    Raises
+    ------
+    ParameterError
+        Fewer than 20 sky pixels, or the sun below the horizon
+        (:func:`sunlit.lighting.sky.relative_luminance`).
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.1 Eq. 7; Preetham, Shirley & Smits,
+    "A practical analytic model for daylight", SIGGRAPH 1999 (Perez
+    coefficients from T); Lalonde et al., "Estimating the natural
+    illumination conditions from a single outdoor image", IJCV 2012 (the
+    sky as a cue).
+    """
     from sunlit.lighting.sky import perez_coefficients, relative_luminance
     I_sky = np.asarray(I_sky, np.float64).reshape(-1, 3)
     if len(I_sky) < 20:
@@ -102,7 +136,25 @@ def balanced_weights(P_sun, stroke, lit_fraction: float = 0.5):
     varies inside a stroke; on ground that is mostly sunlit this pulls the
     solution towards too bright albedos and too weak a sun. The shadowed
     rows are what fix ``1/rho`` (``I_shadow / rho = P_sky L_sky + E_obj``),
-    so they get the same say however few they are."""
+    so they get the same say however few they are.
+
+    Parameters
+    ----------
+    P_sun : (N,) ``s_sun (n . l)`` per row
+    stroke : (N,) int material label per row
+    lit_fraction : float
+        A row is sunlit when ``P_sun > lit_fraction * max(P_sun)``.
+
+    Returns
+    -------
+    (N,) float64 weights ``sqrt(n_k / (2 n_side))`` (``n_k`` rows of the
+    material, ``n_side`` of them on the row's side): the squared weights of
+    each side sum to ``n_k / 2``. For the ``weights`` of :func:`solve_diffuse`.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.3.1, Eq. 14.
+    """
     P_sun = np.asarray(P_sun, np.float64).reshape(-1)
     stroke = np.asarray(stroke).reshape(-1)
     lit = P_sun > lit_fraction * max(float(P_sun.max()), 1e-12)
@@ -132,7 +184,35 @@ def aggregate_samples(I, P_sun, P_sky, E_obj, stroke, visibility, normals, lit_m
     it exactly when lit and shadowed parts share the texture's statistics).
     Pixels of uncertain visibility (``shadow_max < s_sun < lit_min``) are
     left out. Returns ``(I, P_sun, P_sky, E_obj, stroke, sunlit, count)`` per
-    bin with at least ``min_count`` samples."""
+    bin with at least ``min_count`` samples.
+
+    Parameters
+    ----------
+    I : (N, 3) linear photo values
+    P_sun, P_sky : (N,) the sun and sky factors of Eq. 14
+    E_obj : (N, 3) the surroundings' shading
+    stroke : (N,) int material labels
+    visibility : (N,) ``s_sun`` in [0, 1]
+    normals : (N, 3) unit normals; binned by rounding each component to
+        multiples of ``normal_step``
+    lit_min, shadow_max : float
+        Sunlit when ``s_sun >= lit_min``, shadowed when ``s_sun <= shadow_max``.
+    normal_step, sky_step : float
+    min_count : int
+        Bins with fewer samples are dropped.
+
+    Returns
+    -------
+    I : (B, 3), P_sun : (B,), P_sky : (B,), E_obj : (B, 3)
+        float64 means per bin.
+    stroke : (B,) int material label
+    sunlit : (B,) bool
+    count : (B,) int samples per bin
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.3.1, Eq. 14.
+    """
     I = np.asarray(I, np.float64).reshape(-1, 3)
     s = np.asarray(visibility, np.float64).reshape(-1)
     side = np.where(s >= lit_min, 1, np.where(s <= shadow_max, 0, -1))
@@ -170,7 +250,44 @@ def solve_diffuse(I, P_sun, P_sky, E_obj, stroke, min_inv_rho: float = 1.0, sky_
     sample rows. ``weights`` (N,): optional row weights of the samples
     (e.g. :func:`balanced_weights`). ``sky_fixed`` (RGB): ``L_sky`` known
     (from the sky pixels, :func:`fit_turbidity`); only ``L_sun`` and
-    ``1/rho`` are then solved, the sky's term moves to the right-hand side."""
+    ``1/rho`` are then solved, the sky's term moves to the right-hand side.
+
+    Parameters
+    ----------
+    I : (N, 3) linear photo values (SPEC radiance units)
+    P_sun : (N,) ``s_sun (n . l) / pi`` as the pipeline passes it, so that
+        ``L_sun`` is the sun's irradiance
+    P_sky : (N,) sky shading per unit zenith radiance
+        (:func:`sunlit.lighting.sky.sky_shading`)
+    E_obj : (N, 3) the surroundings' shading (:func:`surroundings_shading`)
+    stroke : (N,) int material labels (any integers; relabelled 0..K-1 in
+        sorted order)
+    min_inv_rho : float
+        Lower bound on every ``1 / rho``.
+    sky_F : (M,) ``F`` of sky pixels, optional
+    sky_I : (M, 3) their RGB, optional
+    weights : (N,) row weights, optional
+    sky_fixed : (3,) ``L_z``, optional
+        Made non-decreasing from R to B and non-negative before use.
+
+    Returns
+    -------
+    DiffuseSolve
+        ``sun`` (3,) ``L_sun`` with R >= G >= B >= 0, ``sky`` (3,) ``L_z``
+        with 0 <= R <= G <= B, ``albedo`` (K, 3) ``rho = 1 / (1/rho)``,
+        ``rms`` the weighted residual of Eq. 14 (sample rows only) and
+        ``labels`` (K,) the stroke label of each albedo row.
+
+    Raises
+    ------
+    ParameterError
+        No samples, or NaN/inf in the samples.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.3.1, Eq. 14 and its colour constraints
+    (``1/rho >= 1``; 5 as the paper's visual default).
+    """
     I = np.asarray(I, np.float64).reshape(-1, 3)
     n = len(I)
     P_sun = np.asarray(P_sun, np.float64).reshape(n)
@@ -287,6 +404,15 @@ def surroundings_shading(E_env, normals) -> np.ndarray:
     """``E_p^obj / pi`` (Eq. 10) at ``normals`` (..., 3) through the nine SH
     coefficients of the surroundings' envmap, as the paper does for both
     environment terms.
+
+    Parameters
+    ----------
+    E_env : (h, 2h, 3) equirect radiance map of the surroundings (camera space)
+    normals : (..., 3) unit normals, camera space
+
+    Returns
+    -------
+    (..., 3) float32 shading in SPEC radiance units (irradiance / pi).
 
     References
     ----------

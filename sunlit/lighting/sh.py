@@ -51,6 +51,15 @@ def sh_basis(dirs) -> np.ndarray:
     Returns
     -------
     Y : ndarray, shape (..., 9), float64
+
+    Raises
+    ------
+    ParameterError
+        When ``dirs`` is not (..., 3).
+
+    References
+    ----------
+    Ramamoorthi & Hanrahan 2001, Sec. 2 ([RH01]_).
     """
     d = as_directions(dirs)
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -78,6 +87,15 @@ def project_envmap_sh(env) -> np.ndarray:
     Returns
     -------
     coeffs : ndarray, shape (9, C), float64 (C = 1 for a 2-D env)
+
+    Raises
+    ------
+    ParameterError
+        When ``env`` is not (H, W) or (H, W, C).
+
+    References
+    ----------
+    Ramamoorthi & Hanrahan 2001, Sec. 3 ([RH01]_).
     """
     e, _ = as_hwc(env)
     H, W, C = e.shape
@@ -113,6 +131,15 @@ def irradiance_sh(coeffs, normals) -> np.ndarray:
     Returns
     -------
     irradiance : ndarray, float32, shape (..., C)
+
+    Raises
+    ------
+    ParameterError
+        When ``coeffs`` is not (9, C) or (9,), or ``normals`` is not (..., 3).
+
+    References
+    ----------
+    Ramamoorthi & Hanrahan 2001, Secs. 2-3 ([RH01]_).
     """
     c = _coeffs(coeffs)
     Y = sh_basis(normals)
@@ -120,7 +147,28 @@ def irradiance_sh(coeffs, normals) -> np.ndarray:
 
 
 def sh_to_envmap(coeffs, width: int, height: int) -> np.ndarray:
-    """Radiance ``sum_lm L_lm Y_lm(w)`` on an equirect grid, ``H x W x C`` float32."""
+    """Radiance ``sum_lm L_lm Y_lm(w)`` on an equirect grid, ``H x W x C`` float32.
+
+    Parameters
+    ----------
+    coeffs : array_like, shape (9, C) or (9,)
+        SH coefficients ``L_lm`` in :func:`sh_basis` order ((9,) is taken as C = 1).
+    width, height : int
+
+    Returns
+    -------
+    radiance : ndarray, float32, shape (height, width, C)
+        At the pixel centres (:func:`~sunlit.lighting.envmap.equirect_directions`).
+
+    Raises
+    ------
+    ParameterError
+        When the size is not positive integers or ``coeffs`` has another shape.
+
+    References
+    ----------
+    Ramamoorthi & Hanrahan 2001, Sec. 2 ([RH01]_).
+    """
     W, H = equirect_size(width, height)
     c = _coeffs(coeffs)
     return (sh_basis(equirect_directions(W, H)) @ c).astype(np.float32)

@@ -25,6 +25,28 @@ from sunlit.lighting.decomposition import retinex_log_shading, shadow_trimap, su
 
 
 def trimap_from_scribbles(sun, shadow) -> np.ndarray:
+    """The trimap of the user's scribbles: sun 1, shadow 0, the rest unknown.
+
+    Parameters
+    ----------
+    sun, shadow : (H, W) masks of the sunlit and shadowed scribbles
+        (converted to bool: any non-zero value marks).
+
+    Returns
+    -------
+    (H, W) float32 trimap (1 sun, 0 shadow, 0.5 unknown).
+
+    Raises
+    ------
+    ParameterError
+        A pixel is in both masks, or either mask is empty.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.2 Eq. 12 (scribbles for Levin's matting);
+    Levin, Lischinski & Weiss, "A closed-form solution to natural image
+    matting", IEEE PAMI 2008.
+    """
     sun, shadow = np.asarray(sun, bool), np.asarray(shadow, bool)
     if (sun & shadow).any():
         raise ParameterError("a pixel is marked both sunlit and shadowed; the scribbles must not overlap")
@@ -52,7 +74,38 @@ def auto_trimap(image, labels=None, max_width: int = 512, min_fraction: float = 
     decomposition asks for 2%). ``median_px`` 3 and ``erode_px`` 1 (the
     indoor decomposition: 5 and 3) keep the lit gaps of a fence's shadow,
     a few pixels wide, in the trimap: with 5 and 3 a slatted shadow was matted
-    as one dark block on the benchmark (an object in it came out unlit)."""
+    as one dark block on the benchmark (an object in it came out unlit).
+
+    Parameters
+    ----------
+    image : (H, W, 3) linear photo
+    labels : (H, W) int surfaces, optional (-1 = not a surface)
+        Default: the whole image as one surface.
+    max_width : int
+        Width of the Retinex pass at most ("retinex" cue).
+    min_fraction : float
+    cue : {"luminance", "retinex"}
+    median_px, erode_px : int
+
+    Returns
+    -------
+    (H, W) float32 trimap (1 sun, 0 shadow, 0.5 unknown), or None.
+
+    Raises
+    ------
+    ParameterError
+        An unknown ``cue``.
+
+    Notes
+    -----
+    Both cues use :func:`sunlit.lighting.decomposition.shadow_trimap` with
+    the constrained Otsu split (levels at least 2x apart).
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.2 Eq. 12 (automatic shadow matting as the
+    alternative to scribbles).
+    """
     if cue not in ("luminance", "retinex"):
         raise ParameterError(f"cue must be 'luminance' or 'retinex', got {cue!r}")
     img = np.asarray(image, np.float32)
@@ -73,7 +126,29 @@ def auto_trimap(image, labels=None, max_width: int = 512, min_fraction: float = 
 
 
 def shadow_matte(image, trimap, max_width: int = 512) -> np.ndarray:
-    """``s_sun`` (H, W) in [0, 1] from a trimap (1 sun, 0 shadow, 0.5 unknown)."""
+    """``s_sun`` (H, W) in [0, 1] from a trimap (1 sun, 0 shadow, 0.5 unknown).
+
+    Parameters
+    ----------
+    image : (H, W, 3) linear photo
+    trimap : (H, W) 1 sun, 0 shadow, 0.5 unknown
+    max_width : int
+        Matting width at most (the indoor decomposition uses 320).
+
+    Returns
+    -------
+    (H, W) float32 ``s_sun`` in [0, 1] (1 sunlit).
+
+    Raises
+    ------
+    MissingDependencyError
+        pymatting is not installed.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.2 Eq. 12; Levin, Lischinski & Weiss,
+    "A closed-form solution to natural image matting", IEEE PAMI 2008.
+    """
     return sun_matte(image, np.asarray(trimap, np.float32), max_width=max_width)
 
 

@@ -36,7 +36,29 @@ from sunlit.lighting.sh import project_envmap_sh
 
 def perez_coefficients(turbidity: float = 2.5) -> tuple:
     """(a, b, c, d, e) of Perez's luminance model for turbidity T (Preetham
-    et al. 1999; valid for about 2 <= T <= 10, clear to hazy)."""
+    et al. 1999; valid for about 2 <= T <= 10, clear to hazy).
+
+    Parameters
+    ----------
+    turbidity : float
+        Atmospheric turbidity T; accepted in [1, 20].
+
+    Returns
+    -------
+    tuple of 5 floats
+        The coefficients, each linear in T (the luminance ``Y`` row).
+
+    Raises
+    ------
+    ParameterError
+        T outside [1, 20].
+
+    References
+    ----------
+    Preetham, Shirley & Smits, "A practical analytic model for daylight",
+    SIGGRAPH 1999 (the luminance distribution coefficients); outdoor
+    legacy-photo paper, §2.1 Eq. 7 (Perez's model).
+    """
     T = float(turbidity)
     if not 1.0 <= T <= 20.0:
         raise ParameterError(f"turbidity must be between 1 and 20 (clear sky ~2-3), got {turbidity}")
@@ -46,14 +68,55 @@ def perez_coefficients(turbidity: float = 2.5) -> tuple:
 
 def perez_f(theta, gamma, coeffs):
     """Perez's relative luminance for zenith angle ``theta`` and angle to the
-    sun ``gamma`` (radians); ``theta`` must be below pi/2."""
+    sun ``gamma`` (radians); ``theta`` must be below pi/2.
+
+    Parameters
+    ----------
+    theta, gamma : array_like, broadcastable, radians
+        ``cos theta`` is floored at 1e-3.
+    coeffs : (a, b, c, d, e), e.g. :func:`perez_coefficients`
+
+    Returns
+    -------
+    ndarray (broadcast shape), float64
+        ``(1 + a e^(b / cos theta)) (1 + c e^(d gamma) + e cos^2 gamma)``.
+
+    References
+    ----------
+    Perez, Seals & Michalsky, "All-weather model for sky luminance
+    distribution", Solar Energy 1993; outdoor legacy-photo paper, §2.1
+    Eq. 7 (``f``).
+    """
     a, b, c, d, e = coeffs
     cos_t = np.maximum(np.cos(theta), 1e-3)
     return (1.0 + a * np.exp(b / cos_t)) * (1.0 + c * np.exp(d * gamma) + e * np.cos(gamma) ** 2)
 
 
 def relative_luminance(dirs, sun_dir, up, coeffs):
-    """Eq. 7's ``F`` for directions (..., 3); 0 below the horizon."""
+    """Eq. 7's ``F`` for directions (..., 3); 0 below the horizon.
+
+    Parameters
+    ----------
+    dirs : (..., 3) unit directions, camera space (towards the sky element)
+    sun_dir : (3,) towards the sun
+    up : (3,) the world's up in camera space
+    coeffs : (a, b, c, d, e) Perez coefficients
+
+    Returns
+    -------
+    (...) float64 ``F = f(theta, gamma) / f(0, theta_s)``: 1 at the zenith,
+    0 where ``dirs . up <= 0``; zenith angles are capped just below pi/2.
+
+    Raises
+    ------
+    ParameterError
+        The sun is at or below the horizon, or ``sun_dir`` / ``up`` is not a
+        direction.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.1 Eqs. 7-8.
+    """
     s, u = unit_vector(sun_dir, "sun direction"), unit_vector(up, "up")
     theta_s = np.arccos(np.clip(s @ u, -1, 1))
     if theta_s >= np.pi / 2:
@@ -70,7 +133,31 @@ def relative_luminance(dirs, sun_dir, up, coeffs):
 def sky_envmap(sun_dir, up, zenith_radiance=(1.0, 1.0, 1.0), turbidity: float = 2.5, coeffs=None,
                width: int = 128):
     """Sky radiance ``L_z(lambda) F`` (H x W x 3, SPEC equirect, camera space);
-    black below the horizon (the ground is the surrounding objects' term)."""
+    black below the horizon (the ground is the surrounding objects' term).
+
+    Parameters
+    ----------
+    sun_dir, up : (3,) towards the sun, and the world's up (camera space)
+    zenith_radiance : (3,) ``L_z`` per channel
+    turbidity : float
+        Used when ``coeffs`` is None.
+    coeffs : (a, b, c, d, e), optional
+    width : int
+        Map width; the height is ``width // 2``.
+
+    Returns
+    -------
+    (width // 2, width, 3) float32 radiance.
+
+    Raises
+    ------
+    ParameterError
+        The sun is below the horizon, or the turbidity is outside [1, 20].
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.1 Eq. 7; Preetham, Shirley & Smits 1999.
+    """
     coeffs = perez_coefficients(turbidity) if coeffs is None else coeffs
     dirs = equirect_directions(width, width // 2)
     F = relative_luminance(dirs, sun_dir, up, coeffs)
@@ -78,7 +165,29 @@ def sky_envmap(sun_dir, up, zenith_radiance=(1.0, 1.0, 1.0), turbidity: float = 
 
 
 def sky_sh(sun_dir, up, turbidity: float = 2.5, coeffs=None, width: int = 128):
-    """``R_lm^sky`` (9 coefficients, l <= 2) of the sky with unit zenith radiance."""
+    """``R_lm^sky`` (9 coefficients, l <= 2) of the sky with unit zenith radiance.
+
+    Parameters
+    ----------
+    sun_dir, up : (3,) camera space
+    turbidity : float
+    coeffs : (a, b, c, d, e), optional (overrides ``turbidity``)
+    width : int
+        Width of the equirect map that is projected.
+
+    Returns
+    -------
+    (9,) float64 SH coefficients of the whole (unoccluded) sky.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`sky_envmap`.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.1 Eq. 8 (with ``L_z = 1``).
+    """
     env = sky_envmap(sun_dir, up, (1.0, 1.0, 1.0), turbidity, coeffs, width)[..., :1]
     return project_envmap_sh(env)[:, 0]
 
@@ -87,7 +196,30 @@ def sky_shading(sun_dir, up, normals, turbidity: float = 2.5):
     """Eq. 10's ``P_p^sky / pi`` for unit zenith radiance at ``normals``
     (..., 3): the shading the whole (unoccluded) sky gives a white
     Lambertian surface per unit ``L_z``, through ``R_lm^sky`` and the SH
-    irradiance of the core."""
+    irradiance of the core.
+
+    Parameters
+    ----------
+    sun_dir, up : (3,) camera space
+    normals : (..., 3) unit normals, camera space
+    turbidity : float
+
+    Returns
+    -------
+    (...) float32 shading per unit zenith radiance, SPEC radiance units
+    (irradiance / pi).
+
+    Raises
+    ------
+    ParameterError
+        As :func:`sky_envmap`.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.1 Eqs. 8-10; Ramamoorthi & Hanrahan,
+    "An efficient representation for irradiance environment maps",
+    SIGGRAPH 2001.
+    """
     from sunlit.lighting.sh import irradiance_sh
     n = np.asarray(normals, np.float64)
     E = irradiance_sh(sky_sh(sun_dir, up, turbidity=turbidity)[:, None], n.reshape(-1, 3))[:, 0]
@@ -98,7 +230,29 @@ def sky_fit_error(dirs, rgb, up, suns, turbidities=(2.0, 2.5, 3.0, 4.0, 5.0, 6.5
     """How well a Perez sky with the sun at each of ``suns`` (K, 3) explains
     the sky pixels (``dirs`` (N, 3), linear ``rgb`` (N, 3)): the relative rms
     of the luminance after the best zenith scale, minimised over
-    ``turbidities``. (K,) array; the sun below the horizon scores inf."""
+    ``turbidities``. (K,) array; the sun below the horizon scores inf.
+
+    Parameters
+    ----------
+    dirs : (N, 3) unit view directions of the sky pixels, camera space
+    rgb : (N, 3) linear RGB (compared in luminance)
+    up : (3,) the world's up, camera space
+    suns : (K, 3) or (3,) candidate sun directions, unit length
+    turbidities : sequence of float
+
+    Returns
+    -------
+    (K,) float64 relative rms, inf where the sun is at or below the horizon.
+
+    Notes
+    -----
+    Candidates are scored in chunks of 512.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.1 Eq. 7; Lalonde et al., "Estimating the
+    natural illumination conditions from a single outdoor image", IJCV 2012.
+    """
     from sunlit.colour import LUMA
     d = np.asarray(dirs, np.float64).reshape(-1, 3)
     Y = np.maximum(np.asarray(rgb, np.float64).reshape(-1, 3) @ LUMA.astype(np.float64), 1e-9)
@@ -127,7 +281,33 @@ def sun_from_sky(dirs, rgb, up, step_deg: float = 2.0, n_candidates: int = 1, mi
     then a finer grid (step / 8) around each of the ``n_candidates`` best,
     at least ``min_sep_deg`` apart (a strip of sky near the horizon often
     fits a mirrored sun almost as well). Returns (directions, errors), lists
-    best first."""
+    best first.
+
+    Parameters
+    ----------
+    dirs : (N, 3) unit view directions of the sky pixels, camera space
+    rgb : (N, 3) linear RGB
+    up : (3,) the world's up, camera space
+    step_deg : float
+        Coarse grid step in elevation and azimuth.
+    n_candidates : int
+    min_sep_deg : float
+
+    Returns
+    -------
+    directions : list of (3,) float64 unit vectors towards the sun
+    errors : list of float, :func:`sky_fit_error` of each
+
+    Raises
+    ------
+    ParameterError
+        ``up`` is not a direction.
+
+    References
+    ----------
+    Lalonde et al., "Estimating the natural illumination conditions from a
+    single outdoor image", IJCV 2012; outdoor legacy-photo paper, §2.2.
+    """
     u = unit_vector(up, "up")
     e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
     e1 /= np.linalg.norm(e1)
@@ -169,7 +349,37 @@ def visible_sky_fraction(field, points, normals, sun_dir, up, turbidity: float =
 
     This is Eq. 8's ``Omega_p^sky`` - the sky part of the environment at p -
     as far as the photo shows it: occluders outside the frame (a canopy
-    above it) are not seen, and count as open sky."""
+    above it) are not seen, and count as open sky.
+
+    Parameters
+    ----------
+    field : DepthField
+    points : (N, 3) camera-space points (any leading shape, flattened)
+    normals : (N, 3) unit normals; rays start 1% of the depth + 0.01 off
+        the surface along them
+    sun_dir, up : (3,) camera space
+    turbidity : float
+    n_dirs : int
+        Sky directions, zenith angle up to 89 deg.
+    max_dist : float, optional
+        Ray length (48 steps); default twice the 95th percentile of the
+        finite depth (10 without any).
+    chunk : int
+        Points per batch.
+
+    Returns
+    -------
+    (N,) float64 in [0, 1]; 1 where the point's normal sees no sky at all.
+
+    Raises
+    ------
+    ParameterError
+        The sun is below the horizon (:func:`relative_luminance`).
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.1 Eqs. 6 and 8 (``Omega_p^sky``).
+    """
     pts = np.asarray(points, np.float64).reshape(-1, 3)
     nrm = np.asarray(normals, np.float64).reshape(-1, 3)
     dirs = hemisphere_directions(up, n_dirs, max_zenith_deg=89.0)
@@ -201,7 +411,37 @@ def sun_from_shadow_lines(camera, ground: Plane, object_line, shadow_line, up=No
     error). The base and the shadow tip are intersected with the ground; the
     top is the point of the vertical through the base (along ``up``, default
     the ground normal) nearest the top pixel's ray; the sun is along
-    ``top - tip``."""
+    ``top - tip``.
+
+    Parameters
+    ----------
+    camera : Camera
+        Calibrated camera (``rays``, ``width``, ``height``).
+    ground : Plane
+        The ground plane, camera space.
+    object_line, shadow_line : (2, 2) pixel endpoints ``(x, y)``
+        Either order; one endpoint of each is the object's base.
+    up : (3,), optional
+        The vertical (default ``ground.normal``).
+    meet_tol : float
+        Allowed gap between the two base endpoints, as a fraction of the
+        image diagonal.
+
+    Returns
+    -------
+    (3,) float64 unit vector towards the sun, camera space.
+
+    Raises
+    ------
+    ParameterError
+        The lines do not meet at the base, the base or the tip does not hit
+        the ground in front of the camera, or the top is below the base.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.2 (sun direction from a vertical object
+    and its shadow).
+    """
     up = ground.normal if up is None else unit_vector(up, "up")
     a, b = (np.asarray(x, np.float64).reshape(2, 2) for x in (object_line, shadow_line))
     pairs = [(i, j) for i in range(2) for j in range(2)]
@@ -304,6 +544,19 @@ def hdr_envmap(sun_dir, up, L_sky, turbidity, surroundings, width: int = 256) ->
 def ground_sun_sky_ratio(L_sun, L_sky, sun_dir, up, turbidity) -> float:
     """Sun / sky irradiance on open ground, in luminance: ``Y(L_sun) max(v.up, 0)``
     over ``Y(L_z) pi P_sky(up)`` (Eq. 10 through SH).
+
+    Parameters
+    ----------
+    L_sun : (3,) the sun's irradiance
+    L_sky : (3,) the zenith radiance ``L_z``
+    sun_dir, up : (3,) camera space, unit length
+    turbidity : float
+
+    Returns
+    -------
+    float
+        Direct sun over sky irradiance on a horizontal surface
+        (the sky unoccluded).
 
     References
     ----------

@@ -44,7 +44,23 @@ DEFAULT_ALPHA = 20.0
 
 
 def edge_weight(image_srgb_luma, s: float = W_S, c: float = W_C) -> np.ndarray:
-    """``w_p = 1 - 1 / (1 + exp(-s (|grad I|^2 - c)))`` per pixel."""
+    """``w_p = 1 - 1 / (1 + exp(-s (|grad I|^2 - c)))`` per pixel.
+
+    Parameters
+    ----------
+    image_srgb_luma : (h, w) sRGB-encoded luminance in [0, 1]
+        ``|grad I|^2`` from forward differences (0 past the last column / row).
+    s, c : float
+        The sigmoid's slope and centre (the paper's 20 and 0.15).
+
+    Returns
+    -------
+    (h, w) float64 in (0, 1): near 1 on flat areas, near 0 on strong edges.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.3.1, Eq. 15 (``w_p``).
+    """
     Y = np.asarray(image_srgb_luma, np.float64)
     gx = np.zeros_like(Y)
     gy = np.zeros_like(Y)
@@ -98,7 +114,39 @@ def material_update(I, D, G, rho0, w, mask, rho=None, k=None, mu1=MU1, mu2=MU2, 
     """Eq. 15 for one channel on an (h, w) window: returns (rho, k).
     ``I, D, G, rho0`` (h, w); ``w`` the edge weight; ``mask`` the pixels
     that take part (others keep rho0 and k = 0). ``cache``: a dict shared by
-    calls whose systems may share one preconditioner (the three channels)."""
+    calls whose systems may share one preconditioner (the three channels).
+
+    Parameters
+    ----------
+    I : (h, w) linear photo channel
+    D : (h, w) diffuse shading of the channel (``I* = rho D + k G``)
+    G : (h, w) specular lobe times ``L_sun`` of the channel
+    rho0 : (h, w) initial (diffuse) albedo
+    w : (h, w) edge weight (:func:`edge_weight`); an edge's weight is the
+        mean of its two pixels'
+    mask : (h, w) bool
+    rho, k : (h, w), optional
+        The previous iterate (warm start, and ``k`` sets the IRLS weights);
+        default ``rho0`` and 0.
+    mu1, mu2, mu3 : float
+        Eq. 15's weights.
+    reweightings : int
+        IRLS steps for the ``|grad k|`` term (at least 1).
+    eps : float
+        IRLS floor, ``|d| ~ d^2 / (|d_prev| + eps)``.
+    tol : float
+        Relative tolerance of the conjugate gradients.
+    cache : dict, optional
+
+    Returns
+    -------
+    rho : (h, w) float64, clipped to [0, 1]
+    k : (h, w) float64, at least 0
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.3.1, Eq. 15 (material update).
+    """
     h, wd = I.shape
     n = h * wd
     m = mask.ravel()
@@ -126,7 +174,31 @@ def solve_illumination(M_sun, M_sky, B, sky_fixed=None):
     """Eq. 16 on samples: ``M_sun[p, c] L_sun[c] + M_sky[p, c] L_sky[c] = B[p, c]``
     with ``L_sun(R) >= L_sun(G) >= L_sun(B) >= 0`` and ``0 <= L_sky(R) <= L_sky(G)
     <= L_sky(B)`` (ordered channels as non-negative increments), or with the
-    sky fixed. Returns (L_sun, L_sky)."""
+    sky fixed. Returns (L_sun, L_sky).
+
+    Parameters
+    ----------
+    M_sun, M_sky, B : (N, 3) per sample and channel
+        ``M_sun = s_sun (rho (n.l) + k (n.h)^alpha) / pi``, ``M_sky = rho P_sky``,
+        ``B = I - rho E_obj``.
+    sky_fixed : (3,) ``L_z``, optional
+        Kept as given; its term moves to the right-hand side.
+
+    Returns
+    -------
+    L_sun : (3,) float64, R >= G >= B >= 0 (the sun's irradiance)
+    L_sky : (3,) float64, 0 <= R <= G <= B (zenith radiance), or ``sky_fixed``
+
+    Raises
+    ------
+    ParameterError
+        No samples.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.3.1, Eq. 16 and the colour constraints
+    of Eq. 14.
+    """
     M_sun, M_sky, B = (np.asarray(x, np.float64).reshape(-1, 3) for x in (M_sun, M_sky, B))
     n = len(B)
     if n == 0:
@@ -166,7 +238,51 @@ def refine_specular(I, s_sun, cos_l, cos_h, P_sky, E_obj, L_sun, L_sky, mask, rh
     ``cos_l = max(n.l, 0)``, ``cos_h = max(n.h, 0)``, ``P_sky`` (h, w),
     ``E_obj`` (h, w, 3) in shading units, ``rho0`` (h, w, 3) the diffuse
     albedo, ``mask`` the pixels of the strokes. ``sky_fixed``: keep ``L_sky``
-    (measured on the sky pixels) and update the sun only."""
+    (measured on the sky pixels) and update the sun only.
+
+    Parameters
+    ----------
+    I : (h, w, 3) linear photo
+    s_sun : (h, w) sun visibility
+    cos_l, cos_h : (h, w) ``max(n.l, 0)`` and ``max(n.h, 0)`` (``h`` the
+        half vector of the sun and view directions)
+    P_sky : (h, w) sky shading per unit zenith radiance
+    E_obj : (h, w, 3) surroundings' shading
+    L_sun, L_sky : (3,) initial sun irradiance and zenith radiance (the
+        diffuse solve)
+    mask : (h, w) bool
+    rho0 : (h, w, 3)
+    luma_srgb : (h, w) sRGB-encoded luminance for :func:`edge_weight`
+    alpha : float
+        The constant Phong exponent.
+    max_iter : int
+    tol : float
+        Stop when ``max |dL_sun| / max |L_sun| < tol``.
+    sky_fixed : bool
+    stride : int
+        Every ``stride``-th mask pixel is a row of Eq. 16.
+
+    Returns
+    -------
+    SpecularResult
+        ``sun``, ``sky`` (3,); ``rho``, ``k`` (h, w, 3); ``iterations``;
+        ``history`` (``L_sun`` initially and after each iteration);
+        ``seconds_per_iteration``.
+
+    Raises
+    ------
+    ParameterError
+        The mask yields no samples (:func:`solve_illumination`).
+
+    Notes
+    -----
+    Channels are updated in the order G, R, B: the green channel's system
+    builds the preconditioner the other two reuse.
+
+    References
+    ----------
+    Outdoor legacy-photo paper, §2.3.1, Eqs. 15-16 (the alternation).
+    """
     import time
     I, rho0, E_obj = (np.asarray(x, np.float64) for x in (I, rho0, E_obj))
     L_sun, L_sky = np.asarray(L_sun, np.float64), np.asarray(L_sky, np.float64)

@@ -17,7 +17,7 @@
      The score of w is their mean when both are positive and the smaller one
      otherwise, so both the opening and the occluders must be
      in view; v' is its maximum when the score >= 0.3.
-   - ``sun_from_shading``       the closed-form alternative the issue names: a
+   - ``sun_from_shading``       the closed-form alternative: a
      directional light plus ambient fitted to the shading per normal cluster
      (``S_lit - S_shadow = n . (L v)``). It only fixes the components of v along
      the normals present, so it is a fallback (reported, measured).
@@ -66,10 +66,41 @@ class SunlitRegions:
 
 def sunlit_mask(shading, valid=None, min_contrast: float = 1.5, region=None) -> SunlitRegions | None:
     """Split pixels into sunlit and shadowed by Otsu's threshold on log shading.
+
     The threshold is chosen on ``region`` (the receiving plane, where the
     environment light varies least) when it has enough pixels, and applied
     everywhere. Returns None when there is no clear sunlit region (contrast
-    < min_contrast)."""
+    < min_contrast).
+
+    Parameters
+    ----------
+    shading : (H, W, 3) or (H, W) array, SPEC radiance units
+        Its luminance is split; pixels of non-finite or non-positive luminance are in neither class.
+    valid : (H, W) bool array, optional
+        Pixels with known geometry (:func:`~sunlit.geometry.pixels.valid_geometry`); the others are in neither
+        class.
+    min_contrast : float
+        Least ratio of the two classes' mean luminance.
+    region : (H, W) bool array, optional
+        Where the threshold is chosen and the contrast measured; used when it holds >= 200 usable pixels,
+        else all usable pixels are.
+
+    Returns
+    -------
+    SunlitRegions or None
+        ``lit`` (luminance above the threshold) and ``shadow`` (at or below it), (H, W) bool; ``threshold``,
+        a luminance of the shading; ``contrast``, mean lit / mean shadow luminance over the pixels the
+        threshold was chosen on. None also when there are fewer than 50 usable pixels, the log luminance is
+        flat, or either class has fewer than 20 of those pixels.
+
+    Notes
+    -----
+    Otsu runs on a 256-bin histogram of log luminance between its 0.5th and 99.5th percentiles.
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 (thresholding the shading into sunlight and shadow regions).
+    """
     Y = luminance(shading)
     ok = np.isfinite(Y) & (Y > 0)
     if valid is not None:
@@ -100,7 +131,29 @@ def sun_from_envmap(env, blur_deg: float = 0.5, min_peak: float = 50.0, max_sr: 
     shows no sun: a blurred peak below ``min_peak`` x the mean, or a bright
     region (above half the peak) larger than ``max_sr`` steradians (a window
     of sky, e.g. in a rendered envmap where the sun lamp is invisible to
-    camera rays)."""
+    camera rays).
+
+    Parameters
+    ----------
+    env : (H, W, C) or (H, W) array
+        Equirectangular radiance (longitude ``phi = atan2(x, z)``, latitude ``theta = asin(-y)``, top row =
+        up); its luminance is searched.
+    blur_deg : float
+        Gaussian sigma in degrees of longitude (at least 0.5 px); the blur wraps around in longitude.
+    min_peak : float
+        Least blurred peak, as a multiple of the map's (unblurred) mean luminance.
+    max_sr : float
+        Largest solid angle, in steradians, of the pixels brighter than half the blurred peak.
+
+    Returns
+    -------
+    (3,) float64 or None
+        Unit direction towards the sun through the centre of the peak pixel, camera space (OpenCV axes).
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 (the envmap's brightest pixel as the initial direction v').
+    """
     e = luminance(np.asarray(env, np.float32))
     h, w = e.shape
     sigma = max(0.5, blur_deg / 360.0 * w)
@@ -137,7 +190,28 @@ def _sample_points(mask, depth, normal, camera, n, rng):
 
 
 def near_point_mask(camera, depth, point, radius_factor: float = 0.75):
-    """Pixels whose 3D point is within ``radius_factor`` x |point| of ``point``."""
+    """Pixels whose 3D point is within ``radius_factor`` x |point| of ``point``.
+
+    Parameters
+    ----------
+    camera : Camera
+        Of the depth map's resolution.
+    depth : (H, W) array
+        z-depth; pixels of unknown depth (0 or non-finite) are never in the mask.
+    point : (3,) array
+        Camera-space point (the insertion point).
+    radius_factor : float
+        Radius as a fraction of the point's distance from the camera.
+
+    Returns
+    -------
+    (H, W) bool
+
+    Raises
+    ------
+    ParameterError
+        When ``depth`` does not have the camera's shape (:meth:`Camera.points_from_depth`).
+    """
     pts = camera.points_from_depth(np.where(np.isfinite(depth) & (depth > 0), depth, 0.0))
     dist = np.linalg.norm(pts - np.asarray(point)[None, None], axis=2)
     return (dist <= radius_factor * float(np.linalg.norm(point))) & np.isfinite(depth) & (depth > 0)
@@ -149,7 +223,52 @@ def visibility_scorer(camera, depth, normal, regions: SunlitRegions, receiver=No
     visibility explains the sunlit and shadowed pixels; see the module docstring.
     Returns ``(score, lit_blocked_fraction)``, each of length K. ``solid``:
     the depth map as a height field (whatever is seen is solid behind it:
-    outdoors, walls and fences stand on the ground) instead of thin shells."""
+    outdoors, walls and fences stand on the ground) instead of thin shells.
+
+    Parameters
+    ----------
+    camera : Camera
+        Of the depth map's resolution.
+    depth : (H, W) or (H, W, 1) array
+        z-depth; 0 or non-finite is unknown (an opening: window glass, sky).
+    normal : (H, W, 3) array
+        Unit normals, camera space; sample points are lifted off the surface along them by
+        ``0.01 z + 0.01``.
+    regions : SunlitRegions
+        The sunlit and shadowed pixels (:func:`sunlit_mask`).
+    receiver : (H, W) bool array, optional
+        The receiving plane's pixels. Samples come from the receiver near ``point``
+        (:func:`near_point_mask`) when both classes have >= 30 pixels there, else from the whole receiver
+        under the same condition, else from all pixels.
+    n_points : int
+        Samples per class: half from a band along the sunlit region's boundary (3% of the width wide),
+        half from the whole class.
+    seed : int
+        Seed of the sample choice.
+    max_width : int
+        Width of the :class:`~sunlit.geometry.screen_space.DepthField` the rays march through.
+    point : (3,) array, optional
+        The insertion point, camera space.
+    solid : bool
+        Treat the depth map as a height field (see above).
+
+    Returns
+    -------
+    callable
+        ``score(dirs)``: ``dirs`` (K, 3) or (3,) directions towards the sun, camera space; returns ``score``,
+        (K,) in [-1, 1] (the module docstring's rule), and ``lit_blocked_fraction``, (K,), the fraction of
+        sunlit samples whose ray is blocked. Its attributes ``n_lit`` and ``n_shadow`` are the sample counts.
+
+    Notes
+    -----
+    Pixels at or beyond the depth field's far limit (seen through an opening) are not sampled. Rays march
+    48 steps up to 3 x the 95th percentile of the known depth.
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 and Fig. 6: this visibility evidence stands in for the spatially
+    varying environment maps averaged over the sunlit region.
+    """
     d = np.asarray(depth, np.float32)
     d = d[..., 0] if d.ndim == 3 else d
     rng = np.random.default_rng(seed)
@@ -210,7 +329,26 @@ def visibility_scorer(camera, depth, normal, regions: SunlitRegions, receiver=No
 def sun_visibility_search(scorer, plane_normal) -> VisibilitySearch:
     """Initial sun direction from the geometry (see the module docstring):
     450 directions over the hemisphere (~5 degrees apart), then 100 within 6
-    degrees of each of the best three."""
+    degrees of each of the best three.
+
+    Parameters
+    ----------
+    scorer : callable
+        From :func:`visibility_scorer` (its ``n_lit`` and ``n_shadow`` are copied into the result).
+    plane_normal : (3,) array
+        The receiving plane's normal, camera space; directions are kept within 87 degrees of it.
+
+    Returns
+    -------
+    VisibilitySearch
+        ``direction``: (3,) unit vector towards the sun, the score-weighted mean of the directions scoring
+        within 0.01 of the best; ``score``: the best score; ``directions`` (K, 3) and ``scores`` (K,): every
+        direction tried; ``n_lit``, ``n_shadow``: the scorer's sample counts.
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 (the initial direction v' as the brightest direction).
+    """
     coarse = hemisphere_directions(plane_normal, 450)
     s = scorer(coarse)[0]
     best = coarse[np.argsort(-s)[:3]]
@@ -225,7 +363,27 @@ def sun_visibility_search(scorer, plane_normal) -> VisibilitySearch:
 
 
 def wall_normals(normal, valid, plane_normal, k: int = 4, min_frac: float = 0.02) -> list:
-    """Normals of the large surfaces perpendicular to the receiving plane (walls)."""
+    """Normals of the large surfaces perpendicular to the receiving plane (walls).
+
+    Parameters
+    ----------
+    normal : (H, W, 3) array
+        Unit normals, camera space.
+    valid : (H, W) bool array
+        Pixels with known geometry.
+    plane_normal : (3,) array
+        The receiving plane's normal.
+    k : int
+        Clusters of k-means over the normals with ``|n . N_o| < 0.2``.
+    min_frac : float
+        Least size of a wall, as a fraction of the valid pixels.
+
+    Returns
+    -------
+    list of (3,) float64 unit vectors
+        The cluster centres holding at least ``min_frac`` of the valid pixels; empty when fewer than
+        ``max(50, min_frac x valid pixels)`` normals are near-perpendicular to the plane.
+    """
     n_o = normalize(plane_normal)
     N = normal[valid].astype(np.float32)
     N = N[np.abs(N @ n_o) < 0.2]
@@ -243,14 +401,47 @@ def mark_wall_parallel(edges: list, walls: list, tol_deg: float = 5.0) -> None:
     """Flag shadow edges that run parallel to a wall (Manhattan-world prior): in
     a room they are usually cast by a bar parallel to that wall (a sill, a
     lintel, a blind slat), which breaks the normal-aligned-occluder
-    assumption; they keep a tenth of their weight."""
+    assumption; they keep a tenth of their weight.
+
+    Parameters
+    ----------
+    edges : list of ShadowEdge
+        Updated in place: ``wall_parallel`` is set when ``|e_s . w| < sin(tol_deg)`` for a wall normal ``w``.
+    walls : list of (3,) arrays
+        Unit wall normals (:func:`wall_normals`).
+    tol_deg : float
+        Angular tolerance in degrees.
+
+    Returns
+    -------
+    None
+    """
     for e in edges:
         e.wall_parallel = any(abs(e.e_s @ w) < np.sin(np.radians(tol_deg)) for w in walls)
 
 
 def edge_families(edges: list, max_families: int = 3, tol_deg: float = 4.0) -> list:
     """Group edges whose planes Pi agree (|m_i . m_j| > cos tol); the families'
-    mean plane normals, most total edge length first."""
+    mean plane normals, most total edge length first.
+
+    Parameters
+    ----------
+    edges : list of ShadowEdge
+    max_families : int
+    tol_deg : float
+        The tolerance, in degrees, between two planes of a family.
+
+    Returns
+    -------
+    list of (3,) float64 unit vectors
+        At most ``max_families`` plane normals m, each the weighted mean (signs aligned) of its members;
+        empty without edges.
+
+    Notes
+    -----
+    Greedy: each family is seeded by the free edge whose plane the most weight of free edges shares.
+    Lengths count by :attr:`ShadowEdge.weight` (a tenth for wall-parallel edges).
+    """
     if not edges:
         return []
     M = np.array([e.m for e in edges])
@@ -273,7 +464,28 @@ def sun_from_shading_and_edges(fit: ShadingFit, families: list, plane_normal, sc
     (``m . b = 0``): with two surface orientations lit (floor and a wall) this
     fixes all three components of ``b = L v``. Every family is tried; the
     solution above the plane whose rays from sunlit pixels are blocked least
-    (then the longest family) wins. Returns None if no system has rank 3."""
+    (then the longest family) wins. Returns None if no system has rank 3.
+
+    Parameters
+    ----------
+    fit : ShadingFit or None
+        Its ``rows`` (cluster normals) and ``rhs`` (direct shading); None or no rows gives None.
+    families : list of (3,) arrays
+        Edge-family plane normals m (:func:`edge_families`), longest first.
+    plane_normal : (3,) array
+        The receiving plane's normal; a solution counts as above it when ``v . N_o > 0.05``.
+    scorer : callable, optional
+        From :func:`visibility_scorer`; without it the first candidate wins.
+
+    Returns
+    -------
+    (3,) float64 or None
+        Unit direction towards the sun, camera space.
+
+    Notes
+    -----
+    A system has rank 3 here when its third singular value is at least a tenth of the first.
+    """
     if fit is None or not fit.rows:
         return None
     A0, r0 = np.array(fit.rows), np.array(fit.rhs)
@@ -303,7 +515,28 @@ def sun_from_edge_plane(edges: list, plane_normal, scorer=None, zenith_deg: floa
     azimuth up to sign; sign and zenith (20-75 degrees) are those the visible
     geometry explains best (visibility score minus the fraction of sunlit
     pixels whose rays it blocks), ties going to the prior ``zenith_deg``.
-    Returns None without edges."""
+    Returns None without edges.
+
+    Parameters
+    ----------
+    edges : list of ShadowEdge
+    plane_normal : (3,) array
+        The receiving plane's normal; zenith angles are measured from it.
+    scorer : callable, optional
+        From :func:`visibility_scorer`. Without it the answer is the ``+`` sign at ``zenith_deg``.
+    zenith_deg : float
+        The prior zenith angle, in degrees.
+
+    Returns
+    -------
+    (3,) float64 or None
+        Unit direction towards the sun, camera space; None also when the chosen edge plane is parallel to
+        the receiving plane (``m x N_o`` ~ 0).
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 and Fig. 5 (v lies in the plane Pi = span(e_a, e_s)).
+    """
     if not edges:
         return None
     n = normalize(plane_normal)
@@ -341,7 +574,29 @@ class ShadingFit:
 def sun_from_shading(shading, normal, regions: SunlitRegions, k: int = 6, min_pixels: int = 40) -> ShadingFit:
     """Directional light + ambient per normal cluster: for each cluster with
     both sunlit and shadowed pixels, ``median S_lit - median S_shadow = n . b``;
-    ``b = L v`` by least squares (minimum norm where the normals do not span)."""
+    ``b = L v`` by least squares (minimum norm where the normals do not span).
+
+    Parameters
+    ----------
+    shading : (H, W, 3) or (H, W) array, SPEC radiance units
+        Its luminance is fitted.
+    normal : (H, W, 3) array
+        Unit normals, camera space.
+    regions : SunlitRegions
+        Only its ``lit`` and ``shadow`` pixels are clustered.
+    k : int
+        Number of k-means clusters of the normals.
+    min_pixels : int
+        Least sunlit and least shadowed pixels for a cluster to count.
+
+    Returns
+    -------
+    ShadingFit
+        ``direction``: (3,) unit ``b / |b|`` towards the sun, or None (fewer than ``k`` pixels, or no cluster
+        with a positive lit-minus-shadow difference); ``strength``: ``|b|`` in shading (luminance) units;
+        ``rank``: of the cluster normals used (tolerance 0.1; 3 = fully determined); ``clusters``, ``rows``
+        (cluster normals, the mean normal of their sunlit pixels) and ``rhs`` (direct shading).
+    """
     Y = luminance(shading)
     ok = regions.lit | regions.shadow
     N = normal[ok].astype(np.float32)
@@ -386,6 +641,7 @@ class ShadowEdge:
 
     @property
     def weight(self) -> float:
+        """The edge's RANSAC and family weight: its length in pixels, a tenth of it when wall-parallel."""
         return self.length * (0.1 if self.wall_parallel else 1.0)
 
 
@@ -397,7 +653,40 @@ def _pixel_3d(camera, depth, p):
 
 def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float = 0.02) -> list:
     """Straight shadow edges (OpenCV LSD on the blurred sunlit mask) that lie on
-    one surface; each with its occluder direction (normal-aligned occluder)."""
+    one surface; each with its occluder direction (normal-aligned occluder).
+
+    Parameters
+    ----------
+    regions : SunlitRegions
+        Its ``lit`` mask, blurred by a 1-pixel Gaussian, is what LSD sees.
+    camera : Camera
+        Of the depth map's resolution.
+    depth : (H, W) or (H, W, 1) array
+        z-depth.
+    normal : (H, W, 3) array
+        Unit normals, camera space.
+    min_frac : float
+        Least edge length, as a fraction of the image diagonal.
+
+    Returns
+    -------
+    list of ShadowEdge
+        ``p0``, ``p1``: LSD endpoints (col, row) in depth-map pixels; ``e_s``: unit 3D shadow direction
+        (between the points at 10% and 90% of the edge, projected into the surface); ``e_a``: the mean
+        normal of six samples 3 px either side at 10%, 50% and 90% of the edge; ``m``: unit ``e_a x e_s``;
+        ``length`` in pixels.
+
+    Notes
+    -----
+    An edge is kept when all six samples have valid geometry, their normals are within 15 degrees of their
+    mean, and the 3D points across the edge are within 2% of their depth of one plane.
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 and Fig. 5 (shadow edges e_s, normal-aligned occluders e_a).
+    R. Grompone von Gioi et al., "LSD: a Fast Line Segment Detector with a False Detection Control",
+    IEEE TPAMI 32(4), 2010 (OpenCV's ``createLineSegmentDetector``).
+    """
     d = np.asarray(depth, np.float32)
     d = d[..., 0] if d.ndim == 3 else d
     h, w = d.shape
@@ -459,7 +748,30 @@ def refine_with_edges(v_init, edges: list, inlier_deg: float = 4.0,
     """RANSAC over the edges' planes Pi (hypothesis: v' projected onto one
     edge's plane; inliers: edges whose plane holds that direction within
     ``inlier_deg``; most weight wins), then v' projected onto the inliers'
-    mean plane."""
+    mean plane.
+
+    Parameters
+    ----------
+    v_init : (3,) array
+        The initial direction v' towards the sun, camera space.
+    edges : list of ShadowEdge
+        Every edge is a hypothesis; ``inlier`` is set in place.
+    inlier_deg : float
+        An edge is an inlier when ``|m . v_h| < sin(inlier_deg)``.
+    max_plane_dev_deg : float
+        Hypotheses whose projected direction ``v_h`` is more than this many degrees from v' are skipped.
+
+    Returns
+    -------
+    Refinement
+        ``direction``: (3,) float64 unit vector (v' normalised when nothing is refined); ``used_edges``: the
+        number of inliers (0 = not refined); ``note``: a sentence for the record.
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 and Fig. 5 (projection of v' onto the planes Pi of the inliers of a
+    RANSAC-like search; Fischler & Bolles 1981).
+    """
     v0 = normalize(v_init)
     if not edges:
         return Refinement(v0, 0, "no usable shadow edges")
@@ -494,7 +806,27 @@ def refine_with_edges(v_init, edges: list, inlier_deg: float = 4.0,
 
 
 def limit_to_normal(v, normal, max_deg: float = 70.0) -> np.ndarray:
-    """Rotate v towards the plane normal so that it is at most ``max_deg`` from it."""
+    """Rotate v towards the plane normal so that it is at most ``max_deg`` from it.
+
+    Parameters
+    ----------
+    v : (3,) array
+        Direction towards the sun.
+    normal : (3,) array
+        The proxy plane's normal N_o.
+    max_deg : float
+        Largest angle from the normal, in degrees.
+
+    Returns
+    -------
+    (3,) float64
+        Unit vector: ``v`` normalised when within ``max_deg``, else the direction ``max_deg`` from the
+        normal in the plane of ``v`` and the normal (the normal itself when ``v`` is antiparallel to it).
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 (deviation from N_o limited to 70 degrees).
+    """
     v, n = normalize(v), normalize(normal)
     ang = np.degrees(np.arccos(np.clip(v @ n, -1, 1)))
     if ang <= max_deg:
@@ -521,6 +853,16 @@ class SunEstimate:
     tried: list = field(default_factory=list)    # names of the initial estimators tried, in order
 
     def record(self) -> dict:
+        """The estimate as a JSON-serialisable dict for the run record.
+
+        Returns
+        -------
+        dict
+            ``sun_direction``, ``sun_direction_initial``, ``sun_direction_source``, ``sun_refined``,
+            ``sun_estimators_tried``, ``sun_notes``, ``shadow_edges`` (``total``, ``inliers``); with sunlit
+            regions ``sunlit_threshold`` and ``sunlit_contrast``; with a search ``visibility_score``; with a
+            shading-fit direction ``shading_fit_direction`` and ``shading_fit_rank``.
+        """
         rec = {"sun_direction": self.direction.tolist(), "sun_direction_initial": self.initial.tolist(),
                "sun_direction_source": self.initial_source, "sun_refined": self.refined,
                "sun_estimators_tried": list(self.tried), "sun_notes": list(self.notes),
@@ -559,13 +901,36 @@ class SunEvidence:
     fit: ShadingFit | None = None
 
     def shading_fit(self) -> ShadingFit:
+        """The closed-form shading fit, computed once (:func:`sun_from_shading`) and kept in ``fit``.
+
+        Returns
+        -------
+        ShadingFit
+        """
         if self.fit is None:
             self.fit = sun_from_shading(self.shading, self.normal, self.regions)
         return self.fit
 
 
 def from_envmap(ev: SunEvidence):
-    """The paper's initial direction: the envmap's brightest direction."""
+    """The paper's initial direction: the envmap's brightest direction.
+
+    Parameters
+    ----------
+    ev : SunEvidence
+        Reads ``envmap`` (None gives None); appends to ``notes`` when the map shows no sun.
+
+    Returns
+    -------
+    (direction, source) or None
+        ``direction``: (3,) float64 unit vector towards the sun, camera space (OpenCV axes).
+        ``source``: the name recorded in ``SunEstimate.initial_source``, ``"envmap brightest direction"``.
+        None when this estimator gives no direction; :func:`estimate_sun` then tries the next one.
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 (:func:`sun_from_envmap`).
+    """
     if ev.envmap is None:
         return None
     v = sun_from_envmap(ev.envmap)
@@ -577,7 +942,25 @@ def from_envmap(ev: SunEvidence):
 
 def from_visibility(ev: SunEvidence):
     """The visibility search through the depth map (the opening the sun
-    comes through and the occluders in view)."""
+    comes through and the occluders in view).
+
+    Parameters
+    ----------
+    ev : SunEvidence
+        Needs ``regions`` (None gives None); sets ``scorer`` and ``search``, and appends to ``notes``
+        when the best score is below ``min_score``.
+
+    Returns
+    -------
+    (direction, source) or None
+        ``direction``: (3,) float64 unit vector towards the sun, camera space (OpenCV axes).
+        ``source``: the name recorded in ``SunEstimate.initial_source``, ``"visibility search (score S)"``.
+        None when this estimator gives no direction; :func:`estimate_sun` then tries the next one.
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 (:func:`visibility_scorer`, :func:`sun_visibility_search`).
+    """
     if ev.regions is None:
         return None
     ev.scorer = visibility_scorer(ev.camera, ev.depth, ev.normal, ev.regions, receiver=ev.receiver,
@@ -591,7 +974,20 @@ def from_visibility(ev: SunEvidence):
 
 def from_shading_fit(ev: SunEvidence):
     """The closed-form shading fit, when the normals in view fix all three
-    components (rank 3) and it points above the plane."""
+    components (rank 3) and it points above the plane.
+
+    Parameters
+    ----------
+    ev : SunEvidence
+        Needs ``regions`` (None gives None); computes or reuses ``fit`` (:meth:`SunEvidence.shading_fit`).
+
+    Returns
+    -------
+    (direction, source) or None
+        ``direction``: (3,) float64 unit vector towards the sun, camera space (OpenCV axes).
+        ``source``: the name recorded in ``SunEstimate.initial_source``, ``"shading fit"``.
+        None when this estimator gives no direction; :func:`estimate_sun` then tries the next one.
+    """
     if ev.regions is None:
         return None
     fit = ev.shading_fit()
@@ -602,7 +998,25 @@ def from_shading_fit(ev: SunEvidence):
 
 def from_shading_and_edge_plane(ev: SunEvidence):
     """The shading fit's components combined with the plane of a family of
-    shadow edges (a lit wall and the floor)."""
+    shadow edges (a lit wall and the floor).
+
+    Parameters
+    ----------
+    ev : SunEvidence
+        Needs ``regions`` (None gives None); uses ``fit``, ``edges`` (:func:`edge_families`) and, when an
+        earlier estimator set it, ``scorer`` (:func:`sun_from_shading_and_edges`).
+
+    Returns
+    -------
+    (direction, source) or None
+        ``direction``: (3,) float64 unit vector towards the sun, camera space (OpenCV axes).
+        ``source``: the name recorded in ``SunEstimate.initial_source``, ``"shading fit + shadow-edge plane"``.
+        None when this estimator gives no direction; :func:`estimate_sun` then tries the next one.
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 and Fig. 5 (v lies in the edge plane Pi).
+    """
     if ev.regions is None:
         return None
     v = sun_from_shading_and_edges(ev.shading_fit(), edge_families(ev.edges), ev.plane_normal, ev.scorer)
@@ -611,7 +1025,26 @@ def from_shading_and_edge_plane(ev: SunEvidence):
 
 def from_edge_plane_prior(ev: SunEvidence):
     """The shadow edges' plane with a 45-degree elevation prior (the floor
-    alone: the elevation is not observable)."""
+    alone: the elevation is not observable).
+
+    Parameters
+    ----------
+    ev : SunEvidence
+        Needs ``regions`` (None gives None); uses ``edges`` and ``scorer`` (:func:`sun_from_edge_plane`) and
+        appends to ``notes`` that the elevation is a prior.
+
+    Returns
+    -------
+    (direction, source) or None
+        ``direction``: (3,) float64 unit vector towards the sun, camera space (OpenCV axes).
+        ``source``: the name recorded in ``SunEstimate.initial_source``,
+        ``"shadow-edge plane with a 45-degree elevation prior"``.
+        None when this estimator gives no direction; :func:`estimate_sun` then tries the next one.
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 and Fig. 5 (v lies in the edge plane Pi).
+    """
     if ev.regions is None:
         return None
     v = sun_from_edge_plane(ev.edges, ev.plane_normal, ev.scorer)
@@ -622,7 +1055,21 @@ def from_edge_plane_prior(ev: SunEvidence):
 
 
 def from_low_rank_shading_fit(ev: SunEvidence):
-    """Last: the shading fit even when the normals leave a component open."""
+    """Last: the shading fit even when the normals leave a component open.
+
+    Parameters
+    ----------
+    ev : SunEvidence
+        Needs ``regions`` (None gives None); computes or reuses ``fit``; the direction must point above
+        the plane (``v . plane_normal > 0``).
+
+    Returns
+    -------
+    (direction, source) or None
+        ``direction``: (3,) float64 unit vector towards the sun, camera space (OpenCV axes).
+        ``source``: the name recorded in ``SunEstimate.initial_source``, ``"shading fit (rank R)"``.
+        None when this estimator gives no direction; :func:`estimate_sun` then tries the next one.
+    """
     if ev.regions is None:
         return None
     fit = ev.shading_fit()

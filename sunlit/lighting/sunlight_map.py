@@ -82,7 +82,22 @@ def camera_view_sunlight(shading_direct, plane_normal, sun_dir):
 
 
 def shadow_on_plane(points, plane: Plane, sun_dir):
-    """Where points cast their shadow on ``plane`` along -v (sun direction v)."""
+    """Where points cast their shadow on ``plane`` along -v (sun direction v).
+
+    Parameters
+    ----------
+    points : (..., 3) array
+        Camera-space points.
+    plane : Plane
+        The receiving (proxy) plane.
+    sun_dir : (3,) array
+        Direction towards the sun; its length does not matter.
+
+    Returns
+    -------
+    (..., 3) float64
+        The points' shadows on the plane (non-finite when ``sun_dir`` is parallel to the plane).
+    """
     p = np.asarray(points, dtype=np.float64)
     s = (p - plane.point) @ plane.normal / float(np.dot(plane.normal, sun_dir))
     return p - s[..., None] * sun_dir
@@ -96,6 +111,42 @@ def sunlight_map_frame(plane: Plane, sun_dir, object_corners, camera,
     object's bounding radius from its centre, so the light plane lies between
     any real occluder and the object as in Fig. 4), and covers the object and
     its shadow footprint.
+
+    Parameters
+    ----------
+    plane : Plane
+        The proxy plane, camera space.
+    sun_dir : (3,) array
+        Unit direction v towards the sun, camera space.
+    object_corners : (N, 3) array
+        Camera-space points bounding the placed object (e.g. its 8 bounding-box corners).
+    camera : Camera
+        Its focal length ``K[0, 0]`` sets the pixel size.
+    margin : float
+        Added on each side, as a fraction of the covered extent.
+    oversample : float
+        Map pixels per camera-pixel footprint at the object's depth (2: half the footprint).
+    max_res : int
+        Largest resolution per side (the least is 16).
+    bounce_radius : float
+        Radius, in object bounding radii, of the disc of the plane around the object's foot that is
+        covered too.
+
+    Returns
+    -------
+    center : (3,) float64
+        Centre of the rectangle (the map's translation t).
+    axis_x : (3,) float64
+        Unit image x axis, perpendicular to v: camera x made perpendicular to v (camera z when v is
+        nearly along x).
+    size : (float, float)
+        Width and height in scene units.
+    resolution : (int, int)
+        Width and height in pixels.
+
+    References
+    ----------
+    Projective-shading paper, §3.2.1 and Fig. 4 (sunlight-map placement).
     """
     v = np.asarray(sun_dir, dtype=np.float64)
     corners = np.asarray(object_corners, dtype=np.float64).reshape(-1, 3)
@@ -146,6 +197,38 @@ def warp_to_sun_view(L_cam, camera, plane: Plane, sun_dir, frame, known_cam=None
     (:meth:`SunlightMap.projection_matrix`); camera and sun view are related
     through the proxy plane by ``H = (P_sun M)(P_cam M)^-1``. ``known_cam``
     (H x W bool) marks camera pixels that show the plane.
+
+    Parameters
+    ----------
+    L_cam : (H, W), (H, W, 1) or (H, W, 3) array, SPEC radiance units
+        The camera-view sunlight map (Eq. 3); one channel is repeated to three.
+    camera : Camera
+        The photo's camera; its frame is the world frame (``P_cam = K [I | 0]``).
+    plane : Plane
+        The proxy plane, camera space.
+    sun_dir : (3,) array
+        Unit direction v towards the sun.
+    frame : tuple
+        ``(center, axis_x, size, (width, height))`` from :func:`sunlight_map_frame`.
+    known_cam : (H, W) bool array, optional
+        Camera pixels to read; all when None.
+
+    Returns
+    -------
+    SunlightMap
+        ``image`` (height, width, 3) float32. Sun-view pixels whose bilinearly warped known-weight is at most
+        0.5 (outside the photo or not showing the plane) take the value of the nearest known pixel.
+
+    Raises
+    ------
+    ParameterError
+        When ``L_cam`` has another shape, when no sun-view pixel is known, or when the camera sees the
+        plane edge-on.
+
+    References
+    ----------
+    Projective-shading paper, §3.2.2 ("Sunlight map in the sun's view") and Fig. 7; Hartley & Zisserman,
+    Multiple View Geometry, §13.1 (the plane-induced homography).
     """
     center, ax, size, (w, h) = frame
     slm = SunlightMap(image=np.zeros((h, w, 3), np.float32), direction=sun_dir,
@@ -191,6 +274,11 @@ def build_sunlight_map(camera, plane: Plane, sun_dir, object_corners, shading_di
     Returns
     -------
     SunlightMap
+
+    Raises
+    ------
+    ParameterError
+        When the sun is below the plane (:func:`camera_view_sunlight`), or as :func:`warp_to_sun_view`.
 
     References
     ----------

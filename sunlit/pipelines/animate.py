@@ -40,9 +40,10 @@ from sunlit.io.images import write_image
 from sunlit.io.keyframes import parse_keyframes, read_keyframes
 from sunlit.io.outputs import OutputGroup
 from sunlit.io.video import check_video_output, require_video_writer, write_mp4
-from sunlit.options import MAX_FRAMES, AnimateRequest, check_pixel
+from sunlit.options import MAX_FRAMES, AnimateRequest
 from sunlit.parallel import map_in_processes
 from sunlit.pipelines import insertion as ins
+from sunlit.validate import check_pixel
 
 _WORKER: dict = {}      # a frame worker's estimate (sent once per process)
 

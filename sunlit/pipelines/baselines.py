@@ -21,7 +21,6 @@ from __future__ import annotations
 
 from sunlit.compositing.texture import composite_texture
 from sunlit.errors import InputFileError
-from sunlit.geometry.plane import plane_depth_map, plane_receiver_mask
 from sunlit.lighting.decomposition import albedo_for_plane
 from sunlit.lighting.shadow_matte import matte_from_sun_shading
 from sunlit.pipelines import insertion as ins
@@ -74,10 +73,9 @@ def insert_texture(req: ins.InsertRequest, render=None) -> dict:
     with prep.timer.stage("render"):
         renders = ins.render_insertion(desc, render, req.render.progress, form="light_groups")
     with prep.timer.stage("composite"):
-        recv = None if scene.depth is None else plane_receiver_mask(scene.depth, plane_depth_map(scene.camera, plane))
         image, visible = composite_texture(scene.image, scene.camera, plane, prep.sun_dir, matte,
                                            renders.with_object, renders.without_object, depth=scene.depth,
-                                           receiver=recv)
+                                           receiver=ins.shadow_receiver(prep))
     record = ins.base_record(prep, "texture")
     record.update({"mode": "given", "path_traced_renders": renders.count, "render_timings": renders.timings})
     return ins.finish(prep, image, visible, record)

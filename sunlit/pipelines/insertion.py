@@ -44,8 +44,9 @@ from sunlit.io.images import check_drawing, write_image, write_mask_png
 from sunlit.io.meshes import check_mesh_file
 from sunlit.io.outputs import OutputGroup
 from sunlit.io.scene_folder import SceneFolder, load_scene_folder
-from sunlit.options import InsertRequest, check_pixel
+from sunlit.options import InsertRequest
 from sunlit.scene import Envmap, ProxyPlane, RenderSettings, Scene, SceneObject
+from sunlit.validate import check_pixel
 
 OUTPUT_EXTENSIONS = (".png", ".jpg", ".jpeg", ".exr")
 
@@ -117,7 +118,7 @@ def prepare(req: InsertRequest, mesh_bounds, extras=(), layout: str = "box",
         if req.scene_dir is not None and not Path(req.scene_dir).is_dir():
             raise InputFileError(f"--scene {req.scene_dir}: not a folder")
         scene = load_scene_folder(req.scene_dir, image=req.image, max_size=req.max_size)
-        check_pixel("--at", req.placement.at, *scene.original_size)
+        check_pixel(req.placement.at_name, req.placement.at, *scene.original_size)
         o = req.outdoor
         for flag, drawing in (("--sun-scribbles", o.sun_scribbles), ("--shadow-scribbles", o.shadow_scribbles),
                               ("--material-strokes", o.material_strokes)):
@@ -130,9 +131,9 @@ def prepare(req: InsertRequest, mesh_bounds, extras=(), layout: str = "box",
     estimated = None
     if needs_estimation(scene, req.photo.plane_normal):
         with timer.stage("photo_only"):
-            estimated = complete_scene(scene, pixel, req.photo, req.placement.at, req.photo.layout or layout)
+            estimated = complete_scene(scene, pixel, req.photo, req.placement.at_label, req.photo.layout or layout)
     with timer.stage("plane"):
-        plane = proxy_plane(scene, pixel, at, req.placement.at)
+        plane = proxy_plane(scene, pixel, at, req.placement.at_label)
         sun_dir, source = given_sun_direction(req, scene)
     with timer.stage("mesh"):
         bounds = mesh_bounds(req.placement.mesh)
@@ -152,20 +153,20 @@ def place_object(prep: Prepared, point, rotate_deg: float) -> None:
     prep.corners = object_corners(lo, hi, prep.object_to_camera)
 
 
-def proxy_plane(scene: SceneFolder, pixel, at, at_user) -> Plane:
+def proxy_plane(scene: SceneFolder, pixel, at, label: str = "--at") -> Plane:
     """The plane at the working pixel holding the clicked point (its depth
     and normal), through the 3D point seen at the exact continuous
-    coordinate ``at`` of the working image (SPEC); ``at_user`` is the click
-    in the photo's pixels, for messages."""
-    scene.require("camera", "depth", "normal", why="the proxy plane at the --at pixel")
+    coordinate ``at`` of the working image (SPEC); ``label`` names the click
+    in the photo's pixels, for messages ("--at 412,388")."""
+    scene.require("camera", "depth", "normal", why=f"the proxy plane at {label}")
     col, row = pixel
     where = {n: (scene.path / f"{n}.exr" if n in scene.given else f"the estimated {n}") for n in ("depth", "normal")}
     if not (np.isfinite(scene.depth[row, col]) and scene.depth[row, col] > 0):
-        raise ParameterError(f"--at {at_user[0]:g},{at_user[1]:g} has no depth in {where['depth']}; "
+        raise ParameterError(f"{label} has no depth in {where['depth']}; "
                              "pick a pixel on a visible surface")
     n = scene.normal[row, col]
     if not (np.all(np.isfinite(n)) and np.linalg.norm(n) > 0):
-        raise ParameterError(f"--at {at_user[0]:g},{at_user[1]:g} has no normal in {where['normal']}; "
+        raise ParameterError(f"{label} has no normal in {where['normal']}; "
                              "pick a pixel on a visible surface or give --plane-normal X,Y,Z")
     plane = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
     if at[0] == col + 0.5 and at[1] == row + 0.5:
@@ -260,14 +261,19 @@ def render_insertion(desc: Scene, render, progress: bool = False, form: str = "r
     return Renders(a, b, 2, {"with_object": a.timings, "without_object": b.timings})
 
 
+def shadow_receiver(prep: Prepared):
+    """Where virtual shadows may fall: the plane's pixels and unknown depth
+    (:func:`~sunlit.geometry.plane.plane_receiver_mask`; None without depth)."""
+    scene = prep.scene
+    return None if scene.depth is None else plane_receiver_mask(scene.depth, plane_depth_map(scene.camera, prep.plane))
+
+
 def composite(prep: Prepared, renders: Renders):
     """Eq. 19 with the shadow-catcher ratio (or the additive form with two
     renders); real surfaces in front hide the object, virtual shadows only
     fall on pixels of the plane. Returns (image, visible mask)."""
-    scene = prep.scene
-    recv = None if scene.depth is None else plane_receiver_mask(scene.depth, plane_depth_map(scene.camera, prep.plane))
-    return composite_insertion(scene.image, renders.with_object, renders.without_object, depth=scene.depth,
-                               receiver=recv)
+    return composite_insertion(prep.scene.image, renders.with_object, renders.without_object,
+                               depth=prep.scene.depth, receiver=shadow_receiver(prep))
 
 
 def base_record(prep: Prepared, method: str) -> dict:

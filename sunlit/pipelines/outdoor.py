@@ -37,12 +37,11 @@ steps 2-7, which ``sunlit animate`` runs once for all frames):
                           above the horizon, the surroundings below; the sun
                           is a separate directional light of irradiance ``L_sun``.
 8. render + composite     ``--shadows sunlight_map`` (default): the indoor
-                          method's sunlight map built from ``s_sun L_sun (n.l)``,
-                          one render, shadow-catcher ratio - which *is* Eq. 18
-                          with Eq. 17's texture replaced by a light, so glossy
-                          and glass objects see the real shadows where their
-                          rays go; ``--shadows texture``: Eq. 17 literally (two
-                          light-group renders, :mod:`sunlit.compositing.texture`).
+                          method's sunlight map of ``s_sun L_sun (n.l)``, one
+                          render, shadow-catcher ratio (Eq. 18 with Eq. 17's
+                          texture replaced by a light, so glossy and glass
+                          objects see the real shadows where their rays go);
+                          ``--shadows texture``: Eqs. 17-19 literally.
 
 Anything the scene folder gives is used as given (the '*' rows); the solve
 then only goes in the record. Units: ``L_sun`` is the sun's irradiance (SPEC
@@ -57,7 +56,6 @@ import numpy as np
 
 from sunlit.compositing.texture import composite_texture
 from sunlit.errors import ParameterError, SunlitWarning
-from sunlit.geometry.plane import plane_depth_map, plane_receiver_mask
 from sunlit.geometry.screen_space import DepthField
 from sunlit.io.images import read_drawing, write_exr, write_mask_png
 from sunlit.lighting.decomposition import albedo_for_plane, shadow_free
@@ -292,11 +290,9 @@ def render_and_composite(prep, light: OutdoorLighting, render):
         if sunlight:
             image, visible = ins.composite(prep, renders)
         else:
-            recv = None if scene.depth is None else \
-                plane_receiver_mask(scene.depth, plane_depth_map(scene.camera, plane))
             image, visible = composite_texture(scene.image, scene.camera, plane, v, light.matte,
                                                renders.with_object, renders.without_object,
-                                               depth=scene.depth, receiver=recv)
+                                               depth=scene.depth, receiver=ins.shadow_receiver(prep))
     return image, visible, {"shading_env_o": np.asarray(S_env_o).tolist(), "plane_albedo_source": albedo_source,
                             "shadows": req.outdoor.shadows, "path_traced_renders": renders.count,
                             "render_timings": renders.timings}

@@ -3,6 +3,7 @@ their own, with pictures (vanishing lines and layout; albedo / shading / sun
 matte) and SPEC files a later ``--scene DIR`` can use."""
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import cv2
@@ -83,13 +84,19 @@ def calibrate_cli(image, photo: PhotoOptions | None = None, overlay=None, scene_
     rec.update({"camera_height": photo.camera_height, "layout": layout.to_json(),
                 "floor_plane": {"point": cal.floor_plane(photo.camera_height).point.tolist(),
                                 "normal": cal.floor_normal.tolist()}})
-    if overlay is not None:
-        draw_calibration(scene.image, cal, layout, segs, overlay)
-        rec["overlay"] = str(overlay)
+    new_folder = scene_out is not None and not Path(scene_out).exists()
     if scene_out is not None:
         write_folder_atomically(scene_out, lambda d: write_scene_folder(d, SceneFolder(
             path=None, image=scene.image, camera=cal.camera, depth=layout.depth, normal=layout.normal)))
         rec["scene_folder"] = str(scene_out)
+    if overlay is not None:
+        try:
+            draw_calibration(scene.image, cal, layout, segs, overlay)
+        except BaseException:
+            if new_folder:           # the overlay failed: the folder does not stay alone
+                shutil.rmtree(scene_out, ignore_errors=True)
+            raise
+        rec["overlay"] = str(overlay)
     return rec
 
 

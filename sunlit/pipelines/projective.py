@@ -22,8 +22,8 @@ otherwise ``shading.exr`` minus ``S_env_o`` from the envmap (Eq. 2). With
 neither, but ``sun_irradiance`` in lighting.json, an unoccluded Blender SUN is
 used instead of the sunlight map (a warning says real shadows are then
 missing). The plane's albedo is the albedo map projected from the camera (the
-photo divided by the shading where no albedo map is given): FACTS.md measured
-~0.01 SSIM gained by it over a constant albedo.
+photo divided by the shading where no albedo map is given): ~0.01 object SSIM
+gained by it over a constant albedo on rendered rooms when the method was built.
 """
 from __future__ import annotations
 

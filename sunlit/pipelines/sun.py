@@ -17,7 +17,7 @@ from sunlit.io.atomic import atomic_output
 from sunlit.io.outputs import check_output_path
 from sunlit.io.scene_folder import load_scene_folder
 from sunlit.lighting.sun_estimation import SunEstimate, estimate_sun
-from sunlit.options import check_pixel
+from sunlit.validate import check_pixel
 
 
 def default_pixel(scene) -> tuple[int, int]:

@@ -3,7 +3,7 @@ scene, path-traces it once and returns the linear passes compositing needs.
 
 This is the only module of sunlit that imports ``bpy``.
 
-Frames (FACTS.md, checked in the tests): the Blender world *is* sunlit's camera
+Frames (checked in tests/render): the Blender world *is* sunlit's camera
 space (OpenCV axes), the camera sits at the origin with rotation (pi, 0, 0); an
 envmap stored per SPEC lights that world when looked up with (z, -x, -y) of the
 world direction.
@@ -204,7 +204,7 @@ def setup_equirect_camera(sc, position, width, height):
 def _load_image(path: Path, name: str):
     img = bpy.data.images.load(str(path), check_existing=False)
     img.name = name
-    img.colorspace_settings.name = LINEAR  # after loading from file: safe (FACTS.md)
+    img.colorspace_settings.name = LINEAR  # after loading from a file (set after foreach_set it blanks the image)
     return img
 
 
@@ -492,7 +492,8 @@ def add_backdrop(sc, backdrop, tmpdir: Path):
 
 
 def set_world_envmap(sc, envmap, tmpdir: Path):
-    """World = the SPEC-equirect envmap, looked up with (z, -x, -y) (FACTS.md)."""
+    """World = the SPEC-equirect envmap, looked up with (z, -x, -y) of the
+    world direction (tests/render/test_cycles.py checks the axes)."""
     nt = sc.world.node_tree
     bg = next(n for n in nt.nodes if n.type == "BACKGROUND")
     if envmap is None:
@@ -668,7 +669,8 @@ def render_passes(sc, tmpdir: Path, progress: bool = False) -> dict:
     ims.exr_codec = "ZIP"
     out = tmpdir / "render.exr"
     sc.render.filepath = str(out)
-    with quiet_blender() as err, _progress_bar(err, progress, "path tracing"), exit_on_signal():
+    # a signal mid-render ends the process at once, removing the temporaries and Blender's session folder
+    with exit_on_signal(), quiet_blender() as err, _progress_bar(err, progress, "path tracing"):
         bpy.ops.render.render(write_still=True)
     if not out.is_file():
         raise OutputFileError(f"{tmpdir}: Cycles wrote no render there; check the free space of the "

@@ -21,6 +21,7 @@ from sunlit.errors import ParameterError
 from sunlit.geometry.camera import Camera
 from sunlit.geometry.directions import unit_vector
 from sunlit.geometry.placement import Placement
+from sunlit.validate import MAX_SAMPLES, check_number
 
 
 def _rgb(c) -> np.ndarray:
@@ -66,14 +67,10 @@ class Material:
     texture: CheckerTexture | BandsTexture | None = None   # replaces base_color when given
 
     def __post_init__(self):
-        self.base_color = tuple(float(x) for x in _rgb(self.base_color))
+        self.base_color = tuple(check_number("--albedo", x, 0, 1) for x in _rgb(self.base_color))
         for name in ("roughness", "metallic", "transmission", "specular"):
-            v = float(getattr(self, name))
-            if not 0.0 <= v <= 1.0:
-                raise ParameterError(f"--{name} must be in [0, 1], got {v}")
-            setattr(self, name, v)
-        if not all(0.0 <= c <= 1.0 for c in self.base_color):
-            raise ParameterError(f"--albedo components must be in [0, 1], got {self.base_color}")
+            setattr(self, name, check_number(f"--{name}", getattr(self, name), 0, 1))
+        self.ior = check_number("ior", self.ior, 1, 5)
 
 
 @dataclass
@@ -356,9 +353,7 @@ class RenderSettings:
     passes: tuple = ()
 
     def __post_init__(self):
-        if int(self.samples) < 1:
-            raise ParameterError(f"--samples must be >= 1, got {self.samples}")
-        self.samples = int(self.samples)
+        self.samples = check_number("--samples", self.samples, 1, MAX_SAMPLES, integer=True)
         unknown = set(self.passes) - set(PASS_NAMES)
         if unknown:
             raise ParameterError(f"unknown render passes {sorted(unknown)}; use {', '.join(PASS_NAMES)}")

@@ -116,6 +116,28 @@ def test_animate_png_frames(case, tmp_path):
     assert rec["frames"] == 2 and rec["fps"] == 10
 
 
+def test_animation_frame_is_the_insertion(case, tmp_path):
+    """The animation's first frame is the insertion at its first keyframe: one
+    estimate held in memory, the object placed at the keyframe's ground point
+    (no scene folder written and read back)."""
+    col, row = case["insert"]["pixel"]
+    geo = _geometry_view(case, tmp_path)
+    path = tmp_path / "path.json"
+    path.write_text(json.dumps({"keyframes": [{"frame": 0, "at": [col, row]}, {"frame": 1, "at": [col + 8, row]}]}))
+    common = ["--scene", str(geo), "--object", str(case["mesh"]), "--height", "0.3", "--samples", "2",
+              "--sun-lines", _sun_lines(case)]
+    assert main(["animate", *common, "--path", str(path), "--jobs", "1", "-o", str(tmp_path / "frames")]) == 0
+    assert main(["insert", *common, "--method", "outdoor", "--at", f"{col},{row}",
+                 "-o", str(tmp_path / "one.png")]) == 0
+    frame = read_image(tmp_path / "frames" / "frame_00000.png")
+    one = read_image(tmp_path / "one.png")
+    assert np.abs(frame - one).max() < 2e-3
+    rec = json.loads((tmp_path / "frames" / "animation.json").read_text())
+    ins = json.loads((tmp_path / "one.json").read_text())
+    np.testing.assert_allclose(rec["sun_direction"], ins["sun_direction"], atol=1e-12)
+    assert rec["lighting"]["solve"]["sun_irradiance"] == ins["solve"]["sun_irradiance"]
+
+
 def _fails(capsys, args, *words):
     assert main(args) == 2
     err = capsys.readouterr().err.strip().splitlines()

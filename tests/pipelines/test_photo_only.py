@@ -137,11 +137,11 @@ def test_ground_layout_depth_closed_form():
     assert np.allclose(g.normal[50, 40], up, atol=1e-6)
     cal = SimpleNamespace(floor_plane=lambda ch: Plane(point=-ch * up, normal=up))
     scene = SimpleNamespace(camera=cam, depth=None, normal=None, scale=0.5)
-    rec, labels = geometry_step(scene, cal, (40, 50), PhotoOptions(camera_height=h), (80.5, 100.5), "ground")
+    rec, labels = geometry_step(scene, cal, (40, 50), PhotoOptions(camera_height=h), "--at 80.5,100.5", "ground")
     assert scene.depth[30, 40] == pytest.approx(h / np.sin(p), rel=1e-3) and labels[50, 40] == 0
     with pytest.raises(ParameterError, match="--at 80.5,0.5 is above the horizon"):
         geometry_step(SimpleNamespace(camera=cam, depth=None, normal=None, scale=0.5), cal, (40, 0),
-                      PhotoOptions(camera_height=h), (80.5, 0.5), "ground")
+                      PhotoOptions(camera_height=h), "--at 80.5,0.5", "ground")
 
 
 def test_ground_layout_with_a_wall_line():
