@@ -39,9 +39,9 @@ def big_photo(path: Path, size) -> Path:
 def peak_mb(cmd, tree=None) -> tuple:
     env = dict(os.environ)
     if tree is not None:
-        env["PYTHONPATH"] = str(tree)
+        env["PYTHONPATH"] = str(tree)     # run from the tree: `python -m` puts the working folder first
     r = subprocess.run([sys.executable, "-c", MEASURE, sys.executable, "-m", "sunlit", *cmd], env=env,
-                       capture_output=True, text=True)
+                       capture_output=True, text=True, cwd=tree or ROOT)
     code, kb = r.stdout.split()
     return int(code), int(kb) / 1024, r.stderr.strip().splitlines()[-1:] if r.stderr.strip() else []
 

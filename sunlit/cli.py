@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -33,7 +34,13 @@ from sunlit.validate import MAX_SAMPLES, MAX_SEED, MAX_SIZE_PX, check_number, ch
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (``sunlit: error: ...``, exit 2)."""
+    """argparse with one-line errors (``sunlit: error: ...``, exit 2), and
+    negative comma-separated values (``--at -1,5``, ``--sun-dir -0.3,-1,0``)
+    read as values, not as options."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?\d[\d.eE+-]*(,[-+]?\.?\d[\d.eE+-]*)*$")
 
     def error(self, message):
         self.exit(2, f"sunlit: error: {self.prog}: {message} (see {self.prog} --help)\n")

@@ -270,7 +270,7 @@ def test_animation_frame_count_checked_before_any_work(capsys, floor_scene, tmp_
 def test_calibrate_scene_out_left_absent_on_error(capsys, tmp_path):
     flat = tmp_path / "flat.png"
     write_image(flat, np.full((60, 80, 3), 0.5, np.float32))       # no lines: calibration fails
-    _one_error(capsys, ["calibrate", str(flat), "--scene-out", str(tmp_path / "scene")], "--fov")
+    _one_error(capsys, ["calibrate", str(flat), "--scene-out", str(tmp_path / "scene")], "straight line")
     assert not (tmp_path / "scene").exists()
 
 

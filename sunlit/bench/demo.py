@@ -17,12 +17,12 @@ from sunlit.io.images import write_image
 def run_demo(out_dir, size=320, samples=32, ground_truth=True, say=print) -> dict:
     from sunlit.bench.metrics import masked_mse, masked_ssim
     from sunlit.bench.synthetic import demo_scene, insertion_pixel, render_insertion_ground_truth, render_scene_folder
+    from sunlit.io.outputs import check_output_folder
     from sunlit.io.scene_folder import write_scene_folder
     from sunlit.options import InsertRequest, PlacementOptions, RenderOptions
     from sunlit.pipelines import projective
     from sunlit.scene import Material
-
-    out = Path(out_dir)
+    out = check_output_folder(Path(out_dir))
     out.mkdir(parents=True, exist_ok=True)
     spec = demo_scene(size, size * 3 // 4, samples)
     say(f"rendering the example scene ({spec.width}x{spec.height}, {samples} samples)...")

@@ -54,7 +54,8 @@ def camera_step(scene, fov_deg=None, K=None, hint: str | None = None):
     """Vanishing-point calibration; the focal length is taken as known from
     camera.json, ``--K``/``--fov``, or a JPEG's EXIF 35 mm-equivalent focal
     length (in that order), else estimated from the lines. ``hint``: what the
-    calling command offers instead when the lines give no up direction."""
+    calling command offers instead when the lines give no up direction (the
+    calibration's message is then ``"<why>; <hint>"``)."""
     from sunlit.geometry.camera import K_from_fov
     from sunlit.geometry.vanishing import calibrate
     from sunlit.io.images import exif_fov_deg
@@ -68,7 +69,7 @@ def camera_step(scene, fov_deg=None, K=None, hint: str | None = None):
     try:
         cal = calibrate(scene.image, fov_deg=fov_deg, K=K)
     except ParameterError as exc:
-        if hint is None or K is None and fov_deg is None:
+        if hint is None:
             raise
         raise ParameterError(f"{exc}; {hint}") from None
     if source is not None:
@@ -142,10 +143,6 @@ def complete_scene(scene, pixel, photo: PhotoOptions, at_label: str = "--at", la
     place; maps given in the folder are used as given) at the working pixel
     ``pixel`` (``at_label``: the click as the user gave it, for messages).
     Returns the record of what was estimated, with seconds per step."""
-    from sunlit import adapters
-    for flag, model in (("--depth-model", photo.depth_model), ("--intrinsics-model", photo.intrinsics_model)):
-        if model is not None:
-            adapters.require_torch(flag, model)
     need_cam = scene.camera is None
     need_geo = scene.depth is None or scene.normal is None
     need_int = scene.shading is None and scene.shading_sun is None   # a given sun shading is used as is
@@ -159,7 +156,8 @@ def complete_scene(scene, pixel, photo: PhotoOptions, at_label: str = "--at", la
         return out
     if need_cam or (need_geo and photo.depth_model is None):
         cal = timed("calibrate", camera_step, scene, photo.fov_deg, photo.K_matrix(scene.scale),
-                    "give --plane-normal X,Y,Z (the surface's normal at the pixel)")
+                    "give the camera and geometry with --scene DIR (camera.json, depth.exr, normal.exr) "
+                    "or a --depth-model FILE")
         rec.update(calibration=cal.to_json(), estimated=["camera"] if need_cam else [],
                    **({"calibration_notes": cal.notes} if cal.notes else {}))
     if need_geo:

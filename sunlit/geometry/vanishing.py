@@ -630,21 +630,21 @@ def calibrate_segments(segs: Segments, w: int, h: int, K=None, source: str = "va
     Raises
     ------
     ParameterError
-        With fewer than ``min_segments`` segments, or when no vanishing point is found; the message suggests
-        ``--fov`` when the focal length is unknown (the caller adds what else its command offers).
+        With fewer than ``min_segments`` segments, or when no vanishing point is found (a known focal length
+        does not help then; the caller adds what its command offers instead).
     """
     K_given = None if K is None else np.asarray(K, np.float64)
-    hint = (" give --fov DEG (horizontal field of view)" if K_given is None
-            else " the lines give no up direction (the floor normal)")
+    # A known focal length does not rescue these cases (the up direction needs vanishing points), so
+    # the message names what is missing and the caller says what its command offers instead.
     if len(segs) < min_segments:
         raise ParameterError(f"only {len(segs)} straight line segments found in the photo; too few for "
-                             f"vanishing points:{hint}")
+                             "vanishing points (the camera's up direction)")
     cands = vp_candidates(segs, n_vps=6, seed=seed)
     hyps = manhattan_hypotheses(cands, w, h, K=K_given)
     if not hyps and cands:
         return _single_vp_fallback(cands, segs, w, h, K_given, source)
     if not hyps:
-        raise ParameterError(f"no vanishing points found among {len(segs)} segments:{hint}")
+        raise ParameterError(f"no vanishing points found among {len(segs)} segments (the camera's up direction)")
     upright = [(Kh, Rh) for Kh, Rh in hyps if abs(roll_deg(_up_from_rotation(Rh)[0])) <= MAX_ROLL_DEG]
     hyps = upright or hyps
     scored = [(score_frame(segs, Kh, Rh)[0] * roll_prior(_up_from_rotation(Rh)[0]), Kh, Rh)

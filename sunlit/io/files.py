@@ -45,9 +45,10 @@ def check_input_file(path, what: str = "file", max_bytes: int | None = None, fla
             raise InputFileError(f"{label}: symbolic links loop; fix or remove the link") from None
         raise InputFileError(f"{label}: cannot be read ({exc.strerror}); check the path") from None
     if stat.S_ISDIR(st.st_mode):
-        raise InputFileError(f"{label}: is a folder, not a {what}; give the path of the file")
+        raise InputFileError(f"{label}: is a folder; give the path of the {what}")
     if not stat.S_ISREG(st.st_mode):
-        raise InputFileError(f"{label}: is not a regular file (a FIFO, socket or device); give a {what} on disk")
+        raise InputFileError(f"{label}: is not a regular file (a FIFO, socket or device); "
+                             f"give the path of the {what} on disk")
     if not os.access(path, os.R_OK):
         raise InputFileError(f"{label}: is not readable (permission denied); check its permissions")
     if max_bytes is not None and st.st_size > max_bytes:

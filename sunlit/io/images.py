@@ -52,14 +52,14 @@ def check_finite(array: np.ndarray, path, what: str = "the image") -> None:
             "or read it with allow_nonfinite=True if they are meaningful")
 
 
-def _require_file(path: Path, allowed: tuple[str, ...], kind: str) -> None:
-    """Extension and file checks shared by all readers (a FIFO, a folder,
+def _require_file(path: Path, allowed: tuple[str, ...], kind: str, flag: str | None = None) -> None:
+    """File and extension checks shared by all readers (a FIFO, a folder,
     a dangling or looping link are refused before anything is opened)."""
+    check_input_file(path, "image file", flag=flag)
     if path.suffix.lower() not in allowed:
         raise InputFileError(
-            f"{path}: unsupported extension {path.suffix!r} for {kind}; "
+            f"{f'{flag} ' if flag else ''}{path}: unsupported extension {path.suffix!r} for {kind}; "
             f"use one of {', '.join(allowed)}")
-    check_input_file(path, "image file")
 
 
 # libjpeg's warnings for damaged data (the decoder goes on and fills the rest)
@@ -539,6 +539,8 @@ def check_drawing(path, flag: str, photo_size, size=None) -> None:
     """An image the user drew on the photo (scribbles, strokes) must have the
     photo's size ``photo_size`` = (width, height) (``size``: the drawing's,
     read from its header when not given)."""
+    if size is None:
+        _require_file(Path(path), IMAGE_EXTENSIONS, "an image", flag=flag)
     w, h = size or image_size(path)
     if (w, h) != tuple(photo_size):
         raise InputFileError(f"{flag} {path}: is {w}x{h}, the photo {photo_size[0]}x{photo_size[1]}; "

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sunlit.adapters import require_torch
 from sunlit.compositing.differential import composite_insertion
 from sunlit.errors import InputFileError, ParameterError, SunlitWarning
 from sunlit.estimation.photo_only import complete_scene, needs_estimation
@@ -114,6 +115,9 @@ def prepare(req: InsertRequest, mesh_bounds, extras=(), layout: str = "box",
     outputs = output_paths(req.output, extras)
     OutputGroup(outputs.values(), inputs=_inputs(req), input_folders=[req.scene_dir])
     check_mesh_file(req.placement.mesh)
+    for flag, model in (("--depth-model", req.photo.depth_model), ("--intrinsics-model", req.photo.intrinsics_model)):
+        if model is not None:           # asked for: checked even if the scene needs no estimate
+            require_torch(flag, model)
     with timer.stage("load"):
         if req.scene_dir is not None and not Path(req.scene_dir).is_dir():
             raise InputFileError(f"--scene {req.scene_dir}: not a folder")

@@ -75,9 +75,10 @@ def calibrate_cli(image, photo: PhotoOptions | None = None, overlay=None, scene_
     if overlay is not None:
         check_output_path(overlay, inputs=[image])
     if scene_out is not None:
-        check_output_folder(scene_out, inputs=[image])
+        check_output_folder(scene_out, flag="--scene-out", inputs=[image])
     scene = load_scene_folder(None, image=image, max_size=max_size)
-    cal = camera_step(scene, fov_deg=photo.fov_deg, K=photo.K_matrix(scene.scale))
+    cal = camera_step(scene, fov_deg=photo.fov_deg, K=photo.K_matrix(scene.scale),
+                      hint="calibration needs straight lines in the photo (walls, floor edges, windows)")
     segs = detect_segments(scene.image)
     layout = estimate_layout(cal, scene.image, segs=segs, camera_height=photo.camera_height)
     rec = cal.to_json()

@@ -88,9 +88,13 @@ def test_fov_flag_is_used(box_room):
     assert angular_error_deg(cal.floor_normal, box_room.up) < 1.5
 
 
-def test_blank_photo_asks_for_fov():
+def test_blank_photo_says_what_is_missing():
+    """No lines: the up direction is unknown, whatever the focal length - so
+    the message does not ask for --fov (which would not help)."""
     img = np.full((120, 160, 3), 0.3, np.float32)
-    with pytest.raises(ParameterError, match="--fov"):
-        calibrate(img)
+    for kw in ({}, {"fov_deg": 60.0}):
+        with pytest.raises(ParameterError, match="too few for vanishing points") as exc:
+            calibrate(img, **kw)
+        assert "--fov" not in str(exc.value)
     with pytest.raises(ParameterError, match="--fov must be between"):
         calibrate(img, fov_deg=0.0)

@@ -72,15 +72,20 @@ def _error_line(capsys):
     return lines[0]
 
 
-def test_no_lines_asks_for_fov(tmp_path, capsys):
+def test_no_lines_says_what_helps(tmp_path, capsys):
+    """A photo without straight lines: calibrate says it needs them; insert
+    points to what its flags offer (a scene folder or a depth model), never to
+    --fov, which does not rescue it (asked again with --fov given)."""
     blank = tmp_path / "blank.png"
     write_image(blank, np.full((90, 120, 3), 0.3, np.float32))
     assert main(["calibrate", str(blank)]) == 2
-    assert "--fov" in _error_line(capsys)
+    assert "straight lines" in _error_line(capsys)
     out = tmp_path / "o.png"
-    assert main(["insert", str(blank), "--object", str(BUNNY), "--at", "60,80", "--height", "0.3",
-                 "-o", str(out)]) == 2
-    assert "--fov" in _error_line(capsys)
+    for extra in ([], ["--fov", "60"]):
+        assert main(["insert", str(blank), "--object", str(BUNNY), "--at", "60,80", "--height", "0.3",
+                     "-o", str(out), *extra]) == 2
+        line = _error_line(capsys)
+        assert "--scene DIR" in line and "--fov" not in line
     assert not out.exists() and not out.with_suffix(".json").exists()
 
 
