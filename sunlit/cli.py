@@ -119,6 +119,13 @@ def _add_render(p, samples: int, compositing=True):
     g.add_argument("--samples", type=int, default=samples, help="path-tracing samples per pixel")
     g.add_argument("--seed", type=int, default=0, help="render seed")
     g.add_argument("--no-denoise", action="store_true", help="turn OpenImageDenoise off")
+    g.add_argument("--full-frame", action="store_true",
+                   help="path-trace every pixel (by default only the region the object, its shadow and the "
+                        "light it bounces can change; the rest of the composite is the photo)")
+    g.add_argument("--adaptive-threshold", type=float, default=0.0, metavar="T",
+                   help="Cycles adaptive sampling: a pixel stops once its noise is below T (0: off)")
+    g.add_argument("--device", choices=["auto", "cpu", "gpu"], default="auto",
+                   help="where Cycles runs: auto takes a GPU (OptiX, CUDA, HIP) when one is found, else the CPU")
     if compositing:
         g.add_argument("--composite", choices=["ratio", "additive"], default="ratio",
                        help="ratio: photo x (plane with / without object), one render with Cycles' "
@@ -231,7 +238,8 @@ def _options(args) -> dict:
     return {
         "render": RenderOptions(samples=args.samples, seed=args.seed, denoise=not args.no_denoise,
                                 progress=True, composite=a.get("composite", "ratio"),
-                                near_geometry=a.get("near_geometry", False)),
+                                near_geometry=a.get("near_geometry", False), full_frame=args.full_frame,
+                                adaptive_threshold=args.adaptive_threshold, device=args.device),
         "estimation": EstimationOptions(sun_dir=args.sun_dir, shadow_refine=a.get("shadow_refine", "auto"),
                                         calibrate_envmap=not a.get("no_envmap_calibration", False),
                                         diffusion_model=a.get("diffusion_model")),
@@ -478,6 +486,8 @@ ABLATIONS = [
     ("plane_photo", bool, "plane_reflects_photo", lambda v: "planephoto", ("outdoor",)),
     ("user_sun_lines", bool, "user_sun_lines", lambda v: "sunlines", ("outdoor",)),
     ("shadows", lambda v: v != "sunlight_map", "shadows", lambda v: v, ("outdoor",)),
+    ("full_frame", bool, "full_frame", lambda v: "fullframe", None),
+    ("adaptive_threshold", lambda v: v > 0, "adaptive_threshold", lambda v: f"adaptive{v:g}", None),
 ]
 
 
@@ -539,6 +549,9 @@ def _add_bench(sub):
                    help="outdoor method: reflections and refractions see the photo's ground (planephoto)")
     g.add_argument("--shadows", choices=["sunlight_map", "texture"], default="sunlight_map",
                    help="outdoor method: real shadows on the object (tag texture)")
+    g.add_argument("--full-frame", action="store_true", help="path-trace every pixel (fullframe)")
+    g.add_argument("--adaptive-threshold", type=float, default=0.0, metavar="T",
+                   help="Cycles adaptive sampling threshold (adaptiveT)")
     r.set_defaults(func=cmd_bench_run)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 

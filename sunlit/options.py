@@ -75,12 +75,17 @@ class RenderOptions:
     progress: bool = False        # a samples bar on stderr while path tracing
     composite: str = "ratio"      # "ratio" (shadow catcher, Eq. 19) or "additive" (Debevec)
     near_geometry: bool = False   # the visible scene as a mesh for reflections / refraction
+    full_frame: bool = False      # path-trace every pixel (default: only the region the object can change)
+    adaptive_threshold: float = 0.0  # > 0: Cycles adaptive sampling, pixels stop below this noise
+    device: str = "auto"          # "cpu", "gpu" or "auto" (the GPU when Cycles finds one)
 
     def __post_init__(self):
         self.samples = check_number("--samples", self.samples, 1, MAX_SAMPLES, integer=True)
         self.seed = check_number("--seed", self.seed, 0, MAX_SEED, integer=True)
         self.threads = check_number("threads", self.threads, 0, 1024, integer=True)
         self.composite = check_choice("--composite", self.composite, ("ratio", "additive"))
+        self.adaptive_threshold = check_number("--adaptive-threshold", self.adaptive_threshold, 0, 1)
+        self.device = check_choice("--device", self.device, ("cpu", "gpu", "auto"))
 
 
 @dataclass

@@ -261,3 +261,84 @@ def receiver_pixels(camera: Camera, depth_z, plane: Plane):
     d = d[..., 0] if d.ndim == 3 else d
     known = np.isfinite(d) & (d > 0)
     return known & (plane_receiver_mask(d, plane_depth_map(camera, plane)) > 0)
+
+
+def plane_at(camera: Camera, depth_z, normal_map, at, max_angle_deg: float = 10.0,
+             max_offset_rel: float = 0.02) -> tuple[Plane, np.ndarray]:
+    """The proxy plane at a continuous image coordinate, and the 3D point
+    seen there exactly (SPEC "Object insertion": ``--at c,r`` is the
+    coordinate ``(c + 0.5, r + 0.5)``).
+
+    The pixel holding ``at`` gives the reference plane (its depth and
+    normal, :func:`plane_from_depth_normal`). The four pixel centres around
+    ``at`` are then blended bilinearly - their unit normals and their 3D
+    points - keeping only those on the reference plane's surface (normal
+    within ``max_angle_deg``, point within ``max_offset_rel`` of its depth
+    from the reference plane), so a depth edge beside the pixel does not
+    tilt or shift the plane. The point is the ray through ``at`` meeting that
+    plane. At a pixel centre the result is the pixel's own plane and point.
+
+    Parameters
+    ----------
+    camera : Camera
+    depth_z : (H, W) or (H, W, 1) array, z-depth (0 / non-finite unknown)
+    normal_map : (H, W, 3) array, camera-space normals
+    at : (2,) continuous image coordinate (SPEC: pixel centres at +0.5)
+    max_angle_deg, max_offset_rel : float
+        What counts as the same surface.
+
+    Returns
+    -------
+    (Plane, point): the plane (through ``point``, normal facing the camera)
+    and the (3,) camera-space point seen at ``at``.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`plane_from_depth_normal` for the pixel holding ``at``, or
+        when the ray through ``at`` does not meet the plane.
+
+    References
+    ----------
+    Projective-shading paper, §3.1.1 (the proxy plane through the point the
+    user clicks, with the normal there).
+    """
+    at = np.asarray(at, np.float64).reshape(2)
+    depth = np.asarray(depth_z)
+    depth = depth[..., 0] if depth.ndim == 3 else depth
+    col = int(np.clip(np.floor(at[0]), 0, camera.width - 1))
+    row = int(np.clip(np.floor(at[1]), 0, camera.height - 1))
+    ref = plane_from_depth_normal(camera, depth, normal_map, col, row)
+    if at[0] == col + 0.5 and at[1] == row + 0.5:
+        return ref, ref.point                                   # a pixel centre: exactly its own plane
+    c0, r0 = np.floor(at - 0.5).astype(int)
+    fx, fy = at - 0.5 - np.array([c0, r0])
+    cos_max = np.cos(np.radians(max_angle_deg))
+    normals, points, weights = [], [], []
+    for dr, wy in ((0, 1 - fy), (1, fy)):
+        for dc, wx in ((0, 1 - fx), (1, fx)):
+            c, r = c0 + dc, r0 + dr
+            w = wx * wy
+            if w <= 0 or not (0 <= c < camera.width and 0 <= r < camera.height):
+                continue
+            z, n = float(depth[r, c]), np.asarray(normal_map[r, c, :3], np.float64)
+            nn = float(np.linalg.norm(n))
+            if not (np.isfinite(z) and z > 0 and np.isfinite(nn) and nn > 0):
+                continue
+            n = n / nn
+            n = -n if n @ ref.normal < 0 else n
+            p = camera.unproject(np.array([c + 0.5, r + 0.5]), z)
+            if n @ ref.normal < cos_max or abs(ref.signed_distance(p)) > max_offset_rel * z:
+                continue
+            normals.append(n)
+            points.append(p)
+            weights.append(w)
+    plane = ref
+    if weights:
+        w = np.asarray(weights) / np.sum(weights)
+        n = (w[:, None] * np.asarray(normals)).sum(axis=0)
+        plane = Plane(point=(w[:, None] * np.asarray(points)).sum(axis=0), normal=n / np.linalg.norm(n))
+    t, p = ray_plane_intersection(np.zeros(3), camera.rays(at[None]), plane)
+    if not np.isfinite(t[0]):
+        raise ParameterError(f"the ray through {at.tolist()} does not meet the plane there")
+    return Plane(point=p[0], normal=plane.normal), p[0]

@@ -54,7 +54,7 @@ def insert_envmap(req: ins.InsertRequest, render=None) -> dict:
     with prep.timer.stage("composite"):
         image, visible = ins.composite(prep, renders)
     record = ins.base_record(prep, "envmap")
-    record.update({"mode": "given", "path_traced_renders": renders.count, "render_timings": renders.timings})
+    record.update({"mode": "given", **renders.record()})
     return ins.finish(prep, image, visible, record)
 
 
@@ -77,7 +77,7 @@ def insert_texture(req: ins.InsertRequest, render=None) -> dict:
                                            renders.with_object, renders.without_object, depth=scene.depth,
                                            receiver=ins.shadow_receiver(prep))
     record = ins.base_record(prep, "texture")
-    record.update({"mode": "given", "path_traced_renders": renders.count, "render_timings": renders.timings})
+    record.update({"mode": "given", **renders.record()})
     return ins.finish(prep, image, visible, record)
 
 

@@ -32,14 +32,7 @@ from sunlit.compositing.differential import composite_insertion
 from sunlit.errors import InputFileError, ParameterError, SunlitWarning
 from sunlit.estimation.photo_only import complete_scene, needs_estimation
 from sunlit.geometry.placement import Placement, object_corners, placement_matrix
-from sunlit.geometry.plane import (
-    Plane,
-    plane_depth_map,
-    plane_from_depth_normal,
-    plane_receiver_mask,
-    ray_plane_intersection,
-    receiver_pixels,
-)
+from sunlit.geometry.plane import Plane, plane_at, plane_depth_map, plane_receiver_mask, receiver_pixels
 from sunlit.io.atomic import atomic_write_json
 from sunlit.io.images import check_drawing, write_image, write_mask_png
 from sunlit.io.meshes import check_mesh_file
@@ -172,11 +165,7 @@ def proxy_plane(scene: SceneFolder, pixel, at, label: str = "--at") -> Plane:
     if not (np.all(np.isfinite(n)) and np.linalg.norm(n) > 0):
         raise ParameterError(f"{label} has no normal in {where['normal']}; "
                              "pick a pixel on a visible surface or give --plane-normal X,Y,Z")
-    plane = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
-    if at[0] == col + 0.5 and at[1] == row + 0.5:
-        return plane                                     # the pixel centre: the plane's own point
-    t, p = ray_plane_intersection(np.zeros(3), scene.camera.rays(np.asarray(at)[None]), plane)
-    return Plane(point=p[0], normal=plane.normal) if np.isfinite(t[0]) else plane
+    return plane_at(scene.camera, scene.depth, scene.normal, at)[0]
 
 
 def given_sun_direction(req: InsertRequest, scene: SceneFolder):
@@ -232,6 +221,7 @@ def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None,
     form), the environment, the sunlight map or sun, and the settings."""
     req, plane = prep.req, prep.plane
     r = req.render
+    region = None if r.full_frame else insertion_region(prep)
     return Scene(camera=prep.scene.camera,
                  objects=[SceneObject(mesh_path=req.placement.mesh, transform=prep.object_to_camera,
                                       material=req.placement.material)],
@@ -239,7 +229,35 @@ def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None,
                                   shadow_catcher=shadow_catcher, radiance=plane_radiance),
                  envmap=Envmap(envmap), sunlight_map=sunlight_map, sun=sun, lights=list(lights),
                  backdrop=backdrop,
-                 settings=RenderSettings(samples=r.samples, seed=r.seed, denoise=r.denoise, threads=r.threads))
+                 settings=RenderSettings(samples=r.samples, seed=r.seed, denoise=r.denoise, threads=r.threads,
+                                         region=region, adaptive_threshold=r.adaptive_threshold, device=r.device))
+
+
+def insertion_region(prep: Prepared, pad_rel: float = 0.5, pad_px: int = 8, max_fraction: float = 0.6):
+    """The pixels an insertion can change: the object's bounding box and
+    its shadow on the plane (the box's corners projected along the sun),
+    padded by ``pad_rel`` of the object's size in the image plus ``pad_px``
+    (the light it bounces onto the plane, the denoiser's reach). None - the
+    whole frame - when that covers more than ``max_fraction`` of the image,
+    or when a corner or its shadow is behind the camera. Outside it the
+    composite is the photo, as a full-frame render gives within noise
+    (docs/benchmarks.md measures both)."""
+    cam, plane, v = prep.scene.camera, prep.plane, prep.sun_dir
+    pts = [prep.corners]
+    if v is not None and float(v @ plane.normal) > 1e-3:
+        from sunlit.lighting.sunlight_map import shadow_on_plane
+        pts.append(shadow_on_plane(prep.corners, plane, v))
+    pts = np.concatenate(pts)
+    if np.any(pts[:, 2] < 1e-3 * max(float(np.abs(pts[:, 2]).max()), 1e-6)):
+        return None
+    uv, obj = cam.project(pts), cam.project(prep.corners)
+    pad = pad_rel * float(max(np.ptp(obj[:, 0]), np.ptp(obj[:, 1]))) + pad_px
+    x0, y0 = np.floor(uv.min(axis=0) - pad).astype(int)
+    x1, y1 = np.ceil(uv.max(axis=0) + pad).astype(int)
+    x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, cam.width), min(y1, cam.height)
+    if x1 <= x0 or y1 <= y0 or (x1 - x0) * (y1 - y0) > max_fraction * cam.width * cam.height:
+        return None
+    return int(x0), int(y0), int(x1), int(y1)
 
 
 @dataclass
@@ -248,21 +266,29 @@ class Renders:
     without_object: object = None
     count: int = 1
     timings: dict = field(default_factory=dict)
+    device: str = "cpu"
+    region: tuple | None = None
+
+    def record(self) -> dict:
+        return {"path_traced_renders": self.count, "render_timings": self.timings, "render_device": self.device,
+                "render_region": None if self.region is None else list(self.region)}
 
 
 def render_insertion(desc: Scene, render, progress: bool = False, form: str = "ratio") -> Renders:
     """The insertion rendered: "ratio" once with the shadow-catcher plane;
     "additive" and "light_groups" (the sun's and the environment's light
     apart, Eqs. 17-18) with and without the object, the plane opaque."""
+    region = desc.settings.region
     if form == "ratio":
         a = render(desc, progress=progress)
-        return Renders(a, None, a.path_traced_renders, a.timings)
+        return Renders(a, None, a.path_traced_renders, a.timings, getattr(a, "device", "cpu"), region)
     desc.plane.shadow_catcher = False
     kw = {"light_groups": True} if form == "light_groups" else {}
     a = render(desc, progress=progress, **kw)
     desc.objects = []
     b = render(desc, progress=progress, **kw)
-    return Renders(a, b, 2, {"with_object": a.timings, "without_object": b.timings})
+    return Renders(a, b, 2, {"with_object": a.timings, "without_object": b.timings}, getattr(a, "device", "cpu"),
+                   region)
 
 
 def shadow_receiver(prep: Prepared):

@@ -294,8 +294,7 @@ def render_and_composite(prep, light: OutdoorLighting, render):
                                                renders.with_object, renders.without_object,
                                                depth=scene.depth, receiver=ins.shadow_receiver(prep))
     return image, visible, {"shading_env_o": np.asarray(S_env_o).tolist(), "plane_albedo_source": albedo_source,
-                            "shadows": req.outdoor.shadows, "path_traced_renders": renders.count,
-                            "render_timings": renders.timings}
+                            "shadows": req.outdoor.shadows, **renders.record()}
 
 
 def insert(req: ins.InsertRequest, render=None) -> dict:

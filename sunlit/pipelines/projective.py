@@ -200,8 +200,7 @@ def render_and_composite(prep, light: ProjectiveLighting, render):
                   "center": slm.center.tolist(), "axis_x": slm.axis_x.tolist(),
                   "size": list(slm.size), "resolution": list(slm.resolution)},
               **refine_rec, "near_geometry": bool(req.render.near_geometry and backdrop is not None),
-              "compositing": req.render.composite, "path_traced_renders": renders.count,
-              "render_timings": renders.timings}
+              "compositing": req.render.composite, **renders.record()}
     return image, visible, record
 
 

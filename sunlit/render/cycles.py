@@ -32,7 +32,7 @@ import mathutils
 import numpy as np
 import OpenEXR
 
-from sunlit.errors import InputFileError, OutputFileError
+from sunlit.errors import InputFileError, OutputFileError, ParameterError
 from sunlit.geometry.placement import placement_matrix
 from sunlit.io.atomic import exit_on_signal, temporary
 from sunlit.io.images import write_exr
@@ -629,20 +629,86 @@ def set_world_sky(sc, sky):
     bg.inputs["Strength"].default_value = 1.0
 
 
+def gpu_devices(kinds=("OPTIX", "CUDA", "HIP", "ONEAPI", "METAL")) -> tuple:
+    """(compute device type, [device names]) of the first GPU back end with
+    a device, or (None, []) - on a CPU-only machine."""
+    prefs = bpy.context.preferences.addons["cycles"].preferences
+    for kind in kinds:
+        try:
+            with quiet_blender():         # the device queries warn about missing CUDA/HIP libraries
+                prefs.compute_device_type = kind
+                prefs.get_devices()
+        except (TypeError, ValueError, RuntimeError):
+            continue
+        devs = [d for d in prefs.get_devices_for_type(kind) if d.type != "CPU"]
+        if devs:
+            for d in prefs.devices:
+                d.use = d.type != "CPU"
+            return kind, [d.name for d in devs]
+    return None, []
+
+
+def select_device(sc, device: str) -> str:
+    """Cycles on the GPU for ``device`` "gpu" / "auto" when one is there,
+    else the CPU ("auto"; "gpu" without one is an error). Returns what is used."""
+    if device == "cpu":
+        sc.cycles.device = "CPU"
+        return "cpu"
+    kind, names = gpu_devices()
+    if kind is None:
+        if device == "gpu":
+            raise ParameterError("--device gpu: Cycles finds no GPU (CUDA, OptiX, HIP); use --device cpu or auto")
+        sc.cycles.device = "CPU"
+        return "cpu"
+    sc.cycles.device = "GPU"
+    return f"gpu ({kind}: {', '.join(names)})"
+
+
 def configure_render(sc, settings, film_transparent=True):
     sc.cycles.samples = settings.samples
     sc.cycles.seed = settings.seed
+    sc.cycles.use_adaptive_sampling = settings.adaptive_threshold > 0
+    if settings.adaptive_threshold > 0:
+        sc.cycles.adaptive_threshold = settings.adaptive_threshold
     sc.cycles.use_denoising = bool(settings.denoise)
     if settings.denoise:
         with quiet_blender():   # the device query warns about CUDA on CPU-only machines
             sc.cycles.denoiser = "OPENIMAGEDENOISE"
     sc.cycles.max_bounces = settings.max_bounces
     sc.render.film_transparent = film_transparent
+    if settings.region is not None:
+        set_region(sc, settings.region)
     if settings.threads:
         sc.render.threads_mode = "FIXED"
         sc.render.threads = settings.threads
     else:
         sc.render.threads_mode = "AUTO"
+
+
+def set_region(sc, region):
+    """Border render of the pixels ``x0 <= x < x1``, ``y0 <= y < y1`` (top-left
+    origin), cropped. Blender truncates ``border * size`` to whole pixels and
+    counts y from the bottom: the half-pixel offsets make the truncation land
+    on the intended rows and columns."""
+    x0, y0, x1, y1 = region
+    W, H = sc.render.resolution_x, sc.render.resolution_y
+    sc.render.use_border = True
+    sc.render.use_crop_to_border = True
+    sc.render.border_min_x, sc.render.border_max_x = (x0 + 0.5) / W, min(x1 + 0.5, W) / W
+    sc.render.border_min_y, sc.render.border_max_y = (H - y1 + 0.5) / H, min(H - y0 + 0.5, H) / H
+
+
+def uncrop(passes: dict, region, width: int, height: int) -> dict:
+    """Region passes pasted into full-size ones: nothing outside the region
+    (0, and a shadow-catcher ratio of 1)."""
+    x0, y0, x1, y1 = region
+    out = {}
+    for name, a in passes.items():
+        full = np.full((height, width, a.shape[2]), 1.0 if name == "Shadow Catcher" else 0.0, np.float32)
+        h, w = min(a.shape[0], y1 - y0), min(a.shape[1], x1 - x0)
+        full[y0:y0 + h, x0:x0 + w] = a[:h, :w]
+        out[name] = full
+    return out
 
 
 def read_multilayer_exr(path) -> dict:
@@ -692,6 +758,7 @@ def build_scene(sc, scene, tmpdir: Path, light_groups: bool = False):
         render_camera, stretched = square_pixel_camera(scene.camera)
         setup_camera(sc, render_camera)
     configure_render(sc, scene.settings, film_transparent=scene.settings.transparent_film)
+    sc["sunlit_device"] = select_device(sc, scene.settings.device)
     vl = sc.view_layers[0]
     vl.use_pass_position = True
     vl.use_pass_object_index = True
@@ -751,6 +818,11 @@ def render_scene(scene, tmpdir: str | os.PathLike | None = None, progress: bool 
         t1 = time.perf_counter()
         passes = render_passes(sc, td, progress=progress)
         timings["path_trace"] = time.perf_counter() - t1
+        device = sc.get("sunlit_device", "cpu")
+    if scene.settings.region is not None:
+        if stretched:
+            raise ParameterError("region rendering needs square pixels (fx = fy)")
+        passes = uncrop(passes, scene.settings.region, scene.camera.width, scene.camera.height)
     if stretched:   # back to the photo's rows (see square_pixel_camera)
         import cv2
         size = (scene.camera.width, scene.camera.height)
@@ -775,4 +847,4 @@ def render_scene(scene, tmpdir: str | os.PathLike | None = None, progress: bool 
         extra.update({k: passes[k][..., :3] for k in ("Combined_sun", "Combined_env") if k in passes})
         extra["Position"] = passes["Position"][..., :3]
     return RenderResult(combined=combined, shadow_catcher=np.nan_to_num(catcher, nan=1.0),
-                        alpha=alpha, object_depth_z=obj_z, extra=extra, timings=timings)
+                        alpha=alpha, object_depth_z=obj_z, extra=extra, timings=timings, device=device)

@@ -25,3 +25,4 @@ class RenderResult:
     extra: dict = field(default_factory=dict)     # any further named passes
     timings: dict = field(default_factory=dict)
     path_traced_renders: int = 1
+    device: str = "cpu"                           # where Cycles ran ("cpu", "gpu (OPTIX: ...)")

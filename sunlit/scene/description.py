@@ -342,7 +342,9 @@ class RenderSettings:
     matter) or shows the environment (ground-truth photos). ``passes``:
     extra render passes returned by name in ``RenderResult.extra``
     ("position", "normal", "diffuse_color", "diffuse_direct",
-    "diffuse_indirect")."""
+    "diffuse_indirect"). ``region``: path-trace only that rectangle (Cycles'
+    border render); the passes come back full size, with nothing (no object,
+    shadow-catcher ratio 1) outside it. ``device``: where Cycles runs."""
 
     samples: int = 64
     seed: int = 0
@@ -351,9 +353,20 @@ class RenderSettings:
     threads: int = 0               # 0 = all cores
     transparent_film: bool = True
     passes: tuple = ()
+    region: tuple | None = None    # (x0, y0, x1, y1) whole pixels, top-left origin: render only these
+    adaptive_threshold: float = 0.0  # > 0: Cycles adaptive sampling stops pixels below this noise
+    device: str = "cpu"            # "cpu", "gpu" (CUDA / OptiX; an error without one) or "auto"
 
     def __post_init__(self):
         self.samples = check_number("--samples", self.samples, 1, MAX_SAMPLES, integer=True)
+        self.adaptive_threshold = check_number("adaptive threshold", self.adaptive_threshold, 0, 1)
+        if self.device not in ("cpu", "gpu", "auto"):
+            raise ParameterError(f"--device must be cpu, gpu or auto, got {self.device!r}")
+        if self.region is not None:
+            x0, y0, x1, y1 = (int(v) for v in self.region)
+            if not (0 <= x0 < x1 and 0 <= y0 < y1):
+                raise ParameterError(f"render region {self.region} is empty")
+            self.region = (x0, y0, x1, y1)
         unknown = set(self.passes) - set(PASS_NAMES)
         if unknown:
             raise ParameterError(f"unknown render passes {sorted(unknown)}; use {', '.join(PASS_NAMES)}")

@@ -120,3 +120,40 @@ def test_plane_depth_map_and_receiver_pixels():
     rec = receiver_pixels(cam, depth, floor)
     assert rec[3:, 1:].all() and not rec[5, 0] and not rec[:3].any()
     assert receiver_pixels(cam, None, floor) is None
+
+
+def _tilted_plane_maps(cam, n, p0):
+    rays = cam.pixel_rays()                               # through the pixel centres, z = 1
+    t = float(n @ p0) / (rays @ n)
+    depth = (t * rays[..., 2]).astype(np.float32)
+    normal = np.broadcast_to(n, depth.shape + (3,)).astype(np.float32).copy()
+    return depth, normal
+
+
+def test_plane_at_a_fractional_pixel_is_the_exact_ray_point():
+    """SPEC: --at c,r is the continuous coordinate (c + 0.5, r + 0.5); the
+    plane point is where that exact ray meets the surface (closed form for a
+    tilted plane), also with a depth edge on a neighbouring pixel."""
+    from sunlit.geometry.plane import plane_at
+    cam = Camera(K=np.array([[50.0, 0, 32], [0, 50.0, 24], [0, 0, 1]]), width=64, height=48)
+    n = np.array([0.2, -1.0, -0.3]) / np.linalg.norm([0.2, -1.0, -0.3])
+    p0 = np.array([0.0, 1.0, 4.0])
+    depth, normal = _tilted_plane_maps(cam, n, p0)
+    for at in ([20.3, 30.7], [41.9, 40.05], [10.5, 35.5]):
+        ray = cam.rays(np.array([at]))[0]
+        expect = ray * float(n @ p0) / float(ray @ n)
+        plane, point = plane_at(cam, depth, normal, at)
+        np.testing.assert_allclose(point, expect, rtol=1e-6)
+        np.testing.assert_allclose(plane.normal, n, atol=1e-6)
+    # a box edge right of the pixel: other depth and normal there, the plane does not move
+    d2, n2 = depth.copy(), normal.copy()
+    d2[:, 21:] *= 0.7
+    n2[:, 21:] = [0.0, 0.0, -1.0]
+    _, point = plane_at(cam, d2, n2, [20.9, 30.7])
+    ray = cam.rays(np.array([[20.9, 30.7]]))[0]
+    np.testing.assert_allclose(point, ray * float(n @ p0) / float(ray @ n), rtol=1e-6)
+    # at a pixel centre: the pixel's own plane and point, unchanged
+    plane, point = plane_at(cam, depth, normal, [12.5, 40.5])
+    ref = plane_from_depth_normal(cam, depth, normal, 12, 40)
+    np.testing.assert_array_equal(point, ref.point)
+    np.testing.assert_array_equal(plane.normal, ref.normal)

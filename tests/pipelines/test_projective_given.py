@@ -60,3 +60,31 @@ def test_insert_matches_path_traced_ground_truth(tiny_scene, tmp_path, monkeypat
     far[:, :20] = True
     diff = np.abs(comp[far] - photo[far])
     assert np.median(diff) < 1e-6 and np.percentile(diff, 95) < 0.01
+
+
+def test_region_render_equals_the_full_frame(tiny_scene, tmp_path):
+    """By default only the region the object, its shadow and its bounce can
+    change is path-traced: inside it the composite is the full-frame one
+    (bit-identical without the denoiser, same seed), outside it the photo,
+    which the full-frame composite also is there but for its noise (8
+    samples, no denoiser: scattered fireflies of the shadow-catcher ratio)."""
+    spec, folder = tiny_scene
+    col, row = insertion_pixel(spec)
+    args = ["insert", "--scene", str(folder), "--object", str(bundled_mesh()), "--at", f"{col},{row}",
+            "--height", "0.45", "--samples", "8", "--no-denoise"]
+    assert main([*args, "-o", str(tmp_path / "region.png")]) == 0
+    assert main([*args, "--full-frame", "-o", str(tmp_path / "full.png")]) == 0
+    rec = json.loads((tmp_path / "region.json").read_text())
+    x0, y0, x1, y1 = rec["render_region"]
+    assert 0 < (x1 - x0) * (y1 - y0) < 0.6 * 128 * 96
+    assert json.loads((tmp_path / "full.json").read_text())["render_region"] is None
+    reg, full = read_image(tmp_path / "region.png"), read_image(tmp_path / "full.png")
+    photo = read_image(folder / "image.png")
+    np.testing.assert_array_equal(reg[y0:y1, x0:x1], full[y0:y1, x0:x1])
+    outside = np.ones(reg.shape[:2], bool)
+    outside[y0:y1, x0:x1] = False
+    np.testing.assert_array_equal(reg[outside], photo[outside])
+    d = np.abs(full[outside] - photo[outside])
+    assert d.mean() < 2e-3 and np.percentile(d, 99) < 0.05
+    mask = read_mask(tmp_path / "region.mask.png")
+    assert mask.sum() > 20 and mask[outside].sum() == 0          # the whole object is in the region
