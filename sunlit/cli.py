@@ -22,6 +22,7 @@ from pathlib import Path
 from sunlit import __version__
 from sunlit.errors import ParameterError, SunlitError, SunlitWarning
 from sunlit.options import (
+    NEAR_FIELDS,
     AnimateRequest,
     EstimationOptions,
     InsertRequest,
@@ -131,9 +132,11 @@ def _add_render(p, samples: int, compositing=True):
                        help="ratio: photo x (plane with / without object), one render with Cycles' "
                             "shadow catcher (outdoor paper Eq. 18-19); additive: Debevec's "
                             "photo + (with - without), two renders")
-        g.add_argument("--near-geometry", action="store_true",
-                       help="mesh the visible scene from depth.exr, textured with the photo, so "
-                            "reflections and refractions in the object show it with parallax")
+        g.add_argument("--near-field", choices=list(NEAR_FIELDS), default="room",
+                       help="what reflections and refractions in the object see besides the envmap and the "
+                            "plane: mesh = the visible scene meshed from the depth map, textured with the "
+                            "photo; room = that mesh inside a box fitted to the room, whose walls show the "
+                            "envmap with the room's parallax (indoor method; outdoors room means mesh)")
 
 
 def _add_estimation(p, projective=True):
@@ -238,7 +241,7 @@ def _options(args) -> dict:
     return {
         "render": RenderOptions(samples=args.samples, seed=args.seed, denoise=not args.no_denoise,
                                 progress=True, composite=a.get("composite", "ratio"),
-                                near_geometry=a.get("near_geometry", False), full_frame=args.full_frame,
+                                near_field=a.get("near_field", "room"), full_frame=args.full_frame,
                                 adaptive_threshold=args.adaptive_threshold, device=args.device),
         "estimation": EstimationOptions(sun_dir=args.sun_dir, shadow_refine=a.get("shadow_refine", "auto"),
                                         calibrate_envmap=not a.get("no_envmap_calibration", False),
@@ -479,7 +482,7 @@ def cmd_demo(args):
 ABLATIONS = [
     ("shadow_refine", lambda v: v != "auto", "shadow_refine", lambda v: f"shadow{v}", None),
     ("no_envmap_calibration", bool, "calibrate_envmap", lambda v: "nocalib", None),
-    ("near_geometry", bool, "near_geometry", lambda v: "neargeometry", None),
+    ("near_field", lambda v: v != "room", "near_field", lambda v: f"near{v}", None),
     ("oracle_scale", bool, "oracle_scale", lambda v: "oraclescale", None),
     ("decomposition", lambda v: v != "sun_matte", "decomposition", lambda v: v, None),
     ("no_sky_sun", bool, "sky_sun", lambda v: "noskysun", ("outdoor",)),
@@ -533,8 +536,8 @@ def _add_bench(sub):
     g.add_argument("--shadow-refine", choices=["auto", "global", "none"], default="auto",
                    help="shadow refinement step 1 (tag shadowVALUE)")
     g.add_argument("--no-envmap-calibration", action="store_true", help="given envmaps used as they are (nocalib)")
-    g.add_argument("--near-geometry", action="store_true",
-                   help="the visible scene as a mesh for reflections (neargeometry)")
+    g.add_argument("--near-field", choices=list(NEAR_FIELDS), default="room",
+                   help="what reflections and refractions see (tag nearVALUE)")
     g.add_argument("--decomposition", choices=["sun_matte", "retinex"], default="sun_matte",
                    help="geometry/image modes: the intrinsic decomposition (tag VALUE)")
     g.add_argument("--oracle-scale", action="store_true",

@@ -64,6 +64,9 @@ class PlacementOptions:
         return f"{self.at_name} {self.at[0]:g},{self.at[1]:g}"
 
 
+NEAR_FIELDS = ("none", "mesh", "room")
+
+
 @dataclass
 class RenderOptions:
     """How the insertion is path-traced and composited."""
@@ -74,7 +77,8 @@ class RenderOptions:
     threads: int = 0              # render threads, 0 = every core
     progress: bool = False        # a samples bar on stderr while path tracing
     composite: str = "ratio"      # "ratio" (shadow catcher, Eq. 19) or "additive" (Debevec)
-    near_geometry: bool = False   # the visible scene as a mesh for reflections / refraction
+    near_field: str = "room"      # what reflections / refractions see near the object: "none" (envmap and
+    #                               plane), "mesh" (+ the visible scene from the depth map), "room" (+ a box beyond it)
     full_frame: bool = False      # path-trace every pixel (default: only the region the object can change)
     adaptive_threshold: float = 0.0  # > 0: Cycles adaptive sampling, pixels stop below this noise
     device: str = "auto"          # "cpu", "gpu" or "auto" (the GPU when Cycles finds one)
@@ -84,6 +88,7 @@ class RenderOptions:
         self.seed = check_number("--seed", self.seed, 0, MAX_SEED, integer=True)
         self.threads = check_number("threads", self.threads, 0, 1024, integer=True)
         self.composite = check_choice("--composite", self.composite, ("ratio", "additive"))
+        self.near_field = check_choice("--near-field", self.near_field, NEAR_FIELDS)
         self.adaptive_threshold = check_number("--adaptive-threshold", self.adaptive_threshold, 0, 1)
         self.device = check_choice("--device", self.device, ("cpu", "gpu", "auto"))
 

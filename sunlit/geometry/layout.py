@@ -440,5 +440,83 @@ def ground_layout(camera: Camera, up, camera_height: float, wall_lines=None) -> 
     return GroundLayout(depth, normal.astype(np.float32), labels)
 
 
-__all__ = ["FACE_NAMES", "GroundLayout", "Layout", "boundary_score", "box_labels", "estimate_layout",
-           "face_normals", "fit_box", "ground_layout", "layout_edges", "openings"]
+@dataclass
+class RoomBox:
+    """A Manhattan box in camera space: ``axes`` (3 x 3) has the room's up
+    axis and its two wall directions as columns; the box spans ``lo`` to
+    ``hi`` in those coordinates (``X @ axes``), the camera (the origin)
+    inside it."""
+
+    axes: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+    def corners(self) -> np.ndarray:
+        """The 8 camera-space corners; index bit k set = ``hi`` along axis k."""
+        c = np.array([[(self.hi if i >> k & 1 else self.lo)[k] for k in range(3)] for i in range(8)])
+        return c @ self.axes.T
+
+    def to_json(self) -> dict:
+        """JSON-ready: the axes (columns up, a, b) and the extents along them."""
+        return {"axes": self.axes.T.tolist(), "lo": self.lo.tolist(), "hi": self.hi.tolist()}
+
+
+def room_box(camera: Camera, depth_z, normal_map, up, floor_point, min_points: int = 500,
+             wall_cos: float = 0.25, percentile: float = 99.0, push: float = 0.02) -> RoomBox | None:
+    """The room as a box fitted to a depth and normal map (the near field's
+    extension beyond the view).
+
+    The up axis is ``up`` (the floor's normal, towards the camera side); the
+    wall directions are the circular mean of the horizontal normals' angles
+    modulo 90 degrees (the Manhattan assumption), or the camera's viewing
+    direction flattened when no wall is seen. Along each axis the box spans
+    the ``percentile`` of the points' coordinates (robust to stray depth),
+    its floor through ``floor_point``, widened to hold the camera with a
+    margin of a tenth of the room's largest span, and pushed out by ``push``
+    of each span so that a mesh of the visible walls lies just inside it.
+
+    Parameters
+    ----------
+    camera : Camera
+    depth_z : (H, W) z-depth (0 / non-finite unknown)
+    normal_map : (H, W, 3) camera-space normals
+    up : (3,) floor normal
+    floor_point : (3,) a point on the floor (the proxy plane's point)
+
+    Returns
+    -------
+    RoomBox, or None with fewer than ``min_points`` known pixels.
+    """
+    d = np.asarray(depth_z, np.float64)
+    d = d[..., 0] if d.ndim == 3 else d
+    n = np.asarray(normal_map, np.float64)[..., :3]
+    known = np.isfinite(d) & (d > 0) & np.all(np.isfinite(n), axis=-1)
+    if known.sum() < min_points:
+        return None
+    P = camera.points_from_depth(np.where(known, d, 1.0))[known]
+    N = n[known]
+    N /= np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-12)
+    up = np.asarray(up, np.float64) / np.linalg.norm(up)
+    t1 = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 0.0, 1.0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(up, t1)
+    walls = np.abs(N @ up) < wall_cos
+    if walls.sum() >= min_points // 5:
+        theta = np.arctan2(N[walls] @ t2, N[walls] @ t1)
+        phi = np.angle(np.exp(4j * theta).sum()) / 4.0
+        a = np.cos(phi) * t1 + np.sin(phi) * t2
+    else:
+        z = np.array([0.0, 0.0, 1.0]) - up[2] * up
+        a = z / np.linalg.norm(z) if np.linalg.norm(z) > 1e-6 else t1
+    axes = np.stack([up, a, np.cross(up, a)], axis=1)
+    Q = P @ axes
+    lo, hi = np.percentile(Q, 100 - percentile, axis=0), np.percentile(Q, percentile, axis=0)
+    lo[0] = float(np.asarray(floor_point, np.float64) @ up)
+    margin = 0.1 * float(np.max(hi - lo))
+    lo, hi = np.minimum(lo, -margin), np.maximum(hi, margin)
+    span = hi - lo
+    return RoomBox(axes=axes, lo=np.array([lo[0], *(lo[1:] - push * span[1:])]), hi=hi + push * span)
+
+
+__all__ = ["FACE_NAMES", "GroundLayout", "Layout", "RoomBox", "boundary_score", "box_labels", "estimate_layout",
+           "face_normals", "fit_box", "ground_layout", "layout_edges", "openings", "room_box"]

@@ -12,7 +12,12 @@
 Choices the paper leaves open (measured in docs/benchmarks.md):
 - Pixels of the camera-view map that do not show the proxy plane (depth off
   the plane by > 5%) and sun-view pixels outside the photo are unknown; they
-  take the value of the nearest known pixel (Euclidean distance transform).
+  take the value of the nearest known pixel on their line along the plane's
+  normal as the sun sees it (:func:`fill_along`: the shadows of upright
+  occluder edges continue along it), else of the nearest known pixel. The
+  nearest pixel alone smeared the photo's last row across the upper half of
+  tall objects whose sunlight comes from floor behind the camera
+  (docs/benchmarks.md, "Near field and sunlight beyond the photo").
 - The map covers the object's bounding box, its shadow on the plane
   projected along v, and the plane within 4 bounding radii of the object's
   foot (the sunlit floor around the object lights it by reflection), plus
@@ -190,6 +195,69 @@ def _fill_unknown(image, known):
     return image[idx[0], idx[1]]
 
 
+def _nearest_along_rows(known):
+    """Per pixel, the column of the nearest known pixel in its row (-1: none)."""
+    h, w = known.shape
+    cols = np.broadcast_to(np.arange(w), (h, w))
+    left = np.maximum.accumulate(np.where(known, cols, -1), axis=1)
+    right = np.minimum.accumulate(np.where(known, cols, w)[:, ::-1], axis=1)[:, ::-1]
+    use_right = (right < w) & ((left < 0) | (right - cols < cols - left))
+    return np.where(use_right, right, left)
+
+
+def fill_along(image, known, direction):
+    """Give unknown pixels the value of the nearest known pixel on the line
+    through them along ``direction`` (col, row), either way; pixels whose
+    line meets no known pixel take the nearest known one.
+
+    Used by :func:`warp_to_sun_view` with the proxy plane's normal as seen
+    from the sun: shadows of occluder edges along the normal (window
+    mullions, door and furniture edges, the paper's anchor occluders, §3.1.2)
+    run along that line, so the fill continues them where the photo stops.
+
+    Parameters
+    ----------
+    image : (H, W, C) array
+    known : (H, W) bool array
+    direction : (2,) direction in pixel units (col, row)
+
+    Returns
+    -------
+    (H, W, C) array, ``image`` where known.
+    """
+    import cv2
+    if known.all() or not known.any():
+        return _fill_unknown(image, known)
+    d = np.asarray(direction, np.float64)
+    if not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-9:
+        return _fill_unknown(image, known)
+    h, w = known.shape
+    angle = np.degrees(np.arctan2(d[1], d[0]))
+    side = int(np.ceil(np.hypot(w, h))) + 2
+    R = cv2.getRotationMatrix2D((w / 2.0, h / 2.0), angle, 1.0)      # direction -> +x
+    R[:, 2] += (side - w) / 2.0, (side - h) / 2.0
+    rot = lambda a, flags: cv2.warpAffine(a, R, (side, side), flags=flags, borderMode=cv2.BORDER_CONSTANT,
+                                          borderValue=0)
+    k_rot = rot(known.astype(np.uint8), cv2.INTER_NEAREST) > 0
+    col = _nearest_along_rows(k_rot)
+    # where each rotated pixel's value comes from, back in the original pixels
+    rows = np.broadcast_to(np.arange(side)[:, None], (side, side))
+    Rinv = cv2.invertAffineTransform(R)
+    src_x = Rinv[0, 0] * col + Rinv[0, 1] * rows + Rinv[0, 2]
+    src_y = Rinv[1, 0] * col + Rinv[1, 1] * rows + Rinv[1, 2]
+    src = np.stack([src_x, src_y], axis=-1).astype(np.float32)
+    src[col < 0] = -1
+    back = cv2.warpAffine(src, R, (w, h), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP,
+                          borderMode=cv2.BORDER_CONSTANT, borderValue=-1)
+    sx, sy = np.rint(back[..., 0]).astype(int), np.rint(back[..., 1]).astype(int)
+    ok = (sx >= 0) & (sy >= 0) & (sx < w) & (sy < h)
+    ok[ok] &= known[sy[ok], sx[ok]]
+    out = _fill_unknown(image, known)
+    take = ~known & ok
+    out[take] = image[sy[take], sx[take]]
+    return out
+
+
 def warp_to_sun_view(L_cam, camera, plane: Plane, sun_dir, frame, known_cam=None) -> SunlightMap:
     """Transform the camera-view map ``L_cam`` (H x W x 3) to the sun's view.
 
@@ -248,7 +316,10 @@ def warp_to_sun_view(L_cam, camera, plane: Plane, sun_dir, frame, known_cam=None
     weight = warped[..., 3]
     good = weight > 0.5
     img = np.where(good[..., None], warped[..., :3] / np.maximum(weight, 1e-6)[..., None], 0.0)
-    slm.image = _fill_unknown(img.astype(np.float32), good)
+    n = np.asarray(plane.normal, np.float64)
+    p = n - (n @ slm.direction) * slm.direction               # the normal as the sun sees it
+    direction = (p @ slm.axis_x * w / size[0], -(p @ slm.axis_y) * h / size[1])
+    slm.image = fill_along(img.astype(np.float32), good, direction).astype(np.float32)
     return slm
 
 

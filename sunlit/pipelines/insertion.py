@@ -31,6 +31,7 @@ from sunlit.adapters import require_torch
 from sunlit.compositing.differential import composite_insertion
 from sunlit.errors import InputFileError, ParameterError, SunlitWarning
 from sunlit.estimation.photo_only import complete_scene, needs_estimation
+from sunlit.geometry.layout import room_box
 from sunlit.geometry.placement import Placement, object_corners, placement_matrix
 from sunlit.geometry.plane import Plane, plane_at, plane_depth_map, plane_receiver_mask, receiver_pixels
 from sunlit.io.atomic import atomic_write_json
@@ -39,7 +40,7 @@ from sunlit.io.meshes import check_mesh_file
 from sunlit.io.outputs import OutputGroup
 from sunlit.io.scene_folder import SceneFolder, load_scene_folder
 from sunlit.options import InsertRequest
-from sunlit.scene import Envmap, ProxyPlane, RenderSettings, Scene, SceneObject
+from sunlit.scene import Backdrop, Envmap, ProxyPlane, RenderSettings, Scene, SceneObject
 from sunlit.validate import check_pixel
 
 OUTPUT_EXTENSIONS = (".png", ".jpg", ".jpeg", ".exr")
@@ -258,6 +259,25 @@ def insertion_region(prep: Prepared, pad_rel: float = 0.5, pad_px: int = 8, max_
     if x1 <= x0 or y1 <= y0 or (x1 - x0) * (y1 - y0) > max_fraction * cam.width * cam.height:
         return None
     return int(x0), int(y0), int(x1), int(y1)
+
+
+def near_field(prep: Prepared, kind: str, room: bool = True):
+    """What reflections and refractions see near the object (``kind`` as
+    ``--near-field``): None for "none" or without a depth map; else the
+    visible scene meshed from the depth map and textured with the photo
+    (:class:`sunlit.scene.Backdrop`), and for "room" - where ``room`` allows
+    it (an indoor method) - inside the room's box (:func:`room_box`) whose
+    walls show the envmap as seen from the insertion point. Returns
+    (backdrop or None, record)."""
+    scene, plane = prep.scene, prep.plane
+    if kind == "none" or scene.depth is None:
+        return None, {"near_field": "none"}
+    box = None
+    if kind == "room" and room and scene.normal is not None:
+        box = room_box(scene.camera, scene.depth, scene.normal, plane.normal, plane.point)
+    backdrop = Backdrop.from_depth(scene.camera, scene.depth, scene.image, plane, room=box, origin=plane.point)
+    return backdrop, {"near_field": "room" if box is not None else "mesh",
+                      **({"room_box": box.to_json()} if box is not None else {})}
 
 
 @dataclass

@@ -278,11 +278,13 @@ def render_and_composite(prep, light: OutdoorLighting, render):
         S_env_o = shading_from_envmap(light.envmap, plane.normal[None])[0]
         slm = build_sunlight_map(scene.camera, plane, v, prep.corners, scene.shading_sun, depth=scene.depth) \
             if sunlight else None
+        backdrop, near_rec = ins.near_field(prep, req.render.near_field, room=False)
     sun = Sun(direction=v, irradiance=tuple(float(x) for x in light.sun_irradiance),
               angle_deg=scene.lighting.get("sun_angle_deg", 0.53))
     desc = ins.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=None if sunlight else sun,
                                shadow_catcher=sunlight,
-                               plane_radiance=scene.image if req.outdoor.plane_reflects_photo else None)
+                               plane_radiance=scene.image if req.outdoor.plane_reflects_photo else None,
+                               backdrop=backdrop)
     with timer.stage("render"):
         renders = ins.render_insertion(desc, render, req.render.progress,
                                        form="ratio" if sunlight else "light_groups")
@@ -294,7 +296,7 @@ def render_and_composite(prep, light: OutdoorLighting, render):
                                                renders.with_object, renders.without_object,
                                                depth=scene.depth, receiver=ins.shadow_receiver(prep))
     return image, visible, {"shading_env_o": np.asarray(S_env_o).tolist(), "plane_albedo_source": albedo_source,
-                            "shadows": req.outdoor.shadows, **renders.record()}
+                            "shadows": req.outdoor.shadows, **near_rec, **renders.record()}
 
 
 def insert(req: ins.InsertRequest, render=None) -> dict:

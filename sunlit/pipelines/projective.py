@@ -48,7 +48,7 @@ from sunlit.lighting.irradiance import shading_from_envmap
 from sunlit.lighting.sun_estimation import sunlit_mask
 from sunlit.lighting.sunlight_map import build_sunlight_map, direct_shading
 from sunlit.pipelines import insertion as ins
-from sunlit.scene import Backdrop, Sun
+from sunlit.scene import Sun
 
 
 @dataclass
@@ -174,12 +174,12 @@ def refine_shadows_step(prep, result, light: ProjectiveLighting):
 
 def render_and_composite(prep, light: ProjectiveLighting, render):
     """Steps 4-5 for the object as placed in ``prep``; returns (image, visible, record)."""
-    req, scene, plane, timer = prep.req, prep.scene, prep.plane, prep.timer
+    req, scene, timer = prep.req, prep.scene, prep.timer
     with timer.stage("sunlight_map"):
         slm, sun, S_env_o, direct_source = sunlight_map_step(prep, light.envmap)
         albedo, albedo_source = albedo_for_plane(scene.image, scene.albedo, scene.shading)
-    backdrop = Backdrop.from_depth(scene.camera, scene.depth, scene.image, plane) \
-        if req.render.near_geometry else None
+    with timer.stage("near_field"):
+        backdrop, near_rec = ins.near_field(prep, req.render.near_field)
     desc = ins.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=sun, backdrop=backdrop)
     with timer.stage("render"):
         renders = ins.render_insertion(desc, render, req.render.progress, form=req.render.composite)
@@ -199,7 +199,7 @@ def render_and_composite(prep, light: ProjectiveLighting, render):
               "sunlight_map": None if slm is None else {
                   "center": slm.center.tolist(), "axis_x": slm.axis_x.tolist(),
                   "size": list(slm.size), "resolution": list(slm.resolution)},
-              **refine_rec, "near_geometry": bool(req.render.near_geometry and backdrop is not None),
+              **refine_rec, **near_rec,
               "compositing": req.render.composite, **renders.record()}
     return image, visible, record
 

@@ -484,10 +484,80 @@ def add_backdrop(sc, backdrop, tmpdir: Path):
     nt.links.new(em.outputs["Emission"], out.inputs["Surface"])
     mat.cycles.emission_sampling = "NONE"   # not a light: only rays that hit it see it
     me.materials.append(mat)
+    _ray_visibility_glossy_transmission(obj)
+    return obj
+
+
+def _ray_visibility_glossy_transmission(obj):
     obj.visible_camera = False
     obj.visible_diffuse = False
     obj.visible_shadow = False
     obj.visible_volume_scatter = False
+
+
+def _envmap_lookup(nt, vector_socket, image):
+    """An Environment Texture of ``image`` looked up along a world (OpenCV
+    camera) direction with the (z, -x, -y) swizzle of :func:`set_world_envmap`."""
+    sep = nt.nodes.new("ShaderNodeSeparateXYZ")
+    comb = nt.nodes.new("ShaderNodeCombineXYZ")
+    negx = nt.nodes.new("ShaderNodeMath")
+    negy = nt.nodes.new("ShaderNodeMath")
+    for node in (negx, negy):
+        node.operation = "MULTIPLY"
+        node.inputs[1].default_value = -1.0
+    env = nt.nodes.new("ShaderNodeTexEnvironment")
+    env.image = image
+    env.interpolation = "Linear"
+    nt.links.new(vector_socket, sep.inputs[0])
+    nt.links.new(sep.outputs["Z"], comb.inputs["X"])
+    nt.links.new(sep.outputs["X"], negx.inputs[0])
+    nt.links.new(negx.outputs[0], comb.inputs["Y"])
+    nt.links.new(sep.outputs["Y"], negy.inputs[0])
+    nt.links.new(negy.outputs[0], comb.inputs["Z"])
+    nt.links.new(comb.outputs[0], env.inputs["Vector"])
+    return env
+
+
+def add_room_box(sc, room, origin, envmap, tmpdir: Path):
+    """The room's walls and ceiling (:class:`sunlit.geometry.layout.RoomBox`,
+    no floor: the proxy plane is the floor), facing inwards, emitting the
+    envmap along (wall point - ``origin``); glossy and transmission rays only."""
+    if envmap is None or room is None:
+        return None
+    C = room.corners()
+    # faces by corner index (bit 0 = up, bits 1, 2 = the walls); the floor (bit 0 clear on all four) is left out
+    faces = [(1, 3, 7, 5), (0, 1, 5, 4), (2, 6, 7, 3), (0, 2, 3, 1), (4, 5, 7, 6)]
+    me = bpy.data.meshes.new("room_box")
+    me.from_pydata([tuple(c) for c in C], [], faces)
+    me.update()
+    centre = C.mean(axis=0)
+    for poly in me.polygons:           # normals inwards, towards the room's centre
+        if np.dot(np.array(poly.normal), centre - np.array(poly.center)) < 0:
+            poly.flip()
+    me.update()
+    obj = bpy.data.objects.new("room_box", me)
+    sc.collection.objects.link(obj)
+    mat = bpy.data.materials.new("room_box")
+    mat.use_nodes = True
+    nt = mat.node_tree
+    for n in list(nt.nodes):
+        if n.type != "OUTPUT_MATERIAL":
+            nt.nodes.remove(n)
+    out = next(n for n in nt.nodes if n.type == "OUTPUT_MATERIAL")
+    geo = nt.nodes.new("ShaderNodeNewGeometry")
+    sub = nt.nodes.new("ShaderNodeVectorMath")
+    sub.operation = "SUBTRACT"
+    sub.inputs[1].default_value = tuple(float(x) for x in origin)
+    nt.links.new(geo.outputs["Position"], sub.inputs[0])
+    image = bpy.data.images.get("envmap") or _image_from_array(envmap.radiance, "envmap", tmpdir)
+    env = _envmap_lookup(nt, sub.outputs["Vector"], image)
+    em = nt.nodes.new("ShaderNodeEmission")
+    em.inputs["Strength"].default_value = float(envmap.strength)
+    nt.links.new(env.outputs["Color"], em.inputs["Color"])
+    nt.links.new(em.outputs["Emission"], out.inputs["Surface"])
+    mat.cycles.emission_sampling = "NONE"
+    me.materials.append(mat)
+    _ray_visibility_glossy_transmission(obj)
     return obj
 
 
@@ -501,23 +571,7 @@ def set_world_envmap(sc, envmap, tmpdir: Path):
         return
     img = _image_from_array(envmap.radiance, "envmap", tmpdir)
     tc = nt.nodes.new("ShaderNodeTexCoord")
-    sep = nt.nodes.new("ShaderNodeSeparateXYZ")
-    comb = nt.nodes.new("ShaderNodeCombineXYZ")
-    negx = nt.nodes.new("ShaderNodeMath")
-    negy = nt.nodes.new("ShaderNodeMath")
-    for node in (negx, negy):
-        node.operation = "MULTIPLY"
-        node.inputs[1].default_value = -1.0
-    env = nt.nodes.new("ShaderNodeTexEnvironment")
-    env.image = img
-    env.interpolation = "Linear"
-    nt.links.new(tc.outputs["Generated"], sep.inputs[0])
-    nt.links.new(sep.outputs["Z"], comb.inputs["X"])
-    nt.links.new(sep.outputs["X"], negx.inputs[0])
-    nt.links.new(negx.outputs[0], comb.inputs["Y"])
-    nt.links.new(sep.outputs["Y"], negy.inputs[0])
-    nt.links.new(negy.outputs[0], comb.inputs["Z"])
-    nt.links.new(comb.outputs[0], env.inputs["Vector"])
+    env = _envmap_lookup(nt, tc.outputs["Generated"], img)
     nt.links.new(env.outputs["Color"], bg.inputs["Color"])
     bg.inputs["Strength"].default_value = float(envmap.strength)
 
@@ -783,6 +837,8 @@ def build_scene(sc, scene, tmpdir: Path, light_groups: bool = False):
         set_world_sky(sc, scene.sky)
     else:
         set_world_envmap(sc, scene.envmap, tmpdir)
+    if scene.backdrop is not None and scene.backdrop.room is not None:
+        add_room_box(sc, scene.backdrop.room, scene.backdrop.origin, scene.envmap, tmpdir)
     if light_groups:
         vl.lightgroups.add(name="sun")
         vl.lightgroups.add(name="env")

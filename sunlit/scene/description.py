@@ -157,18 +157,29 @@ class Backdrop:
     ``points``: H x W x 3 camera-space points (depth map unprojected);
     ``radiance``: H x W x 3 linear photo; ``valid``: H x W bool, pixels to
     mesh (known depth, off the proxy plane, which stands for itself).
+
+    ``room`` (optional, :class:`sunlit.geometry.layout.RoomBox`): the room
+    beyond the view, its walls and ceiling emitting the envmap's radiance in
+    the direction from ``origin`` (the envmap's viewpoint, the insertion
+    point) to the wall point - the envmap given a room's parallax (a
+    box-projected envmap). The visible mesh lies just inside it and hides it
+    where the photo shows the room; through openings (unknown depth) and
+    behind the camera the box is seen. Same ray visibility as the mesh.
     """
 
     points: np.ndarray
     radiance: np.ndarray
     valid: np.ndarray
     max_depth_jump: float = 0.05     # relative z step that breaks the mesh
+    room: object | None = None       # RoomBox
+    origin: np.ndarray | None = None  # where the envmap was seen from (camera space)
 
     @classmethod
-    def from_depth(cls, camera, depth, image, plane, max_width: int = 256):
+    def from_depth(cls, camera, depth, image, plane, max_width: int = 256, room=None, origin=None):
         """The visible scene off the proxy ``plane``: the depth map
         unprojected (at most ``max_width`` vertices across), textured with
-        ``image``; None without depth."""
+        ``image``, with an optional ``room`` box seen from ``origin``; None
+        without depth."""
         import cv2
 
         from sunlit.geometry.plane import plane_depth_map, plane_receiver_mask
@@ -181,7 +192,8 @@ class Backdrop:
         on_plane = plane_receiver_mask(d, plane_depth_map(cam, plane)) > 0
         known = np.isfinite(d) & (d > 0)
         return cls(points=cam.points_from_depth(np.where(known, d, 1.0)), radiance=image,
-                   valid=known & ~on_plane)
+                   valid=known & ~on_plane, room=room,
+                   origin=None if origin is None else np.asarray(origin, np.float64).reshape(3))
 
 
 @dataclass

@@ -44,3 +44,43 @@ def test_openings_need_a_much_brighter_patch():
     assert not openings(img, labels).any()
     img[10:20, 10:20] = 0.9                      # 4.5x: a window
     assert openings(img, labels)[12:18, 12:18].all()
+
+
+def test_room_box_recovers_a_turned_room_from_its_depth_and_normals():
+    """Depth and normals ray-cast from a box room turned 20 deg about the up
+    axis: the fit finds the axes and the distances of the faces it sees."""
+    from sunlit.geometry.camera import Camera
+    from sunlit.geometry.layout import room_box
+    cam = Camera(K=[[120, 0, 80], [0, 120, 60], [0, 0, 1]], width=160, height=120)
+    tilt = np.radians(15.0)                                   # camera looks 15 deg down
+    up = np.array([0.0, -np.cos(tilt), -np.sin(tilt)])
+    yaw = np.radians(20.0)
+    t1 = np.cross(up, [1.0, 0, 0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(up, t1)
+    a = np.cos(yaw) * t1 + np.sin(yaw) * t2
+    b = np.cross(up, a)
+    normals = np.stack([-up, up, a, -a, b, -b])
+    dist = np.array([1.5, 1.2, 2.0, 3.0, 4.0, 2.5])
+    rays = cam.pixel_rays()
+    lab, t = box_labels(rays.reshape(-1, 3), normals, dist)
+    depth = (t * rays.reshape(-1, 3)[:, 2]).reshape(120, 160)
+    normal = (-normals[lab]).reshape(120, 160, 3)
+    floor_point = -1.5 * up
+    box = room_box(cam, depth, normal, up, floor_point, push=0.0)
+    U, A = box.axes[:, 0], box.axes[:, 1]
+    assert abs(U @ up) > 1 - 1e-9
+    # the wall axis up to the Manhattan symmetry (a, -a, b, -b)
+    assert max(abs(A @ a), abs(A @ b)) > np.cos(np.radians(0.5))
+    coords = {"floor": box.lo[0], "ceiling": box.hi[0]}
+    assert coords["floor"] == pytest.approx(-1.5, abs=1e-9)
+    seen = sorted(set(lab.tolist()))
+    for k in seen:
+        if k < 2:
+            continue
+        n = normals[k]
+        j = 1 + int(np.argmax(np.abs(box.axes[:, 1:].T @ n)))
+        s = float(box.axes[:, j] @ n)
+        got = box.hi[j] if s > 0 else -box.lo[j]
+        assert got == pytest.approx(dist[k], rel=0.01), (k, got, dist[k])
+    assert np.all(box.lo < 0) and np.all(box.hi > 0)          # the camera inside

@@ -188,26 +188,74 @@ def test_warp_fills_unknown_from_known():
     lo = L_cam[known].min(axis=0) - 1e-3
     hi = L_cam[known].max(axis=0) + 1e-3
     assert np.all((m.image >= lo) & (m.image <= hi))
-    # Nearest-known fill: a sun pixel is known where its plane point is seen at
+    # The fill: a sun pixel is known where its plane point is seen at
     # 32 < u < 64, 0 < v < 48 (bilinear weight of the known pixels > 0.5). Known
-    # ones hold the function (up to half a camera pixel's shift at the mask's
-    # edge); every other one copies the nearest known sun pixel.
+    # edge); every other one copies a known value (where from:
+    # test_warp_fill_continues_the_shadows_of_upright_edges).
     known_sun = (uv[..., 0] > 32.0) & (uv[..., 0] < 64.0) & (uv[..., 1] > 0.0) & (uv[..., 1] < 48.0)
     f_sun = Xs @ A_LIN.T + B_LIN
     assert np.abs(m.image - f_sun)[known_sun].max() < 0.03
-    rk, ck = np.nonzero(known_sun)
-    ru, cu = np.nonzero(~known_sun)
-    assert len(ru) > 0.2 * known_sun.size
-    d2 = (ru[:, None] - rk[None, :]) ** 2 + (cu[:, None] - ck[None, :]) ** 2
-    nearest = np.argmin(d2, axis=1)
-    err = np.abs(m.image[ru, cu] - m.image[rk[nearest], ck[nearest]]).max(axis=1)
-    assert np.mean(err < 1e-6) > 0.95       # ties / boundary pixels may pick a neighbour
-    assert err.max() < 0.05
+    values = m.image[known_sun]
+    lo_v, hi_v = values.min(axis=0) - 1e-6, values.max(axis=0) + 1e-6
+    assert np.all((m.image >= lo_v) & (m.image <= hi_v))
     # ... and is far from the function there (the fill is a copy, not extrapolation).
     assert np.abs(m.image - f_sun)[~known_sun].max() > 0.1
+
+
+def test_warp_fill_continues_the_shadows_of_upright_edges():
+    """Shadows of edges along the plane normal (upright mullions on a floor)
+    are stripes running along v's projection on the plane; the sun-view
+    pixels the photo does not show continue them (closed form: the stripe
+    value of each pixel's own plane point)."""
+    X = _camera_floor_points()
+    n = TILTED.normal / np.linalg.norm(TILTED.normal)
+    along = SUN - (SUN @ n) * n                                  # shadows of upright edges run along this
+    across = np.cross(n, along / np.linalg.norm(along))
+    stripe = lambda P: 1.0 + (np.floor((P @ across) / 0.25) % 2)  # 0.25-unit stripes: 1 or 2
+    known = np.ones((CAM.height, CAM.width), bool)
+    known[:, :30] = False                                        # the photo's left part is not the plane
+    L_cam = np.repeat(stripe(X)[..., None], 3, axis=2).astype(np.float32)
+    frame = _frame()
+    m = warp_to_sun_view(np.where(known[..., None], L_cam, 1000.0), CAM, TILTED, SUN, frame, known_cam=known)
+    Xs = _sun_pixel_floor_points(m)
+    uv = CAM.project(Xs)
+    truth = stripe(Xs)
+    unknown = ~((uv[..., 0] > 30) & (uv[..., 0] < CAM.width) & (uv[..., 1] > 0) & (uv[..., 1] < CAM.height))
+    inner = np.abs(((Xs @ across) / 0.25) % 1.0 - 0.5) < 0.3     # away from stripe edges
+    # pixels whose line along the stripes crosses the known part of the photo
+    span = Xs[~unknown] @ across
+    crosses = ((Xs @ across) > span.min() + 0.05) & ((Xs @ across) < span.max() - 0.05)
+    sel = unknown & inner & crosses
+    assert sel.sum() > 30
+    assert np.mean(np.abs(m.image[..., 0][sel] - truth[sel]) < 1e-4) > 0.95
 
 
 def test_warp_no_known_pixel_raises():
     with pytest.raises(ParameterError, match="not visible"):
         warp_to_sun_view(np.ones((48, 64, 3), np.float32), CAM, TILTED, SUN, _frame(),
                          known_cam=np.zeros((48, 64), bool))
+
+
+@pytest.mark.parametrize("angle_deg", [90.0, 30.0, -60.0])
+def test_fill_along_continues_stripes_that_run_along_the_direction(angle_deg):
+    """Stripes constant along ``direction``: a pixel the known disc does not
+    cover takes the stripe value its line carries; the nearest-pixel fill
+    would not."""
+    from sunlit.lighting.sunlight_map import _fill_unknown, fill_along
+    h, w = 120, 160
+    d = np.array([np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))])
+    rows, cols = np.mgrid[0:h, 0:w] + 0.5
+    across = cols * -d[1] + rows * d[0]                     # coordinate across the stripes
+    truth = (np.floor(across / 10.0) % 2).astype(np.float32)[..., None].repeat(3, axis=2)
+    known = (cols - 80) ** 2 + (rows - 60) ** 2 < 45 ** 2
+    filled = fill_along(np.where(known[..., None], truth, 0), known, d)
+    assert np.array_equal(filled[known], truth[known])
+    # unknown pixels whose line crosses the disc well inside a stripe (not at a stripe edge)
+    centre_across = 80 * -d[1] + 60 * d[0]
+    crosses = np.abs(across - centre_across) < 40
+    inside_stripe = np.abs((across % 10.0) - 5.0) < 3.5
+    sel = ~known & crosses & inside_stripe
+    assert sel.sum() > 1000
+    assert np.mean(filled[sel, 0] == truth[sel, 0]) > 0.98
+    nearest = _fill_unknown(np.where(known[..., None], truth, 0), known)
+    assert np.mean(nearest[sel, 0] == truth[sel, 0]) < 0.8   # what the old fill gave
