@@ -1,8 +1,9 @@
 """Region rendering against the full frame: the demo courtyard at 512 and
 1024 px wide, the bundled bunny inserted with every map given, the same
-command with and without ``--full-frame``, interleaved, in one run.
+command with and without ``--full-frame`` and with Cycles' adaptive
+sampling on the region (``--adaptive-threshold``), interleaved, in one run.
 
-    .venv/bin/python bench/region_speed.py [--sizes 512,1024] [--samples 64] [--repeats 3]
+    .venv/bin/python bench/region_speed.py [--sizes 512,1024] [--samples 64] [--repeats 3] [--adaptive 0.01]
 
 Prints the median whole-command time and render-stage time of each, their
 ratio, the region's share of the frame, and the object SSIM of the two
@@ -25,6 +26,7 @@ def main():
     ap.add_argument("--sizes", default="512,1024")
     ap.add_argument("--samples", type=int, default=64)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--adaptive", type=float, default=0.01, help="threshold of the adaptive variant (0: skip it)")
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
     from sunlit.bench.metrics import masked_ssim
@@ -46,10 +48,13 @@ def main():
             base = [sys.executable, "-m", "sunlit", "insert", "--scene", str(scene), "--object", str(bundled_mesh()),
                     "--at", f"{col},{row}", "--height", "0.45", "--albedo", "0.75,0.75,0.75", "--roughness", "0.4",
                     "--samples", str(args.samples)]
-            times = {"region": [], "full": []}
-            renders = {"region": [], "full": []}
+            variants = [("region", []), ("full", ["--full-frame"])]
+            if args.adaptive > 0:
+                variants.append(("adaptive", ["--adaptive-threshold", str(args.adaptive)]))
+            times = {k: [] for k, _ in variants}
+            renders = {k: [] for k, _ in variants}
             for _ in range(args.repeats):
-                for kind, extra in (("region", []), ("full", ["--full-frame"])):
+                for kind, extra in variants:
                     o = work / f"{kind}.png"
                     t0 = time.perf_counter()
                     subprocess.run(base + extra + ["-o", str(o)], check=True, capture_output=True)
@@ -62,8 +67,10 @@ def main():
                     **{f"{k}_wall_s": statistics.median(v) for k, v in times.items()},
                     **{f"{k}_render_s": statistics.median(v) for k, v in renders.items()},
                     **{f"{k}_object_ssim": masked_ssim(read_image(work / f"{k}.png"), gt, mask) for k in times}}
-            row_["wall_ratio"] = row_["region_wall_s"] / row_["full_wall_s"]
-            row_["render_ratio"] = row_["region_render_s"] / row_["full_render_s"]
+            for k in times:
+                if k != "full":
+                    row_[f"{k}_wall_ratio"] = row_[f"{k}_wall_s"] / row_["full_wall_s"]
+                    row_[f"{k}_render_ratio"] = row_[f"{k}_render_s"] / row_["full_render_s"]
             print(json.dumps(row_), flush=True)
             out.append(row_)
     if args.json:

@@ -261,20 +261,28 @@ def insertion_region(prep: Prepared, pad_rel: float = 0.5, pad_px: int = 8, max_
     return int(x0), int(y0), int(x1), int(y1)
 
 
-def near_field(prep: Prepared, kind: str, room: bool = True):
+def room_of(prep: Prepared):
+    """The room as a box fitted to the depth and normals
+    (:func:`sunlit.geometry.layout.room_box`, up = the plane's normal), or
+    None without them."""
+    scene, plane = prep.scene, prep.plane
+    if scene.depth is None or scene.normal is None:
+        return None
+    return room_box(scene.camera, scene.depth, scene.normal, plane.normal, plane.point)
+
+
+def near_field(prep: Prepared, kind: str, box=None):
     """What reflections and refractions see near the object (``kind`` as
     ``--near-field``): None for "none" or without a depth map; else the
     visible scene meshed from the depth map and textured with the photo
-    (:class:`sunlit.scene.Backdrop`), and for "room" - where ``room`` allows
-    it (an indoor method) - inside the room's box (:func:`room_box`) whose
-    walls show the envmap as seen from the insertion point. Returns
-    (backdrop or None, record)."""
+    (:class:`sunlit.scene.Backdrop`), and for "room" with a ``box``
+    (:func:`room_of`; an indoor method) inside it, the walls showing the
+    envmap as seen from the insertion point. Returns (backdrop or None,
+    record)."""
     scene, plane = prep.scene, prep.plane
     if kind == "none" or scene.depth is None:
         return None, {"near_field": "none"}
-    box = None
-    if kind == "room" and room and scene.normal is not None:
-        box = room_box(scene.camera, scene.depth, scene.normal, plane.normal, plane.point)
+    box = box if kind == "room" else None
     backdrop = Backdrop.from_depth(scene.camera, scene.depth, scene.image, plane, room=box, origin=plane.point)
     return backdrop, {"near_field": "room" if box is not None else "mesh",
                       **({"room_box": box.to_json()} if box is not None else {})}

@@ -175,11 +175,12 @@ def refine_shadows_step(prep, result, light: ProjectiveLighting):
 def render_and_composite(prep, light: ProjectiveLighting, render):
     """Steps 4-5 for the object as placed in ``prep``; returns (image, visible, record)."""
     req, scene, timer = prep.req, prep.scene, prep.timer
+    with timer.stage("near_field"):
+        kind = req.render.near_field
+        backdrop, near_rec = ins.near_field(prep, kind, box=ins.room_of(prep) if kind == "room" else None)
     with timer.stage("sunlight_map"):
         slm, sun, S_env_o, direct_source = sunlight_map_step(prep, light.envmap)
         albedo, albedo_source = albedo_for_plane(scene.image, scene.albedo, scene.shading)
-    with timer.stage("near_field"):
-        backdrop, near_rec = ins.near_field(prep, req.render.near_field)
     desc = ins.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=sun, backdrop=backdrop)
     with timer.stage("render"):
         renders = ins.render_insertion(desc, render, req.render.progress, form=req.render.composite)

@@ -286,3 +286,17 @@ def test_room_box_shows_the_envmap_from_its_origin_in_a_mirror():
     assert expected < 0.6                                   # a ratio the plain envmap could not give
     corner = (slice(0, 4), slice(0, 4))                    # off the mirror: the camera sees the world, not the box
     assert np.allclose(boxed.combined[corner][..., :3], plain.combined[corner][..., :3], rtol=0.02)
+
+
+def test_device_auto_falls_back_to_the_cpu_and_gpu_without_one_is_an_error():
+    from sunlit.errors import ParameterError
+    kind, _ = cy.gpu_devices()
+    scene = lambda device: Scene(camera=Camera(K=[[20, 0, 8], [0, 20, 6], [0, 0, 1]], width=16, height=12),
+                                 envmap=Envmap(np.full((8, 16, 3), 0.5, np.float32)),
+                                 settings=RenderSettings(samples=1, denoise=False, device=device))
+    res = cy.render_scene(scene("auto"))
+    assert (res.device == "cpu") if kind is None else res.device.startswith(f"gpu ({kind}")
+    assert cy.render_scene(scene("cpu")).device == "cpu"
+    if kind is None:
+        with pytest.raises(ParameterError, match="--device gpu: Cycles finds no GPU"):
+            cy.render_scene(scene("gpu"))
