@@ -134,9 +134,11 @@ def _add_render(p, samples: int, compositing=True):
                             "photo + (with - without), two renders")
         g.add_argument("--near-field", choices=list(NEAR_FIELDS), default="room",
                        help="what reflections and refractions in the object see besides the envmap and the "
-                            "plane: mesh = the visible scene meshed from the depth map, textured with the "
-                            "photo; room = that mesh inside a box fitted to the room, whose walls show the "
-                            "envmap with the room's parallax (indoor method; outdoors room means mesh)")
+                            "lit plane: plane = also the photo on the plane beyond the patch the sunlight map "
+                            "lights; mesh = also the visible scene meshed from the depth map, textured with "
+                            "the photo; room = also a box fitted to the room around that mesh, its walls "
+                            "showing the envmap with the room's parallax (indoor method; outdoors room "
+                            "means mesh)")
 
 
 def _add_estimation(p, projective=True):

@@ -64,7 +64,7 @@ class PlacementOptions:
         return f"{self.at_name} {self.at[0]:g},{self.at[1]:g}"
 
 
-NEAR_FIELDS = ("none", "mesh", "room")
+NEAR_FIELDS = ("none", "plane", "mesh", "room")
 
 
 @dataclass
@@ -77,8 +77,9 @@ class RenderOptions:
     threads: int = 0              # render threads, 0 = every core
     progress: bool = False        # a samples bar on stderr while path tracing
     composite: str = "ratio"      # "ratio" (shadow catcher, Eq. 19) or "additive" (Debevec)
-    near_field: str = "room"      # what reflections / refractions see near the object: "none" (envmap and
-    #                               plane), "mesh" (+ the visible scene from the depth map), "room" (+ a box beyond it)
+    near_field: str = "room"      # what reflections / refractions see: "none" (envmap and the lit plane), "plane"
+    #                               (+ the photo on the plane beyond the sunlit patch), "mesh" (+ the visible
+    #                               scene from the depth map), "room" (+ a box fitted to the room beyond it)
     full_frame: bool = False      # path-trace every pixel (default: only the region the object can change)
     adaptive_threshold: float = 0.0  # > 0: Cycles adaptive sampling, pixels stop below this noise
     device: str = "auto"          # "cpu", "gpu" or "auto" (the GPU when Cycles finds one)

@@ -219,15 +219,26 @@ def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None,
                     plane_radiance=None, backdrop=None, lights=()) -> Scene:
     """The insertion :class:`~sunlit.scene.Scene`: the placed object, the
     proxy plane (albedo seen from the camera; a shadow catcher for the ratio
-    form), the environment, the sunlight map or sun, and the settings."""
+    form), the environment, the sunlight map or sun, and the settings.
+
+    ``plane_radiance`` is what reflections and refractions see on the plane
+    everywhere; without it and with a near field (``--near-field`` other
+    than none) and a sunlight map, they see the photo on the plane beyond
+    the patch the sunlight map lights (:class:`~sunlit.scene.ProxyPlane`)."""
     req, plane = prep.req, prep.plane
     r = req.render
     region = None if r.full_frame else insertion_region(prep)
+    beyond = valid = None
+    if plane_radiance is None and r.near_field != "none" and sunlight_map is not None:
+        plane_radiance, beyond = prep.scene.image, sunlight_map
+        if prep.scene.depth is not None:
+            valid = receiver_pixels(prep.scene.camera, prep.scene.depth, plane)
     return Scene(camera=prep.scene.camera,
                  objects=[SceneObject(mesh_path=req.placement.mesh, transform=prep.object_to_camera,
                                       material=req.placement.material)],
                  plane=ProxyPlane(point=plane.point, normal=plane.normal, albedo=albedo,
-                                  shadow_catcher=shadow_catcher, radiance=plane_radiance),
+                                  shadow_catcher=shadow_catcher, radiance=plane_radiance,
+                                  radiance_beyond=beyond, radiance_valid=valid),
                  envmap=Envmap(envmap), sunlight_map=sunlight_map, sun=sun, lights=list(lights),
                  backdrop=backdrop,
                  settings=RenderSettings(samples=r.samples, seed=r.seed, denoise=r.denoise, threads=r.threads,
@@ -280,8 +291,8 @@ def near_field(prep: Prepared, kind: str, box=None):
     envmap as seen from the insertion point. Returns (backdrop or None,
     record)."""
     scene, plane = prep.scene, prep.plane
-    if kind == "none" or scene.depth is None:
-        return None, {"near_field": "none"}
+    if kind in ("none", "plane") or scene.depth is None:
+        return None, {"near_field": kind if kind == "none" else "plane"}
     box = box if kind == "room" else None
     backdrop = Backdrop.from_depth(scene.camera, scene.depth, scene.image, plane, room=box, origin=plane.point)
     return backdrop, {"near_field": "room" if box is not None else "mesh",

@@ -417,14 +417,91 @@ def add_plane(sc, plane, camera, tmpdir: Path):
         either.operation = "MAXIMUM"
         nt.links.new(lp.outputs["Is Glossy Ray"], either.inputs[0])
         nt.links.new(lp.outputs["Is Transmission Ray"], either.inputs[1])
+        # ... straight from the camera's path (no diffuse bounce before: the plane lit
+        # through the object stays the lit plane)
+        first = nt.nodes.new("ShaderNodeMath")
+        first.operation = "LESS_THAN"
+        first.inputs[1].default_value = 0.5
+        nt.links.new(lp.outputs["Diffuse Depth"], first.inputs[0])
+        fac = _multiply(nt, either.outputs[0], first.outputs[0])
+        # ... in front of the camera (behind it the window coordinates mirror)
+        geo = nt.nodes.new("ShaderNodeNewGeometry")
+        sep = nt.nodes.new("ShaderNodeSeparateXYZ")
+        nt.links.new(geo.outputs["Position"], sep.inputs[0])
+        ahead = nt.nodes.new("ShaderNodeMath")
+        ahead.operation = "GREATER_THAN"
+        ahead.inputs[1].default_value = 1e-3
+        nt.links.new(sep.outputs["Z"], ahead.inputs[0])
+        fac = _multiply(nt, fac, ahead.outputs[0])
+        if plane.radiance_valid is not None:       # where the photo shows the plane
+            valid = nt.nodes.new("ShaderNodeTexImage")
+            mask = np.repeat(np.asarray(plane.radiance_valid, np.float32)[..., None], 3, axis=2)
+            valid.image = _image_from_array(mask, "plane_radiance_valid", tmpdir)
+            valid.extension = "EXTEND"
+            valid.interpolation = "Closest"
+            nt.links.new(tc2.outputs["Window"], valid.inputs["Vector"])
+            fac = _multiply(nt, fac, valid.outputs["Color"])
+        if plane.radiance_beyond is not None:
+            fac = _times_outside_rectangle(nt, fac, plane.radiance_beyond, plane.radiance_inset)
         mix = nt.nodes.new("ShaderNodeMixShader")
-        nt.links.new(either.outputs[0], mix.inputs["Fac"])
+        nt.links.new(fac, mix.inputs["Fac"])
         nt.links.new(bsdf.outputs["BSDF"], mix.inputs[1])
         nt.links.new(emit.outputs["Emission"], mix.inputs[2])
         nt.links.new(mix.outputs["Shader"], out.inputs["Surface"])
+        mat.cycles.emission_sampling = "NONE"   # not a light: only the rays that hit it see the photo
     me.materials.append(mat)
     obj.is_shadow_catcher = bool(plane.shadow_catcher)
     return obj
+
+
+def _multiply(nt, a, b):
+    node = nt.nodes.new("ShaderNodeMath")
+    node.operation = "MULTIPLY"
+    nt.links.new(a, node.inputs[0])
+    nt.links.new(b, node.inputs[1])
+    return node.outputs[0]
+
+
+def _times_outside_rectangle(nt, fac, slm, inset: float):
+    """``fac`` x (the shading point lies outside the sunlight map's
+    rectangle, shrunk to ``inset`` of its size, projected along -v): the
+    point's map coordinates are dot products with the map's axes
+    (orthographic along v)."""
+    geo = nt.nodes.new("ShaderNodeNewGeometry")
+    rel = nt.nodes.new("ShaderNodeVectorMath")
+    rel.operation = "SUBTRACT"
+    rel.inputs[1].default_value = tuple(float(x) for x in slm.center)
+    nt.links.new(geo.outputs["Position"], rel.inputs[0])
+    inside = None
+    for axis, size in ((slm.axis_x, slm.size[0]), (slm.axis_y, slm.size[1])):
+        dot = nt.nodes.new("ShaderNodeVectorMath")
+        dot.operation = "DOT_PRODUCT"
+        dot.inputs[1].default_value = tuple(float(x) for x in axis)
+        nt.links.new(rel.outputs["Vector"], dot.inputs[0])
+        ab = nt.nodes.new("ShaderNodeMath")
+        ab.operation = "ABSOLUTE"
+        nt.links.new(dot.outputs["Value"], ab.inputs[0])
+        lt = nt.nodes.new("ShaderNodeMath")
+        lt.operation = "LESS_THAN"
+        lt.inputs[1].default_value = 0.5 * inset * float(size)
+        nt.links.new(ab.outputs[0], lt.inputs[0])
+        if inside is None:
+            inside = lt.outputs[0]
+        else:
+            both = nt.nodes.new("ShaderNodeMath")
+            both.operation = "MULTIPLY"
+            nt.links.new(inside, both.inputs[0])
+            nt.links.new(lt.outputs[0], both.inputs[1])
+            inside = both.outputs[0]
+    outside = nt.nodes.new("ShaderNodeMath")
+    outside.operation = "SUBTRACT"
+    outside.inputs[0].default_value = 1.0
+    nt.links.new(inside, outside.inputs[1])
+    res = nt.nodes.new("ShaderNodeMath")
+    res.operation = "MULTIPLY"
+    nt.links.new(fac, res.inputs[0])
+    nt.links.new(outside.outputs[0], res.inputs[1])
+    return res.outputs[0]
 
 
 def grid_mesh(points, valid, max_jump):

@@ -127,7 +127,14 @@ class ProxyPlane:
     ratio in one render. ``radiance`` (optional, the photo projected like the
     albedo) is what glossy and transmission rays see where they hit the
     plane - the real ground in a metal or glass object - while camera and
-    diffuse rays see the lit albedo.
+    diffuse rays see the lit albedo. With ``radiance_beyond`` (a
+    :class:`SunlightMap`) they see it only beyond the rectangle that map
+    lights (its inner ``radiance_inset`` part): near the object the lit plane,
+    with the object's own shadow and the light it bounces, far away the
+    real ground, which the sunlight map does not reach. ``radiance_valid``
+    (H x W bool) limits it to the pixels that show the plane (not a post
+    standing on it); rays that bounced diffusely before always see the lit
+    plane.
     """
 
     point: np.ndarray
@@ -136,6 +143,9 @@ class ProxyPlane:
     half_size: float = 1000.0
     shadow_catcher: bool = True
     radiance: np.ndarray | None = None   # H x W x 3 photo: what glossy / transmission rays see on the plane
+    radiance_beyond: object | None = None   # SunlightMap: the photo only outside the patch it lights
+    radiance_valid: np.ndarray | None = None  # H x W bool: where the photo shows the plane (elsewhere: the lit plane)
+    radiance_inset: float = 0.9
 
     def __post_init__(self):
         self.point = np.asarray(self.point, dtype=np.float64).reshape(3)

@@ -300,3 +300,35 @@ def test_device_auto_falls_back_to_the_cpu_and_gpu_without_one_is_an_error():
     if kind is None:
         with pytest.raises(ParameterError, match="--device gpu: Cycles finds no GPU"):
             cy.render_scene(scene("gpu"))
+
+
+def test_plane_radiance_beyond_the_sunlit_patch_only(sphere_obj):
+    """With ``radiance_beyond`` a mirror sees the photo on the plane only
+    outside the patch the sunlight map lights: the floor just in front of the
+    sphere reflects as the lit plane (as without the photo) when the patch
+    covers it, as the photo (red) when the patch lies elsewhere."""
+    M = np.eye(4)
+    M[:3, :3] *= 0.5
+    M[:3, 3] = [0.0, 0.5, 5.0]
+    mirror = Material(base_color=(0.95, 0.95, 0.95), metallic=1.0, roughness=0.0)
+    red = np.zeros((H, W, 3), np.float32)
+    red[..., 0] = 1.0
+    v = _sun_dir()
+    ones = np.ones((8, 8, 3), np.float32)
+    covering = _map_on_floor(ones, size=(4.0, 4.0), v=v)
+    elsewhere = SunlightMap(image=ones, direction=v, center=FLOOR.point + [6.0, 0.0, 6.0] + 2.0 * v,
+                            axis_x=[1.0, 0.0, 0.0], size=(0.5, 0.5))
+
+    def render(radiance, beyond):
+        plane = ProxyPlane(point=FLOOR.point, normal=FLOOR.normal, albedo=(0.8, 0.8, 0.8),
+                           shadow_catcher=False, radiance=radiance, radiance_beyond=beyond)
+        return cy.render_scene(Scene(camera=CAM, objects=[SceneObject(mesh_path=sphere_obj, transform=M,
+                                                                      material=mirror)],
+                                     plane=plane, envmap=Envmap(np.full((16, 32, 3), 1.0, np.float32)),
+                                     sunlight_map=covering, settings=FAST))
+    u, v_ = CAM.project(np.array([[0.0, 0.85, 4.6]]))[0].astype(int)
+    spot = lambda r: r.combined[v_ - 1:v_ + 2, u - 2:u + 3, :3].mean(axis=(0, 1))
+    inside, outside, lit = spot(render(red, covering)), spot(render(red, elsewhere)), spot(render(None, None))
+    assert abs(inside[0] - inside[1]) < 0.1 * inside[0]          # not red: the lit plane
+    assert np.allclose(inside, lit, rtol=0.1)
+    assert outside[0] > 3 * max(outside[1], 1e-3)                 # the photo beyond the patch
