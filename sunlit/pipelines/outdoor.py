@@ -94,9 +94,9 @@ class OutdoorLighting:
     sun_estimate: object = None     # SunEstimate when the direction was estimated
 
 
-def _sky(scene, up):
+def _sky(scene, up, max_pixels: int = 4000):
     ldr = scene.image_path is not None and scene.image_path.suffix.lower() != ".exr"
-    return sky_pixels(scene.camera, scene.image, scene.depth, up, ldr=ldr)
+    return sky_pixels(scene.camera, scene.image, scene.depth, up, ldr=ldr, max_pixels=max_pixels)
 
 
 def sun_step(prep, receiver):
@@ -111,7 +111,8 @@ def sun_step(prep, receiver):
     elif prep.sun_dir is None:
         est = ins.estimate_sun_step(prep, receiver)
         if req.outdoor.sky_sun:
-            checked = sun_from_shadows_and_sky(est, scene.camera, scene.depth, scene.normal, _sky(scene, up), up,
+            checked = sun_from_shadows_and_sky(est, scene.camera, scene.depth, scene.normal,
+                                               _sky(scene, up, max_pixels=400), up,
                                                receiver=receiver, point=prep.plane.point)
             if checked.direction is not None:
                 prep.sun_dir = checked.direction
