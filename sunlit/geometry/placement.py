@@ -155,3 +155,47 @@ def object_corners(bbox_min, bbox_max, M) -> np.ndarray:
     lo, hi = np.asarray(bbox_min), np.asarray(bbox_max)
     c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
     return c @ M[:3, :3].T + M[:3, 3]
+
+
+def changed_region(camera, plane, corners, sun_dir=None, pad_rel: float = 0.5, pad_px: int = 8,
+                   max_fraction: float = 0.6):
+    """The image rectangle an inserted object can change: its bounding box
+    (``corners``, camera space) and their shadows on ``plane`` along the sun
+    direction, projected, padded by ``pad_rel`` of the object's extent in the
+    image plus ``pad_px`` pixels (the light the object bounces onto the
+    plane, the denoiser's reach).
+
+    Parameters
+    ----------
+    camera : Camera
+    plane : Plane
+    corners : (N, 3) camera-space points bounding the object
+    sun_dir : (3,) towards the sun, or None (no shadow to cover)
+    pad_rel, pad_px : float, int
+    max_fraction : float
+        Above this share of the frame the rectangle is not worth it.
+
+    Returns
+    -------
+    (x0, y0, x1, y1) in whole pixels (x1, y1 exclusive), or None - the whole
+    frame - when it would cover more than ``max_fraction`` of the image, or
+    when a point lies behind the camera.
+    """
+    corners = np.asarray(corners, np.float64).reshape(-1, 3)
+    pts = [corners]
+    if sun_dir is not None:
+        v = np.asarray(sun_dir, np.float64)
+        vn = float(v @ plane.normal)
+        if vn > 1e-3:
+            pts.append(corners - (((corners - plane.point) @ plane.normal) / vn)[:, None] * v)
+    pts = np.concatenate(pts)
+    if np.any(pts[:, 2] < 1e-3 * max(float(np.abs(pts[:, 2]).max()), 1e-6)):
+        return None
+    uv, obj = camera.project(pts), camera.project(corners)
+    pad = pad_rel * float(max(np.ptp(obj[:, 0]), np.ptp(obj[:, 1]))) + pad_px
+    x0, y0 = np.floor(uv.min(axis=0) - pad).astype(int)
+    x1, y1 = np.ceil(uv.max(axis=0) + pad).astype(int)
+    x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, camera.width), min(y1, camera.height)
+    if x1 <= x0 or y1 <= y0 or (x1 - x0) * (y1 - y0) > max_fraction * camera.width * camera.height:
+        return None
+    return int(x0), int(y0), int(x1), int(y1)

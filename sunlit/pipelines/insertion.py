@@ -32,7 +32,7 @@ from sunlit.compositing.differential import composite_insertion
 from sunlit.errors import InputFileError, ParameterError, SunlitWarning
 from sunlit.estimation.photo_only import complete_scene, needs_estimation
 from sunlit.geometry.layout import room_box
-from sunlit.geometry.placement import Placement, object_corners, placement_matrix
+from sunlit.geometry.placement import Placement, changed_region, object_corners, placement_matrix
 from sunlit.geometry.plane import Plane, plane_at, plane_depth_map, plane_receiver_mask, receiver_pixels
 from sunlit.io.atomic import atomic_write_json
 from sunlit.io.images import check_drawing, write_image, write_mask_png
@@ -245,31 +245,12 @@ def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None,
                                          region=region, adaptive_threshold=r.adaptive_threshold, device=r.device))
 
 
-def insertion_region(prep: Prepared, pad_rel: float = 0.5, pad_px: int = 8, max_fraction: float = 0.6):
-    """The pixels an insertion can change: the object's bounding box and
-    its shadow on the plane (the box's corners projected along the sun),
-    padded by ``pad_rel`` of the object's size in the image plus ``pad_px``
-    (the light it bounces onto the plane, the denoiser's reach). None - the
-    whole frame - when that covers more than ``max_fraction`` of the image,
-    or when a corner or its shadow is behind the camera. Outside it the
+def insertion_region(prep: Prepared):
+    """The pixels the insertion can change (:func:`changed_region`: the
+    object, its shadow, padding), None for the whole frame. Outside it the
     composite is the photo, as a full-frame render gives within noise
     (docs/benchmarks.md measures both)."""
-    cam, plane, v = prep.scene.camera, prep.plane, prep.sun_dir
-    pts = [prep.corners]
-    if v is not None and float(v @ plane.normal) > 1e-3:
-        from sunlit.lighting.sunlight_map import shadow_on_plane
-        pts.append(shadow_on_plane(prep.corners, plane, v))
-    pts = np.concatenate(pts)
-    if np.any(pts[:, 2] < 1e-3 * max(float(np.abs(pts[:, 2]).max()), 1e-6)):
-        return None
-    uv, obj = cam.project(pts), cam.project(prep.corners)
-    pad = pad_rel * float(max(np.ptp(obj[:, 0]), np.ptp(obj[:, 1]))) + pad_px
-    x0, y0 = np.floor(uv.min(axis=0) - pad).astype(int)
-    x1, y1 = np.ceil(uv.max(axis=0) + pad).astype(int)
-    x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, cam.width), min(y1, cam.height)
-    if x1 <= x0 or y1 <= y0 or (x1 - x0) * (y1 - y0) > max_fraction * cam.width * cam.height:
-        return None
-    return int(x0), int(y0), int(x1), int(y1)
+    return changed_region(prep.scene.camera, prep.plane, prep.corners, prep.sun_dir)
 
 
 def room_of(prep: Prepared):

@@ -135,3 +135,30 @@ def test_bad_placement_raises(kw, match):
 def test_flat_mesh_along_up_raises():
     with pytest.raises(ParameterError, match="--up"):
         placement_matrix([0, 1, 0], [1, 1, 1], _floor_placement())   # zero y extent
+
+
+def test_changed_region_covers_the_box_and_its_shadow_closed_form():
+    """A unit cube standing on the floor 5 units ahead: without a sun the
+    region is the projected cube padded; with the sun 45 deg from the
+    vertical, towards +x, the shadow's far corners (x + height) widen it
+    to the left, by the cube's height."""
+    from sunlit.geometry.camera import Camera
+    from sunlit.geometry.placement import changed_region
+    from sunlit.geometry.plane import Plane
+    cam = Camera(K=[[100, 0, 100], [0, 100, 75], [0, 0, 1]], width=200, height=150)
+    floor = Plane(point=[0.0, 1.0, 5.0], normal=[0.0, -1.0, 0.0])
+    lo, hi = np.array([-0.5, 0.0, 4.5]), np.array([0.5, 1.0, 5.5])   # y down: the cube from the floor up
+    C = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    uv = cam.project(C)
+    size = max(np.ptp(uv[:, 0]), np.ptp(uv[:, 1]))
+    pad = 0.5 * size + 8
+    r = changed_region(cam, floor, C, None)
+    assert r == (int(np.floor(uv[:, 0].min() - pad)), int(np.floor(uv[:, 1].min() - pad)),
+                 int(np.ceil(uv[:, 0].max() + pad)), min(150, int(np.ceil(uv[:, 1].max() + pad))))
+    v = np.array([1.0, -1.0, 0.0]) / np.sqrt(2)                    # up and to the right: shadows go left
+    r2 = changed_region(cam, floor, C, v)
+    shadow_far = np.array([[-0.5 - 1.0, 1.0, 4.5]])                 # the top-left-near corner's shadow
+    assert r2[0] == int(np.floor(cam.project(shadow_far)[0, 0] - pad))
+    assert r2[1:] == r[1:]
+    assert changed_region(cam, floor, C, v, max_fraction=0.05) is None      # too much of the frame
+    assert changed_region(cam, floor, C - [0, 0, 6.0], None) is None        # behind the camera
