@@ -138,7 +138,7 @@ def _add_render(p, samples: int, compositing=True):
                             "lights; mesh = also the visible scene meshed from the depth map, textured with "
                             "the photo; room = also a box fitted to the room around that mesh, its walls "
                             "showing the envmap with the room's parallax (indoor method; outdoors room "
-                            "means mesh)")
+                            "means plane, which measured best there)")
 
 
 def _add_estimation(p, projective=True):

@@ -279,7 +279,10 @@ def render_and_composite(prep, light: OutdoorLighting, render):
         S_env_o = shading_from_envmap(light.envmap, plane.normal[None])[0]
         slm = build_sunlight_map(scene.camera, plane, v, prep.corners, scene.shading_sun, depth=scene.depth) \
             if sunlight else None
-        backdrop, near_rec = ins.near_field(prep, req.render.near_field)
+        # outdoors "room" (the default) is the plane part only: the visible-scene mesh measured worse
+        # there (docs/benchmarks.md, "Rendering fidelity"); "mesh" asks for it
+        kind = "plane" if req.render.near_field == "room" else req.render.near_field
+        backdrop, near_rec = ins.near_field(prep, kind)
     sun = Sun(direction=v, irradiance=tuple(float(x) for x in light.sun_irradiance),
               angle_deg=scene.lighting.get("sun_angle_deg", 0.53))
     desc = ins.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=None if sunlight else sun,
