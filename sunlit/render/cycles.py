@@ -485,23 +485,12 @@ def _times_outside_rectangle(nt, fac, slm, inset: float):
         lt.operation = "LESS_THAN"
         lt.inputs[1].default_value = 0.5 * inset * float(size)
         nt.links.new(ab.outputs[0], lt.inputs[0])
-        if inside is None:
-            inside = lt.outputs[0]
-        else:
-            both = nt.nodes.new("ShaderNodeMath")
-            both.operation = "MULTIPLY"
-            nt.links.new(inside, both.inputs[0])
-            nt.links.new(lt.outputs[0], both.inputs[1])
-            inside = both.outputs[0]
+        inside = lt.outputs[0] if inside is None else _multiply(nt, inside, lt.outputs[0])
     outside = nt.nodes.new("ShaderNodeMath")
     outside.operation = "SUBTRACT"
     outside.inputs[0].default_value = 1.0
     nt.links.new(inside, outside.inputs[1])
-    res = nt.nodes.new("ShaderNodeMath")
-    res.operation = "MULTIPLY"
-    nt.links.new(fac, res.inputs[0])
-    nt.links.new(outside.outputs[0], res.inputs[1])
-    return res.outputs[0]
+    return _multiply(nt, fac, outside.outputs[0])
 
 
 def grid_mesh(points, valid, max_jump):
