@@ -7,6 +7,7 @@ The facade (what the command line does, from Python in as many steps)::
     record = sunlit.insert("photo.jpg", object="chair.glb", at=(412, 388), height=0.9,
                            output="out.png", scene="my_scene/", samples=32)
     sun = sunlit.estimate_sun(scene="my_scene/")            # the `sunlit sun` record
+    lamps = sunlit.lights("scan/", "lights.json")            # the `sunlit lights` file
     folder = sunlit.load_scene("my_scene/")                  # a SceneFolder (linear arrays)
     result = sunlit.render(description)                      # a sunlit.scene.Scene -> RenderResult
 
@@ -86,6 +87,20 @@ def estimate_sun(scene, image=None, at=None, refine: bool = True, overlay=None, 
     return estimate_sun_cli(image, scene, at=at, refine=refine, overlay=overlay, max_size=max_size)
 
 
+def lights(source, output, overlay=None, panorama_out=None, response=None, max_lights: int = 16,
+           panorama_width: int = 1024, progress: bool = False) -> dict:
+    """Light sources of a scan folder or an HDR panorama (`sunlit lights`); writes the lights
+    file ``output`` (and the optional overlay / panorama) and returns it as a dict.
+
+    Examples
+    --------
+    >>> sunlit.lights("room.hdr", "lights.json")["lights"][0]["direction"]   # doctest: +SKIP
+    """
+    from sunlit.pipelines.lights import lights_cli
+    return lights_cli(source, output, overlay=overlay, panorama_out=panorama_out, response=response,
+                      max_lights=max_lights, panorama_width=panorama_width, progress=progress)
+
+
 def load_scene(path=None, image=None, max_size=None):
     """A scene folder (SPEC) as a :class:`sunlit.io.scene_folder.SceneFolder`
     of linear float32 arrays, every file checked."""
@@ -102,4 +117,4 @@ def __getattr__(name):
     raise AttributeError(f"module 'sunlit' has no attribute {name!r}")
 
 
-__all__ = ["METHODS", "__version__", "estimate_sun", "insert", "load_scene", "render"]
+__all__ = ["METHODS", "__version__", "estimate_sun", "insert", "lights", "load_scene", "render"]

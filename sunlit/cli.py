@@ -152,6 +152,14 @@ def _add_estimation(p, projective=True):
         g.add_argument("--no-envmap-calibration", action="store_true",
                        help="use a given envmap as it is (by default it is scaled so its shading on the "
                             "plane equals the photo's environment shading next to the object)")
+        g.add_argument("--lights", type=Path, metavar="lights.json",
+                       help="a lights file from `sunlit lights`: its point lights (position, colour, power) "
+                            "join the render, their pixels are taken out of the envmap so they do not count "
+                            "twice, and its sun direction is used when none is given. A scan's file is in "
+                            "the scan's world frame: the scene's camera.json then needs world_to_camera")
+        g.add_argument("--lights-exposure", type=float, metavar="T",
+                       help="the photo's exposure in the lights file's units (default: the file's exposure "
+                            "of the frame with the photo's file name, else 1)")
         g.add_argument("--diffusion-model", type=Path, metavar="DIR",
                        help="shadow refinement step 2: a local diffusers inpainting model folder "
                             "(needs diffusers + torch; nothing is downloaded)")
@@ -247,7 +255,8 @@ def _options(args) -> dict:
                                 adaptive_threshold=args.adaptive_threshold, device=args.device),
         "estimation": EstimationOptions(sun_dir=args.sun_dir, shadow_refine=a.get("shadow_refine", "auto"),
                                         calibrate_envmap=not a.get("no_envmap_calibration", False),
-                                        diffusion_model=a.get("diffusion_model")),
+                                        diffusion_model=a.get("diffusion_model"), lights=a.get("lights"),
+                                        lights_exposure=a.get("lights_exposure")),
         "photo": PhotoOptions(camera_height=args.camera_height, fov_deg=args.fov, K=args.K,
                               plane_normal=a.get("plane_normal"), decomposition=a.get("decomposition", "sun_matte"),
                               depth_model=a.get("depth_model"), intrinsics_model=a.get("intrinsics_model"),
@@ -454,6 +463,48 @@ def cmd_decompose(args):
     return 0
 
 
+def _add_lights(sub):
+    p = sub.add_parser(
+        "lights", help="light sources (sun, lamps) of a scanned room or an HDR panorama, as a lights file",
+        description="Light-source paper §4.1-4.2. A scan folder (mesh, frames.json with each frame's "
+                    "K and cam_from_world, optional 16-bit depth PNGs; docs/SPEC.md): the frames are "
+                    "linearised, every mesh vertex is reprojected into every frame (depth test), the "
+                    "per-frame exposures and vertex radiance solved (Eqs. 1-2), a panorama of the relit "
+                    "mesh rendered from the capture pose nearest the mesh's centre, point lights detected "
+                    "on its illuminance map (Eq. 3: blur, peak, flood fill, ellipse cone, spherical "
+                    "Gaussian fit) and placed with its distance map, and the sun found among the frames' "
+                    "depth-less (window) pixels. One HDR panorama (.hdr/.exr, 2:1): the same detection; "
+                    "the brightest light is reported as the sun, the rest as distant lights. Writes the "
+                    "lights file (JSON, docs/SPEC.md 'A lights file'), which sunlit insert --lights reads.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("source", type=Path, help="a scan folder, or an equirectangular HDR panorama")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="lights.json", help="the lights file")
+    p.add_argument("--overlay", type=Path, metavar="lights.png",
+                   help="draw the panorama with each light's ellipse, rank, type and EV")
+    p.add_argument("--panorama-out", type=Path, metavar="pano.exr",
+                   help="write the panorama the lights were found on (scans: the relit mesh)")
+    p.add_argument("--response", metavar="GAMMA|FILE",
+                   help="inverse camera response: a gamma (codes ** GAMMA) or a table file (one value per "
+                        "code, columns per channel); default: the sRGB curve. Also lets an LDR panorama "
+                        "be used (its lights are then lower bounds)")
+    p.add_argument("--max-lights", type=int, default=16, metavar="N", help="report at most N lights")
+    p.add_argument("--panorama-width", type=int, default=1024, metavar="PX",
+                   help="width of a scan's panorama (height = width / 2)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_lights)
+
+
+def cmd_lights(args):
+    from sunlit.pipelines.lights import lights_cli
+    rec = lights_cli(args.source, args.output, overlay=args.overlay, panorama_out=args.panorama_out,
+                     response=args.response, max_lights=args.max_lights, panorama_width=args.panorama_width,
+                     progress=not args.no_progress)
+    kinds = [r["type"] for r in rec["lights"]]
+    counts = ", ".join(f"{kinds.count(k)} {k}" for k in dict.fromkeys(kinds))
+    _say(f"wrote {args.output}: {len(kinds)} lights ({counts}) in {rec['timings']['total']:.1f} s")
+    return 0
+
+
 def _add_demo(sub):
     p = sub.add_parser(
         "demo", help="render an example sunlit scene and insert the bundled bunny into it",
@@ -510,9 +561,13 @@ def _add_bench(sub):
     m.add_argument("out", type=Path, help="benchmark folder to create or extend")
     m.add_argument("--cases", type=int, default=40, help="number of cases")
     m.add_argument("--seed", type=int, default=0, help="random seed (case i uses [seed, i])")
-    m.add_argument("--kind", choices=["indoor", "outdoor"], default="indoor")
-    m.add_argument("--res", type=int, default=512, help="image width (height is 3/4 of it)")
-    m.add_argument("--samples", type=int, default=32, help="path-tracing samples (denoised)")
+    m.add_argument("--kind", choices=["indoor", "outdoor", "scan"], default="indoor",
+                   help="scan: rooms filmed on a walk-through (mesh, auto-exposed frames, poses, depth) with "
+                        "their true lights and exposures, for `sunlit lights` and `bench run --method lights`")
+    m.add_argument("--res", type=int, help="image width (height is 3/4 of it); default 512, scans 320")
+    m.add_argument("--samples", type=int, help="path-tracing samples (denoised); default 32, scans 16")
+    m.add_argument("--frames", type=int, default=40, help="scans: frames on the walk-through (plus up to 3 "
+                                                          "looking at the sun through the window)")
     m.add_argument("--meshes", type=Path, metavar="DIR", help="extra meshes to insert (OBJ/PLY/STL/glTF)")
     m.set_defaults(func=cmd_bench_make)
     r = bsub.add_parser(
@@ -524,7 +579,9 @@ def _add_bench(sub):
                     "(results.md/.csv/.json, contact_sheet.png) and DIR/results/summary.md.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     r.add_argument("dir", type=Path, help="benchmark folder made by `sunlit bench make`")
-    r.add_argument("--method", default="projective", choices=["projective", "outdoor", "envmap", "texture"])
+    r.add_argument("--method", default="projective", choices=["projective", "outdoor", "envmap", "texture", "lights"],
+                   help="lights: `sunlit lights` on scan cases (bench make --kind scan), scored for detection, "
+                        "sun direction, positions, intensities and exposures (--mode and --samples unused)")
     r.add_argument("--mode", default="given", choices=["given", "intrinsics", "geometry", "image"])
     r.add_argument("--samples", type=int, default=32, help="path-tracing samples per insertion")
     r.add_argument("--limit", type=int, help="score only the first N cases")
@@ -565,6 +622,18 @@ def cmd_bench_make(args):
     from sunlit.bench.make import make_benchmark
     check_number("--cases", args.cases, 1, 100_000, integer=True)
     check_number("--seed", args.seed, 0, MAX_SEED, integer=True)
+    scan = args.kind == "scan"
+    args.res = args.res if args.res is not None else (320 if scan else 512)
+    args.samples = args.samples if args.samples is not None else (16 if scan else 32)
+    if scan:
+        from sunlit.bench.scans import make_scan_benchmark
+        check_number("--res", args.res, 32, 4096, integer=True)
+        check_number("--samples", args.samples, 1, MAX_SAMPLES, integer=True)
+        check_number("--frames", args.frames, 4, 10_000, integer=True)
+        summary = make_scan_benchmark(args.out, args.cases, seed=args.seed, res=args.res, samples=args.samples,
+                                      frames=args.frames, say=_say)
+        print(json.dumps(summary, indent=2))
+        return 0
     check_number("--res", args.res, 32, 8192, integer=True)
     check_number("--samples", args.samples, 1, MAX_SAMPLES, integer=True)
     summary = make_benchmark(args.out, args.cases, seed=args.seed, kind=args.kind, res=args.res,
@@ -579,6 +648,11 @@ def cmd_bench_run(args):
     check_number("--jobs", args.jobs, 1, 256, integer=True)
     if args.limit is not None:
         check_number("--limit", args.limit, 1, 1_000_000, integer=True)
+    if args.method == "lights":
+        from sunlit.bench.scans import run_scan_benchmark
+        summary = run_scan_benchmark(args.dir, limit=args.limit, say=_say)
+        print(json.dumps(summary, indent=2))
+        return 0
     options, tags = {}, []
     for dest, is_set, option, tag, fits in ABLATIONS:
         value = getattr(args, dest)
@@ -616,7 +690,8 @@ def build_parser():
                     "and insert virtual 3D objects with consistent shadows.")
     parser.add_argument("--version", action="version", version=f"sunlit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
-    for add in (_add_insert, _add_animate, _add_sun, _add_calibrate, _add_decompose, _add_demo, _add_bench):
+    for add in (_add_insert, _add_animate, _add_sun, _add_calibrate, _add_decompose, _add_lights, _add_demo,
+                _add_bench):
         add(sub)
     return parser
 

@@ -102,8 +102,13 @@ class EstimationOptions:
     shadow_refine: str = "auto"   # "global" (§3.3 step 1), "none", or "auto": global when the envmap is estimated
     calibrate_envmap: bool = True  # scale a given envmap to the photo's environment shading at the object
     diffusion_model: Path | None = None  # local diffusers inpainting model (§3.3 step 2)
+    lights: Path | None = None    # a lights file (sunlit lights): its point lights and sun join the render
+    lights_exposure: float | None = None  # the photo's exposure in the lights file's units (default: looked up)
 
     def __post_init__(self):
+        self.lights = _path(self.lights)
+        if self.lights_exposure is not None:
+            self.lights_exposure = check_number("--lights-exposure", self.lights_exposure, 0, 1e9, lo_open=True)
         if self.sun_dir is not None:
             self.sun_dir = tuple(unit_vector(check_numbers("--sun-dir", self.sun_dir, 3, "X,Y,Z"), "--sun-dir"))
         self.shadow_refine = check_choice("--shadow-refine", self.shadow_refine, ("auto", "global", "none"))

@@ -112,3 +112,74 @@ def write_floor_scene(folder):
 @pytest.fixture
 def floor_scene(tmp_path):
     return write_floor_scene(tmp_path / "scene")
+
+
+# ---------------------------------------------------------------------------
+# A ray-cast scanned room (light-source issue): mesh, frames, depth, truth
+# ---------------------------------------------------------------------------
+
+from sunlit.bench.scans import box_room_mesh, box_room_normals, pose_looking, raycast_frame  # noqa: E402
+
+
+@dataclass
+class SynthScan:
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray
+    frames: list            # [(codes uint8 HxWx3, depth m, K, pose)]
+    exposures: np.ndarray
+    sun: np.ndarray
+    lamp: np.ndarray
+    lamp_radius: float
+
+
+@pytest.fixture(scope="session")
+def synth_scan():
+    """A box room (4 x 2.6 x 5 m) with a window in the far wall, a clipped lamp sphere, the sun
+    shining through the window onto the floor (ray-cast), filmed in 28 auto-exposed 8-bit
+    frames plus 2 looking at the sun; depth has holes at the window."""
+    pytest.importorskip("open3d")
+    from sunlit.bench.scans import uv_sphere
+    from sunlit.colour import linear_to_srgb
+    from sunlit.geometry.raycast import MeshRaycaster
+    V, F = box_room_mesh(n=40)
+    cen = V[F].mean(axis=1)
+    window = ((np.abs(cen[:, 2] - 2.5) < 1e-6) & (np.abs(cen[:, 0] - 0.3) < 0.8)
+              & (cen[:, 1] > -1.15) & (cen[:, 1] < 0.2))
+    F = F[~window]
+    N = box_room_normals(V)
+    lamp, r = np.array([-1.0, 0.2, 0.8]), 0.08
+    lv, lf = uv_sphere(lamp, r, 8, 12)
+    ln = (lv - lamp) / r
+    F = np.concatenate([F, lf + len(V)])
+    V = np.concatenate([V, lv])
+    N = np.concatenate([N, ln])
+    sun = np.array([0.1, -0.45, 1.0])
+    sun /= np.linalg.norm(sun)
+    rc = MeshRaycaster(V, F)
+    rgb = 0.12 + 0.08 * (1 + np.sin(1.3 * V[:, [0]] + 0.2) * np.cos(0.7 * V[:, [2]])) * np.array([[1.0, 0.9, 0.8]])
+    floor = V[:, 1] > 1.29
+    t, _, _ = rc.cast(V[floor] - 1e-3 * np.array([0, 1.0, 0]), np.broadcast_to(sun, (floor.sum(), 3)))
+    lit = np.zeros(len(V), bool)
+    lit[np.nonzero(floor)[0][~np.isfinite(t)]] = True
+    rgb[lit] += 1.2
+    rgb[len(V) - len(lv):] = 60.0 * np.array([1.0, 0.85, 0.7])
+
+    def sky(d):
+        out = np.tile([0.6, 0.7, 0.9], (len(d), 1))
+        out[d @ sun > np.cos(np.radians(1.0))] = 3000.0
+        return out
+    K = np.array([[70.0, 0, 48], [0, 70, 36], [0, 0, 1]])
+    frames, exposures = [], []
+    poses = [pose_looking(np.radians(12 * k), np.radians(-15 + 20 * np.sin(k)), [0.4 * np.sin(k / 3), 0.0, -0.5])
+             for k in range(28)]
+    yaw, pitch = np.arctan2(sun[0], sun[2]), np.arcsin(-sun[1])
+    poses += [pose_looking(yaw, pitch, [0.0, 0.3, -0.6]), pose_looking(yaw + 0.05, pitch, [0.2, 0.2, -0.4])]
+    for pose in poses:
+        rad, depth = raycast_frame(rc, F, rgb, K, pose, 96, 72, sky)
+        lum = rad @ np.array([0.2126, 0.7152, 0.0722])
+        e = 0.18 / np.mean(np.minimum(lum, np.percentile(lum, 95)))
+        codes = np.round(linear_to_srgb(np.clip(rad * e, 0, 1)) * 255).astype(np.uint8)
+        frames.append((codes, depth, K, pose))
+        exposures.append(e)
+    return SynthScan(V, F, N, frames, np.array(exposures), sun, lamp, r)

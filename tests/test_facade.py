@@ -78,3 +78,15 @@ def test_library_warns_instead_of_printing(floor_scene, tmp_path, capsys):
                  "--at", "16,20", "--height", "0.3", "--samples", "1", "-o", str(tmp_path / "c.png")]) == 0
     warn = [ln for ln in capsys.readouterr().err.splitlines() if "warning" in ln]
     assert len(warn) == 1 and warn[0].startswith("sunlit: warning: no sunlit/shadowed ground")
+
+
+def test_lights_facade_equals_the_command_line(tmp_path):
+    pano = np.zeros((64, 128, 3), np.float32)
+    pano[20, 30] = 500.0
+    pano[40, 100] = 200.0
+    write_exr(tmp_path / "p.exr", pano)
+    rec = sunlit.lights(tmp_path / "p.exr", tmp_path / "a.json")
+    assert main(["lights", str(tmp_path / "p.exr"), "-o", str(tmp_path / "b.json")]) == 0
+    cli = json.loads((tmp_path / "b.json").read_text())
+    assert [r["direction"] for r in rec["lights"]] == [r["direction"] for r in cli["lights"]]
+    assert len(rec["lights"]) == 2 and rec["lights"][0]["type"] == "directional"

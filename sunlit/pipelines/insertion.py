@@ -84,6 +84,8 @@ class Prepared:
     object_to_camera: np.ndarray = None
     corners: np.ndarray = None
     estimated: dict | None = None  # what complete_scene estimated
+    lamps: list = field(default_factory=list)   # PointLights from --lights (camera space, photo's exposure)
+    lamps_info: dict | None = None
 
     @property
     def scale(self) -> float:
@@ -92,7 +94,8 @@ class Prepared:
 
 def _inputs(req: InsertRequest) -> list:
     o = req.outdoor
-    return [req.image, req.placement.mesh, o.sun_scribbles, o.shadow_scribbles, o.material_strokes]
+    return [req.image, req.placement.mesh, o.sun_scribbles, o.shadow_scribbles, o.material_strokes,
+            req.estimation.lights]
 
 
 def prepare(req: InsertRequest, mesh_bounds, extras=(), layout: str = "box",
@@ -133,9 +136,17 @@ def prepare(req: InsertRequest, mesh_bounds, extras=(), layout: str = "box",
     with timer.stage("plane"):
         plane = proxy_plane(scene, pixel, at, req.placement.at_label)
         sun_dir, source = given_sun_direction(req, scene)
+    lamps, lamps_info = [], None
+    if req.estimation.lights is not None:
+        with timer.stage("lights"):
+            lamps, file_sun, lamps_info = lights_from_file(req.estimation.lights, scene, req.image,
+                                                           req.estimation.lights_exposure)
+            if sun_dir is None and file_sun is not None:
+                sun_dir, source = file_sun, "--lights"
     with timer.stage("mesh"):
         bounds = mesh_bounds(req.placement.mesh)
-    prep = Prepared(req, timer, outputs, scene, pixel, plane, sun_dir, source, bounds, estimated=estimated)
+    prep = Prepared(req, timer, outputs, scene, pixel, plane, sun_dir, source, bounds, estimated=estimated,
+                    lamps=lamps, lamps_info=lamps_info)
     place_object(prep, plane.point, req.placement.rotate_deg)
     return prep
 
@@ -167,6 +178,91 @@ def proxy_plane(scene: SceneFolder, pixel, at, label: str = "--at") -> Plane:
         raise ParameterError(f"{label} has no normal in {where['normal']}; "
                              "pick a pixel on a visible surface or give --plane-normal X,Y,Z")
     return plane_at(scene.camera, scene.depth, scene.normal, at)[0]
+
+
+def lights_from_file(path, scene: SceneFolder, photo=None, exposure: float | None = None):
+    """``--lights``: the point lights and the sun of a lights file (docs/SPEC.md) in the
+    photo's camera space and exposure.
+
+    Positions and directions in the file's ``frame``: ``world`` (a scan) goes through the
+    scene camera's ``world_to_camera``; ``panorama`` and ``camera`` are camera space already
+    (SPEC envmap axes). Powers are in the file's radiance units (a scan: frame 0's), so they
+    are multiplied by the photo's exposure in those units: ``exposure``, else the file's
+    exposure of the frame whose file name is the photo's, else 1. ``sg`` lights (distant
+    lobes of a panorama) are left out: they are the envmap's own pixels.
+
+    Returns
+    -------
+    lamps : list of PointLight
+    sun_dir : ndarray or None, camera space, towards the sun
+    info : dict for the record
+    """
+    from sunlit.geometry.directions import normalize
+    from sunlit.io.files import read_json
+    from sunlit.scene import PointLight
+    rec = read_json(path, "lights file", flag="--lights")
+    if not isinstance(rec, dict) or not isinstance(rec.get("lights"), list):
+        raise InputFileError(f"--lights {path}: not a lights file (no 'lights' list); make one with `sunlit lights`")
+    frame = rec.get("frame", "camera")
+    R, t = np.eye(3), np.zeros(3)
+    if frame == "world":
+        M = scene.camera.world_to_camera
+        if M is None:
+            raise ParameterError(f"--lights {path} is in a scan's world frame, but the scene's camera.json has no "
+                                 "world_to_camera: add the photo's pose (4x4 world-to-camera) to camera.json")
+        R, t = np.asarray(M, float)[:3, :3], np.asarray(M, float)[:3, 3]
+    elif frame not in ("camera", "panorama"):
+        raise InputFileError(f"--lights {path}: unknown frame {frame!r} (world, camera or panorama)")
+    source = "--lights-exposure"
+    if exposure is None:
+        table = rec.get("exposure") or {}
+        name = Path(photo).name if photo is not None else None
+        hit = [v for k, v in table.items() if name is not None and Path(k).name == name]
+        exposure, source = (float(hit[0]), "the lights file's frame") if hit else (1.0, "default 1")
+    lamps, sun = [], None
+    for k, lt in enumerate(rec["lights"]):
+        kind = lt.get("type") if isinstance(lt, dict) else None
+        try:
+            if kind == "point":
+                p = R @ np.asarray(lt["position"], float) + t
+                colour = np.asarray(lt.get("color", (1, 1, 1)), float)
+                power = float(lt["intensity"]) * exposure
+                if not (np.all(np.isfinite(p)) and np.isfinite(power) and power >= 0 and np.all(colour >= 0)):
+                    raise ValueError
+                radius = float(lt.get("distance", 1.0)) * np.tan(np.radians(float(lt.get("cone_deg", 1.0))) / 2)
+                lamps.append(PointLight(position=p, color=tuple(colour), power_w=power,
+                                        radius=float(np.clip(radius, 0.005, 0.5))))
+            elif kind == "directional" and sun is None:
+                sun = normalize(R @ np.asarray(lt["direction"], float))
+        except (KeyError, TypeError, ValueError):
+            raise InputFileError(f"--lights {path}: light {k} ({kind}) lacks a finite position/direction, "
+                                 "colour or intensity") from None
+    info = {"lights_file": str(path), "lights_frame": frame, "lamps_added": len(lamps),
+            "lights_exposure": exposure, "lights_exposure_source": source}
+    return lamps, sun, info
+
+
+def without_lamps(envmap, lamps, point) -> np.ndarray:
+    """The envmap seen from ``point`` with each lamp's disc (its radius at its distance, plus
+    one pixel) replaced by the median of the ring around it: the lamp is rendered as a light,
+    so its pixels must not light the object a second time."""
+    from sunlit.lighting.envmap import equirect_directions
+    env = np.array(envmap, dtype=np.float32, copy=True)
+    H, W = env.shape[:2]
+    dirs = equirect_directions(W, H)
+    pix = np.pi / H
+    for lamp in lamps:
+        v = np.asarray(lamp.position, float) - np.asarray(point, float)
+        d = float(np.linalg.norm(v))
+        if d <= 1e-9:
+            continue
+        half = np.arctan2(lamp.radius, d) + pix
+        cosang = dirs @ (v / d)
+        disc = cosang > np.cos(half)
+        ring = (cosang > np.cos(2 * half + 2 * pix)) & ~disc
+        if disc.any() and ring.any():
+            env[disc] = np.median(env[ring], axis=0)
+    return env
 
 
 def given_sun_direction(req: InsertRequest, scene: SceneFolder):
@@ -227,19 +323,22 @@ def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None,
     the patch the sunlight map lights (:class:`~sunlit.scene.ProxyPlane`)."""
     req, plane = prep.req, prep.plane
     r = req.render
-    region = None if r.full_frame else insertion_region(prep)
+    # lamps from --lights cast shadows the region (built for the sun's) does not bound: full frame
+    region = None if r.full_frame or prep.lamps else insertion_region(prep)
     beyond = valid = None
     if plane_radiance is None and r.near_field != "none" and sunlight_map is not None:
         plane_radiance, beyond = prep.scene.image, sunlight_map
         if prep.scene.depth is not None:
             valid = receiver_pixels(prep.scene.camera, prep.scene.depth, plane)
+    if prep.lamps:
+        envmap = without_lamps(envmap, prep.lamps, plane.point)
     return Scene(camera=prep.scene.camera,
                  objects=[SceneObject(mesh_path=req.placement.mesh, transform=prep.object_to_camera,
                                       material=req.placement.material)],
                  plane=ProxyPlane(point=plane.point, normal=plane.normal, albedo=albedo,
                                   shadow_catcher=shadow_catcher, radiance=plane_radiance,
                                   radiance_beyond=beyond, radiance_valid=valid),
-                 envmap=Envmap(envmap), sunlight_map=sunlight_map, sun=sun, lights=list(lights),
+                 envmap=Envmap(envmap), sunlight_map=sunlight_map, sun=sun, lights=list(lights) + list(prep.lamps),
                  backdrop=backdrop,
                  settings=RenderSettings(samples=r.samples, seed=r.seed, denoise=r.denoise, threads=r.threads,
                                          region=region, adaptive_threshold=r.adaptive_threshold, device=r.device))
@@ -344,6 +443,7 @@ def base_record(prep: Prepared, method: str) -> dict:
         "seed": req.render.seed,
         "camera_K": prep.scene.camera.K.tolist(),
         **({"photo_only": prep.estimated} if prep.estimated else {}),
+        **(prep.lamps_info or {}),
     }
 
 

@@ -283,6 +283,9 @@ def principled_material(name, material):
     bsdf.inputs["Transmission Weight"].default_value = material.transmission
     bsdf.inputs["IOR"].default_value = material.ior
     bsdf.inputs["Specular IOR Level"].default_value = material.specular
+    if max(material.emission) > 0:     # strength 1: the colour is the emitted radiance (checked in a render)
+        bsdf.inputs["Emission Color"].default_value = (*material.emission, 1.0)
+        bsdf.inputs["Emission Strength"].default_value = 1.0
     if material.texture is not None:
         _base_colour_texture(mat.node_tree, bsdf, material.texture)
     return mat

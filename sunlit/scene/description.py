@@ -65,9 +65,11 @@ class Material:
     ior: float = 1.45
     specular: float = 0.5          # Principled "Specular IOR Level"; 0 = Lambertian diffuse
     texture: CheckerTexture | BandsTexture | None = None   # replaces base_color when given
+    emission: tuple = (0.0, 0.0, 0.0)   # emitted radiance (linear RGB, the envmap's units); > 0 makes a light
 
     def __post_init__(self):
         self.base_color = tuple(check_number("--albedo", x, 0, 1) for x in _rgb(self.base_color))
+        self.emission = tuple(check_number("emission", x, 0, 1e9) for x in _rgb(self.emission))
         for name in ("roughness", "metallic", "transmission", "specular"):
             setattr(self, name, check_number(f"--{name}", getattr(self, name), 0, 1))
         self.ior = check_number("ior", self.ior, 1, 5)

@@ -1,0 +1,62 @@
+"""Ray casting against a triangle mesh (Open3D's ``RaycastingScene``, Embree on the CPU).
+
+Open3D is imported when a :class:`MeshRaycaster` is built (it takes ~3 s to
+import), so the rest of sunlit does not pay for it.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from sunlit.errors import MissingDependencyError, ParameterError
+
+
+class MeshRaycaster:
+    """Cast rays against ``vertices`` (N x 3) and triangle ``faces`` (M x 3).
+
+    Examples
+    --------
+    >>> rc = MeshRaycaster([[-1, -1, 2], [1, -1, 2], [0, 1, 2]], [[0, 1, 2]])
+    >>> round(float(rc.cast([[0, 0, 0]], [[0, 0, 1]])[0][0]), 5)   # float32 inside
+    2.0
+    """
+
+    def __init__(self, vertices, faces):
+        try:
+            import open3d as o3d
+        except ImportError as e:   # pragma: no cover - a dependency of sunlit
+            raise MissingDependencyError(f"ray casting needs open3d ({e}); pip install open3d") from e
+        v = np.asarray(vertices, dtype=np.float32).reshape(-1, 3)
+        f = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+        if len(f) == 0 or f.min() < 0 or f.max() >= len(v):
+            raise ParameterError(f"mesh faces must index its {len(v)} vertices (got {len(f)} faces)")
+        if not np.all(np.isfinite(v)):
+            raise ParameterError("mesh vertices must be finite")
+        self._o3d = o3d
+        self.scene = o3d.t.geometry.RaycastingScene()
+        self.scene.add_triangles(o3d.core.Tensor(v), o3d.core.Tensor(f.astype(np.uint32)))
+
+    def cast(self, origins, directions, chunk: int = 1 << 20):
+        """Nearest hits of rays ``origins + t directions``.
+
+        Returns
+        -------
+        t_hit : (R,) float64, inf where a ray misses (in units of ``|directions|``)
+        triangle : (R,) int64, -1 where it misses
+        uv : (R, 2) float64 barycentric coordinates of the hit (weights of vertices 1 and 2)
+        """
+        o = np.asarray(origins, dtype=np.float32).reshape(-1, 3)
+        d = np.asarray(directions, dtype=np.float32).reshape(-1, 3)
+        o, d = np.broadcast_arrays(o, d)
+        n = len(d)
+        t = np.empty(n)
+        tri = np.empty(n, dtype=np.int64)
+        uv = np.empty((n, 2))
+        for s in range(0, n, chunk):
+            rays = np.concatenate([o[s:s + chunk], d[s:s + chunk]], axis=1)
+            ans = self.scene.cast_rays(self._o3d.core.Tensor(np.ascontiguousarray(rays)))
+            t[s:s + chunk] = ans["t_hit"].numpy()
+            ids = ans["primitive_ids"].numpy().astype(np.int64)
+            ids[~np.isfinite(t[s:s + chunk])] = -1
+            tri[s:s + chunk] = ids
+            uv[s:s + chunk] = ans["primitive_uvs"].numpy()
+        return t, tri, uv
