@@ -147,8 +147,9 @@ def walkthrough_poses(spec: SyntheticScene, room, n_frames: int, rng) -> list:
 
 
 def sun_frames(spec: SyntheticScene, path, n: int = 3) -> list:
-    """Up to ``n`` frames that look at the sun through the window, from points of the path
-    whose ray towards the sun leaves through the opening (a scan that never sees the sun
+    """Up to ``n`` frames that look at the sun through the window, from points of the path (or
+    of a 0.3 m grid over the room at 1.5, 1.1 and 0.7 m) whose ray towards the sun leaves
+    through the opening (a scan that never sees the sun
     cannot find it: §4.2.2 looks for it among the depth-less pixels)."""
     if not spec.portals:
         return []
@@ -160,7 +161,8 @@ def sun_frames(spec: SyntheticScene, path, n: int = 3) -> list:
     along /= np.linalg.norm(along)
     out = []
     (x0, x1), (y0, y1) = _room_extent(spec)
-    grid = [(x, y, 1.5) for x in np.arange(x0 + 0.5, x1 - 0.4, 0.3) for y in np.arange(y0 + 0.5, y1 - 0.4, 0.3)]
+    grid = [(x, y, z) for z in (1.5, 1.1, 0.7) for x in np.arange(x0 + 0.5, x1 - 0.4, 0.3)
+            for y in np.arange(y0 + 0.5, y1 - 0.4, 0.3)]
     candidates = [fs for fs in path] + [dataclasses.replace(path[0], camera_position=g) for g in grid]
     for fs in candidates:
         p = np.asarray(fs.camera_position, float)
@@ -267,12 +269,9 @@ def auto_exposure(radiance, key: float = 0.18, highlight_percentile: float = 95.
     return float(key / max(np.mean(np.minimum(lum, cap)), 1e-6))
 
 
-def make_scan_case(case_dir: Path, seed: int, width: int = 320, height: int = 240, samples: int = 16,
-                   n_frames: int = 40, mesh_spacing: float = 0.06, progress=None) -> dict:
-    """Render one scan case into ``case_dir`` (``scan/`` + ``truth.json``); returns the truth."""
-    import cv2
-
-    from sunlit.io.scan import write_ply_mesh
+def scan_case_recipe(seed: int, width: int, height: int, samples: int, n_frames: int):
+    """The room, lamps and frames of a case (its seed decides everything): (spec, lamps,
+    frames incl. the sun frames, the sun frames)."""
     rng = np.random.default_rng(seed)
     spec, _ = random_room(rng, width=width, height=height, samples=samples)
     spec.sun_irradiance = float(rng.uniform(3.0, 6.0))
@@ -282,7 +281,75 @@ def make_scan_case(case_dir: Path, seed: int, width: int = 320, height: int = 24
     lamps = random_lamps(rng, spec, avoid=[f.camera_position for f in frames])
     spec.lamps = []
     seeing_sun = sun_frames(spec, frames)
-    frames = frames + seeing_sun
+    return spec, lamps, frames + seeing_sun, seeing_sun
+
+
+def render_relit(frame_spec: SyntheticScene, sun, points, samples: int) -> np.ndarray:
+    """A frame re-rendered with the given lights only (the room's true geometry and materials,
+    a black sky, no lamp bulbs): ``sun`` = (direction_room, irradiance_rgb, angle_deg) or None,
+    ``points`` = [(position_room, power_w, colour_rgb, radius)]."""
+    from sunlit.render import render_scene
+    from sunlit.scene import PointLight, Sun
+    M = frame_spec.world_to_camera()
+    scene = room_scene(frame_spec, sky=False, lamps=False,
+                       settings=RenderSettings(samples=samples, seed=frame_spec.seed, transparent_film=False))
+    scene.lights = [PointLight(position=M[:3, :3] @ np.asarray(p, float) + M[:3, 3], power_w=float(w),
+                               color=tuple(np.asarray(c, float)), radius=float(r)) for p, w, c, r in points]
+    scene.sun = None if sun is None else Sun(direction=M[:3, :3] @ np.asarray(sun[0], float),
+                                             irradiance=tuple(np.asarray(sun[1], float)), angle_deg=float(sun[2]))
+    scene.envmap = Envmap(np.zeros((8, 16, 3), np.float32))
+    return render_scene(scene).combined[..., :3].astype(np.float64)
+
+
+def relighting_error(case_dir: Path, rec: dict, truth: dict, n: int = 3, samples: int = 16) -> dict:
+    """The paper's Fig. 5 as a number: ``n`` frames re-rendered with the detected lights (in the
+    scene's units: the file's divided by the true t_0) against the frames themselves (their
+    codes linearised and divided by their true exposure), median relative error over the
+    well-exposed room pixels; beside it the same with the true sun and lamps (the floor of
+    this measure: a black sky, as the detected lights have none)."""
+    from sunlit.io.scan import read_depth_png, read_scan
+    from sunlit.lighting.hdr_relight import inverse_response
+    W, H = truth["size"]
+    spec, lamps, frames, _ = scan_case_recipe(truth["seed"], W, H, 16, truth["frames"] - truth["sun_frames"])
+    scan = read_scan(case_dir / "scan")
+    t_true = np.asarray(truth["exposures"])
+    t0 = t_true[0]
+    sun_rec = next((r for r in rec["lights"] if r["type"] == "directional"), None)
+    det_sun = None
+    if sun_rec is not None:
+        det_sun = (sun_rec["direction"], np.asarray(sun_rec["color"]) * sun_rec["intensity"] / t0,
+                   sun_rec.get("cone_deg", 0.53))
+    det_pts = [(r["position"], r["intensity"] / t0, r["color"],
+                max(0.01, r.get("distance", 1.0) * np.tan(np.radians(r.get("cone_deg", 1.0)) / 2)))
+               for r in rec["lights"] if r["type"] == "point"]
+    true_sun = (truth["sun"]["direction"], truth["sun"]["irradiance"], truth["sun"].get("angle_deg", 0.53))
+    true_pts = [(lp["position"], lp["power_w"], lp["color"], lp["radius"]) for lp in truth["lamps"]]
+    errs = {"detected": [], "true_lights": []}
+    for k in np.linspace(0, len(frames) - 1 - truth["sun_frames"], n).astype(int):
+        codes = read_frame_codes_np(scan.frames[k].file)
+        real = inverse_response(codes) / t_true[k]
+        depth = read_depth_png(scan.frames[k].depth, scan.depth_scale)
+        ok = (codes.max(axis=2) < 0.98) & (codes.max(axis=2) > 0.02) & (depth > 0)
+        lum_real = real @ LUMA
+        for name, sun, pts in (("detected", det_sun, det_pts), ("true_lights", true_sun, true_pts)):
+            relit = render_relit(frames[k], sun, pts, samples) @ LUMA
+            errs[name].append(float(np.median(np.abs(relit[ok] - lum_real[ok]) / np.maximum(lum_real[ok], 1e-6))))
+    return {f"relight_err_{k}": float(np.median(v)) for k, v in errs.items()}
+
+
+def read_frame_codes_np(path) -> np.ndarray:
+    from sunlit.io.images import read_ldr
+    return read_ldr(path, linear=False).astype(np.float64)
+
+
+def make_scan_case(case_dir: Path, seed: int, width: int = 320, height: int = 240, samples: int = 16,
+                   n_frames: int = 40, mesh_spacing: float = 0.06, progress=None) -> dict:
+    """Render one scan case into ``case_dir`` (``scan/`` + ``truth.json``); returns the truth."""
+    import cv2
+
+    from sunlit.io.scan import write_ply_mesh
+    spec, lamps, frames, seeing_sun = scan_case_recipe(seed, width, height, samples, n_frames)
+    (x0, x1), (y0, y1) = _room_extent(spec)
     scan = case_dir / "scan"
     (scan / "frames").mkdir(parents=True, exist_ok=True)
     (scan / "depth").mkdir(exist_ok=True)
@@ -416,7 +483,7 @@ def score_scan_case(rec: dict, truth: dict, match_m: float = 0.3, sun_match_deg:
     return out
 
 
-def run_scan_benchmark(bench_dir, limit=None, progress: bool = True, say=print) -> dict:
+def run_scan_benchmark(bench_dir, limit=None, progress: bool = True, say=print, relight_frames: int = 3) -> dict:
     """``bench run DIR --method lights``: ``sunlit lights`` on every case's scan, scored
     (:func:`score_scan_case`); writes ``DIR/results/lights/results.json`` and ``results.md``."""
     import time
@@ -441,6 +508,8 @@ def run_scan_benchmark(bench_dir, limit=None, progress: bool = True, say=print) 
         res = lights_from_scan(scan, read_frame_codes, depth)
         rec = res.to_json()
         sc = score_scan_case(rec, truth)
+        if relight_frames:
+            sc.update(relighting_error(case, rec, truth, n=relight_frames))
         sc.update({"case": case.name, "seconds": time.perf_counter() - t, "vertices": len(scan.vertices),
                    "frames": len(scan.frames), "timings": res.timings})
         rows.append(sc)
@@ -484,6 +553,8 @@ def summarise_scan_scores(rows) -> dict:
         "exposure_err_median": _median([r.get("exposure_err_median") for r in rows]),
         "exposure_err_max": max((r.get("exposure_err_max", 0) for r in rows), default=None),
         "seconds_median": _median([r["seconds"] for r in rows]),
+        "relight_err_detected_median": _median([r.get("relight_err_detected") for r in rows]),
+        "relight_err_true_lights_median": _median([r.get("relight_err_true_lights") for r in rows]),
     }
 
 

@@ -60,3 +60,19 @@ class MeshRaycaster:
             tri[s:s + chunk] = ids
             uv[s:s + chunk] = ans["primitive_uvs"].numpy()
         return t, tri, uv
+
+    def visible_points(self, points, centre, candidates=None) -> np.ndarray:
+        """Which ``points`` (N, 3) a viewer at ``centre`` sees: the ray to each first meets the
+        mesh at the point itself (within 1e-3 of its distance, at least 2 mm). ``candidates``
+        (N,) bool limits the rays cast (the rest are not visible)."""
+        P = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        c = np.asarray(centre, dtype=np.float64)
+        vis = np.zeros(len(P), bool)
+        idx = np.arange(len(P)) if candidates is None else np.nonzero(candidates)[0]
+        if len(idx) == 0:
+            return vis
+        d = P[idx] - c
+        t, _, _ = self.cast(np.broadcast_to(c, d.shape), d)
+        length = np.linalg.norm(d, axis=1)
+        vis[idx] = t * length >= length - np.maximum(1e-3 * length, 2e-3)
+        return vis

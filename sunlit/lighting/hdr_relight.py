@@ -29,7 +29,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
-from scipy.sparse.linalg import lsqr
 
 from sunlit.colour import LUMA, srgb_to_linear
 from sunlit.errors import ParameterError
@@ -111,21 +110,27 @@ def camera_centre(cam_from_world) -> np.ndarray:
 class Observations:
     """Sparse samples ``X_ij`` of vertex i in frame j: ``vertex``, ``frame`` (M,),
     ``value`` (M, 3) linear pixel values, ``geometric`` (M,) Eq. 2's ``g_ij``,
-    ``confidence`` (M,) the exposure confidence."""
+    ``confidence`` (M,) the exposure confidence, ``clipped`` (M,) over-exposed (a lower bound)."""
 
     vertex: np.ndarray
     frame: np.ndarray
     value: np.ndarray
     geometric: np.ndarray
     confidence: np.ndarray
+    clipped: np.ndarray = None
+
+    def __post_init__(self):
+        if self.clipped is None:
+            self.clipped = np.zeros(len(self.vertex), bool)
 
     @staticmethod
     def concatenate(parts) -> Observations:
         parts = list(parts)
         if not parts:
-            return Observations(np.zeros(0, int), np.zeros(0, int), np.zeros((0, 3)), np.zeros(0), np.zeros(0))
+            return Observations(np.zeros(0, int), np.zeros(0, int), np.zeros((0, 3)), np.zeros(0), np.zeros(0),
+                                np.zeros(0, bool))
         return Observations(*(np.concatenate([getattr(p, f) for p in parts])
-                              for f in ("vertex", "frame", "value", "geometric", "confidence")))
+                              for f in ("vertex", "frame", "value", "geometric", "confidence", "clipped")))
 
 
 def frame_observations(j: int, vertices, normals, codes, K, cam_from_world, visible=None,
@@ -169,9 +174,10 @@ def frame_observations(j: int, vertices, normals, codes, K, cam_from_world, visi
         ok = np.isfinite(d) & (d > 0) & (np.abs(d - z[idx]) <= depth_rel_tol * z[idx])
         idx, rows, cols = idx[ok], rows[ok], cols[ok]
     px = img[rows, cols, :3].astype(np.float64)
-    conf = (confidence or ExposureConfidence())(px)
+    confidence = confidence or ExposureConfidence()
     return Observations(vertex=idx, frame=np.full(len(idx), j, dtype=np.int64),
-                        value=inverse_response(px, response), geometric=g[idx], confidence=conf)
+                        value=inverse_response(px, response), geometric=g[idx], confidence=confidence(px),
+                        clipped=px.max(axis=1) >= confidence.over)
 
 
 def solve_exposures(obs: Observations, n_frames: int, n_vertices: int, iterations: int = 200,
@@ -184,7 +190,8 @@ def solve_exposures(obs: Observations, n_frames: int, n_vertices: int, iteration
     alternating the two closed-form least-squares updates
     ``b_i = sum_j t_j X_ij / sum_j t_j^2`` and ``t_j = sum_i b_i X_ij / sum_i b_i^2``
     (each lowers the cost), started from the log-linear solution
-    ``log t_j + log b_i = log X_ij`` (a sparse least squares).
+    ``log t_j + log b_i = log X_ij`` (solved exactly with the ``log b_i`` eliminated: an
+    F x F system).
 
     Returns
     -------
@@ -213,21 +220,23 @@ def solve_exposures(obs: Observations, n_frames: int, n_vertices: int, iteration
     if len(unlinked):
         raise ParameterError(f"frames {unlinked[:10].tolist()} share no well-exposed vertex with frame 0, so their "
                              "exposure is undetermined: add frames that overlap them")
-    # log-linear start: unknowns log t_1.. (t_0 fixed) and log b_i
+    # log-linear start, log t_j + log b_i = log X_ij, with the log b_i eliminated: each vertex's
+    # optimal log b_i is the mean of its (y_ij - tau_j), which leaves normal equations in the
+    # frames' tau alone: (diag(counts) - B^T diag(1/n_i) B) tau = sum_ij (y_ij - ybar_i) e_j,
+    # tau_0 = 0 (an F x F system, however many vertices)
     seen = np.unique(i)
-    vmap = -np.ones(n_vertices, dtype=np.int64)
-    vmap[seen] = np.arange(len(seen))
-    rows = np.arange(len(i))
-    cols_t = j - 1
-    mt = j > 0
-    data = np.concatenate([np.ones(mt.sum()), np.ones(len(i))])
-    rr = np.concatenate([rows[mt], rows])
-    cc = np.concatenate([cols_t[mt], (n_frames - 1) + vmap[i]])
-    L = sparse.csr_matrix((data, (rr, cc)), shape=(len(i), n_frames - 1 + len(seen)))
-    sol = lsqr(L, np.log(X), atol=1e-12, btol=1e-12, iter_lim=5000)[0]
-    t = np.concatenate([[1.0], np.exp(sol[:n_frames - 1])])
+    y = np.log(X)
+    n_i = np.bincount(i, minlength=n_vertices).astype(np.float64)
+    ybar = np.bincount(i, y, n_vertices) / np.maximum(n_i, 1)
+    B = sparse.csr_matrix((np.ones(len(i)), (i, j)), shape=(n_vertices, n_frames))
+    inv_n = sparse.diags(1.0 / np.maximum(n_i, 1))
+    Nmat = (sparse.diags(counts.astype(np.float64)) - B.T @ inv_n @ B).toarray()
+    rhs = np.bincount(j, y - ybar[i], n_frames)
+    tau = np.zeros(n_frames)
+    tau[1:] = np.linalg.lstsq(Nmat[1:, 1:], rhs[1:], rcond=None)[0]
+    t = np.exp(tau)
     b = np.full(n_vertices, np.nan)
-    b[seen] = np.exp(sol[n_frames - 1:])
+    b[seen] = np.exp(ybar[seen] - np.bincount(i, tau[j], n_vertices)[seen] / n_i[seen])
     cost_prev = np.inf
     for _ in range(iterations):
         bs = b[i]

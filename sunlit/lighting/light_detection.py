@@ -425,3 +425,145 @@ def _describe_light(env, work, dOmega, distance, rows, cols, peak_col, omega_pix
     return PanoramaLight(direction=mu, irradiance=irradiance, cone_deg=float(np.degrees(theta)),
                          solid_angle_sr=omega, peak_radiance=peak_rgb, sg_sharpness=lam,
                          sg_amplitude=alpha, distance=dist, pixels=(rows, cols), ellipse=ellipse)
+
+
+# ---------------------------------------------------------------------------
+# on a scan's panoramas (light-source issue): the sun's saturated core, emitters, sunlit patches
+# ---------------------------------------------------------------------------
+
+def saturated_sun_core(saturated, width: int, max_cone_deg: float = 5.0) -> np.ndarray:
+    """The sun's core among the over-exposed directions of the directional panorama.
+
+    In auto-exposed LDR frames the sun's disk is clipped, so its radiance is only a lower
+    bound (1 / t_j) and frames exposed for the room also clip the sky or sunlit scenery seen
+    through the window — often with a larger lower bound than the sun's, since the frames
+    that see the sun are exposed for the window. §4.2.2's "brightest spot" is therefore taken
+    among the compact saturated blobs: connected components (after a 2-pixel dilation that
+    joins the sparse samples of a few frames) whose saturated pixels fit in a cone of
+    ``max_cone_deg`` (the sun is 0.53 degrees); of those, the one with the most saturated
+    samples. Wider saturated
+    regions are sky or scenery. Returns an empty mask when no blob is compact (the caller then
+    falls back to the brightest spot of the whole map).
+    """
+    if not saturated.any():
+        return saturated
+    H = width // 2
+    grown = ndimage.binary_dilation(saturated, np.ones((5, 5), bool))
+    labels, n = ndimage.label(grown)
+    lab = labels[saturated]
+    rows, cols = np.nonzero(saturated)
+    dirs = equirect_to_direction(cols + 0.5, rows + 0.5, width, H)
+    best, best_count = 0, 0
+    for k in range(1, n + 1):
+        d = dirs[lab == k]
+        if len(d) == 0:
+            continue
+        mu = d.sum(axis=0)
+        mu /= np.linalg.norm(mu)
+        spread = np.degrees(np.arccos(np.clip(d @ mu, -1, 1)).max())   # the cone's half-angle
+        if 2 * spread <= max_cone_deg and len(d) > best_count:
+            best, best_count = k, len(d)
+    if best == 0:
+        return np.zeros_like(saturated)
+    return saturated & (labels == best)
+
+
+def _depth_components(r, c, d, width: int, jump: float):
+    """Connected components of panorama pixels (r, c) with distances d: 8-neighbours (wrapping
+    in longitude) join when their distances differ by less than ``jump`` times the distance."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    H = width // 2
+    index = -np.ones(H * width, dtype=np.int64)
+    key = r * width + c
+    index[key] = np.arange(len(r))
+    a_list, b_list = [], []
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if (dr, dc) <= (0, 0):
+                continue
+            rr, cc = r + dr, (c + dc) % width
+            inside = (rr >= 0) & (rr < H)
+            nb = np.full(len(r), -1)
+            nb[inside] = index[rr[inside] * width + cc[inside]]
+            ok = nb >= 0
+            ok[ok] &= np.abs(d[ok] - d[nb[ok]]) < jump * d[ok]
+            a_list.append(np.nonzero(ok)[0])
+            b_list.append(nb[ok])
+    a_, b_ = np.concatenate(a_list), np.concatenate(b_list)
+    g = coo_matrix((np.ones(len(a_)), (a_, b_)), shape=(len(r), len(r)))
+    return connected_components(g, directed=False)[1]
+
+
+def emitter_core(light, radiance, distance, saturated, width: int, jump: float = 0.03,
+                 max_size_m: float = 0.3) -> None:
+    """Direction and distance of a saturated light from its emitter's pixels alone.
+
+    The flood fill also takes the bright surfaces around a lamp (the wall behind it, the
+    ceiling right above a ceiling globe), which pull the mean direction and distance towards
+    them, and the brightest of those surfaces clip too (their values are only lower bounds,
+    so brightness does not tell them apart). What does is shape: the over-exposed pixels are
+    split where the distance jumps by more than ``jump`` (3%: a lamp's silhouette against what
+    is behind it), each piece becomes 3D points, and the emitter is the piece with the most
+    pixels among those no larger than ``max_size_m`` (their points within that of their
+    centroid: a lamp, not a lit wall); when none is that small, the largest piece. Its mean direction
+    is the light's direction; its median distance ``d`` plus ``2r/3`` (the mean depth of a
+    sphere's visible surface lies ``2r/3`` in front of its centre), with ``r = d sqrt(Omega /
+    pi)`` from its solid angle ``Omega``, the light's distance. Sets ``light.direction`` and
+    ``light.distance``; ``radiance`` is not used (kept for the callers' symmetry).
+    """
+    rows, cols = light.pixels
+    sat = saturated[rows, cols]
+    if not sat.any():
+        return
+    r, c = rows[sat], cols[sat]
+    d = np.asarray(distance, dtype=np.float64)[r, c]
+    ok = np.isfinite(d) & (d > 0)
+    if not ok.any():
+        return
+    r, c, d = r[ok], c[ok], d[ok]
+    H = width // 2
+    dirs = equirect_to_direction(c + 0.5, r + 0.5, width, H)
+    P = dirs * d[:, None]
+    labels = _depth_components(r, c, d, width, jump)
+    best, best_n, largest, largest_n = None, 0, None, 0
+    for k in np.unique(labels):
+        m = labels == k
+        n = int(m.sum())
+        if n > largest_n:
+            largest, largest_n = m, n
+        spread = float(np.linalg.norm(P[m] - P[m].mean(axis=0), axis=1).max())
+        if spread <= max_size_m and n > best_n:
+            best, best_n = m, n
+    best = best if best is not None else largest
+    r, c, d, dirs = r[best], c[best], d[best], dirs[best]
+    mu = dirs.sum(axis=0)
+    light.direction = mu / np.linalg.norm(mu)
+    omega = float(equirect_solid_angle(width, H)[r, c].sum())
+    dm = float(np.median(d))
+    light.distance = dm + (2.0 / 3.0) * dm * np.sqrt(omega / np.pi)
+
+
+def sunlit_fraction(rc, lights, origin, sun_dir, width: int, samples: int = 24) -> list:
+    """For each light found on the relit mesh, the fraction of its pixels' surface points from
+    which a ray towards ``sun_dir`` leaves the mesh (through a window): 1 for a patch the sun
+    lights, 0 for a lamp inside the room. ``rc`` is a
+    :class:`sunlit.geometry.raycast.MeshRaycaster` of the mesh the panorama was cast on."""
+    out = []
+    s = np.asarray(sun_dir, dtype=np.float64)
+    for lt in lights:
+        rows, cols = lt.pixels
+        if lt.distance is None or len(rows) == 0:
+            out.append(0.0)
+            continue
+        pick = np.linspace(0, len(rows) - 1, min(samples, len(rows))).astype(int)
+        d = equirect_to_direction(cols[pick] + 0.5, rows[pick] + 0.5, width, width // 2)
+        t, _, _ = rc.cast(np.broadcast_to(origin, d.shape), d)
+        ok = np.isfinite(t)
+        if not ok.any():
+            out.append(0.0)
+            continue
+        P = origin + (t[ok, None] - 1e-3) * d[ok]            # just in front of the surface
+        t2, _, _ = rc.cast(P + 1e-3 * s, np.broadcast_to(s, P.shape))
+        out.append(float(np.mean(~np.isfinite(t2))))
+    return out

@@ -189,7 +189,9 @@ def lights_from_file(path, scene: SceneFolder, photo=None, exposure: float | Non
     (SPEC envmap axes). Powers are in the file's radiance units (a scan: frame 0's), so they
     are multiplied by the photo's exposure in those units: ``exposure``, else the file's
     exposure of the frame whose file name is the photo's, else 1. ``sg`` lights (distant
-    lobes of a panorama) are left out: they are the envmap's own pixels.
+    lobes of a panorama) are left out: they are the envmap's own pixels; so is a scan's
+    directional light whose disk no frame saw (``sun_disk_seen`` false: the brightest window
+    direction, not a measured sun).
 
     Returns
     -------
@@ -232,7 +234,7 @@ def lights_from_file(path, scene: SceneFolder, photo=None, exposure: float | Non
                 radius = float(lt.get("distance", 1.0)) * np.tan(np.radians(float(lt.get("cone_deg", 1.0))) / 2)
                 lamps.append(PointLight(position=p, color=tuple(colour), power_w=power,
                                         radius=float(np.clip(radius, 0.005, 0.5))))
-            elif kind == "directional" and sun is None:
+            elif kind == "directional" and sun is None and lt.get("sun_disk_seen", True):
                 sun = normalize(R @ np.asarray(lt["direction"], float))
         except (KeyError, TypeError, ValueError):
             raise InputFileError(f"--lights {path}: light {k} ({kind}) lacks a finite position/direction, "

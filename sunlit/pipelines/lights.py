@@ -15,13 +15,14 @@ renderer reads it with ``sunlit insert --lights``.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
 from sunlit.colour import LUMA, linear_to_srgb
-from sunlit.errors import ParameterError
+from sunlit.errors import ParameterError, SunlitWarning
 from sunlit.geometry.raycast import MeshRaycaster
 from sunlit.lighting.envmap import direction_to_equirect
 from sunlit.lighting.hdr_relight import (
@@ -36,7 +37,14 @@ from sunlit.lighting.hdr_relight import (
     vertex_panorama,
     vertex_radiance,
 )
-from sunlit.lighting.light_detection import DetectionParams, PanoramaLight, detect_lights
+from sunlit.lighting.light_detection import (
+    DetectionParams,
+    PanoramaLight,
+    detect_lights,
+    emitter_core,
+    saturated_sun_core,
+    sunlit_fraction,
+)
 
 LIGHTS_FILE_VERSION = 1
 
@@ -128,7 +136,7 @@ class ScanParams:
     lamp, and is left out of the point lights (the paper keeps every bright region; on our
     scans the sun's patches on floor and walls outshine the lamps' clipped bulbs).
     ``sun_max_cone_deg``: see :func:`saturated_sun_core`. ``require_saturated``: when some
-    vertices were seen only over-exposed, point lights must be mostly such vertices — in
+    vertices were seen only over-exposed, point lights must hold such vertices — in
     auto-exposed LDR frames an emitter is hundreds of times brighter than the room the
     exposure is set for and clips, while a bright but unclipped region is a lit surface (a
     wall beside the window); with no clipped vertex at all (an HDR capture, or dim lamps) every
@@ -142,76 +150,6 @@ class ScanParams:
     drop_sunlit_patches: bool = True
     sun_max_cone_deg: float = 5.0
     require_saturated: bool = True
-
-
-def _visible_by_raycast(rc: MeshRaycaster, V, centre, candidates) -> np.ndarray:
-    """Vertices whose ray from the camera centre first hits the mesh at the vertex itself."""
-    vis = np.zeros(len(V), bool)
-    idx = np.nonzero(candidates)[0]
-    if len(idx) == 0:
-        return vis
-    d = V[idx] - centre
-    t, _, _ = rc.cast(np.broadcast_to(centre, d.shape), d)
-    length = np.linalg.norm(d, axis=1)
-    vis[idx] = t * length >= length - np.maximum(1e-3 * length, 2e-3)
-    return vis
-
-
-def saturated_sun_core(saturated, width: int, max_cone_deg: float = 5.0) -> np.ndarray:
-    """The sun's core among the over-exposed directions of the directional panorama.
-
-    In auto-exposed LDR frames the sun's disk is clipped, so its radiance is only a lower
-    bound (1 / t_j) and frames exposed for the room also clip the sky or sunlit scenery seen
-    through the window — often with a larger lower bound than the sun's, since the frames
-    that see the sun are exposed for the window. §4.2.2's "brightest spot" is therefore taken
-    among the compact saturated blobs: connected components (after a 2-pixel dilation that
-    joins the sparse samples of a few frames) no wider than a cone of ``max_cone_deg`` (the
-    sun is 0.53 degrees); of those, the one with the most saturated samples. Wider saturated
-    regions are sky or scenery. Returns an empty mask when no blob is compact (the caller then
-    falls back to the brightest spot of the whole map).
-    """
-    from scipy import ndimage
-
-    from sunlit.lighting.envmap import equirect_solid_angle
-    from sunlit.lighting.light_detection import cone_solid_angle
-    if not saturated.any():
-        return saturated
-    H = width // 2
-    grown = ndimage.binary_dilation(saturated, np.ones((5, 5), bool))
-    labels, n = ndimage.label(grown)
-    dOmega = equirect_solid_angle(width, H)
-    omega = ndimage.sum(dOmega, labels, index=np.arange(1, n + 1))
-    count = ndimage.sum(saturated, labels, index=np.arange(1, n + 1))
-    ok = omega <= cone_solid_angle(np.radians(max_cone_deg))
-    if not ok.any():
-        return np.zeros_like(saturated)
-    best = 1 + int(np.argmax(np.where(ok, count, -1)))
-    return saturated & (labels == best)
-
-
-def sunlit_fraction(rc: MeshRaycaster, lights, origin, sun_dir, width: int, samples: int = 24) -> list:
-    """For each light found on the relit mesh, the fraction of its pixels' surface points from
-    which a ray towards ``sun_dir`` leaves the mesh (through a window): 1 for a patch the sun
-    lights, 0 for a lamp inside the room."""
-    out = []
-    from sunlit.lighting.envmap import equirect_to_direction
-    s = np.asarray(sun_dir, dtype=np.float64)
-    for lt in lights:
-        rows, cols = lt.pixels
-        if lt.distance is None or len(rows) == 0:
-            out.append(0.0)
-            continue
-        pick = np.linspace(0, len(rows) - 1, min(samples, len(rows))).astype(int)
-        d = equirect_to_direction(cols[pick] + 0.5, rows[pick] + 0.5, width, width // 2)
-        t, _, _ = rc.cast(np.broadcast_to(origin, d.shape), d)
-        ok = np.isfinite(t)
-        if not ok.any():
-            out.append(0.0)
-            continue
-        P = origin + (t[ok, None] - 1e-3) * d[ok]            # just in front of the surface
-        t2, _, _ = rc.cast(P + 1e-3 * s, np.broadcast_to(s, P.shape))
-        out.append(float(np.mean(~np.isfinite(t2))))
-    return out
 
 
 def lights_from_scan(scan, read_codes, read_depth, params: ScanParams | None = None,
@@ -244,7 +182,7 @@ def lights_from_scan(scan, read_codes, read_depth, params: ScanParams | None = N
             uv, _ = project_points(V, fr.K, fr.cam_from_world)
             H, W = codes.shape[:2]
             cand = (z > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < W) & (uv[:, 1] >= 0) & (uv[:, 1] < H)
-            visible = _visible_by_raycast(rc, V, camera_centre(fr.cam_from_world), cand)
+            visible = rc.visible_points(V, camera_centre(fr.cam_from_world), cand)
         parts.append(frame_observations(j, V, N, codes, fr.K, fr.cam_from_world, visible=visible, depth=depth,
                                         depth_rel_tol=params.depth_rel_tol, response=params.response,
                                         confidence=params.confidence))
@@ -256,7 +194,12 @@ def lights_from_scan(scan, read_codes, read_depth, params: ScanParams | None = N
     t0 = time.perf_counter()
     rad, wsum = vertex_radiance(obs, t, nV)
     # vertices only ever seen clipped (lamps): the largest exposure-corrected sample, a lower bound
-    clipped = (wsum <= 0) & (np.bincount(obs.vertex, minlength=nV) > 0)
+    n_obs = np.bincount(obs.vertex, minlength=nV)
+    clipped = (wsum <= 0) & (n_obs > 0)
+    # emitters: over-exposed in most of their samples (a lamp's limb mixes with the background
+    # and is not); only those seen clipped in every sample take their largest lower bound
+    saturated_v = np.bincount(obs.vertex, obs.clipped.astype(np.float64), nV) >= 0.5 * np.maximum(n_obs, 1)
+    saturated_v &= n_obs > 0
     if clipped.any():
         corrected = obs.value @ LUMA.astype(np.float64) / t[obs.frame]
         order = np.argsort(corrected)
@@ -270,8 +213,10 @@ def lights_from_scan(scan, read_codes, read_depth, params: ScanParams | None = N
     origin = centres[int(np.argmin(np.linalg.norm(centres - mid, axis=1)))]
     W = params.panorama_width
     pano, dist = vertex_panorama(rc, F, rad, origin, W, W // 2)
-    clipped_pano = (vertex_panorama(rc, F, np.repeat(clipped[:, None], 3, axis=1).astype(np.float64), origin,
-                                    W, W // 2)[0][..., 0] > 0.5) if clipped.any() else np.zeros(pano.shape[:2], bool)
+    clipped_pano = np.zeros(pano.shape[:2], bool)
+    if saturated_v.any():
+        flag = np.repeat(saturated_v[:, None], 3, axis=1).astype(np.float64)
+        clipped_pano = vertex_panorama(rc, F, flag, origin, W, W // 2)[0][..., 0] > 0.5
     timings["panorama"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     found = detect_lights(pano, distance=dist, params=params.detection)
@@ -287,20 +232,31 @@ def lights_from_scan(scan, read_codes, read_depth, params: ScanParams | None = N
                 codes = read_codes(fr)
                 lin = inverse_response(codes, params.response) / t[j]
                 yield lin, depth, fr.K, fr.cam_from_world, codes.max(axis=-1) >= params.confidence.over
-        dpano, _, clipped = directional_panorama(corrected_frames(), W, W // 2)
+        dpano, _, dir_clipped = directional_panorama(corrected_frames(), W, W // 2)
         one = DetectionParams(**{**params.detection.__dict__, "max_lights": 1})
-        core = saturated_sun_core(clipped > 0.5, W, params.sun_max_cone_deg)
-        sun_found = detect_lights(np.where(core[..., None], dpano, 0.0) if core.any() else dpano, params=one)
+        core = saturated_sun_core(dir_clipped > 0.5, W, params.sun_max_cone_deg)
         sun_lower_bound = bool(core.any())
+        if core.any():
+            sun_found = detect_lights(np.where(core[..., None], dpano, 0.0), params=one)
+        elif (dir_clipped > 0.5).any():
+            warnings.warn("the frames' window pixels are over-exposed but no compact over-exposed spot is the "
+                          "sun: no frame looks at it, so no directional light is reported (film the sun through "
+                          "the window once to have it)", SunlitWarning, stacklevel=2)
+        else:    # nothing clipped: the paper's brightest spot; in 8-bit frames the sun's disk would have
+            # clipped, so this is the brightest window direction (sun_disk_seen false), not a measured sun
+            sun_found = detect_lights(dpano, params=one)
     timings["sun"] = time.perf_counter() - t0
     sunlit = []
-    if sun_found and params.drop_sunlit_patches:
+    if sun_found and sun_lower_bound and params.drop_sunlit_patches:   # only a sun whose disk was seen
         lit = sunlit_fraction(rc, found, origin, sun_found[0].direction, W)
         sunlit = [lt for lt, f in zip(found, lit) if f > 0.5]
         found = [lt for lt, f in zip(found, lit) if f <= 0.5]
-    recs = [dict(light_record(lt, "directional", origin), intensity_is_lower_bound=sun_lower_bound)
-            for lt in sun_found]
-    saturated = [bool(clipped_pano[lt.pixels].mean() > 0.5) for lt in found]
+    recs = [dict(light_record(lt, "directional", origin), intensity_is_lower_bound=sun_lower_bound,
+                 sun_disk_seen=sun_lower_bound) for lt in sun_found]
+    saturated = [int(clipped_pano[lt.pixels].sum()) >= 2 for lt in found]
+    for lt, f in zip(found, saturated):
+        if f:
+            emitter_core(lt, pano, dist, clipped_pano, W)
     unsaturated = 0
     if params.require_saturated and any(saturated):
         unsaturated = len(found) - sum(saturated)
@@ -310,6 +266,7 @@ def lights_from_scan(scan, read_codes, read_depth, params: ScanParams | None = N
     exposures = {str(fr.file.relative_to(scan.folder)): float(tj) for fr, tj in zip(scan.frames, t)}
     stats = {"vertices": nV, "frames": nF, "samples": len(obs.vertex),
              "vertices_seen": int(np.count_nonzero(wsum > 0)), "vertices_only_clipped": int(clipped.sum()),
+             "vertices_mostly_clipped": int(saturated_v.sum()),
              "sunlit_patches_dropped": len(sunlit), "unsaturated_regions_dropped": unsaturated}
     return LightsResult(lights=recs, panorama=pano, distance=dist, origin=origin, found=sun_found + found,
                         exposures=exposures, frame="world", timings=timings, stats=stats)

@@ -3,7 +3,12 @@ import numpy as np
 import pytest
 
 from sunlit.geometry.directions import angular_error_deg
-from sunlit.lighting.envmap import direction_to_equirect, equirect_directions, equirect_to_direction
+from sunlit.lighting.envmap import (
+    direction_to_equirect,
+    equirect_directions,
+    equirect_solid_angle,
+    equirect_to_direction,
+)
 from sunlit.lighting.light_detection import (
     DetectionParams,
     cone_solid_angle,
@@ -106,3 +111,45 @@ def test_stop_rule_and_a_dim_uniform_map():
     assert detect_lights(np.full((64, 128, 3), 0.3, np.float32)) == []
     with pytest.raises(Exception, match="region fraction"):
         DetectionParams(region_fraction=1.5)
+
+
+def test_the_sun_core_is_the_compact_saturated_blob():
+    from sunlit.lighting.light_detection import saturated_sun_core
+    sat = np.zeros((128, 256), bool)
+    sat[80:120, 20:120] = True            # a wide clipped region (sunlit ground through a window)
+    sat[30, 200] = sat[31, 201] = sat[30, 202] = True   # a few scattered samples of a small disk
+    core = saturated_sun_core(sat, 256, max_cone_deg=5.0)
+    assert core.sum() == 3 and core[30, 200] and not core[100, 50]
+    assert not saturated_sun_core(sat & ~core, 256).any()     # only the wide region: no sun
+
+
+def test_emitter_core_uses_the_nearest_clipped_pixels():
+    from sunlit.lighting.light_detection import PanoramaLight, emitter_core
+    H, W = 128, 256
+    rows, cols = np.meshgrid(np.arange(60, 70), np.arange(100, 110), indexing="ij")
+    rows, cols = rows.ravel(), cols.ravel()
+    dist = np.full((H, W), 3.0)                       # the wall behind the lamp
+    rad = np.full((H, W, 3), 0.5, np.float32)
+    sat = np.zeros((H, W), bool)
+    sat[60:62, 100:110] = True                        # clipped wall right above it, 1 m behind
+    rad[60:62, 100:110] = 1.0
+    sat[64:67, 103:106] = True                        # the bulb (lower bound 4.0) at 2 m
+    rad[64:67, 103:106] = 4.0
+    dist[64:67, 103:106] = 2.0
+    lt = PanoramaLight(direction=np.array([0, 0, 1.0]), irradiance=np.ones(3), cone_deg=1, solid_angle_sr=1e-3,
+                       peak_radiance=np.ones(3), sg_sharpness=1.0, sg_amplitude=np.ones(3), distance=2.9,
+                       pixels=(rows, cols))
+    emitter_core(lt, rad, dist, sat, W)
+    bulb = np.zeros((H, W), bool)
+    bulb[64:67, 103:106] = True
+    omega = equirect_solid_angle(W, H)[bulb].sum()
+    assert np.isclose(lt.distance, 2.0 + (2 / 3) * 2.0 * np.sqrt(omega / np.pi))
+    assert angular_error_deg(lt.direction, equirect_to_direction(104.5, 65.5, W, H)) < 0.01   # the bulb's centre
+
+
+def test_visible_points_behind_a_triangle():
+    pytest.importorskip("open3d")
+    from sunlit.geometry.raycast import MeshRaycaster
+    rc = MeshRaycaster([[-1, -1, 2], [1, -1, 2], [0, 1, 2]], [[0, 1, 2]])
+    vis = rc.visible_points([[0, 0, 2.0], [0, -0.2, 4.0], [3, 0, 4.0]], np.zeros(3))
+    assert vis.tolist() == [True, False, True]          # on it, hidden by it, beside it

@@ -46,6 +46,15 @@ def test_world_lights_go_through_world_to_camera(tmp_path):
     assert np.isclose(lamps[0].power_w, 100.0) and info["lights_exposure"] == 2.0
 
 
+def test_a_sun_no_frame_saw_is_not_used(tmp_path):
+    p = _file(tmp_path, frame="camera")
+    rec = json.loads(p.read_text())
+    rec["lights"][0]["sun_disk_seen"] = False
+    p.write_text(json.dumps(rec))
+    _, sun, _ = lights_from_file(p, _scene(None))
+    assert sun is None
+
+
 def test_world_lights_need_a_pose(tmp_path):
     with pytest.raises(ParameterError, match="world_to_camera"):
         lights_from_file(_file(tmp_path), _scene(None))

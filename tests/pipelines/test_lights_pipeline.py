@@ -110,3 +110,26 @@ def test_cli_refuses_bad_panoramas(tmp_path, capsys, shape, ext, msg):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and msg in err[0]
     assert not out.exists() and not (tmp_path / "o.png").exists()
+
+
+def _tiny_scan(tmp_path, pose, value):
+    (tmp_path / "frames").mkdir(parents=True)
+    cv2.imwrite(str(tmp_path / "frames/0.png"), np.full((24, 32, 3), value, np.uint8))
+    write_ply_mesh(tmp_path / "mesh.ply", [[-1, -1, 2], [1, -1, 2], [0, 1, 2]], [[0, 2, 1]])
+    K = [[30.0, 0, 16], [0, 30, 12], [0, 0, 1]]
+    (tmp_path / "frames.json").write_text(json.dumps({"frames": [{"file": "frames/0.png", "K": K,
+                                                                    "cam_from_world": pose}]}))
+    return tmp_path
+
+
+@pytest.mark.parametrize("pose,value,msg", [
+    (np.diag([1.0, -1, -1, 1]).tolist(), 128, "behind the camera"),     # turned away: camera-to-world given?
+    (np.eye(4).tolist(), 255, "see no well-exposed mesh vertex"),       # every frame over-exposed
+])
+def test_cli_refuses_scans_it_cannot_use(tmp_path, capsys, pose, value, msg):
+    scan = _tiny_scan(tmp_path / "scan", pose, value)
+    out = tmp_path / "lights.json"
+    assert main(["lights", str(scan), "-o", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and msg in err[0]
+    assert not out.exists()
