@@ -342,6 +342,24 @@ def read_frame_codes_np(path) -> np.ndarray:
     return read_ldr(path, linear=False).astype(np.float64)
 
 
+def sun_seen_frames(frames, sun_room, codes_and_depths) -> int:
+    """How many frames show the sun's disk: its direction projects inside the frame onto a
+    pixel without depth (through the window, not behind a bar) that is over-exposed."""
+    n = 0
+    for fs, (codes, depth) in zip(frames, codes_and_depths):
+        M = fs.world_to_camera()
+        d = M[:3, :3] @ np.asarray(sun_room, float)
+        if d[2] <= 0:
+            continue
+        u, v = (fs.camera().K @ d)[:2] / d[2]
+        H, W = depth.shape
+        if 0 <= u < W and 0 <= v < H:
+            c, r = int(u), int(v)
+            if depth[r, c] <= 0 and codes[max(r - 1, 0):r + 2, max(c - 1, 0):c + 2].max() >= 250:
+                n += 1
+    return n
+
+
 def make_scan_case(case_dir: Path, seed: int, width: int = 320, height: int = 240, samples: int = 16,
                    n_frames: int = 40, mesh_spacing: float = 0.06, progress=None) -> dict:
     """Render one scan case into ``case_dir`` (``scan/`` + ``truth.json``); returns the truth."""
@@ -356,7 +374,7 @@ def make_scan_case(case_dir: Path, seed: int, width: int = 320, height: int = 24
     V, F = scan_mesh(spec, lamps, mesh_spacing)
     write_ply_mesh(scan / "mesh.ply", V, F)
     K = spec.camera().K
-    entries, exposures = [], []
+    entries, exposures, shown = [], [], []
     seen = [0] * len(lamps)
     it = progress(list(enumerate(frames)), "rendering frames") if progress else enumerate(frames)
     for k, fs in it:
@@ -368,6 +386,7 @@ def make_scan_case(case_dir: Path, seed: int, width: int = 320, height: int = 24
         entries.append({"file": f"frames/{k:06d}.png", "depth": f"depth/{k:06d}.png", "K": K.tolist(),
                         "cam_from_world": fs.world_to_camera().tolist()})
         exposures.append(t)
+        shown.append((codes.max(axis=2), depth))
         M = fs.world_to_camera()
         for i, (c, r, *_) in enumerate(lamps):         # the lamp's centre in view and not hidden
             pc = M[:3, :3] @ c + M[:3, 3]
@@ -382,6 +401,7 @@ def make_scan_case(case_dir: Path, seed: int, width: int = 320, height: int = 24
              "lamps": [{"position": c.tolist(), "radius": r, "power_w": p, "color": col.tolist(),
                         "radiance": L.tolist(), "seen_in_frames": n} for (c, r, L, p, col), n in zip(lamps, seen)],
              "exposures": exposures, "vertices": len(V), "frames": len(frames), "sun_frames": len(seeing_sun),
+             "sun_seen_frames": sun_seen_frames(frames, spec.sun_direction_room(), shown),
              "size": [width, height]}
     (case_dir / "truth.json").write_text(json.dumps(truth, indent=1))
     return truth
@@ -438,7 +458,7 @@ def score_scan_case(rec: dict, truth: dict, match_m: float = 0.3, sun_match_deg:
     t0 = t_true[0]
     out = {}
     suns = [r for r in rec["lights"] if r["type"] == "directional"]
-    sun_seen = truth.get("sun_frames", 0) > 0
+    sun_seen = truth.get("sun_seen_frames", truth.get("sun_frames", 0)) > 0
     out["sun_visible"] = sun_seen
     out["sun_err_deg"] = (angular_error_deg(suns[0]["direction"], truth["sun"]["direction"])
                           if suns and sun_seen else None)
@@ -503,6 +523,12 @@ def run_scan_benchmark(bench_dir, limit=None, progress: bool = True, say=print, 
     for case in tqdm(cases, desc="bench run lights", unit="case", disable=not progress):
         truth = json.loads((case / "truth.json").read_text())
         scan = read_scan(case / "scan")
+        if "sun_seen_frames" not in truth:           # cases made before it was recorded
+            W, H = truth["size"]
+            _, _, frames, _ = scan_case_recipe(truth["seed"], W, H, 16, truth["frames"] - truth["sun_frames"])
+            shown = [(read_frame_codes(f).max(axis=2) * 255, read_depth_png(f.depth, scan.depth_scale))
+                     for f in scan.frames]
+            truth["sun_seen_frames"] = sun_seen_frames(frames, truth["sun"]["direction"], shown)
         t = time.perf_counter()
         depth = lambda fr, s=scan: None if fr.depth is None else read_depth_png(fr.depth, s.depth_scale)
         res = lights_from_scan(scan, read_frame_codes, depth)
@@ -511,6 +537,7 @@ def run_scan_benchmark(bench_dir, limit=None, progress: bool = True, say=print, 
         if relight_frames:
             sc.update(relighting_error(case, rec, truth, n=relight_frames))
         sc.update({"case": case.name, "seconds": time.perf_counter() - t, "vertices": len(scan.vertices),
+                   "sun_seen_frames": truth["sun_seen_frames"],
                    "frames": len(scan.frames), "timings": res.timings})
         rows.append(sc)
     summary = summarise_scan_scores(rows)

@@ -62,7 +62,11 @@ class DetectionParams:
     paper runs on panoramas with real lights and states no such guard, but
     without one a uniform glow is cut into latitude bands of "lights" (the
     illuminance of a uniform map peaks at the equator, where pixels are
-    largest). Regions below it are masked out and not reported.
+    largest). Regions below it are masked out and not reported. ``merge_halos``: a
+    region that touches a light already found (its masked pixels) is that light's halo — the
+    sun's glow, the wall a lamp lights — and is masked out, not reported; the paper takes
+    every region that passes the stopping rule (on a clear-sky panorama that reports the
+    sun's glow as four more "lights").
     """
 
     blur_sigma_px: float = 1.0
@@ -73,6 +77,7 @@ class DetectionParams:
     mask_dilation_px: int = 2
     min_ev: float | None = None
     min_contrast: float = 4.0
+    merge_halos: bool = True
 
     def __post_init__(self):
         self.blur_sigma_px = check_number("blur sigma", self.blur_sigma_px, 0, 50)
@@ -350,14 +355,15 @@ def detect_lights(radiance, distance=None, params: DetectionParams | None = None
         distance = np.asarray(distance, dtype=np.float64)
         if distance.shape != (H, W):
             raise ParameterError(f"the distance map is {distance.shape}, the panorama {H}x{W}: give them at one size")
-    dOmega = equirect_solid_angle(W, H)
+    row_sr = equirect_solid_angle(1, H)[:, 0] * (1.0 / W)   # dOmega depends on the row only
     lum = (env @ LUMA).astype(np.float64)
-    E = lum * dOmega
+    E = lum * row_sr[:, None]
     floor = params.min_contrast * float(np.median(lum[::2, ::2]))   # every 4th pixel: the same median, 4x faster
     work = E.copy()
     Eb = _blur(work, params.blur_sigma_px)
     max_omega = float(cone_solid_angle(np.radians(params.max_cone_deg)))
     lights: list[PanoramaLight] = []
+    taken = np.zeros((H, W), bool)             # the (dilated) pixels of the lights found
     overall_peak = None
     margin = params.mask_dilation_px + int(np.ceil(4 * params.blur_sigma_px)) + 1
     for _ in range(4 * params.max_lights):
@@ -374,26 +380,33 @@ def detect_lights(radiance, distance=None, params: DetectionParams | None = None
         total = float(work[rows, cols].sum())
         if total < params.stop_fraction * overall_peak:
             break
-        omega_pixels = float(dOmega[rows, cols].sum())
+        omega_pixels = float(row_sr[rows].sum())
         light = None
         if omega_pixels <= max_omega and lum[rows, cols].max() >= floor:
-            light = _describe_light(env, work, dOmega, distance, rows, cols, int(peak[1]), omega_pixels)
+            light = _describe_light(env, work, row_sr, distance, rows, cols, int(peak[1]), omega_pixels)
         # mask the light (dilated) out of the map and of its blur, in a window around it (wrapping)
         uc = _unwrapped_cols(cols, int(peak[1]), W).astype(int)
         r0, r1 = max(rows.min() - margin, 0), min(rows.max() + margin + 1, H)
         cidx = np.arange(uc.min() - margin, uc.max() + margin + 1) % W
-        if len(cidx) > W:
+        if len(cidx) >= W:
             cidx = np.arange(W)
         win = np.zeros((r1 - r0, len(cidx)), bool)
         win[rows - r0, (uc - (uc.min() - margin)) if len(cidx) < W else cols] = True
+        if light is not None and params.merge_halos:
+            # a region touching a light found before is that light's halo (its glow on the sky
+            # or the wall it lights), not a new light
+            touch = ndimage.binary_dilation(win, np.ones((3, 3), bool))
+            if (touch & taken[r0:r1][:, cidx]).any():
+                light = None
         if params.mask_dilation_px:
             win = ndimage.binary_dilation(win, np.ones((2 * params.mask_dilation_px + 1,) * 2, bool))
+        if light is not None:
+            taken[r0:r1, cidx] |= win
         removed = np.where(win, work[r0:r1][:, cidx], 0.0)
         work[r0:r1, cidx] -= removed
-        if len(cidx) < W:   # blur is linear: blur(work - removed) = blur(work) - blur(removed)
-            Eb[r0:r1, cidx] -= _blur(removed, params.blur_sigma_px)
-        else:
-            Eb = _blur(work, params.blur_sigma_px)
+        # blur is linear: blur(work - removed) = blur(work) - blur(removed), the window's margin
+        # holding the blur's reach (a full-width strip wraps in longitude like the map)
+        Eb[r0:r1, cidx] -= _blur(removed, params.blur_sigma_px)
         np.maximum(Eb, 0.0, out=Eb)
         if light is None:
             continue
@@ -403,7 +416,7 @@ def detect_lights(radiance, distance=None, params: DetectionParams | None = None
     return lights
 
 
-def _describe_light(env, work, dOmega, distance, rows, cols, peak_col, omega_pixels) -> PanoramaLight:
+def _describe_light(env, work, row_sr, distance, rows, cols, peak_col, omega_pixels) -> PanoramaLight:
     """Direction, cone, colour, SG and distance of the light on pixels (rows, cols)."""
     H, W = work.shape
     w = work[rows, cols]
@@ -412,7 +425,7 @@ def _describe_light(env, work, dOmega, distance, rows, cols, peak_col, omega_pix
     mu = mu / max(np.linalg.norm(mu), 1e-30)
     theta, omega, ellipse = fit_light_cone(rows, cols, peak_col, W, H, omega_pixels)
     rad = env[rows, cols].astype(np.float64)
-    irradiance = (rad * dOmega[rows, cols, None]).sum(axis=0)
+    irradiance = (rad * row_sr[rows, None]).sum(axis=0)
     peak_rgb = rad[np.argmax(rad @ LUMA.astype(np.float64))]
     lam = sg_sharpness(omega)
     alpha = fit_sg_amplitude(rad, pix_dirs, mu, lam, float(peak_rgb @ LUMA))
@@ -431,7 +444,7 @@ def _describe_light(env, work, dOmega, distance, rows, cols, peak_col, omega_pix
 # on a scan's panoramas (light-source issue): the sun's saturated core, emitters, sunlit patches
 # ---------------------------------------------------------------------------
 
-def saturated_sun_core(saturated, width: int, max_cone_deg: float = 5.0) -> np.ndarray:
+def saturated_sun_core(saturated, width: int, max_cone_deg: float = 5.0, min_samples: int = 3) -> np.ndarray:
     """The sun's core among the over-exposed directions of the directional panorama.
 
     In auto-exposed LDR frames the sun's disk is clipped, so its radiance is only a lower
@@ -461,7 +474,7 @@ def saturated_sun_core(saturated, width: int, max_cone_deg: float = 5.0) -> np.n
         mu = d.sum(axis=0)
         mu /= np.linalg.norm(mu)
         spread = np.degrees(np.arccos(np.clip(d @ mu, -1, 1)).max())   # the cone's half-angle
-        if 2 * spread <= max_cone_deg and len(d) > best_count:
+        if 2 * spread <= max_cone_deg and len(d) >= min_samples and len(d) > best_count:
             best, best_count = k, len(d)
     if best == 0:
         return np.zeros_like(saturated)
@@ -496,7 +509,7 @@ def _depth_components(r, c, d, width: int, jump: float):
 
 
 def emitter_core(light, radiance, distance, saturated, width: int, jump: float = 0.03,
-                 max_size_m: float = 0.3) -> None:
+                 max_size_m: float = 0.3) -> bool:
     """Direction and distance of a saturated light from its emitter's pixels alone.
 
     The flood fill also takes the bright surfaces around a lamp (the wall behind it, the
@@ -506,42 +519,44 @@ def emitter_core(light, radiance, distance, saturated, width: int, jump: float =
     split where the distance jumps by more than ``jump`` (3%: a lamp's silhouette against what
     is behind it), each piece becomes 3D points, and the emitter is the piece with the most
     pixels among those no larger than ``max_size_m`` (their points within that of their
-    centroid: a lamp, not a lit wall); when none is that small, the largest piece. Its mean direction
-    is the light's direction; its median distance ``d`` plus ``2r/3`` (the mean depth of a
-    sphere's visible surface lies ``2r/3`` in front of its centre), with ``r = d sqrt(Omega /
-    pi)`` from its solid angle ``Omega``, the light's distance. Sets ``light.direction`` and
-    ``light.distance``; ``radiance`` is not used (kept for the callers' symmetry).
+    centroid: a lamp, not a lit wall). Its mean direction is the light's direction; its
+    median distance ``d`` plus ``2r/3`` (the mean depth of a sphere's visible surface lies
+    ``2r/3`` in front of its centre), with ``r = d sqrt(Omega / pi)`` from its solid angle
+    ``Omega``, the light's distance. Sets ``light.direction`` and ``light.distance`` and
+    returns True; returns False (and changes nothing) when no piece is that small: the clipped
+    pixels are a brightly lit surface (the wall beside a lamp), not an emitter. ``radiance``
+    is not used (kept for the callers' symmetry).
     """
     rows, cols = light.pixels
     sat = saturated[rows, cols]
     if not sat.any():
-        return
+        return False
     r, c = rows[sat], cols[sat]
     d = np.asarray(distance, dtype=np.float64)[r, c]
     ok = np.isfinite(d) & (d > 0)
     if not ok.any():
-        return
+        return False
     r, c, d = r[ok], c[ok], d[ok]
     H = width // 2
     dirs = equirect_to_direction(c + 0.5, r + 0.5, width, H)
     P = dirs * d[:, None]
     labels = _depth_components(r, c, d, width, jump)
-    best, best_n, largest, largest_n = None, 0, None, 0
+    best, best_n = None, 0
     for k in np.unique(labels):
         m = labels == k
         n = int(m.sum())
-        if n > largest_n:
-            largest, largest_n = m, n
         spread = float(np.linalg.norm(P[m] - P[m].mean(axis=0), axis=1).max())
         if spread <= max_size_m and n > best_n:
             best, best_n = m, n
-    best = best if best is not None else largest
+    if best is None:
+        return False
     r, c, d, dirs = r[best], c[best], d[best], dirs[best]
     mu = dirs.sum(axis=0)
     light.direction = mu / np.linalg.norm(mu)
     omega = float(equirect_solid_angle(width, H)[r, c].sum())
     dm = float(np.median(d))
     light.distance = dm + (2.0 / 3.0) * dm * np.sqrt(omega / np.pi)
+    return True
 
 
 def sunlit_fraction(rc, lights, origin, sun_dir, width: int, samples: int = 24) -> list:

@@ -253,10 +253,9 @@ def lights_from_scan(scan, read_codes, read_depth, params: ScanParams | None = N
         found = [lt for lt, f in zip(found, lit) if f <= 0.5]
     recs = [dict(light_record(lt, "directional", origin), intensity_is_lower_bound=sun_lower_bound,
                  sun_disk_seen=sun_lower_bound) for lt in sun_found]
-    saturated = [int(clipped_pano[lt.pixels].sum()) >= 2 for lt in found]
-    for lt, f in zip(found, saturated):
-        if f:
-            emitter_core(lt, pano, dist, clipped_pano, W)
+    # a light with over-exposed pixels is an emitter only if some of them form a lamp-sized piece
+    saturated = [int(clipped_pano[lt.pixels].sum()) >= 2 and emitter_core(lt, pano, dist, clipped_pano, W)
+                 for lt in found]
     unsaturated = 0
     if params.require_saturated and any(saturated):
         unsaturated = len(found) - sum(saturated)
