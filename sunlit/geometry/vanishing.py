@@ -118,9 +118,11 @@ def detect_segments(image, min_length_rel: float = 0.04, max_width: int = 1024) 
     Returns
     -------
     Segments
-        End points in the photo's pixels: OpenCV's coordinates at the working size (pixel centres at integers)
-        divided by the scale ``s``, i.e. about ``0.5 / s`` px above and left of SPEC continuous coordinates (a
-        vertical edge at x = 1000 of a 2048 px wide photo comes back at x = 998.75). Empty when LSD finds nothing.
+        End points in the photo's pixels: OpenCV's coordinates at the working size divided by the scale ``s``.
+        They are ``0.625 / s`` px above and left of SPEC continuous coordinates (measured on a band of known
+        centre: OpenCV's pixel centres are at integers, 0.5, and LSD_REFINE_STD works on the image scaled by 0.8
+        and maps back by x / 0.8, 0.5 / 0.8 = 0.625); left uncorrected until the photo-only benchmarks that
+        depend on it are rerun (README "Status"). Empty when LSD finds nothing.
 
     References
     ----------
