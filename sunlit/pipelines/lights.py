@@ -152,6 +152,82 @@ class ScanParams:
     require_saturated: bool = True
 
 
+def reproject_frames(scan, rc: MeshRaycaster, read_codes, read_depth, params, wrap) -> Observations:
+    """§4.1: every vertex reprojected into every frame (visibility from the frame's depth map,
+    else a ray cast against the mesh); ParameterError for a pose that sees no vertex."""
+    V, N = scan.vertices, scan.normals
+    parts = []
+    for j, fr in enumerate(wrap(scan.frames, "reprojecting frames")):
+        codes = read_codes(fr)
+        depth = read_depth(fr)
+        uv, z = project_points(V, fr.K, fr.cam_from_world)
+        if not np.any(z > 0):
+            raise ParameterError(f"frame {j} ({fr.file.name}): its pose puts every mesh vertex behind the camera; "
+                                 "cam_from_world must map world to camera (not camera to world)")
+        visible = None
+        if depth is None:
+            H, W = codes.shape[:2]
+            cand = (z > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < W) & (uv[:, 1] >= 0) & (uv[:, 1] < H)
+            visible = rc.visible_points(V, camera_centre(fr.cam_from_world), cand)
+        parts.append(frame_observations(j, V, N, codes, fr.K, fr.cam_from_world, visible=visible, depth=depth,
+                                        depth_rel_tol=params.depth_rel_tol, response=params.response,
+                                        confidence=params.confidence))
+    return Observations.concatenate(parts)
+
+
+def relit_vertices(obs: Observations, t, n_vertices: int):
+    """§4.1 Eq. 2 vertex radiance, with what the exposures cannot recover marked.
+
+    Returns ``(radiance, weight, only_clipped, saturated)``: vertices seen only over-exposed get
+    their largest exposure-corrected sample (a lower bound); ``saturated`` marks the vertices
+    over-exposed in most of their samples (emitters: a lamp's limb mixes with what is behind it
+    and is not clipped, so "every sample" would miss them)."""
+    rad, wsum = vertex_radiance(obs, t, n_vertices)
+    n_obs = np.bincount(obs.vertex, minlength=n_vertices)
+    only_clipped = (wsum <= 0) & (n_obs > 0)
+    saturated = (np.bincount(obs.vertex, obs.clipped.astype(np.float64), n_vertices) >= 0.5 * np.maximum(n_obs, 1))
+    saturated &= n_obs > 0
+    if only_clipped.any():
+        corrected = obs.value @ LUMA.astype(np.float64) / t[obs.frame]
+        order = np.argsort(corrected)
+        best = np.zeros(n_vertices, dtype=np.int64)
+        best[obs.vertex[order]] = order          # the last write per vertex is its largest sample
+        rad[only_clipped] = obs.value[best[only_clipped]] / t[obs.frame[best[only_clipped]]][:, None]
+    return rad, wsum, only_clipped, saturated
+
+
+def find_sun(scan, t, read_codes, read_depth, params, wrap, width: int):
+    """§4.2.2: the sun among the frames' depth-less pixels (:func:`saturated_sun_core`).
+
+    Returns ``(lights, disk_seen)``: the detected directional light (at most one) and whether
+    it is the sun's over-exposed disk; no light (and a warning) when window pixels clipped but
+    none of them is a compact spot; the paper's brightest spot when nothing clipped."""
+    if not any(fr.depth is not None for fr in scan.frames):
+        return [], False
+
+    def corrected_frames():
+        for j, fr in enumerate(wrap(scan.frames, "directions without depth")):
+            depth = read_depth(fr)
+            if depth is None:
+                continue
+            codes = read_codes(fr)
+            lin = inverse_response(codes, params.response) / t[j]
+            yield lin, depth, fr.K, fr.cam_from_world, codes.max(axis=-1) >= params.confidence.over
+    dpano, _, dir_clipped = directional_panorama(corrected_frames(), width, width // 2)
+    one = DetectionParams(**{**params.detection.__dict__, "max_lights": 1})
+    core = saturated_sun_core(dir_clipped > 0.5, width, params.sun_max_cone_deg)
+    if core.any():
+        return detect_lights(np.where(core[..., None], dpano, 0.0), params=one), True
+    if (dir_clipped > 0.5).any():
+        warnings.warn("the frames' window pixels are over-exposed but no compact over-exposed spot is the "
+                      "sun: no frame looks at it, so no directional light is reported (film the sun through "
+                      "the window once to have it)", SunlitWarning, stacklevel=3)
+        return [], False
+    # nothing clipped: the paper's brightest spot; in 8-bit frames the sun's disk would have
+    # clipped, so this is the brightest window direction (sun_disk_seen false), not a measured sun
+    return detect_lights(dpano, params=one), False
+
+
 def lights_from_scan(scan, read_codes, read_depth, params: ScanParams | None = None,
                      progress=None) -> LightsResult:
     """§4.1–4.2 on a scan: exposures, relit mesh, panorama, point lights and the sun.
@@ -163,96 +239,39 @@ def lights_from_scan(scan, read_codes, read_depth, params: ScanParams | None = N
     params = params or ScanParams()
     wrap = progress or (lambda it, desc: it)
     timings = {}
-    V, F, N = scan.vertices, scan.faces, scan.normals
-    nV, nF = len(V), len(scan.frames)
+
+    def stage(name, t0):
+        timings[name] = time.perf_counter() - t0
+        return time.perf_counter()
+    V, F = scan.vertices, scan.faces
+    nV, nF, W = len(V), len(scan.frames), params.panorama_width
     t0 = time.perf_counter()
     rc = MeshRaycaster(V, F)
-    timings["raycaster"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    parts = []
-    for j, fr in enumerate(wrap(scan.frames, "reprojecting frames")):
-        codes = read_codes(fr)
-        depth = read_depth(fr)
-        _, z = project_points(V, fr.K, fr.cam_from_world)
-        if not np.any(z > 0):
-            raise ParameterError(f"frame {j} ({fr.file.name}): its pose puts every mesh vertex behind the camera; "
-                                 "cam_from_world must map world to camera (not camera to world)")
-        visible = None
-        if depth is None:
-            uv, _ = project_points(V, fr.K, fr.cam_from_world)
-            H, W = codes.shape[:2]
-            cand = (z > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < W) & (uv[:, 1] >= 0) & (uv[:, 1] < H)
-            visible = rc.visible_points(V, camera_centre(fr.cam_from_world), cand)
-        parts.append(frame_observations(j, V, N, codes, fr.K, fr.cam_from_world, visible=visible, depth=depth,
-                                        depth_rel_tol=params.depth_rel_tol, response=params.response,
-                                        confidence=params.confidence))
-    obs = Observations.concatenate(parts)
-    timings["reproject"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    t, _ = solve_exposures(obs, nF, nV)
-    timings["exposures"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    rad, wsum = vertex_radiance(obs, t, nV)
-    # vertices only ever seen clipped (lamps): the largest exposure-corrected sample, a lower bound
-    n_obs = np.bincount(obs.vertex, minlength=nV)
-    clipped = (wsum <= 0) & (n_obs > 0)
-    # emitters: over-exposed in most of their samples (a lamp's limb mixes with the background
-    # and is not); only those seen clipped in every sample take their largest lower bound
-    saturated_v = np.bincount(obs.vertex, obs.clipped.astype(np.float64), nV) >= 0.5 * np.maximum(n_obs, 1)
-    saturated_v &= n_obs > 0
-    if clipped.any():
-        corrected = obs.value @ LUMA.astype(np.float64) / t[obs.frame]
-        order = np.argsort(corrected)
-        best = np.zeros(nV, dtype=np.int64)
-        best[obs.vertex[order]] = order          # the last write per vertex is its largest sample
-        rad[clipped] = obs.value[best[clipped]] / t[obs.frame[best[clipped]]][:, None]
-    timings["vertex_radiance"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t0 = stage("raycaster", t0)
+    obs = reproject_frames(scan, rc, read_codes, read_depth, params, wrap)
+    t0 = stage("reproject", t0)
+    t, _ = solve_exposures(obs, nF, nV)                                   # Eq. 1
+    t0 = stage("exposures", t0)
+    rad, wsum, only_clipped, saturated_v = relit_vertices(obs, t, nV)    # Eq. 2
+    t0 = stage("vertex_radiance", t0)
     centres = np.array([camera_centre(fr.cam_from_world) for fr in scan.frames])
     mid = 0.5 * (V.min(axis=0) + V.max(axis=0))
-    origin = centres[int(np.argmin(np.linalg.norm(centres - mid, axis=1)))]
-    W = params.panorama_width
+    origin = centres[int(np.argmin(np.linalg.norm(centres - mid, axis=1)))]   # the pose nearest the centre
     pano, dist = vertex_panorama(rc, F, rad, origin, W, W // 2)
     clipped_pano = np.zeros(pano.shape[:2], bool)
     if saturated_v.any():
         flag = np.repeat(saturated_v[:, None], 3, axis=1).astype(np.float64)
         clipped_pano = vertex_panorama(rc, F, flag, origin, W, W // 2)[0][..., 0] > 0.5
-    timings["panorama"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    found = detect_lights(pano, distance=dist, params=params.detection)
-    timings["point_lights"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    sun_found, sun_lower_bound = [], False
-    if any(fr.depth is not None for fr in scan.frames):
-        def corrected_frames():
-            for j, fr in enumerate(wrap(scan.frames, "directions without depth")):
-                depth = read_depth(fr)
-                if depth is None:
-                    continue
-                codes = read_codes(fr)
-                lin = inverse_response(codes, params.response) / t[j]
-                yield lin, depth, fr.K, fr.cam_from_world, codes.max(axis=-1) >= params.confidence.over
-        dpano, _, dir_clipped = directional_panorama(corrected_frames(), W, W // 2)
-        one = DetectionParams(**{**params.detection.__dict__, "max_lights": 1})
-        core = saturated_sun_core(dir_clipped > 0.5, W, params.sun_max_cone_deg)
-        sun_lower_bound = bool(core.any())
-        if core.any():
-            sun_found = detect_lights(np.where(core[..., None], dpano, 0.0), params=one)
-        elif (dir_clipped > 0.5).any():
-            warnings.warn("the frames' window pixels are over-exposed but no compact over-exposed spot is the "
-                          "sun: no frame looks at it, so no directional light is reported (film the sun through "
-                          "the window once to have it)", SunlitWarning, stacklevel=2)
-        else:    # nothing clipped: the paper's brightest spot; in 8-bit frames the sun's disk would have
-            # clipped, so this is the brightest window direction (sun_disk_seen false), not a measured sun
-            sun_found = detect_lights(dpano, params=one)
-    timings["sun"] = time.perf_counter() - t0
+    t0 = stage("panorama", t0)
+    found = detect_lights(pano, distance=dist, params=params.detection)   # §4.2.3
+    t0 = stage("point_lights", t0)
+    sun_found, disk_seen = find_sun(scan, t, read_codes, read_depth, params, wrap, W)
+    t0 = stage("sun", t0)
     sunlit = []
-    if sun_found and sun_lower_bound and params.drop_sunlit_patches:   # only a sun whose disk was seen
+    if sun_found and disk_seen and params.drop_sunlit_patches:   # only a sun whose disk was seen
         lit = sunlit_fraction(rc, found, origin, sun_found[0].direction, W)
         sunlit = [lt for lt, f in zip(found, lit) if f > 0.5]
         found = [lt for lt, f in zip(found, lit) if f <= 0.5]
-    recs = [dict(light_record(lt, "directional", origin), intensity_is_lower_bound=sun_lower_bound,
-                 sun_disk_seen=sun_lower_bound) for lt in sun_found]
     # a light with over-exposed pixels is an emitter only if some of them form a lamp-sized piece
     saturated = [int(clipped_pano[lt.pixels].sum()) >= 2 and emitter_core(lt, pano, dist, clipped_pano, W)
                  for lt in found]
@@ -260,11 +279,13 @@ def lights_from_scan(scan, read_codes, read_depth, params: ScanParams | None = N
     if params.require_saturated and any(saturated):
         unsaturated = len(found) - sum(saturated)
         found, saturated = [lt for lt, f in zip(found, saturated) if f], [True] * sum(saturated)
+    recs = [dict(light_record(lt, "directional", origin), intensity_is_lower_bound=disk_seen,
+                 sun_disk_seen=disk_seen) for lt in sun_found]
     recs += [dict(light_record(lt, "point" if lt.distance is not None else "sg", origin),
                   intensity_is_lower_bound=f) for lt, f in zip(found, saturated)]
     exposures = {str(fr.file.relative_to(scan.folder)): float(tj) for fr, tj in zip(scan.frames, t)}
     stats = {"vertices": nV, "frames": nF, "samples": len(obs.vertex),
-             "vertices_seen": int(np.count_nonzero(wsum > 0)), "vertices_only_clipped": int(clipped.sum()),
+             "vertices_seen": int(np.count_nonzero(wsum > 0)), "vertices_only_clipped": int(only_clipped.sum()),
              "vertices_mostly_clipped": int(saturated_v.sum()),
              "sunlit_patches_dropped": len(sunlit), "unsaturated_regions_dropped": unsaturated}
     return LightsResult(lights=recs, panorama=pano, distance=dist, origin=origin, found=sun_found + found,
