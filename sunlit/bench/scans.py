@@ -500,6 +500,12 @@ def score_scan_case(rec: dict, truth: dict, match_m: float = 0.3, sun_match_deg:
         rel = t_hat / (t_true / t0) - 1.0
         out["exposure_err_median"] = float(np.median(np.abs(rel)))
         out["exposure_err_max"] = float(np.max(np.abs(rel)))
+        # exposures are known up to one scale (t_0 = 1 is a gauge): frame 0's own error moves every
+        # ratio above, so also up to the common scale that fits best (the median ratio)
+        ratio = t_hat / t_true
+        free = ratio / np.median(ratio) - 1.0
+        out["exposure_err_scale_free_median"] = float(np.median(np.abs(free)))
+        out["exposure_err_scale_free_max"] = float(np.max(np.abs(free)))
     return out
 
 
@@ -579,6 +585,8 @@ def summarise_scan_scores(rows) -> dict:
         "colour_err_median": _median(pooled("colour_err")),
         "exposure_err_median": _median([r.get("exposure_err_median") for r in rows]),
         "exposure_err_max": max((r.get("exposure_err_max", 0) for r in rows), default=None),
+        "exposure_err_scale_free_median": _median([r.get("exposure_err_scale_free_median") for r in rows]),
+        "exposure_err_scale_free_max": max((r.get("exposure_err_scale_free_max", 0) for r in rows), default=None),
         "seconds_median": _median([r["seconds"] for r in rows]),
         "relight_err_detected_median": _median([r.get("relight_err_detected") for r in rows]),
         "relight_err_true_lights_median": _median([r.get("relight_err_true_lights") for r in rows]),
