@@ -54,6 +54,8 @@ class Scan:
 def _matrix(value, shape, what, where):
     try:
         m = np.asarray(value, dtype=np.float64)
+        if m.size == shape[0] * shape[1]:       # flat lists too (row-major)
+            m = m.reshape(shape)
     except (TypeError, ValueError):
         m = None
     if m is None or m.shape != shape or not np.all(np.isfinite(m)):
@@ -209,11 +211,14 @@ def read_scan(folder) -> Scan:
         where = f"{meta_path} frame {k}"
         if not isinstance(fr, dict) or "file" not in fr:
             raise InputFileError(f"{where}: needs 'file'")
-        if "K" not in fr or "cam_from_world" not in fr:
+        pose_key = next((k for k in ("cam_from_world", "world_to_camera", "camera_to_world") if k in fr), None)
+        if "K" not in fr or pose_key is None:
             raise InputFileError(f"{where} ({fr.get('file')}): has no pose; every frame needs 'K' and "
                                  "'cam_from_world' (4x4 world-to-camera, OpenCV axes)")
         K = _matrix(fr["K"], (3, 3), "K", where)
-        M = _matrix(fr["cam_from_world"], (4, 4), "cam_from_world", where)
+        M = _matrix(fr[pose_key], (4, 4), pose_key, where)
+        if pose_key == "camera_to_world":            # a camera's pose in the world: invert it
+            M = np.linalg.inv(M)
         if abs(np.linalg.det(M[:3, :3]) - 1.0) > 1e-3:
             raise InputFileError(f"{where}: cam_from_world's rotation is not a rotation (det "
                                  f"{np.linalg.det(M[:3, :3]):.3f}); give a rigid world-to-camera pose")

@@ -89,3 +89,14 @@ def test_depth_png_in_metres(tmp_path):
     cv2.imwrite(str(tmp_path / "e.png"), np.zeros((2, 2), np.uint8))
     with pytest.raises(InputFileError, match="16-bit"):
         read_depth_png(tmp_path / "e.png", 0.001)
+
+
+def test_frames_json_pose_names_and_flat_matrices(tmp_path):
+    d = _folder(tmp_path)
+    M = _expected(1)
+    frames = [{"file": "frames/000.png", "K": [20, 0, 8, 0, 20, 6, 0, 0, 1], "world_to_camera": M.ravel().tolist()},
+              {"file": "frames/001.png", "K": np.eye(3).tolist(), "camera_to_world": np.linalg.inv(M).tolist()}]
+    (d / "frames.json").write_text(json.dumps({"frames": frames}))
+    scan = read_scan(d)
+    assert np.allclose(scan.frames[0].K, [[20, 0, 8], [0, 20, 6], [0, 0, 1]])
+    assert np.allclose(scan.frames[0].cam_from_world, M) and np.allclose(scan.frames[1].cam_from_world, M)
