@@ -467,7 +467,8 @@ def _add_lights(sub):
     p = sub.add_parser(
         "lights", help="light sources (sun, lamps) of a scanned room or an HDR panorama, as a lights file",
         description="Light-source paper §4.1-4.2. A scan folder (mesh, frames.json with each frame's "
-                    "K and cam_from_world, optional 16-bit depth PNGs; docs/SPEC.md): the frames are "
+                    "K and cam_from_world or an undistorted COLMAP model, optional 16-bit depth PNGs; "
+                    "docs/SPEC.md): the frames are "
                     "linearised, every mesh vertex is reprojected into every frame (depth test), the "
                     "per-frame exposures and vertex radiance solved (Eqs. 1-2), a panorama of the relit "
                     "mesh rendered from the capture pose nearest the mesh's centre, point lights detected "
@@ -480,7 +481,8 @@ def _add_lights(sub):
     p.add_argument("source", type=Path, help="a scan folder, or an equirectangular HDR panorama")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="lights.json", help="the lights file")
     p.add_argument("--overlay", type=Path, metavar="lights.png",
-                   help="draw the panorama with each light's ellipse, rank, type and EV")
+                   help="draw the panorama with each light's ellipse and rank (the file's order; yellow: "
+                        "the directional light / sun)")
     p.add_argument("--panorama-out", type=Path, metavar="pano.exr",
                    help="write the panorama the lights were found on (scans: the relit mesh)")
     p.add_argument("--response", metavar="GAMMA|FILE",
