@@ -3,6 +3,9 @@ a refactor), per run: the summary numbers, how many composites are
 bit-identical, and the largest per-case change of object SSIM.
 
     .venv/bin/python bench/compare_results.py bench_out/indoor512/results_before bench_out/indoor512/results_after
+    .venv/bin/python bench/compare_results.py RESULTS/projective-given RESULTS/projective-given-fullframe   # two runs
+
+Either two results folders (runs paired by name) or two run folders (each with results.json).
 """
 from __future__ import annotations
 
@@ -25,8 +28,11 @@ def _load(run: Path) -> dict:
 
 def compare(a: Path, b: Path) -> list:
     rows = []
-    for run_a in sorted(p for p in a.iterdir() if (p / "results.json").is_file()):
-        run_b = b / run_a.name
+    if (a / "results.json").is_file() and (b / "results.json").is_file():
+        pairs = [(a, b)]
+    else:
+        pairs = [(p, b / p.name) for p in sorted(a.iterdir()) if (p / "results.json").is_file()]
+    for run_a, run_b in pairs:
         if not (run_b / "results.json").is_file():
             continue
         A, B = _load(run_a), _load(run_b)
@@ -35,9 +41,11 @@ def compare(a: Path, b: Path) -> list:
         for c in common:
             ia, ib = read_image(run_a / f"{c}.png"), read_image(run_b / f"{c}.png")
             same += bool(np.array_equal(ia, ib))
-            diffs.append(abs(A["cases"][c]["object_ssim"] - B["cases"][c]["object_ssim"]))
+            diffs.append(B["cases"][c]["object_ssim"] - A["cases"][c]["object_ssim"])
         rows.append({"run": run_a.name, "cases": len(common), "identical": same,
-                     "max_case_object_ssim_change": float(max(diffs)) if diffs else float("nan"),
+                     "max_case_object_ssim_change": float(np.max(np.abs(diffs))) if diffs else float("nan"),
+                     "median_case_object_ssim_change": float(np.median(np.abs(diffs))) if diffs else float("nan"),
+                     "mean_case_object_ssim_change": float(np.mean(diffs)) if diffs else float("nan"),
                      "before": {k: A["summary"].get(k) for k, _ in KEYS},
                      "after": {k: B["summary"].get(k) for k, _ in KEYS}})
     return rows
@@ -45,12 +53,13 @@ def compare(a: Path, b: Path) -> list:
 
 def markdown(rows) -> str:
     head = "| run | cases | " + " | ".join(f"{k} before / after" for k, _ in KEYS) + \
-           " | bit-identical composites | max per-case object SSIM change |"
-    out = [head, "|" + "---|" * (len(KEYS) + 4)]
+           " | bit-identical composites | max per-case object SSIM change | median / mean (signed) per-case change |"
+    out = [head, "|" + "---|" * (len(KEYS) + 5)]
     for r in rows:
         cells = [f"{r['before'][k]:.{d}f} / {r['after'][k]:.{d}f}" for k, d in KEYS]
         out.append(f"| {r['run']} | {r['cases']} | " + " | ".join(cells) +
-                   f" | {r['identical']}/{r['cases']} | {r['max_case_object_ssim_change']:.4f} |")
+                   f" | {r['identical']}/{r['cases']} | {r['max_case_object_ssim_change']:.4f} | "
+                   f"{r['median_case_object_ssim_change']:.4f} / {r['mean_case_object_ssim_change']:+.5f} |")
     return "\n".join(out)
 
 

@@ -67,11 +67,11 @@ def panoramas(hdri: Path, repeats: int, overlay_dir: Path | None):
             if path.name.startswith(("quarry", "spruit")):
                 row["sun_centre_error_deg"] = angular_error_deg(first.direction, sun_disk_centre(pano))
         if overlay_dir is not None:
-            from sunlit.io.images import write_ldr
-            from sunlit.pipelines.lights import draw_lights, lights_from_panorama, linear_srgb_inverse
+            from sunlit.io.images import write_picture
+            from sunlit.pipelines.lights import draw_lights, lights_from_panorama
             overlay_dir.mkdir(parents=True, exist_ok=True)
             res = lights_from_panorama(pano)
-            write_ldr(overlay_dir / f"{path.stem}.lights.png", linear_srgb_inverse(draw_lights(res)))
+            write_picture(overlay_dir / f"{path.stem}.lights.png", draw_lights(res))
         print(json.dumps(row), flush=True)
         rows.append(row)
     return rows

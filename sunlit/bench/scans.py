@@ -307,7 +307,7 @@ def relighting_error(case_dir: Path, rec: dict, truth: dict, n: int = 3, samples
     codes linearised and divided by their true exposure), median relative error over the
     well-exposed room pixels; beside it the same with the true sun and lamps (the floor of
     this measure: a black sky, as the detected lights have none)."""
-    from sunlit.io.scan import read_depth_png, read_scan
+    from sunlit.io.scan import read_depth_png, read_frame_codes, read_scan
     from sunlit.lighting.hdr_relight import inverse_response
     W, H = truth["size"]
     spec, lamps, frames, _ = scan_case_recipe(truth["seed"], W, H, 16, truth["frames"] - truth["sun_frames"])
@@ -326,7 +326,7 @@ def relighting_error(case_dir: Path, rec: dict, truth: dict, n: int = 3, samples
     true_pts = [(lp["position"], lp["power_w"], lp["color"], lp["radius"]) for lp in truth["lamps"]]
     errs = {"detected": [], "true_lights": []}
     for k in np.linspace(0, len(frames) - 1 - truth["sun_frames"], n).astype(int):
-        codes = read_frame_codes_np(scan.frames[k].file)
+        codes = read_frame_codes(scan.frames[k]).astype(np.float64)
         real = inverse_response(codes) / t_true[k]
         depth = read_depth_png(scan.frames[k].depth, scan.depth_scale)
         ok = (codes.max(axis=2) < 0.98) & (codes.max(axis=2) > 0.02) & (depth > 0)
@@ -335,11 +335,6 @@ def relighting_error(case_dir: Path, rec: dict, truth: dict, n: int = 3, samples
             relit = render_relit(frames[k], sun, pts, samples) @ LUMA
             errs[name].append(float(np.median(np.abs(relit[ok] - lum_real[ok]) / np.maximum(lum_real[ok], 1e-6))))
     return {f"relight_err_{k}": float(np.median(v)) for k, v in errs.items()}
-
-
-def read_frame_codes_np(path) -> np.ndarray:
-    from sunlit.io.images import read_ldr
-    return read_ldr(path, linear=False).astype(np.float64)
 
 
 def sun_seen_frames(frames, sun_room, codes_and_depths) -> int:

@@ -270,6 +270,19 @@ def _imwrite(path: Path, img: np.ndarray, params=()) -> None:
             raise OSError("OpenCV could not write the image")
 
 
+def write_picture(path, rgb8) -> Path:
+    """Write an already sRGB-encoded 8-bit RGB picture (an overlay drawn with OpenCV) as
+    PNG/JPEG, atomically; no colour conversion."""
+    path = Path(path)
+    if path.suffix.lower() not in LDR_EXTENSIONS:
+        raise ParameterError(f"{path}: a picture is written as {', '.join(LDR_EXTENSIONS)}; got {path.suffix!r}")
+    img = np.asarray(rgb8)
+    if img.dtype != np.uint8 or img.ndim != 3 or img.shape[2] != 3:
+        raise ParameterError(f"{path}: write_picture expects an (H, W, 3) uint8 RGB picture")
+    _imwrite(path, img[..., ::-1])
+    return path
+
+
 def write_mask_png(path, mask) -> Path:
     """Write a mask in [0,1] (bool or float, soft values allowed) as a
     single-channel 8-bit PNG holding round(255 * mask); no sRGB encoding."""

@@ -208,7 +208,7 @@ def read_scan(folder) -> Scan:
         raise InputFileError(f"{meta_path}: depth_scale must be a positive number (metres per depth unit)")
     frames = []
     for k, fr in enumerate(meta["frames"]):
-        where = f"{meta_path} frame {k}"
+        where = f"{meta_path if colmap is None else folder} frame {k}"
         if not isinstance(fr, dict) or "file" not in fr:
             raise InputFileError(f"{where}: needs 'file'")
         pose_key = next((k for k in ("cam_from_world", "world_to_camera", "camera_to_world") if k in fr), None)

@@ -508,7 +508,7 @@ def _depth_components(r, c, d, width: int, jump: float):
     return connected_components(g, directed=False)[1]
 
 
-def emitter_core(light, radiance, distance, saturated, width: int, jump: float = 0.03,
+def emitter_core(light, distance, saturated, width: int, jump: float = 0.03,
                  max_size_m: float = 0.3) -> bool:
     """Direction and distance of a saturated light from its emitter's pixels alone.
 
@@ -524,8 +524,7 @@ def emitter_core(light, radiance, distance, saturated, width: int, jump: float =
     ``2r/3`` in front of its centre), with ``r = d sqrt(Omega / pi)`` from its solid angle
     ``Omega``, the light's distance. Sets ``light.direction`` and ``light.distance`` and
     returns True; returns False (and changes nothing) when no piece is that small: the clipped
-    pixels are a brightly lit surface (the wall beside a lamp), not an emitter. ``radiance``
-    is not used (kept for the callers' symmetry).
+    pixels are a brightly lit surface (the wall beside a lamp), not an emitter.
     """
     rows, cols = light.pixels
     sat = saturated[rows, cols]

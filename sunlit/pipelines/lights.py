@@ -273,7 +273,7 @@ def lights_from_scan(scan, read_codes, read_depth, params: ScanParams | None = N
         sunlit = [lt for lt, f in zip(found, lit) if f > 0.5]
         found = [lt for lt, f in zip(found, lit) if f <= 0.5]
     # a light with over-exposed pixels is an emitter only if some of them form a lamp-sized piece
-    saturated = [int(clipped_pano[lt.pixels].sum()) >= 2 and emitter_core(lt, pano, dist, clipped_pano, W)
+    saturated = [int(clipped_pano[lt.pixels].sum()) >= 2 and emitter_core(lt, dist, clipped_pano, W)
                  for lt in found]
     unsaturated = 0
     if params.require_saturated and any(saturated):
@@ -352,7 +352,7 @@ def lights_cli(source, output, overlay=None, panorama_out=None, response=None, m
     from tqdm import tqdm
 
     from sunlit.io.atomic import atomic_write_json
-    from sunlit.io.images import EXR_EXTENSIONS, HDR_EXTENSIONS, LDR_EXTENSIONS, read_image, write_exr, write_ldr
+    from sunlit.io.images import EXR_EXTENSIONS, HDR_EXTENSIONS, LDR_EXTENSIONS, read_image, write_exr, write_picture
     from sunlit.io.outputs import OutputGroup
     from sunlit.io.scan import read_depth_png, read_frame_codes, read_scan
     from sunlit.validate import check_number
@@ -395,14 +395,8 @@ def lights_cli(source, output, overlay=None, panorama_out=None, response=None, m
     rec = result.to_json()
     writers = {output: lambda p: atomic_write_json(p, rec)}
     if overlay is not None:
-        writers[overlay] = lambda p: write_ldr(p, np.asarray(linear_srgb_inverse(draw_lights(result))))
+        writers[overlay] = lambda p: write_picture(p, draw_lights(result))
     if panorama_out is not None:
         writers[panorama_out] = lambda p: write_exr(p, result.panorama)
     group.write(writers)
     return rec
-
-
-def linear_srgb_inverse(img8: np.ndarray) -> np.ndarray:
-    """An 8-bit sRGB picture as linear floats (``write_ldr`` encodes them back exactly)."""
-    from sunlit.colour import srgb_to_linear
-    return srgb_to_linear(img8.astype(np.float64) / 255.0)

@@ -12,8 +12,7 @@ import numpy as np
 from sunlit.colour import linear_to_srgb, srgb_to_linear
 from sunlit.errors import ParameterError
 from sunlit.estimation.photo_only import camera_step
-from sunlit.io.atomic import atomic_output
-from sunlit.io.images import write_image
+from sunlit.io.images import write_image, write_picture
 from sunlit.io.outputs import check_output_folder, check_output_path, write_folder_atomically
 from sunlit.io.scene_folder import SceneFolder, load_scene_folder, write_scene_folder
 from sunlit.options import PhotoOptions
@@ -31,9 +30,7 @@ def _bgr8(image):
 
 
 def _write_bgr(path, img):
-    with atomic_output(path) as tmp:
-        if not cv2.imwrite(str(tmp), img):
-            raise OSError("OpenCV could not write the picture")
+    write_picture(path, img[..., ::-1])
 
 
 def draw_calibration(image, cal, layout, segs, path):

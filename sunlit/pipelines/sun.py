@@ -13,7 +13,7 @@ from sunlit.errors import ParameterError
 from sunlit.geometry.directions import angular_error_deg
 from sunlit.geometry.pixels import valid_geometry
 from sunlit.geometry.plane import plane_from_depth_normal, receiver_pixels
-from sunlit.io.atomic import atomic_output
+from sunlit.io.images import write_picture
 from sunlit.io.outputs import check_output_path
 from sunlit.io.scene_folder import load_scene_folder
 from sunlit.lighting.sun_estimation import SunEstimate, estimate_sun
@@ -60,9 +60,7 @@ def draw_overlay(scene, est: SunEstimate, plane, path):
                             cv2.LINE_AA, tipLength=0.15)
     cv2.putText(img, legend, (8, 18),
                 cv2.FONT_HERSHEY_SIMPLEX, 0.4 * lw, (255, 255, 255), 1, cv2.LINE_AA)
-    with atomic_output(path) as tmp:
-        if not cv2.imwrite(str(tmp), img):
-            raise OSError("OpenCV could not write the overlay image")
+    write_picture(path, img[..., ::-1])
 
 
 def estimate_sun_cli(image, scene_dir, at=None, refine=True, overlay=None, max_size=None) -> dict:

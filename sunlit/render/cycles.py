@@ -538,13 +538,7 @@ def add_backdrop(sc, backdrop, tmpdir: Path):
     me.validate()
     obj = bpy.data.objects.new("backdrop", me)
     sc.collection.objects.link(obj)
-    mat = bpy.data.materials.new("backdrop")
-    mat.use_nodes = True
-    nt = mat.node_tree
-    for n in list(nt.nodes):
-        if n.type != "OUTPUT_MATERIAL":
-            nt.nodes.remove(n)
-    out = next(n for n in nt.nodes if n.type == "OUTPUT_MATERIAL")
+    mat, nt, out = _empty_material("backdrop")
     em = nt.nodes.new("ShaderNodeEmission")
     tex = nt.nodes.new("ShaderNodeTexImage")
     tex.image = _image_from_array(backdrop.radiance, "backdrop", tmpdir)
@@ -555,6 +549,17 @@ def add_backdrop(sc, backdrop, tmpdir: Path):
     me.materials.append(mat)
     _ray_visibility_glossy_transmission(obj)
     return obj
+
+
+def _empty_material(name):
+    """A node material with only its output node: ``(material, node_tree, output)``."""
+    mat = bpy.data.materials.new(name)
+    mat.use_nodes = True
+    nt = mat.node_tree
+    for n in list(nt.nodes):
+        if n.type != "OUTPUT_MATERIAL":
+            nt.nodes.remove(n)
+    return mat, nt, next(n for n in nt.nodes if n.type == "OUTPUT_MATERIAL")
 
 
 def _ray_visibility_glossy_transmission(obj):
@@ -606,13 +611,7 @@ def add_room_box(sc, room, origin, envmap, tmpdir: Path):
     me.update()
     obj = bpy.data.objects.new("room_box", me)
     sc.collection.objects.link(obj)
-    mat = bpy.data.materials.new("room_box")
-    mat.use_nodes = True
-    nt = mat.node_tree
-    for n in list(nt.nodes):
-        if n.type != "OUTPUT_MATERIAL":
-            nt.nodes.remove(n)
-    out = next(n for n in nt.nodes if n.type == "OUTPUT_MATERIAL")
+    mat, nt, out = _empty_material("room_box")
     geo = nt.nodes.new("ShaderNodeNewGeometry")
     sub = nt.nodes.new("ShaderNodeVectorMath")
     sub.operation = "SUBTRACT"

@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from sunlit.errors import ParameterError
 from sunlit.geometry.directions import angular_error_deg
 from sunlit.lighting.envmap import (
     direction_to_equirect,
@@ -109,7 +110,7 @@ def test_sg_amplitude_of_a_drawn_spherical_gaussian():
 def test_stop_rule_and_a_dim_uniform_map():
     # nothing but a uniform glow: the flood fill covers the sphere, wider than max_cone: no light
     assert detect_lights(np.full((64, 128, 3), 0.3, np.float32)) == []
-    with pytest.raises(Exception, match="region fraction"):
+    with pytest.raises(ParameterError, match="region fraction"):
         DetectionParams(region_fraction=1.5)
 
 
@@ -123,23 +124,20 @@ def test_the_sun_core_is_the_compact_saturated_blob():
     assert not saturated_sun_core(sat & ~core, 256).any()     # only the wide region: no sun
 
 
-def test_emitter_core_uses_the_nearest_clipped_pixels():
+def test_emitter_core_keeps_the_lamp_sized_clipped_piece():
     from sunlit.lighting.light_detection import PanoramaLight, emitter_core
     H, W = 128, 256
     rows, cols = np.meshgrid(np.arange(60, 70), np.arange(100, 110), indexing="ij")
     rows, cols = rows.ravel(), cols.ravel()
     dist = np.full((H, W), 3.0)                       # the wall behind the lamp
-    rad = np.full((H, W, 3), 0.5, np.float32)
     sat = np.zeros((H, W), bool)
-    sat[60:62, 100:110] = True                        # clipped wall right above it, 1 m behind
-    rad[60:62, 100:110] = 1.0
-    sat[64:67, 103:106] = True                        # the bulb (lower bound 4.0) at 2 m
-    rad[64:67, 103:106] = 4.0
+    sat[60:62, 100:110] = True                        # clipped wall above it, 1 m behind, ~0.7 m wide
+    sat[64:67, 103:106] = True                        # the bulb at 2 m
     dist[64:67, 103:106] = 2.0
     lt = PanoramaLight(direction=np.array([0, 0, 1.0]), irradiance=np.ones(3), cone_deg=1, solid_angle_sr=1e-3,
                        peak_radiance=np.ones(3), sg_sharpness=1.0, sg_amplitude=np.ones(3), distance=2.9,
                        pixels=(rows, cols))
-    emitter_core(lt, rad, dist, sat, W)
+    emitter_core(lt, dist, sat, W)
     bulb = np.zeros((H, W), bool)
     bulb[64:67, 103:106] = True
     omega = equirect_solid_angle(W, H)[bulb].sum()
