@@ -22,10 +22,28 @@ def _clean_path() -> list:
     return [p for p in sys.path if not any(m in p for m in marks)]
 
 
+def _own_temporary_folder() -> None:
+    """Give this worker a folder of its own for every temporary file, Blender's session
+    folder included (``TMPDIR``, read when ``bpy`` is imported), registered before anything
+    is made in it: a worker stopped at any moment — even while importing ``bpy`` or between
+    making a folder and registering it — then leaves nothing behind. Removed at exit."""
+    import shutil
+    import tempfile
+    from multiprocessing import util
+
+    from sunlit.io.atomic import register_temporary
+    folder = tempfile.mkdtemp(prefix="sunlit-worker-")
+    register_temporary(folder)
+    os.environ["TMPDIR"] = folder
+    tempfile.tempdir = folder
+    util.Finalize(None, shutil.rmtree, args=(folder, True), exitpriority=0)
+
+
 def _init(path, initializer, initargs):
     from sunlit.io.atomic import install_exit_on_signal
     sys.path[:] = path
     install_exit_on_signal()          # terminated mid-work: the worker's temporaries go too
+    _own_temporary_folder()
     if initializer is not None:
         initializer(*initargs)
 

@@ -366,13 +366,14 @@ def test_sigterm_during_an_animation_removes_its_folders(floor_scene, tmp_path, 
                                    "--sun-dir", "0.3,-1,0.2", "--jobs", str(jobs), "-o", str(out)],
                          env=dict(os.environ, TMPDIR=str(tmp)), stderr=subprocess.PIPE, text=True)
     t0 = time.time()
-    while len(list(tmp.glob("sunlit-render-*"))) < jobs and time.time() - t0 < 180 and p.poll() is None:
+    while len(list(tmp.rglob("sunlit-render-*"))) < jobs and time.time() - t0 < 180 and p.poll() is None:
         time.sleep(0.1)
-    assert list(tmp.glob("sunlit-render-*")), "no frame started rendering"
+    assert list(tmp.rglob("sunlit-render-*")), "no frame started rendering"
     assert list(tmp_path.glob("sunlit-animate-*"))
     p.send_signal(signal.SIGTERM)
     err = p.communicate(timeout=60)[1]
     assert p.returncode == 143, err
     time.sleep(1.0)                       # terminated workers' watchdogs finish their cleanup
     assert not list(tmp_path.glob("sunlit-animate-*")) and not out.exists()
-    assert not list(tmp.iterdir())       # ours and Blender's session folders
+    left = list(tmp.iterdir())
+    assert not left, [(q, list(q.rglob("*"))) for q in left]       # ours and Blender's session folders

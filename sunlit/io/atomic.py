@@ -36,18 +36,48 @@ def temporary(path) -> Iterator[Path]:
     interruption while the block runs; it is not removed on normal exit."""
     p = Path(path)
     _TEMPORARIES.add(p)
+    if _GUARD.get("stopping"):
+        # the signal watchdog is already removing the temporaries and ending the process: a
+        # temporary made now (after it listed them) would be left behind, so it goes at once
+        remove_temporaries()
+        wait_for_exit()
     try:
         yield p
     finally:
         _TEMPORARIES.discard(p)
 
 
-def remove_temporaries() -> None:
+def made_temporary(path) -> None:
+    """Call right after making a registered temporary: if the signal watchdog has started
+    meanwhile (it may have removed the temporaries before this one existed), remove it now
+    and wait for the process to end."""
+    if _GUARD.get("stopping"):
+        remove_temporaries()
+        wait_for_exit()
+
+
+def register_temporary(path) -> Path:
+    """Register ``path`` for removal on an interruption for the rest of the process (a
+    worker's own temporary folder); see :func:`temporary` for a block."""
+    p = Path(path)
+    _TEMPORARIES.add(p)
+    return p
+
+
+def remove_temporaries(attempts: int = 10) -> None:
     """Remove every registered temporary (best effort; safe from a signal
-    watchdog thread)."""
+    watchdog thread). A folder is removed again while it still exists (up to
+    ``attempts`` times, 20 ms apart): the main thread may still be writing
+    into it (a render writing its textures) while the watchdog removes it,
+    and a file created after ``rmtree`` listed the folder keeps it alive."""
+    import time
     for p in list(_TEMPORARIES):
         if p.is_dir() and not p.is_symlink():
-            shutil.rmtree(p, ignore_errors=True)
+            for _ in range(attempts):
+                shutil.rmtree(p, ignore_errors=True)
+                if not p.exists():
+                    break
+                time.sleep(0.02)
         else:
             with contextlib.suppress(OSError):
                 p.unlink()

@@ -34,7 +34,7 @@ import OpenEXR
 
 from sunlit.errors import InputFileError, OutputFileError, ParameterError
 from sunlit.geometry.placement import placement_matrix
-from sunlit.io.atomic import exit_on_signal, temporary
+from sunlit.io.atomic import exit_on_signal, made_temporary, temporary
 from sunlit.io.images import write_exr
 from sunlit.io.meshes import check_mesh_file
 from sunlit.render.result import RenderResult
@@ -917,6 +917,27 @@ def build_scene(sc, scene, tmpdir: Path, light_groups: bool = False):
     return stretched
 
 
+@contextlib.contextmanager
+def _render_folder(parent=None):
+    """A fresh ``sunlit-render-*`` folder for one render, removed afterwards. It is registered
+    as a temporary *before* it is made, so a signal at any moment removes it (registering
+    after ``mkdtemp`` left a window in which an interrupted render kept an empty folder)."""
+    import secrets
+    import shutil
+    base = Path(parent) if parent is not None else Path(tempfile.gettempdir())
+    while True:
+        td = base / f"sunlit-render-{secrets.token_hex(4)}"
+        if not td.exists():
+            break
+    with temporary(td):
+        try:
+            td.mkdir(mode=0o700)
+            made_temporary(td)          # a signal between registering and making it
+            yield td
+        finally:
+            shutil.rmtree(td, ignore_errors=True)
+
+
 def render_scene(scene, tmpdir: str | os.PathLike | None = None, progress: bool = False,
                  light_groups: bool = False) -> RenderResult:
     """Build ``scene`` in Cycles and path-trace it exactly once.
@@ -934,8 +955,7 @@ def render_scene(scene, tmpdir: str | os.PathLike | None = None, progress: bool 
     from sunlit.scene.description import PASS_NAMES
     timings = {}
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="sunlit-render-", dir=tmpdir) as td, temporary(td):
-        td = Path(td)
+    with _render_folder(tmpdir) as td:
         sc = reset_scene()
         stretched = build_scene(sc, scene, td, light_groups=light_groups)
         timings["build"] = time.perf_counter() - t0
