@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import sys
 import warnings
@@ -549,10 +550,17 @@ ABLATIONS = [
 ]
 
 
+def _command_group(sub, name: str, help: str, description: str):
+    """A command with subcommands (``bench``, ``dataset``): the parser and its subparsers;
+    without a subcommand it prints its help and exits 2."""
+    p = sub.add_parser(name, help=help, description=description)
+    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
+    return p, p.add_subparsers(dest=f"{name}_command", metavar="SUBCOMMAND", parser_class=Parser)
+
+
 def _add_bench(sub):
-    p = sub.add_parser("bench", help="make benchmark cases with ground truth, and score methods on them",
-                       description="Ground-truth benchmark (LightSOC-style synthetic sunlit rooms).")
-    bsub = p.add_subparsers(dest="bench_command", metavar="SUBCOMMAND", parser_class=Parser)
+    p, bsub = _command_group(sub, "bench", "make benchmark cases with ground truth, and score methods on them",
+                             "Ground-truth benchmark (LightSOC-style synthetic sunlit rooms).")
     m = bsub.add_parser(
         "make", help="render benchmark cases (scene folders + path-traced insertions)",
         description="Render N procedural sunlit rooms as SPEC scene folders, each with the fully "
@@ -617,7 +625,6 @@ def _add_bench(sub):
     g.add_argument("--adaptive-threshold", type=float, default=0.0, metavar="T",
                    help="Cycles adaptive sampling threshold (adaptiveT)")
     r.set_defaults(func=cmd_bench_run)
-    p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
 def cmd_bench_make(args):
@@ -671,6 +678,102 @@ def cmd_bench_run(args):
     return 0
 
 
+def _add_dataset(sub):
+    _, dsub = _command_group(sub, "dataset", "synthetic training data in scanned rooms (BOP + COCO)",
+                             "Objects dropped with physics onto scanned rooms, lit with the lights found in each "
+                             "scan and exposed like each frame, composited into the real frames, annotated in BOP "
+                             "format (6D poses, masks, boxes) and COCO.")
+    m = dsub.add_parser(
+        "make", help="make (or resume) a dataset",
+        description="For every scan under --scans (sub-folders in the `sunlit lights` scan format, e.g. the "
+                    "cases of `sunlit bench make --kind scan`): its lights.json (else `sunlit lights` runs on "
+                    "it), --frames-per-scan frames, each with objects dropped by rigid-body physics onto free "
+                    "floor and table areas in view, rendered with the scan as a shadow catcher, the frame's "
+                    "exposure applied, composited into the frame. A rerun of the same command skips the frames "
+                    "that exist (resume after a crash); a folder holding a different dataset is refused.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    m.add_argument("--scans", type=Path, required=True, metavar="DIR", help="folder of scan folders")
+    m.add_argument("--objects", type=Path, required=True, metavar="DIR",
+                   help="folder of object meshes (.ply/.obj/.stl/.glb/.gltf; glTF keeps its PBR materials)")
+    m.add_argument("-o", "--output", type=Path, required=True, metavar="DIR", help="the dataset folder")
+    m.add_argument("--frames-per-scan", type=int, default=50, help="images per scan")
+    m.add_argument("--objects-per-frame", default="3-8", metavar="MIN-MAX", help="objects dropped per image")
+    m.add_argument("--units", choices=["m", "cm", "mm"], default="m", help="units of the object meshes")
+    m.add_argument("--lights", choices=["detected", "fixed"], default="detected",
+                   help="fixed: a default point light and sky (the paper's old dataset)")
+    m.add_argument("--exposure", choices=["from-lights", "none"], default="from-lights",
+                   help="multiply the render by each frame's exposure from the lights file")
+    m.add_argument("--room", choices=["measured", "lambertian"], default="measured",
+                   help="what the objects see of the room: its measured radiance (the relit scan), or a grey "
+                        "Lambertian room lit by the detected lights alone (an ablation)")
+    m.add_argument("--samples", type=int, default=32, help="path-tracing samples per image (denoised)")
+    m.add_argument("--jobs", type=int, default=1, help="images rendered in parallel processes")
+    m.add_argument("--threads", type=int, help="Cycles threads per image (default: cores / jobs); "
+                                               "with --ray the CPUs each task asks for")
+    m.add_argument("--ray", metavar="ADDRESS", help="run the images as Ray tasks: local (start Ray here), auto "
+                                                   "(join this machine's cluster) or HOST:PORT of a head")
+    m.add_argument("--seed", type=int, default=0, help="random seed: same seed, same dataset")
+    m.add_argument("--no-progress", action="store_true", help="no progress bar")
+    m.set_defaults(func=cmd_dataset_make)
+    c = dsub.add_parser("check", help="validate a BOP dataset",
+                        description="Check every file: sizes, ids, counts and boxes against the masks, the model "
+                                    "projected with its pose against its mask (IoU >= 0.9), depth against the "
+                                    "posed model, the COCO file. Exit status 1 when a problem is found.")
+    c.add_argument("dir", type=Path, help="the dataset folder")
+    c.add_argument("--limit", type=int, help="check only the first N images of each chunk")
+    c.add_argument("--no-progress", action="store_true", help="no progress bar")
+    c.set_defaults(func=cmd_dataset_check)
+    s = dsub.add_parser("show", help="contact sheet of a dataset (masks, boxes, axes)",
+                        description="The first images with each visible mask tinted, its box and the model's axes "
+                                    "(x red, y green, z blue) projected with its annotated pose.",
+                        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    s.add_argument("dir", type=Path, help="the dataset folder")
+    s.add_argument("-o", "--output", type=Path, required=True, help="the sheet (.png / .jpg)")
+    s.add_argument("--count", type=int, default=12, help="images on the sheet")
+    s.add_argument("--columns", type=int, default=4, help="images per row")
+    s.add_argument("--width", type=int, default=320, help="width of each image on the sheet")
+    s.set_defaults(func=cmd_dataset_show)
+
+
+def cmd_dataset_make(args):
+    from sunlit.pipelines.dataset import DatasetOptions, make_dataset, parse_range
+    check_number("--frames-per-scan", args.frames_per_scan, 1, 1_000_000, integer=True)
+    check_number("--samples", args.samples, 1, MAX_SAMPLES, integer=True)
+    check_number("--jobs", args.jobs, 1, 256, integer=True)
+    check_number("--seed", args.seed, 0, MAX_SEED, integer=True)
+    lo, hi = parse_range(args.objects_per_frame)
+    threads = args.threads if args.threads is not None else max(1, (os.cpu_count() or 1) // args.jobs)
+    check_number("--threads", threads, 1, 1024, integer=True)
+    opts = DatasetOptions(frames_per_scan=args.frames_per_scan, objects_min=lo, objects_max=hi, seed=args.seed,
+                          lights=args.lights, exposure=args.exposure, samples=args.samples, threads=threads,
+                          units=args.units, room=args.room)
+    summary = make_dataset(args.scans, args.objects, args.output, opts, jobs=args.jobs, ray=args.ray,
+                           progress=not args.no_progress, say=_say)
+    print(json.dumps(summary, indent=2))
+    return 0
+
+
+def cmd_dataset_check(args):
+    from sunlit.pipelines.dataset import check_dataset
+    report = check_dataset(args.dir, limit=args.limit, progress=not args.no_progress)
+    for line in report["problems"][:50]:
+        print(f"sunlit: problem: {line}", file=sys.stderr)
+    report["problems_count"] = len(report.pop("problems"))
+    print(json.dumps(report, indent=2))
+    return 1 if report["problems_count"] else 0
+
+
+def cmd_dataset_show(args):
+    from sunlit.io.images import write_picture
+    from sunlit.pipelines.dataset import draw_dataset
+    check_number("--count", args.count, 1, 10_000, integer=True)
+    check_number("--columns", args.columns, 1, 100, integer=True)
+    check_number("--width", args.width, 32, 4096, integer=True)
+    write_picture(args.output, draw_dataset(args.dir, count=args.count, columns=args.columns, width=args.width))
+    _say(f"wrote {args.output}")
+    return 0
+
+
 def _say(msg):
     print(f"sunlit: {msg}", file=sys.stderr, flush=True)
 
@@ -693,7 +796,7 @@ def build_parser():
     parser.add_argument("--version", action="version", version=f"sunlit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for add in (_add_insert, _add_animate, _add_sun, _add_calibrate, _add_decompose, _add_lights, _add_demo,
-                _add_bench):
+                _add_bench, _add_dataset):
         add(sub)
     return parser
 

@@ -69,4 +69,57 @@ def map_in_processes(fn, items, jobs: int, initializer=None, initargs=(), ordere
         ex.shutdown(wait=True, cancel_futures=True)
 
 
-__all__ = ["map_in_processes"]
+def ray_connect(address: str, num_cpus: int) -> bool:
+    """Start or join Ray: ``local`` starts an instance on this machine with ``num_cpus``;
+    ``auto`` joins the cluster this machine belongs to; ``HOST:PORT`` joins that head. An
+    address that does not answer within 5 s is a ParameterError (ray.init itself would keep
+    retrying). Returns whether this call connected (False: Ray was initialised already)."""
+    import socket
+
+    from sunlit.errors import MissingDependencyError, ParameterError
+    try:
+        import ray
+    except ImportError as e:  # pragma: no cover - a dependency of sunlit
+        raise MissingDependencyError(f"--ray needs the ray package ({e}); pip install 'ray[default]'") from e
+    if ray.is_initialized():
+        return False
+    quiet = {"include_dashboard": False, "log_to_driver": False, "logging_level": "ERROR"}
+    if address == "local":
+        ray.init(num_cpus=max(1, int(num_cpus)), **quiet)
+        return True
+    if address != "auto":
+        host, _, port = address.rpartition(":")
+        host = host.replace("ray://", "") or "127.0.0.1"
+        try:
+            with socket.create_connection((host, int(port)), timeout=5):
+                pass
+        except (OSError, ValueError):
+            raise ParameterError(f"--ray {address}: no Ray head answers there (give HOST:PORT of a running "
+                                 "cluster's head, 'auto' on a cluster node, or 'local')") from None
+    try:
+        ray.init(address=address, **quiet)
+    except (ConnectionError, RuntimeError, ValueError) as e:
+        raise ParameterError(f"--ray {address}: cannot join a Ray cluster ({str(e).splitlines()[0]}); start one "
+                             "with `ray start --head` or use --ray local") from None
+    return True
+
+
+def map_in_ray(fn, items, num_cpus: int = 1, retries: int = 3) -> Iterator:
+    """``fn(item)`` for every item as Ray tasks of ``num_cpus`` CPUs each (retried ``retries``
+    times when a worker dies), yielded as they complete. Workers are reused: ``fn`` must reset
+    any state it keeps (the renderer starts every scene from factory settings). On an error or
+    interruption the pending tasks are cancelled."""
+    import ray
+    task = ray.remote(num_cpus=num_cpus, max_retries=retries)(fn)
+    pending = [task.remote(it) for it in items]
+    try:
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            yield ray.get(done[0])
+    except BaseException:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
+
+
+__all__ = ["map_in_processes", "map_in_ray", "ray_connect"]

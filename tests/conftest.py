@@ -183,3 +183,29 @@ def synth_scan():
         frames.append((codes, depth, K, pose))
         exposures.append(e)
     return SynthScan(V, F, N, frames, np.array(exposures), sun, lamp, r)
+
+
+def write_synth_scan(s, folder, drop_pose=None, frames=None):
+    """A :class:`SynthScan` as a scan folder (docs/SPEC.md): mesh.ply, frames/, depth/ (mm),
+    frames.json; ``frames`` limits it to those frame indices; ``drop_pose`` leaves one pose out."""
+    import json
+    from pathlib import Path
+
+    from sunlit.io.scan import write_ply_mesh
+    folder = Path(folder)
+    (folder / "frames").mkdir(parents=True)
+    (folder / "depth").mkdir()
+    write_ply_mesh(folder / "mesh.ply", s.vertices, s.faces)
+    entries = []
+    for k, (codes, depth, K, pose) in enumerate(s.frames):
+        if frames is not None and k not in frames:
+            continue
+        cv2.imwrite(str(folder / f"frames/{k:06d}.png"), codes[..., ::-1])
+        cv2.imwrite(str(folder / f"depth/{k:06d}.png"), np.round(depth * 1000).astype(np.uint16))
+        e = {"file": f"frames/{k:06d}.png", "depth": f"depth/{k:06d}.png", "K": K.tolist(),
+             "cam_from_world": pose.tolist()}
+        if k == drop_pose:
+            del e["cam_from_world"]
+        entries.append(e)
+    (folder / "frames.json").write_text(json.dumps({"frames": entries}))
+    return folder

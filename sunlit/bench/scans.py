@@ -227,10 +227,11 @@ def scan_mesh(spec, lamps, spacing: float = 0.06):
     return _merge(parts)
 
 
-def render_frame(frame_spec: SyntheticScene, lamps, samples: int, inside=None):
+def render_frame(frame_spec: SyntheticScene, lamps, samples: int, inside=None, objects=()):
     """Radiance (H, W, 3) and z-depth of one frame (Cycles); depth 0 where the ray leaves the
     room (no surface, or one outside ``inside`` = ((x0, x1), (y0, y1)): a depth sensor sees
-    neither the window glass nor the street behind it)."""
+    neither the window glass nor the street behind it). ``objects``: SceneObjects (camera
+    space) rendered in the room too (the dataset benchmark's truth)."""
     from sunlit.render import render_scene
     M = frame_spec.world_to_camera()
     scene = room_scene(frame_spec, sky=False, lamps=False,
@@ -247,6 +248,7 @@ def render_frame(frame_spec: SyntheticScene, lamps, samples: int, inside=None):
         scene.scenery.append(SceneObject(mesh=Mesh(v, [tuple(x) for x in f]), transform=M,
                                          material=Material(base_color=(0, 0, 0), specular=0.0, roughness=1.0,
                                                            emission=tuple(L))))
+    scene.objects = list(objects)
     r = render_scene(scene)
     rad = r.combined[..., :3].astype(np.float64)
     depth = r.extra["Position"][..., 2].astype(np.float64)
@@ -510,9 +512,9 @@ def run_scan_benchmark(bench_dir, limit=None, progress: bool = True, say=print, 
     import time
 
     from sunlit.errors import ParameterError
+    from sunlit.estimation.lights import lights_from_scan
     from sunlit.io.atomic import atomic_write_json, atomic_write_text
     from sunlit.io.scan import read_depth_png, read_frame_codes, read_scan
-    from sunlit.pipelines.lights import lights_from_scan
     bench_dir = Path(bench_dir)
     cases = sorted(p for p in bench_dir.glob("case_*") if (p / "truth.json").exists())
     if not cases:

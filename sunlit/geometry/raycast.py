@@ -61,6 +61,12 @@ class MeshRaycaster:
             uv[s:s + chunk] = ans["primitive_uvs"].numpy()
         return t, tri, uv
 
+    def closest(self, points):
+        """The nearest mesh point to each of ``points`` (N, 3) and its triangle's index."""
+        q = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+        ans = self.scene.compute_closest_points(self._o3d.core.Tensor(np.ascontiguousarray(q)))
+        return ans["points"].numpy().astype(np.float64), ans["primitive_ids"].numpy().astype(np.int64)
+
     def visible_points(self, points, centre, candidates=None) -> np.ndarray:
         """Which ``points`` (N, 3) a viewer at ``centre`` sees: the ray to each first meets the
         mesh at the point itself (within 1e-3 of its distance, at least 2 mm). ``candidates``

@@ -35,6 +35,15 @@ def mesh_bounds(path):
     return _cycles().mesh_bounds(path)
 
 
+def settle_objects(support, bodies, **kwargs):
+    """Rigid-body drop of ``bodies`` onto ``support`` (see ``sunlit.render.physics``)."""
+    try:
+        from sunlit.render import physics
+    except ImportError as exc:
+        raise MissingDependencyError(f"Blender's Python module could not be imported ({exc})") from exc
+    return physics.settle_objects(support, bodies, **kwargs)
+
+
 class _RenderPackage(types.ModuleType):
     """``sunlit.render(scene, **kw)`` == ``sunlit.render.render_scene(scene, **kw)``."""
 
@@ -44,4 +53,4 @@ class _RenderPackage(types.ModuleType):
 
 sys.modules[__name__].__class__ = _RenderPackage
 
-__all__ = ["RenderResult", "mesh_bounds", "render_scene"]
+__all__ = ["RenderResult", "mesh_bounds", "render_scene", "settle_objects"]

@@ -368,6 +368,38 @@ def add_object(sc, obj_desc, index: int, name: str = "object", pass_index: int =
     return root, M
 
 
+def add_catcher(sc, catcher, i: int):
+    """A :class:`ShadowCatcher` mesh: Lambertian, a Cycles shadow catcher (transparent in the
+    film, its shadows in the Shadow Catcher pass, opaque to what lies behind it)."""
+    from sunlit.scene.description import Material
+    obj = inline_mesh_object(sc, f"catcher{i}", catcher.mesh)
+    mat = principled_material(f"catcher{i}_material", Material(base_color=catcher.albedo, specular=0.0,
+                                                               roughness=1.0))
+    if catcher.radiance is not None:
+        attr = obj.data.color_attributes.new("radiance", "FLOAT_COLOR", "POINT")
+        rgba = np.concatenate([catcher.radiance, np.ones((len(catcher.radiance), 1), np.float32)], axis=1)
+        attr.data.foreach_set("color", rgba.ravel())
+        nt = mat.node_tree
+        out = next(n for n in nt.nodes if n.type == "OUTPUT_MATERIAL")
+        bsdf = next(n for n in nt.nodes if n.type == "BSDF_PRINCIPLED")
+        col = nt.nodes.new("ShaderNodeAttribute")
+        col.attribute_name = "radiance"
+        em = nt.nodes.new("ShaderNodeEmission")
+        em.inputs["Strength"].default_value = 1.0
+        nt.links.new(col.outputs["Color"], em.inputs["Color"])
+        path = nt.nodes.new("ShaderNodeLightPath")
+        mix = nt.nodes.new("ShaderNodeMixShader")       # camera rays: the lit catcher; all others: the radiance
+        nt.links.new(path.outputs["Is Camera Ray"], mix.inputs["Fac"])
+        nt.links.new(em.outputs["Emission"], mix.inputs[1])
+        nt.links.new(bsdf.outputs["BSDF"], mix.inputs[2])
+        nt.links.new(mix.outputs["Shader"], out.inputs["Surface"])
+        mat.cycles.emission_sampling = "NONE"      # a room-sized emitter: found by the rays that hit it
+    obj.data.materials.append(mat)
+    obj.is_shadow_catcher = True
+    obj.pass_index = 0
+    return obj
+
+
 def _default_material():
     from sunlit.scene.description import Material
     return Material()
@@ -890,7 +922,9 @@ def build_scene(sc, scene, tmpdir: Path, light_groups: bool = False):
     for i, obj in enumerate(scene.scenery):
         add_object(sc, obj, i, name="scenery", pass_index=0)
     for i, obj in enumerate(scene.objects):
-        add_object(sc, obj, i)
+        add_object(sc, obj, i, pass_index=obj.pass_index)
+    for i, catcher in enumerate(scene.catchers):
+        add_catcher(sc, catcher, i)
     if scene.plane is not None:
         add_plane(sc, scene.plane, scene.camera, tmpdir)
     if scene.backdrop is not None:
@@ -977,7 +1011,7 @@ def render_scene(scene, tmpdir: str | os.PathLike | None = None, progress: bool 
     H, W = combined.shape[:2]
     catcher = passes.get("Shadow Catcher")
     catcher = np.ones((H, W, 3), np.float32) if catcher is None else catcher[..., :3]
-    index_mask = np.abs(passes["Object Index"][..., 0] - 1.0) < 0.5
+    index_mask = passes["Object Index"][..., 0] >= 0.5      # any virtual object (pass_index >= 1)
     catcher_plane = (scene.settings.transparent_film and not scene.scenery
                      and (scene.plane is None or scene.plane.shadow_catcher))
     # With a shadow-catcher plane the film is transparent but for the object, so

@@ -16,6 +16,7 @@ from sunlit.scene.description import (
                                       RenderSettings,
                                       Scene,
                                       SceneObject,
+                                      ShadowCatcher,
                                       SpotLight,
                                       Sun,
                                       SunlightMap,
@@ -23,4 +24,4 @@ from sunlit.scene.description import (
 
 __all__ = ["PASS_NAMES", "AreaLight", "Backdrop", "BandsTexture", "CheckerTexture", "Envmap", "GradientSky",
            "Material", "Mesh", "PanoramaCamera", "PointLight", "Portal", "ProxyPlane", "RenderSettings",
-           "Scene", "SceneObject", "SpotLight", "Sun", "SunlightMap"]
+           "Scene", "SceneObject", "ShadowCatcher", "SpotLight", "Sun", "SunlightMap"]

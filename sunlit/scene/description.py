@@ -109,6 +109,7 @@ class SceneObject:
     transform: np.ndarray | None = None   # 4x4 mesh-file -> world, if no placement
     material: Material | None = None
     mesh: Mesh | None = None
+    pass_index: int = 1                   # the Object Index pass value (>= 1: a virtual object)
 
     def __post_init__(self):
         if (self.mesh_path is None) == (self.mesh is None):
@@ -156,6 +157,30 @@ class ProxyPlane:
             self.albedo = np.clip(self.albedo.astype(np.float32), 0.0, 1.0)
         else:
             self.albedo = tuple(float(x) for x in np.clip(_rgb(self.albedo), 0.0, 1.0))
+
+
+@dataclass
+class ShadowCatcher:
+    """A real surface given as a mesh (camera space) that catches the objects' shadows: a
+    scanned room around inserted objects. Like the proxy plane it hides what lies behind it,
+    receives shadows (the render's shadow-catcher ratio) and bounces light onto the objects
+    with its Lambertian ``albedo``, and is transparent in the render itself. With
+    ``radiance`` (the relit scan's measured radiance per vertex) every ray but the
+    camera's sees that radiance instead of a lit surface: the objects are lit by the
+    room as it was measured (its inter-reflections included, with parallax), and
+    the catcher's own indirect light comes from it too, so the objects' shadows in
+    that light are in the shadow-catcher ratio as well."""
+
+    mesh: Mesh
+    albedo: tuple = (0.5, 0.5, 0.5)
+    radiance: np.ndarray | None = None   # (N, 3) per vertex: what every ray but the camera's sees
+
+    def __post_init__(self):
+        self.albedo = tuple(float(x) for x in np.clip(_rgb(self.albedo), 0.0, 1.0))
+        if self.radiance is not None:
+            self.radiance = np.asarray(self.radiance, np.float32).reshape(-1, 3)
+            if len(self.radiance) != len(self.mesh.vertices) or not np.all(np.isfinite(self.radiance)):
+                raise ParameterError("a shadow catcher's radiance needs one finite RGB per mesh vertex")
 
 
 @dataclass
@@ -366,8 +391,9 @@ class RenderSettings:
     matter) or shows the environment (ground-truth photos). ``passes``:
     extra render passes returned by name in ``RenderResult.extra``
     ("position", "normal", "diffuse_color", "diffuse_direct",
-    "diffuse_indirect"). ``region``: path-trace only that rectangle (Cycles'
-    border render); the passes come back full size, with nothing (no object,
+    "diffuse_indirect", "object_index": each pixel's SceneObject.pass_index,
+    0 elsewhere). ``region``: path-trace only that rectangle (Cycles' border
+    render); the passes come back full size, with nothing (no object,
     shadow-catcher ratio 1) outside it. ``device``: where Cycles runs."""
 
     samples: int = 64
@@ -398,7 +424,8 @@ class RenderSettings:
 
 #: Extra passes a render can return, and their names in ``RenderResult.extra``.
 PASS_NAMES = {"position": "Position", "normal": "Normal", "diffuse_color": "Diffuse Color",
-              "diffuse_direct": "Diffuse Direct", "diffuse_indirect": "Diffuse Indirect"}
+              "diffuse_direct": "Diffuse Direct", "diffuse_indirect": "Diffuse Indirect",
+              "object_index": "Object Index"}
 
 
 @dataclass
@@ -418,6 +445,7 @@ class Scene:
     settings: RenderSettings = field(default_factory=RenderSettings)
     scenery: list = field(default_factory=list)
     sky: GradientSky | None = None
+    catchers: list = field(default_factory=list)     # ShadowCatcher meshes (a scanned room)
 
     def __post_init__(self):
         if self.envmap is not None and self.sky is not None:

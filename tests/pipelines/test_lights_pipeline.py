@@ -4,6 +4,7 @@ import json
 import cv2
 import numpy as np
 import pytest
+from conftest import write_synth_scan as _write_scan
 
 from sunlit.cli import main
 from sunlit.geometry.directions import angular_error_deg
@@ -41,23 +42,6 @@ def test_scan_exposures_sun_and_lamp(synth_scan):
     # the sunlit floor patch is bright but lit by the found sun: dropped, not reported as a lamp
     assert res.stats["sunlit_patches_dropped"] >= 1
     assert all(p["position"][1] < 1.2 for p in points[:1])
-
-
-def _write_scan(s, folder, drop_pose=None):
-    (folder / "frames").mkdir(parents=True)
-    (folder / "depth").mkdir()
-    write_ply_mesh(folder / "mesh.ply", s.vertices, s.faces)
-    entries = []
-    for k, (codes, depth, K, pose) in enumerate(s.frames):
-        cv2.imwrite(str(folder / f"frames/{k:06d}.png"), codes[..., ::-1])
-        cv2.imwrite(str(folder / f"depth/{k:06d}.png"), np.round(depth * 1000).astype(np.uint16))
-        e = {"file": f"frames/{k:06d}.png", "depth": f"depth/{k:06d}.png", "K": K.tolist(),
-             "cam_from_world": pose.tolist()}
-        if k == drop_pose:
-            del e["cam_from_world"]
-        entries.append(e)
-    (folder / "frames.json").write_text(json.dumps({"frames": entries}))
-    return folder
 
 
 def test_cli_on_a_scan_folder(synth_scan, tmp_path):

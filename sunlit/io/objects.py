@@ -1,0 +1,80 @@
+"""A folder of object meshes for the dataset generator (``--objects DIR``).
+
+Every ``.ply``, ``.obj``, ``.stl``, ``.glb`` / ``.gltf`` file directly in the
+folder is one object, numbered 1, 2, ... in file-name order (BOP's ``obj_id``).
+Vertices are read with Open3D in the file's own frame (glTF's +Y-up as
+stored; the renderer maps Blender's import back to it) and scaled to metres by
+``--units`` (m, cm or mm). A model whose largest extent is under 5 mm or over
+5 m is refused as absurd (a CAD file in millimetres read as metres is 1000x too
+big) with the ``--units`` that would fix it. glTF files keep their own PBR
+materials; the others get randomized ones (see the dataset pipeline).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sunlit.errors import InputFileError, ParameterError
+
+MESH_EXTENSIONS = (".ply", ".obj", ".stl", ".glb", ".gltf")
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001}
+
+
+@dataclass
+class ObjectModel:
+    """One object: ``obj_id``, its ``path``, ``scale`` (file units -> m), ``vertices`` in metres
+    (the file's frame), triangle ``faces`` and whether the file carries its own materials."""
+
+    obj_id: int
+    path: Path
+    scale: float
+    vertices: np.ndarray
+    faces: np.ndarray
+    own_material: bool
+
+    @property
+    def extent_m(self) -> float:
+        return float(np.max(self.vertices.max(axis=0) - self.vertices.min(axis=0)))
+
+
+def read_mesh_arrays(path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices and triangles of a mesh file (Open3D), InputFileError when it holds none."""
+    import open3d as o3d
+    mesh = o3d.io.read_triangle_mesh(str(path))
+    V = np.asarray(mesh.vertices, np.float64)
+    F = np.asarray(mesh.triangles, np.int64)
+    if len(V) == 0 or len(F) == 0:
+        raise InputFileError(f"{path}: has no faces (empty, a point cloud, or unreadable); each object must be a "
+                             "surface mesh")
+    if not np.all(np.isfinite(V)):
+        raise InputFileError(f"{path}: has NaN/inf vertex coordinates; re-export the mesh")
+    return V, F
+
+
+def read_object_library(folder, units: str = "m") -> list[ObjectModel]:
+    """The objects of ``folder`` (module docstring)."""
+    folder = Path(folder)
+    if units not in UNITS:
+        raise ParameterError(f"--units must be one of {', '.join(UNITS)}, got {units!r}")
+    if not folder.is_dir():
+        raise InputFileError(f"--objects {folder}: is not a folder of meshes (.ply/.obj/.stl/.glb/.gltf)")
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in MESH_EXTENSIONS and p.is_file())
+    if not files:
+        raise InputFileError(f"--objects {folder}: holds no .ply/.obj/.stl/.glb/.gltf meshes")
+    out = []
+    for k, path in enumerate(files):
+        V, F = read_mesh_arrays(path)
+        s = UNITS[units]
+        extent = float(np.max(V.max(axis=0) - V.min(axis=0))) * s
+        if not 0.005 <= extent <= 5.0:
+            fix = min(UNITS, key=lambda u: abs(np.log(float(np.max(V.max(0) - V.min(0))) * UNITS[u] / 0.2)))
+            raise ParameterError(f"{path}: is {extent:.4g} m across in {units} - absurd for an object; if the file "
+                                 f"is in other units give --units {fix}")
+        out.append(ObjectModel(obj_id=k + 1, path=path, scale=s, vertices=V * s, faces=F,
+                               own_material=path.suffix.lower() in (".glb", ".gltf")))
+    return out
+
+
+__all__ = ["MESH_EXTENSIONS", "UNITS", "ObjectModel", "read_mesh_arrays", "read_object_library"]

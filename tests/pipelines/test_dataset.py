@@ -1,0 +1,198 @@
+"""`sunlit dataset make / check / show` on a ray-cast scan: physics, BOP files, resume, Ray, bad input."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from conftest import write_synth_scan
+
+from sunlit.cli import main
+from sunlit.io import bop
+from sunlit.io.scan import write_ply_mesh
+
+pytest.importorskip("open3d")
+
+
+@pytest.fixture(scope="module")
+def inputs(synth_scan, tmp_path_factory):
+    root = tmp_path_factory.mktemp("dataset_inputs")
+    write_synth_scan(synth_scan, root / "scans" / "room")
+    objects = root / "objects"
+    objects.mkdir()
+    from sunlit.bench.scans import grid_box, uv_sphere
+    V, F = grid_box((0, 0, 0), (0.3, 0.2, 0.4), 0.1)
+    write_ply_mesh(objects / "box.ply", V, F)
+    V, F = uv_sphere((0.0, 0.0, 0.0), 0.18, 8, 12)
+    write_ply_mesh(objects / "ball.ply", V, F)
+    return root / "scans", objects
+
+
+ARGS = ["--frames-per-scan", "2", "--objects-per-frame", "1-2", "--samples", "4", "--threads", "1", "--no-progress"]
+
+
+def _make(inputs, out, *extra):
+    scans, objects = inputs
+    return main(["dataset", "make", "--scans", str(scans), "--objects", str(objects), "-o", str(out), *ARGS, *extra])
+
+
+@pytest.fixture(scope="module")
+def made(inputs, tmp_path_factory, synth_scan):
+    out = tmp_path_factory.mktemp("ds") / "dataset"
+    assert _make(inputs, out) == 0
+    return out
+
+
+def test_bop_layout_poses_on_the_floor_and_a_clean_check(made, synth_scan, capsys):
+    d = bop.chunk_dir(made, 0)
+    gt = json.loads((d / "scene_gt.json").read_text())
+    cams = json.loads((d / "scene_camera.json").read_text())
+    info = json.loads((d / "scene_gt_info.json").read_text())
+    assert sorted(gt) == ["0", "1"] and sorted(cams) == ["0", "1"]
+    models = json.loads((made / "models" / "models_info.json").read_text())
+    assert models["2"]["diameter"] == pytest.approx(1000 * np.sqrt(0.3 ** 2 + 0.2 ** 2 + 0.4 ** 2), rel=1e-6)
+    assert models["1"]["diameter"] == pytest.approx(360.0, rel=1e-6)          # ball.ply before box.ply
+    cam = json.loads((made / "camera.json").read_text())
+    assert (cam["width"], cam["height"], cam["depth_scale"]) == (96, 72, 1.0)
+    from sunlit.io.objects import read_mesh_arrays
+    for im, objs in gt.items():
+        Rw = np.asarray(cams[im]["cam_R_w2c"]).reshape(3, 3)
+        tw = np.asarray(cams[im]["cam_t_w2c"])
+        for g, inf in zip(objs, info[im]):
+            V, _ = read_mesh_arrays(made / "models" / f"obj_{g['obj_id']:06d}.ply")
+            P = V @ np.asarray(g["cam_R_m2c"]).reshape(3, 3).T + g["cam_t_m2c"]     # camera, mm
+            W = (P - tw) @ Rw                                                      # world, mm (y down)
+            # settled by physics on the floor (y = +1.3 m): the lowest point on it, within 1 mm
+            assert W[:, 1].max() == pytest.approx(1300.0, abs=1.0)
+            assert 0 < inf["visib_fract"] <= 1 and inf["px_count_visib"] <= inf["px_count_all"]
+    # the frame's exposure from the lights file multiplies the render
+    rec = json.loads((d / "frames" / "000000.json").read_text())
+    lights = json.loads((made / "work" / "scan_000000" / "lights.json").read_text())
+    assert rec["exposure"] == pytest.approx(lights["exposure"][rec["frame"]])
+    assert main(["dataset", "check", str(made), "--no-progress"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["problems_count"] == 0 and report["iou_min"] >= 0.9 and report["objects"] >= 2
+    coco = json.loads((d / "scene_gt_coco.json").read_text())
+    assert len({a["id"] for a in coco["annotations"]}) == len(coco["annotations"]) >= 2
+
+
+def test_check_finds_a_wrong_pose_and_a_wrong_count(made, tmp_path, capsys):
+    import shutil
+    bad = tmp_path / "bad"
+    shutil.copytree(made, bad)
+    d = bop.chunk_dir(bad, 0)
+    gt = json.loads((d / "scene_gt.json").read_text())
+    gt["0"][0]["cam_t_m2c"][0] += 150.0                      # 15 cm off
+    (d / "scene_gt.json").write_text(json.dumps(gt))
+    info = json.loads((d / "scene_gt_info.json").read_text())
+    info["1"][0]["px_count_all"] += 1
+    (d / "scene_gt_info.json").write_text(json.dumps(info))
+    assert main(["dataset", "check", str(bad), "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "000000 object 0" in err and "IoU" in err and "px_count_all" in err
+
+
+def test_show_draws_a_sheet(made, tmp_path):
+    import cv2
+    assert main(["dataset", "show", str(made), "-o", str(tmp_path / "s.png"), "--columns", "2",
+                 "--width", "96"]) == 0
+    assert cv2.imread(str(tmp_path / "s.png")).shape == (72, 192, 3)
+
+
+def test_a_rerun_skips_every_frame_and_another_recipe_is_refused(inputs, made, capsys):
+    rgb = bop.chunk_dir(made, 0) / "rgb" / "000000.png"
+    before = (rgb.stat().st_mtime_ns, rgb.read_bytes())
+    assert _make(inputs, made) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["frames_made"] == 0 and summary["frames_skipped"] == 2 and summary["frames"] == 2
+    assert (rgb.stat().st_mtime_ns, rgb.read_bytes()) == before
+    assert _make(inputs, made, "--seed", "5") == 2
+    assert "holds a different dataset" in capsys.readouterr().err
+    assert (rgb.stat().st_mtime_ns, rgb.read_bytes()) == before
+
+
+def test_a_killed_run_resumes_without_duplicates_or_gaps(inputs, tmp_path):
+    scans, objects = inputs
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "sunlit.cli", "dataset", "make", "--scans", str(scans), "--objects", str(objects),
+           "-o", str(out), "--frames-per-scan", "3", "--objects-per-frame", "1-2", "--samples", "4",
+           "--threads", "1", "--no-progress"]
+    p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    marker = bop.chunk_dir(out, 0) / "frames" / "000000.json"
+    t0 = time.time()
+    while not marker.exists() and time.time() - t0 < 240 and p.poll() is None:
+        time.sleep(0.05)
+    p.send_signal(signal.SIGKILL)                    # no clean-up at all: a crash
+    p.wait()
+    assert marker.exists()
+    done = sorted(f.name for f in (bop.chunk_dir(out, 0) / "frames").glob("*.json"))
+    assert len(done) < 3
+    assert subprocess.run(cmd, capture_output=True).returncode == 0
+    d = bop.chunk_dir(out, 0)
+    assert sorted(json.loads((d / "scene_gt.json").read_text())) == ["0", "1", "2"]
+    assert sorted(f.name for f in (d / "rgb").iterdir()) == ["000000.png", "000001.png", "000002.png"]
+    leftovers = [f for f in out.rglob("*") if ".tmp-" in f.name]
+    assert not leftovers
+    assert main(["dataset", "check", str(out), "--no-progress"]) == 0
+
+
+def test_ray_tasks_write_the_same_bytes_as_the_process_pool(inputs, made, tmp_path):
+    ray = pytest.importorskip("ray")
+    try:
+        assert _make(inputs, tmp_path / "pool", "--jobs", "2") == 0
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        assert _make(inputs, tmp_path / "ray", "--ray", "local") == 0
+    finally:
+        ray.shutdown()
+    files = sorted(p.relative_to(made) for p in (made / "train_pbr").rglob("*") if p.is_file()
+                   and p.parent.name != "frames")
+    assert len(files) > 10
+    for rel in files:          # the serial run, the pool and Ray: byte for byte
+        assert (tmp_path / "pool" / rel).read_bytes() == (made / rel).read_bytes(), rel
+        assert (tmp_path / "ray" / rel).read_bytes() == (made / rel).read_bytes(), rel
+
+
+def _err(capsys):
+    return capsys.readouterr().err.strip().splitlines()[-1]
+
+
+def test_bad_inputs_are_one_line_errors_and_write_nothing(inputs, tmp_path, capsys):
+    scans, objects = inputs
+    bad = tmp_path / "objs"
+    bad.mkdir()
+    (bad / "cloud.ply").write_text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                   "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n")
+    run = lambda objs, out, *x: main(["dataset", "make", "--scans", str(scans), "--objects", str(objs), "-o",
+                                      str(out), *ARGS, *x])
+    assert run(bad, tmp_path / "o1") == 2
+    assert "cloud.ply" in _err(capsys) and not (tmp_path / "o1").exists()
+    (bad / "cloud.ply").unlink()
+    from sunlit.bench.scans import grid_box
+    write_ply_mesh(bad / "cad.ply", *grid_box((0, 0, 0), (120.0, 80.0, 60.0), 40.0))   # millimetres
+    assert run(bad, tmp_path / "o2") == 2
+    msg = _err(capsys)
+    assert "cad.ply" in msg and "--units mm" in msg and not (tmp_path / "o2").exists()
+    write_ply_mesh(bad / "cad.ply", *grid_box((0, 0, 0), (1200.0, 800.0, 600.0), 400.0))   # 1.2 m long
+    assert run(bad, tmp_path / "o2", "--units", "mm", "--objects-per-frame", "12-12") == 2
+    assert "fit" in _err(capsys) and not (tmp_path / "o2").exists()
+    t0 = time.time()
+    assert run(objects, tmp_path / "o3", "--ray", "127.0.0.1:1") == 2
+    assert "no Ray head answers" in _err(capsys) and time.time() - t0 < 30 and not (tmp_path / "o3").exists()
+    busy = tmp_path / "busy"
+    busy.mkdir()
+    (busy / "mine.txt").write_text("keep")
+    assert run(objects, busy) == 2
+    assert "not empty" in _err(capsys) and sorted(os.listdir(busy)) == ["mine.txt"]
+    wall = tmp_path / "wall" / "scan"
+    wall.mkdir(parents=True)
+    for f in ("frames", "depth"):
+        os.symlink(scans / "room" / f, wall / f)
+    (wall / "frames.json").write_text((scans / "room" / "frames.json").read_text())
+    write_ply_mesh(wall / "mesh.ply", *grid_box((0, 0, 2.5), (4, 2.6, 0.01), 0.2))   # one wall: no floor
+    assert main(["dataset", "make", "--scans", str(wall.parent), "--objects", str(objects), "-o",
+                 str(tmp_path / "o4"), *ARGS, "--lights", "fixed"]) == 2
+    assert "no floor" in _err(capsys)
+    assert not any((tmp_path / "o4").rglob("*.png"))
