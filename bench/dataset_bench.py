@@ -2,11 +2,13 @@
 
     .venv/bin/python bench/dataset_bench.py realism BENCH_DIR OUT_DIR [--frames 4] [--samples 32]
     .venv/bin/python bench/dataset_bench.py speed SCANS_DIR OUT_DIR [--frames 8]
+    .venv/bin/python bench/dataset_bench.py figure BENCH_DIR OUT_DIR [--figure docs/images/dataset_realism.jpg]
 
 realism: the same placements (same seed) with the detected lights + exposures and with the
 fixed default lights (the paper's old dataset), each image against a path-traced truth of the
 same objects at the same poses in the full synthetic room with its true lights and exposure
 (object SSIM / MSE over the objects' visible masks); physics and `dataset check` figures.
+figure: crops of truth | detected | fixed | detected-lambertian for some of realism's images.
 speed: frames per minute with --jobs 2 (one Cycles thread each) against --ray local with 2 CPUs
 (one per task), same seed, and whether the two outputs are byte-identical.
 """
@@ -146,9 +148,38 @@ def speed(args):
     (out / "speed.json").write_text(json.dumps(res, indent=1))
 
 
+def figure(args):
+    """Crops around the objects: truth | detected | fixed | detected-lambertian, one row per image."""
+    import cv2
+
+    from sunlit.colour import linear_to_srgb
+    from sunlit.io import bop
+    from sunlit.io.images import write_picture
+    out = Path(args.out)
+    rows = []
+    for cache in sorted((out / "truth").glob("*/*.npy"))[:: max(1, args.every)][: args.limit or 6]:
+        case, im = cache.parent.name, int(cache.stem)
+        truth = np.clip(linear_to_srgb(np.clip(np.load(cache), 0, 1)) * 255, 0, 255).astype(np.uint8)
+        d = bop.chunk_dir(out / "detected" / case, 0)
+        mask = np.zeros(truth.shape[:2], bool)
+        for f in d.glob(f"mask_visib/{im:06d}_*.png"):
+            mask |= bop.read_png(f, "m") > 0
+        ys, xs = np.nonzero(mask)
+        cx, cy = int(xs.mean()), int(ys.mean())
+        h = 48
+        y0, x0 = max(0, min(cy - h, truth.shape[0] - 2 * h)), max(0, min(cx - h, truth.shape[1] - 2 * h))
+        tiles = [truth] + [bop.read_png(bop.chunk_dir(out / m / case, 0) / "rgb" / f"{im:06d}.png", "rgb")
+                           for m in ("detected", "fixed", "detected-lambertian")]
+        tiles = [cv2.resize(t[y0:y0 + 2 * h, x0:x0 + 2 * h], (192, 192), interpolation=cv2.INTER_NEAREST)
+                 for t in tiles]
+        rows.append(np.concatenate(tiles, axis=1))
+    write_picture(args.figure, np.concatenate(rows, axis=0))
+    print("wrote", args.figure)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("what", choices=["realism", "speed"])
+    p.add_argument("what", choices=["realism", "speed", "figure"])
     p.add_argument("dir", type=Path)
     p.add_argument("out", type=Path)
     p.add_argument("--objects", type=Path, default=Path("bench_out/dataset_objects"))
@@ -157,8 +188,10 @@ def main(argv=None):
     p.add_argument("--truth-samples", type=int, default=64)
     p.add_argument("--limit", type=int)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--figure", type=Path, default=Path("docs/images/dataset_realism.jpg"))
+    p.add_argument("--every", type=int, default=3)
     a = p.parse_args(argv)
-    (realism if a.what == "realism" else speed)(a)
+    {"realism": realism, "speed": speed, "figure": figure}[a.what](a)
 
 
 if __name__ == "__main__":

@@ -209,3 +209,9 @@ def write_synth_scan(s, folder, drop_pose=None, frames=None):
         entries.append(e)
     (folder / "frames.json").write_text(json.dumps({"frames": entries}))
     return folder
+
+
+@pytest.fixture(scope="session")
+def write_scan():
+    """:func:`write_synth_scan`, for the tests that write a scan folder."""
+    return write_synth_scan

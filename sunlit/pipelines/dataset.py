@@ -44,6 +44,8 @@ Choices the paper leaves open (measured in docs/benchmarks.md):
   support (fell through), penetrates the scan by more than 2 mm (its vertices
   against the scan's surface, oriented towards the cameras) or shows less than
   10% of its vertices in the frame; the rest are simulated again without it.
+  The collider is the scan within 1.5 m of the drop points (a whole room's
+  mesh made the simulation slower than the render).
 """
 from __future__ import annotations
 
@@ -61,6 +63,7 @@ from sunlit.io import bop
 from sunlit.io.atomic import atomic_write_json
 
 DATASET_VERSION = 1
+COLLIDER_M = 1.5          # the scan around the drop points that the physics collides with
 FIXED_POWER_W = 100.0
 FIXED_SKY = 0.05
 
@@ -365,7 +368,15 @@ def _settle(job, scan_V, scan_F, rc):
     up = np.asarray(job["up"])
     G = np.eye(4)
     G[:3, :3] = rotation_to_z(up)
-    support = Mesh(scan_V @ G[:3, :3].T, scan_F)
+    # the collider: the scan within COLLIDER_M of a drop point (Bullet's cost grows with the
+    # triangles it is given; an object that rolls beyond it falls and is rejected)
+    drops = np.array([np.asarray(o["start"])[:3, 3] for o in job["objects"]])
+    near = np.min(np.linalg.norm(scan_V[:, None] - drops[None], axis=2), axis=1) < COLLIDER_M
+    faces = scan_F[near[scan_F].any(axis=1)]
+    used = np.unique(faces)
+    remap = np.full(len(scan_V), -1)
+    remap[used] = np.arange(len(used))
+    support = Mesh(scan_V[used] @ G[:3, :3].T, remap[faces])
     K, M = np.asarray(job["K"]), np.asarray(job["cam_from_world"])
     W, H = job["size"]
     from sunlit.io.objects import read_mesh_arrays
@@ -714,7 +725,9 @@ def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict
     ``cam_K`` (:func:`projected_silhouette`, independent of the renderer) overlaps ``mask``
     with IoU >= 0.9 and holds >= 98% of ``mask_visib``; the depth PNG at the visible pixels is
     the model's depth under the pose (ray cast) within 5 mm for >= 95% of them; the COCO file
-    has one annotation per visible object with the mask's RLE. Returns the problems found
+    (``scene_gt_coco.json``, when there is one: BOP does not require it) has one annotation per
+    visible object with the mask's uncompressed RLE (matched by ``gt_index``, else by
+    category and box, as other writers leave it out). Returns the problems found
     (an empty list: clean) and the per-object IoUs."""
     from tqdm import tqdm
 
@@ -735,11 +748,11 @@ def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict
         cams = bop.read_json_file(d / "scene_camera.json", "scene_camera")
         gts = bop.read_json_file(d / "scene_gt.json", "scene_gt")
         infos = bop.read_json_file(d / "scene_gt_info.json", "scene_gt_info")
-        coco = bop.read_json_file(d / "scene_gt_coco.json", "COCO")
+        coco = bop.read_json_file(d / "scene_gt_coco.json", "COCO") if (d / "scene_gt_coco.json").exists() else None
         if not (set(cams) == set(gts) == set(infos)):
             problems.append(f"{d.name}: scene_camera, scene_gt and scene_gt_info list different images")
         coco_by = {}
-        for a in coco.get("annotations", []):
+        for a in (coco or {}).get("annotations", []):
             coco_by.setdefault(a["image_id"], []).append(a)
         ims = sorted(cams, key=int)[:limit] if limit else sorted(cams, key=int)
         for im in tqdm(ims, desc=f"check {d.name}", unit="image", disable=not progress):
@@ -814,10 +827,15 @@ def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict
                         problems.append(f"{w2}: depth differs from the posed model's by > 5 mm at "
                                         f"{100 * (1 - good.mean()):.0f}% of the visible pixels")
                     vis_coco += 1
-                    ann = [a for a in coco_by.get(i, []) if a.get("gt_index") == k]
-                    if len(ann) != 1 or not np.array_equal(bop.rle_decode(ann[0]["segmentation"]), v):
-                        problems.append(f"{w2}: the COCO annotation is missing or its RLE is not mask_visib")
-            if len(coco_by.get(i, [])) != vis_coco:
+                    if coco is not None:
+                        # ours carry gt_index; other writers' (BlenderProc) are matched by id and box
+                        ann = [a for a in coco_by.get(i, []) if a.get("gt_index", k) == k
+                               and a.get("category_id") == gt["obj_id"] and a.get("bbox") == info.get("bbox_visib")]
+                        seg = ann[0].get("segmentation") if ann else None
+                        if not isinstance(seg, dict) or not isinstance(seg.get("counts"), list) \
+                                or not np.array_equal(bop.rle_decode(seg), v):
+                            problems.append(f"{w2}: the COCO annotation is missing or its RLE is not mask_visib")
+            if coco is not None and len(coco_by.get(i, [])) != vis_coco:
                 problems.append(f"{where}: COCO has {len(coco_by.get(i, []))} annotations, {vis_coco} objects are "
                                 "visible")
     return {"images": n_img, "objects": n_obj, "problems": problems,

@@ -9,8 +9,8 @@ margins apart (measured: 4 cm apart with Blender's default, 2 mm with 1 mm
 margins), so an object lies 0.5 mm above the surface it rests on and the simulation runs at 60 steps per second of
 simulated time with 10 substeps, until every object moved less than
 ``rest_mm`` and turned less than ``rest_deg`` over ``check_every`` frames, or
-``max_frames``. Like :mod:`sunlit.render.cycles`, this module imports ``bpy``
-and is loaded only inside a worker.
+``max_frames``. Like :mod:`sunlit.render.cycles` (whose ``bpy`` it uses), it
+is loaded only inside a worker.
 """
 from __future__ import annotations
 
@@ -54,8 +54,8 @@ def _rigid_body(obj, kind: str, shape: str, friction: float, mass: float = 1.0):
     return rb
 
 
-def settle_objects(support, bodies, max_frames: int = 400, check_every: int = 10, rest_mm: float = 0.5,
-                   rest_deg: float = 0.2, friction: float = 0.8) -> tuple[list, dict]:
+def settle_objects(support, bodies, max_frames: int = 600, check_every: int = 10, rest_mm: float = 1.0,
+                   rest_deg: float = 0.5, friction: float = 0.8) -> tuple[list, dict]:
     """Drop ``bodies`` onto ``support`` and simulate until they rest.
 
     ``support``: :class:`sunlit.scene.Mesh` of the scan (Z up); ``bodies``: list of

@@ -8,7 +8,6 @@ import time
 
 import numpy as np
 import pytest
-from conftest import write_synth_scan
 
 from sunlit.cli import main
 from sunlit.io import bop
@@ -18,9 +17,9 @@ pytest.importorskip("open3d")
 
 
 @pytest.fixture(scope="module")
-def inputs(synth_scan, tmp_path_factory):
+def inputs(synth_scan, tmp_path_factory, write_scan):
     root = tmp_path_factory.mktemp("dataset_inputs")
-    write_synth_scan(synth_scan, root / "scans" / "room")
+    write_scan(synth_scan, root / "scans" / "room")
     objects = root / "objects"
     objects.mkdir()
     from sunlit.bench.scans import grid_box, uv_sphere

@@ -4,7 +4,6 @@ import json
 import cv2
 import numpy as np
 import pytest
-from conftest import write_synth_scan as _write_scan
 
 from sunlit.cli import main
 from sunlit.geometry.directions import angular_error_deg
@@ -41,11 +40,15 @@ def test_scan_exposures_sun_and_lamp(synth_scan):
     assert d[0] < s.lamp_radius + 0.05
     # the sunlit floor patch is bright but lit by the found sun: dropped, not reported as a lamp
     assert res.stats["sunlit_patches_dropped"] >= 1
+    # clipped lights get the fitted strength, never below what their pixels showed
+    fitted = [r for r in res.lights if r.get("intensity_source") == "fit"]
+    assert fitted and all(r["intensity"] > r["intensity_lower_bound"] for r in fitted)
+    assert res.stats["power_fit"]["vertices_used"] > 1000
     assert all(p["position"][1] < 1.2 for p in points[:1])
 
 
-def test_cli_on_a_scan_folder(synth_scan, tmp_path):
-    scan = _write_scan(synth_scan, tmp_path / "scan")
+def test_cli_on_a_scan_folder(synth_scan, tmp_path, write_scan):
+    scan = write_scan(synth_scan, tmp_path / "scan")
     out = tmp_path / "lights.json"
     assert main([
         "lights", str(scan), "-o", str(out), "--overlay", str(tmp_path / "l.png"),
@@ -58,8 +61,8 @@ def test_cli_on_a_scan_folder(synth_scan, tmp_path):
     assert (tmp_path / "p.exr").exists()
 
 
-def test_cli_refuses_a_frame_without_pose_and_writes_nothing(synth_scan, tmp_path, capsys):
-    scan = _write_scan(synth_scan, tmp_path / "scan", drop_pose=3)
+def test_cli_refuses_a_frame_without_pose_and_writes_nothing(synth_scan, tmp_path, capsys, write_scan):
+    scan = write_scan(synth_scan, tmp_path / "scan", drop_pose=3)
     out = tmp_path / "lights.json"
     assert main(["lights", str(scan), "-o", str(out), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
