@@ -8,6 +8,7 @@ The facade (what the command line does, from Python in as many steps)::
                            output="out.png", scene="my_scene/", samples=32)
     sun = sunlit.estimate_sun(scene="my_scene/")            # the `sunlit sun` record
     lamps = sunlit.lights("scan/", "lights.json")            # the `sunlit lights` file
+    summary = sunlit.make_dataset("scans/", "models/", "dataset/", frames_per_scan=50, jobs=2)  # BOP
     folder = sunlit.load_scene("my_scene/")                  # a SceneFolder (linear arrays)
     result = sunlit.render(description)                      # a sunlit.scene.Scene -> RenderResult
 
@@ -101,6 +102,18 @@ def lights(source, output, overlay=None, panorama_out=None, response=None, max_l
                       max_lights=max_lights, panorama_width=panorama_width, progress=progress)
 
 
+def make_dataset(scans, objects, output, jobs: int = 1, ray: str | None = None, progress: bool = False,
+                 **options) -> dict:
+    """`sunlit dataset make`: a BOP dataset of objects dropped into the scans of ``scans``
+    (``options``: the fields of :class:`sunlit.pipelines.dataset.DatasetOptions`, e.g.
+    ``frames_per_scan``, ``objects_min``, ``objects_max``, ``seed``, ``lights``, ``samples``,
+    ``threads``); resumes a partly made ``output``. Returns the summary the command prints."""
+    from sunlit.pipelines.dataset import DatasetOptions
+    from sunlit.pipelines.dataset import make_dataset as _make
+    return _make(scans, objects, output, DatasetOptions(**options), jobs=jobs, ray=ray, progress=progress,
+                 say=lambda msg: None)
+
+
 def load_scene(path=None, image=None, max_size=None):
     """A scene folder (SPEC) as a :class:`sunlit.io.scene_folder.SceneFolder`
     of linear float32 arrays, every file checked."""
@@ -117,4 +130,4 @@ def __getattr__(name):
     raise AttributeError(f"module 'sunlit' has no attribute {name!r}")
 
 
-__all__ = ["METHODS", "__version__", "estimate_sun", "insert", "lights", "load_scene", "render"]
+__all__ = ["METHODS", "__version__", "estimate_sun", "insert", "lights", "load_scene", "make_dataset", "render"]

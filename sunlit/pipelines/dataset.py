@@ -144,8 +144,10 @@ def _sha(path) -> str:
 
 
 def recipe(scans, models, opts: DatasetOptions) -> dict:
-    """What identifies a dataset: its inputs (names and contents) and options."""
-    return {"version": DATASET_VERSION, "options": asdict(opts),
+    """What identifies a dataset: its inputs (names and contents) and the options that decide
+    its content (not ``threads``: a run resumed with other --jobs / --ray is the same dataset)."""
+    options = {k: v for k, v in asdict(opts).items() if k != "threads"}
+    return {"version": DATASET_VERSION, "options": options,
             "scans": [{"folder": str(s), "frames": _sha(s / "frames.json") if (s / "frames.json").exists() else None}
                       for s in scans],
             "objects": [{"file": m.path.name, "sha": _sha(m.path), "units_scale": m.scale} for m in models]}
@@ -633,6 +635,8 @@ def make_dataset(scans_dir, objects_dir, out, opts: DatasetOptions, jobs: int = 
             import shutil
             shutil.rmtree(out, ignore_errors=True)
         raise
+    for stale in (out / "train_pbr").rglob("*.tmp-*"):       # a killed run's half-written files
+        stale.unlink(missing_ok=True)
     todo = [j for j in all_jobs if not frame_paths(out, j["chunk"], j["im"])["record"].exists()]
     if limit is not None:
         todo = todo[:limit]

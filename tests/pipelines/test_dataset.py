@@ -94,6 +94,14 @@ def test_check_finds_a_wrong_pose_and_a_wrong_count(made, tmp_path, capsys):
     assert "000000 object 0" in err and "IoU" in err and "px_count_all" in err
 
 
+def test_the_facade_resumes_the_command_lines_dataset(inputs, made):
+    import sunlit
+    scans, objects = inputs
+    s = sunlit.make_dataset(scans, objects, made, frames_per_scan=2, objects_min=1, objects_max=2, samples=4,
+                            threads=2)                          # other threads: the same dataset
+    assert s["frames_made"] == 0 and s["frames_skipped"] == 2      # the same recipe as the CLI's
+
+
 def test_show_draws_a_sheet(made, tmp_path):
     import cv2
     assert main(["dataset", "show", str(made), "-o", str(tmp_path / "s.png"), "--columns", "2",
@@ -129,6 +137,9 @@ def test_a_killed_run_resumes_without_duplicates_or_gaps(inputs, tmp_path):
     assert marker.exists()
     done = sorted(f.name for f in (bop.chunk_dir(out, 0) / "frames").glob("*.json"))
     assert len(done) < 3
+    stale = bop.chunk_dir(out, 0) / "rgb" / "000002.tmp-deadbeef.png"   # as a kill mid-write leaves it
+    stale.parent.mkdir(parents=True, exist_ok=True)
+    stale.write_bytes(b"half a png")
     assert subprocess.run(cmd, capture_output=True).returncode == 0
     d = bop.chunk_dir(out, 0)
     assert sorted(json.loads((d / "scene_gt.json").read_text())) == ["0", "1", "2"]
