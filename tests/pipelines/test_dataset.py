@@ -220,3 +220,38 @@ def test_penetration_is_the_depth_behind_the_surface_seen_from_inside():
     assert penetration_mm(rc, V, F, pts[1:], inside) == 0.0
     wall = np.array([[2.004, 0.0, 1.0]])                       # 4 mm into the wall at x = 2
     assert penetration_mm(rc, V, F, wall, inside) == pytest.approx(4.0, abs=1e-3)
+
+
+def test_a_gltf_object_keeps_its_material_and_its_frame(inputs, tmp_path, capsys):
+    # glTF is +Y up; Blender imports it +Z up and the renderer maps it back. The physics and the
+    # annotations read the file's own frame (Open3D), so a frame mix-up would put the rendered
+    # object away from its annotated pose: `dataset check` compares the two.
+    from sunlit.render.cycles import bpy
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.mesh.primitive_cube_add(size=1)
+    o = bpy.context.active_object
+    o.scale, o.location = (0.4, 0.2, 0.1), (0.05, 0.02, 0.01)           # flat and off-centre: axes show
+    bpy.ops.object.transform_apply(location=True, scale=True)
+    m = bpy.data.materials.new("red")
+    m.use_nodes = True
+    m.node_tree.nodes["Principled BSDF"].inputs["Base Color"].default_value = (0.8, 0.05, 0.05, 1)
+    o.data.materials.append(m)
+    objs = tmp_path / "objs"
+    objs.mkdir()
+    bpy.ops.export_scene.gltf(filepath=str(objs / "slab.glb"), export_format="GLB")
+    scans, _ = inputs
+    out = tmp_path / "gltf"
+    assert main(["dataset", "make", "--scans", str(scans), "--objects", str(objs), "-o", str(out),
+                 "--frames-per-scan", "1", "--objects-per-frame", "2", "--samples", "4", "--threads", "1",
+                 "--no-progress"]) == 0
+    plan = json.loads((out / "work" / "scan_000000" / "plan.json").read_text())
+    assert all(ob["material"] is None for ob in plan[0]["objects"])          # the file's own material
+    capsys.readouterr()
+    assert main(["dataset", "check", str(out), "--no-progress"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["objects"] == 2 and report["iou_min"] >= 0.9 and report["visib_inside_min"] >= 0.98
+    d = bop.chunk_dir(out, 0)
+    rgb = bop.read_png(d / "rgb" / "000000.png", "rgb").astype(float)
+    vis = bop.read_png(d / "mask_visib" / "000000_000000.png", "m") > 0
+    r, g, b = rgb[vis].mean(axis=0)
+    assert r > 1.5 * g and r > 1.5 * b                                         # red, as the file says
