@@ -1,5 +1,6 @@
 """Benchmark of `sunlit dataset make` (issue 15) on the scan benchmark's cases.
 
+    .venv/bin/python bench/dataset_bench.py objects ../shared/data/meshes OBJECTS_DIR
     .venv/bin/python bench/dataset_bench.py realism BENCH_DIR OUT_DIR [--frames 4] [--samples 32]
     .venv/bin/python bench/dataset_bench.py speed SCANS_DIR OUT_DIR [--frames 8]
     .venv/bin/python bench/dataset_bench.py figure BENCH_DIR OUT_DIR [--figure docs/images/dataset_realism.jpg]
@@ -177,9 +178,23 @@ def figure(args):
     print("wrote", args.figure)
 
 
+def objects(args):
+    """The benchmark's objects: ``bunny_lowres.ply`` as it is, ``spot`` and ``teapot`` scaled to
+    20 and 22 cm (their largest extent; the shared files are in arbitrary units), as PLY."""
+    from sunlit.io.objects import read_mesh_arrays
+    from sunlit.io.scan import write_ply_mesh
+    src, out = Path(args.dir), Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(src / "bunny_lowres.ply", out / "bunny_lowres.ply")
+    for name, size in (("spot.obj", 0.2), ("teapot.obj", 0.22)):
+        V, F = read_mesh_arrays(src / name)
+        write_ply_mesh(out / f"{Path(name).stem}.ply", V * size / np.max(V.max(0) - V.min(0)), F)
+    print("wrote", sorted(p.name for p in out.iterdir()))
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("what", choices=["realism", "speed", "figure"])
+    p.add_argument("what", choices=["objects", "realism", "speed", "figure"])
     p.add_argument("dir", type=Path)
     p.add_argument("out", type=Path)
     p.add_argument("--objects", type=Path, default=Path("bench_out/dataset_objects"))
@@ -191,7 +206,7 @@ def main(argv=None):
     p.add_argument("--figure", type=Path, default=Path("docs/images/dataset_realism.jpg"))
     p.add_argument("--every", type=int, default=3)
     a = p.parse_args(argv)
-    {"realism": realism, "speed": speed, "figure": figure}[a.what](a)
+    {"objects": objects, "realism": realism, "speed": speed, "figure": figure}[a.what](a)
 
 
 if __name__ == "__main__":

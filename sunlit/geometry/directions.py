@@ -115,4 +115,15 @@ def hemisphere_directions(normal, n: int, max_zenith_deg: float = 87.0, cone=Non
     return d
 
 
-__all__ = ["angular_error_deg", "hemisphere_directions", "normalize", "unit_vector"]
+def rotation_from_quaternion(qw, qx, qy, qz) -> np.ndarray:
+    """The 3x3 rotation of the quaternion ``(w, x, y, z)`` (normalised first; COLMAP's order and
+    convention, Hamilton). A uniformly random rotation is this of four normal draws."""
+    q = np.array([qw, qx, qy, qz], float)
+    q /= np.linalg.norm(q)
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+__all__ = ["angular_error_deg", "hemisphere_directions", "normalize", "rotation_from_quaternion", "unit_vector"]

@@ -69,13 +69,14 @@ def rle_decode(rle) -> np.ndarray:
     return flat.reshape((h, w), order="F")
 
 
-def write_png(path, array) -> Path:
-    """A PNG (8-bit RGB given as RGB, 8-bit masks, 16-bit depth) written atomically."""
-    a = np.asarray(array)
-    if a.ndim == 3:
-        a = a[..., ::-1]
+def write_depth_png(path, depth) -> Path:
+    """A uint16 depth PNG (BOP: depth_mm / depth_scale), written atomically. The rgb and
+    mask PNGs are :func:`sunlit.io.images.write_picture` and ``write_mask_png``'s."""
+    d = np.asarray(depth)
+    if d.dtype != np.uint16 or d.ndim != 2:
+        raise ValueError("a BOP depth image is a 2-D uint16 array")
     with atomic_output(path) as tmp:
-        cv2.imwrite(str(tmp), np.ascontiguousarray(a))
+        cv2.imwrite(str(tmp), np.ascontiguousarray(d))
     return Path(path)
 
 
@@ -154,4 +155,4 @@ def gather_chunk(root, chunk: int, records: list) -> None:
 
 
 __all__ = ["DEPTH_SCALE", "chunk_dir", "gather_chunk", "mask_bbox", "models_info", "read_json_file", "read_png",
-           "rle_decode", "rle_encode", "write_ply_mm", "write_png"]
+           "rle_decode", "rle_encode", "write_depth_png", "write_ply_mm"]

@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 
 from sunlit.errors import InputFileError
+from sunlit.geometry.directions import rotation_from_quaternion
 from sunlit.io.files import check_input_file, read_json
 from sunlit.io.images import LDR_EXTENSIONS, read_ldr
 
@@ -110,18 +111,9 @@ def _colmap_K(model: str, params, where) -> np.ndarray:
     return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
 
 
-def _quat_to_R(qw, qx, qy, qz) -> np.ndarray:
-    q = np.array([qw, qx, qy, qz], float)
-    q /= np.linalg.norm(q)
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
 def _pose(q, t) -> np.ndarray:
     M = np.eye(4)
-    M[:3, :3] = _quat_to_R(*q)
+    M[:3, :3] = rotation_from_quaternion(*q)
     M[:3, 3] = t
     return M
 

@@ -12,7 +12,7 @@ during post processing of the rendered objects") and composited into the real
 frame (differential compositing with the shadow-catcher ratio). The
 annotations are BOP's (:mod:`sunlit.io.bop`) plus COCO.
 
-The named steps: :func:`plan_dataset` (driver: lights, up, support, drop
+The named steps: :func:`plan_scan` (driver, per scan: lights, up, support, drop
 points, materials, one small job per image), :func:`make_frame` (one job:
 physics, render, composite, masks, annotations, written atomically; a frame
 whose record exists is returned as is), :func:`make_dataset` (the jobs in a
@@ -59,8 +59,10 @@ from pathlib import Path
 import numpy as np
 
 from sunlit.errors import InputFileError, OutputFileError, ParameterError
+from sunlit.geometry.directions import rotation_from_quaternion
 from sunlit.io import bop
 from sunlit.io.atomic import atomic_write_json
+from sunlit.lighting.hdr_relight import camera_centre, project_points
 
 DATASET_VERSION = 1
 COLLIDER_M = 1.5          # the scan around the drop points that the physics collides with
@@ -210,21 +212,21 @@ def _random_material(rng) -> dict:
             "metallic": 1.0 if metal else 0.0, "specular": 0.5}
 
 
-def _random_rotation(rng) -> np.ndarray:
-    q = rng.normal(size=4)
-    q /= np.linalg.norm(q)
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
 def _in_view(points, K, M, W, H, margin=0.08):
-    P = points @ M[:3, :3].T + M[:3, 3]
-    z = P[:, 2]
-    uv = P[:, :2] / np.maximum(z, 1e-9)[:, None] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+    """Which world ``points`` project inside the frame (``margin`` of its size in from the
+    edges) and lie at least 0.3 m in front of the camera."""
+    uv, z = project_points(points, K, M)
     return (z > 0.3) & (uv[:, 0] > margin * W) & (uv[:, 0] < (1 - margin) * W) & \
         (uv[:, 1] > margin * H) & (uv[:, 1] < (1 - margin) * H)
+
+
+def submesh(V, F, keep_faces):
+    """The faces ``keep_faces`` (bool per face) of a mesh as a mesh of its own: (V', F')."""
+    faces = np.asarray(F)[keep_faces]
+    used = np.unique(faces)
+    remap = np.full(len(V), -1)
+    remap[used] = np.arange(len(used))
+    return np.asarray(V)[used], remap[faces], used
 
 
 def plan_scan(scan, scan_index: int, models, opts: DatasetOptions, work: Path, first_im: int, say=print) -> list:
@@ -258,7 +260,7 @@ def plan_scan(scan, scan_index: int, models, opts: DatasetOptions, work: Path, f
     order = [round(k * n_fr / opts.frames_per_scan) % n_fr for k in range(opts.frames_per_scan)] \
         if opts.frames_per_scan <= n_fr else [k % n_fr for k in range(opts.frames_per_scan)]
     sizes, jobs, most = {}, [], 0
-    centres = np.array([-fr.cam_from_world[:3, :3].T @ fr.cam_from_world[:3, 3] for fr in scan.frames])
+    centres = np.array([camera_centre(fr.cam_from_world) for fr in scan.frames])
     for k, j in enumerate(order):
         want = int(rng.integers(opts.objects_min, opts.objects_max + 1))
         ids = rng.choice([m.obj_id for m in models], size=want)
@@ -294,7 +296,7 @@ def plan_scan(scan, scan_index: int, models, opts: DatasetOptions, work: Path, f
             c = 0.5 * (m.vertices.min(0) + m.vertices.max(0))
             lift = float(rng.uniform(0.05, 0.25)) + radius[oid]
             start = np.eye(4)
-            start[:3, :3] = _random_rotation(rng)
+            start[:3, :3] = rotation_from_quaternion(*rng.normal(size=4))   # uniform on SO(3)
             start[:3, 3] = p + lift * up
             objs.append({"obj_id": int(oid), "path": str(m.path), "scale": m.scale, "centre": c.tolist(),
                          "start": start.tolist(), "material": None if m.own_material else _random_material(rng)})
@@ -353,17 +355,18 @@ def penetration_mm(rc, scan_V, scan_F, points, towards) -> float:
     """How deep ``points`` lie behind the scan's surface (mm): the distance to the nearest
     surface point along its face normal, the normal turned towards ``towards`` (inside)."""
     from sunlit.geometry.support import face_normals_areas
+    from sunlit.lighting.light_power import oriented_normals
     q, tri = rc.closest(points)
     n, _ = face_normals_areas(scan_V, scan_F[tri])
-    c = scan_V[scan_F[tri]].mean(axis=1)
-    n *= np.where(np.sum((np.asarray(towards) - c) * n, axis=1) < 0, -1.0, 1.0)[:, None]
+    n = oriented_normals(scan_V[scan_F[tri]].mean(axis=1), n, towards)
     d = np.sum((points - q) * n, axis=1)
     near = np.linalg.norm(points - q, axis=1) < 0.05
     return float(max(0.0, -d[near].min())) * 1000 if near.any() else 0.0
 
 
-def _settle(job, scan_V, scan_F, rc):
-    """Physics with rejection: returns [(object index, 4x4 rigid pose world)], stats."""
+def _settle(job, meshes, scan_V, scan_F, rc):
+    """Physics with rejection (``meshes``: each object's (vertices in metres, faces)): returns
+    [(object index, 4x4 rigid pose world)], the rejections and stats."""
     from sunlit.geometry.support import rotation_to_z
     from sunlit.render import settle_objects
     from sunlit.scene import Mesh
@@ -374,25 +377,16 @@ def _settle(job, scan_V, scan_F, rc):
     # triangles it is given; an object that rolls beyond it falls and is rejected)
     drops = np.array([np.asarray(o["start"])[:3, 3] for o in job["objects"]])
     near = np.min(np.linalg.norm(scan_V[:, None] - drops[None], axis=2), axis=1) < COLLIDER_M
-    faces = scan_F[near[scan_F].any(axis=1)]
-    used = np.unique(faces)
-    remap = np.full(len(scan_V), -1)
-    remap[used] = np.arange(len(used))
-    support = Mesh(scan_V[used] @ G[:3, :3].T, remap[faces])
+    cV, cF, _ = submesh(scan_V, scan_F, near[scan_F].any(axis=1))
+    support = Mesh(cV @ G[:3, :3].T, cF)
     K, M = np.asarray(job["K"]), np.asarray(job["cam_from_world"])
     W, H = job["size"]
-    from sunlit.io.objects import read_mesh_arrays
-    bodies = []
-    for o in job["objects"]:
-        V, F = read_mesh_arrays(o["path"])
-        V = V * o["scale"]
-        hv, hf = _hull(V - np.asarray(o["centre"]))
-        bodies.append((V, F, Mesh(hv, hf)))
+    bodies = [(V, F, Mesh(*_hull(V - np.asarray(o["centre"])))) for (V, F), o in zip(meshes, job["objects"])]
     active = list(range(len(bodies)))
     rejected = {"not_at_rest": 0, "fell_through": 0, "penetration": 0, "out_of_view": 0}
     stats = {"rounds": 0, "frames": 0, "seconds": 0.0}
     centre_cam = np.asarray(job["camera_mean"])
-    cam_centre = -M[:3, :3].T @ M[:3, 3]
+    cam_centre = camera_centre(M)
     while active:
         starts = [(bodies[i][2], G @ np.asarray(job["objects"][i]["start"]), 1.0) for i in active]
         settled, st = settle_objects(support, starts)
@@ -428,13 +422,14 @@ def _settle(job, scan_V, scan_F, rc):
     return [], rejected, stats
 
 
-def _silhouette(V, F, K, W, H):
-    """Pixels (through their centres) whose ray meets the mesh (camera frame)."""
+def posed_silhouette(V, F, K, W, H):
+    """Ray cast of a mesh in camera coordinates through every pixel centre: (H, W) hit mask and
+    z-depth (in the mesh's units, inf where the ray misses)."""
+    from sunlit.geometry.camera import Camera
     from sunlit.geometry.raycast import MeshRaycaster
-    cols, rows = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
-    d = np.stack([cols.ravel(), rows.ravel(), np.ones(W * H)], axis=1) @ np.linalg.inv(K).T
-    t, _, _ = MeshRaycaster(V, F).cast(np.zeros((1, 3)), d)
-    return np.isfinite(t).reshape(H, W), (t * d[:, 2]).reshape(H, W)
+    rays = Camera(K, W, H).pixel_rays().reshape(-1, 3)
+    t, _, _ = MeshRaycaster(V, F).cast(np.zeros((1, 3)), rays)
+    return np.isfinite(t).reshape(H, W), (t * rays[:, 2]).reshape(H, W)
 
 
 def build_frame_scene(job, poses, scan_V, scan_F):
@@ -459,12 +454,9 @@ def build_frame_scene(job, poses, scan_V, scan_F):
     for lt in job["lights"]:
         near = np.linalg.norm(scan_V - np.asarray(lt["position"]), axis=1) < 0.2
         keep &= ~near[scan_F].any(axis=1)
-    used = np.unique(scan_F[keep])
-    remap = np.full(len(scan_V), -1)
-    remap[used] = np.arange(len(used))
+    cV, cF, used = submesh(scan_V, scan_F, keep)
     radiance = None if job.get("relit") is None else np.load(job["relit"])[used] * job["exposure"]
-    catcher = ShadowCatcher(mesh=Mesh(scan_V[used] @ R.T + t, remap[scan_F[keep]]), albedo=job["albedo"],
-                            radiance=radiance)
+    catcher = ShadowCatcher(mesh=Mesh(cV @ R.T + t, cF), albedo=job["albedo"], radiance=radiance)
     lights = [PointLight(position=R @ np.asarray(lt["position"]) + t, power_w=lt["power_w"] * job["exposure"],
                          color=tuple(lt["color"]), radius=0.02) for lt in job["lights"]]
     sun = None
@@ -493,7 +485,7 @@ def make_frame(job) -> dict:
     from sunlit.colour import linear_to_srgb, srgb_to_linear
     from sunlit.compositing.differential import composite_shadow_catcher
     from sunlit.geometry.raycast import MeshRaycaster
-    from sunlit.io.images import read_ldr
+    from sunlit.io.images import read_ldr, write_mask_png, write_picture
     from sunlit.io.objects import read_mesh_arrays
     from sunlit.render import render_scene
     paths = frame_paths(job["root"], job["chunk"], job["im"])
@@ -502,7 +494,11 @@ def make_frame(job) -> dict:
     t0 = time.perf_counter()
     scan_V, scan_F = _scan_mesh(job["mesh"])
     rc = MeshRaycaster(scan_V, scan_F)
-    poses, rejected, phys = _settle(job, scan_V, scan_F, rc)
+    meshes = []
+    for o in job["objects"]:
+        V, F = read_mesh_arrays(o["path"])
+        meshes.append((V * o["scale"], F))
+    poses, rejected, phys = _settle(job, meshes, scan_V, scan_F, rc)
     t1 = time.perf_counter()
     W, H = job["size"]
     K, M = np.asarray(job["K"]), np.asarray(job["cam_from_world"])
@@ -525,12 +521,12 @@ def make_frame(job) -> dict:
     gt, info, rles = [], [], []
     for k, (i, pose) in enumerate(poses):
         o = job["objects"][i]
-        V, F = read_mesh_arrays(o["path"])
+        V, F = meshes[i]
         CM = M @ pose
-        full, _ = _silhouette(V * o["scale"] @ CM[:3, :3].T + CM[:3, 3], F, K, W, H)
+        full, _ = posed_silhouette(V @ CM[:3, :3].T + CM[:3, 3], F, K, W, H)
         visib = index == k + 1
-        bop.write_png(d / "mask" / f"{job['im']:06d}_{k:06d}.png", full.astype(np.uint8) * 255)
-        bop.write_png(d / "mask_visib" / f"{job['im']:06d}_{k:06d}.png", visib.astype(np.uint8) * 255)
+        write_mask_png(d / "mask" / f"{job['im']:06d}_{k:06d}.png", full)            # 0 / 255
+        write_mask_png(d / "mask_visib" / f"{job['im']:06d}_{k:06d}.png", visib)
         n_all, n_vis = int(full.sum()), int(visib.sum())
         gt.append({"cam_R_m2c": CM[:3, :3].ravel().tolist(), "cam_t_m2c": (CM[:3, 3] * 1000).tolist(),
                    "obj_id": o["obj_id"]})
@@ -538,8 +534,8 @@ def make_frame(job) -> dict:
                      "px_count_valid": int((full & (depth > 0)).sum()), "px_count_visib": n_vis,
                      "visib_fract": n_vis / n_all if n_all else 0.0})
         rles.append(bop.rle_encode(visib))
-    bop.write_png(paths["rgb"], rgb)
-    bop.write_png(paths["depth"], depth)
+    write_picture(paths["rgb"], rgb)
+    bop.write_depth_png(paths["depth"], depth)
     camera = {"cam_K": K.ravel().tolist(), "depth_scale": bop.DEPTH_SCALE,
               "cam_R_w2c": M[:3, :3].ravel().tolist(), "cam_t_w2c": (M[:3, 3] * 1000).tolist()}
     rec = {"im": job["im"], "chunk": job["chunk"], "size": [W, H], "camera": camera, "gt": gt, "gt_info": info,
@@ -818,13 +814,8 @@ def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict
                     if inside < 0.98 * v.sum():
                         problems.append(f"{w2}: {100 * (1 - inside / v.sum()):.1f}% of mask_visib lies outside the "
                                         "projected model")
-                    from sunlit.geometry.raycast import MeshRaycaster
-                    rows, cols = np.nonzero(v)
-                    ray = np.stack([cols + 0.5, rows + 0.5, np.ones(len(rows))], 1) @ np.linalg.inv(K).T
-                    P = Vmm @ R.T + t
-                    th, _, _ = MeshRaycaster(P, Fm).cast(np.zeros((1, 3)), ray)
-                    zm = th * ray[:, 2]
-                    zd = depth[rows, cols] * scale
+                    zm = posed_silhouette(Vmm @ R.T + t, Fm, K, W, H)[1][v]
+                    zd = depth[v] * scale
                     good = np.isfinite(zm) & (np.abs(zd - zm) <= 5.0)
                     depth_ok.append(good.mean())
                     if good.mean() < 0.95:

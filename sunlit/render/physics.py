@@ -5,9 +5,10 @@ physics for realistic object placements"): the scan is a passive triangle-mesh
 collider, every object an active convex hull (Blender computes the hull from
 the mesh), gravity along -Z of the frame given (the caller rotates the scan so
 that its up is +Z). Collision margins are 0.25 mm: touching bodies rest two
-margins apart (measured: 4 cm apart with Blender's default, 2 mm with 1 mm
-margins), so an object lies 0.5 mm above the surface it rests on and the simulation runs at 60 steps per second of
-simulated time with 10 substeps, until every object moved less than
+margins apart (``bench/physics_margins.py``: 2 mm with 1 mm margins, 8 cm with
+Blender's 4 cm), so an object lies 0.5 mm above the surface it rests on. The
+simulation runs at 60 steps per second of simulated time with 10 substeps,
+until every object moved less than
 ``rest_mm`` and turned less than ``rest_deg`` over ``check_every`` frames, or
 ``max_frames``. Like :mod:`sunlit.render.cycles` (whose ``bpy`` it uses), it
 is loaded only inside a worker.
