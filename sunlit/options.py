@@ -210,6 +210,7 @@ class InsertRequest:
     estimation: EstimationOptions = field(default_factory=EstimationOptions)
     photo: PhotoOptions = field(default_factory=PhotoOptions)
     outdoor: OutdoorOptions = field(default_factory=OutdoorOptions)
+    blend: Path | None = None     # also save the assembled Cycles scene as this .blend (Blender 5)
 
     def __post_init__(self):
         self.output = Path(self.output)
@@ -218,6 +219,16 @@ class InsertRequest:
             raise ParameterError("give the photo (IMAGE) or --scene DIR")
         if self.max_size is not None:
             self.max_size = check_number("--max-size", self.max_size, 16, MAX_SIZE_PX, integer=True)
+        self.blend = _path(self.blend)
+        if self.blend is not None:
+            if self.blend.suffix.lower() != ".blend":
+                raise ParameterError(f"--blend {self.blend}: the file must end in .blend")
+            if self.render.composite != "ratio":
+                raise ParameterError("--blend needs --composite ratio (the shadow catcher Blender re-renders)")
+            if self.estimation.diffusion_model is not None:
+                raise ParameterError("--blend cannot hold the diffusion inpainting; leave out --diffusion-model")
+            if self.outdoor.shadows != "sunlight_map":
+                raise ParameterError("--blend needs --shadows sunlight_map (one shadow-catcher render)")
 
     def replace(self, **options) -> InsertRequest:
         """A copy with options changed by name, whichever group holds them

@@ -40,7 +40,7 @@ from sunlit.io.meshes import check_mesh_file
 from sunlit.io.outputs import OutputGroup
 from sunlit.io.scene_folder import SceneFolder, load_scene_folder
 from sunlit.options import InsertRequest
-from sunlit.scene import Backdrop, Envmap, ProxyPlane, RenderSettings, Scene, SceneObject
+from sunlit.scene import Backdrop, Envmap, PhotoComposite, ProxyPlane, RenderSettings, Scene, SceneObject
 from sunlit.validate import check_pixel
 
 OUTPUT_EXTENSIONS = (".png", ".jpg", ".jpeg", ".exr")
@@ -86,6 +86,8 @@ class Prepared:
     estimated: dict | None = None  # what complete_scene estimated
     lamps: list = field(default_factory=list)   # PointLights from --lights (camera space, photo's exposure)
     lamps_info: dict | None = None
+    refined: tuple | None = None   # (lit mask, k) of the shadow refinement applied to the ratio
+    rendered: Scene | None = None  # the insertion scene as rendered (for --blend)
 
     @property
     def scale(self) -> float:
@@ -110,6 +112,8 @@ def prepare(req: InsertRequest, mesh_bounds, extras=(), layout: str = "box",
     if req.output.suffix.lower() not in OUTPUT_EXTENSIONS:
         raise ParameterError(f"-o {req.output}: output must end in {', '.join(OUTPUT_EXTENSIONS)}")
     outputs = output_paths(req.output, extras)
+    if req.blend is not None:
+        outputs["blend"] = req.blend
     OutputGroup(outputs.values(), inputs=_inputs(req), input_folders=[req.scene_dir])
     check_mesh_file(req.placement.mesh)
     for flag, model in (("--depth-model", req.photo.depth_model), ("--intrinsics-model", req.photo.intrinsics_model)):
@@ -447,6 +451,20 @@ def base_record(prep: Prepared, method: str) -> dict:
         **({"photo_only": prep.estimated} if prep.estimated else {}),
         **(prep.lamps_info or {}),
     }
+
+
+def blend_extras(prep: Prepared) -> dict:
+    """``--blend``: the writer of the insertion scene as rendered (``prep.rendered``) as a .blend
+    whose compositor gives the composite (:class:`~sunlit.scene.PhotoComposite`), for
+    :func:`finish`; {} without ``--blend``."""
+    if prep.req.blend is None:
+        return {}
+    from sunlit import render as render_mod
+    desc = prep.rendered
+    lit, k = prep.refined if prep.refined is not None else (None, (1.0, 1.0, 1.0))
+    desc.composite = PhotoComposite(photo=prep.scene.image[..., :3], depth=prep.scene.depth,
+                                    receiver=shadow_receiver(prep), lit=lit, k=tuple(np.ravel(k)))
+    return {"blend": lambda path: render_mod.save_blend(desc, path)}
 
 
 def finish(prep: Prepared, image, visible, record: dict, extras: dict | None = None) -> dict:

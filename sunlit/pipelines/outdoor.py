@@ -299,6 +299,7 @@ def render_and_composite(prep, light: OutdoorLighting, render):
             image, visible = composite_texture(scene.image, scene.camera, plane, v, light.matte,
                                                renders.with_object, renders.without_object,
                                                depth=scene.depth, receiver=ins.shadow_receiver(prep))
+    prep.rendered = desc
     return image, visible, {"shading_env_o": np.asarray(S_env_o).tolist(), "plane_albedo_source": albedo_source,
                             "shadows": req.outdoor.shadows, **near_rec, **renders.record()}
 
@@ -320,9 +321,12 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
     record.update({**light.record, **render_rec})
     out = prep.outputs
     record["extra_outputs"] = {"envmap": out["envmap"].name, "shadow_matte": out["matte"].name}
+    if req.blend is not None:
+        record["blend"] = str(req.blend)
     return ins.finish(prep, image, visible, record, extras={
         "envmap": lambda p: write_exr(p, light.envmap),          # Fig. 4's HDR environment (no sun disk)
-        "matte": lambda p: write_mask_png(p, light.matte)})      # M_S^img: 0 shadow, 1 sunlit
+        "matte": lambda p: write_mask_png(p, light.matte),       # M_S^img: 0 shadow, 1 sunlit
+        **ins.blend_extras(prep)})
 
 
 __all__ = ["EXTRAS", "OutdoorLighting", "albedo_estimated", "estimate_lighting", "insert", "light_scene",

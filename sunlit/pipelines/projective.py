@@ -166,6 +166,7 @@ def refine_shadows_step(prep, result, light: ProjectiveLighting):
     lit = regions.lit & receiver
     real = real_shadow_ratio(scene.shading, lit, regions.shadow & receiver, prep.pixel)
     R, k = match_shadow_darkness(result.shadow_catcher, lit, real)
+    prep.refined = (lit.astype(np.float32), k)
     result.shadow_catcher = np.concatenate([R, result.shadow_catcher[..., 3:]], axis=2) \
         if result.shadow_catcher.shape[2] > 3 else R
     return {"shadow_refinement": "global", "shadow_darkness_k": np.asarray(k).tolist(),
@@ -202,6 +203,7 @@ def render_and_composite(prep, light: ProjectiveLighting, render):
                   "size": list(slm.size), "resolution": list(slm.resolution)},
               **refine_rec, **near_rec,
               "compositing": req.render.composite, **renders.record()}
+    prep.rendered = desc
     return image, visible, record
 
 
@@ -216,7 +218,9 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
     image, visible, render_rec = render_and_composite(prep, light, render)
     record = ins.base_record(prep, "projective")
     record.update({**light.record, **render_rec})
-    return ins.finish(prep, image, visible, record)
+    if req.blend is not None:
+        record["blend"] = str(req.blend)
+    return ins.finish(prep, image, visible, record, extras=ins.blend_extras(prep))
 
 
 __all__ = ["ProjectiveLighting", "calibrate_envmap_step", "estimate_envmap_step", "estimate_lighting", "insert",

@@ -35,6 +35,16 @@ def mesh_bounds(path):
     return _cycles().mesh_bounds(path)
 
 
+def save_blend(scene, path, **kwargs) -> dict:
+    """The scene as a .blend for Blender 5 that renders to the composite (``cycles.save_blend``)."""
+    return _cycles().save_blend(scene, path, **kwargs)
+
+
+def render_blend(path, output) -> None:
+    """Render a .blend with its own settings and compositor to ``output`` (``cycles.render_blend``)."""
+    _cycles().render_blend(path, output)
+
+
 def settle_objects(support, bodies, **kwargs):
     """Rigid-body drop of ``bodies`` onto ``support`` (see ``sunlit.render.physics``)."""
     try:
@@ -53,4 +63,4 @@ class _RenderPackage(types.ModuleType):
 
 sys.modules[__name__].__class__ = _RenderPackage
 
-__all__ = ["RenderResult", "mesh_bounds", "render_scene", "settle_objects"]
+__all__ = ["RenderResult", "mesh_bounds", "render_blend", "render_scene", "save_blend", "settle_objects"]

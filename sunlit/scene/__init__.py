@@ -10,6 +10,7 @@ from sunlit.scene.description import (
                                       Material,
                                       Mesh,
                                       PanoramaCamera,
+                                      PhotoComposite,
                                       PointLight,
                                       Portal,
                                       ProxyPlane,
@@ -23,5 +24,5 @@ from sunlit.scene.description import (
 )
 
 __all__ = ["PASS_NAMES", "AreaLight", "Backdrop", "BandsTexture", "CheckerTexture", "Envmap", "GradientSky",
-           "Material", "Mesh", "PanoramaCamera", "PointLight", "Portal", "ProxyPlane", "RenderSettings",
-           "Scene", "SceneObject", "ShadowCatcher", "SpotLight", "Sun", "SunlightMap"]
+           "Material", "Mesh", "PanoramaCamera", "PhotoComposite", "PointLight", "Portal", "ProxyPlane",
+           "RenderSettings", "Scene", "SceneObject", "ShadowCatcher", "SpotLight", "Sun", "SunlightMap"]

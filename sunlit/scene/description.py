@@ -422,6 +422,29 @@ class RenderSettings:
             raise ParameterError(f"unknown render passes {sorted(unknown)}; use {', '.join(PASS_NAMES)}")
 
 
+@dataclass
+class PhotoComposite:
+    """How a render joins the photo (outdoor paper Eq. 19 with the shadow-catcher
+    ratio), for a renderer that composites by itself (the Blender hand-off)::
+
+        R1 = lit * clip(1 - k (1 - R), 0, 1) + (1 - lit) * R     (shadow refinement, §3.3 step 1)
+        R2 = receiver * R1 + (1 - receiver)                       (virtual shadows on the plane only)
+        v  = 0 where depth > 0 and depth < 0.99 z_object, else 1  (real surfaces in front)
+        out = v C.rgb + (1 - v C.a) photo R2
+
+    the same formula as :func:`sunlit.compositing.differential.composite_shadow_catcher`
+    and :func:`sunlit.compositing.shadow_refinement.match_shadow_darkness`.
+    ``photo`` is linear RGB (H x W x 3), ``depth`` the scene's camera z (H x W, 0 =
+    unknown), ``receiver`` and ``lit`` weights in [0, 1] (H x W), ``k`` one
+    factor per channel (1: no refinement)."""
+
+    photo: np.ndarray
+    depth: np.ndarray | None = None
+    receiver: np.ndarray | None = None
+    lit: np.ndarray | None = None
+    k: tuple = (1.0, 1.0, 1.0)
+
+
 #: Extra passes a render can return, and their names in ``RenderResult.extra``.
 PASS_NAMES = {"position": "Position", "normal": "Normal", "diffuse_color": "Diffuse Color",
               "diffuse_direct": "Diffuse Direct", "diffuse_indirect": "Diffuse Indirect",
@@ -446,6 +469,7 @@ class Scene:
     scenery: list = field(default_factory=list)
     sky: GradientSky | None = None
     catchers: list = field(default_factory=list)     # ShadowCatcher meshes (a scanned room)
+    composite: PhotoComposite | None = None          # the photo it is composited into (the .blend hand-off)
 
     def __post_init__(self):
         if self.envmap is not None and self.sky is not None:
