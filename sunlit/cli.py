@@ -200,8 +200,11 @@ def _add_photo_only(p, models=True):
 def _add_outdoor(p):
     g = p.add_argument_group("outdoor method (--method outdoor)")
     g.add_argument("--sun-lines", metavar="X1,Y1,X2,Y2;X3,Y3,X4,Y4",
-                   help="the sun from two lines in photo pixels: a vertical object from its base to "
-                        "its top, and its shadow on the ground from the same base to the shadow's tip")
+                   help="the sun from lines in photo pixels. --method outdoor: two lines, a vertical object "
+                        "from its base to its top and its shadow on the ground from the same base to the "
+                        "shadow's tip. projective: one or more lines, each from a point on an occluder (a "
+                        "window corner, a table corner) to the point where its shadow falls, both on surfaces "
+                        "the depth map has (the directions are averaged; their spread is recorded)")
     g.add_argument("--sun-scribbles", type=Path, metavar="IMAGE",
                    help="image the photo's size, non-black where the ground is sunlit (with "
                         "--shadow-scribbles: the shadow matte by closed-form matting)")
@@ -249,12 +252,15 @@ def _options(args) -> dict:
     a = vars(args)
     lines = a.get("wall_lines")
     sun_lines = a.get("sun_lines")
+    indoor = a.get("method", "outdoor") == "projective"        # occluder -> shadow pairs, any number
+    sun_lines = None if sun_lines is None else parse_lines(sun_lines, "--sun-lines", None if indoor else 2)
     return {
         "render": RenderOptions(samples=args.samples, seed=args.seed, denoise=not args.no_denoise,
                                 progress=True, composite=a.get("composite", "ratio"),
                                 near_field=a.get("near_field", "room"), full_frame=args.full_frame,
                                 adaptive_threshold=args.adaptive_threshold, device=args.device),
-        "estimation": EstimationOptions(sun_dir=args.sun_dir, shadow_refine=a.get("shadow_refine", "auto"),
+        "estimation": EstimationOptions(sun_dir=args.sun_dir, sun_lines=sun_lines if indoor else None,
+                                        shadow_refine=a.get("shadow_refine", "auto"),
                                         calibrate_envmap=not a.get("no_envmap_calibration", False),
                                         diffusion_model=a.get("diffusion_model"), lights=a.get("lights"),
                                         lights_exposure=a.get("lights_exposure")),
@@ -263,7 +269,7 @@ def _options(args) -> dict:
                               depth_model=a.get("depth_model"), intrinsics_model=a.get("intrinsics_model"),
                               layout=a.get("layout"),
                               wall_lines=None if lines is None else parse_lines(lines, "--wall-lines")),
-        "outdoor": OutdoorOptions(sun_lines=None if sun_lines is None else parse_lines(sun_lines, "--sun-lines", 2),
+        "outdoor": OutdoorOptions(sun_lines=None if indoor else sun_lines,
                                   sun_scribbles=args.sun_scribbles, shadow_scribbles=args.shadow_scribbles,
                                   material_strokes=args.material_strokes, shadows=args.shadows,
                                   min_inv_rho=args.min_inv_rho, sky_sun=not args.no_sky_sun,

@@ -99,6 +99,7 @@ class EstimationOptions:
     """What the projective method estimates, and how."""
 
     sun_dir: tuple | None = None  # overrides the scene's sun direction (camera space, towards the sun)
+    sun_lines: tuple | None = None  # lines occluder point -> its shadow's point (photo pixels): the sun from depth
     shadow_refine: str = "auto"   # "global" (§3.3 step 1), "none", or "auto": global when the envmap is estimated
     calibrate_envmap: bool = True  # scale a given envmap to the photo's environment shading at the object
     diffusion_model: Path | None = None  # local diffusers inpainting model (§3.3 step 2)
@@ -111,6 +112,10 @@ class EstimationOptions:
             self.lights_exposure = check_number("--lights-exposure", self.lights_exposure, 0, 1e9, lo_open=True)
         if self.sun_dir is not None:
             self.sun_dir = tuple(unit_vector(check_numbers("--sun-dir", self.sun_dir, 3, "X,Y,Z"), "--sun-dir"))
+        if self.sun_lines is not None:
+            self.sun_lines = check_lines("--sun-lines", self.sun_lines)
+            if self.sun_dir is not None:
+                raise ParameterError("give --sun-dir or --sun-lines, not both")
         self.shadow_refine = check_choice("--shadow-refine", self.shadow_refine, ("auto", "global", "none"))
         self.diffusion_model = _path(self.diffusion_model)
 

@@ -651,6 +651,67 @@ def _pixel_3d(camera, depth, p):
     return camera.unproject(np.array([[p[0], p[1]]], np.float64), np.array([depth[r, c]]))[0]
 
 
+@dataclass
+class SunFromPairs:
+    """The sun from the user's occluder / shadow point pairs (:func:`sun_from_point_pairs`)."""
+
+    direction: np.ndarray        # camera space, towards the sun
+    per_pair: list               # each pair's direction
+    spread_deg: float            # the largest angle between a pair's direction and the mean
+
+    def record(self) -> dict:
+        return {"sun_direction": self.direction.tolist(), "sun_lines_directions": [d.tolist() for d in self.per_pair],
+                "sun_lines_spread_deg": self.spread_deg}
+
+
+def sun_from_point_pairs(camera, depth, pairs) -> SunFromPairs:
+    """The sun direction from pairs (occluder point, its shadow's point) in an
+    image with depth: a point on an occluder (a window corner, a table corner)
+    and the point where its shadow falls, both on the depth map's surfaces,
+    give the direction ``X_occluder - X_shadow`` exactly (the ray from the
+    shadow to the sun passes the occluder). Several pairs are averaged (the
+    mean of the unit directions) and their disagreement is reported.
+
+    Parameters
+    ----------
+    camera : Camera
+    depth : (H, W) z-depth, 0 or non-finite = unknown
+    pairs : sequence of (x_o, y_o, x_s, y_s), continuous pixel coordinates of the
+        working image (pixel centres at +0.5); each point takes the depth of the
+        pixel it falls in, along its exact ray.
+
+    Returns
+    -------
+    SunFromPairs
+
+    Raises
+    ------
+    ParameterError
+        A point without depth, or a pair whose points coincide in 3D.
+    """
+    dirs = []
+    for i, (xo, yo, xs, ys) in enumerate(pairs):
+        pts = []
+        for name, (x, y) in (("occluder", (xo, yo)), ("shadow", (xs, ys))):
+            c, r = int(np.floor(x)), int(np.floor(y))
+            z = depth[r, c] if 0 <= r < depth.shape[0] and 0 <= c < depth.shape[1] else np.nan
+            if not (np.isfinite(z) and z > 0):
+                raise ParameterError(f"sun line {i + 1}: the {name} point has no depth; "
+                                     "draw it on a visible surface")
+            pts.append(_pixel_3d(camera, depth, (x, y)))
+        d = pts[0] - pts[1]
+        n = float(np.linalg.norm(d))
+        if n < 1e-9:
+            raise ParameterError(f"sun line {i + 1}: the occluder and shadow points are the same 3D point")
+        dirs.append(d / n)
+    if not dirs:
+        raise ParameterError("no sun line given")
+    mean = np.mean(dirs, axis=0)
+    mean /= np.linalg.norm(mean)
+    spread = max(float(np.degrees(np.arccos(np.clip(d @ mean, -1, 1)))) for d in dirs)
+    return SunFromPairs(direction=mean, per_pair=dirs, spread_deg=spread)
+
+
 def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float = 0.02) -> list:
     """Straight shadow edges (OpenCV LSD on the blurred sunlit mask) that lie on
     one surface; each with its occluder direction (normal-aligned occluder).
@@ -1165,8 +1226,9 @@ def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, rece
     return SunEstimate(v, v0, source, refined, notes, regions, edges, ev.search, fit, tried)
 
 
-__all__ = ["INITIAL_ESTIMATORS", "ShadingFit", "ShadowEdge", "SunEstimate", "SunEvidence", "SunlitRegions",
-           "VisibilitySearch", "estimate_sun", "from_edge_plane_prior", "from_envmap", "from_low_rank_shading_fit",
-           "from_shading_and_edge_plane", "from_shading_fit", "from_visibility", "limit_to_normal",
-           "refine_with_edges", "shadow_edges", "sun_from_edge_plane", "sun_from_envmap", "sun_from_shading",
-           "sun_from_shading_and_edges", "sun_visibility_search", "sunlit_mask", "visibility_scorer"]
+__all__ = ["INITIAL_ESTIMATORS", "ShadingFit", "ShadowEdge", "SunEstimate", "SunFromPairs", "SunEvidence",
+           "SunlitRegions", "VisibilitySearch", "estimate_sun", "from_edge_plane_prior", "from_envmap",
+           "from_low_rank_shading_fit", "from_shading_and_edge_plane", "from_shading_fit", "from_visibility",
+           "limit_to_normal", "refine_with_edges", "shadow_edges", "sun_from_edge_plane", "sun_from_envmap",
+           "sun_from_point_pairs", "sun_from_shading", "sun_from_shading_and_edges", "sun_visibility_search",
+           "sunlit_mask", "visibility_scorer"]

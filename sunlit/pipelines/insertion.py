@@ -271,11 +271,23 @@ def without_lamps(envmap, lamps, point) -> np.ndarray:
     return env
 
 
+def sun_from_lines(lines, scene: SceneFolder):
+    """The sun from lines (occluder point -> its shadow's point) in the user's photo pixels
+    (integers are pixel centres, SPEC) through the scene's depth
+    (:func:`~sunlit.lighting.sun_estimation.sun_from_point_pairs`)."""
+    from sunlit.lighting.sun_estimation import sun_from_point_pairs
+    scene.require("camera", "depth", why="the sun from --sun-lines")
+    pairs = [((np.asarray(ln, np.float64) + 0.5) * scene.scale).ravel() for ln in lines]
+    return sun_from_point_pairs(scene.camera, scene.depth, pairs)
+
+
 def given_sun_direction(req: InsertRequest, scene: SceneFolder):
     """``--sun-dir``, else lighting.json's ``sun_direction``, with its
     source; ``(None, None)`` when neither is given (the method estimates it)."""
     if req.estimation.sun_dir is not None:
         return np.asarray(req.estimation.sun_dir, np.float64), "--sun-dir"
+    if req.estimation.sun_lines is not None:
+        return sun_from_lines(req.estimation.sun_lines, scene).direction, "--sun-lines"
     if "sun_direction" in scene.lighting:
         return np.asarray(scene.lighting["sun_direction"], dtype=np.float64), "lighting.json"
     return None, None
@@ -450,6 +462,9 @@ def base_record(prep: Prepared, method: str) -> dict:
         "camera_K": prep.scene.camera.K.tolist(),
         **({"photo_only": prep.estimated} if prep.estimated else {}),
         **(prep.lamps_info or {}),
+        **({"sun_lines": [np.ravel(ln).tolist() for ln in req.estimation.sun_lines],
+            "sun_lines_spread_deg": sun_from_lines(req.estimation.sun_lines, prep.scene).spread_deg}
+           if req.estimation.sun_lines is not None else {}),
     }
 
 
