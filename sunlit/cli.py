@@ -121,6 +121,9 @@ def _add_render(p, samples: int, compositing=True):
     g.add_argument("--samples", type=int, default=samples, help="path-tracing samples per pixel")
     g.add_argument("--seed", type=int, default=0, help="render seed")
     g.add_argument("--no-denoise", action="store_true", help="turn OpenImageDenoise off")
+    g.add_argument("--denoise-quality", choices=["high", "fast"], default="high",
+                   help="OpenImageDenoise quality: fast (its fast prefilter and mode) saves ~0.5 s at 512 px, "
+                        "for previews")
     g.add_argument("--full-frame", action="store_true",
                    help="path-trace every pixel (by default only the region the object, its shadow and the "
                         "light it bounces can change; the rest of the composite is the photo)")
@@ -258,7 +261,8 @@ def _options(args) -> dict:
         "render": RenderOptions(samples=args.samples, seed=args.seed, denoise=not args.no_denoise,
                                 progress=True, composite=a.get("composite", "ratio"),
                                 near_field=a.get("near_field", "room"), full_frame=args.full_frame,
-                                adaptive_threshold=args.adaptive_threshold, device=args.device),
+                                adaptive_threshold=args.adaptive_threshold, device=args.device,
+                                denoise_quality=a.get("denoise_quality", "high")),
         "estimation": EstimationOptions(sun_dir=args.sun_dir, sun_lines=sun_lines if indoor else None,
                                         shadow_refine=a.get("shadow_refine", "auto"),
                                         calibrate_envmap=not a.get("no_envmap_calibration", False),
@@ -544,6 +548,40 @@ def cmd_demo(args):
     return 0
 
 
+def _add_studio(sub):
+    p = sub.add_parser(
+        "studio", help="the insertion workflow in the browser (place, draw sun lines, preview, render)",
+        description="Serve a local web app: open a photo or scene folder, see what sunlit estimates "
+                    "(calibration lines by vanishing direction, horizon, layout, openings, the sun's "
+                    "direction and the shadow edges it used, the sunlit mask, the shadow matte), click "
+                    "where the object stands, drag sun lines (occluder point -> its shadow), paint "
+                    "scribbles and material strokes, get a preview in seconds and the final render "
+                    "with its composite, mask, JSON, envmap and .blend. Every run is a `sunlit insert` "
+                    "run; the page shows its command line. Without PHOTO it opens the bundled example "
+                    "(rendered once). Paths are only served from under --root.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("target", nargs="?", type=Path, metavar="PHOTO|SCENE_DIR",
+                   help="what to open first (default: the bundled example courtyard)")
+    p.add_argument("--port", type=int, default=8765, help="TCP port")
+    p.add_argument("--host", default="127.0.0.1",
+                   help="address to bind; anything but a loopback address is reachable from the network "
+                        "(a warning says so)")
+    p.add_argument("--root", type=Path, help="the folder photos, scene folders and meshes are served from "
+                                             "(default: PHOTO's folder, else the current folder)")
+    p.add_argument("--out", type=Path, help="where sessions, previews and renders go "
+                                            "(default: ROOT/sunlit-studio)")
+    p.add_argument("--max-upload-mb", type=float, default=64, help="largest upload")
+    p.set_defaults(func=cmd_studio)
+
+
+def cmd_studio(args):
+    from sunlit.studio.app import serve
+    check_number("--port", args.port, 1, 65535, integer=True)
+    check_number("--max-upload-mb", args.max_upload_mb, 0.001, 1e5)
+    return serve(args.target, host=args.host, port=args.port, root=args.root, out=args.out,
+                 max_upload=int(args.max_upload_mb * 2**20), say=_say)
+
+
 # bench run ablations: (flag's dest, its value when set, the option it sets, the run's tag, methods it fits)
 ABLATIONS = [
     ("shadow_refine", lambda v: v != "auto", "shadow_refine", lambda v: f"shadow{v}", None),
@@ -806,7 +844,7 @@ def build_parser():
     parser.add_argument("--version", action="version", version=f"sunlit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
     for add in (_add_insert, _add_animate, _add_sun, _add_calibrate, _add_decompose, _add_lights, _add_demo,
-                _add_bench, _add_dataset):
+                _add_bench, _add_dataset, _add_studio):
         add(sub)
     return parser
 

@@ -83,6 +83,7 @@ class RenderOptions:
     full_frame: bool = False      # path-trace every pixel (default: only the region the object can change)
     adaptive_threshold: float = 0.0  # > 0: Cycles adaptive sampling, pixels stop below this noise
     device: str = "auto"          # "cpu", "gpu" or "auto" (the GPU when Cycles finds one)
+    denoise_quality: str = "high"  # OpenImageDenoise "high" or "fast" (previews: its fast prefilter and quality)
 
     def __post_init__(self):
         self.samples = check_number("--samples", self.samples, 1, MAX_SAMPLES, integer=True)
@@ -92,6 +93,7 @@ class RenderOptions:
         self.near_field = check_choice("--near-field", self.near_field, NEAR_FIELDS)
         self.adaptive_threshold = check_number("--adaptive-threshold", self.adaptive_threshold, 0, 1)
         self.device = check_choice("--device", self.device, ("cpu", "gpu", "auto"))
+        self.denoise_quality = check_choice("--denoise-quality", self.denoise_quality, ("high", "fast"))
 
 
 @dataclass

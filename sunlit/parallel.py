@@ -48,6 +48,19 @@ def _init(path, initializer, initargs):
         initializer(*initargs)
 
 
+def spawned_entry(path, target, *args):
+    """The entry point of a long-lived spawned worker (the studio's render worker):
+    the parent's ``sys.path`` less Blender's folders (``path``: :func:`clean_path` in
+    the parent), the signal guard and a temporary folder of its own, then ``target(*args)``."""
+    _init(path, None, ())
+    return target(*args)
+
+
+def clean_path() -> list:
+    """``sys.path`` without the folders ``import bpy`` added (for a spawned worker)."""
+    return _clean_path()
+
+
 def map_in_processes(fn, items, jobs: int, initializer=None, initargs=(), ordered: bool = True) -> Iterator:
     """``fn(item)`` for every item in ``jobs`` spawned processes; yields the
     results in order (or as they complete, ``ordered=False``)."""
@@ -122,4 +135,4 @@ def map_in_ray(fn, items, num_cpus: int = 1, retries: int = 3) -> Iterator:
         raise
 
 
-__all__ = ["map_in_processes", "map_in_ray", "ray_connect"]
+__all__ = ["clean_path", "map_in_processes", "map_in_ray", "ray_connect", "spawned_entry"]

@@ -359,7 +359,8 @@ def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None,
                  envmap=Envmap(envmap), sunlight_map=sunlight_map, sun=sun, lights=list(lights) + list(prep.lamps),
                  backdrop=backdrop,
                  settings=RenderSettings(samples=r.samples, seed=r.seed, denoise=r.denoise, threads=r.threads,
-                                         region=region, adaptive_threshold=r.adaptive_threshold, device=r.device))
+                                         region=region, adaptive_threshold=r.adaptive_threshold, device=r.device,
+                                         denoise_quality=r.denoise_quality))
 
 
 def insertion_region(prep: Prepared):

@@ -45,6 +45,11 @@ def render_blend(path, output) -> None:
     _cycles().render_blend(path, output)
 
 
+def on_samples(callback):
+    """Context manager: ``callback(done, total)`` hears the samples of every render in it."""
+    return _cycles().on_samples(callback)
+
+
 def settle_objects(support, bodies, **kwargs):
     """Rigid-body drop of ``bodies`` onto ``support`` (see ``sunlit.render.physics``)."""
     try:
@@ -63,4 +68,4 @@ class _RenderPackage(types.ModuleType):
 
 sys.modules[__name__].__class__ = _RenderPackage
 
-__all__ = ["RenderResult", "mesh_bounds", "render_blend", "render_scene", "save_blend", "settle_objects"]
+__all__ = ["RenderResult", "mesh_bounds", "on_samples", "render_blend", "render_scene", "save_blend", "settle_objects"]

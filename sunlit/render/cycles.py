@@ -76,32 +76,52 @@ def quiet_blender():
 
 _SAMPLE = re.compile(r"Sample (\d+)/(\d+)")
 
+#: Callables ``f(done, total)`` told the samples of every render (:func:`on_samples`).
+SAMPLE_LISTENERS: list = []
+
+
+@contextlib.contextmanager
+def on_samples(callback):
+    """Within the block, ``callback(done, total)`` hears each render's samples as Cycles
+    reports them (the studio's progress bar)."""
+    SAMPLE_LISTENERS.append(callback)
+    try:
+        yield
+    finally:
+        SAMPLE_LISTENERS.remove(callback)
+
 
 @contextlib.contextmanager
 def _progress_bar(stream, enabled: bool, label: str):
-    """A tqdm bar fed by Cycles' render_stats handler ("Sample k/N")."""
-    if not enabled:
+    """A tqdm bar fed by Cycles' render_stats handler ("Sample k/N"); the
+    :data:`SAMPLE_LISTENERS` hear the same numbers."""
+    if not enabled and not SAMPLE_LISTENERS:
         yield
         return
-    from tqdm import tqdm
-    bar = tqdm(total=None, desc=label, unit="spp", file=stream, leave=False,
-               disable=None)
+    bar = None
+    if enabled:
+        from tqdm import tqdm
+        bar = tqdm(total=None, desc=label, unit="spp", file=stream, leave=False, disable=None)
 
     def on_stats(stats, *_):
         m = _SAMPLE.search(str(stats))
         if m:
             done, total = int(m.group(1)), int(m.group(2))
-            if bar.total != total:
-                bar.total = total
-            bar.n = done
-            bar.refresh()
+            for listener in list(SAMPLE_LISTENERS):
+                listener(done, total)
+            if bar is not None:
+                if bar.total != total:
+                    bar.total = total
+                bar.n = done
+                bar.refresh()
 
     bpy.app.handlers.render_stats.append(on_stats)
     try:
         yield
     finally:
         bpy.app.handlers.render_stats.remove(on_stats)
-        bar.close()
+        if bar is not None:
+            bar.close()
 
 
 def _matrix(m: np.ndarray) -> mathutils.Matrix:
@@ -828,6 +848,9 @@ def configure_render(sc, settings, film_transparent=True):
     if settings.denoise:
         with quiet_blender():   # the device query warns about CUDA on CPU-only machines
             sc.cycles.denoiser = "OPENIMAGEDENOISE"
+        if settings.denoise_quality == "fast":      # ~0.5 s less at 512 px (docs/benchmarks.md, studio)
+            sc.cycles.denoising_quality = "FAST"
+            sc.cycles.denoising_prefilter = "FAST"
     sc.cycles.max_bounces = settings.max_bounces
     sc.render.film_transparent = film_transparent
     if settings.region is not None:

@@ -406,9 +406,12 @@ class RenderSettings:
     region: tuple | None = None    # (x0, y0, x1, y1) whole pixels, top-left origin: render only these
     adaptive_threshold: float = 0.0  # > 0: Cycles adaptive sampling stops pixels below this noise
     device: str = "cpu"            # "cpu", "gpu" (CUDA / OptiX; an error without one) or "auto"
+    denoise_quality: str = "high"  # OpenImageDenoise: "high" (Blender's default) or "fast" (the studio's previews)
 
     def __post_init__(self):
         self.samples = check_number("--samples", self.samples, 1, MAX_SAMPLES, integer=True)
+        if self.denoise_quality not in ("high", "fast"):
+            raise ParameterError(f"--denoise-quality must be high or fast, got {self.denoise_quality!r}")
         self.adaptive_threshold = check_number("adaptive threshold", self.adaptive_threshold, 0, 1)
         if self.device not in ("cpu", "gpu", "auto"):
             raise ParameterError(f"--device must be cpu, gpu or auto, got {self.device!r}")

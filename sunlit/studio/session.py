@@ -1,0 +1,360 @@
+"""One photo or scene folder opened in the studio: what sunlit estimates of it
+(the overlays), and the insertion the user builds on it, as the very
+:class:`~sunlit.options.InsertRequest` and command line of ``sunlit insert``.
+
+Coordinates: everything sent to the browser is in the *photo's continuous
+pixel coordinates* (SPEC: the photo's top-left corner is (0, 0), pixel
+``(c, r)`` covers ``[c, c+1) x [r, r+1)``, its centre is ``(c + 0.5, r + 0.5)``),
+so the browser draws the overlays in an SVG whose viewBox is the photo's size
+and a click at continuous ``(u, v)`` is ``--at u-0.5,v-0.5`` (integers are
+pixel centres), sub-pixel.
+
+Previews. A bare photo is completed once when opened (``complete_scene`` at
+``PREVIEW_SIZE``, the same step ``sunlit insert PHOTO`` runs) and saved as a
+scene folder; previews insert into that folder, their clicks converted to its
+pixels. The final render of a bare photo is ``sunlit insert PHOTO ...`` at
+full size, which estimates again at full size. A scene folder is used as it
+is, previews with ``--max-size PREVIEW_SIZE``.
+"""
+from __future__ import annotations
+
+import secrets
+import shlex
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from sunlit.colour import linear_to_srgb, luminance
+from sunlit.errors import ParameterError, SunlitError
+from sunlit.io.images import write_picture
+from sunlit.io.scene_folder import load_scene_folder, write_scene_folder
+from sunlit.options import (
+    EstimationOptions,
+    InsertRequest,
+    OutdoorOptions,
+    PhotoOptions,
+    PlacementOptions,
+    RenderOptions,
+)
+from sunlit.scene import Material
+
+#: Long side of the previews and of the estimates shown on the photo.
+PREVIEW_SIZE = 512
+PREVIEW_SAMPLES = 4
+#: The photo shown in the browser: at most this long side (coordinates stay the photo's).
+DISPLAY_SIZE = 1280
+
+
+def _srgb8(image) -> np.ndarray:
+    return (linear_to_srgb(np.clip(image[..., :3], 0, 1)) * 255 + 0.5).astype(np.uint8)
+
+
+def _rgba_png(path, mask, colour, alpha: float = 0.45):
+    """A mask as a translucent colour layer (PNG with alpha)."""
+    m = np.asarray(mask, np.float32)
+    out = np.zeros(m.shape + (4,), np.uint8)
+    out[..., :3] = colour
+    out[..., 3] = np.round(np.clip(m, 0, 1) * alpha * 255).astype(np.uint8)
+    cv2.imwrite(str(path), cv2.cvtColor(out, cv2.COLOR_RGBA2BGRA))
+    return path
+
+
+@dataclass
+class Session:
+    """An opened photo (``kind`` "photo") or scene folder ("scene")."""
+
+    id: str
+    source: Path                   # the user's file or folder (under the root)
+    kind: str
+    folder: Path                   # this session's files (overlays, estimated scene, runs)
+    width: int                     # the photo's size as the user gave it
+    height: int
+    preview_scene: Path            # the scene folder previews insert into
+    preview_scale: float           # preview scene pixels per photo pixel
+    overlays: dict = field(default_factory=dict)
+    estimates: dict = field(default_factory=dict)
+    runs: int = 0
+
+    # -- coordinates ---------------------------------------------------------
+    def to_preview(self, xy):
+        """Photo pixels (integers = centres) to the preview scene's pixels."""
+        s = self.preview_scale
+        return [(float(v) + 0.5) * s - 0.5 for v in xy]
+
+    def cont(self, pts_working, scale):
+        """Working-image continuous coordinates to the photo's continuous coordinates."""
+        return (np.asarray(pts_working, np.float64) / scale).tolist()
+
+    def to_json(self) -> dict:
+        return {"id": self.id, "source": str(self.source), "kind": self.kind, "width": self.width,
+                "height": self.height, "preview_scale": self.preview_scale, "overlays": self.overlays,
+                "estimates": self.estimates}
+
+
+def open_session(source: Path, work: Path, say=lambda msg: None) -> Session:
+    """Open a photo or a scene folder: load it at ``PREVIEW_SIZE``, complete a bare
+    photo (saved as the preview scene folder), and make the overlays."""
+    from sunlit.estimation.photo_only import complete_scene, needs_estimation
+    sid = secrets.token_hex(4)
+    folder = work / "sessions" / sid
+    folder.mkdir(parents=True)
+    is_scene = source.is_dir()
+    scene = load_scene_folder(source if is_scene else None, image=None if is_scene else source,
+                              max_size=PREVIEW_SIZE)
+    W, H = scene.original_size
+    t0 = time.perf_counter()
+    estimates = {"given": sorted(scene.given)}
+    if not is_scene or needs_estimation(scene):
+        say(f"estimating camera, layout and lighting of {source.name}...")
+        pixel = (scene.width // 2, int(0.9 * (scene.height - 1)))
+        rec = complete_scene(scene, pixel, PhotoOptions(), "the studio's default pixel", "box")
+        estimates["photo_only"] = {k: rec[k] for k in ("estimated", "timings") if k in rec}
+        preview_scene = write_scene_folder(folder / "scene", scene)
+        scale = scene.width / W
+    else:
+        preview_scene, scale = source, scene.scale
+    estimates["seconds"] = round(time.perf_counter() - t0, 3)
+    display = _srgb8(load_scene_folder(source if is_scene else None, image=None if is_scene else source,
+                                       max_size=DISPLAY_SIZE).image)
+    write_picture(folder / "photo.png", display)
+    s = Session(id=sid, source=source, kind="scene" if is_scene else "photo", folder=folder, width=W, height=H,
+                preview_scene=preview_scene, preview_scale=scale, estimates=estimates)
+    s.overlays = make_overlays(s, scene)
+    return s
+
+
+# ---------------------------------------------------------------------------
+# Overlays: what sunlit estimated, drawn on the photo
+# ---------------------------------------------------------------------------
+
+
+def make_overlays(s: Session, scene) -> dict:
+    """Calibration lines by vanishing direction, horizon, layout and openings; the
+    sun's estimate (its direction drawn from the plane point, the shadow edges used:
+    inliers and the rest), the sunlit mask and the shadow matte. Each part that
+    cannot be made says why instead (``{"error": ...}``)."""
+    out = {}
+    scale = scene.scale if s.kind == "scene" else s.preview_scale
+    try:
+        out["calibration"] = calibration_overlay(s, scene, scale)
+    except SunlitError as exc:
+        out["calibration"] = {"error": str(exc)}
+    try:
+        out["sun"] = sun_overlay(s, scene, scale)
+    except SunlitError as exc:
+        out["sun"] = {"error": str(exc)}
+    if scene.shading_sun is not None:
+        direct = luminance(scene.shading_sun)
+        total = direct + (luminance(scene.shading_env) if scene.shading_env is not None
+                          else luminance(np.clip(scene.shading - scene.shading_sun, 0, None))
+                          if scene.shading is not None else 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frac = np.nan_to_num(direct / np.maximum(total, 1e-9))
+        out["matte"] = {"image": _rgba_png(s.folder / "matte.png", 1.0 - frac, (40, 60, 255), 0.6).name,
+                        "what": "shadow matte: blue where the sun's share of the shading is low"}
+    else:
+        out["matte"] = {"error": "the scene has no sun shading (shading_sun.exr) to show a matte of"}
+    return out
+
+
+def calibration_overlay(s: Session, scene, scale) -> dict:
+    from sunlit.estimation.photo_only import camera_step
+    from sunlit.geometry.layout import estimate_layout
+    from sunlit.geometry.pixels import label_boundaries
+    from sunlit.geometry.vanishing import detect_segments, score_frame
+    cal = camera_step(scene, hint="the photo needs straight lines (walls, floor edges, windows)")
+    segs = detect_segments(scene.image)
+    _, axis = score_frame(segs, cal.camera.K, cal.rotation)
+    lines = [[*(np.asarray(a) / scale).tolist(), *(np.asarray(b) / scale).tolist(), int(ax)]
+             for a, b, ax in zip(segs.p0, segs.p1, axis)]
+    hz = cal.horizon()
+    rec = {"segments": lines, "fov_deg": cal.camera.fov_deg("horizontal"), "focal_source": cal.focal_source}
+    w = scene.width
+    if abs(hz[1]) > 1e-9:
+        y0, y1 = -hz[2] / hz[1], -(hz[0] * w + hz[2]) / hz[1]
+        rec["horizon"] = [0.0, y0 / scale, w / scale, y1 / scale]
+    layout = estimate_layout(cal, scene.image, segs=segs)
+    edges = cv2.dilate(label_boundaries(layout.labels).astype(np.uint8), np.ones((2, 2), np.uint8)) > 0
+    rec["layout"] = _rgba_png(s.folder / "layout.png", edges, (255, 255, 255), 0.9).name
+    rec["openings"] = _rgba_png(s.folder / "openings.png", layout.labels < 0, (255, 0, 255), 0.4).name
+    return rec
+
+
+def sun_overlay(s: Session, scene, scale) -> dict:
+    from sunlit.geometry.plane import plane_from_depth_normal, receiver_pixels
+    from sunlit.lighting.sun_estimation import estimate_sun
+    from sunlit.pipelines.sun import default_pixel
+    scene.require("camera", "depth", "normal", "shading", why="the sun's estimate")
+    col, row = default_pixel(scene)
+    plane = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
+    if "sun_direction" in scene.lighting:
+        v, source, edges, lit = np.asarray(scene.lighting["sun_direction"], float), "lighting.json", [], None
+    else:
+        est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane.normal,
+                           envmap=scene.envmap, receiver=receiver_pixels(scene.camera, scene.depth, plane),
+                           point=plane.point)
+        v, source = est.direction, est.initial_source
+        edges = [[*(np.asarray(e.p0) / scale).tolist(), *(np.asarray(e.p1) / scale).tolist(), bool(e.inlier)]
+                 for e in est.edges]
+        lit = None if est.regions is None else est.regions.lit
+    rec = {"direction": np.asarray(v).tolist(), "source": source, "edges": edges,
+           "arrow": sun_arrow(scene.camera, plane.point, v, scale)}
+    if lit is not None:
+        rec["sunlit"] = _rgba_png(s.folder / "sunlit.png", lit, (255, 220, 0), 0.4).name
+    elif scene.shading_sun is not None:
+        rec["sunlit"] = _rgba_png(s.folder / "sunlit.png", luminance(scene.shading_sun) > 1e-3 *
+                                  luminance(scene.shading_sun).max(), (255, 220, 0), 0.4).name
+    return rec
+
+
+def sun_arrow(camera, point, v, scale) -> list | None:
+    """The sun's direction drawn in the image: from ``point`` towards the sun, 0.3 x its distance."""
+    q = camera.project(np.array([point, point + 0.3 * float(np.linalg.norm(point)) * np.asarray(v)]))
+    return (q / scale).ravel().tolist() if np.all(np.isfinite(q)) else None
+
+
+def sun_from_user_lines(s: Session, lines) -> dict:
+    """The sun from the user's lines (occluder -> shadow, photo pixels) on the preview
+    scene: the same step as ``sunlit insert --sun-lines`` (``sun_from_lines``)."""
+    from sunlit.geometry.plane import plane_from_depth_normal
+    from sunlit.pipelines.insertion import sun_from_lines
+    from sunlit.pipelines.sun import default_pixel
+    from sunlit.validate import check_lines
+    lines = check_lines("sun lines", lines)
+    scene = load_scene_folder(s.preview_scene, max_size=PREVIEW_SIZE if s.kind == "scene" else None)
+    scale = scene.scale if s.kind == "scene" else s.preview_scale
+    in_scene = [np.asarray(s.to_preview(np.ravel(ln))) for ln in lines] if s.kind == "photo" else lines
+    got = sun_from_lines(in_scene, scene)
+    col, row = default_pixel(scene)
+    plane = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
+    return {"direction": got.direction.tolist(), "spread_deg": got.spread_deg, "source": "--sun-lines",
+            "arrow": sun_arrow(scene.camera, plane.point, got.direction, scale)}
+
+
+# ---------------------------------------------------------------------------
+# The insertion the user built: request and command line
+# ---------------------------------------------------------------------------
+
+
+@dataclass
+class Placement:
+    """What the browser sends (photo pixels; validated by the option groups)."""
+
+    mesh: Path
+    at: tuple
+    height: float
+    rotate: float = 0.0
+    up: str = "y"
+    albedo: tuple | None = None
+    roughness: float | None = None
+    metallic: float | None = None
+    transmission: float | None = None
+    method: str = "projective"
+    sun_lines: list | None = None         # projective: occluder -> shadow; outdoor: two lines
+    sun_dir: tuple | None = None
+    sun_scribbles: Path | None = None
+    shadow_scribbles: Path | None = None
+    material_strokes: Path | None = None
+    wall_lines: list | None = None
+    samples: int = 64
+    blend: bool = False
+
+
+def _fmt(x) -> str:
+    return f"{float(x):.6g}"
+
+
+def _join(values) -> str:
+    return ",".join(_fmt(v) for v in values)
+
+
+def _lines(lines) -> str:
+    return ";".join(_join(np.ravel(ln)) for ln in lines)
+
+
+def build_request(s: Session, p: Placement, output: Path, preview: bool) -> tuple[InsertRequest, list]:
+    """The :class:`InsertRequest` of ``p`` and the ``sunlit insert`` argv that makes
+    the same request (a test parses the argv with the CLI and compares)."""
+    if p.method not in ("projective", "outdoor"):
+        raise ParameterError(f"method must be projective or outdoor, got {p.method!r}")
+    photo_run = s.kind == "photo" and not preview
+    conv = (lambda xy: s.to_preview(xy)) if (s.kind == "photo" and preview) else (lambda xy: [float(v) for v in xy])
+    at = tuple(conv(p.at))
+    lines = None if not p.sun_lines else [tuple(conv(ln[:2]) + conv(ln[2:])) for ln in p.sun_lines]
+    walls = None if not p.wall_lines else [tuple(conv(ln[:2]) + conv(ln[2:])) for ln in p.wall_lines]
+    kw = {}
+    if p.albedo is not None:
+        kw["base_color"] = tuple(float(c) for c in p.albedo)
+    for k in ("roughness", "metallic", "transmission"):
+        if getattr(p, k) is not None:
+            kw[k] = float(getattr(p, k))
+    material = Material(**kw) if kw else None
+    samples = PREVIEW_SAMPLES if preview else int(p.samples)
+    max_size = PREVIEW_SIZE if (preview and s.kind == "scene") else None
+    image = s.source if photo_run else None
+    scene_dir = None if photo_run else s.preview_scene
+    outdoor = p.method == "outdoor"
+    drawings = {k: getattr(p, k) for k in ("sun_scribbles", "shadow_scribbles", "material_strokes")}
+    if preview and s.kind == "photo" and any(v is not None for v in drawings.values()):
+        drawings = {k: (None if v is None else _scaled_drawing(v, s)) for k, v in drawings.items()}
+    req = InsertRequest(
+        PlacementOptions(mesh=p.mesh, at=at, height=p.height, up_axis=p.up, rotate_deg=p.rotate, material=material),
+        output=output, image=image, scene_dir=scene_dir, max_size=max_size,
+        blend=output.with_suffix(".blend") if (p.blend and not preview) else None,
+        render=RenderOptions(samples=samples, progress=False, denoise_quality="fast" if preview else "high"),
+        estimation=EstimationOptions(sun_dir=p.sun_dir, sun_lines=None if outdoor or not lines else tuple(lines)),
+        photo=PhotoOptions(wall_lines=None if not walls else tuple(walls), layout="ground" if walls else None),
+        outdoor=OutdoorOptions(sun_lines=tuple(lines) if outdoor and lines else None, **drawings))
+    argv = ["sunlit", "insert"]
+    if image is not None:
+        argv.append(str(image))
+    if scene_dir is not None:
+        argv += ["--scene", str(scene_dir)]
+    if outdoor:
+        argv += ["--method", "outdoor"]
+    argv += ["--object", str(p.mesh), "--at", _join(at), "--height", _fmt(p.height)]
+    if p.up != "y":
+        argv += ["--up", p.up]
+    if p.rotate:
+        argv += ["--rotate", _fmt(p.rotate)]
+    if material is not None:
+        if "base_color" in kw:
+            argv += ["--albedo", _join(kw["base_color"])]
+        argv += [x for k in ("roughness", "metallic", "transmission") if k in kw for x in (f"--{k}", _fmt(kw[k]))]
+    if p.sun_dir is not None:
+        argv += ["--sun-dir", _join(p.sun_dir)]
+    if lines:
+        argv += ["--sun-lines", _lines(lines)]
+    if walls:
+        argv += ["--layout", "ground", "--wall-lines", _lines(walls)]
+    for k, v in drawings.items():
+        if v is not None:
+            argv += [f"--{k.replace('_', '-')}", str(v)]
+    if max_size is not None:
+        argv += ["--max-size", str(max_size)]
+    argv += ["--samples", str(samples)] + (["--denoise-quality", "fast"] if preview else []) + ["-o", str(output)]
+    if req.blend is not None:
+        argv += ["--blend", str(req.blend)]
+    return req, argv
+
+
+def _scaled_drawing(path: Path, s: Session) -> Path:
+    """A drawing made on the photo, resized to the preview scene (nearest: its colours are labels)."""
+    out = s.folder / f"{Path(path).stem}.preview.png"
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    scene_w = round(s.width * s.preview_scale)
+    scene_h = round(s.height * s.preview_scale)
+    cv2.imwrite(str(out), cv2.resize(img, (scene_w, scene_h), interpolation=cv2.INTER_NEAREST))
+    return out
+
+
+def command_line(argv) -> str:
+    """The argv as one shell line (quoted where needed)."""
+    return shlex.join(argv)
+
+
+__all__ = ["DISPLAY_SIZE", "PREVIEW_SAMPLES", "PREVIEW_SIZE", "Placement", "Session", "build_request",
+           "command_line", "make_overlays", "open_session", "sun_from_user_lines"]

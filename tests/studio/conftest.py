@@ -1,0 +1,27 @@
+"""The studio's fixtures: a small demo scene folder under a root folder, and one
+studio (a real render worker, shared by a module's tests)."""
+import pytest
+
+from sunlit.studio.demo import render_demo_folder
+
+DEMO_SIZE = 96
+
+
+@pytest.fixture(scope="session")
+def studio_root(tmp_path_factory):
+    root = tmp_path_factory.mktemp("root")
+    info = render_demo_folder(root / "demo", size=DEMO_SIZE)
+    (root / "meshes").mkdir()
+    return root, info
+
+
+@pytest.fixture(scope="module")
+def studio(studio_root, tmp_path_factory):
+    from fastapi.testclient import TestClient
+
+    from sunlit.studio.app import Studio, create_app
+    root, info = studio_root
+    st = Studio(root, out=tmp_path_factory.mktemp("studio-out"), say=lambda m: None)
+    client = TestClient(create_app(st))
+    yield st, client, info
+    st.queue.close()
