@@ -160,6 +160,9 @@ class InsertBody(BaseModel):
 class SunBody(BaseModel):
     session: str
     lines: list[list[float]]
+    at: list[float] | None = Field(default=None, min_length=2, max_length=2)
+    method: str = "projective"
+    wall_lines: list[list[float]] | None = None
 
 
 class DrawingBody(BaseModel):
@@ -390,7 +393,8 @@ def create_app(studio: Studio) -> FastAPI:
 
     @app.post("/api/sun")
     def sun(body: SunBody):
-        return sun_from_user_lines(studio.session(body.session), body.lines)
+        return sun_from_user_lines(studio.session(body.session), body.lines, at=body.at, method=body.method,
+                                   walls=body.wall_lines)
 
     @app.post("/api/preview")
     def preview(body: InsertBody):

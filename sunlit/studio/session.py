@@ -9,12 +9,16 @@ so the browser draws the overlays in an SVG whose viewBox is the photo's size
 and a click at continuous ``(u, v)`` is ``--at u-0.5,v-0.5`` (integers are
 pixel centres), sub-pixel.
 
-Previews. A bare photo is completed once when opened (``complete_scene`` at
-``PREVIEW_SIZE``, the same step ``sunlit insert PHOTO`` runs) and saved as a
-scene folder; previews insert into that folder, their clicks converted to its
-pixels. The final render of a bare photo is ``sunlit insert PHOTO ...`` at
-full size, which estimates again at full size. A scene folder is used as it
-is, previews with ``--max-size PREVIEW_SIZE``.
+Previews. A bare photo is completed by ``complete_scene`` at ``PREVIEW_SIZE``
+(the step ``sunlit insert PHOTO`` runs in its ``prepare``, with the same
+inputs: the clicked pixel, which the box layout keeps on the floor, the
+layout the method uses — "box" indoors, "ground" outdoors or with wall lines —
+and the wall lines) and saved as a scene folder, one per such inputs, cached;
+previews insert into that folder, their clicks converted to its pixels, so a
+preview after a new click pays the estimate (~2 s at 512 px) and one after any
+other change does not. The final render of a bare photo is ``sunlit insert
+PHOTO ...`` at full size, which estimates again at full size. A scene folder
+is used as it is, previews with ``--max-size PREVIEW_SIZE``.
 """
 from __future__ import annotations
 
@@ -72,11 +76,31 @@ class Session:
     folder: Path                   # this session's files (overlays, estimated scene, runs)
     width: int                     # the photo's size as the user gave it
     height: int
-    preview_scene: Path            # the scene folder previews insert into
+    preview_scene: Path            # the scene folder previews insert into (a bare photo: its first estimate)
     preview_scale: float           # preview scene pixels per photo pixel
     overlays: dict = field(default_factory=dict)
     estimates: dict = field(default_factory=dict)
     runs: int = 0
+    scenes: dict = field(default_factory=dict)   # a bare photo's estimates: (pixel, layout, walls) -> folder
+
+    def working_pixel(self, at) -> tuple:
+        """The preview scene's pixel holding the photo pixel ``at`` (as ``prepare`` finds it)."""
+        W, H = round(self.width * self.preview_scale), round(self.height * self.preview_scale)
+        u, v = ((float(x) + 0.5) * self.preview_scale for x in at)
+        return min(int(u), W - 1), min(int(v), H - 1)
+
+    def scene_for(self, at, layout: str, walls=None) -> Path:
+        """A bare photo's estimated scene folder for a click at ``at`` (photo pixels), the
+        ``layout`` and the wall lines (photo pixels), made once (``complete_scene``)."""
+        if self.kind != "photo":
+            return self.preview_scene
+        pixel = self.working_pixel(at)
+        key = (pixel, layout, None if not walls else tuple(tuple(float(x) for x in np.ravel(w)) for w in walls))
+        if key not in self.scenes:
+            folder = self.folder / f"scene-{len(self.scenes):03d}"
+            estimate_photo(self.source, folder, pixel, layout, key[2], f"--at {at[0]:g},{at[1]:g}")
+            self.scenes[key] = folder
+        return self.scenes[key]
 
     # -- coordinates ---------------------------------------------------------
     def to_preview(self, xy):
@@ -107,7 +131,11 @@ def open_session(source: Path, work: Path, say=lambda msg: None) -> Session:
     W, H = scene.original_size
     t0 = time.perf_counter()
     estimates = {"given": sorted(scene.given)}
-    if not is_scene or needs_estimation(scene):
+    if is_scene and needs_estimation(scene):
+        from sunlit.errors import InputFileError
+        raise InputFileError(f"{source}: the scene folder lacks camera.json, depth.exr, normal.exr or shading; "
+                             "open its photo instead (estimated) or complete the folder")
+    if not is_scene:
         say(f"estimating camera, layout and lighting of {source.name}...")
         pixel = (scene.width // 2, int(0.9 * (scene.height - 1)))
         rec = complete_scene(scene, pixel, PhotoOptions(), "the studio's default pixel", "box")
@@ -129,6 +157,15 @@ def open_session(source: Path, work: Path, say=lambda msg: None) -> Session:
 # ---------------------------------------------------------------------------
 # Overlays: what sunlit estimated, drawn on the photo
 # ---------------------------------------------------------------------------
+
+
+def estimate_photo(photo: Path, folder: Path, pixel, layout: str, walls, label: str) -> Path:
+    """``complete_scene`` of ``photo`` at ``PREVIEW_SIZE`` for the working ``pixel`` (the
+    click), ``layout`` and wall lines (photo pixels), written to ``folder``."""
+    from sunlit.estimation.photo_only import complete_scene
+    scene = load_scene_folder(None, image=photo, max_size=PREVIEW_SIZE)
+    complete_scene(scene, pixel, PhotoOptions(layout=layout, wall_lines=walls), label, layout)
+    return write_scene_folder(folder, scene)
 
 
 def make_overlays(s: Session, scene) -> dict:
@@ -184,29 +221,48 @@ def calibration_overlay(s: Session, scene, scale) -> dict:
 
 
 def sun_overlay(s: Session, scene, scale) -> dict:
+    """The sun the insertion uses (lighting.json's when given, else the estimate) and
+    the estimate of ``sunlit sun`` (§3.1.2) with the shadow edges it used, its arrow
+    drawn from the default plane point; the sunlit mask its threshold gives."""
+    from sunlit.geometry.directions import angular_error_deg
+    from sunlit.geometry.pixels import valid_geometry
     from sunlit.geometry.plane import plane_from_depth_normal, receiver_pixels
-    from sunlit.lighting.sun_estimation import estimate_sun
+    from sunlit.lighting.sun_estimation import estimate_sun, sunlit_mask
     from sunlit.pipelines.sun import default_pixel
-    scene.require("camera", "depth", "normal", "shading", why="the sun's estimate")
+    scene.require("camera", "depth", "normal", why="the sun's overlay")
     col, row = default_pixel(scene)
     plane = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
+    rec, est = {}, None
+    if scene.shading is not None:
+        try:
+            est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane.normal,
+                               envmap=scene.envmap, receiver=receiver_pixels(scene.camera, scene.depth, plane),
+                               point=plane.point)
+        except SunlitError as exc:
+            rec["estimate_error"] = str(exc)
+    if est is not None:
+        rec["estimate"] = {"direction": est.direction.tolist(), "source": est.initial_source,
+                           "refined": bool(est.refined), "arrow": sun_arrow(scene.camera, plane.point, est.direction,
+                                                                            scale)}
+        rec["edges"] = [[*(np.asarray(e.p0) / scale).tolist(), *(np.asarray(e.p1) / scale).tolist(),
+                         bool(e.inlier)] for e in est.edges]
     if "sun_direction" in scene.lighting:
-        v, source, edges, lit = np.asarray(scene.lighting["sun_direction"], float), "lighting.json", [], None
+        v, source = np.asarray(scene.lighting["sun_direction"], float), "lighting.json"
+        if est is not None:
+            rec["estimate"]["error_vs_given_deg"] = angular_error_deg(est.direction, v)
+    elif est is not None:
+        v, source = est.direction, f"estimated ({est.initial_source})"
     else:
-        est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane.normal,
-                           envmap=scene.envmap, receiver=receiver_pixels(scene.camera, scene.depth, plane),
-                           point=plane.point)
-        v, source = est.direction, est.initial_source
-        edges = [[*(np.asarray(e.p0) / scale).tolist(), *(np.asarray(e.p1) / scale).tolist(), bool(e.inlier)]
-                 for e in est.edges]
-        lit = None if est.regions is None else est.regions.lit
-    rec = {"direction": np.asarray(v).tolist(), "source": source, "edges": edges,
-           "arrow": sun_arrow(scene.camera, plane.point, v, scale)}
+        raise ParameterError(rec.get("estimate_error", "no sun direction: the scene has neither lighting.json "
+                                                        "nor shading to estimate it from"))
+    rec.update({"direction": np.asarray(v).tolist(), "source": source,
+                "arrow": sun_arrow(scene.camera, plane.point, v, scale)})
+    lit = est.regions.lit if est is not None and est.regions is not None else None
+    if lit is None and scene.shading is not None:
+        regions = sunlit_mask(scene.shading, valid_geometry(scene.depth, scene.normal))
+        lit = None if regions is None else regions.lit
     if lit is not None:
         rec["sunlit"] = _rgba_png(s.folder / "sunlit.png", lit, (255, 220, 0), 0.4).name
-    elif scene.shading_sun is not None:
-        rec["sunlit"] = _rgba_png(s.folder / "sunlit.png", luminance(scene.shading_sun) > 1e-3 *
-                                  luminance(scene.shading_sun).max(), (255, 220, 0), 0.4).name
     return rec
 
 
@@ -216,15 +272,19 @@ def sun_arrow(camera, point, v, scale) -> list | None:
     return (q / scale).ravel().tolist() if np.all(np.isfinite(q)) else None
 
 
-def sun_from_user_lines(s: Session, lines) -> dict:
+def sun_from_user_lines(s: Session, lines, at=None, method: str = "projective", walls=None) -> dict:
     """The sun from the user's lines (occluder -> shadow, photo pixels) on the preview
-    scene: the same step as ``sunlit insert --sun-lines`` (``sun_from_lines``)."""
+    scene (a bare photo's: the estimate for the click ``at`` when given): the same step
+    as ``sunlit insert --sun-lines`` (``sun_from_lines``)."""
     from sunlit.geometry.plane import plane_from_depth_normal
     from sunlit.pipelines.insertion import sun_from_lines
     from sunlit.pipelines.sun import default_pixel
     from sunlit.validate import check_lines
     lines = check_lines("sun lines", lines)
-    scene = load_scene_folder(s.preview_scene, max_size=PREVIEW_SIZE if s.kind == "scene" else None)
+    folder = s.preview_scene
+    if at is not None and s.kind == "photo":
+        folder = s.scene_for(at, "ground" if (method == "outdoor" or walls) else "box", walls)
+    scene = load_scene_folder(folder, max_size=PREVIEW_SIZE if s.kind == "scene" else None)
     scale = scene.scale if s.kind == "scene" else s.preview_scale
     in_scene = [np.asarray(s.to_preview(np.ravel(ln))) for ln in lines] if s.kind == "photo" else lines
     got = sun_from_lines(in_scene, scene)
@@ -264,7 +324,12 @@ class Placement:
 
 
 def _fmt(x) -> str:
-    return f"{float(x):.6g}"
+    return f"{float(x):.9g}"
+
+
+def _r(x) -> float:
+    """A number as the command line prints it (so the request and its command line agree exactly)."""
+    return float(_fmt(x))
 
 
 def _join(values) -> str:
@@ -281,31 +346,39 @@ def build_request(s: Session, p: Placement, output: Path, preview: bool) -> tupl
     if p.method not in ("projective", "outdoor"):
         raise ParameterError(f"method must be projective or outdoor, got {p.method!r}")
     photo_run = s.kind == "photo" and not preview
-    conv = (lambda xy: s.to_preview(xy)) if (s.kind == "photo" and preview) else (lambda xy: [float(v) for v in xy])
-    at = tuple(conv(p.at))
-    lines = None if not p.sun_lines else [tuple(conv(ln[:2]) + conv(ln[2:])) for ln in p.sun_lines]
-    walls = None if not p.wall_lines else [tuple(conv(ln[:2]) + conv(ln[2:])) for ln in p.wall_lines]
+    if p.wall_lines and s.kind == "scene":
+        raise ParameterError("wall lines shape the estimated ground layout of a bare photo; this scene folder has "
+                             "its own depth and normals")
+    outdoor = p.method == "outdoor"
+    layout = "ground" if (outdoor or p.wall_lines) else "box"
+    estimated = s.kind == "photo" and preview
+    scene_dir = None if photo_run else (s.scene_for(p.at, layout, p.wall_lines) if estimated else s.preview_scene)
+    conv = (lambda xy: s.to_preview(xy)) if estimated else (lambda xy: [float(v) for v in xy])
+    at = tuple(_r(v) for v in conv(p.at))
+    lines = None if not p.sun_lines else [tuple(_r(v) for v in conv(ln[:2]) + conv(ln[2:])) for ln in p.sun_lines]
+    # wall lines are an input of the estimate: a preview's folder already has them
+    walls = None if (not p.wall_lines or estimated) else [tuple(_r(v) for v in ln) for ln in p.wall_lines]
     kw = {}
     if p.albedo is not None:
-        kw["base_color"] = tuple(float(c) for c in p.albedo)
+        kw["base_color"] = tuple(_r(c) for c in p.albedo)
     for k in ("roughness", "metallic", "transmission"):
         if getattr(p, k) is not None:
-            kw[k] = float(getattr(p, k))
+            kw[k] = _r(getattr(p, k))
     material = Material(**kw) if kw else None
     samples = PREVIEW_SAMPLES if preview else int(p.samples)
     max_size = PREVIEW_SIZE if (preview and s.kind == "scene") else None
     image = s.source if photo_run else None
-    scene_dir = None if photo_run else s.preview_scene
-    outdoor = p.method == "outdoor"
     drawings = {k: getattr(p, k) for k in ("sun_scribbles", "shadow_scribbles", "material_strokes")}
     if preview and s.kind == "photo" and any(v is not None for v in drawings.values()):
         drawings = {k: (None if v is None else _scaled_drawing(v, s)) for k, v in drawings.items()}
     req = InsertRequest(
-        PlacementOptions(mesh=p.mesh, at=at, height=p.height, up_axis=p.up, rotate_deg=p.rotate, material=material),
+        PlacementOptions(mesh=p.mesh, at=at, height=_r(p.height), up_axis=p.up, rotate_deg=_r(p.rotate),
+                         material=material),
         output=output, image=image, scene_dir=scene_dir, max_size=max_size,
         blend=output.with_suffix(".blend") if (p.blend and not preview) else None,
         render=RenderOptions(samples=samples, progress=False, denoise_quality="fast" if preview else "high"),
-        estimation=EstimationOptions(sun_dir=p.sun_dir, sun_lines=None if outdoor or not lines else tuple(lines)),
+        estimation=EstimationOptions(sun_dir=None if p.sun_dir is None else tuple(_r(v) for v in p.sun_dir),
+                                     sun_lines=None if outdoor or not lines else tuple(lines)),
         photo=PhotoOptions(wall_lines=None if not walls else tuple(walls), layout="ground" if walls else None),
         outdoor=OutdoorOptions(sun_lines=tuple(lines) if outdoor and lines else None, **drawings))
     argv = ["sunlit", "insert"]

@@ -131,9 +131,15 @@ class RenderQueue:
         parent.recv()                                # "ready"
         self._conn, self._proc = parent, proc
 
-    def _stop_worker(self):
+    def _stop_worker(self, idle: bool = False):
+        """End the worker: asked to (``idle``, between jobs), else SIGTERM (its insertion
+        removes its temporaries and writes nothing)."""
+        if self._proc is not None and idle:
+            with contextlib.suppress(OSError, EOFError):
+                self._conn.send(None)
+            self._proc.join(5)
         if self._proc is not None:
-            self._proc.terminate()                   # SIGTERM: the insertion removes its temporaries
+            self._proc.terminate()
             self._proc.join(10)
             if self._proc.is_alive():
                 self._proc.kill()
@@ -226,7 +232,7 @@ class RenderQueue:
                 job.cancel_requested = True
         self._queue.put(None)
         self._thread.join(15)
-        self._stop_worker()
+        self._stop_worker(idle=True)
 
 
 __all__ = ["STATES", "Job", "RenderQueue", "run_insertion", "worker_main"]

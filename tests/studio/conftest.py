@@ -1,5 +1,9 @@
 """The studio's fixtures: a small demo scene folder under a root folder, and one
 studio (a real render worker, shared by a module's tests)."""
+import dataclasses
+from pathlib import Path
+
+import numpy as np
 import pytest
 
 from sunlit.studio.demo import render_demo_folder
@@ -25,3 +29,20 @@ def studio(studio_root, tmp_path_factory):
     client = TestClient(create_app(st))
     yield st, client, info
     st.queue.close()
+
+
+def plain(x):
+    """An InsertRequest as comparable plain data (arrays as lists, the CLI's terminal progress bar left out)."""
+    if dataclasses.is_dataclass(x):
+        return {f.name: plain(getattr(x, f.name)) for f in dataclasses.fields(x) if f.name != "progress"}
+    if isinstance(x, (tuple, list)):
+        return [plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    return str(x) if isinstance(x, Path) else x
+
+
+@pytest.fixture
+def plain_request():
+    """:func:`plain`, for comparing the studio's request with the CLI's parse of its command line."""
+    return plain

@@ -2,11 +2,9 @@
 preview is ``sunlit insert`` (its command line replays it to the same pixels),
 the final render reports its samples, is queued behind others and can be
 cancelled with nothing left behind."""
-import dataclasses
 import json
 import shlex
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,17 +18,6 @@ def _open(client):
     r = client.post("/api/open", json={"path": "demo"})
     assert r.status_code == 200, r.text
     return r.json()
-
-
-def _plain(x):
-    """An InsertRequest as comparable plain data (arrays as lists, the CLI's terminal progress bar left out)."""
-    if dataclasses.is_dataclass(x):
-        return {f.name: _plain(getattr(x, f.name)) for f in dataclasses.fields(x) if f.name != "progress"}
-    if isinstance(x, (tuple, list)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    return str(x) if isinstance(x, Path) else x
 
 
 def test_open_gives_overlays_in_photo_coordinates(studio):
@@ -51,7 +38,7 @@ def test_open_gives_overlays_in_photo_coordinates(studio):
         assert r.status_code == 200 and r.content[:4] == b"\x89PNG"
 
 
-def test_preview_is_the_cli_run_it_shows(studio, tmp_path):
+def test_preview_is_the_cli_run_it_shows(studio, tmp_path, plain_request):
     st, client, info = studio
     s = _open(client)
     at = [info["pixel"][0] + 0.37, info["pixel"][1] - 0.21]          # sub-pixel
@@ -73,7 +60,7 @@ def test_preview_is_the_cli_run_it_shows(studio, tmp_path):
     args = build_parser().parse_args(argv[1:])
     sess = st.session(s["id"])
     req, _ = build_request(sess, Placement(mesh=st.mesh("bunny"), at=tuple(at), height=0.45), out, preview=True)
-    assert _plain(insert_request(args)) == _plain(req)
+    assert plain_request(insert_request(args)) == plain_request(req)
     from sunlit.cli import main
     assert main(argv[1:]) == 0
     again = read_image(out)

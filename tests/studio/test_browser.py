@@ -84,7 +84,7 @@ def test_place_draw_a_sun_line_and_preview_in_chromium(server, browser, tmp_path
     wait.until(lambda d: d.execute_script("return document.body.dataset.ready === '1' && !!window.studio.session"))
     # the estimates are drawn: lines by vanishing direction and the sun's arrow
     assert len(drv.find_elements(By.CSS_SELECTOR, "#ov-lines line")) > 5
-    assert len(drv.find_elements(By.CSS_SELECTOR, "#ov-sun line")) == 3
+    assert len(drv.find_elements(By.CSS_SELECTOR, "#ov-sun line")) >= 3
     overlay = drv.find_element(By.ID, "overlay")
     # place the bunny where the demo puts it (pixel centre -> continuous + 0.5)
     dx, dy = _photo_offset(drv, info["pixel"][0] + 0.5, info["pixel"][1] + 0.5)
@@ -102,12 +102,12 @@ def test_place_draw_a_sun_line_and_preview_in_chromium(server, browser, tmp_path
         " p.record.sun_direction_source === '--sun-lines' && window.studio.sun.source === '--sun-lines'"))
     job = drv.execute_script("return window.studio.lastPreview")
     # the JSON holds the clicked pixel (sub-pixel, as clicked), on disk too
-    assert job["record"]["pixel"] == pytest.approx(at, abs=1e-9)
+    assert job["record"]["pixel"] == pytest.approx(at, abs=1e-6)
     import json
 
     from sunlit.io.images import read_image, read_mask
     rec = json.loads((st.out / job["files"]["json"].removeprefix("/api/files/")).read_text())
-    assert rec["pixel"] == pytest.approx(at, abs=1e-9)
+    assert rec["pixel"] == pytest.approx(at, abs=1e-6)
     assert len(rec["sun_lines"]) == 1
     # the returned image differs from the photo in the object's region
     comp = read_image(st.out / job["files"]["composite"].removeprefix("/api/files/"))

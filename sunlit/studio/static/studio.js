@@ -81,12 +81,23 @@ async function openSource(path) {
     const c = $(`paint-${k}`);
     c.width = s.width; c.height = s.height;
   }
+  fitStage();
   drawOverlays();
   drawUser();
   $("placed").textContent = 'Not placed: choose "place" and click where it stands.';
   document.body.dataset.previewState = "none";
   status(`${s.source} (${s.width}x${s.height}, ${s.kind}); estimates in ${s.estimates.seconds} s`);
 }
+
+function fitStage() {
+  // the photo as large as the window allows, its aspect kept (small photos are enlarged)
+  const s = state.session;
+  if (!s) return;
+  const wrap = $("stage-wrap"), top = wrap.getBoundingClientRect().top;
+  const w = Math.min(wrap.clientWidth, (window.innerHeight - top - 40) * s.width / s.height);
+  $("stage").style.width = `${Math.max(200, Math.floor(w))}px`;
+}
+window.addEventListener("resize", fitStage);
 
 // ---------------------------------------------------------------- overlays
 function setImage(id, name) {
@@ -119,14 +130,31 @@ function drawOverlays() {
   applyToggles();
 }
 
+function projectArrow(rec) {
+  // the sun drawn from the object's point: the record's plane point and sun, its camera (working image)
+  const K = rec.camera_K, p = rec.plane_point, v = rec.sun_direction, s = state.session;
+  const len = 0.3 * Math.hypot(...p), q = [0, 1, 2].map((i) => p[i] + len * v[i]);
+  const proj = (X) => [(K[0][0] * X[0] + K[0][1] * X[1] + K[0][2] * X[2]) / X[2], (K[1][1] * X[1] + K[1][2] * X[2]) / X[2]];
+  const sx = s.width / rec.working_size[0], sy = s.height / rec.working_size[1];
+  const a = proj(p), b = proj(q);
+  return q[2] > 0 ? [a[0] * sx, a[1] * sy, b[0] * sx, b[1] * sy] : null;
+}
+
 function drawSun() {
   const g = $("ov-sun");
   g.innerHTML = "";
+  const est = state.session && state.session.overlays.sun && state.session.overlays.sun.estimate;
+  if (est && state.sun && state.sun.source !== est.source) arrow(g, est.arrow, "#ff40ff");
   if (!state.sun) { $("sun-info").textContent = "sun: none estimated"; return; }
   arrow(g, state.sun.arrow, "#ff3030");
   const d = state.sun.direction.map((x) => x.toFixed(3)).join(", ");
   const spread = state.sun.spread_deg !== undefined ? `, lines' spread ${state.sun.spread_deg.toFixed(1)}°` : "";
-  $("sun-info").textContent = `sun (towards it, camera axes): ${d} — from ${state.sun.source}${spread}`;
+  let other = "";
+  if (est && state.sun.source !== est.source) {
+    other = ` · estimate from the shadows (magenta): ${est.direction.map((x) => x.toFixed(3)).join(", ")}` +
+      (est.error_vs_given_deg !== undefined ? `, ${est.error_vs_given_deg.toFixed(1)}° from lighting.json` : "");
+  }
+  $("sun-info").textContent = `sun used (red; towards it, camera axes): ${d} — ${state.sun.source}${spread}${other}`;
 }
 
 function applyToggles() {
@@ -195,7 +223,8 @@ async function onUp(ev) {
 
 async function updateSun() {
   try {
-    state.sun = await api("/api/sun", { session: state.session.id, lines: state.sunLines });
+    state.sun = await api("/api/sun", { session: state.session.id, lines: state.sunLines, at: state.at,
+      method: $("method").value, wall_lines: state.wallLines.length ? state.wallLines : null });
     drawSun();
   } catch (e) { status(e.message, true); state.sunLines.pop(); }
 }
@@ -288,6 +317,7 @@ async function preview() {
     const secs = ((performance.now() - t0) / 1000).toFixed(2);
     $("preview-info").textContent = `preview in ${secs} s (render ${job.seconds} s); pixel ${JSON.stringify(job.record.pixel)}`;
     state.lastPreview = job;
+    if (state.sun) { const a = projectArrow(job.record); if (a) { state.sun.arrow = a; drawSun(); } }
     document.body.dataset.previewState = "done";
     status("");
   } catch (e) {
