@@ -1,6 +1,7 @@
 """The studio's numbers (docs/benchmarks.md, "Studio and Blender hand-off").
 
     .venv/bin/python bench/studio_bench.py preview     # preview latency through the HTTP API, 512 px demo
+    .venv/bin/python bench/studio_bench.py photo       # a bare photo (../shared/data/photos/iiw_102613.png)
     .venv/bin/python bench/studio_bench.py blend       # .blend re-rendered in Blender vs the composite
     .venv/bin/python bench/studio_bench.py screenshot  # docs/images/studio.png (headless Chromium)
 
@@ -30,11 +31,21 @@ def demo(size=512):
     return folder, json.loads((OUT / f"demo-{size}.json").read_text())
 
 
-def bench_preview(n=9):
-    """Wall time of POST /api/preview (request to finished composite on disk), the object at n places."""
+def bench_preview(n=8):
+    """Wall time of POST /api/preview (request to finished composite on disk), the object at n places,
+    each place previewed with the studio's OpenImageDenoise "fast" and with "high" (the ablation),
+    interleaved in one run."""
     from fastapi.testclient import TestClient
 
+    from sunlit.studio import app as app_mod
     from sunlit.studio.app import Studio, create_app
+    real, quality = app_mod.build_request, {"q": "fast"}
+
+    def build(*a, **kw):
+        req, argv = real(*a, **kw)
+        req.render.denoise_quality = quality["q"]
+        return req, argv
+    app_mod.build_request = build
     folder, info = demo()
     st = Studio(OUT, out=OUT / "runs", say=lambda m: None)
     c = TestClient(create_app(st))
@@ -42,25 +53,66 @@ def bench_preview(n=9):
     s = c.post("/api/open", json={"path": folder.name}).json()
     t_open = time.perf_counter() - t0
     px, py = info["pixel"]
-    rows = []
+    rows = {"fast": [], "high": []}
+    first = None
     for i in range(n + 1):
         at = [px + 40 * np.cos(i) + 0.3, py + 20 * np.sin(i) + 0.6]
-        t0 = time.perf_counter()
-        r = c.post("/api/preview", json={"session": s["id"], "at": at, "height": 0.45})
-        wall = time.perf_counter() - t0
-        j = r.json()
-        assert r.status_code == 200, j
-        t = j["record"]["timings"]
-        rows.append({"wall": wall, "job": j["seconds"], "render": t["render"],
-                     "region": j["record"]["render_region"]})
+        for q in ("fast", "high"):
+            quality["q"] = q
+            t0 = time.perf_counter()
+            r = c.post("/api/preview", json={"session": s["id"], "at": at, "height": 0.45})
+            wall = time.perf_counter() - t0
+            j = r.json()
+            assert r.status_code == 200, j
+            if first is None:
+                first = wall            # waits for the worker's start (Blender import)
+                continue
+            if i == 0:
+                continue
+            rows[q].append({"wall": wall, "job": j["seconds"], "render": j["record"]["timings"]["render"],
+                            "region": j["record"]["render_region"]})
     st.queue.close()
-    warm = rows[1:]        # the first waits for the worker's start (Blender import)
-    med = {k: statistics.median(r[k] for r in warm) for k in ("wall", "job", "render")}
-    print(f"open (overlays) {t_open:.2f} s; first preview {rows[0]['wall']:.2f} s (worker start)")
-    print(f"previews (n={len(warm)}): wall median {med['wall']:.2f} s (min {min(r['wall'] for r in warm):.2f}, "
-          f"max {max(r['wall'] for r in warm):.2f}); job {med['job']:.2f} s; render {med['render']:.2f} s")
-    print("regions:", [r["region"] for r in warm[:3]], "...")
-    return med
+    print(f"open (overlays) {t_open:.2f} s; first preview {first:.2f} s (worker start)")
+    print("| denoise | previews | wall median s (min-max) | job s | render s |")
+    print("|---|---|---|---|---|")
+    for q, rs in rows.items():
+        w = [r["wall"] for r in rs]
+        print(f"| {q} | {len(rs)} | {statistics.median(w):.2f} ({min(w):.2f}-{max(w):.2f}) | "
+              f"{statistics.median(r['job'] for r in rs):.2f} | {statistics.median(r['render'] for r in rs):.2f} |")
+    print("regions:", [r["region"] for r in rows["fast"][:3]], "...")
+
+
+PHOTO = Path(__file__).resolve().parents[2] / "shared/data/photos/iiw_102613.png"
+
+
+def bench_photo(clicks=4, photo=PHOTO):
+    """A bare photo: opening it (estimate + overlays), the first preview after each new click (the
+    estimate for that click + the render) and previews of the same click turned (the estimate reused)."""
+    from fastapi.testclient import TestClient
+
+    from sunlit.studio.app import Studio, create_app
+    root = OUT / "photo"
+    root.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(photo, root / photo.name)
+    st = Studio(root, out=root / "runs", say=lambda m: None)
+    c = TestClient(create_app(st))
+    t0 = time.perf_counter()
+    s = c.post("/api/open", json={"path": photo.name}).json()
+    t_open = time.perf_counter() - t0
+    W, H = s["width"], s["height"]
+    c.post("/api/preview", json={"session": s["id"], "at": [W / 2, H * 0.9], "height": 0.3})     # worker start
+    new, same = [], []
+    for k in range(clicks):
+        at = [W * (0.35 + 0.1 * k) + 0.3, H * (0.8 + 0.03 * k) + 0.6]
+        for rot in (0, 30, 60):
+            t0 = time.perf_counter()
+            r = c.post("/api/preview", json={"session": s["id"], "at": at, "height": 0.3, "rotate": rot})
+            assert r.status_code == 200, r.json()
+            (new if rot == 0 else same).append(time.perf_counter() - t0)
+    st.queue.close()
+    print(f"{photo.name} {W}x{H}: open {t_open:.2f} s; preview after a new click median "
+          f"{statistics.median(new):.2f} s ({min(new):.2f}-{max(new):.2f}, n={len(new)}); same click turned "
+          f"{statistics.median(same):.2f} s ({min(same):.2f}-{max(same):.2f}, n={len(same)})")
 
 
 def bench_blend():
@@ -150,4 +202,4 @@ def screenshot(path=SCREENSHOT):
 
 
 if __name__ == "__main__":
-    {"preview": bench_preview, "blend": bench_blend, "screenshot": screenshot}[sys.argv[1]]()
+    {"preview": bench_preview, "photo": bench_photo, "blend": bench_blend, "screenshot": screenshot}[sys.argv[1]]()

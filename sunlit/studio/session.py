@@ -13,10 +13,11 @@ Previews. A bare photo is completed by ``complete_scene`` at ``PREVIEW_SIZE``
 (the step ``sunlit insert PHOTO`` runs in its ``prepare``, with the same
 inputs: the clicked pixel, which the box layout keeps on the floor, the
 layout the method uses — "box" indoors, "ground" outdoors or with wall lines —
-and the wall lines) and saved as a scene folder, one per such inputs, cached;
-previews insert into that folder, their clicks converted to its pixels, so a
-preview after a new click pays the estimate (~2 s at 512 px) and one after any
-other change does not. The final render of a bare photo is ``sunlit insert
+and the wall lines) and saved as a scene folder; previews insert into that
+folder, their clicks converted to its pixels. An estimate is reused for a
+click on its floor (what the floor pixel constrains), so only a click off the
+floors estimated so far, or another layout or wall lines, pays a new one
+(~1.5-2 s at 512 px). The final render of a bare photo is ``sunlit insert
 PHOTO ...`` at full size, which estimates again at full size. A scene folder
 is used as it is, previews with ``--max-size PREVIEW_SIZE``.
 """
@@ -81,7 +82,7 @@ class Session:
     overlays: dict = field(default_factory=dict)
     estimates: dict = field(default_factory=dict)
     runs: int = 0
-    scenes: dict = field(default_factory=dict)   # a bare photo's estimates: (pixel, layout, walls) -> folder
+    scenes: list = field(default_factory=list)   # a bare photo's estimates (:class:`Estimate`)
 
     def working_pixel(self, at) -> tuple:
         """The preview scene's pixel holding the photo pixel ``at`` (as ``prepare`` finds it)."""
@@ -91,31 +92,54 @@ class Session:
 
     def scene_for(self, at, layout: str, walls=None) -> Path:
         """A bare photo's estimated scene folder for a click at ``at`` (photo pixels), the
-        ``layout`` and the wall lines (photo pixels), made once (``complete_scene``)."""
+        ``layout`` and the wall lines (photo pixels): an earlier estimate with the same
+        layout and walls whose floor holds the click (the box layout is fitted to keep the
+        clicked pixel on the floor: a click already on its floor is what it was made for),
+        else a new one for this click (``complete_scene``)."""
         if self.kind != "photo":
             return self.preview_scene
         pixel = self.working_pixel(at)
-        key = (pixel, layout, None if not walls else tuple(tuple(float(x) for x in np.ravel(w)) for w in walls))
-        if key not in self.scenes:
-            folder = self.folder / f"scene-{len(self.scenes):03d}"
-            estimate_photo(self.source, folder, pixel, layout, key[2], f"--at {at[0]:g},{at[1]:g}")
-            self.scenes[key] = folder
-        return self.scenes[key]
+        walls = None if not walls else tuple(tuple(float(x) for x in np.ravel(w)) for w in walls)
+        for e in self.scenes:
+            if e.layout == layout and e.walls == walls and e.on_floor(pixel):
+                return e.folder
+        folder = self.folder / f"scene-{len(self.scenes):03d}"
+        estimate_photo(self.source, folder, pixel, layout, walls, f"--at {at[0]:g},{at[1]:g}")
+        self.scenes.append(Estimate.of(folder, pixel, layout, walls))
+        return folder
 
-    # -- coordinates ---------------------------------------------------------
     def to_preview(self, xy):
         """Photo pixels (integers = centres) to the preview scene's pixels."""
         s = self.preview_scale
         return [(float(v) + 0.5) * s - 0.5 for v in xy]
 
-    def cont(self, pts_working, scale):
-        """Working-image continuous coordinates to the photo's continuous coordinates."""
-        return (np.asarray(pts_working, np.float64) / scale).tolist()
-
     def to_json(self) -> dict:
         return {"id": self.id, "source": str(self.source), "kind": self.kind, "width": self.width,
                 "height": self.height, "preview_scale": self.preview_scale, "overlays": self.overlays,
                 "estimates": self.estimates}
+
+
+@dataclass
+class Estimate:
+    """One photo-only estimate of a bare photo at the preview size: its folder, the
+    inputs it was made with, and its floor (the normal at the pixel it kept on the floor)."""
+
+    folder: Path
+    layout: str
+    walls: tuple | None
+    floor_normal: np.ndarray
+    normal: np.ndarray
+    depth: np.ndarray
+
+    @classmethod
+    def of(cls, folder, pixel, layout, walls) -> Estimate:
+        sc = load_scene_folder(folder)
+        return cls(Path(folder), layout, walls, sc.normal[pixel[1], pixel[0]].copy(), sc.normal, sc.depth)
+
+    def on_floor(self, pixel, tol_deg: float = 5.0) -> bool:
+        c, r = pixel
+        return bool(self.depth[r, c] > 0 and
+                    float(self.normal[r, c] @ self.floor_normal) > np.cos(np.radians(tol_deg)))
 
 
 def open_session(source: Path, work: Path, say=lambda msg: None) -> Session:
@@ -142,6 +166,7 @@ def open_session(source: Path, work: Path, say=lambda msg: None) -> Session:
         estimates["photo_only"] = {k: rec[k] for k in ("estimated", "timings") if k in rec}
         preview_scene = write_scene_folder(folder / "scene", scene)
         scale = scene.width / W
+        first = Estimate.of(preview_scene, pixel, "box", None)
     else:
         preview_scene, scale = source, scene.scale
     estimates["seconds"] = round(time.perf_counter() - t0, 3)
@@ -149,7 +174,8 @@ def open_session(source: Path, work: Path, say=lambda msg: None) -> Session:
                                        max_size=DISPLAY_SIZE).image)
     write_picture(folder / "photo.png", display)
     s = Session(id=sid, source=source, kind="scene" if is_scene else "photo", folder=folder, width=W, height=H,
-                preview_scene=preview_scene, preview_scale=scale, estimates=estimates)
+                preview_scene=preview_scene, preview_scale=scale, estimates=estimates,
+                scenes=[] if is_scene else [first])
     s.overlays = make_overlays(s, scene)
     return s
 

@@ -49,12 +49,19 @@ def test_photo_session_estimates_and_previews(studio, room, plain_request):
     req, argv2 = build_request(sess, Placement(mesh=st.mesh("bunny"), at=at, height=0.3), out, preview=True)
     assert argv2 == argv
     assert plain_request(insert_request(build_parser().parse_args(argv[1:]))) == plain_request(req)
-    # the same click again: the estimate is reused; another click: estimated anew
-    n = len(sess.scenes)
+    # a floor click reuses the estimate made when opening; the same click turned too; a click on a wall
+    # (off that estimate's floor) or another layout is estimated anew
+    assert len(sess.scenes) == 1
     client.post("/api/preview", json={"session": s["id"], "at": list(at), "height": 0.3, "rotate": 30})
-    assert len(sess.scenes) == n
-    sess.scene_for((at[0] + 40, at[1]), "box")
-    assert len(sess.scenes) == n + 1
+    assert len(sess.scenes) == 1
+    rows, cols = np.nonzero(r.labels == 4)                       # the back wall
+    wall = (float(cols[len(cols) // 2]), float(rows[len(rows) // 2]))
+    sess.scene_for(wall, "box")
+    assert len(sess.scenes) == 2
+    sess.scene_for(at, "ground")
+    assert len(sess.scenes) == 3
+    sess.scene_for(at, "box")
+    assert len(sess.scenes) == 3
 
 
 def test_final_of_a_photo_is_the_plain_cli_run(studio, room, plain_request):
