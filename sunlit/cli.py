@@ -314,6 +314,9 @@ def _add_insert(sub):
     _add_outdoor(p)
     p.add_argument("-o", "--output", type=Path, required=True,
                    help="OUT.png | OUT.exr; also writes OUT.mask.png and OUT.json")
+    p.add_argument("--save-envmap", action="store_true",
+                   help="also write OUT.envmap.exr, the environment map the object was lit with (camera space, "
+                        "SPEC axes, after calibration; --method outdoor always writes it)")
     p.add_argument("--blend", type=Path, metavar="FILE.blend",
                    help="also save the assembled Cycles scene (camera and photo, shadow-catcher plane, sunlight "
                         "map, envmap world, object, render settings and a compositor giving the composite, "
@@ -325,7 +328,8 @@ def insert_request(args) -> InsertRequest:
     placement = PlacementOptions(mesh=args.mesh, at=args.at, height=args.height, up_axis=args.up,
                                  rotate_deg=args.rotate, material=_material(args))
     return InsertRequest(placement, output=args.output, image=args.image, scene_dir=args.scene,
-                         max_size=args.max_size, blend=getattr(args, "blend", None), **_options(args))
+                         max_size=args.max_size, blend=getattr(args, "blend", None),
+                         save_envmap=getattr(args, "save_envmap", False), **_options(args))
 
 
 def cmd_insert(args):

@@ -218,6 +218,7 @@ class InsertRequest:
     photo: PhotoOptions = field(default_factory=PhotoOptions)
     outdoor: OutdoorOptions = field(default_factory=OutdoorOptions)
     blend: Path | None = None     # also save the assembled Cycles scene as this .blend (Blender 5)
+    save_envmap: bool = False     # projective: also write OUT.envmap.exr (the outdoor method always does)
 
     def __post_init__(self):
         self.output = Path(self.output)

@@ -42,6 +42,7 @@ from sunlit.compositing.shadow_refinement import (
 )
 from sunlit.errors import SunlitWarning
 from sunlit.geometry.pixels import median_near, valid_geometry
+from sunlit.io.images import write_exr
 from sunlit.lighting.decomposition import albedo_for_plane
 from sunlit.lighting.envmap_from_photo import calibrate_to_shadow, envmap_from_photo
 from sunlit.lighting.irradiance import shading_from_envmap
@@ -213,14 +214,19 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
     render = render or render_mod.render_scene
     if req.estimation.diffusion_model:
         require_diffusion(req.estimation.diffusion_model)     # fail before minutes of rendering
-    prep = ins.prepare(req, render_mod.mesh_bounds)
+    extras = (("envmap", "envmap.exr"),) if req.save_envmap else ()
+    prep = ins.prepare(req, render_mod.mesh_bounds, extras=extras)
     light = estimate_lighting(prep)
     image, visible, render_rec = render_and_composite(prep, light, render)
     record = ins.base_record(prep, "projective")
     record.update({**light.record, **render_rec})
     if req.blend is not None:
         record["blend"] = str(req.blend)
-    return ins.finish(prep, image, visible, record, extras=ins.blend_extras(prep))
+    writers = ins.blend_extras(prep)
+    if req.save_envmap:          # the envmap the object was lit with (camera space, SPEC axes, calibrated)
+        record["extra_outputs"] = {"envmap": prep.outputs["envmap"].name}
+        writers["envmap"] = lambda p: write_exr(p, light.envmap)
+    return ins.finish(prep, image, visible, record, extras=writers)
 
 
 __all__ = ["ProjectiveLighting", "calibrate_envmap_step", "estimate_envmap_step", "estimate_lighting", "insert",

@@ -402,6 +402,7 @@ def build_request(s: Session, p: Placement, output: Path, preview: bool) -> tupl
                          material=material),
         output=output, image=image, scene_dir=scene_dir, max_size=max_size,
         blend=output.with_suffix(".blend") if (p.blend and not preview) else None,
+        save_envmap=not preview and not outdoor,
         render=RenderOptions(samples=samples, progress=False, denoise_quality="fast" if preview else "high"),
         estimation=EstimationOptions(sun_dir=None if p.sun_dir is None else tuple(_r(v) for v in p.sun_dir),
                                      sun_lines=None if outdoor or not lines else tuple(lines)),
@@ -435,6 +436,8 @@ def build_request(s: Session, p: Placement, output: Path, preview: bool) -> tupl
     if max_size is not None:
         argv += ["--max-size", str(max_size)]
     argv += ["--samples", str(samples)] + (["--denoise-quality", "fast"] if preview else []) + ["-o", str(output)]
+    if req.save_envmap:
+        argv.append("--save-envmap")
     if req.blend is not None:
         argv += ["--blend", str(req.blend)]
     return req, argv

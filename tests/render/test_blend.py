@@ -93,3 +93,23 @@ def test_blend_suffix_checked(small_scene, tmp_path, capsys):
     assert rc == 2
     assert "must end in .blend" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+def test_save_envmap_writes_the_envmap_the_object_was_lit_with(small_scene, tmp_path):
+    """--save-envmap: OUT.envmap.exr is the scene's envmap times the record's calibration factors."""
+    from sunlit.io.images import read_exr
+    spec, folder = small_scene
+    col, row = insertion_pixel(spec)
+    out = tmp_path / "o.png"
+    rc = main(["insert", "--scene", str(folder), "--object", str(bundled_mesh()), "--at", f"{col},{row}",
+               "--height", "0.45", "--samples", "2", "-o", str(out), "--save-envmap"])
+    assert rc == 0
+    rec = json.loads(out.with_suffix(".json").read_text())
+    assert rec["extra_outputs"]["envmap"] == "o.envmap.exr"
+    got = read_exr(tmp_path / "o.envmap.exr")
+    given = read_exr(folder / "envmap.exr")
+    f = np.asarray(rec["envmap_calibration"])
+    assert got.shape == given.shape and np.allclose(got, given * f, rtol=1e-4, atol=1e-6)
+    assert main(["insert", "--scene", str(folder), "--object", str(bundled_mesh()), "--at", f"{col},{row}",
+                 "--height", "0.45", "--samples", "2", "-o", str(tmp_path / "p.png")]) == 0
+    assert not (tmp_path / "p.envmap.exr").exists()

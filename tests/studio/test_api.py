@@ -5,6 +5,7 @@ cancelled with nothing left behind."""
 import json
 import shlex
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -153,3 +154,45 @@ def test_bad_input_is_a_one_line_4xx(studio):
     assert r.status_code == 422 and "Traceback" not in r.text
     r = client.get("/api/nothing-here")
     assert r.status_code == 404 and "error" in r.json()
+
+
+def test_outdoor_preview_with_scribbles_and_lines(studio, plain_request):
+    """The outdoor method's interactions: sunlit / shadow scribbles uploaded as the canvas sends them
+    (strokes on transparent), the two sun lines; the run writes its envmap and matte, and its command
+    line names the scribbles the server stored."""
+    import base64
+
+    import cv2
+    st, client, info = studio
+    s = _open(client)
+    H, W = s["height"], s["width"]
+    sun = np.zeros((H, W, 4), np.uint8)
+    cv2.line(sun, (5, 65), (30, 65), (255, 255, 255, 255), 3)
+    shadow = np.zeros((H, W, 4), np.uint8)
+    cv2.line(shadow, (55, 45), (70, 60), (255, 255, 255, 255), 3)
+    names = {}
+    for kind, img in (("sun_scribbles", sun), ("shadow_scribbles", shadow)):
+        data = "data:image/png;base64," + base64.b64encode(cv2.imencode(".png", img)[1]).decode()
+        r = client.post("/api/drawing", json={"session": s["id"], "kind": kind, "png": data})
+        assert r.status_code == 200, r.text
+        names[kind] = r.json()["name"]
+    body = {"session": s["id"], "at": info["pixel"], "height": 0.3, "method": "outdoor", "drawings": names}
+    r = client.post("/api/preview", json=body)
+    assert r.status_code == 200, r.text
+    job = r.json()
+    assert job["record"]["method"] == "outdoor" and {"envmap", "matte"} <= set(job["files"])
+    argv = shlex.split(job["command_line"])
+    assert argv[argv.index("--method") + 1] == "outdoor"
+    stored = Path(argv[argv.index("--sun-scribbles") + 1])
+    marks = cv2.imread(str(stored), cv2.IMREAD_UNCHANGED)
+    assert marks.shape[:2] == (H, W) and marks[65, 10].max() == 255 and marks[10, 10].max() == 0
+    # the matte the scribbles gave: the sunlit scribble's pixels are sunlit
+    matte = read_mask(st.out / job["files"]["matte"].removeprefix("/api/files/"))
+    assert matte[65, 10:25].mean() > 0.5
+    args = build_parser().parse_args(argv[1:])
+    sess = st.session(s["id"])
+    req, _ = build_request(sess, Placement(mesh=st.mesh("bunny"), at=tuple(info["pixel"]), height=0.3,
+                                           method="outdoor", sun_scribbles=sess.folder / names["sun_scribbles"],
+                                           shadow_scribbles=sess.folder / names["shadow_scribbles"]),
+                           Path(argv[argv.index("-o") + 1]), preview=True)
+    assert plain_request(insert_request(args)) == plain_request(req)

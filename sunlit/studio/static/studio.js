@@ -285,7 +285,7 @@ function body() {
   const lin = rgb.map((c) => (c <= 0.04045 ? c / 12.92 : Math.pow((c + 0.055) / 1.055, 2.4)));
   const method = $("method").value;
   return {
-    session: state.session.id, mesh: $("mesh").value, at: state.at, height: num("height"), rotate: num("rotate") || 0,
+    session: state.session.id, mesh: $("mesh-path").value.trim() || $("mesh").value, at: state.at, height: num("height"), rotate: num("rotate") || 0,
     up: $("up").value, method,
     material: { albedo: $("use-albedo").checked ? lin : null, roughness: num("roughness"), metallic: num("metallic"),
       transmission: num("transmission") },
@@ -330,6 +330,11 @@ async function preview() {
 
 async function showResult(job, img) {
   await new Promise((ok) => { img.onload = ok; img.onerror = ok; img.src = `${job.files.composite}?t=${Date.now()}`; });
+  if (job.files.matte) {        // the outdoor method's shadow matte of this run (from the scribbles, if any)
+    const m = $("ov-matte");
+    m.setAttribute("href", `${job.files.matte}?t=${Date.now()}`);
+    m.setAttribute("width", state.session.width); m.setAttribute("height", state.session.height);
+  }
   img.hidden = $("show-photo").checked;
   $("cmdline").textContent = job.command_line;
 }
@@ -406,7 +411,7 @@ async function main() {
   $("show-photo").onchange = () => { if ($("preview").src) $("preview").hidden = $("show-photo").checked; };
   $("upload-photo").onchange = () => upload($("upload-photo"), "photo");
   $("upload-mesh").onchange = () => upload($("upload-mesh"), "mesh");
-  for (const id of ["mesh", "height", "rotate", "up", "use-albedo", "albedo", "roughness", "metallic", "transmission", "method"]) {
+  for (const id of ["mesh", "mesh-path", "height", "rotate", "up", "use-albedo", "albedo", "roughness", "metallic", "transmission", "method"]) {
     $(id).addEventListener("change", changed);
   }
   onTool();
