@@ -103,7 +103,7 @@ def eval_case(case, specular=False, sky_weights=()):
         gt_scene, plane = prep.scene, prep.plane
         v_true = np.asarray(cj["sun_direction_cam"])
         obj, shd = pole_lines(gt_scene.camera, plane, v_true)
-        v_lines = sun_from_shadow_lines(gt_scene.camera, plane, obj, shd)
+        v_lines = sun_from_shadow_lines(gt_scene.camera, plane, obj + 0.5, shd + 0.5)   # pixel centres
         out["sun_lines_err_deg"] = float(angular_error_deg(v_lines, v_true))
         t0 = time.perf_counter()
         light = outdoor.estimate_lighting(prep)

@@ -134,12 +134,13 @@ def true_ground_ratio(case_json: dict, width: int = 512) -> float:
 def pole_lines(camera, plane, sun_dir, h: float = 1.5):
     """What a user draws for ``--sun-lines``, simulated: a virtual ``h``-metre
     vertical pole at the plane's point, its top and its shadow's tip projected
-    with ``camera`` and rounded to the clicked pixels' centres. Returns the
-    object line (base, top) and the shadow line (base, tip), (2, 2) each."""
+    with ``camera`` and rounded to the clicked pixels, given as ``--at`` takes
+    them (SPEC: integers are pixel centres; the continuous coordinate is +0.5).
+    Returns the object line (base, top) and the shadow line (base, tip), (2, 2) each."""
     base = np.asarray(plane.point, np.float64)
     top = base + h * np.asarray(plane.normal)
     tip = top - np.asarray(sun_dir) * (h / float(np.asarray(sun_dir) @ plane.normal))
-    uv = np.floor(camera.project(np.stack([base, top, tip]))) + 0.5
+    uv = np.floor(camera.project(np.stack([base, top, tip])))
     return np.stack([uv[0], uv[1]]), np.stack([uv[0], uv[2]])
 
 

@@ -106,7 +106,8 @@ def sun_step(prep, receiver):
     est, rec = None, {}
     lines = req.outdoor.sun_lines
     if prep.sun_dir is None and lines is not None:
-        obj, shd = (np.asarray(ln) * prep.scale for ln in lines)   # photo pixels -> working image
+        # photo pixels (integers are pixel centres, SPEC, as --at) -> continuous working-image coordinates
+        obj, shd = ((np.asarray(ln) + 0.5) * prep.scale for ln in lines)
         prep.sun_dir, prep.sun_dir_source = sun_from_shadow_lines(scene.camera, prep.plane, obj, shd), "--sun-lines"
     elif prep.sun_dir is None:
         est = ins.estimate_sun_step(prep, receiver)

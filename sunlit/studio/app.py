@@ -230,6 +230,8 @@ class Studio:
                     meshes.append(str(rel / n))
             if max(len(photos), len(meshes), len(scenes)) > limit:
                 break
+        if self.initial is not None and self.initial not in photos + scenes:   # the demo, under the output
+            (scenes if (self.root / self.initial).is_dir() else photos).insert(0, self.initial)
         return {"root": str(self.root), "photos": photos[:limit], "scenes": scenes[:limit],
                 "meshes": meshes[:limit], "bundled_meshes": ["bunny", "suzanne"], "initial": self.initial}
 

@@ -190,3 +190,24 @@ def test_geometry_mode_automatic_sun(case, tmp_path):
     err = np.degrees(np.arccos(np.clip(np.dot(rec["sun_direction"], true_sun), -1, 1)))
     assert rec["sun_from_sky"]["used"] and "checked against the sky" in rec["sun_direction_source"]
     assert err < 15.0                 # 96 x 72 px, 4 spp: a few hundred sky pixels (512 px: docs/benchmarks.md)
+
+
+@pytest.mark.parametrize("max_size", [None, 48])
+def test_sun_lines_are_read_with_integer_pixel_centres(case, tmp_path, monkeypatch, max_size):
+    """``--sun-lines`` takes the photo's pixels as ``--at`` does (integers are centres): the sun step
+    gets continuous working coordinates ``(p + 0.5) * scale``, at full size and reduced."""
+    from sunlit.pipelines import outdoor
+    seen = []
+    real = outdoor.sun_from_shadow_lines
+    monkeypatch.setattr(outdoor, "sun_from_shadow_lines",
+                        lambda cam, plane, obj, shd: seen.append((np.array(obj), np.array(shd))) or
+                        real(cam, plane, obj, shd))
+    text = _sun_lines(case)
+    lines = np.array([[float(v) for v in ln.split(",")] for ln in text.split(";")]).reshape(2, 2, 2)
+    out = tmp_path / "o.png"
+    flags = [] if max_size is None else ["--max-size", str(max_size)]
+    assert main(["insert", "--scene", str(_geometry_view(case, tmp_path)), "--method", "outdoor",
+                 "--object", str(case["mesh"]), "--at", _at(case), "--height", "0.3", "--samples", "1",
+                 "--sun-lines", text, "-o", str(out), *flags]) == 0
+    scale = 1.0 if max_size is None else max_size / RES
+    assert np.allclose(seen[0][0], (lines[0] + 0.5) * scale) and np.allclose(seen[0][1], (lines[1] + 0.5) * scale)

@@ -196,3 +196,17 @@ def test_outdoor_preview_with_scribbles_and_lines(studio, plain_request):
                                            shadow_scribbles=sess.folder / names["shadow_scribbles"]),
                            Path(argv[argv.index("-o") + 1]), preview=True)
     assert plain_request(insert_request(args)) == plain_request(req)
+
+
+def test_listing_names_photos_scenes_meshes_and_the_initial_one(studio):
+    st, client, info = studio
+    (st.root / "meshes" / "cube.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    saved = st.initial
+    try:
+        st.initial = str(st.out.relative_to(st.root)) if st.out.is_relative_to(st.root) else "demo"
+        listing = client.get("/api/list").json()
+    finally:
+        st.initial = saved
+    assert "demo" in listing["scenes"] and "meshes/cube.obj" in listing["meshes"]
+    assert listing["bundled_meshes"] == ["bunny", "suzanne"]
+    assert not any(p.startswith("demo/") for p in listing["photos"])      # a scene folder's image is not a photo
