@@ -385,10 +385,17 @@ def create_app(studio: Studio) -> FastAPI:
         import cv2
         import numpy as np
         img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
-        if img is None or img.shape[:2] != (s.height, s.width):
-            raise StudioError(400, f"drawing: must be a PNG of the photo's size {s.width}x{s.height}")
+        if img is None:
+            raise StudioError(415, "drawing: the PNG does not decode")
+        h, w = img.shape[:2]
+        # the page paints at the displayed photo's size (at most DISPLAY_SIZE): the same aspect, any scale
+        if abs(w * s.height / s.width - h) > 1.0 or w > s.width:
+            raise StudioError(400, f"drawing: must be a PNG of the photo's size {s.width}x{s.height} "
+                                   f"or of its aspect, smaller; got {w}x{h}")
         if img.ndim == 3 and img.shape[2] == 4:           # the canvas: strokes on transparent
             img = np.where(img[..., 3:4] > 0, img[..., :3], 0).astype(np.uint8)
+        if (w, h) != (s.width, s.height):                 # to the photo's size (nearest: colours are labels)
+            img = cv2.resize(img, (s.width, s.height), interpolation=cv2.INTER_NEAREST)
         name = f"{body.kind}.png"
         cv2.imwrite(str(s.folder / name), img)
         return {"name": name}

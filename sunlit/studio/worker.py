@@ -191,7 +191,7 @@ class RenderQueue:
                 if self._proc is None or not self._proc.is_alive():
                     self._start_worker()
             except Exception as exc:
-                self._finish(job, "error", error=f"the render worker could not start ({exc})")
+                self._finish(job, "error", error=f"the render worker could not start ({type(exc).__name__}: {exc})")
                 continue
             job.state, job.started = "running", time.time()
             self._conn.send((job.id, job.method, job.request))

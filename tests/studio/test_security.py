@@ -91,6 +91,15 @@ def test_drawing_checked(studio):
     assert client.post("/api/drawing", json={"session": s["id"], "kind": "sun_scribbles", "png": ok}).status_code == 200
     r = client.post("/api/drawing", json={"session": s["id"], "kind": "sun_scribbles", "png": wrong})
     assert r.status_code == 400 and "photo's size" in r.json()["error"]
+    # painted at half the photo's size (the page paints at the displayed size): scaled up, nearest
+    half = np.zeros((s["height"] // 2, s["width"] // 2, 4), np.uint8)
+    half[10, 20] = (0, 0, 255, 255)
+    r = client.post("/api/drawing", json={"session": s["id"], "kind": "material_strokes",
+                                          "png": base64.b64encode(cv2.imencode(".png", half)[1]).decode()})
+    assert r.status_code == 200
+    stored = cv2.imread(str(st.session(s["id"]).folder / r.json()["name"]))
+    assert stored.shape[:2] == (s["height"], s["width"])
+    assert tuple(stored[20, 40]) == (0, 0, 255) and tuple(stored[21, 41]) == (0, 0, 255) and stored.sum() == 255 * 4
     r = client.post("/api/drawing", json={"session": s["id"], "kind": "../x", "png": ok})
     assert r.status_code == 400
     r = client.post("/api/drawing", json={"session": s["id"], "kind": "sun_scribbles",

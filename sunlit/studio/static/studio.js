@@ -78,8 +78,9 @@ async function openSource(path) {
   $("preview").hidden = true;
   $("overlay").setAttribute("viewBox", `0 0 ${s.width} ${s.height}`);
   for (const k of ["sun_scribbles", "shadow_scribbles", "material_strokes"]) {
+    // painted at the displayed photo's size (at most 1280 px; the server scales it to the photo's)
     const c = $(`paint-${k}`);
-    c.width = s.width; c.height = s.height;
+    c.width = photo.naturalWidth; c.height = photo.naturalHeight;
   }
   fitStage();
   drawOverlays();
