@@ -463,6 +463,21 @@ def check_host(host: str, root) -> None:
                       f"photos and meshes under {root} and run renders", SunlitWarning, stacklevel=3)
 
 
+def check_port(host: str, port: int) -> None:
+    """The address can be bound (before any work): else a one-line error naming the remedy."""
+    import socket
+
+    from sunlit.errors import ParameterError
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(family, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((host, port))
+        except OSError as exc:
+            raise ParameterError(f"--host {host} --port {port}: cannot listen there ({exc.strerror or exc}); "
+                                 "give another --port, or stop what uses it") from None
+
+
 def serve(target=None, host: str = "127.0.0.1", port: int = 8765, root=None, out=None,
           max_upload: int = DEFAULT_MAX_UPLOAD, demo_size: int = 512, say=print, warn=None):
     """``sunlit studio``: serve the studio for ``target`` (a photo or scene folder; none:
@@ -479,6 +494,7 @@ def serve(target=None, host: str = "127.0.0.1", port: int = 8765, root=None, out
     if not root.is_dir():
         raise ParameterError(f"--root {root}: not a folder")
     check_host(host, root)
+    check_port(host, port)
     studio = Studio(root, out=out, max_upload=max_upload, say=say)
     if target is None:
         from sunlit.studio.demo import demo_folder
@@ -497,4 +513,5 @@ def serve(target=None, host: str = "127.0.0.1", port: int = 8765, root=None, out
     return 0
 
 
-__all__ = ["Studio", "StudioError", "check_host", "create_app", "is_loopback", "resolve_under", "serve", "sniff"]
+__all__ = ["Studio", "StudioError", "check_host", "check_port", "create_app", "is_loopback", "resolve_under", "serve",
+           "sniff"]

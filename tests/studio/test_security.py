@@ -160,3 +160,19 @@ def test_studio_command_warns_on_a_network_bind(studio_root, tmp_path, monkeypat
     rc = main(["studio", str(root / "demo"), "--port", "8798", "--out", str(tmp_path / "o")])
     assert rc == 0 and served[-1] == ("127.0.0.1", 8798)
     assert "warning" not in capsys.readouterr().err
+
+
+def test_port_in_use_is_a_one_line_error(studio_root, tmp_path, capsys):
+    import socket
+
+    from sunlit.cli import main
+    root, info = studio_root
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        rc = main(["studio", str(root / "demo"), "--port", str(port), "--out", str(tmp_path / "o")])
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--port {port}: cannot listen there" in err[0]
+    assert not (tmp_path / "o").exists()
