@@ -118,6 +118,19 @@ class DepthField:
         row = np.clip(np.nan_to_num(v, nan=0.0), 0, h - 1).astype(np.int32)
         return col, row, inside
 
+    def _project_flat(self, p):
+        """(flat pixel index, col, row, inside) of points (N, 3): :meth:`lookup` with one flat index."""
+        fx, fy, cx, cy = self._k
+        z = p[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = fx * p[:, 0] / z + cx
+            v = fy * p[:, 1] / z + cy
+        h, w = self.z.shape
+        inside = (z > 1e-3) & (u >= 0) & (u < w) & (v >= 0) & (v < h)
+        col = np.clip(np.nan_to_num(u, nan=0.0, copy=False), 0, w - 1).astype(np.int32)
+        row = np.clip(np.nan_to_num(v, nan=0.0, copy=False), 0, h - 1).astype(np.int32)
+        return row * w + col, col, row, inside
+
     def march(self, origins, dirs, max_dist, n_steps: int = 64, t_min: float = 0.0):
         """Trace rays ``origins + t dirs`` (broadcast to N x 3) for t up to ``max_dist``.
 
@@ -154,12 +167,19 @@ class DepthField:
         References
         ----------
         M. McGuire and M. Mara, "Efficient GPU screen-space ray tracing", JCGT 3(4), 2014.
+
+        Notes
+        -----
+        The live rays are kept compacted (the arrays shrink as rays end, and as they leave the image, which a
+        ray never re-enters: its projection moves one way along a line while z > 0) and each step projects
+        once to a flat pixel index; the results are bit-identical to gathering every step from the full arrays
+        (docs/benchmarks.md, "Sun estimation speed").
         """
         o = np.asarray(origins, np.float32)
         d = np.asarray(dirs, np.float32)
         o, d = np.broadcast_arrays(o, d)
         shape = o.shape[:-1]
-        o, d = o.reshape(-1, 3), d.reshape(-1, 3)
+        o, d = np.ascontiguousarray(o.reshape(-1, 3)), np.ascontiguousarray(d.reshape(-1, 3))
         max_dist = np.broadcast_to(np.asarray(max_dist, np.float32), shape).reshape(-1)
         n = o.shape[0]
         blocked = np.zeros(n, bool)
@@ -167,49 +187,65 @@ class DepthField:
         t_hit = np.full(n, np.inf, np.float32)
         hit_col = np.zeros(n, np.int32)
         hit_row = np.zeros(n, np.int32)
+        zs_flat, open_flat = self.z_surface.ravel(), self.open.ravel()
+        thick_flat = np.maximum(self.thickness_rel * zs_flat, self.thickness_abs)   # per pixel, as per step
+        # the live rays, compacted as rays end (the same arithmetic on the same values as march)
+        idx = np.arange(n)
+        lo, ld, lmd = o, d, max_dist
         prev_s = np.full(n, -np.inf, np.float32)
         prev_z = o[:, 2].copy()
+        seen = np.zeros(n, bool)          # the ray's projection has been inside the image
+        span = lmd - t_min
         for k in range(1, n_steps + 1):
-            live = np.flatnonzero(~(blocked | escaped))
-            if live.size == 0:
+            if idx.size == 0:
                 break
-            t = t_min + (max_dist[live] - t_min) * (k / n_steps) ** 1.5
-            p = o[live] + t[:, None] * d[live]
-            col, row, inside = self.lookup(p)
-            zs = self.z_surface[row, col]
-            s = p[:, 2] - zs
-            is_open = self.open[row, col]
-            thick = np.maximum(self.thickness_rel * zs, self.thickness_abs)
-            dz = np.abs(p[:, 2] - prev_z[live])
+            t = t_min + span * (k / n_steps) ** 1.5
+            p = lo + t[:, None] * ld
+            flat, col, row, inside = self._project_flat(p)
+            zs = zs_flat[flat]
+            pz = p[:, 2]
+            s = pz - zs
+            is_open = open_flat[flat]
+            thick = thick_flat[flat]
+            dz = np.abs(pz - prev_z)
             behind = inside & (s > 0)
-            crossed = behind & (prev_s[live] <= 0) & (s < dz + thick)
+            crossed = behind & (prev_s <= 0) & (s < dz + thick)
             if crossed.any():
-                # where on this step did the ray go behind the surface? bisect, then
-                # take the opening / surface state at that point
                 ci = np.flatnonzero(crossed)
-                t_lo = t_min + (max_dist[live[ci]] - t_min) * ((k - 1) / n_steps) ** 1.5
+                oc, dc = lo[ci], ld[ci]
+                t_lo = t_min + span[ci] * ((k - 1) / n_steps) ** 1.5
                 t_hi = t[ci]
                 for _ in range(5):
                     tm = 0.5 * (t_lo + t_hi)
-                    pm = o[live[ci]] + tm[:, None] * d[live[ci]]
-                    cm, rm, im = self.lookup(pm)
-                    bm = im & (pm[:, 2] > self.z_surface[rm, cm])
+                    pm = oc + tm[:, None] * dc
+                    fm, _, _, im = self._project_flat(pm)
+                    bm = im & (pm[:, 2] > zs_flat[fm])
                     t_hi = np.where(bm, tm, t_hi)
                     t_lo = np.where(bm, t_lo, tm)
-                pc = o[live[ci]] + t_hi[:, None] * d[live[ci]]
-                cc, rc, _ = self.lookup(pc)
-                is_open[ci] = self.open[rc, cc]
+                pc = oc + t_hi[:, None] * dc
+                fc, _, _, _ = self._project_flat(pc)
+                is_open[ci] = open_flat[fc]
             esc = behind & is_open
             hit = behind & ~is_open & ((s < thick) | crossed)
             end = esc | hit
+            new_s = np.where(inside, s, -np.inf)
+            # a ray whose projection left the image never comes back (a line's projection moves one
+            # way along a line while z > 0, the image is convex): it ends as neither blocked nor escaped
+            gone = seen & ~inside
+            seen |= inside
             if end.any():
-                idx = live[end]
-                blocked[live[hit]] = True
-                escaped[live[esc]] = True
-                t_hit[idx] = t[end]
-                hit_col[idx] = col[end]
-                hit_row[idx] = row[end]
-            prev_s[live] = np.where(inside, s, -np.inf)
-            prev_z[live] = p[:, 2]
+                gi = idx[end]
+                blocked[idx[hit]] = True
+                escaped[idx[esc]] = True
+                t_hit[gi] = t[end]
+                hit_col[gi] = col[end]
+                hit_row[gi] = row[end]
+            drop = end | gone
+            if drop.any():
+                keep = ~drop
+                idx, lo, ld, span, seen = idx[keep], lo[keep], ld[keep], span[keep], seen[keep]
+                prev_s, prev_z = new_s[keep], pz[keep]
+            else:
+                prev_s, prev_z = new_s, pz
         return (blocked.reshape(shape), escaped.reshape(shape), t_hit.reshape(shape),
                 hit_col.reshape(shape), hit_row.reshape(shape))

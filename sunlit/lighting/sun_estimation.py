@@ -392,6 +392,7 @@ def wall_normals(normal, valid, plane_normal, k: int = 4, min_frac: float = 0.02
     crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 1e-3)
     sub = N[:: max(1, len(N) // 20000)]
     k = min(k, len(sub))
+    cv2.setRNGSeed(0)      # k-means++ draws from OpenCV's global RNG: seeded, the estimate is the same every call
     labels, centers = cv2.kmeans(sub, k, None, crit, 2, cv2.KMEANS_PP_CENTERS)[1:]
     counts = np.bincount(labels.ravel(), minlength=k) * (len(N) / len(sub))
     return [normalize(c) for c, n in zip(centers, counts) if n >= min_frac * valid.sum()]
@@ -604,6 +605,7 @@ def sun_from_shading(shading, normal, regions: SunlitRegions, k: int = 6, min_pi
         return ShadingFit(None, 0.0, 0)
     crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 1e-3)
     sub = N[:: max(1, len(N) // 20000)]
+    cv2.setRNGSeed(0)      # as in wall_normals: the same clusters every call
     _, _, centers = cv2.kmeans(sub, k, None, crit, 2, cv2.KMEANS_PP_CENTERS)
     labels = np.argmax(normal.reshape(-1, 3).astype(np.float32) @ centers.T, axis=1).reshape(Y.shape)
     rows, rhs, clusters = [], [], []

@@ -55,3 +55,24 @@ def test_downscaling_keeps_a_pole_and_the_hole():
     cam2, hole = wall_with_hole()
     field = DepthField(cam2, hole, max_width=32)
     assert field.open.sum() == (16 // 2) ** 2     # the 16 x 16 hole is 8 x 8, not smaller
+
+
+def test_a_ray_ends_the_same_whatever_else_is_marched():
+    """The live rays are compacted as others end: each ray's outcome must not depend on the batch
+    (here a room-like depth map with an opening, many rays, and subsets of them marched alone)."""
+    cam, depth = wall_with_hole()
+    rows = np.arange(H)[:, None] + 0.5
+    depth = np.where(rows > 44, 4.0 * 20 / (rows - 32.0), depth).astype(np.float32)     # a floor in front
+    field = DepthField(cam, depth, max_width=64)
+    rng = np.random.default_rng(1)
+    origins = np.stack([rng.uniform(-1.5, 1.5, 600), rng.uniform(-0.5, 1.4, 600), rng.uniform(1.5, 3.5, 600)], 1)
+    dirs = rng.normal(size=(600, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    dist = rng.uniform(2.0, 9.0, 600)
+    full = field.march(origins, dirs, dist, n_steps=40)
+    ended = full[0] | full[1]
+    assert 50 < ended.sum() < 550 and full[0].any() and full[1].any()   # the batch mixes every outcome
+    for sub in (np.arange(0, 600, 7), rng.choice(600, 40, replace=False), np.array([int(np.flatnonzero(ended)[0])])):
+        part = field.march(origins[sub], dirs[sub], dist[sub], n_steps=40)
+        for a, b in zip(full, part):
+            assert np.array_equal(a[sub], b)

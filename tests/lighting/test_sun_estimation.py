@@ -151,3 +151,28 @@ def test_a_window_of_sky_is_not_a_sun():
     assert se.sun_from_envmap(env) is None
     env[30, 120] = 5000.0
     assert se.sun_from_envmap(env) is not None
+
+
+def test_estimate_does_not_depend_on_opencv_rng_state():
+    """The normal clusters (k-means++ in wall_normals and the shading fit) draw from OpenCV's
+    global RNG; seeded, the estimate is the same whatever ran before (it was not: the first and
+    second estimate of one photo differed by up to 2 degrees)."""
+    import cv2
+    cam, depth, normal, shading, _, _ = window_room()
+    rng = np.random.default_rng(3)
+    noisy = normal + rng.normal(0, 0.15, normal.shape).astype(np.float32)
+    noisy /= np.linalg.norm(noisy, axis=2, keepdims=True)
+    valid = se.valid_geometry(depth, noisy)
+    regions = se.sunlit_mask(shading, valid)
+    runs = []
+    for draws in (0, 7, 1000):
+        junk = rng.random((200, 3)).astype(np.float32)
+        for _ in range(draws % 50):           # advance OpenCV's RNG by other k-means calls
+            cv2.kmeans(junk, 3, None, (cv2.TERM_CRITERIA_MAX_ITER, 2, 0), 1, cv2.KMEANS_PP_CENTERS)
+        cv2.randu(np.zeros((draws + 1, 1), np.float32), 0, 1)
+        walls = se.wall_normals(noisy, valid, FLOOR_N)
+        fit = se.sun_from_shading(shading, noisy, regions)
+        runs.append((np.array(walls), fit.direction))
+    for walls, d in runs[1:]:
+        assert np.array_equal(walls, runs[0][0])
+        assert (d is None and runs[0][1] is None) or np.array_equal(d, runs[0][1])
