@@ -1,9 +1,10 @@
 """The sun direction in ``intrinsics`` mode (camera, depth, normals, shading given; no envmap) for
 every benchmark case at its insertion pixel, against lighting.json: the median error, the share
 within 10 / 20 degrees, and how far each estimate moves between two calls in one process (it did
-while OpenCV's k-means drew from an unseeded global RNG). No rendering.
+while OpenCV's k-means drew from an unseeded global RNG). No rendering. ``--no-point``: without
+the insertion point, so the evidence is not focused near the object (the whole receiving plane).
 
-    .venv/bin/python bench/sun_determinism.py bench_out/indoor512
+    .venv/bin/python bench/sun_determinism.py bench_out/indoor512 [--no-point]
 """
 import json
 import sys
@@ -18,7 +19,7 @@ from sunlit.io.scene_folder import load_scene_folder
 from sunlit.lighting.sun_estimation import estimate_sun
 
 
-def main(bench: Path):
+def main(bench: Path, use_point: bool = True):
     errs, moves, secs = [], [], []
     for case in sorted(bench.glob("case_*")):
         sc = load_scene_folder(case / "scene")
@@ -31,7 +32,7 @@ def main(bench: Path):
         for _ in range(2):
             t0 = time.perf_counter()
             est = estimate_sun(sc.camera, sc.depth, sc.normal, sc.shading, plane.normal, receiver=rec,
-                               point=plane.point)
+                               point=plane.point if use_point else None)
             secs.append(time.perf_counter() - t0)
             dirs.append(est.direction)
         errs.append(angular_error_deg(dirs[0], sc.lighting["sun_direction"]))
@@ -43,4 +44,4 @@ def main(bench: Path):
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]))
+    main(Path(sys.argv[1]), use_point="--no-point" not in sys.argv)
