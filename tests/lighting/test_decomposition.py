@@ -59,3 +59,19 @@ def test_no_sun_patch_is_said():
     assert dec.method == "sun_matte"
     assert any("no sunlit patch" in n for n in dec.notes)
     assert np.all(dec.shading_sun == 0)
+
+
+def test_most_frequent_row_is_numpys_unique_argmax():
+    """The bincount of mixed-radix row codes gives the row np.unique's counts give (ties: the
+    lexicographically first, as np.unique sorts), negative and wide ranges included."""
+    from sunlit.lighting.decomposition import _most_frequent_row
+    rng = np.random.default_rng(5)
+    for trial in range(200):
+        lo, hi = rng.integers(-9, 0), rng.integers(1, 10)
+        q = rng.integers(lo, hi, size=(rng.integers(1, 300), 3)).astype(np.float64)
+        if trial % 3 == 0:                       # many ties
+            q = np.repeat(q[:4], 5, axis=0)
+        vals, counts = np.unique(q, axis=0, return_counts=True)
+        assert np.array_equal(_most_frequent_row(q), vals[np.argmax(counts)])
+    q = np.array([[0.0, np.inf, 1.0], [0.0, np.inf, 1.0], [1.0, 1.0, 1.0]])
+    assert np.array_equal(_most_frequent_row(q), [0.0, np.inf, 1.0])
