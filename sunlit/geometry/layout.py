@@ -262,24 +262,38 @@ def fit_box(cal: Calibration, segs: Segments, camera_height: float = 1.6, work_w
         s = work_width / cal.camera.width
         keep = (min(int(floor_at[1] * s), cam.height - 1), min(int(floor_at[0] * s), cam.width - 1))
 
-    def score(dist):
-        lab = box_labels(rays, normals, dist)[0]
+    def score(lab):
         if keep is not None and lab[keep] != 0:
             return -np.inf
         # a line along a face's normal cannot lie in that face (orientation map)
         wrong = FACE_AXIS[lab[seg_px[:, 1], seg_px[:, 0]]] == seg_face_axis
         return boundary_score(lab, edges) - ORIENTATION_WEIGHT * float(seg_len[wrong].sum())
 
-    best = score(d)
+    # box_labels for one face moved: the rays' hit parameters of the other five faces do not change, so
+    # each trial divides one column and compares it with their minimum (the same numbers and the same
+    # first-index tie-break as box_labels' argmin over all six)
+    den = rays @ normals.T
+
+    def face_t(k, dist):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(den[..., k] > 1e-9, dist / den[..., k], np.inf)
+    T = np.stack([face_t(k, d[k]) for k in range(6)], axis=-1)
+    best = score(np.argmin(T, axis=-1))
     for _ in range(rounds):
         changed = False
         for k in range(1, 6):
+            others = [j for j in range(6) if j != k]
+            m = T[..., others].min(axis=-1)
+            a = np.asarray(others)[np.argmin(T[..., others], axis=-1)]
             for val in grids[k]:
-                trial = d.copy()
-                trial[k] = val
-                sc = score(trial)
+                tk = face_t(k, val)
+                lab = np.where((tk < m) | ((tk == m) & (k < a)), k, a)
+                sc = score(lab)
                 if sc > best + 1e-6:
-                    best, d, changed = sc, trial, True
+                    best, changed = sc, True
+                    d = d.copy()
+                    d[k] = val
+                    T[..., k] = tk
         if not changed:
             break
     return normals, d, best

@@ -170,6 +170,15 @@ def vp_residual_deg(segs: Segments, vp) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
 
 
+def _vp_residuals_deg(segs: Segments, vps) -> np.ndarray:
+    """:func:`vp_residual_deg` for many vanishing points (C, 3) at once: (C, N), the same numbers."""
+    vps = np.asarray(vps, np.float64)
+    to_vp = vps[:, None, :2] - segs.mid[None] * vps[:, None, 2:3]
+    n = np.linalg.norm(to_vp, axis=2)
+    cos = np.abs(np.sum(to_vp * segs.direction[None], axis=2)) / np.maximum(n, 1e-12)
+    return np.degrees(np.arccos(np.clip(cos, 0.0, 1.0)))
+
+
 def _normalise(vp):
     return vp / np.linalg.norm(vp)
 
@@ -215,14 +224,16 @@ def vp_candidates(segs: Segments, n_vps: int = 4, iters: int = 400, inlier_deg: 
             break
         p = length[idx] / length[idx].sum()
         free_segs, free_len = segs.subset(idx), length[idx]
+        # the samples first (the sampler's draws do not depend on the scores), then every candidate's
+        # residuals at once: the same numbers as one candidate at a time, ~3x faster
+        pairs = np.array([rng.choice(idx, 2, replace=False, p=p) for _ in range(iters)])
+        vps = np.cross(lines[pairs[:, 0]], lines[pairs[:, 1]])
+        ok = np.linalg.norm(vps, axis=1) >= 1e-12
+        vps = vps[ok] / np.linalg.norm(vps[ok], axis=1, keepdims=True)
+        inl = _vp_residuals_deg(free_segs, vps) < inlier_deg
         best, best_score = None, 0.0
-        for _ in range(iters):
-            i, j = rng.choice(idx, 2, replace=False, p=p)
-            vp = np.cross(lines[i], lines[j])
-            if np.linalg.norm(vp) < 1e-12:
-                continue
-            vp = _normalise(vp)
-            score = free_len[vp_residual_deg(free_segs, vp) < inlier_deg].sum()
+        for vp, m in zip(vps, inl):
+            score = free_len[m].sum()
             if score > best_score:
                 best, best_score = vp, score
         if best is None:
