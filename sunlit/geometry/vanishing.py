@@ -454,6 +454,14 @@ class Calibration:
         ln = np.linalg.inv(self.camera.K).T @ self.up
         return ln / np.linalg.norm(ln[:2])
 
+    def horizon_segment(self):
+        """The horizon across the image, ``(0, y0, width, y1)`` in continuous pixel
+        coordinates, or None when it is (nearly) vertical."""
+        hz, w = self.horizon(), self.camera.width
+        if abs(hz[1]) <= 1e-9:
+            return None
+        return 0.0, float(-hz[2] / hz[1]), float(w), float(-(hz[0] * w + hz[2]) / hz[1])
+
     def floor_plane(self, camera_height: float = 1.6) -> Plane:
         """The floor ``camera_height`` below the camera (scene units).
 

@@ -662,8 +662,8 @@ class SunFromPairs:
     spread_deg: float            # the largest angle between a pair's direction and the mean
 
     def record(self) -> dict:
-        return {"sun_direction": self.direction.tolist(), "sun_lines_directions": [d.tolist() for d in self.per_pair],
-                "sun_lines_spread_deg": self.spread_deg}
+        """Each line's direction and the spread, for the run record (the direction is its ``sun_direction``)."""
+        return {"sun_lines_directions": [d.tolist() for d in self.per_pair], "sun_lines_spread_deg": self.spread_deg}
 
 
 def sun_from_point_pairs(camera, depth, pairs) -> SunFromPairs:

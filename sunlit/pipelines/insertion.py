@@ -88,6 +88,7 @@ class Prepared:
     lamps_info: dict | None = None
     refined: tuple | None = None   # (lit mask, k) of the shadow refinement applied to the ratio
     rendered: Scene | None = None  # the insertion scene as rendered (for --blend)
+    sun_lines: object = None       # SunFromPairs of --sun-lines (projective), found once in prepare
 
     @property
     def scale(self) -> float:
@@ -139,7 +140,8 @@ def prepare(req: InsertRequest, mesh_bounds, extras=(), layout: str = "box",
             estimated = complete_scene(scene, pixel, req.photo, req.placement.at_label, req.photo.layout or layout)
     with timer.stage("plane"):
         plane = proxy_plane(scene, pixel, at, req.placement.at_label)
-        sun_dir, source = given_sun_direction(req, scene)
+        lines = None if req.estimation.sun_lines is None else sun_from_lines(req.estimation.sun_lines, scene)
+        sun_dir, source = given_sun_direction(req, scene, lines)
     lamps, lamps_info = [], None
     if req.estimation.lights is not None:
         with timer.stage("lights"):
@@ -150,7 +152,7 @@ def prepare(req: InsertRequest, mesh_bounds, extras=(), layout: str = "box",
     with timer.stage("mesh"):
         bounds = mesh_bounds(req.placement.mesh)
     prep = Prepared(req, timer, outputs, scene, pixel, plane, sun_dir, source, bounds, estimated=estimated,
-                    lamps=lamps, lamps_info=lamps_info)
+                    lamps=lamps, lamps_info=lamps_info, sun_lines=lines)
     place_object(prep, plane.point, req.placement.rotate_deg)
     return prep
 
@@ -281,13 +283,14 @@ def sun_from_lines(lines, scene: SceneFolder):
     return sun_from_point_pairs(scene.camera, scene.depth, pairs)
 
 
-def given_sun_direction(req: InsertRequest, scene: SceneFolder):
-    """``--sun-dir``, else lighting.json's ``sun_direction``, with its
-    source; ``(None, None)`` when neither is given (the method estimates it)."""
+def given_sun_direction(req: InsertRequest, scene: SceneFolder, lines=None):
+    """``--sun-dir``, else the sun of ``--sun-lines`` (``lines``: :func:`sun_from_lines`),
+    else lighting.json's ``sun_direction``, with its source; ``(None, None)`` when none
+    is given (the method estimates it)."""
     if req.estimation.sun_dir is not None:
         return np.asarray(req.estimation.sun_dir, np.float64), "--sun-dir"
-    if req.estimation.sun_lines is not None:
-        return sun_from_lines(req.estimation.sun_lines, scene).direction, "--sun-lines"
+    if lines is not None:
+        return lines.direction, "--sun-lines"
     if "sun_direction" in scene.lighting:
         return np.asarray(scene.lighting["sun_direction"], dtype=np.float64), "lighting.json"
     return None, None
@@ -463,9 +466,9 @@ def base_record(prep: Prepared, method: str) -> dict:
         "camera_K": prep.scene.camera.K.tolist(),
         **({"photo_only": prep.estimated} if prep.estimated else {}),
         **(prep.lamps_info or {}),
-        **({"sun_lines": [np.ravel(ln).tolist() for ln in req.estimation.sun_lines],
-            "sun_lines_spread_deg": sun_from_lines(req.estimation.sun_lines, prep.scene).spread_deg}
-           if req.estimation.sun_lines is not None else {}),
+        **({"sun_lines": [np.ravel(ln).tolist() for ln in req.estimation.sun_lines], **prep.sun_lines.record()}
+           if prep.sun_lines is not None else {}),
+        **({"blend": str(req.blend)} if req.blend is not None else {}),
     }
 
 

@@ -322,8 +322,6 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
     record.update({**light.record, **render_rec})
     out = prep.outputs
     record["extra_outputs"] = {"envmap": out["envmap"].name, "shadow_matte": out["matte"].name}
-    if req.blend is not None:
-        record["blend"] = str(req.blend)
     return ins.finish(prep, image, visible, record, extras={
         "envmap": lambda p: write_exr(p, light.envmap),          # Fig. 4's HDR environment (no sun disk)
         "matte": lambda p: write_mask_png(p, light.matte),       # M_S^img: 0 shadow, 1 sunlit

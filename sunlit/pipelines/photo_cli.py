@@ -49,11 +49,9 @@ def draw_calibration(image, cal, layout, segs, path):
     for p0, p1, ax in zip(segs.p0, segs.p1, axis):
         col = AXIS_COLOURS[ax] if ax >= 0 else (128, 128, 128)
         cv2.line(img, tuple(int(x) for x in p0), tuple(int(x) for x in p1), col, lw, cv2.LINE_AA)
-    hz = cal.horizon()
-    w = image.shape[1]
-    if abs(hz[1]) > 1e-9:
-        y0, y1 = -hz[2] / hz[1], -(hz[0] * w + hz[2]) / hz[1]
-        cv2.line(img, (0, int(y0)), (w, int(y1)), (0, 255, 255), lw, cv2.LINE_AA)
+    hz = cal.horizon_segment()
+    if hz is not None:
+        cv2.line(img, (0, int(hz[1])), (int(hz[2]), int(hz[3])), (0, 255, 255), lw, cv2.LINE_AA)
     txt = (f"fov {cal.camera.fov_deg('horizontal'):.1f} deg ({cal.focal_source}); "
            "lines by direction red/green/blue; horizon yellow; layout white; openings magenta")
     cv2.putText(img, txt, (8, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.35 * lw, (255, 255, 255), 1, cv2.LINE_AA)

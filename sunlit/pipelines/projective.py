@@ -220,8 +220,6 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
     image, visible, render_rec = render_and_composite(prep, light, render)
     record = ins.base_record(prep, "projective")
     record.update({**light.record, **render_rec})
-    if req.blend is not None:
-        record["blend"] = str(req.blend)
     writers = ins.blend_extras(prep)
     if req.save_envmap:          # the envmap the object was lit with (camera space, SPEC axes, calibrated)
         record["extra_outputs"] = {"envmap": prep.outputs["envmap"].name}

@@ -34,6 +34,17 @@ def default_pixel(scene) -> tuple[int, int]:
     return c, r
 
 
+def estimate_at(scene, col: int, row: int, refine: bool = True):
+    """The §3.1.2 estimate on the plane of working pixel (``col``, ``row``): its depth
+    and normal, the pixels showing that plane as the receiver, the plane's point as
+    the insertion point. Returns (SunEstimate, Plane)."""
+    plane = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
+    est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane.normal,
+                       envmap=scene.envmap, receiver=receiver_pixels(scene.camera, scene.depth, plane),
+                       refine=refine, point=plane.point)
+    return est, plane
+
+
 def draw_overlay(scene, est: SunEstimate, plane, path):
     """Photo with the sunlit region tinted, the shadow edges (inliers red,
     others cyan) and the initial (magenta) and final (red) sun directions
@@ -81,10 +92,7 @@ def estimate_sun_cli(image, scene_dir, at=None, refine=True, overlay=None, max_s
         row = min(int((at[1] + 0.5) * scene.scale), scene.height - 1)
     if not valid_geometry(scene.depth, scene.normal)[row, col]:
         raise ParameterError(f"--at {at[0]:g},{at[1]:g} has no depth/normal; pick a pixel on a visible surface")
-    plane = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
-    est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane.normal,
-                       envmap=scene.envmap, receiver=receiver_pixels(scene.camera, scene.depth, plane),
-                       refine=refine, point=plane.point)
+    est, plane = estimate_at(scene, col, row, refine)
     rec = {"pixel": [int(v) if float(v).is_integer() else float(v) for v in at],
            "plane_normal": plane.normal.tolist(), **est.record()}
     if "sun_direction" in scene.lighting:
@@ -95,4 +103,4 @@ def estimate_sun_cli(image, scene_dir, at=None, refine=True, overlay=None, max_s
     return rec
 
 
-__all__ = ["default_pixel", "draw_overlay", "estimate_sun_cli"]
+__all__ = ["default_pixel", "draw_overlay", "estimate_at", "estimate_sun_cli"]

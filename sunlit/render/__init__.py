@@ -35,9 +35,9 @@ def mesh_bounds(path):
     return _cycles().mesh_bounds(path)
 
 
-def save_blend(scene, path, **kwargs) -> dict:
+def save_blend(scene, path, **kwargs) -> None:
     """The scene as a .blend for Blender 5 that renders to the composite (``cycles.save_blend``)."""
-    return _cycles().save_blend(scene, path, **kwargs)
+    _cycles().save_blend(scene, path, **kwargs)
 
 
 def render_blend(path, output) -> None:

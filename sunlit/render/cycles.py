@@ -1068,7 +1068,7 @@ def add_photo_compositor(sc, comp, tmpdir: Path):
     return ng
 
 
-def save_blend(scene, path, tmpdir: str | os.PathLike | None = None) -> dict:
+def save_blend(scene, path, tmpdir: str | os.PathLike | None = None) -> None:
     """The insertion scene as a .blend for Blender 5: the Cycles scene
     :func:`build_scene` makes (camera with the photo's intrinsics, proxy plane
     as shadow catcher with its albedo, sunlight map light, envmap world,
@@ -1076,7 +1076,7 @@ def save_blend(scene, path, tmpdir: str | os.PathLike | None = None) -> dict:
     turned off), the photo as the camera's background image, and the
     compositor of ``scene.composite`` (:func:`add_photo_compositor`), every
     image packed into the file. Rendering it (F12, or :func:`render_blend`)
-    gives the composite. Returns what was saved, for the record."""
+    gives the composite."""
     path = Path(path)
     with _render_folder(tmpdir) as td:
         sc = reset_scene()
@@ -1102,8 +1102,6 @@ def save_blend(scene, path, tmpdir: str | os.PathLike | None = None) -> dict:
         with quiet_blender():
             bpy.ops.file.pack_all()
             bpy.ops.wm.save_as_mainfile(filepath=str(path), copy=True, compress=True, check_existing=False)
-        return {"blend": str(path), "blender": bpy.app.version_string, "samples": sc.cycles.samples,
-                "resolution": [sc.render.resolution_x, sc.render.resolution_y]}
 
 
 def render_blend(path, output) -> None:

@@ -233,12 +233,10 @@ def calibration_overlay(s: Session, scene, scale) -> dict:
     _, axis = score_frame(segs, cal.camera.K, cal.rotation)
     lines = [[*(np.asarray(a) / scale).tolist(), *(np.asarray(b) / scale).tolist(), int(ax)]
              for a, b, ax in zip(segs.p0, segs.p1, axis)]
-    hz = cal.horizon()
     rec = {"segments": lines, "fov_deg": cal.camera.fov_deg("horizontal"), "focal_source": cal.focal_source}
-    w = scene.width
-    if abs(hz[1]) > 1e-9:
-        y0, y1 = -hz[2] / hz[1], -(hz[0] * w + hz[2]) / hz[1]
-        rec["horizon"] = [0.0, y0 / scale, w / scale, y1 / scale]
+    hz = cal.horizon_segment()
+    if hz is not None:
+        rec["horizon"] = [v / scale for v in hz]
     layout = estimate_layout(cal, scene.image, segs=segs)
     edges = cv2.dilate(label_boundaries(layout.labels).astype(np.uint8), np.ones((2, 2), np.uint8)) > 0
     rec["layout"] = _rgba_png(s.folder / "layout.png", edges, (255, 255, 255), 0.9).name
@@ -252,18 +250,16 @@ def sun_overlay(s: Session, scene, scale) -> dict:
     drawn from the default plane point; the sunlit mask its threshold gives."""
     from sunlit.geometry.directions import angular_error_deg
     from sunlit.geometry.pixels import valid_geometry
-    from sunlit.geometry.plane import plane_from_depth_normal, receiver_pixels
-    from sunlit.lighting.sun_estimation import estimate_sun, sunlit_mask
-    from sunlit.pipelines.sun import default_pixel
+    from sunlit.geometry.plane import plane_from_depth_normal
+    from sunlit.lighting.sun_estimation import sunlit_mask
+    from sunlit.pipelines.sun import default_pixel, estimate_at
     scene.require("camera", "depth", "normal", why="the sun's overlay")
     col, row = default_pixel(scene)
     plane = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
     rec, est = {}, None
     if scene.shading is not None:
         try:
-            est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane.normal,
-                               envmap=scene.envmap, receiver=receiver_pixels(scene.camera, scene.depth, plane),
-                               point=plane.point)
+            est, _ = estimate_at(scene, col, row)        # as `sunlit sun` does
         except SunlitError as exc:
             rec["estimate_error"] = str(exc)
     if est is not None:

@@ -98,3 +98,24 @@ def test_blank_photo_says_what_is_missing():
         assert "--fov" not in str(exc.value)
     with pytest.raises(ParameterError, match="--fov must be between"):
         calibrate(img, fov_deg=0.0)
+
+
+def test_horizon_segment_of_a_level_and_a_rolled_camera():
+    """A level camera's horizon is the row through the principal point; rolled by 10 degrees about
+    the optical axis it tilts by tan(10 deg) across the image (closed form)."""
+    from sunlit.geometry.camera import Camera
+    from sunlit.geometry.vanishing import Calibration
+    K = np.array([[200.0, 0, 160.5], [0, 200.0, 118.25], [0, 0, 1]])
+    cam = Camera(K=K, width=320, height=240)
+    level = Calibration(camera=cam, rotation=np.eye(3), up=np.array([0.0, -1.0, 0.0]), up_axis=1,
+                        focal_source="test", segments=0, inliers=0, inlier_fraction=0.0)
+    assert level.horizon_segment() == pytest.approx((0.0, 118.25, 320.0, 118.25))
+    a = np.radians(10)
+    rolled = Calibration(camera=cam, rotation=np.eye(3), up=np.array([np.sin(a), -np.cos(a), 0.0]), up_axis=1,
+                         focal_source="test", segments=0, inliers=0, inlier_fraction=0.0)
+    x0, y0, x1, y1 = rolled.horizon_segment()
+    assert (y1 - y0) / (x1 - x0) == pytest.approx(np.tan(a), rel=1e-9)
+    assert y0 + (160.5 - x0) * np.tan(a) == pytest.approx(118.25)          # through the principal point
+    side = Calibration(camera=cam, rotation=np.eye(3), up=np.array([1.0, 0.0, 0.0]), up_axis=0,
+                       focal_source="test", segments=0, inliers=0, inlier_fraction=0.0)
+    assert side.horizon_segment() is None

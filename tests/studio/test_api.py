@@ -201,12 +201,17 @@ def test_outdoor_preview_with_scribbles_and_lines(studio, plain_request):
 def test_listing_names_photos_scenes_meshes_and_the_initial_one(studio):
     st, client, info = studio
     (st.root / "meshes" / "cube.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    hidden = st.root / ".cache" / "demo-512"          # where the walk does not look (as the demo under --out)
+    hidden.mkdir(parents=True, exist_ok=True)
+    (hidden / "camera.json").write_text("{}")
     saved = st.initial
     try:
-        st.initial = str(st.out.relative_to(st.root)) if st.out.is_relative_to(st.root) else "demo"
+        st.initial = ".cache/demo-512"
         listing = client.get("/api/list").json()
     finally:
         st.initial = saved
+    assert listing["scenes"][0] == ".cache/demo-512"            # the initial folder is offered first
+    assert client.get("/api/list").json()["scenes"].count(".cache/demo-512") == 0
     assert "demo" in listing["scenes"] and "meshes/cube.obj" in listing["meshes"]
     assert listing["bundled_meshes"] == ["bunny", "suzanne"]
     assert not any(p.startswith("demo/") for p in listing["photos"])      # a scene folder's image is not a photo

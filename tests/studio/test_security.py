@@ -57,7 +57,8 @@ def test_oversized_upload_is_refused(studio):
         assert r.status_code == 413 and "larger than" in r.json()["error"]
     finally:
         st.max_upload = saved
-    assert not list((st.out / "uploads").glob("*")) if (st.out / "uploads").exists() else True
+    uploads = st.out / "uploads"
+    assert not uploads.exists() or not any(uploads.iterdir())          # nothing stored
 
 
 def test_uploads_are_checked_by_content_not_name(studio):
@@ -139,11 +140,8 @@ def test_non_local_bind_warns(tmp_path, monkeypatch, capsys):
 
 
 def test_bind_default_is_loopback():
-    import argparse
-
     from sunlit.cli import build_parser
-    args = build_parser().parse_args(["studio"])
-    assert isinstance(args, argparse.Namespace) and args.host == "127.0.0.1"
+    assert build_parser().parse_args(["studio"]).host == "127.0.0.1"
 
 
 def test_studio_command_warns_on_a_network_bind(studio_root, tmp_path, monkeypatch, capsys):
