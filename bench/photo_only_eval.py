@@ -14,7 +14,10 @@ Per case:
 - environment light at the insertion point (geometry mode: true depth; image
   mode: layout depth): diffuse irradiance for 256 normals over the sphere
   from the reprojected envmap vs the true envmap.exr — the median relative
-  error of its luminance, and the same after one global scale (the shape).
+  error of its luminance, and the same after one global scale (the shape);
+  the unseen directions filled with the seen mean (the old rule, and still
+  outdoors) and from the room completed as a box (issue 16), in intrinsics
+  mode also with the window out of view the sun estimate found.
 
     .venv/bin/python bench/photo_only_eval.py bench_out/indoor512 [--cases N] [--json out.json]
 """
@@ -37,6 +40,7 @@ from sunlit.io.scene_folder import load_scene_folder
 from sunlit.lighting.decomposition import METHODS, surfaces_from_normals
 from sunlit.lighting.envmap_from_photo import envmap_from_photo
 from sunlit.lighting.irradiance import irradiance_from_envmap
+from sunlit.lighting.sun_estimation import estimate_photo_sun
 
 
 def envmap_errors(est, true, normals):
@@ -70,6 +74,19 @@ def evaluate(case: Path) -> dict:
     plane = plane_from_depth_normal(sc.camera, sc.depth, sc.normal, col, row)
     env, _ = envmap_from_photo(sc.camera, sc.depth, sc.image, plane.point, plane.normal)
     rec["geometry_envmap_rel"], rec["geometry_envmap_shape_rel"] = envmap_errors(env, sc.envmap, normals)
+    env, _ = envmap_from_photo(sc.camera, sc.depth, sc.image, plane.point, plane.normal, normal=sc.normal)
+    rec["geometry_envmap_room_rel"], rec["geometry_envmap_room_shape_rel"] = envmap_errors(env, sc.envmap, normals)
+    # intrinsics mode (the true shading too): the sun estimate's window out of view shows the sky
+    try:
+        est = estimate_photo_sun(sc.camera, sc.depth, sc.normal, sc.shading, plane)[0]
+    except SunlitError:
+        est = None
+    opening = None if est is None or est.opening is None or est.irradiance is None else (
+        est.direction, est.opening.wall_inward, est.opening.patch_points, est.irradiance)
+    env, _ = envmap_from_photo(sc.camera, sc.depth, sc.image, plane.point, plane.normal, normal=sc.normal,
+                               opening=opening)
+    rec["intrinsics_envmap_room_window_rel"], rec["intrinsics_envmap_room_window_shape_rel"] = \
+        envmap_errors(env, sc.envmap, normals)
     rec["geometry"] = decomposition_errors(sc.image, surfaces_from_normals(sc.normal), sc.albedo,
                                            sc.shading, known)
     # image mode: the photo alone
@@ -94,6 +111,8 @@ def evaluate(case: Path) -> dict:
         p2 = plane_from_depth_normal(cal.camera, lay.depth, lay.normal, col, row)
         env2, _ = envmap_from_photo(cal.camera, lay.depth, sc.image, p2.point, p2.normal)
         rec["image_envmap_rel"], rec["image_envmap_shape_rel"] = envmap_errors(env2, sc.envmap, normals)
+        env2, _ = envmap_from_photo(cal.camera, lay.depth, sc.image, p2.point, p2.normal, normal=lay.normal)
+        rec["image_envmap_room_rel"], rec["image_envmap_room_shape_rel"] = envmap_errors(env2, sc.envmap, normals)
     return rec
 
 
@@ -111,12 +130,20 @@ def summarise(rows):
                        ("floor_normal_error_deg", "floor normal error (deg)"),
                        ("layout_depth_rel", "layout depth, relative error"),
                        ("layout_floor_iou", "layout floor IoU"),
-                       ("image_envmap_rel", "envmap irradiance, relative error"),
-                       ("image_envmap_shape_rel", "envmap irradiance after one scale")):
+                       ("image_envmap_rel", "envmap irradiance, relative error (unseen: seen mean)"),
+                       ("image_envmap_shape_rel", "envmap irradiance after one scale (unseen: seen mean)"),
+                       ("image_envmap_room_rel", "envmap irradiance, relative error (unseen: room box)"),
+                       ("image_envmap_room_shape_rel", "envmap irradiance after one scale (unseen: room box)")):
         m, a, n = med(key)
         lines.append(f"| {label} | {m:.3f} | {a:.3f} | {n} |")
-    for key, label in (("geometry_envmap_rel", "envmap irradiance, relative error (true depth)"),
-                       ("geometry_envmap_shape_rel", "envmap irradiance after one scale (true depth)")):
+    for key, label in (("geometry_envmap_rel", "envmap irradiance, relative error (true depth; unseen: seen mean)"),
+                       ("geometry_envmap_shape_rel", "envmap irradiance after one scale (true depth; seen mean)"),
+                       ("geometry_envmap_room_rel", "envmap irradiance, relative error (true depth; room box)"),
+                       ("geometry_envmap_room_shape_rel", "envmap irradiance after one scale (true depth; room box)"),
+                       ("intrinsics_envmap_room_window_rel",
+                        "envmap irradiance, relative error (true depth + shading; room box + window)"),
+                       ("intrinsics_envmap_room_window_shape_rel",
+                        "envmap irradiance after one scale (true depth + shading; room box + window)")):
         m, a, n = med(key)
         lines.append(f"| {label} | {m:.3f} | {a:.3f} | {n} |")
     gross_f = sum(r.get("focal_error_pct", 0) > 25 for r in rows)

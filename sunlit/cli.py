@@ -595,7 +595,7 @@ ABLATIONS = [
     ("decomposition", lambda v: v != "sun_matte", "decomposition", lambda v: v, None),
     ("no_sky_sun", bool, "sky_sun", lambda v: "noskysun", ("outdoor",)),
     ("plane_photo", bool, "plane_reflects_photo", lambda v: "planephoto", ("outdoor",)),
-    ("user_sun_lines", bool, "user_sun_lines", lambda v: "sunlines", ("outdoor",)),
+    ("user_sun_lines", bool, "user_sun_lines", lambda v: "sunlines", ("outdoor", "projective")),
     ("shadows", lambda v: v != "sunlight_map", "shadows", lambda v: v, ("outdoor",)),
     ("full_frame", bool, "full_frame", lambda v: "fullframe", None),
     ("adaptive_threshold", lambda v: v > 0, "adaptive_threshold", lambda v: f"adaptive{v:g}", None),
@@ -665,8 +665,10 @@ def _add_bench(sub):
                    help="diagnostic, image mode: give the true camera height (from the case's depth) as "
                         "--camera-height, to separate the metric-scale error (oraclescale)")
     g.add_argument("--user-sun-lines", action="store_true",
-                   help="outdoor method: give --sun-lines as a user would draw them (a 1.5 m pole at the "
-                        "insertion point and its shadow, clicked to the pixel; sunlines)")
+                   help="give --sun-lines as a user would draw them, clicked to the pixel (sunlines): "
+                        "outdoor method, a 1.5 m pole at the insertion point and its shadow; projective, "
+                        "two points in the sun on occluders and their shadows' points on the floor (image "
+                        "mode: occluders on the walls, which the layout has depth for)")
     g.add_argument("--no-sky-sun", action="store_true",
                    help="outdoor method: the automatic sun from the shadows alone (noskysun)")
     g.add_argument("--plane-photo", action="store_true",

@@ -20,6 +20,7 @@ summary.md`` gathers every method and mode run so far in one table.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import os
@@ -207,6 +208,74 @@ def user_sun_lines(case: Case) -> tuple:
     return pole_lines(sf.camera, plane, np.asarray(sf.lighting["sun_direction"]))
 
 
+def indoor_sun_lines(case: Case, n_pairs: int = 2, walls_only: bool = False) -> tuple | None:
+    """Indoor ``--sun-lines`` (projective: a point on an occluder, then its shadow's point) as a user
+    would click them, from the case's true maps and sun: points in the sun (``shading_sun`` above a
+    tenth of its 99th percentile) off the insertion plane whose shadow along the true sun falls on a
+    visible pixel of the plane that is in shadow, both where the depth is smooth (the inverse depth's
+    second differences in a 3 x 3 window below 1% of it: zero on a plane);
+    the ``n_pairs`` longest in the image, endpoints rounded to pixels (SPEC: integers are pixel
+    centres). ``walls_only``: occluder points on large vertical surfaces only (a window's frame in its
+    wall), which a photo-only layout has depth for. None when no pair is found."""
+    from sunlit.geometry.plane import plane_from_depth_normal, surface_plane
+    from sunlit.io.scene_folder import load_scene_folder
+    sf = load_scene_folder(case.scene)
+    if sf.shading_sun is None or "sun_direction" not in sf.lighting:
+        return None
+    cam, d, nrm = sf.camera, sf.depth, sf.normal
+    v = np.asarray(sf.lighting["sun_direction"], np.float64)
+    col, row = case.insert["pixel"]
+    plane, floor = surface_plane(cam, d, plane_from_depth_normal(cam, d, nrm, col, row), nrm)
+    ok = np.isfinite(d) & (d > 0)
+    # on a plane the inverse depth is affine in the pixel coordinates: its second differences vanish
+    w = np.where(ok, 1.0 / np.where(ok, d, 1.0), np.nan)
+    pad = np.pad(w, 1, mode="edge")
+    h_, w_ = d.shape
+    lap = (np.abs(pad[1:-1, :-2] + pad[1:-1, 2:] - 2 * w) + np.abs(pad[:-2, 1:-1] + pad[2:, 1:-1] - 2 * w)
+           + np.abs(pad[:-2, :-2] + pad[2:, 2:] - 2 * w) + np.abs(pad[:-2, 2:] + pad[2:, :-2] - 2 * w))
+    with np.errstate(invalid="ignore"):
+        smooth = ok & (lap < 0.01 * w)
+    Ysun = sf.shading_sun[..., :3].mean(axis=2)
+    lit = Ysun > 0.1 * np.percentile(Ysun[ok], 99)
+    cand = smooth & lit & ~floor
+    if walls_only:
+        vertical = np.abs(nrm[..., :3] @ plane.normal) < 0.2
+        cand &= vertical & (d > 0)
+        big = np.zeros_like(cand)
+        for r, c in zip(*np.nonzero(cand[::8, ::8])):
+            if not big[8 * r, 8 * c]:
+                _, m = surface_plane(cam, d, plane_from_depth_normal(cam, d, nrm, 8 * c, 8 * r), nrm)
+                if m.mean() > 0.03:
+                    big |= m
+        cand &= big
+    rows, cols = np.nonzero(cand)
+    if rows.size == 0:
+        return None
+    X = cam.unproject(np.stack([cols + 0.5, rows + 0.5], 1), d[rows, cols])
+    t = plane.signed_distance(X) / float(v @ plane.normal)
+    Xs = X - t[:, None] * v
+    q = cam.project(Xs)
+    keep = (t > 0) & np.all(np.isfinite(q), axis=1) & (q[:, 0] >= 0) & (q[:, 0] < cam.width) \
+        & (q[:, 1] >= 0) & (q[:, 1] < cam.height)
+    X, q = X[keep], q[keep]
+    p0 = np.stack([cols[keep], rows[keep]], 1)
+    qi = np.floor(q).astype(int)
+    good = floor[qi[:, 1], qi[:, 0]] & smooth[qi[:, 1], qi[:, 0]] & ~lit[qi[:, 1], qi[:, 0]]
+    if not good.any():
+        return None
+    p0, qi = p0[good], qi[good]
+    length = np.linalg.norm(qi - p0, axis=1)
+    lines, used = [], []
+    for i in np.argsort(-length):
+        if len(lines) == n_pairs:
+            break
+        if all(np.linalg.norm(p0[i] - u) > 0.05 * cam.width for u in used):
+            lines.append((float(p0[i, 0]), float(p0[i, 1]), float(qi[i, 0]), float(qi[i, 1])))
+            used.append(p0[i])
+    # in the photo's pixels (the case's camera is the photo's)
+    return tuple(lines)
+
+
 def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, threads: int = 0,
              options: dict | None = None) -> dict:
     """Insert and score one case; a result already in ``out_dir`` made with the
@@ -221,8 +290,12 @@ def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, th
     options = dict(options or {})
     if options.pop("oracle_scale", False):
         options["camera_height"] = true_camera_height(case)
+    indoor_lines = None
     if options.pop("user_sun_lines", False):
-        options["sun_lines"] = user_sun_lines(case)
+        if method == "projective":      # indoors: occluder point -> its shadow's point, through the depth
+            indoor_lines = indoor_sun_lines(case, walls_only=mode == "image") or None
+        else:
+            options["sun_lines"] = user_sun_lines(case)
     with tempfile.TemporaryDirectory(prefix="sunlit-bench-") as td, temporary(td):
         view = mode_view(case.scene, mode, Path(td) / "scene")
         mesh = (case.path / "gt" / case.insert["object"]).resolve()
@@ -231,6 +304,8 @@ def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, th
                                      rotate_deg=case.insert.get("rotate_deg", 0.0), material=_material(case.insert))
         req = InsertRequest(placement, output=out_dir / f"{case.name}.png", scene_dir=view,
                             render=RenderOptions(samples=samples, threads=threads)).replace(**options)
+        if indoor_lines is not None:
+            req = dataclasses.replace(req, estimation=dataclasses.replace(req.estimation, sun_lines=indoor_lines))
         record = fn(req)
     return score_case(case, out_dir / f"{case.name}.png", record)
 

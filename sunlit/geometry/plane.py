@@ -342,3 +342,67 @@ def plane_at(camera: Camera, depth_z, normal_map, at, max_angle_deg: float = 10.
     if not np.isfinite(t[0]):
         raise ParameterError(f"the ray through {at.tolist()} does not meet the plane there")
     return Plane(point=p[0], normal=plane.normal), p[0]
+
+
+def surface_plane(camera: Camera, depth_z, plane: Plane, normal_map=None, max_rounds: int = 4,
+                  max_angle_deg: float = 15.0) -> tuple[Plane, np.ndarray]:
+    """The plane of the whole surface that ``plane`` (a click's plane) selects, and its pixels: the
+    least-squares plane of the pixels :func:`receiver_pixels` finds on it (with ``normal_map``, only
+    those whose normal is within ``max_angle_deg`` of the plane's: a wall meeting the floor agrees
+    with the floor's depth along their junction), refitted to the pixels it finds in turn until they
+    stop changing (at most ``max_rounds`` fits). Any click on the surface gives
+    the same pixels and so the same plane, which is what makes an estimate made on it independent of the
+    clicked pixel (issue 16: "no estimate may depend on the clicked pixel beyond the plane it selects").
+
+    Parameters
+    ----------
+    camera : Camera
+    depth_z : (H, W) or (H, W, 1) array
+        z-depth; 0 or non-finite is unknown.
+    plane : Plane
+        The starting plane (:func:`plane_at`).
+    normal_map : (H, W, 3) array, optional
+        Camera-space normals.
+    max_rounds : int
+        Least-squares fits at most.
+    max_angle_deg : float
+        With ``normal_map``: the largest angle between a pixel's normal and the plane's.
+
+    Returns
+    -------
+    (Plane, receiver)
+        The fitted plane (through the pixels' centroid, normal facing the camera) and its (H, W) bool
+        pixels; ``plane`` itself and its pixels when fewer than 3 pixels show it.
+
+    Notes
+    -----
+    The fit is the smallest singular vector of the centred 3D points (total least squares), the points
+    of the pixel centres ``(c + 0.5, r + 0.5)`` at their depth.
+    """
+    d = np.asarray(depth_z)
+    d = d[..., 0] if d.ndim == 3 else d
+    nm = None if normal_map is None else np.asarray(normal_map, np.float64)[..., :3]
+    cos_max = np.cos(np.radians(max_angle_deg))
+
+    def pixels(pl):
+        m = receiver_pixels(camera, d, pl)
+        if nm is not None:
+            with np.errstate(invalid="ignore"):
+                m &= np.abs(nm @ pl.normal) > cos_max * np.linalg.norm(nm, axis=-1)
+        return m
+
+    mask = pixels(plane)
+    for _ in range(max_rounds):
+        rows, cols = np.nonzero(mask)
+        if rows.size < 3:
+            break
+        pts = camera.unproject(np.stack([cols + 0.5, rows + 0.5], axis=1), d[rows, cols])
+        c = pts.mean(axis=0)
+        n = np.linalg.svd(pts - c, full_matrices=False)[2][2]
+        n = -n if n @ c > 0 else n
+        plane = Plane(point=c, normal=n)
+        new = pixels(plane)
+        if np.array_equal(new, mask):
+            break
+        mask = new
+    return plane, mask

@@ -5,9 +5,11 @@
    ray from the insertion point through the depth map
    (:mod:`sunlit.geometry.screen_space`); the radiance is the photo at the
    surface it hits, or at the opening (window, sky) it is seen leaving through.
-2. ``fill_unseen``          directions the camera never saw (behind it, out of
-   frame) take the mean radiance of the seen ones, then the map is smoothed
-   by a 1-pixel Gaussian.
+2. ``fill_unseen_from_room`` directions the camera never saw (behind it, out
+   of frame) take the radiance of the face of the completed room (a Manhattan
+   box, :func:`room_box`) their ray meets (indoors, with a normal map);
+   ``fill_unseen`` the mean radiance of the seen ones (outdoors); then the
+   map is smoothed by a 1-pixel Gaussian.
 3. ``calibrate_to_shadow``  the map is scaled per channel so that its shading
    on the proxy plane (Eq. 2) equals the median shading of the shadowed plane
    pixels nearest the insertion point - the one place where the photo shows
@@ -18,6 +20,8 @@ Resolution 64 x 32 (the shading it feeds is low-frequency; the object's
 reflections see this map, which is why glossy objects lose most here).
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -104,6 +108,164 @@ def fill_unseen(env, seen):
     return cv2.GaussianBlur(filled, (0, 0), 1.0, borderType=cv2.BORDER_REFLECT)
 
 
+#: The room-completion priors of :func:`fill_unseen_from_room`: the ceiling this far above the floor
+#: when no ceiling is in view (metres; residential rooms are 2.4-3.0 m high), and an unseen wall at
+#: least this far from the camera along its axis (one stands with a little room behind).
+CEILING_HEIGHT_M = 2.6
+MIN_WALL_DISTANCE_M = 1.0
+#: The sky seen through a window out of view, when the photo shows no sky: its radiance is this times
+#: the sun's irradiance (per steradian). A clear sky near the horizon is ~5-10 kcd/m^2 under ~100 klx of
+#: direct sun (0.05-0.1 sr^-1); hazier skies are brighter.
+SKY_PER_SUN_IRRADIANCE = 0.1
+
+
+@dataclass
+class RoomBox:
+    """A Manhattan box completing the room beyond the frame: six faces ``axes[i] . X = offsets[i]``
+    (``axes`` outward unit normals, camera space), each with the radiance it is given and whether the
+    photo shows it."""
+
+    axes: np.ndarray             # (6, 3): floor (down), ceiling (up), +a1, -a1, +a2, -a2
+    offsets: np.ndarray          # (6,)
+    radiance: np.ndarray         # (6, 3)
+    seen: np.ndarray             # (6,) bool
+    names: tuple = ("floor", "ceiling", "wall +a1", "wall -a1", "wall +a2", "wall -a2")
+    window: tuple | None = None  # (face, centre (3,), half-extents along the wall and up, radiance (3,))
+
+
+def room_box(camera, depth, normal, image, up, floor_point, min_frac: float = 0.02) -> RoomBox:
+    """The room completed as a Manhattan box (issue 16, item 4): the up axis and two horizontal axes
+    from the seen walls' normals (the camera's right, levelled, when none is seen); a face the photo
+    shows (at least ``min_frac`` of the known pixels face into the room along it and lie within 5% of
+    their depth of its plane) sits at their median offset and gets their median radiance; an unseen
+    wall sits beyond every seen point and at least :data:`MIN_WALL_DISTANCE_M` from the camera, an
+    unseen ceiling :data:`CEILING_HEIGHT_M` above the floor (or above every seen point), and both get
+    the median radiance of the seen walls (the same paint, lit by the same room).
+
+    Parameters
+    ----------
+    camera : Camera
+    depth : (H, W) z-depth; normal : (H, W, 3) camera-facing unit normals; image : (H, W, 3) linear photo
+    up : (3,) the floor's normal; floor_point : (3,) a point on the floor
+
+    Returns
+    -------
+    RoomBox
+    """
+    from sunlit.geometry.directions import normalize
+    from sunlit.geometry.pixels import valid_geometry
+    from sunlit.lighting.sun_estimation import wall_normals
+    d = np.asarray(depth, np.float32)
+    d = d[..., 0] if d.ndim == 3 else d
+    up = normalize(np.asarray(up, np.float64))
+    valid = valid_geometry(d, normal)
+    walls = wall_normals(normal, valid, up)
+    if walls:
+        a1 = walls[0] - (walls[0] @ up) * up
+    else:
+        a1 = np.array([1.0, 0.0, 0.0]) - up[0] * up
+    a1 = normalize(a1)
+    a2 = np.cross(up, a1)
+    axes = np.stack([-up, up, a1, -a1, a2, -a2])
+    pts = camera.points_from_depth(np.where(valid, d, 0.0))[valid]
+    nrm = np.asarray(normal, np.float64)[valid]
+    rad = np.asarray(image, np.float64)[..., :3][valid]
+    n_valid = max(len(pts), 1)
+    offsets, radiance, seen = np.zeros(6), np.zeros((6, 3)), np.zeros(6, bool)
+    proj = pts @ axes.T                                      # (N, 6)
+    floor_off = float(-up @ np.asarray(floor_point, np.float64))
+    members = {}
+    for i, u in enumerate(axes):
+        facing = nrm @ u < -0.9                              # inward normal = -u
+        if i == 0:
+            off = floor_off
+        elif facing.sum() >= min_frac * n_valid:
+            off = float(np.median(proj[facing, i]))
+        else:
+            off = None
+        if off is not None:
+            on = facing & (np.abs(proj[:, i] - off) < 0.05 * np.maximum(pts[:, 2], 1e-6))
+            if on.sum() >= min_frac * n_valid:
+                offsets[i], radiance[i], seen[i] = off, np.median(rad[on], axis=0), True
+                members[i] = on
+                continue
+        seen_max = float(proj[:, i].max()) if len(pts) else 0.0
+        if i == 1:
+            offsets[i] = max(seen_max, CEILING_HEIGHT_M - floor_off)
+        else:
+            offsets[i] = max(seen_max, MIN_WALL_DISTANCE_M)
+    wall_seen = [i for i in range(2, 6) if seen[i]]
+    if wall_seen:
+        wall_rad = np.median(np.concatenate([rad[members[i]] for i in wall_seen]), axis=0)
+    else:
+        wall_rad = np.median(rad, axis=0) if len(rad) else np.zeros(3)
+    for i in range(1, 6):
+        if not seen[i]:
+            radiance[i] = wall_rad
+    return RoomBox(axes, offsets, radiance, seen)
+
+
+def window_in_room(box: RoomBox, sun_dir, wall_inward, patch_points, up, radiance):
+    """Put the window a sunlit patch came through (the opening estimator's, issue 16 item 2) into the
+    room: the patch's points traced back along the sun to the box face facing ``-wall_inward``, their
+    2nd-98th percentile rectangle on it (along the wall and up), given ``radiance`` (the sky).
+
+    Returns
+    -------
+    RoomBox
+        ``box`` with ``window`` set, or unchanged when the sun does not reach that face.
+    """
+    from sunlit.geometry.directions import normalize
+    v = normalize(np.asarray(sun_dir, np.float64))
+    face = int(np.argmax(box.axes @ -np.asarray(wall_inward, np.float64)))
+    a, o = box.axes[face], box.offsets[face]
+    if a @ v < 0.05 or face < 2:
+        return box
+    X = np.asarray(patch_points, np.float64)
+    t = (o - X @ a) / float(a @ v)
+    Wp = X + t[:, None] * v
+    along = normalize(np.cross(up, a))
+    cu, cz = np.percentile(Wp @ along, [2, 98]), np.percentile(Wp @ np.asarray(up, np.float64), [2, 98])
+    up = normalize(np.asarray(up, np.float64) - (np.asarray(up, np.float64) @ a) * a)
+    centre = a * o + along * cu.mean() + up * cz.mean()        # on the face: a . centre = o
+    box.window = (face, centre, (float(cu[1] - cu[0]) / 2, float(cz[1] - cz[0]) / 2),
+                  np.asarray(radiance, np.float64))
+    return box
+
+
+def fill_unseen_from_room(env, seen, box: RoomBox, point):
+    """Unseen directions take the radiance of the :class:`RoomBox` face their ray from ``point`` meets
+    first, then the map is smoothed by a 1-pixel Gaussian (as :func:`fill_unseen`).
+
+    Returns
+    -------
+    (h, w, 3) float32
+    """
+    if seen.all():
+        return env
+    h, w = seen.shape
+    dirs = equirect_directions(w, h).reshape(-1, 3).astype(np.float64)
+    p = np.asarray(point, np.float64)
+    den = dirs @ box.axes.T                                  # (K, 6)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (box.offsets[None] - box.axes @ p) / den
+    t = np.where((den > 1e-9) & (t > 0), t, np.inf)
+    face = np.argmin(t, axis=1)
+    filled = env.reshape(-1, 3).copy()
+    unseen = ~seen.reshape(-1)
+    rad = box.radiance[face]
+    if box.window is not None:
+        f, centre, (hu, hz), sky = box.window
+        hit = p[None] + t[:, f:f + 1] * dirs
+        up = box.axes[1]
+        along = np.cross(up, box.axes[f])
+        rel = np.where(np.isfinite(hit), hit, 0.0) - centre[None]
+        inside = (face == f) & np.isfinite(t[:, f]) & (np.abs(rel @ along) <= hu) & (np.abs(rel @ up) <= hz)
+        rad = np.where(inside[:, None], sky[None], rad)
+    filled[unseen] = rad[unseen].astype(np.float32)
+    return cv2.GaussianBlur(filled.reshape(h, w, 3), (0, 0), 1.0, borderType=cv2.BORDER_REFLECT)
+
+
 def calibrate_to_shadow(env, plane_normal, target, per_channel: bool = True):
     """Scale ``env`` per channel (or by one factor on luminance) so its plane
     shading (Eq. 2) equals ``target``.
@@ -144,7 +306,7 @@ def calibrate_to_shadow(env, plane_normal, target, per_channel: bool = True):
 
 
 def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, shadow=None, at=None,
-                      width: int = 64, per_channel: bool = True):
+                      width: int = 64, per_channel: bool = True, normal=None, opening=None):
     """Steps 1-3; returns ``(envmap, info)``. ``per_channel`` False scales by
     one factor (for an estimated, grey shading).
 
@@ -169,6 +331,14 @@ def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, s
     width : int
         Envmap width; its height is ``width // 2``.
     per_channel : bool
+    normal : (H, W, 3) array, optional
+        The normal map. Given, the unseen directions are filled from the room completed as a box
+        (:func:`room_box`, :func:`fill_unseen_from_room`; indoors, ``plane_normal`` the floor's); without
+        it, with the seen mean (:func:`fill_unseen`; outdoors).
+    opening : (sun_dir, wall_inward, patch_points, sun_irradiance), optional
+        The window out of view the sun came through (the sun estimate's opening): its directions see the
+        sky (:func:`window_in_room`), of the photo's median radiance where rays escape through an
+        opening in view, else :data:`SKY_PER_SUN_IRRADIANCE` x the sun's irradiance.
 
     Returns
     -------
@@ -184,8 +354,29 @@ def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, s
     shadowed plane).
     """
     env, seen = reproject_photo(camera, depth, image, point, plane_normal, width=width)
-    env = fill_unseen(env, seen)
     info = {"seen_fraction": float(seen.mean()), "resolution": [width, width // 2]}
+    if normal is not None and not seen.all():
+        box = room_box(camera, depth, normal, image, plane_normal, point)
+        if opening is not None:
+            sun_dir, wall_inward, patch_points, sun_E = opening
+            d = np.asarray(depth, np.float32)
+            d = d[..., 0] if d.ndim == 3 else d
+            hole = ~(np.isfinite(d) & (d > 0))
+            img = np.asarray(image, np.float64)[..., :3]
+            if hole.sum() >= 20:
+                sky, src = np.median(img[hole], axis=0), "the photo's openings"
+            else:
+                sky, src = SKY_PER_SUN_IRRADIANCE * np.asarray(sun_E, np.float64), "prior x sun irradiance"
+            box = window_in_room(box, sun_dir, wall_inward, patch_points, plane_normal, sky)
+            if box.window is not None:
+                info["window_out_of_view"] = {"radiance": np.asarray(sky).tolist(), "radiance_source": src,
+                                              "half_extents_m": list(box.window[2])}
+        env = fill_unseen_from_room(env, seen, box, point)
+        info["unseen_fill"] = "room box"
+        info["room_faces_seen"] = [n for n, f in zip(box.names, box.seen) if f]
+    else:
+        env = fill_unseen(env, seen)
+        info["unseen_fill"] = "seen mean"
     target = None
     if shading is not None and shadow is not None and at is not None:
         target = median_near(shading, shadow, at)

@@ -902,6 +902,271 @@ def limit_to_normal(v, normal, max_deg: float = 70.0) -> np.ndarray:
     return np.cos(a) * n + np.sin(a) * t
 
 
+# ---------------------------------------------------------------------------
+# A sunlit patch cast through an opening out of view (issue 16, item 2)
+# ---------------------------------------------------------------------------
+
+#: The window height (head minus sill) the elevation prior assumes, metres: residential windows are
+#: mostly 1.0-1.6 m tall (the projective paper's rooms and the benchmark's are in that range).
+WINDOW_HEIGHT_M = 1.3
+#: The sun's angular diameter, radians (0.53 degrees): a penumbra is this times the distance to the occluder.
+SUN_DIAMETER_RAD = np.radians(0.53)
+#: The cues :func:`from_opening_patch` scores (:func:`opening_hypotheses`; bench/sun_photo_eval.py's
+#: ablation changes it).
+OPENING_CUES = ("family", "penumbra", "visibility")
+#: An estimate at least this confident is not flagged as uncertain (:meth:`SunEstimate.uncertainty`): on
+#: the benchmark the confident estimates' median error is under 5 degrees (docs/benchmarks.md, issue 16).
+CONFIDENT = 0.5
+
+
+@dataclass
+class Rival:
+    """A sun hypothesis and its score (higher is better; each estimator's own scale), for the record."""
+
+    direction: np.ndarray
+    score: float
+    source: str
+
+    def record(self) -> dict:
+        """``direction``, ``score``, ``source`` (JSON-serialisable)."""
+        return {"direction": self.direction.tolist(), "score": float(self.score), "source": self.source}
+
+
+@dataclass
+class PatchFamily:
+    """Parallel shadow edges on the receiving plane (one direction, in the plane)."""
+
+    direction: np.ndarray        # (3,) unit, in the plane (sign arbitrary)
+    members: np.ndarray          # indices into the edge list
+    weight: float                # total length, pixels
+    manhattan_deg: float         # angle to the nearest wall base direction or its perpendicular (90 = no wall)
+
+
+def patch_families(edges: list, plane_normal, walls: list, tol_deg: float = 6.0) -> list:
+    """The two longest families of parallel shadow edges lying on the receiving plane, each with its
+    angle to the room's Manhattan directions (the seen walls' bases and their perpendiculars).
+
+    Parameters
+    ----------
+    edges : list of ShadowEdge
+        Those whose surface normal ``e_a`` is within 10 degrees of ``plane_normal`` are used.
+    plane_normal : (3,) array
+    walls : list of (3,) arrays
+        Unit wall normals (:func:`wall_normals`); without walls every ``manhattan_deg`` is 90.
+    tol_deg : float
+        Directions within this angle (either sign) are one family.
+
+    Returns
+    -------
+    list of PatchFamily
+        At most two, heaviest first.
+    """
+    n = normalize(plane_normal)
+    idx = [i for i, e in enumerate(edges) if abs(e.e_a @ n) > np.cos(np.radians(10.0))]
+    if not idx:
+        return []
+    D = np.array([edges[i].e_s for i in idx])
+    D = D - (D @ n)[:, None] * n
+    D /= np.maximum(np.linalg.norm(D, axis=1, keepdims=True), 1e-12)
+    w = np.array([edges[i].length for i in idx])
+    bases = [normalize(np.cross(n, wn)) for wn in walls if np.linalg.norm(np.cross(n, wn)) > 0.5]
+    free, fams = np.ones(len(idx), bool), []
+    cos_t = np.cos(np.radians(tol_deg))
+    while free.any() and len(fams) < 2:
+        sup = [(w[free & (np.abs(D @ D[h]) > cos_t)].sum(), h) for h in np.flatnonzero(free)]
+        total, h = max(sup)
+        mem = free & (np.abs(D @ D[h]) > cos_t)
+        f = normalize((D[mem] * (np.sign(D[mem] @ D[h]) * w[mem])[:, None]).sum(axis=0))
+        ang = [np.degrees(np.arcsin(min(1.0, abs(float(f @ b))))) for b in bases]
+        man = min([min(a, 90.0 - a) for a in ang], default=90.0)
+        fams.append(PatchFamily(f, np.asarray(idx)[mem], float(total), float(man)))
+        free &= ~mem
+    return fams
+
+
+def _plane_points(camera, plane_normal, offset, pix):
+    """Where the rays through continuous pixels ``pix`` (N, 2) meet the plane ``n . X = offset``."""
+    r = camera.rays(np.atleast_2d(np.asarray(pix, np.float64)))
+    t = offset / (r @ plane_normal)
+    return r * t[:, None]
+
+
+def penumbra_samples(edges: list, members, shading, camera, plane_normal, offset, n_along: int = 7,
+                     half_px: float = 7.0):
+    """Penumbra widths across shadow edges on a plane: at ``n_along`` places along each edge the
+    shading's luminance is read across it (+-``half_px`` pixels, bilinear, 4 samples per pixel) and
+    the distance between its 20% and 80% levels (of the 5th-95th percentile range) is converted to
+    metres on the plane. For a uniform disk sun the 20-80% rise is 0.4919 of the full penumbra (the
+    disk's segment areas), so the width is 0.49 x the sun's diameter x the distance to the occluder
+    (tests/lighting/test_sun_opening.py checks it in closed form).
+
+    Returns
+    -------
+    (points, widths, footprints)
+        (K, 3) plane points of the samples, (K,) widths in metres and (K,) metres per pixel across the
+        edge there (the part of a width the image's own blur makes); a sample is dropped when the lit
+        side is not 1.3x the shadowed side.
+    """
+    Y = luminance(shading).astype(np.float32)
+    Y = np.where(np.isfinite(Y), Y, 0.0).astype(np.float32)
+    s = np.linspace(-half_px, half_px, int(4 * half_px) + 1)
+    P, W, F = [], [], []
+    for k in members:
+        e = edges[k]
+        t = (e.p1 - e.p0) / max(np.linalg.norm(e.p1 - e.p0), 1e-9)
+        nn = np.array([-t[1], t[0]])
+        for a in np.linspace(0.15, 0.85, n_along):
+            c = e.p0 + a * (e.p1 - e.p0)
+            q = c[None] + s[:, None] * nn[None]
+            # LSD endpoints are continuous coordinates; remap samples at pixel centres (c - 0.5)
+            prof = cv2.remap(Y, (q[:, 0] - 0.5).astype(np.float32)[None], (q[:, 1] - 0.5).astype(np.float32)[None],
+                             cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0]
+            lo, hi = np.percentile(prof, 5), np.percentile(prof, 95)
+            if not hi >= 1.3 * max(lo, 1e-9):
+                continue
+            f = (prof - lo) / (hi - lo)
+            ss = s
+            if f[0] > f[-1]:
+                f, ss = f[::-1], -s[::-1]
+            f = np.maximum.accumulate(f)
+            x20, x80 = np.interp(0.2, f, ss), np.interp(0.8, f, ss)
+            X = _plane_points(camera, plane_normal, offset, [c + x20 * nn, c + x80 * nn, c - nn, c + nn])
+            P.append(_plane_points(camera, plane_normal, offset, [c])[0])
+            W.append(float(np.linalg.norm(X[1] - X[0])))
+            F.append(float(np.linalg.norm(X[3] - X[2])) / 2.0)
+    return np.array(P).reshape(-1, 3), np.array(W), np.array(F)
+
+
+def penumbra_gradient(points, widths, footprints, direction):
+    """How the penumbra widens along ``direction``: the least-squares slope of ``width ~ b0 + b1 (p .
+    direction) + b2 footprint`` and its t statistic (``b1 / se(b1)``). Positive: wider towards
+    ``+direction``, so the occluders (and the sun) lie towards ``-direction``. (0, 0) with fewer than 8
+    samples."""
+    if len(widths) < 8:
+        return 0.0, 0.0
+    A = np.stack([np.ones_like(widths), points @ direction, footprints], axis=1)
+    coef, *_ = np.linalg.lstsq(A, widths, rcond=None)
+    resid = widths - A @ coef
+    dof = max(len(widths) - 3, 1)
+    cov = np.linalg.pinv(A.T @ A) * float(resid @ resid) / dof
+    se = float(np.sqrt(max(cov[1, 1], 1e-30)))
+    return float(coef[1]), float(coef[1] / se)
+
+
+@dataclass
+class OpeningHypothesis:
+    """A sun through an out-of-view opening whose sill and head cast the ``sill`` family's edges and
+    whose jambs (vertical) cast the ``jamb`` family's."""
+
+    direction: np.ndarray
+    jamb: int                    # index of the jamb family (0 or 1)
+    sign: int                    # +1: the sun's azimuth along +families[jamb].direction
+    zenith_deg: float
+    patch_depth_m: float         # the patch's extent perpendicular to the window wall
+    family_term: float
+    penumbra_term: float
+    visibility_term: float
+    wall_inward: np.ndarray | None = None     # (3,) the window wall's inward normal n_in
+    patch_points: np.ndarray | None = None    # (K, 3) lit points of the patch (a subsample)
+
+    @property
+    def score(self) -> float:
+        """The sum of the three terms (log-odds-like; see :func:`opening_hypotheses`)."""
+        return self.family_term + self.penumbra_term + self.visibility_term
+
+
+def opening_hypotheses(edges: list, families: list, camera, shading, plane_normal, offset, lit_points,
+                       scorer=None, window_height: float | None = None, use=OPENING_CUES):
+    """The sun from a sunlit patch cast on the receiving plane through an opening out of view: four
+    hypotheses (which family is the sill's, which way the sun is), each scored.
+
+    A window in a wall casts a parallelogram: its sill and head cast edges parallel to the wall's base
+    (so to one of the room's Manhattan directions), its vertical jambs cast edges along the sun's
+    azimuth. For a hypothesis (sill family ``s``, jamb family ``a``, sign) the azimuth is ``h = +-a``,
+    the wall's inward normal ``n_in`` is perpendicular to ``s`` and faces away from the sun, and the lit
+    patch's extent along ``n_in``, ``L`` (1st to 99th percentile of ``lit_points``), is the window's
+    height times ``tan(zenith) (-h . n_in)``; the window-height prior ``window_height`` gives the zenith.
+
+    Scores (summed; which ``use`` includes):
+
+    - ``family``: the sill family is the more Manhattan-aligned one: ``clip((m_jamb - m_sill) / 2 deg,
+      -3, 3) / 2`` (no walls in view: 0);
+    - ``penumbra``: a penumbra is the distance to its occluder times the sun's 0.53 degrees, and that
+      distance grows with the distance from the window's wall, so penumbrae widen along ``n_in``:
+      ``clip(t / 2, -3, 3)`` with ``t`` the t statistic of :func:`penumbra_gradient` along ``n_in`` over
+      both families' edges (the image's own blur regressed out);
+    - ``visibility``: ``-10 x`` the fraction of sunlit samples whose ray towards the sun a surface in
+      view blocks (:func:`visibility_scorer`; a seen wall cannot hold the opening).
+
+    Parameters
+    ----------
+    edges : list of ShadowEdge
+    families : list of PatchFamily
+        :func:`patch_families`.
+    camera : Camera
+    shading : (H, W, 3) array
+        Where the penumbrae are measured.
+    plane_normal : (3,) array; offset : float
+        The receiving plane ``n . X = offset``.
+    lit_points : (K, 3) array
+        Sunlit points on the plane.
+    scorer : callable, optional
+        :func:`visibility_scorer`.
+    window_height : float
+        Metres (:data:`WINDOW_HEIGHT_M`).
+    use : tuple of str
+        The cues scored (an ablation leaves some out).
+
+    Returns
+    -------
+    list of OpeningHypothesis
+        Best first; empty when there are not two families at least 20 degrees apart, fewer than 20 lit
+        points, or no hypothesis has a patch extent of at least 2% of the plane's distance.
+
+    References
+    ----------
+    Projective-shading paper, §3.1.2 (the sunlit region is the opening's projection; Fig. 5's planes of
+    the jamb edges contain the sun). The family, penumbra and visibility cues and the window-height prior
+    are this implementation's (issue 16, item 2), measured alone and together in docs/benchmarks.md.
+    """
+    n = normalize(plane_normal)
+    window_height = WINDOW_HEIGHT_M if window_height is None else window_height
+    lit_points = np.asarray(lit_points, np.float64).reshape(-1, 3)
+    if (len(families) < 2 or len(lit_points) < 20
+            or abs(families[0].direction @ families[1].direction) > np.cos(np.radians(20.0))):
+        return []
+    P = W = F = None
+    if "penumbra" in use:
+        P, W, F = penumbra_samples(edges, np.concatenate([f.members for f in families]), shading, camera, n,
+                                   offset)
+    out = []
+    for j in (0, 1):
+        a, sill = families[j], families[1 - j]
+        fam = 0.0
+        if "family" in use and min(a.manhattan_deg, sill.manhattan_deg) < 90.0:
+            fam = float(np.clip((a.manhattan_deg - sill.manhattan_deg) / 2.0, -3, 3)) / 2.0
+        for sign in (1, -1):
+            h = sign * a.direction
+            n_in = normalize(np.cross(n, sill.direction))
+            n_in = n_in if n_in @ h < 0 else -n_in
+            c = float(-h @ n_in)
+            lo, hi = np.percentile(lit_points @ n_in, [1, 99])
+            L = float(hi - lo)
+            if 0.02 * abs(offset) > L or c < 0.05:
+                continue
+            z = np.arctan2(L, window_height * c)
+            v = np.cos(z) * n + np.sin(z) * h
+            pt = 0.0
+            if P is not None:
+                pt = float(np.clip(penumbra_gradient(P, W, F, n_in)[1] / 2.0, -3, 3))
+            vt = 0.0
+            if scorer is not None and "visibility" in use:
+                vt = -10.0 * float(scorer(v[None])[1][0])
+            out.append(OpeningHypothesis(v, j, sign, float(np.degrees(z)), L, fam, pt, vt, n_in,
+                                         lit_points[:: max(1, len(lit_points) // 2000)]))
+    return sorted(out, key=lambda hy: -hy.score)
+
+
 @dataclass
 class SunEstimate:
     direction: np.ndarray
@@ -914,6 +1179,24 @@ class SunEstimate:
     search: VisibilitySearch | None = None
     shading_fit: ShadingFit | None = None
     tried: list = field(default_factory=list)    # names of the initial estimators tried, in order
+    rivals: list = field(default_factory=list)   # Rival: the best other hypotheses, best first
+    confidence: float = 0.0                      # in [0, 1]: how clearly the answer beats its rivals
+    irradiance: np.ndarray | None = None         # the sun's irradiance from the shading (SPEC units, RGB)
+    opening: OpeningHypothesis | None = None     # from_opening_patch's answer (the window out of view)
+
+    def uncertainty(self, confident: float | None = None) -> str | None:
+        """The warning for an estimate whose confidence is below ``confident`` (default
+        :data:`CONFIDENT`): its best rival and the remedies; None for a confident one."""
+        if self.confidence >= (CONFIDENT if confident is None else confident):
+            return None
+        rival = ""
+        if self.rivals:
+            r = self.rivals[0]
+            ang = float(np.degrees(np.arccos(np.clip(r.direction @ self.direction, -1, 1))))
+            rival = f"; a rival ({r.source}) {ang:.0f} deg away fits nearly as well"
+        return (f"the sun direction is uncertain (confidence {self.confidence:.2f}{rival}): check it with "
+                "`sunlit sun --scene DIR -o overlay.png`, or give --sun-lines (a point on an occluder, then "
+                "its shadow's) or --sun-dir X,Y,Z")
 
     def record(self) -> dict:
         """The estimate as a JSON-serialisable dict for the run record.
@@ -924,7 +1207,9 @@ class SunEstimate:
             ``sun_direction``, ``sun_direction_initial``, ``sun_direction_source``, ``sun_refined``,
             ``sun_estimators_tried``, ``sun_notes``, ``shadow_edges`` (``total``, ``inliers``); with sunlit
             regions ``sunlit_threshold`` and ``sunlit_contrast``; with a search ``visibility_score``; with a
-            shading-fit direction ``shading_fit_direction`` and ``shading_fit_rank``.
+            shading-fit direction ``shading_fit_direction`` and ``shading_fit_rank``; always ``sun_confidence``
+            and ``sun_rivals`` (each ``direction``, ``score``, ``source``, ``angle_to_sun_deg``); with an
+            irradiance ``sun_irradiance_estimate`` (:func:`sun_irradiance_from_shading`).
         """
         rec = {"sun_direction": self.direction.tolist(), "sun_direction_initial": self.initial.tolist(),
                "sun_direction_source": self.initial_source, "sun_refined": self.refined,
@@ -938,6 +1223,11 @@ class SunEstimate:
         if self.shading_fit is not None and self.shading_fit.direction is not None:
             rec["shading_fit_direction"] = self.shading_fit.direction.tolist()
             rec["shading_fit_rank"] = self.shading_fit.rank
+        rec["sun_confidence"] = float(self.confidence)
+        if self.irradiance is not None:
+            rec["sun_irradiance_estimate"] = self.irradiance.tolist()
+        rec["sun_rivals"] = [r.record() | {"angle_to_sun_deg": float(np.degrees(np.arccos(np.clip(
+            r.direction @ self.direction, -1, 1))))} for r in self.rivals]
         return rec
 
 
@@ -962,6 +1252,12 @@ class SunEvidence:
     scorer: object = None
     search: VisibilitySearch | None = None
     fit: ShadingFit | None = None
+    offset: float | None = None  # the receiving plane n . X = offset (camera space; negative)
+    walls: list = field(default_factory=list)      # wall normals in view (wall_normals)
+    rivals: list | None = None   # set by an estimator that ranks its own hypotheses
+    jamb_edges: list = field(default_factory=list)   # from_opening_patch: indices of the jamb family's edges
+    opening: object = None       # from_opening_patch: its best OpeningHypothesis
+    confidence: float | None = None
 
     def shading_fit(self) -> ShadingFit:
         """The closed-form shading fit, computed once (:func:`sun_from_shading`) and kept in ``fit``.
@@ -1033,6 +1329,72 @@ def from_visibility(ev: SunEvidence):
         return ev.search.direction, f"visibility search (score {ev.search.score:.2f})"
     ev.notes.append(f"visibility search inconclusive (score {ev.search.score:.2f} < {ev.min_score})")
     return None
+
+
+def patch_pixels(regions: SunlitRegions, receiver, edges: list, grow_frac: float = 0.01):
+    """The sunlit patch the edges bound: the receiver's sunlit pixels inside the convex hull of the
+    edges' endpoints, grown by ``grow_frac`` of the width (the hull's own edges are the patch's).
+
+    Returns
+    -------
+    (H, W) bool
+    """
+    lit = regions.lit & (receiver if receiver is not None else True)
+    if len(edges) < 2:
+        return lit
+    pts = np.array([p for e in edges for p in (e.p0, e.p1)], np.float32) - 0.5
+    hull = cv2.convexHull(pts)
+    mask = np.zeros(lit.shape, np.uint8)
+    cv2.fillConvexPoly(mask, np.round(hull[:, 0]).astype(np.int32), 1)
+    r = max(1, int(grow_frac * lit.shape[1]))
+    mask = cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
+    return lit & (mask > 0)
+
+def from_opening_patch(ev: SunEvidence):
+    """A sunlit patch on the receiving plane cast through an opening out of view
+    (:func:`opening_hypotheses`): the jamb edges give the azimuth's line, the Manhattan-aligned sill and
+    head edges the wall, the penumbrae and the geometry in view the sign, the patch's extent with the
+    window-height prior the elevation.
+
+    Parameters
+    ----------
+    ev : SunEvidence
+        Needs ``regions``, ``offset`` and two families of edges on the plane (else None); uses ``walls`` and
+        ``scorer`` (made here when no earlier estimator made it); sets ``rivals`` and ``confidence``.
+
+    Returns
+    -------
+    (direction, source) or None
+        ``source``: ``"opening out of view (sill/head and jamb edges)"``.
+    """
+    if ev.regions is None or ev.offset is None:
+        return None
+    fams = patch_families(ev.edges, ev.plane_normal, ev.walls)
+    if len(fams) < 2:
+        return None
+    if ev.scorer is None:
+        ev.scorer = visibility_scorer(ev.camera, ev.depth, ev.normal, ev.regions, receiver=ev.receiver,
+                                      point=ev.point)
+    rows, cols = np.nonzero(patch_pixels(ev.regions, ev.receiver, [ev.edges[k] for f in fams for k in f.members]))
+    if rows.size > 20000:
+        keep = np.linspace(0, rows.size - 1, 20000).astype(int)
+        rows, cols = rows[keep], cols[keep]
+    lit_points = _plane_points(ev.camera, ev.plane_normal, ev.offset, np.stack([cols + 0.5, rows + 0.5], axis=1))
+    hyps = opening_hypotheses(ev.edges, fams, ev.camera, ev.shading, ev.plane_normal, ev.offset, lit_points,
+                              ev.scorer, window_height=WINDOW_HEIGHT_M, use=OPENING_CUES)
+    if not hyps:
+        return None
+    best = hyps[0]
+    ev.jamb_edges = [int(k) for k in fams[best.jamb].members]
+    ev.opening = best
+    ev.rivals = [Rival(hy.direction, hy.score, f"opening, jamb family {hy.jamb}, sign {hy.sign:+d}")
+                 for hy in hyps[1:]]
+    ev.confidence = float(np.tanh(0.5 * (best.score - hyps[1].score))) if len(hyps) > 1 else 0.5
+    ev.notes.append(f"opening out of view: zenith {best.zenith_deg:.0f} deg from the patch's "
+                    f"{best.patch_depth_m:.2f} m and a {WINDOW_HEIGHT_M:g} m window (prior); cues family "
+                    f"{best.family_term:+.1f}, penumbra {best.penumbra_term:+.1f}, visibility "
+                    f"{best.visibility_term:+.1f}")
+    return best.direction, "opening out of view (sill/head and jamb edges)"
 
 
 def from_shading_fit(ev: SunEvidence):
@@ -1141,14 +1503,103 @@ def from_low_rank_shading_fit(ev: SunEvidence):
     return None
 
 
+def sun_irradiance_from_shading(shading, normal, regions: SunlitRegions | None, receiver, v,
+                                band_frac: float = 0.03):
+    """The sun's irradiance on a surface facing it (lighting.json's ``sun_irradiance``, SPEC units) from
+    the shading: ``pi (S_lit - S_shadow) / (n . v)`` per channel, the medians of the receiver's sunlit
+    and shadowed pixels within ``band_frac`` of the width of the sunlit region's boundary (where the
+    light from everything else is the same on both sides; SPEC: shading is irradiance / pi).
+
+    Returns
+    -------
+    (3,) float64 or None
+        None without regions, with fewer than 20 pixels on either side, or when ``n . v < 0.05``.
+    """
+    if regions is None:
+        return None
+    rec = receiver if receiver is not None else np.ones(regions.lit.shape, bool)
+    r = max(2, int(band_frac * regions.lit.shape[1]))
+    ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    lit_u8 = (regions.lit & rec).astype(np.uint8)
+    # inside the lit region but not at its edge (penumbra), and just outside it
+    inner = cv2.erode(lit_u8, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))) > 0
+    lit = inner & ~(cv2.erode(lit_u8, ker) > 0)
+    near = cv2.dilate(lit_u8, ker) > 0
+    shadow = regions.shadow & rec & near & ~(cv2.dilate(lit_u8, cv2.getStructuringElement(
+        cv2.MORPH_ELLIPSE, (5, 5))) > 0)
+    if lit.sum() < 20 or shadow.sum() < 20:
+        return None
+    S = np.asarray(shading, np.float64)[..., :3]
+    cos = float(np.median(np.asarray(normal, np.float64)[lit] @ normalize(v)))
+    if cos < 0.05:
+        return None
+    return np.pi * (np.median(S[lit], axis=0) - np.median(S[shadow], axis=0)) / cos
+
+
 #: The initial estimators, tried in this order; the first answer is refined.
-INITIAL_ESTIMATORS = (from_envmap, from_visibility, from_shading_fit, from_shading_and_edge_plane,
-                      from_edge_plane_prior, from_low_rank_shading_fit)
+INITIAL_ESTIMATORS = (from_envmap, from_visibility, from_opening_patch, from_shading_fit,
+                      from_shading_and_edge_plane, from_edge_plane_prior, from_low_rank_shading_fit)
+#: Outdoors there is no window: the same without :func:`from_opening_patch`.
+OUTDOOR_ESTIMATORS = tuple(f for f in INITIAL_ESTIMATORS if f is not from_opening_patch)
+
+
+def visibility_rivals(search: VisibilitySearch, direction, min_sep_deg: float = 20.0, k: int = 3) -> list:
+    """The best directions of a visibility search at least ``min_sep_deg`` from ``direction`` and from
+    each other (greedy, best first): the search's rival hypotheses.
+
+    Returns
+    -------
+    list of Rival
+    """
+    order = np.argsort(-search.scores)
+    picked, out = [normalize(direction)], []
+    cos_sep = np.cos(np.radians(min_sep_deg))
+    for i in order:
+        d = search.directions[i]
+        if all(d @ q < cos_sep for q in picked):
+            picked.append(d)
+            out.append(Rival(normalize(d), float(search.scores[i]), "visibility search"))
+            if len(out) == k:
+                break
+    return out
+
+
+def mirrored_azimuth(v, plane_normal) -> np.ndarray:
+    """``v`` with its component in the plane reversed (the single-floor ambiguity's rival)."""
+    n = normalize(plane_normal)
+    return normalize((v @ n) * n - (v - (v @ n) * n))
+
+
+def rivals_and_confidence(ev: SunEvidence, v, source: str):
+    """The rivals and confidence of an answer whose estimator did not rank its own hypotheses.
+
+    - envmap: no rival, confidence 1 (the map shows the sun);
+    - visibility search: its best directions 20 degrees away (:func:`visibility_rivals`), confidence
+      ``clip((s - s_rival) / 0.2, 0, 1)``;
+    - the others: the mirrored azimuth (:func:`mirrored_azimuth`) scored by the visibility scorer, the
+      same formula (0 without a scorer: nothing in view tells them apart).
+
+    Returns
+    -------
+    (list of Rival, float)
+    """
+    if source.startswith("envmap"):
+        return [], 1.0
+    if ev.search is not None and source.startswith("visibility"):
+        rivals = visibility_rivals(ev.search, v)
+        if not rivals:
+            return [], 1.0
+        return rivals, float(np.clip((ev.search.score - rivals[0].score) / 0.2, 0.0, 1.0))
+    m = mirrored_azimuth(v, ev.plane_normal)
+    if ev.scorer is None:
+        return [Rival(m, 0.0, "mirrored azimuth")], 0.0
+    s_v, s_m = ev.scorer(np.stack([v, m]))[0]
+    return [Rival(m, float(s_m), "mirrored azimuth")], float(np.clip((s_v - s_m) / 0.2, 0.0, 1.0))
 
 
 def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, receiver=None,
                  refine: bool = True, estimators=INITIAL_ESTIMATORS, max_deg: float = 70.0,
-                 min_score: float = 0.3, point=None) -> SunEstimate:
+                 min_score: float = 0.3, point=None, plane_offset: float | None = None) -> SunEstimate:
     """The whole §3.1.2 estimate: sunlit regions, an initial direction from
     the first of ``estimators`` that gives one, refinement by the shadow
     edges, and at most ``max_deg`` from the plane normal.
@@ -1170,6 +1621,9 @@ def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, rece
     max_deg, min_score : float
         The elevation limit and the visibility search's least score.
     point : (3,) the insertion point (samples near it weigh more)
+    plane_offset : float, optional
+        The receiving plane ``plane_normal . X = plane_offset``; default: the median over ``receiver``'s
+        pixels, else ``plane_normal . point`` (:func:`from_opening_patch` needs it).
 
     Returns
     -------
@@ -1192,11 +1646,19 @@ def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, rece
     regions = sunlit_mask(shading, valid_geometry(d, normal), region=receiver)
     if regions is None:
         notes.append("no sunlit region found in the shading")
-    edges = []
+    edges, walls = [], []
     if regions is not None:
         edges = shadow_edges(regions, camera, d, normal)
-        mark_wall_parallel(edges, wall_normals(normal, valid_geometry(d, normal), n_o))
-    ev = SunEvidence(camera, d, normal, shading, n_o, envmap, receiver, point, min_score, regions, edges, notes)
+        walls = wall_normals(normal, valid_geometry(d, normal), n_o)
+        mark_wall_parallel(edges, walls)
+    if plane_offset is None and receiver is not None and receiver.any():
+        rows, cols = np.nonzero(receiver)
+        pts = camera.unproject(np.stack([cols + 0.5, rows + 0.5], axis=1), d[rows, cols])
+        plane_offset = float(np.median(pts @ n_o))
+    elif plane_offset is None and point is not None:
+        plane_offset = float(np.asarray(point) @ n_o)
+    ev = SunEvidence(camera, d, normal, shading, n_o, envmap, receiver, point, min_score, regions, edges, notes,
+                     offset=plane_offset, walls=walls)
     v0, source, tried = None, None, []
     for estimator in estimators:
         found = estimator(ev)
@@ -1209,7 +1671,16 @@ def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, rece
                              "geometry)")
     v0 = normalize(v0)
     v, refined = v0, False
-    if refine and regions is not None:
+    if refine and ev.jamb_edges:
+        # the opening's answer lies in its jamb edges' plane by construction (Fig. 5's refinement
+        # with the edges it used; the sill and head edges' occluders are not normal-aligned)
+        for e in edges:
+            e.inlier = False
+        for k in ev.jamb_edges:
+            edges[k].inlier = True
+        refined = True
+        notes.append(f"{len(ev.jamb_edges)} of {len(edges)} shadow edges (the opening's jambs)")
+    elif refine and regions is not None:
         ref = refine_with_edges(v0, edges)
         notes.append(ref.note)
         if ref.used_edges:
@@ -1225,12 +1696,96 @@ def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, rece
         notes.append("using the initial sun direction")
     v = limit_to_normal(v, n_o, max_deg)
     fit = ev.shading_fit() if regions is not None else None   # for the record: the closed-form alternative
-    return SunEstimate(v, v0, source, refined, notes, regions, edges, ev.search, fit, tried)
+    if ev.rivals is not None:
+        rivals, confidence = ev.rivals, ev.confidence
+    else:
+        rivals, confidence = rivals_and_confidence(ev, v, source)
+    irradiance = sun_irradiance_from_shading(shading, normal, regions, receiver, v)
+    opening = ev.opening if source.startswith("opening") else None
+    return SunEstimate(v, v0, source, refined, notes, regions, edges, ev.search, fit, tried, rivals, confidence,
+                       irradiance, opening)
 
 
-__all__ = ["INITIAL_ESTIMATORS", "ShadingFit", "ShadowEdge", "SunEstimate", "SunFromPairs", "SunEvidence",
+def sun_patch_point(camera, depth, regions: SunlitRegions | None, receiver):
+    """The 3D centroid of the largest connected sunlit patch on ``receiver`` (8-connected), the point the
+    visibility search focuses on when the estimate is the photo's, not a click's; None without one.
+
+    Parameters
+    ----------
+    camera : Camera
+    depth : (H, W) z-depth
+    regions : SunlitRegions or None
+    receiver : (H, W) bool or None
+
+    Returns
+    -------
+    (3,) float64 or None
+    """
+    if regions is None or receiver is None:
+        return None
+    lit = (regions.lit & receiver).astype(np.uint8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(lit, connectivity=8)
+    if n < 2:
+        return None
+    k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    rows, cols = np.nonzero(lab == k)
+    return camera.unproject(np.stack([cols + 0.5, rows + 0.5], axis=1), depth[rows, cols]).mean(axis=0)
+
+
+def estimate_photo_sun(camera, depth, normal, shading, plane, envmap=None, refine: bool = True,
+                       estimators=None):
+    """One sun per photo: :func:`estimate_sun` on the whole surface a click's ``plane`` selects
+    (:func:`~sunlit.geometry.plane.surface_plane`: its least-squares plane and all its pixels), focused
+    on its largest sunlit patch (:func:`sun_patch_point`) rather than on the click. Any click on one
+    surface gives the same estimate (issue 16, item 1).
+
+    Parameters
+    ----------
+    camera : Camera
+    depth : (H, W) or (H, W, 1) z-depth; normal : (H, W, 3); shading : (H, W, 3)
+    plane : Plane
+        A plane on the receiving surface (a click's, :func:`~sunlit.geometry.plane.plane_at`).
+    envmap : equirect envmap, optional
+    refine : bool
+        As :func:`estimate_sun`.
+    estimators : sequence, optional
+        As :func:`estimate_sun` (default :data:`INITIAL_ESTIMATORS`; outdoors
+        :data:`OUTDOOR_ESTIMATORS`).
+
+    Returns
+    -------
+    (SunEstimate, Plane, receiver)
+        The estimate, the surface's plane and its (H, W) bool pixels.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`estimate_sun`.
+
+    Notes
+    -----
+    Measured on the benchmark (docs/benchmarks.md, issue 16): focusing on the click's neighbourhood
+    instead scored the same cases a few degrees better in median only because the benchmark clicks next to
+    the sunlit patch; it made one room's sun change by 70 degrees between clicks on the held-out rooms.
+    """
+    from sunlit.geometry.plane import surface_plane
+    d = np.asarray(depth, np.float32)
+    d = d[..., 0] if d.ndim == 3 else d
+    surf, receiver = surface_plane(camera, d, plane, normal)
+    regions = sunlit_mask(shading, valid_geometry(d, normal), region=receiver)
+    point = sun_patch_point(camera, d, regions, receiver)
+    est = estimate_sun(camera, d, normal, shading, surf.normal, envmap=envmap, receiver=receiver, refine=refine,
+                       point=point, plane_offset=float(surf.normal @ surf.point),
+                       estimators=INITIAL_ESTIMATORS if estimators is None else estimators)
+    return est, surf, receiver
+
+
+__all__ = ["CONFIDENT", "INITIAL_ESTIMATORS", "OPENING_CUES", "OUTDOOR_ESTIMATORS", "OpeningHypothesis",
+           "PatchFamily", "Rival", "ShadingFit", "ShadowEdge", "SunEstimate", "SunEvidence", "SunFromPairs",
            "SunlitRegions", "VisibilitySearch", "estimate_sun", "from_edge_plane_prior", "from_envmap",
-           "from_low_rank_shading_fit", "from_shading_and_edge_plane", "from_shading_fit", "from_visibility",
-           "limit_to_normal", "refine_with_edges", "shadow_edges", "sun_from_edge_plane", "sun_from_envmap",
-           "sun_from_point_pairs", "sun_from_shading", "sun_from_shading_and_edges", "sun_visibility_search",
-           "sunlit_mask", "visibility_scorer"]
+           "from_low_rank_shading_fit", "from_opening_patch", "from_shading_and_edge_plane", "from_shading_fit",
+           "from_visibility", "limit_to_normal", "mirrored_azimuth", "opening_hypotheses", "patch_families",
+           "patch_pixels", "penumbra_gradient", "penumbra_samples", "refine_with_edges", "rivals_and_confidence",
+           "shadow_edges", "sun_from_edge_plane", "sun_from_envmap", "sun_from_point_pairs", "sun_from_shading",
+           "sun_from_shading_and_edges", "sun_irradiance_from_shading", "sun_patch_point", "sun_visibility_search",
+           "sunlit_mask", "visibility_rivals", "visibility_scorer"]

@@ -89,6 +89,7 @@ class Prepared:
     refined: tuple | None = None   # (lit mask, k) of the shadow refinement applied to the ratio
     rendered: Scene | None = None  # the insertion scene as rendered (for --blend)
     sun_lines: object = None       # SunFromPairs of --sun-lines (projective), found once in prepare
+    sun_lines_check: dict | None = None   # the lines' sun against the estimate from the shadows
 
     @property
     def scale(self) -> float:
@@ -306,25 +307,68 @@ def receiver(prep: Prepared):
     return receiver_pixels(prep.scene.camera, prep.scene.depth, prep.plane)
 
 
-def estimate_sun_step(prep: Prepared, receiver_mask):
+#: ``--sun-lines`` are checked against the estimate from the shadows: a warning when they are more than
+#: this many degrees apart and the estimate's confidence is at least
+#: :data:`~sunlit.lighting.sun_estimation.CONFIDENT`. 15 degrees is the
+#: 90th percentile of the confident estimates' error on the benchmark (docs/benchmarks.md, issue 16).
+SUN_LINES_TOLERANCE_DEG = 15.0
+
+
+def estimate_sun_step(prep: Prepared, receiver_mask=None, outdoor: bool = False):
     """§3.1.2 when the sun direction is not given: sets ``prep.sun_dir`` and
     returns the :class:`~sunlit.lighting.sun_estimation.SunEstimate` (None
-    when the direction was given). Warns when the edges did not refine it."""
-    from sunlit.lighting.sun_estimation import estimate_sun
-    if prep.sun_dir is not None:
-        return None
+    when the direction was given). One sun per photo: the estimate is made on the
+    whole surface the click selects (:func:`~sunlit.lighting.sun_estimation.estimate_photo_sun`),
+    so any click on it gives the same sun. Warns when the edges did not refine it and
+    when its confidence is below :data:`~sunlit.lighting.sun_estimation.CONFIDENT` (naming the remedies). With
+    ``--sun-lines`` the estimate is made only to check the lines (``prep.sun_lines_check``).
+    ``receiver_mask`` is not used (kept for callers of the click's receiver); ``outdoor``: without the
+    opening-out-of-view estimator (:data:`~sunlit.lighting.sun_estimation.OUTDOOR_ESTIMATORS`)."""
+    from sunlit.lighting.sun_estimation import INITIAL_ESTIMATORS, OUTDOOR_ESTIMATORS, estimate_photo_sun
     scene = prep.scene
+    if prep.sun_dir is not None:
+        if prep.sun_lines is not None and prep.sun_dir_source == "--sun-lines":
+            prep.sun_lines_check = check_sun_lines(prep)
+        return None
     scene.require("camera", "depth", "normal", "shading",
                   why="estimating the sun direction (or give --sun-dir X,Y,Z)")
     try:
-        est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, prep.plane.normal,
-                           envmap=scene.envmap, receiver=receiver_mask, point=prep.plane.point)
+        est = estimate_photo_sun(scene.camera, scene.depth, scene.normal, scene.shading, prep.plane,
+                                 envmap=scene.envmap,
+                                 estimators=OUTDOOR_ESTIMATORS if outdoor else INITIAL_ESTIMATORS)[0]
     except ParameterError as exc:
         raise ParameterError(f"{exc}; give --sun-dir X,Y,Z") from None
     prep.sun_dir, prep.sun_dir_source = est.direction, est.initial_source
     if not est.refined:
         warnings.warn("; ".join(est.notes), SunlitWarning, stacklevel=2)
+    message = est.uncertainty()
+    if message is not None:
+        warnings.warn(message, SunlitWarning, stacklevel=2)
     return est
+
+
+def check_sun_lines(prep: Prepared) -> dict | None:
+    """The ``--sun-lines`` sun against the estimate from the shadows (when the scene has what the
+    estimate needs): ``sun_lines_vs_estimate_deg``, ``sun_estimate_direction`` and
+    ``sun_estimate_confidence``; warns when they are more than :data:`SUN_LINES_TOLERANCE_DEG` apart and
+    the estimate is confident (:data:`~sunlit.lighting.sun_estimation.CONFIDENT`). None when nothing can
+    be estimated."""
+    from sunlit.lighting.sun_estimation import CONFIDENT, estimate_photo_sun
+    scene = prep.scene
+    if any(getattr(scene, n) is None for n in ("depth", "normal", "shading")):
+        return None
+    try:
+        est = estimate_photo_sun(scene.camera, scene.depth, scene.normal, scene.shading, prep.plane,
+                                 envmap=scene.envmap)[0]
+    except ParameterError:
+        return None
+    ang = float(np.degrees(np.arccos(np.clip(est.direction @ prep.sun_dir, -1, 1))))
+    if ang > SUN_LINES_TOLERANCE_DEG and est.confidence >= CONFIDENT:
+        warnings.warn(f"the sun of --sun-lines is {ang:.0f} deg from the one the shadows give (confidence "
+                      f"{est.confidence:.2f}); check that each line goes from a point on the occluder to the "
+                      "point of its shadow", SunlitWarning, stacklevel=2)
+    return {"sun_lines_vs_estimate_deg": ang, "sun_estimate_direction": est.direction.tolist(),
+            "sun_estimate_confidence": float(est.confidence)}
 
 
 # ---------------------------------------------------------------------------
@@ -468,6 +512,7 @@ def base_record(prep: Prepared, method: str) -> dict:
         **(prep.lamps_info or {}),
         **({"sun_lines": [np.ravel(ln).tolist() for ln in req.estimation.sun_lines], **prep.sun_lines.record()}
            if prep.sun_lines is not None else {}),
+        **(prep.sun_lines_check or {}),
         **({"blend": str(req.blend)} if req.blend is not None else {}),
     }
 

@@ -110,7 +110,7 @@ def sun_step(prep, receiver):
         obj, shd = ((np.asarray(ln) + 0.5) * prep.scale for ln in lines)
         prep.sun_dir, prep.sun_dir_source = sun_from_shadow_lines(scene.camera, prep.plane, obj, shd), "--sun-lines"
     elif prep.sun_dir is None:
-        est = ins.estimate_sun_step(prep, receiver)
+        est = ins.estimate_sun_step(prep, receiver, outdoor=True)
         if req.outdoor.sky_sun:
             checked = sun_from_shadows_and_sky(est, scene.camera, scene.depth, scene.normal,
                                                _sky(scene, up, max_pixels=400), up,

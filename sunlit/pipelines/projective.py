@@ -65,9 +65,12 @@ class ProjectiveLighting:
     sun_estimate: object = None
 
 
-def estimate_envmap_step(prep, regions, receiver):
+def estimate_envmap_step(prep, regions, receiver, sun_estimate=None):
     """The envmap from the photo (reprojected and calibrated) when none is
-    given; returns its record, or None when the envmap was given."""
+    given; returns its record, or None when the envmap was given. The
+    directions the photo does not show are filled from the room completed as
+    a box (issue 16, item 4), with the window out of view the sun estimate
+    found (``sun_estimate.opening``) showing the sky."""
     scene = prep.scene
     if scene.envmap is not None:
         return None
@@ -76,9 +79,13 @@ def estimate_envmap_step(prep, regions, receiver):
     # An estimated (photo-only) shading is grey: scale the envmap to it in
     # luminance only, keeping the photo's colour (sunlit.estimation.photo_only).
     estimated = prep.estimated is not None and "shading" in prep.estimated.get("estimated", [])
+    opening = None
+    est = sun_estimate
+    if est is not None and est.opening is not None and est.irradiance is not None:
+        opening = (est.direction, est.opening.wall_inward, est.opening.patch_points, est.irradiance)
     env, info = envmap_from_photo(scene.camera, scene.depth, scene.image, prep.plane.point, prep.plane.normal,
                                   shading=scene.shading, shadow=shadow, at=prep.pixel,
-                                  per_channel=not estimated)
+                                  per_channel=not estimated, normal=scene.normal, opening=opening)
     scene.envmap = env
     return info
 
@@ -122,7 +129,7 @@ def estimate_lighting(prep) -> ProjectiveLighting:
                                   if scene.depth is not None and scene.normal is not None else None,
                                   region=receiver)
     with timer.stage("envmap"):
-        env_info = estimate_envmap_step(prep, regions, receiver)
+        env_info = estimate_envmap_step(prep, regions, receiver, est)
         calib = calibrate_envmap_step(prep, regions, receiver) if env_info is None else None
     given = [n for n in ("sun_direction",) if n in scene.lighting] + (["envmap"] if env_info is None else [])
     record = {**(est.record() if est is not None else {}),

@@ -3,20 +3,21 @@
 inliers red, the rest cyan)."""
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from sunlit.colour import linear_to_srgb
-from sunlit.errors import ParameterError
+from sunlit.errors import ParameterError, SunlitWarning
 from sunlit.geometry.directions import angular_error_deg
 from sunlit.geometry.pixels import valid_geometry
-from sunlit.geometry.plane import plane_from_depth_normal, receiver_pixels
+from sunlit.geometry.plane import Plane, plane_from_depth_normal
 from sunlit.io.images import write_picture
 from sunlit.io.outputs import check_output_path
 from sunlit.io.scene_folder import load_scene_folder
-from sunlit.lighting.sun_estimation import SunEstimate, estimate_sun
+from sunlit.lighting.sun_estimation import SunEstimate, estimate_photo_sun
 from sunlit.validate import check_pixel
 
 
@@ -35,14 +36,15 @@ def default_pixel(scene) -> tuple[int, int]:
 
 
 def estimate_at(scene, col: int, row: int, refine: bool = True):
-    """The §3.1.2 estimate on the plane of working pixel (``col``, ``row``): its depth
-    and normal, the pixels showing that plane as the receiver, the plane's point as
-    the insertion point. Returns (SunEstimate, Plane)."""
-    plane = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
-    est = estimate_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane.normal,
-                       envmap=scene.envmap, receiver=receiver_pixels(scene.camera, scene.depth, plane),
-                       refine=refine, point=plane.point)
-    return est, plane
+    """The §3.1.2 estimate on the surface of working pixel (``col``, ``row``): the plane its
+    depth and normal give selects the surface, and the photo's sun is estimated on all of it
+    (:func:`~sunlit.lighting.sun_estimation.estimate_photo_sun`; any pixel of the surface gives the
+    same estimate, as ``sunlit insert`` does). Returns (SunEstimate, Plane): the plane through the
+    pixel's point with the surface's normal."""
+    click = plane_from_depth_normal(scene.camera, scene.depth, scene.normal, col, row)
+    est, surf, _ = estimate_photo_sun(scene.camera, scene.depth, scene.normal, scene.shading, click,
+                                      envmap=scene.envmap, refine=refine)
+    return est, Plane(point=click.point, normal=surf.normal)
 
 
 def draw_overlay(scene, est: SunEstimate, plane, path):
@@ -61,6 +63,9 @@ def draw_overlay(scene, est: SunEstimate, plane, path):
     scale = 0.3 * float(np.linalg.norm(plane.point))
     arrows = [(est.initial, (255, 0, 255)), (est.direction, (0, 0, 255))]
     legend = "edges: inliers red, others cyan; sun: initial magenta, final red"
+    if est.rivals:                        # the best rival hypothesis, in orange
+        arrows.insert(0, (est.rivals[0].direction, (0, 140, 255)))
+        legend += f", best rival orange (confidence {est.confidence:.2f})"
     if "sun_direction" in scene.lighting:      # a reference answer: drawn in green
         arrows.insert(0, (np.asarray(scene.lighting["sun_direction"], float), (0, 200, 0)))
         legend += ", lighting.json green"
@@ -69,8 +74,9 @@ def draw_overlay(scene, est: SunEstimate, plane, path):
         if np.all(np.isfinite(q)):
             cv2.arrowedLine(img, tuple(int(x) for x in q[0]), tuple(int(x) for x in q[1]), col, lw + 1,
                             cv2.LINE_AA, tipLength=0.15)
-    cv2.putText(img, legend, (8, 18),
-                cv2.FONT_HERSHEY_SIMPLEX, 0.4 * lw, (255, 255, 255), 1, cv2.LINE_AA)
+    for i, line in enumerate(legend.replace("; ", ";\n").replace(", best", ",\nbest").split("\n")):
+        cv2.putText(img, line.strip(), (8, 18 + 16 * lw * i),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.4 * lw, (255, 255, 255), 1, cv2.LINE_AA)
     write_picture(path, img[..., ::-1])
 
 
@@ -93,6 +99,9 @@ def estimate_sun_cli(image, scene_dir, at=None, refine=True, overlay=None, max_s
     if not valid_geometry(scene.depth, scene.normal)[row, col]:
         raise ParameterError(f"--at {at[0]:g},{at[1]:g} has no depth/normal; pick a pixel on a visible surface")
     est, plane = estimate_at(scene, col, row, refine)
+    message = est.uncertainty()
+    if message is not None:
+        warnings.warn(message, SunlitWarning, stacklevel=2)
     rec = {"pixel": [int(v) if float(v).is_integer() else float(v) for v in at],
            "plane_normal": plane.normal.tolist(), **est.record()}
     if "sun_direction" in scene.lighting:
