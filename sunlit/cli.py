@@ -156,6 +156,10 @@ def _add_estimation(p, projective=True):
         g.add_argument("--no-envmap-calibration", action="store_true",
                        help="use a given envmap as it is (by default it is scaled so its shading on the "
                             "plane equals the photo's environment shading next to the object)")
+        g.add_argument("--unseen-fill", choices=["room", "mean"], default="room",
+                       help="without envmap.exr: the directions the photo does not show take the room "
+                            "completed as a box (with the window the sun came through, when out of view) "
+                            "or the mean of those it shows")
         g.add_argument("--lights", type=Path, metavar="lights.json",
                        help="a lights file from `sunlit lights`: its point lights (position, colour, power) "
                             "join the render, their pixels are taken out of the envmap so they do not count "
@@ -266,6 +270,7 @@ def _options(args) -> dict:
         "estimation": EstimationOptions(sun_dir=args.sun_dir, sun_lines=sun_lines if indoor else None,
                                         shadow_refine=a.get("shadow_refine", "auto"),
                                         calibrate_envmap=not a.get("no_envmap_calibration", False),
+                                        unseen_fill=a.get("unseen_fill", "room"),
                                         diffusion_model=a.get("diffusion_model"), lights=a.get("lights"),
                                         lights_exposure=a.get("lights_exposure")),
         "photo": PhotoOptions(camera_height=args.camera_height, fov_deg=args.fov, K=args.K,
@@ -590,6 +595,7 @@ def cmd_studio(args):
 ABLATIONS = [
     ("shadow_refine", lambda v: v != "auto", "shadow_refine", lambda v: f"shadow{v}", None),
     ("no_envmap_calibration", bool, "calibrate_envmap", lambda v: "nocalib", None),
+    ("unseen_fill", lambda v: v != "room", "unseen_fill", lambda v: f"unseen{v}", ("projective",)),
     ("near_field", lambda v: v != "room", "near_field", lambda v: f"near{v}", None),
     ("oracle_scale", bool, "oracle_scale", lambda v: "oraclescale", None),
     ("decomposition", lambda v: v != "sun_matte", "decomposition", lambda v: v, None),
@@ -657,6 +663,8 @@ def _add_bench(sub):
     g.add_argument("--shadow-refine", choices=["auto", "global", "none"], default="auto",
                    help="shadow refinement step 1 (tag shadowVALUE)")
     g.add_argument("--no-envmap-calibration", action="store_true", help="given envmaps used as they are (nocalib)")
+    g.add_argument("--unseen-fill", choices=["room", "mean"], default="room",
+                   help="projective, envmap estimated: the unseen directions' fill (tag unseenVALUE)")
     g.add_argument("--near-field", choices=list(NEAR_FIELDS), default="room",
                    help="what reflections and refractions see (tag nearVALUE)")
     g.add_argument("--decomposition", choices=["sun_matte", "retinex"], default="sun_matte",

@@ -107,8 +107,10 @@ class EstimationOptions:
     diffusion_model: Path | None = None  # local diffusers inpainting model (§3.3 step 2)
     lights: Path | None = None    # a lights file (sunlit lights): its point lights and sun join the render
     lights_exposure: float | None = None  # the photo's exposure in the lights file's units (default: looked up)
+    unseen_fill: str = "room"     # an estimated envmap's unseen directions: the completed room, or the seen mean
 
     def __post_init__(self):
+        self.unseen_fill = check_choice("--unseen-fill", self.unseen_fill, ("room", "mean"))
         self.lights = _path(self.lights)
         if self.lights_exposure is not None:
             self.lights_exposure = check_number("--lights-exposure", self.lights_exposure, 0, 1e9, lo_open=True)

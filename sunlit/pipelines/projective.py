@@ -85,7 +85,8 @@ def estimate_envmap_step(prep, regions, receiver, sun_estimate=None):
         opening = (est.direction, est.opening.wall_inward, est.opening.patch_points, est.irradiance)
     env, info = envmap_from_photo(scene.camera, scene.depth, scene.image, prep.plane.point, prep.plane.normal,
                                   shading=scene.shading, shadow=shadow, at=prep.pixel,
-                                  per_channel=not estimated, normal=scene.normal, opening=opening)
+                                  per_channel=not estimated, opening=opening,
+                                  normal=scene.normal if prep.req.estimation.unseen_fill == "room" else None)
     scene.envmap = env
     return info
 

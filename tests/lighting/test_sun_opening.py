@@ -243,3 +243,16 @@ def test_unseen_directions_see_the_completed_room_and_the_window():
     assert np.median(filled[up][:, 0]) == pytest.approx(0.5, abs=0.01)
     u, r = direction_to_equirect(normalize(centre - point)[None], 64, 32)
     assert filled[int(r[0]), int(u[0]), 0] == pytest.approx(sky[0], rel=0.15)     # not the wall's 0.5
+
+
+def test_envmap_from_photo_records_its_fill():
+    from sunlit.lighting.envmap_from_photo import envmap_from_photo
+    depth, normal, shading, v, _ = window_room()
+    img = _painted(depth, normal)
+    est, surf, _ = se.estimate_photo_sun(CAM, depth, normal, shading, floor_plane(depth, normal))
+    opening = (est.direction, est.opening.wall_inward, est.opening.patch_points, est.irradiance)
+    env_m, info_m = envmap_from_photo(CAM, depth, img, surf.point, surf.normal)
+    env_r, info_r = envmap_from_photo(CAM, depth, img, surf.point, surf.normal, normal=normal, opening=opening)
+    assert info_m["unseen_fill"] == "seen mean" and info_r["unseen_fill"] == "room box"
+    assert info_r["window_out_of_view"]["radiance_source"] == "prior x sun irradiance"
+    assert not np.array_equal(env_m, env_r)
