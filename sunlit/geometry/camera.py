@@ -195,9 +195,26 @@ class Camera:
         z = np.asarray(depth_z, dtype=np.float64)
         return self._rays_z1(pix) * z[..., None]
 
+    def __getstate__(self):
+        """Pickled without the cached ``K^-1`` and pixel rays (recomputed on use)."""
+        state = self.__dict__.copy()
+        state.pop("_k_inv", None)
+        state.pop("_pixel_rays", None)
+        return state
+
+    def _K_inv(self) -> np.ndarray:
+        """``K^-1``, computed once per value of ``K`` (kept with the bytes it was computed from, so a
+        changed ``K`` is inverted again; the same numbers as ``np.linalg.inv(K)`` every time)."""
+        key = self.K.tobytes()
+        cached = self.__dict__.get("_k_inv")
+        if cached is None or cached[0] != key:
+            cached = (key, np.linalg.inv(self.K))
+            self.__dict__["_k_inv"] = cached
+        return cached[1]
+
     def _rays_z1(self, pix: np.ndarray) -> np.ndarray:
         hom = np.concatenate([pix, np.ones(pix.shape[:-1] + (1,))], axis=-1)
-        r = hom @ np.linalg.inv(self.K).T
+        r = hom @ self._K_inv().T
         return r / r[..., 2:3]
 
     def rays(self, pixels: np.ndarray) -> np.ndarray:
@@ -231,8 +248,14 @@ class Camera:
         return np.stack([uu, vv], axis=-1)
 
     def pixel_rays(self) -> np.ndarray:
-        """``H x W x 3`` unit rays through the pixel centres."""
-        return self.rays(self.pixel_grid())
+        """``H x W x 3`` unit rays through the pixel centres (computed once per ``K`` and size; a
+        copy is returned, so callers may change it)."""
+        key = (self.K.tobytes(), self.width, self.height)
+        cached = self.__dict__.get("_pixel_rays")
+        if cached is None or cached[0] != key:
+            cached = (key, self.rays(self.pixel_grid()))
+            self.__dict__["_pixel_rays"] = cached
+        return cached[1].copy()
 
     def points_from_depth(self, depth_z: np.ndarray) -> np.ndarray:
         """Back-project a ``H x W`` z-depth map to ``H x W x 3`` camera-space points.
