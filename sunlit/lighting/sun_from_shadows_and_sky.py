@@ -87,3 +87,37 @@ def sun_from_shadows_and_sky(est, camera, depth, normal, sky, up, receiver=None,
 
 
 __all__ = ["SkyCheckedSun", "sun_from_shadows_and_sky"]
+
+
+def sun_from_sky_alone(sky, up, min_sky_pixels: int = 200):
+    """The sun from the visible sky alone, when the shadows give none (issue 16, item 7: a bare outdoor
+    photo whose shadows the estimate cannot use still gets a sun): the best-fitting Perez sun
+    (:func:`sunlit.lighting.sky.sun_from_sky`, two candidates at least 15 degrees apart), with a
+    confidence from how much better it fits than the best rival: ``clip(log2(e_rival / e_best) / 2, 0,
+    1)`` (a rival fitting half as well gives 0.5).
+
+    Parameters
+    ----------
+    sky : (dirs, rgb, n_sky) from :func:`sunlit.lighting.sky.sky_pixels`
+    up : (3,) the ground normal, camera space
+    min_sky_pixels : int
+        With fewer sky pixels: None.
+
+    Returns
+    -------
+    (direction (3,), confidence, record) or None
+    """
+    dirs, rgb, n_sky = sky
+    if n_sky < min_sky_pixels:
+        return None
+    suns, errs = sun_from_sky(dirs, rgb, up, n_candidates=2)
+    if not suns or not np.isfinite(errs[0]):
+        return None
+    conf = 1.0
+    if len(errs) > 1 and np.isfinite(errs[1]):
+        conf = float(np.clip(np.log2(max(errs[1], 1e-12) / max(errs[0], 1e-12)) / 2.0, 0.0, 1.0))
+    rec = {"used": True, "choice": "the sky alone (the shadows gave no direction)", "sky_pixels": int(n_sky),
+           "sky_fit_error": float(errs[0]), "rival": np.asarray(suns[1]).tolist() if len(suns) > 1 else None,
+           "rival_sky_fit_error": float(errs[1]) if len(errs) > 1 else None, "confidence": conf}
+    return np.asarray(suns[0], np.float64), conf, rec
+

@@ -110,8 +110,21 @@ def sun_step(prep, receiver):
         obj, shd = ((np.asarray(ln) + 0.5) * prep.scale for ln in lines)
         prep.sun_dir, prep.sun_dir_source = sun_from_shadow_lines(scene.camera, prep.plane, obj, shd), "--sun-lines"
     elif prep.sun_dir is None:
-        est = ins.estimate_sun_step(prep, receiver, outdoor=True)
-        if req.outdoor.sky_sun:
+        try:
+            est = ins.estimate_sun_step(prep, receiver, outdoor=True)
+        except ParameterError as exc:
+            # no direction from the shadows: the visible sky alone, when there is enough of it
+            from sunlit.lighting.sun_from_shadows_and_sky import sun_from_sky_alone
+            alone = sun_from_sky_alone(_sky(scene, up, max_pixels=400), up) if req.outdoor.sky_sun else None
+            if alone is None:
+                raise exc from None
+            prep.sun_dir, conf, rec["sun_from_sky"] = alone
+            prep.sun_dir_source = "the visible sky alone (Perez fit; the shadows gave no direction)"
+            rec["sun_confidence"] = conf
+            warnings.warn(f"the shadows gave no sun direction; it is the sky's best Perez fit (confidence "
+                          f"{conf:.2f}): check it, or give --sun-lines (object base -> top; base -> shadow tip) "
+                          "or --sun-dir X,Y,Z", SunlitWarning, stacklevel=2)
+        if est is not None and req.outdoor.sky_sun:
             checked = sun_from_shadows_and_sky(est, scene.camera, scene.depth, scene.normal,
                                                _sky(scene, up, max_pixels=400), up,
                                                receiver=receiver, point=prep.plane.point)
@@ -119,7 +132,7 @@ def sun_step(prep, receiver):
                 prep.sun_dir = checked.direction
                 prep.sun_dir_source = f"{est.initial_source}; checked against the sky: {checked.choice}"
             rec["sun_from_sky"] = checked.record
-        else:
+        elif est is not None:
             rec["sun_from_sky"] = {"used": False, "why": "--no-sky-sun"}
     if float(prep.sun_dir @ up) <= 0:
         raise ParameterError("the sun direction is below the horizon (sun . ground normal <= 0): "

@@ -120,3 +120,19 @@ def test_sun_from_sky_recovers_the_sun():
     (v, *_), (err, *_) = sun_from_sky(d, rgb, UP)
     assert np.degrees(np.arccos(np.clip(v @ sun, -1, 1))) < 1.0
     assert err < 0.01 and sky_fit_error(d, rgb, UP, -UP[None])[0] == np.inf   # below the horizon
+
+
+def test_sun_from_the_sky_alone_and_its_confidence():
+    """The sky-only fallback (issue 16 item 7) recovers the Perez sun and reports a confidence from the
+    best rival's fit; too few sky pixels give None."""
+    from sunlit.lighting.sun_from_shadows_and_sky import sun_from_sky_alone
+    sun = _sun(35.0, -60.0)
+    rng = np.random.default_rng(5)
+    d = rng.normal(size=(6000, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d = d[(d @ UP > 0.02) & (d @ UP < 0.5) & (d[:, 2] > 0.4)]
+    rgb = relative_luminance(d, sun, UP, perez_coefficients(3.0))[:, None] * np.array([0.06, 0.09, 0.13])
+    v, conf, rec = sun_from_sky_alone((d, rgb, len(d)), UP)
+    assert np.degrees(np.arccos(np.clip(v @ sun, -1, 1))) < 1.0
+    assert 0.0 <= conf <= 1.0 and rec["confidence"] == conf and rec["sky_fit_error"] < rec["rival_sky_fit_error"]
+    assert sun_from_sky_alone((d[:50], rgb[:50], 50), UP) is None

@@ -211,3 +211,33 @@ def test_sun_lines_are_read_with_integer_pixel_centres(case, tmp_path, monkeypat
                  "--sun-lines", text, "-o", str(out), *flags]) == 0
     scale = 1.0 if max_size is None else max_size / RES
     assert np.allclose(seen[0][0], (lines[0] + 0.5) * scale) and np.allclose(seen[0][1], (lines[1] + 0.5) * scale)
+
+
+def test_automatic_sun_from_the_sky_alone_when_the_shadows_give_none(case, tmp_path, monkeypatch, capsys):
+    """Issue 16 item 7: a bare outdoor photo whose shadows give no direction (here the shadows'
+    estimate made to refuse) still gets a sun - the visible sky's best Perez fit - with its confidence
+    and a warning, instead of refusing."""
+    from sunlit.errors import ParameterError
+    from sunlit.pipelines import insertion
+
+    def refuse(*a, **k):
+        raise ParameterError("could not estimate the sun direction (no sunlit region, envmap or usable geometry)")
+    monkeypatch.setattr(insertion, "estimate_sun_step", refuse)
+    out = tmp_path / "sky.png"
+    assert main(["insert", "--scene", str(_geometry_view(case, tmp_path)), "--method", "outdoor",
+                 "--object", str(case["mesh"]), "--at", _at(case), "--height", "0.3", "--samples", "2",
+                 "-o", str(out)]) == 0
+    assert "sky's best Perez fit" in capsys.readouterr().err
+    rec = json.loads(out.with_suffix(".json").read_text())
+    assert rec["sun_direction_source"].startswith("the visible sky alone")
+    assert 0.0 <= rec["sun_from_sky"]["confidence"] <= 1.0
+    true_sun = np.asarray(case["json"]["sun_direction_cam"])
+    err = np.degrees(np.arccos(np.clip(np.dot(rec["sun_direction"], true_sun), -1, 1)))
+    assert err < 20.0                 # the sky alone, a few hundred sky pixels at 96 px (the Perez case)
+    # and without sky the refusal stays a one-line error
+    monkeypatch.setattr("sunlit.lighting.sun_from_shadows_and_sky.sun_from_sky_alone", lambda *a, **k: None)
+    (tmp_path / "b").mkdir()
+    assert main(["insert", "--scene", str(_geometry_view(case, tmp_path / "b")), "--method", "outdoor",
+                 "--object", str(case["mesh"]), "--at", _at(case), "--height", "0.3", "--samples", "2",
+                 "-o", str(tmp_path / "none.png")]) == 2
+    assert not (tmp_path / "none.png").exists()
