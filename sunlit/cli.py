@@ -156,6 +156,9 @@ def _add_estimation(p, projective=True):
         g.add_argument("--no-envmap-calibration", action="store_true",
                        help="use a given envmap as it is (by default it is scaled so its shading on the "
                             "plane equals the photo's environment shading next to the object)")
+        g.add_argument("--sun-side", choices=["left", "right"],
+                       help="when the estimate is uncertain: its best hypothesis (the estimate or a rival) "
+                            "with the sun on this side of the view")
         g.add_argument("--unseen-fill", choices=["room", "mean"], default="room",
                        help="without envmap.exr: the directions the photo does not show take the room "
                             "completed as a box (with the window the sun came through, when out of view) "
@@ -270,7 +273,7 @@ def _options(args) -> dict:
         "estimation": EstimationOptions(sun_dir=args.sun_dir, sun_lines=sun_lines if indoor else None,
                                         shadow_refine=a.get("shadow_refine", "auto"),
                                         calibrate_envmap=not a.get("no_envmap_calibration", False),
-                                        unseen_fill=a.get("unseen_fill", "room"),
+                                        unseen_fill=a.get("unseen_fill", "room"), sun_side=a.get("sun_side"),
                                         diffusion_model=a.get("diffusion_model"), lights=a.get("lights"),
                                         lights_exposure=a.get("lights_exposure")),
         "photo": PhotoOptions(camera_height=args.camera_height, fov_deg=args.fov, K=args.K,
@@ -405,6 +408,8 @@ def _add_sun(sub):
                    help="a pixel on the receiving plane (default: the lowest-middle pixel with depth)")
     p.add_argument("--max-size", type=int, metavar="PX", help="work at a long side of at most PX pixels")
     p.add_argument("--no-refine", action="store_true", help="report the initial direction only")
+    p.add_argument("--sun-side", choices=["left", "right"],
+                   help="the best hypothesis (the estimate or a rival) with the sun on this side of the view")
     p.add_argument("-o", "--output", type=Path, metavar="overlay.png", help="draw the edges and direction")
     p.set_defaults(func=cmd_sun)
 
@@ -416,7 +421,7 @@ def cmd_sun(args):
     max_size = None if args.max_size is None else check_number("--max-size", args.max_size, 16, MAX_SIZE_PX,
                                                                  integer=True)
     record = estimate_sun_cli(args.image, args.scene, at=args.at, refine=not args.no_refine,
-                              overlay=args.output, max_size=max_size)
+                              overlay=args.output, max_size=max_size, sun_side=args.sun_side)
     print(json.dumps(record, indent=2))
     return 0
 

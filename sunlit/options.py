@@ -108,9 +108,15 @@ class EstimationOptions:
     lights: Path | None = None    # a lights file (sunlit lights): its point lights and sun join the render
     lights_exposure: float | None = None  # the photo's exposure in the lights file's units (default: looked up)
     unseen_fill: str = "room"     # an estimated envmap's unseen directions: the completed room, or the seen mean
+    sun_side: str | None = None   # "left" / "right": the estimate's best hypothesis with the sun on that side
 
     def __post_init__(self):
         self.unseen_fill = check_choice("--unseen-fill", self.unseen_fill, ("room", "mean"))
+        if self.sun_side is not None:
+            self.sun_side = check_choice("--sun-side", self.sun_side, ("left", "right"))
+            if self.sun_dir is not None or self.sun_lines is not None:
+                raise ParameterError("--sun-side picks among the estimate's hypotheses; give it without "
+                                     "--sun-dir / --sun-lines")
         self.lights = _path(self.lights)
         if self.lights_exposure is not None:
             self.lights_exposure = check_number("--lights-exposure", self.lights_exposure, 0, 1e9, lo_open=True)

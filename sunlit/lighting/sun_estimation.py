@@ -43,7 +43,7 @@ Choices the paper leaves open (measured in docs/benchmarks.md):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -1184,6 +1184,30 @@ class SunEstimate:
     irradiance: np.ndarray | None = None         # the sun's irradiance from the shading (SPEC units, RGB)
     opening: OpeningHypothesis | None = None     # from_opening_patch's answer (the window out of view)
 
+    def on_side(self, side: str) -> SunEstimate:
+        """The estimate with the sun on ``side`` (``"left"`` or ``"right"`` of the view: the sign of the
+        direction's camera-space x): itself when it is, else its best rival that is (the estimate then
+        becomes a rival). For an uncertain estimate whose rivals are the answer's mirror images.
+
+        Raises
+        ------
+        ParameterError
+            When neither the estimate nor any rival puts the sun there.
+        """
+        sign = {"left": -1.0, "right": 1.0}[side]
+        if sign * self.direction[0] > 0:
+            return self
+        for i, r in enumerate(self.rivals):
+            if sign * r.direction[0] > 0:
+                me = Rival(self.direction, float("nan"), f"the estimate ({self.initial_source})")
+                rivals = [me] + self.rivals[:i] + self.rivals[i + 1:]
+                return replace(self, direction=normalize(r.direction), initial=normalize(r.direction),
+                               initial_source=f"{r.source} (--sun-side {side})", refined=False,
+                               notes=self.notes + [f"--sun-side {side}: the best hypothesis on that side"],
+                               rivals=rivals)
+        raise ParameterError(f"--sun-side {side}: neither the estimate nor its rivals put the sun on the "
+                             f"{side}; give --sun-lines or --sun-dir X,Y,Z")
+
     def uncertainty(self, confident: float | None = None) -> str | None:
         """The warning for an estimate whose confidence is below ``confident`` (default
         :data:`CONFIDENT`): its best rival and the remedies; None for a confident one."""
@@ -1195,8 +1219,8 @@ class SunEstimate:
             ang = float(np.degrees(np.arccos(np.clip(r.direction @ self.direction, -1, 1))))
             rival = f"; a rival ({r.source}) {ang:.0f} deg away fits nearly as well"
         return (f"the sun direction is uncertain (confidence {self.confidence:.2f}{rival}): check it with "
-                "`sunlit sun --scene DIR -o overlay.png`, or give --sun-lines (a point on an occluder, then "
-                "its shadow's) or --sun-dir X,Y,Z")
+                "`sunlit sun --scene DIR -o overlay.png`, or give --sun-side left|right (its best hypothesis "
+                "on that side), --sun-lines (a point on an occluder, then its shadow's) or --sun-dir X,Y,Z")
 
     def record(self) -> dict:
         """The estimate as a JSON-serialisable dict for the run record.

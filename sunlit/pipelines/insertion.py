@@ -338,10 +338,13 @@ def estimate_sun_step(prep: Prepared, receiver_mask=None, outdoor: bool = False)
                                  estimators=OUTDOOR_ESTIMATORS if outdoor else INITIAL_ESTIMATORS)[0]
     except ParameterError as exc:
         raise ParameterError(f"{exc}; give --sun-dir X,Y,Z") from None
+    side = prep.req.estimation.sun_side
+    if side is not None:
+        est = est.on_side(side)
     prep.sun_dir, prep.sun_dir_source = est.direction, est.initial_source
-    if not est.refined:
+    if side is None and not est.refined:
         warnings.warn("; ".join(est.notes), SunlitWarning, stacklevel=2)
-    message = est.uncertainty()
+    message = est.uncertainty() if side is None else None
     if message is not None:
         warnings.warn(message, SunlitWarning, stacklevel=2)
     return est

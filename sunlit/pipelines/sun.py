@@ -80,9 +80,10 @@ def draw_overlay(scene, est: SunEstimate, plane, path):
     write_picture(path, img[..., ::-1])
 
 
-def estimate_sun_cli(image, scene_dir, at=None, refine=True, overlay=None, max_size=None) -> dict:
+def estimate_sun_cli(image, scene_dir, at=None, refine=True, overlay=None, max_size=None, sun_side=None) -> dict:
     """``sunlit sun``: the estimate at the plane under ``at`` (the photo's
-    pixels; default :func:`default_pixel`), as a record; ``overlay`` draws it."""
+    pixels; default :func:`default_pixel`), as a record; ``overlay`` draws it;
+    ``sun_side`` (``"left"`` / ``"right"``) keeps its best hypothesis on that side."""
     if overlay is not None:
         if Path(overlay).suffix.lower() not in (".png", ".jpg", ".jpeg"):
             raise ParameterError(f"-o {overlay}: the overlay must be .png or .jpg")
@@ -99,7 +100,9 @@ def estimate_sun_cli(image, scene_dir, at=None, refine=True, overlay=None, max_s
     if not valid_geometry(scene.depth, scene.normal)[row, col]:
         raise ParameterError(f"--at {at[0]:g},{at[1]:g} has no depth/normal; pick a pixel on a visible surface")
     est, plane = estimate_at(scene, col, row, refine)
-    message = est.uncertainty()
+    if sun_side is not None:
+        est = est.on_side(sun_side)
+    message = est.uncertainty() if sun_side is None else None
     if message is not None:
         warnings.warn(message, SunlitWarning, stacklevel=2)
     rec = {"pixel": [int(v) if float(v).is_integer() else float(v) for v in at],

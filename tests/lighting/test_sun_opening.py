@@ -256,3 +256,26 @@ def test_envmap_from_photo_records_its_fill():
     assert info_m["unseen_fill"] == "seen mean" and info_r["unseen_fill"] == "room box"
     assert info_r["window_out_of_view"]["radiance_source"] == "prior x sun irradiance"
     assert not np.array_equal(env_m, env_r)
+
+
+def test_sun_side_picks_the_best_hypothesis_on_that_side():
+    """``--sun-side``: the estimate when it is on that side, else its best rival that is (the estimate
+    becomes a rival); a side no hypothesis has is a one-line error, as is --sun-side with --sun-dir."""
+    import dataclasses
+
+    from sunlit.errors import ParameterError
+    from sunlit.options import EstimationOptions
+    depth, normal, shading, v, _ = window_room()
+    est = se.estimate_photo_sun(CAM, depth, normal, shading, floor_plane(depth, normal))[0]
+    assert v[0] > 0 and est.direction[0] > 0                       # the sun is to the right
+    assert est.on_side("right") is est
+    left = est.on_side("left")
+    first_left = next(r for r in est.rivals if r.direction[0] < 0)
+    np.testing.assert_allclose(left.direction, first_left.direction)
+    assert "--sun-side left" in left.record()["sun_direction_source"]
+    assert np.allclose(left.rivals[0].direction, est.direction)
+    only_right = dataclasses.replace(est, rivals=[r for r in est.rivals if r.direction[0] > 0])
+    with pytest.raises(ParameterError, match="--sun-side left"):
+        only_right.on_side("left")
+    with pytest.raises(ParameterError, match="--sun-side"):
+        EstimationOptions(sun_side="left", sun_dir=(0.0, -1.0, 0.0))
