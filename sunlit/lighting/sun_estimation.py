@@ -17,6 +17,12 @@
      The score of w is their mean when both are positive and the smaller one
      otherwise, so both the opening and the occluders must be
      in view; v' is its maximum when the score >= 0.3.
+   - ``from_opening_patch``     the opening out of view (issue 16): the
+     sunlit patch a window casts on the plane - its sill / head edges along a
+     wall (the more Manhattan-aligned edge family), its jamb edges along the
+     sun's azimuth, the side from the penumbra gradient, the elevation from
+     the patch's depth across the wall and a 1.3 m window-height prior
+     (:func:`opening_hypotheses`); its four hypotheses are the rivals;
    - ``sun_from_shading``       the closed-form alternative: a
      directional light plus ambient fitted to the shading per normal cluster
      (``S_lit - S_shadow = n . (L v)``). It only fixes the components of v along
@@ -28,6 +34,13 @@
    the inliers' mean plane (kept only if the visibility score, when there is
    one, does not drop by more than 0.05).
 4. ``limit_to_normal``      at most 70 degrees from the plane normal.
+5. ``rivals_and_confidence``  the best other hypotheses and a confidence in [0, 1]
+   (:attr:`SunEstimate.rivals`, :attr:`SunEstimate.confidence`), and the sun's
+   irradiance from the shading (:func:`sun_irradiance_from_shading`).
+
+:func:`estimate_photo_sun` is the photo's estimate: steps 1-5 on the whole surface a click
+selects (:func:`~sunlit.geometry.plane.surface_plane`), focused on its largest sunlit patch, so
+any click on one surface gives the same sun.
 
 Choices the paper leaves open (measured in docs/benchmarks.md):
 - The threshold is Otsu's on the log-luminance histogram of the shading of
