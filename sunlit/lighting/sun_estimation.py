@@ -39,7 +39,7 @@
    irradiance from the shading (:func:`sun_irradiance_from_shading`).
 
 :func:`estimate_photo_sun` is the photo's estimate: steps 1-5 on the whole surface a click
-selects (:func:`~sunlit.geometry.plane.surface_plane`), focused on its largest sunlit patch, so
+selects (:func:`~sunlit.geometry.plane.surface_plane`), focused on its sunlit region's boundary, so
 any click on one surface gives the same sun.
 
 Choices the paper leaves open (measured in docs/benchmarks.md):
@@ -1743,9 +1743,12 @@ def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, rece
                        irradiance, opening)
 
 
-def sun_patch_point(camera, depth, regions: SunlitRegions | None, receiver):
-    """The 3D centroid of the largest connected sunlit patch on ``receiver`` (8-connected), the point the
-    visibility search focuses on when the estimate is the photo's, not a click's; None without one.
+def sun_focus_point(camera, depth, regions: SunlitRegions | None, receiver, band_frac: float = 0.03):
+    """Where the photo's estimate looks: the 3D centroid of the largest connected piece (8-connected) of
+    the band ``band_frac`` of the width wide around the sunlit region's boundary on ``receiver`` - where
+    the shadows' evidence is (the visibility search samples near it, :func:`near_point_mask`). Indoors
+    that is the outline of the patch a window casts, outdoors the outline of the shadows. None without
+    regions or a boundary.
 
     Parameters
     ----------
@@ -1753,27 +1756,37 @@ def sun_patch_point(camera, depth, regions: SunlitRegions | None, receiver):
     depth : (H, W) z-depth
     regions : SunlitRegions or None
     receiver : (H, W) bool or None
+    band_frac : float
 
     Returns
     -------
     (3,) float64 or None
+
+    Notes
+    -----
+    Measured against the centroid of the largest sunlit patch (docs/benchmarks.md, issue 16): the same
+    indoor median (5.15 degrees, 78% -> 80% within 10), and outdoors, where the largest sunlit patch is
+    most of the ground, 26.2 -> 19.7 degrees from the shadows alone and 2.65 -> 2.02 with the sky.
     """
     if regions is None or receiver is None:
         return None
     lit = (regions.lit & receiver).astype(np.uint8)
-    n, lab, stats, _ = cv2.connectedComponentsWithStats(lit, connectivity=8)
+    r = max(2, int(band_frac * lit.shape[1]))
+    ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    band = ((cv2.dilate(lit, ker) > 0) & ~(cv2.erode(lit, ker) > 0) & receiver).astype(np.uint8)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(band, connectivity=8)
     if n < 2:
         return None
     k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     rows, cols = np.nonzero(lab == k)
     return camera.unproject(np.stack([cols + 0.5, rows + 0.5], axis=1), depth[rows, cols]).mean(axis=0)
 
-
 def estimate_photo_sun(camera, depth, normal, shading, plane, envmap=None, refine: bool = True,
                        estimators=None):
     """One sun per photo: :func:`estimate_sun` on the whole surface a click's ``plane`` selects
     (:func:`~sunlit.geometry.plane.surface_plane`: its least-squares plane and all its pixels), focused
-    on its largest sunlit patch (:func:`sun_patch_point`) rather than on the click. Any click on one
+    on the longest stretch of its sunlit region's boundary (:func:`sun_focus_point`) rather than on the
+    click. Any click on one
     surface gives the same estimate (issue 16, item 1).
 
     Parameters
@@ -1810,7 +1823,7 @@ def estimate_photo_sun(camera, depth, normal, shading, plane, envmap=None, refin
     d = d[..., 0] if d.ndim == 3 else d
     surf, receiver = surface_plane(camera, d, plane, normal)
     regions = sunlit_mask(shading, valid_geometry(d, normal), region=receiver)
-    point = sun_patch_point(camera, d, regions, receiver)
+    point = sun_focus_point(camera, d, regions, receiver)
     est = estimate_sun(camera, d, normal, shading, surf.normal, envmap=envmap, receiver=receiver, refine=refine,
                        point=point, plane_offset=float(surf.normal @ surf.point),
                        estimators=INITIAL_ESTIMATORS if estimators is None else estimators)
@@ -1824,5 +1837,5 @@ __all__ = ["CONFIDENT", "INITIAL_ESTIMATORS", "OPENING_CUES", "OUTDOOR_ESTIMATOR
            "from_visibility", "limit_to_normal", "mirrored_azimuth", "opening_hypotheses", "patch_families",
            "patch_pixels", "penumbra_gradient", "penumbra_samples", "refine_with_edges", "rivals_and_confidence",
            "shadow_edges", "sun_from_edge_plane", "sun_from_envmap", "sun_from_point_pairs", "sun_from_shading",
-           "sun_from_shading_and_edges", "sun_irradiance_from_shading", "sun_patch_point", "sun_visibility_search",
+           "sun_from_shading_and_edges", "sun_irradiance_from_shading", "sun_focus_point", "sun_visibility_search",
            "sunlit_mask", "visibility_rivals", "visibility_scorer"]
