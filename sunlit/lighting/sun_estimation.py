@@ -1764,9 +1764,9 @@ def sun_focus_point(camera, depth, regions: SunlitRegions | None, receiver, band
 
     Notes
     -----
-    Measured against the centroid of the largest sunlit patch (docs/benchmarks.md, issue 16): the same
-    indoor median (5.15 degrees, 78% -> 80% within 10), and outdoors, where the largest sunlit patch is
-    most of the ground, 26.2 -> 19.7 degrees from the shadows alone and 2.65 -> 2.02 with the sky.
+    Measured against the centroid of the largest sunlit patch (docs/benchmarks.md, issue 16): indoors
+    about the same, and outdoors, where the largest sunlit patch is most of the ground, better (from
+    the shadows alone 26.2 -> 19.7 degrees median, with the sky 2.7 -> 1.9).
     """
     if regions is None or receiver is None:
         return None
