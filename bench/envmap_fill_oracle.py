@@ -52,11 +52,7 @@ def evaluate(case: Path) -> dict:
     out["room + the window found"] = rel(with_window, true)
     bright = (true @ LUMA) > 3 * (room @ LUMA)
     out["oracle: room + the true window"] = rel(np.where((bright & ~seen)[..., None], true, room), true)
-    dirs = equirect_directions(64, 32).reshape(-1, 3)
-    den = dirs @ box.axes.T
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (box.offsets[None] - box.axes @ plane.point) / den
-    face = np.argmin(np.where((den > 1e-9) & (t > 0), t, np.inf), axis=1).reshape(32, 64)
+    face = box.first_face(plane.point, equirect_directions(64, 32).reshape(-1, 3))[0].reshape(32, 64)
     out["oracle: room + the true ceiling"] = rel(np.where(((face == 1) & ~seen)[..., None], true, room), true)
     return out
 

@@ -83,7 +83,7 @@ def auto_sun_errors(case, td, weights):
     prep = prepared(case, "geometry", sub)
     sc, up = prep.scene, prep.plane.normal
     receiver = ins.receiver(prep)
-    est = ins.estimate_sun_step(prep, receiver, outdoor=True)
+    est = ins.estimate_sun_step(prep, outdoor=True)
     out["auto_sun_err_shadows_only"] = float(angular_error_deg(est.direction, v_true))
     sky = sky_pixels(sc.camera, sc.image, sc.depth, up, ldr=sc.image_path.suffix.lower() != ".exr")
     for w in weights:

@@ -132,6 +132,21 @@ class RoomBox:
     names: tuple = ("floor", "ceiling", "wall +a1", "wall -a1", "wall +a2", "wall -a2")
     window: tuple | None = None  # (face, centre (3,), half-extents along the wall and up, radiance (3,))
 
+    def first_face(self, point, dirs):
+        """The face each ray from ``point`` along ``dirs`` (K, 3) meets first, and the distances along
+        the rays to every face (inf where a ray leaves through the face's back or runs parallel).
+
+        Returns
+        -------
+        face : (K,) int; t : (K, 6) float64
+        """
+        p = np.asarray(point, np.float64)
+        den = np.asarray(dirs, np.float64) @ self.axes.T
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (self.offsets[None] - self.axes @ p) / den
+        t = np.where((den > 1e-9) & (t > 0), t, np.inf)
+        return np.argmin(t, axis=1), t
+
 
 def room_box(camera, depth, normal, image, up, floor_point, min_frac: float = 0.02) -> RoomBox:
     """The room completed as a Manhattan box (issue 16, item 4): the up axis and two horizontal axes
@@ -224,9 +239,9 @@ def window_in_room(box: RoomBox, sun_dir, wall_inward, patch_points, up, radianc
     X = np.asarray(patch_points, np.float64)
     t = (o - X @ a) / float(a @ v)
     Wp = X + t[:, None] * v
+    up = normalize(np.asarray(up, np.float64))               # the faces are vertical: a . up = 0
     along = normalize(np.cross(up, a))
-    cu, cz = np.percentile(Wp @ along, [2, 98]), np.percentile(Wp @ np.asarray(up, np.float64), [2, 98])
-    up = normalize(np.asarray(up, np.float64) - (np.asarray(up, np.float64) @ a) * a)
+    cu, cz = np.percentile(Wp @ along, [2, 98]), np.percentile(Wp @ up, [2, 98])
     centre = a * o + along * cu.mean() + up * cz.mean()        # on the face: a . centre = o
     box.window = (face, centre, (float(cu[1] - cu[0]) / 2, float(cz[1] - cz[0]) / 2),
                   np.asarray(radiance, np.float64))
@@ -246,11 +261,7 @@ def fill_unseen_from_room(env, seen, box: RoomBox, point):
     h, w = seen.shape
     dirs = equirect_directions(w, h).reshape(-1, 3).astype(np.float64)
     p = np.asarray(point, np.float64)
-    den = dirs @ box.axes.T                                  # (K, 6)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = (box.offsets[None] - box.axes @ p) / den
-    t = np.where((den > 1e-9) & (t > 0), t, np.inf)
-    face = np.argmin(t, axis=1)
+    face, t = box.first_face(p, dirs)
     filled = env.reshape(-1, 3).copy()
     unseen = ~seen.reshape(-1)
     rad = box.radiance[face]

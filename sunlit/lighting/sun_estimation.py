@@ -65,6 +65,7 @@ from sunlit.colour import luminance
 from sunlit.errors import ParameterError
 from sunlit.geometry.directions import hemisphere_directions, normalize
 from sunlit.geometry.pixels import valid_geometry
+from sunlit.geometry.plane import Plane, ray_plane_intersection, surface_plane
 from sunlit.geometry.screen_space import DepthField
 from sunlit.lighting.envmap import equirect_directions, equirect_solid_angle
 
@@ -230,6 +231,23 @@ def near_point_mask(camera, depth, point, radius_factor: float = 0.75):
     return (dist <= radius_factor * float(np.linalg.norm(point))) & np.isfinite(depth) & (depth > 0)
 
 
+def boundary_band(mask, frac: float = 0.03):
+    """The band along a region's boundary, as the region eroded and dilated by a disc ``frac`` of the
+    width in radius (at least 2 px): ``mask & ~eroded`` is its inner half, ``dilated & ~mask`` its outer
+    half. Where a sun direction's errors show first (:func:`visibility_scorer`), where the light from
+    everything else is the same on both sides (:func:`sun_irradiance_from_shading`), and where the
+    photo's estimate looks (:func:`sun_focus_point`).
+
+    Returns
+    -------
+    (eroded, dilated) : (H, W) bool arrays
+    """
+    m = np.asarray(mask).astype(np.uint8)
+    r = max(2, int(frac * m.shape[1]))
+    ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    return cv2.erode(m, ker) > 0, cv2.dilate(m, ker) > 0
+
+
 def visibility_scorer(camera, depth, normal, regions: SunlitRegions, receiver=None, n_points: int = 192,
                       seed: int = 0, max_width: int = 320, point=None, solid: bool = False):
     """A function scoring sun directions (K x 3) by how well screen-space sun
@@ -303,11 +321,9 @@ def visibility_scorer(camera, depth, normal, regions: SunlitRegions, receiver=No
     lit, shadow = lit & inside, shadow & inside
     # half of each class from a band along the sunlit region's boundary, where
     # a direction's errors show first
-    r = max(2, int(0.03 * d.shape[1]))
-    ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
-    lit_u8 = lit.astype(np.uint8)
-    near_in = lit & ~(cv2.erode(lit_u8, ker) > 0)
-    near_out = shadow & (cv2.dilate(lit_u8, ker) > 0)
+    eroded, dilated = boundary_band(lit)
+    near_in = lit & ~eroded
+    near_out = shadow & dilated
     h = n_points // 2
     p_lit = np.concatenate([_sample_points(near_in, d, normal, camera, h, rng),
                             _sample_points(lit, d, normal, camera, n_points - h, rng)])
@@ -460,17 +476,34 @@ def edge_families(edges: list, max_families: int = 3, tol_deg: float = 4.0) -> l
         return []
     M = np.array([e.m for e in edges])
     w = np.array([e.weight for e in edges])
-    free = np.ones(len(edges), bool)
-    fams = []
+    return [m for _, m, _ in parallel_families(M, w, max_families, tol_deg)]
+
+
+def parallel_families(V, w, max_families: int, tol_deg: float) -> list:
+    """Greedy grouping of unit vectors up to sign: each family is seeded by the free vector that the
+    most weight of free vectors is parallel to (within ``tol_deg``, either sign; ties to the later
+    index), and takes all of them.
+
+    Parameters
+    ----------
+    V : (N, 3) unit vectors; w : (N,) weights
+    max_families : int
+    tol_deg : float
+
+    Returns
+    -------
+    list of (total weight, (3,) weighted mean of the members with their signs aligned to the seed's,
+    (N,) bool members), heaviest first.
+    """
+    cos_t = np.cos(np.radians(tol_deg))
+    free, fams = np.ones(len(V), bool), []
     while free.any() and len(fams) < max_families:
-        sup = [(w[free & (np.abs(M @ M[h]) > np.cos(np.radians(tol_deg)))].sum(), h)
-               for h in np.flatnonzero(free)]
-        total, h = max(sup)
-        member = free & (np.abs(M @ M[h]) > np.cos(np.radians(tol_deg)))
-        signs = np.sign(M[member] @ M[h])
-        fams.append((float(total), normalize((M[member] * (signs * w[member])[:, None]).sum(axis=0))))
+        total, h = max((w[free & (np.abs(V @ V[h]) > cos_t)].sum(), h) for h in np.flatnonzero(free))
+        member = free & (np.abs(V @ V[h]) > cos_t)
+        signs = np.sign(V[member] @ V[h])
+        fams.append((float(total), normalize((V[member] * (signs * w[member])[:, None]).sum(axis=0)), member))
         free &= ~member
-    return [m for _, m in fams]
+    return fams
 
 
 def sun_from_shading_and_edges(fit: ShadingFit, families: list, plane_normal, scorer=None):
@@ -983,25 +1016,19 @@ def patch_families(edges: list, plane_normal, walls: list, tol_deg: float = 6.0)
     D /= np.maximum(np.linalg.norm(D, axis=1, keepdims=True), 1e-12)
     w = np.array([edges[i].length for i in idx])
     bases = [normalize(np.cross(n, wn)) for wn in walls if np.linalg.norm(np.cross(n, wn)) > 0.5]
-    free, fams = np.ones(len(idx), bool), []
-    cos_t = np.cos(np.radians(tol_deg))
-    while free.any() and len(fams) < 2:
-        sup = [(w[free & (np.abs(D @ D[h]) > cos_t)].sum(), h) for h in np.flatnonzero(free)]
-        total, h = max(sup)
-        mem = free & (np.abs(D @ D[h]) > cos_t)
-        f = normalize((D[mem] * (np.sign(D[mem] @ D[h]) * w[mem])[:, None]).sum(axis=0))
+    fams = []
+    for total, f, mem in parallel_families(D, w, 2, tol_deg):
         ang = [np.degrees(np.arcsin(min(1.0, abs(float(f @ b))))) for b in bases]
         man = min([min(a, 90.0 - a) for a in ang], default=90.0)
-        fams.append(PatchFamily(f, np.asarray(idx)[mem], float(total), float(man)))
-        free &= ~mem
+        fams.append(PatchFamily(f, np.asarray(idx)[mem], total, float(man)))
     return fams
 
 
 def _plane_points(camera, plane_normal, offset, pix):
-    """Where the rays through continuous pixels ``pix`` (N, 2) meet the plane ``n . X = offset``."""
-    r = camera.rays(np.atleast_2d(np.asarray(pix, np.float64)))
-    t = offset / (r @ plane_normal)
-    return r * t[:, None]
+    """Where the rays through continuous pixels ``pix`` (N, 2) meet the plane ``n . X = offset``
+    (:func:`~sunlit.geometry.plane.ray_plane_intersection`; NaN where a ray misses it)."""
+    plane = Plane(point=offset * np.asarray(plane_normal, np.float64), normal=plane_normal)
+    return ray_plane_intersection(np.zeros(3), camera.rays(np.atleast_2d(np.asarray(pix, np.float64))), plane)[1]
 
 
 def penumbra_samples(edges: list, members, shading, camera, plane_normal, offset, n_along: int = 7,
@@ -1018,7 +1045,7 @@ def penumbra_samples(edges: list, members, shading, camera, plane_normal, offset
     (points, widths, footprints)
         (K, 3) plane points of the samples, (K,) widths in metres and (K,) metres per pixel across the
         edge there (the part of a width the image's own blur makes); a sample is dropped when the lit
-        side is not 1.3x the shadowed side.
+        side is not 1.3x the shadowed side or a ray misses the plane.
     """
     Y = luminance(shading).astype(np.float32)
     Y = np.where(np.isfinite(Y), Y, 0.0).astype(np.float32)
@@ -1047,7 +1074,9 @@ def penumbra_samples(edges: list, members, shading, camera, plane_normal, offset
             P.append(_plane_points(camera, plane_normal, offset, [c])[0])
             W.append(float(np.linalg.norm(X[1] - X[0])))
             F.append(float(np.linalg.norm(X[3] - X[2])) / 2.0)
-    return np.array(P).reshape(-1, 3), np.array(W), np.array(F)
+    P, W, F = np.array(P).reshape(-1, 3), np.array(W), np.array(F)
+    keep = np.isfinite(P).all(axis=1) & np.isfinite(W) & np.isfinite(F)      # rays that meet the plane
+    return P[keep], W[keep], F[keep]
 
 
 def penumbra_gradient(points, widths, footprints, direction):
@@ -1387,6 +1416,7 @@ def patch_pixels(regions: SunlitRegions, receiver, edges: list, grow_frac: float
     mask = cv2.dilate(mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1)))
     return lit & (mask > 0)
 
+
 def from_opening_patch(ev: SunEvidence):
     """A sunlit patch on the receiving plane cast through an opening out of view
     (:func:`opening_hypotheses`): the jamb edges give the azimuth's line, the Manhattan-aligned sill and
@@ -1555,15 +1585,12 @@ def sun_irradiance_from_shading(shading, normal, regions: SunlitRegions | None, 
     if regions is None:
         return None
     rec = receiver if receiver is not None else np.ones(regions.lit.shape, bool)
-    r = max(2, int(band_frac * regions.lit.shape[1]))
-    ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
     lit_u8 = (regions.lit & rec).astype(np.uint8)
-    # inside the lit region but not at its edge (penumbra), and just outside it
-    inner = cv2.erode(lit_u8, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))) > 0
-    lit = inner & ~(cv2.erode(lit_u8, ker) > 0)
-    near = cv2.dilate(lit_u8, ker) > 0
-    shadow = regions.shadow & rec & near & ~(cv2.dilate(lit_u8, cv2.getStructuringElement(
-        cv2.MORPH_ELLIPSE, (5, 5))) > 0)
+    eroded, dilated = boundary_band(lit_u8, band_frac)
+    # inside the lit region but not at its edge (the penumbra: 2 px), and just outside it
+    disc5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
+    lit = (cv2.erode(lit_u8, disc5) > 0) & ~eroded
+    shadow = regions.shadow & rec & dilated & ~(cv2.dilate(lit_u8, disc5) > 0)
     if lit.sum() < 20 or shadow.sum() < 20:
         return None
     S = np.asarray(shading, np.float64)[..., :3]
@@ -1770,10 +1797,8 @@ def sun_focus_point(camera, depth, regions: SunlitRegions | None, receiver, band
     """
     if regions is None or receiver is None:
         return None
-    lit = (regions.lit & receiver).astype(np.uint8)
-    r = max(2, int(band_frac * lit.shape[1]))
-    ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
-    band = ((cv2.dilate(lit, ker) > 0) & ~(cv2.erode(lit, ker) > 0) & receiver).astype(np.uint8)
+    eroded, dilated = boundary_band(regions.lit & receiver, band_frac)
+    band = (dilated & ~eroded & receiver).astype(np.uint8)
     n, lab, stats, _ = cv2.connectedComponentsWithStats(band, connectivity=8)
     if n < 2:
         return None
@@ -1781,13 +1806,13 @@ def sun_focus_point(camera, depth, regions: SunlitRegions | None, receiver, band
     rows, cols = np.nonzero(lab == k)
     return camera.unproject(np.stack([cols + 0.5, rows + 0.5], axis=1), depth[rows, cols]).mean(axis=0)
 
+
 def estimate_photo_sun(camera, depth, normal, shading, plane, envmap=None, refine: bool = True,
                        estimators=None):
     """One sun per photo: :func:`estimate_sun` on the whole surface a click's ``plane`` selects
     (:func:`~sunlit.geometry.plane.surface_plane`: its least-squares plane and all its pixels), focused
     on the longest stretch of its sunlit region's boundary (:func:`sun_focus_point`) rather than on the
-    click. Any click on one
-    surface gives the same estimate (issue 16, item 1).
+    click. Any click on one surface gives the same estimate (issue 16, item 1).
 
     Parameters
     ----------
@@ -1814,11 +1839,10 @@ def estimate_photo_sun(camera, depth, normal, shading, plane, envmap=None, refin
 
     Notes
     -----
-    Measured on the benchmark (docs/benchmarks.md, issue 16): focusing on the click's neighbourhood
-    instead scored the same cases a few degrees better in median only because the benchmark clicks next to
-    the sunlit patch; it made one room's sun change by 70 degrees between clicks on the held-out rooms.
+    Measured on the benchmark (docs/benchmarks.md, issue 16; ``bench/sun_photo_eval.py``): four more
+    clicks on each case's surface move no case's sun at all. Round 1 estimated at the click's
+    neighbourhood; issue 16 reports a held-out room whose sun changed by 70 degrees between clicks.
     """
-    from sunlit.geometry.plane import surface_plane
     d = np.asarray(depth, np.float32)
     d = d[..., 0] if d.ndim == 3 else d
     surf, receiver = surface_plane(camera, d, plane, normal)
@@ -1832,10 +1856,11 @@ def estimate_photo_sun(camera, depth, normal, shading, plane, envmap=None, refin
 
 __all__ = ["CONFIDENT", "INITIAL_ESTIMATORS", "OPENING_CUES", "OUTDOOR_ESTIMATORS", "OpeningHypothesis",
            "PatchFamily", "Rival", "ShadingFit", "ShadowEdge", "SunEstimate", "SunEvidence", "SunFromPairs",
-           "SunlitRegions", "VisibilitySearch", "estimate_sun", "from_edge_plane_prior", "from_envmap",
-           "from_low_rank_shading_fit", "from_opening_patch", "from_shading_and_edge_plane", "from_shading_fit",
-           "from_visibility", "limit_to_normal", "mirrored_azimuth", "opening_hypotheses", "patch_families",
-           "patch_pixels", "penumbra_gradient", "penumbra_samples", "refine_with_edges", "rivals_and_confidence",
-           "shadow_edges", "sun_from_edge_plane", "sun_from_envmap", "sun_from_point_pairs", "sun_from_shading",
-           "sun_from_shading_and_edges", "sun_irradiance_from_shading", "sun_focus_point", "sun_visibility_search",
-           "sunlit_mask", "visibility_rivals", "visibility_scorer"]
+           "SunlitRegions", "VisibilitySearch", "boundary_band", "estimate_photo_sun", "estimate_sun",
+           "from_edge_plane_prior", "from_envmap", "from_low_rank_shading_fit", "from_opening_patch",
+           "from_shading_and_edge_plane", "from_shading_fit", "from_visibility", "limit_to_normal",
+           "mirrored_azimuth", "opening_hypotheses", "parallel_families", "patch_families", "patch_pixels",
+           "penumbra_gradient", "penumbra_samples", "refine_with_edges", "rivals_and_confidence", "shadow_edges",
+           "sun_focus_point", "sun_from_edge_plane", "sun_from_envmap", "sun_from_point_pairs", "sun_from_shading",
+           "sun_from_shading_and_edges", "sun_irradiance_from_shading", "sun_visibility_search", "sunlit_mask",
+           "visibility_rivals", "visibility_scorer"]

@@ -314,16 +314,16 @@ def receiver(prep: Prepared):
 SUN_LINES_TOLERANCE_DEG = 15.0
 
 
-def estimate_sun_step(prep: Prepared, receiver_mask=None, outdoor: bool = False):
+def estimate_sun_step(prep: Prepared, outdoor: bool = False):
     """§3.1.2 when the sun direction is not given: sets ``prep.sun_dir`` and
     returns the :class:`~sunlit.lighting.sun_estimation.SunEstimate` (None
     when the direction was given). One sun per photo: the estimate is made on the
     whole surface the click selects (:func:`~sunlit.lighting.sun_estimation.estimate_photo_sun`),
     so any click on it gives the same sun. Warns when the edges did not refine it and
-    when its confidence is below :data:`~sunlit.lighting.sun_estimation.CONFIDENT` (naming the remedies). With
-    ``--sun-lines`` the estimate is made only to check the lines (``prep.sun_lines_check``).
-    ``receiver_mask`` is not used (kept for callers of the click's receiver); ``outdoor``: without the
-    opening-out-of-view estimator (:data:`~sunlit.lighting.sun_estimation.OUTDOOR_ESTIMATORS`)."""
+    when its confidence is below :data:`~sunlit.lighting.sun_estimation.CONFIDENT` (naming the
+    remedies). With ``--sun-lines`` the estimate is made only to check the lines
+    (``prep.sun_lines_check``). ``outdoor``: without the opening-out-of-view estimator
+    (:data:`~sunlit.lighting.sun_estimation.OUTDOOR_ESTIMATORS`)."""
     from sunlit.lighting.sun_estimation import INITIAL_ESTIMATORS, OUTDOOR_ESTIMATORS, estimate_photo_sun
     scene = prep.scene
     if prep.sun_dir is not None:

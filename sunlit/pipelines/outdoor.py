@@ -111,7 +111,7 @@ def sun_step(prep, receiver):
         prep.sun_dir, prep.sun_dir_source = sun_from_shadow_lines(scene.camera, prep.plane, obj, shd), "--sun-lines"
     elif prep.sun_dir is None:
         try:
-            est = ins.estimate_sun_step(prep, receiver, outdoor=True)
+            est = ins.estimate_sun_step(prep, outdoor=True)
         except ParameterError as exc:
             # no direction from the shadows: the visible sky alone, when there is enough of it
             from sunlit.lighting.sun_from_shadows_and_sky import sun_from_sky_alone

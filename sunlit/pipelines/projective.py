@@ -123,7 +123,7 @@ def estimate_lighting(prep) -> ProjectiveLighting:
     scene, timer = prep.scene, prep.timer
     receiver = ins.receiver(prep)
     with timer.stage("sun"):
-        est = ins.estimate_sun_step(prep, receiver)
+        est = ins.estimate_sun_step(prep)
         regions = est.regions if est is not None else None
         if regions is None and scene.shading is not None:
             regions = sunlit_mask(scene.shading, valid_geometry(scene.depth, scene.normal)

@@ -158,8 +158,8 @@ def test_one_sun_for_any_click_on_the_floor():
 def test_uncertain_estimates_say_so_and_name_the_remedy():
     depth, normal, shading, v, _ = window_room()
     est = se.estimate_photo_sun(CAM, depth, normal, shading, floor_plane(depth, normal))[0]
-    assert est.uncertainty(confident=0.0) is None
-    msg = est.uncertainty(confident=1.01)
+    assert est.uncertainty(confident=est.confidence) is None               # at the threshold: confident
+    msg = est.uncertainty(confident=est.confidence + 1e-6)
     assert "--sun-lines" in msg and "--sun-dir" in msg and f"{est.confidence:.2f}" in msg
 
 
