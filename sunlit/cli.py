@@ -634,8 +634,11 @@ def _add_bench(sub):
     m.add_argument("out", type=Path, help="benchmark folder to create or extend")
     m.add_argument("--cases", type=int, default=40, help="number of cases")
     m.add_argument("--seed", type=int, default=0, help="random seed (case i uses [seed, i])")
-    m.add_argument("--kind", choices=["indoor", "outdoor", "scan"], default="indoor",
-                   help="scan: rooms filmed on a walk-through (mesh, auto-exposed frames, poses, depth) with "
+    m.add_argument("--kind", choices=["indoor", "outdoor", "outdoor-wild", "scan"], default="indoor",
+                   help="outdoor-wild: outdoor scenes under skies other than the Perez sky the outdoor method "
+                        "fits (Hosek-Wilkie, single and multiple scattering), half partly cloudy, half seen "
+                        "through a camera response other than sRGB (an 8-bit photo); "
+                        "scan: rooms filmed on a walk-through (mesh, auto-exposed frames, poses, depth) with "
                         "their true lights and exposures, for `sunlit lights` and `bench run --method lights`")
     m.add_argument("--res", type=int, help="image width (height is 3/4 of it); default 512, scans 320")
     m.add_argument("--samples", type=int, help="path-tracing samples (denoised); default 32, scans 16")

@@ -112,16 +112,25 @@ def make_case(case_dir: Path, index: int, seed: int, kind: str, res: int, sample
     width, height = res, res * 3 // 4
     if kind == "indoor":
         spec, pixel = random_room(rng, width, height, samples)
-    elif kind == "outdoor":
-        from sunlit.bench.outdoor import random_outdoor
-        spec, pixel = random_outdoor(rng, width, height, samples)
+    elif kind in ("outdoor", "outdoor-wild"):
+        from sunlit.bench.outdoor import random_outdoor, wild_sky_image
+        spec, pixel = random_outdoor(rng, width, height, samples, wild=kind == "outdoor-wild")
+        if kind == "outdoor-wild":
+            spec.sky_model, spec.sky_image = "image", wild_sky_image(spec, spec.wild)
     else:
-        raise ParameterError(f"--kind must be indoor or outdoor, got {kind!r}")
+        raise ParameterError(f"--kind must be indoor, outdoor or outdoor-wild, got {kind!r}")
+    wild = spec.wild
     sf = render_scene_folder(spec)
     checks = identity_checks(sf)
+    response = exposure = None
+    if wild is not None and wild["response"] is not None:     # the photo as a camera other than sRGB saw it
+        from sunlit.bench.outdoor import camera_response
+        response = wild["response"]
+        sf.image, exposure = camera_response(sf.image, response)
     tmp = case_dir.with_name(case_dir.name + ".partial")     # renamed onto case_dir when complete
     shutil.rmtree(tmp, ignore_errors=True)
-    write_scene_folder(tmp / "scene", sf, image_format="exr")   # linear: I = A*S holds exactly
+    # linear: I = A*S holds exactly (with a camera response: an 8-bit photo, and I = A*S no longer holds)
+    write_scene_folder(tmp / "scene", sf, image_format="exr" if response is None else "png")
     obj_name, mat_name = ROTATION[index % len(ROTATION)]
     choices = objects[obj_name]
     mesh = choices[int(rng.integers(len(choices)))]
@@ -130,6 +139,8 @@ def make_case(case_dir: Path, index: int, seed: int, kind: str, res: int, sample
     rotate = float(rng.uniform(-60, 60))
     gt, mask, M = render_insertion_ground_truth(spec, mesh, h, pixel, rotate_deg=rotate,
                                                 material=material)
+    if response is not None:      # the truth through the same camera
+        gt, _ = camera_response(gt, response, exposure)
     (tmp / "gt").mkdir(parents=True, exist_ok=True)
     write_exr(tmp / "gt" / "insert.exr", gt)
     write_image(tmp / "gt" / "insert.png", gt)
@@ -148,7 +159,9 @@ def make_case(case_dir: Path, index: int, seed: int, kind: str, res: int, sample
         "sun_direction_cam": spec.sun_direction_cam().tolist(), "checks": checks,
         "sun_irradiance_rgb": spec.sun_irradiance_rgb().tolist(), "up_cam": spec.up_cam().tolist(),
         "sky": ({"model": "perez", "turbidity": spec.sky_turbidity, "zenith_radiance": list(spec.sky_zenith)}
-                if spec.sky_model == "perez" else {"model": "gradient", "color": list(spec.sky_color)})})
+                if spec.sky_model == "perez" else dict(wild) if wild is not None
+                else {"model": "gradient", "color": list(spec.sky_color)}),
+        "camera_response": None if response is None else {**response, "exposure": exposure}})
     shutil.rmtree(case_dir, ignore_errors=True)
     tmp.rename(case_dir)
     return checks
@@ -161,8 +174,8 @@ def make_benchmark(out, cases: int, seed: int = 0, kind: str = "indoor", res: in
         raise ParameterError(f"--cases must be at least 1, got {cases}")
     if res < 32:
         raise ParameterError(f"--res must be at least 32, got {res}")
-    if kind not in ("indoor", "outdoor"):
-        raise ParameterError(f"--kind must be indoor or outdoor, got {kind!r}")
+    if kind not in ("indoor", "outdoor", "outdoor-wild"):
+        raise ParameterError(f"--kind must be indoor, outdoor or outdoor-wild, got {kind!r}")
     if meshes_dir is not None and not Path(meshes_dir).is_dir():
         raise ParameterError(f"--meshes {meshes_dir}: not a folder")
     if out.exists() and not out.is_dir():

@@ -69,8 +69,20 @@ def _poles(rng, P, v_h, d, height):
     return boxes
 
 
-def random_outdoor(rng, width=512, height=384, samples=32, max_tries=200):
-    """One random sunlit outdoor scene and the ground pixel to insert at."""
+#: The sky models of ``--kind outdoor-wild`` (none of them the Perez sky the outdoor method fits).
+WILD_SKY_MODELS = ("hosek_wilkie", "single_scattering", "multiple_scattering")
+
+
+def random_outdoor(rng, width=512, height=384, samples=32, max_tries=200, wild: bool = False):
+    """One random sunlit outdoor scene and the ground pixel to insert at.
+
+    ``wild``: the sky is not the Perez sky of the outdoor method's own model
+    but one of :data:`WILD_SKY_MODELS` (Blender's sky textures, baked by
+    :func:`wild_sky_image`), half of the cases partly cloudy and, drawn
+    separately, half with a camera response other than sRGB
+    (:func:`camera_response`); the spec's ``wild`` attribute says which.
+    Those draws come after the scene's, so the same seed gives the same
+    ground, occluders and sun with either sky."""
     for _ in range(max_tries):
         g = GROUNDS[rng.integers(len(GROUNDS))]
         spec = SyntheticScene(
@@ -110,6 +122,8 @@ def random_outdoor(rng, width=512, height=384, samples=32, max_tries=200):
         spec.boxes = occ
         spec.sun_dir_room = tuple(v)
         spec.insert_point = tuple(P)
+        if wild:
+            spec.wild = draw_wild(rng)
         return spec, (col, row)
     raise RuntimeError("could not place an outdoor scene; try another seed")
 
@@ -147,3 +161,99 @@ def pole_lines(camera, plane, sun_dir, h: float = 1.5):
 def sun_lines_text(obj, shd) -> str:
     """``--sun-lines`` text for two (2, 2) lines."""
     return ";".join(",".join(f"{x:.1f}" for x in np.ravel(ln)) for ln in (obj, shd))
+
+
+def draw_wild(rng) -> dict:
+    """The sky, clouds and camera response of an ``outdoor-wild`` case (see
+    :func:`random_outdoor`): a sky model of :data:`WILD_SKY_MODELS` with a
+    random turbidity (Hosek-Wilkie, 2-6) or aerosol density (scattering
+    models, 0.5-3), a zenith luminance of 0.08-0.16 (the Perez cases'
+    range), clouds over 15-45% of the sky in half the cases, and in half a
+    response curve ``g(x) = (1 + s) x^gamma / (x^gamma + s)`` (gamma 0.6-0.9,
+    shoulder s 0.3-1) after an exposure that puts the median pixel at
+    0.12-0.3."""
+    model = WILD_SKY_MODELS[int(rng.integers(len(WILD_SKY_MODELS)))]
+    w = {"model": model, "turbidity": float(rng.uniform(2.0, 6.0)), "aerosol": float(rng.uniform(0.5, 3.0)),
+         "zenith_luminance": float(rng.uniform(0.08, 0.16)), "cloud_seed": int(rng.integers(1 << 30))}
+    w["clouds"] = float(rng.uniform(0.15, 0.45)) if rng.random() < 0.5 else 0.0
+    w["response"] = ({"gamma": float(rng.uniform(0.6, 0.9)), "shoulder": float(rng.uniform(0.3, 1.0)),
+                      "median": float(rng.uniform(0.12, 0.3))} if rng.random() < 0.5 else None)
+    return w
+
+
+def _value_noise(rng, shape=(64, 64)):
+    """A periodic random grid and a sampler at continuous (x, y) in cells (cubic spline, wrapping)."""
+    from scipy.ndimage import map_coordinates
+    grid = rng.random(shape)
+
+    def at(x, y):
+        return map_coordinates(grid, [np.mod(y, shape[0]), np.mod(x, shape[1])], order=3, mode="grid-wrap")
+    return at
+
+
+def cloud_layer(dirs, up, coverage: float, seed: int, height_scale: float = 1.5):
+    """Cloud opacity in [0, 1] for view directions ``dirs`` (..., 3): fBm
+    value noise (4 octaves) on a horizontal cloud deck, seen through the
+    direction's point on the plane ``up . p = 1`` (so clouds crowd towards
+    the horizon; the deck's distance is ``1 / (up . d + 0.12)``, bounded
+    at the horizon against aliasing), thresholded so that ``coverage`` of the
+    sky above 6 degrees is more than half cloud, with soft edges. 0 below the horizon."""
+    rng = np.random.default_rng(seed)
+    u = np.asarray(up, np.float64)
+    e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(u, e1)
+    d = np.asarray(dirs, np.float64)
+    h = np.maximum(d @ u, 0.0) + 0.12
+    x, y = (d @ e1) / h / height_scale, (d @ e2) / h / height_scale
+    noise = np.zeros(d.shape[:-1])
+    for k in range(4):
+        noise += 0.5 ** k * _value_noise(rng)(x * 2 ** k + 17.0 * k, y * 2 ** k - 5.0 * k)
+    ref = np.sort(noise[d @ u > 0.1].ravel()) if np.any(d @ u > 0.1) else np.sort(noise.ravel())
+    t = ref[int(np.clip(1.0 - coverage, 0, 1) * (len(ref) - 1))] - 0.06    # opacity 0.5 at the quantile
+    alpha = np.clip((noise - t) / 0.12, 0.0, 1.0)
+    alpha = alpha * alpha * (3 - 2 * alpha)
+    return np.where(d @ u > 0, alpha, 0.0)
+
+
+def wild_sky_image(spec, wild: dict, width: int = 512) -> np.ndarray:
+    """The world of an ``outdoor-wild`` case as a SPEC equirect (camera
+    space): the sky model baked by the renderer, scaled to the drawn zenith
+    luminance, ``ground_color`` below the horizon, and clouds (grey-white,
+    1.3-2.2 times the luminance of the sky behind them, darker where
+    thick) over it. The sun's
+    own light is the scene's sun lamp, never behind a cloud."""
+    from sunlit.colour import luminance
+    from sunlit.lighting.envmap import equirect_directions, sample_envmap
+    from sunlit.render import bake_sky
+    from sunlit.scene.description import PhysicalSky
+    up, v = spec.up_cam(), spec.sun_direction_cam()
+    sky = PhysicalSky(wild["model"], v, up, turbidity=wild["turbidity"], aerosol=wild["aerosol"])
+    env = np.asarray(bake_sky(sky, width=width), np.float64)
+    Yz = float(luminance(sample_envmap(env, up[None].astype(np.float64))[0]))
+    env *= wild["zenith_luminance"] / max(Yz, 1e-9)
+    d = equirect_directions(width, width // 2)
+    if wild["clouds"] > 0:
+        a = cloud_layer(d, up, wild["clouds"], wild["cloud_seed"])[..., None]
+        rng = np.random.default_rng(wild["cloud_seed"] + 1)
+        white = luminance(env)[..., None] * rng.uniform(1.3, 2.2) * (1.0 - 0.4 * a)
+        env = (1 - a) * env + a * white
+    env[d @ up <= 0] = np.asarray(spec.ground_color, np.float64)
+    return env.astype(np.float32)
+
+
+def camera_response(image, response: dict | None, exposure: float | None = None):
+    """The photo through a camera response other than sRGB (``outdoor-wild``):
+    ``exposure`` (default: the one putting the median pixel's luminance at
+    ``response["median"]``) times the linear image, then
+    ``g(x) = (1 + s) x^gamma / (x^gamma + s)``, clipped to [0, 1]. Returns
+    (image, exposure); ``response`` None leaves the image as it is."""
+    if response is None:
+        return image, 1.0
+    from sunlit.colour import luminance
+    x = np.maximum(np.asarray(image, np.float64), 0.0)
+    if exposure is None:
+        exposure = response["median"] / max(float(np.median(luminance(x))), 1e-9)
+    xg = (x * exposure) ** response["gamma"]
+    s = response["shoulder"]
+    return np.clip((1 + s) * xg / (xg + s), 0.0, 1.0).astype(np.float32), float(exposure)

@@ -76,9 +76,11 @@ class SyntheticScene:
     sun_angle_deg: float = 0.53
     sky_color: tuple = (0.25, 0.35, 0.55)    # radiance, upper hemisphere
     ground_color: tuple = (0.05, 0.05, 0.05) # radiance below the horizon
-    sky_model: str = "gradient"              # "gradient" (sky_color) or "perez" (outdoor paper Eq. 7)
+    sky_model: str = "gradient"              # "gradient" (sky_color), "perez" (outdoor paper Eq. 7), "image"
     sky_turbidity: float = 2.5               # Perez sky: Preetham turbidity
     sky_zenith: tuple = (0.08, 0.1, 0.14)    # Perez sky: zenith radiance L_z^sky (RGB)
+    sky_image: np.ndarray | None = None      # sky_model "image": the world as a SPEC equirect, camera space
+    wild: dict | None = None                 # outdoor-wild cases: sky model, clouds, camera response (bench.outdoor)
     insert_point: tuple = (0.0, 1.0, 0.0)    # room frame, on the floor
     envmap_height: float = 0.15              # envmap probe above the floor
     samples: int = 64
@@ -218,6 +220,8 @@ def room_scene(spec: SyntheticScene, sky: bool = True, lamps: bool = True, camer
     envmap = gradient = None
     if sky and spec.sky_model == "perez":
         envmap = Envmap(spec.perez_sky_envmap())
+    elif sky and spec.sky_model == "image":
+        envmap = Envmap(np.asarray(spec.sky_image, np.float32))
     elif sky:
         gradient = GradientSky(up=up, sky_radiance=spec.sky_color, ground_radiance=spec.ground_color)
     sun = Sun(direction=spec.sun_direction_cam(), irradiance=tuple(spec.sun_irradiance_rgb()),

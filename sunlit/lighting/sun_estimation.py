@@ -1324,6 +1324,7 @@ class SunEvidence:
     jamb_edges: list = field(default_factory=list)   # from_opening_patch: indices of the jamb family's edges
     opening: object = None       # from_opening_patch: its best OpeningHypothesis
     confidence: float | None = None
+    check: object = None         # from_occluder_projection: its scorer (its refinement is not checked)
 
     def shading_fit(self) -> ShadingFit:
         """The closed-form shading fit, computed once (:func:`sun_from_shading`) and kept in ``fit``.
@@ -1395,6 +1396,174 @@ def from_visibility(ev: SunEvidence):
         return ev.search.direction, f"visibility search (score {ev.search.score:.2f})"
     ev.notes.append(f"visibility search inconclusive (score {ev.search.score:.2f} < {ev.min_score})")
     return None
+
+
+def occluder_projection_scorer(camera, depth, regions: SunlitRegions, receiver, plane_normal, offset: float,
+                               n_points: int = 1500, min_height: float = 0.05, cell_frac: float = 1 / 64,
+                               precision_exponent: float = 4.0, seed: int = 0):
+    """A function scoring sun directions by where the occluders in view throw their shadows (issue 16,
+    item 7: outdoors, the occluders are usually seen). Every pixel standing more than ``min_height``
+    above the receiving plane ``n . X = offset`` (``n`` up) is an occluder point ``Q`` of height ``h``;
+    for a sun ``v`` it shadows the plane at ``Q - h / (n . v) v``. A direction is right when
+
+    - *precision*: the points land on shadowed receiver pixels, not sunlit ones (among those that land
+      on a receiver pixel showing that ground point, i.e. not hidden behind something):
+      ``p = (n_shadow - n_lit) / (n_shadow + n_lit + 0.05 M + 1)`` (``M`` points; few landings score low);
+    - *coverage*: the shadowed receiver is explained by them: ``c`` = the share of the receiver's
+      shadowed cells (``cell_frac`` of the width square, more than half shadow) that some landing point hits;
+
+    the score is ``max(p, 0)^precision_exponent c``: coverage grows with a longer shadow, and the
+    exponent makes the few points such a shadow throws onto sunlit ground cost more than the cells it
+    gains (4, chosen among 1 / 4 / 10 on the closed-form pole of tests/lighting/test_sun_occluders.py
+    and the 24 outdoor benchmark cases: 1 leaves the peak 1-2 degrees low, 10 loses cases whose shadows
+    the decomposition blurs; docs/benchmarks.md). Unlike screen-space visibility it needs no assumption about what lies
+    behind a seen surface (a pole is not a wall reaching away from the camera), and the occluders'
+    tops fix the elevation through the shadows' length. Occluders out of view (a tree above the frame)
+    add shadow no point explains: they lower every direction's coverage alike.
+
+    Parameters
+    ----------
+    camera : Camera
+    depth : (H, W) z-depth (0 / non-finite unknown)
+    regions : SunlitRegions
+    receiver : (H, W) bool, the plane's pixels
+    plane_normal : (3,) unit, towards the side the occluders stand on
+    offset : float
+        The plane ``plane_normal . X = offset``.
+    n_points : int
+        At most this many occluder points (a fixed random choice).
+    min_height : float
+        Metres (scene units) above the plane.
+    cell_frac : float
+        The coverage cells' side over the image width.
+    precision_exponent : float
+        See above.
+    seed : int
+
+    Returns
+    -------
+    callable
+        ``score(dirs)``, dirs (K, 3) -> (K,) in [0, 1]; its attribute ``n_occluders`` is M.
+    """
+    d = np.asarray(depth, np.float32)
+    d = d[..., 0] if d.ndim == 3 else d
+    H, W = d.shape
+    n = normalize(plane_normal)
+    rays = camera.pixel_rays()
+    P = rays / rays[..., 2:3] * d[..., None]
+    valid = np.isfinite(d) & (d > 0)
+    h = np.where(valid, P @ n - offset, 0.0)
+    idx = np.flatnonzero(valid & ~receiver & (h > min_height))
+    if idx.size > n_points:
+        idx = np.sort(np.random.default_rng(seed).choice(idx, n_points, replace=False))
+    Q, hq = P.reshape(-1, 3)[idx], h.reshape(-1)[idx]
+    cls = np.zeros((H, W), np.int8)
+    cls[regions.shadow & receiver] = 1
+    cls[regions.lit & receiver] = -1
+    cell = max(2, int(round(cell_frac * W)))
+    Hc, Wc = -(-H // cell), -(-W // cell)
+    sh = np.zeros((Hc * cell, Wc * cell), np.float32)
+    sh[:H, :W] = regions.shadow & receiver
+    shadow_cells = sh.reshape(Hc, cell, Wc, cell).mean(axis=(1, 3)).ravel() > 0.5
+    n_cells = max(int(shadow_cells.sum()), 1)
+    K_ = camera.K
+
+    def score(dirs):
+        V = np.atleast_2d(np.asarray(dirs, np.float64))
+        out = np.zeros(len(V))
+        if len(hq) == 0:
+            return out
+        for i0 in range(0, len(V), 128):
+            Vc = V[i0:i0 + 128]
+            t = hq[None, :] / np.maximum(Vc @ n, 1e-3)[:, None]
+            G = Q[None] - t[..., None] * Vc[:, None, :]
+            z = G[..., 2]
+            zs = np.maximum(z, 1e-6)
+            u = (K_[0, 0] * G[..., 0] + K_[0, 1] * G[..., 1]) / zs + K_[0, 2]
+            v = K_[1, 1] * G[..., 1] / zs + K_[1, 2]
+            c, r = np.floor(u).astype(np.int64), np.floor(v).astype(np.int64)
+            ok = (z > 1e-3) & (c >= 0) & (c < W) & (r >= 0) & (r < H)
+            c, r = np.clip(c, 0, W - 1), np.clip(r, 0, H - 1)
+            seen = ok & (np.abs(d[r, c] - z) < 0.05 * z + 0.05)     # the pixel shows that ground point
+            k = np.where(seen, cls[r, c], 0)
+            ns, nl = (k == 1).sum(axis=1), (k == -1).sum(axis=1)
+            prec = (ns - nl) / (ns + nl + 0.05 * len(hq) + 1.0)
+            cid = (r // cell) * Wc + (c // cell) + (np.arange(len(Vc)) * Hc * Wc)[:, None]
+            hit = np.bincount(cid[k == 1], minlength=len(Vc) * Hc * Wc).reshape(len(Vc), -1) > 0
+            cov = (hit & shadow_cells[None]).sum(axis=1) / n_cells
+            out[i0:i0 + len(Vc)] = np.maximum(prec, 0.0) ** precision_exponent * cov
+        return out
+
+    score.n_occluders = int(len(hq))
+    return score
+
+
+def hemisphere_search(score, plane_normal, step_deg: float = 2.0, min_el: float = 3.0, max_el: float = 87.0,
+                      fine_steps: int = 8, plateau: float = 0.02):
+    """The best of ``score`` over directions above the plane: a grid every ``step_deg`` in elevation and
+    azimuth, then a grid ``step_deg / fine_steps`` apart around the best, whose directions within
+    ``plateau`` (relative) of the best score are averaged (a score with a flat top, as from a few
+    pixels of shadow, would otherwise give one edge of it). Returns (direction, its score, the coarse
+    directions (K, 3), their scores (K,))."""
+    n = normalize(plane_normal)
+    e1 = normalize(np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0]))
+    e2 = np.cross(n, e1)
+
+    def grid(el, az):
+        E, A = np.meshgrid(np.radians(el), np.radians(az), indexing="ij")
+        return (np.cos(E)[..., None] * (np.cos(A)[..., None] * e1 + np.sin(A)[..., None] * e2)
+                + np.sin(E)[..., None] * n).reshape(-1, 3)
+    C = grid(np.arange(min_el, max_el + 1e-9, step_deg), np.arange(0.0, 360.0, step_deg))
+    sc = score(C)
+    b = C[int(np.argmax(sc))]
+    el0, az0 = np.degrees(np.arcsin(np.clip(b @ n, -1, 1))), np.degrees(np.arctan2(b @ e2, b @ e1))
+    f = np.arange(-step_deg, step_deg + 1e-9, step_deg / fine_steps)
+    F = grid(np.clip(el0 + f, 1.0, 89.0), az0 + f)
+    sf = score(F)
+    top = sf >= (1.0 - plateau) * sf.max()       # a flat top (a shadow a few pixels long): its centre
+    v = normalize(F[top].mean(axis=0)) if sf.max() > 0 else F[int(np.argmax(sf))]
+    return v, float(score(v[None])[0]), C, sc
+
+
+#: The fewest occluder points :func:`from_occluder_projection` works with.
+MIN_OCCLUDER_POINTS = 50
+
+
+def from_occluder_projection(ev: SunEvidence):
+    """The sun whose projection of the occluders in view best explains the shadows on the receiving
+    plane (:func:`occluder_projection_scorer`, searched over the hemisphere by :func:`hemisphere_search`);
+    outdoors first after the envmap (:data:`OUTDOOR_ESTIMATORS`). Its rivals are the best directions
+    20 degrees or more away; confidence ``clip((s - s_rival) / (0.2 s), 0, 1)`` (a rival scoring 20%
+    less: confident). Sets ``ev.check`` to the scorer. Its answer's refinement by the shadow edges is
+    kept without the score's check: in closed form (tests/lighting/test_sun_occluders.py) the score's
+    peak lies 1-3 degrees from the sun, as the visible faces' points cover the shadow unevenly, and
+    the edges' plane holds the sun exactly; on the benchmark the refinement halves the error where it
+    applies (docs/benchmarks.md).
+
+    Returns
+    -------
+    (direction, source) or None
+        None without sunlit regions, a receiver, or :data:`MIN_OCCLUDER_POINTS` occluder points, or when
+        no direction scores above 0.05.
+    """
+    if ev.regions is None or ev.receiver is None or ev.offset is None:
+        return None
+    n = ev.plane_normal
+    scorer = occluder_projection_scorer(ev.camera, ev.depth, ev.regions, ev.receiver, n, ev.offset)
+    if scorer.n_occluders < MIN_OCCLUDER_POINTS:
+        ev.notes.append(f"{scorer.n_occluders} occluder points in view (< {MIN_OCCLUDER_POINTS})")
+        return None
+    v, s, C, sc = hemisphere_search(scorer, n)
+    if s < 0.05:
+        ev.notes.append(f"the occluders in view explain no shadow (score {s:.2f})")
+        return None
+    ev.check = scorer
+    rivals = visibility_rivals(VisibilitySearch(v, s, C, sc, 0, 0), v)
+    for r in rivals:
+        r.source = "occluder projection"
+    ev.rivals = rivals
+    ev.confidence = 1.0 if not rivals else float(np.clip((s - rivals[0].score) / (0.2 * s), 0.0, 1.0))
+    return v, f"occluder projection (score {s:.2f}, {scorer.n_occluders} points)"
 
 
 def patch_pixels(regions: SunlitRegions, receiver, edges: list, grow_frac: float = 0.01):
@@ -1603,8 +1772,10 @@ def sun_irradiance_from_shading(shading, normal, regions: SunlitRegions | None, 
 #: The initial estimators, tried in this order; the first answer is refined.
 INITIAL_ESTIMATORS = (from_envmap, from_visibility, from_opening_patch, from_shading_fit,
                       from_shading_and_edge_plane, from_edge_plane_prior, from_low_rank_shading_fit)
-#: Outdoors there is no window: the same without :func:`from_opening_patch`.
-OUTDOOR_ESTIMATORS = tuple(f for f in INITIAL_ESTIMATORS if f is not from_opening_patch)
+#: Outdoors there is no window, and the occluders are usually in view: the envmap, then
+#: :func:`from_occluder_projection`, then the indoor estimators but :func:`from_opening_patch`.
+OUTDOOR_ESTIMATORS = (from_envmap, from_occluder_projection) + tuple(
+    f for f in INITIAL_ESTIMATORS if f not in (from_envmap, from_opening_patch))
 
 
 def visibility_rivals(search: VisibilitySearch, direction, min_sep_deg: float = 20.0, k: int = 3) -> list:
@@ -1749,7 +1920,9 @@ def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, rece
         notes.append(ref.note)
         if ref.used_edges:
             v, refined = ref.direction, True
-            if ev.search is not None and ev.search.score >= min_score:
+            if ev.check is not None:
+                pass    # the occluders' score peaks 1-3 degrees off in closed form; the edges' plane is exact
+            elif ev.search is not None and ev.search.score >= min_score:
                 # the geometry in view can check the refinement: keep it only if it
                 # explains the shadows about as well as the initial direction
                 s0, s1 = ev.scorer(np.stack([v0, v]))[0]
@@ -1857,7 +2030,8 @@ def estimate_photo_sun(camera, depth, normal, shading, plane, envmap=None, refin
 __all__ = ["CONFIDENT", "INITIAL_ESTIMATORS", "OPENING_CUES", "OUTDOOR_ESTIMATORS", "OpeningHypothesis",
            "PatchFamily", "Rival", "ShadingFit", "ShadowEdge", "SunEstimate", "SunEvidence", "SunFromPairs",
            "SunlitRegions", "VisibilitySearch", "boundary_band", "estimate_photo_sun", "estimate_sun",
-           "from_edge_plane_prior", "from_envmap", "from_low_rank_shading_fit", "from_opening_patch",
+           "from_edge_plane_prior", "from_envmap", "from_low_rank_shading_fit", "from_occluder_projection",
+           "from_opening_patch", "hemisphere_search", "MIN_OCCLUDER_POINTS", "occluder_projection_scorer",
            "from_shading_and_edge_plane", "from_shading_fit", "from_visibility", "limit_to_normal",
            "mirrored_azimuth", "opening_hypotheses", "parallel_families", "patch_families", "patch_pixels",
            "penumbra_gradient", "penumbra_samples", "refine_with_edges", "rivals_and_confidence", "shadow_edges",

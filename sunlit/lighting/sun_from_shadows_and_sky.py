@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sunlit.lighting.sky import sky_fit_error, sun_from_sky
-from sunlit.lighting.sun_estimation import refine_with_edges, visibility_scorer
+from sunlit.lighting.sun_estimation import occluder_projection_scorer, refine_with_edges, visibility_scorer
 
 
 @dataclass
@@ -19,18 +19,32 @@ class SkyCheckedSun:
 
 
 def sun_from_shadows_and_sky(est, camera, depth, normal, sky, up, receiver=None, point=None,
-                             min_sky_pixels: int = 200, sky_weight: float = 0.1) -> SkyCheckedSun:
+                             min_sky_pixels: int = 200, sky_weight: float = 0.1,
+                             sky_weight_occluders: float = 0.02) -> SkyCheckedSun:
     """Pick the sun among the shadows' and the sky's candidates.
 
     Candidates: the shadow estimate (refined and initial), the four suns
     whose Perez skies fit the sky pixels best, 15 degrees apart or more
     (:func:`sunlit.lighting.sky.sun_from_sky`), and each of them refined with
-    the shadow edges. Each is scored by how well screen-space visibility
-    through the depth map (a height field) explains the sunlit and shadowed
-    pixels, minus ``sky_weight`` per doubling of its sky-fit error over the
-    best candidate's; the best score wins (without a usable visibility
-    score: the sky's best, refined). A real sky that no Perez sky fits well
-    (clouds, haze) gives every candidate a similar error and so little say.
+    the shadow edges. Each is scored by how well the shadows are explained,
+    minus a weight per doubling of its sky-fit error over the best
+    candidate's; the best score wins (without a usable shadow score: the
+    sky's best, refined).
+
+    How the shadows score a candidate, and the sky's weight, depend on what
+    the shadows' estimate rests on (issue 16, item 7):
+
+    - it came from the occluders in view
+      (:func:`~sunlit.lighting.sun_estimation.from_occluder_projection`):
+      their projection's score relative to the best candidate's, and the sky
+      weighs ``sky_weight_occluders`` (0.02: it only breaks near-ties). The
+      occluders' shadows do not depend on the sky model; the Perez fit does,
+      and on skies of other models, cloudy skies and other camera responses
+      its best sun is 9-127 degrees off in 10 of 12 benchmark cases
+      (docs/benchmarks.md, ``bench/outdoor_sun_eval.py``);
+    - otherwise (no occluder in view: the shadows give at best the azimuth's
+      line): screen-space visibility through the depth map (a height field),
+      and the sky weighs ``sky_weight``.
 
     Parameters
     ----------
@@ -70,16 +84,26 @@ def sun_from_shadows_and_sky(est, camera, depth, normal, sky, up, receiver=None,
     V = np.stack([cands[k] for k in names])
     V = V / np.linalg.norm(V, axis=1, keepdims=True)
     sky_err = sky_fit_error(dirs, rgb, up, V)
-    vis = None
-    if est.regions is not None and depth is not None:
+    vis, weight, scored_by = None, sky_weight, "visibility"
+    if est.initial_source.startswith("occluder projection") and receiver is not None and point is not None:
+        occ = occluder_projection_scorer(camera, depth, est.regions, receiver, up, float(np.asarray(point) @ up))
+        s = occ(V)
+        # relative to the shadows' (refined) answer, capped at 1: a candidate must explain the shadows
+        # as well as it does before the sky's fit can choose it
+        ref = max(float(s[names.index("shadows")]), 1e-9)
+        vis, weight, scored_by = np.minimum(s / ref, 1.0), sky_weight_occluders, "occluder projection"
+        if est.refined:
+            vis[names.index("shadows (initial)")] = -1.0
+    elif est.regions is not None and depth is not None:
         scorer = visibility_scorer(camera, depth, normal, est.regions, receiver=receiver, point=point, solid=True)
         vis = scorer(V)[0]
     if vis is not None and vis.max() > 0:
-        score = vis - sky_weight * np.log2(np.maximum(sky_err, 1e-12) / max(float(sky_err.min()), 1e-12))
+        score = vis - weight * np.log2(np.maximum(sky_err, 1e-12) / max(float(sky_err.min()), 1e-12))
         pick = int(np.argmax(score))
     else:
         pick = names.index("sky 1 + shadow edges" if "sky 1 + shadow edges" in cands else "sky 1")
     record = {"used": True, "sky_pixels": n_sky, "sky_direction": skies[0].tolist(), "choice": names[pick],
+              "scored_by": scored_by, "sky_weight": float(weight), "sky_fit_residual": float(sky_err.min()),
               "candidates": {k: {"direction": V[i].tolist(), "sky_fit_error": float(sky_err[i]),
                                  "visibility_score": None if vis is None else float(vis[i])}
                              for i, k in enumerate(names)}}

@@ -30,6 +30,11 @@ def render_scene(scene, **kwargs) -> RenderResult:
     return _cycles().render_scene(scene, **kwargs)
 
 
+def bake_sky(sky, **kwargs):
+    """A :class:`sunlit.scene.PhysicalSky` as a SPEC equirect envmap array (``cycles.bake_sky``)."""
+    return _cycles().bake_sky(sky, **kwargs)
+
+
 def mesh_bounds(path):
     """(bbox_min, bbox_max, n_vertices) of a mesh file in its own frame."""
     return _cycles().mesh_bounds(path)
@@ -68,4 +73,5 @@ class _RenderPackage(types.ModuleType):
 
 sys.modules[__name__].__class__ = _RenderPackage
 
-__all__ = ["RenderResult", "mesh_bounds", "on_samples", "render_blend", "render_scene", "save_blend", "settle_objects"]
+__all__ = ["RenderResult", "bake_sky", "mesh_bounds", "on_samples", "render_blend", "render_scene", "save_blend",
+           "settle_objects"]

@@ -11,6 +11,7 @@ from sunlit.scene.description import (
                                       Mesh,
                                       PanoramaCamera,
                                       PhotoComposite,
+                                      PhysicalSky,
                                       PointLight,
                                       Portal,
                                       ProxyPlane,
@@ -24,5 +25,5 @@ from sunlit.scene.description import (
 )
 
 __all__ = ["PASS_NAMES", "AreaLight", "Backdrop", "BandsTexture", "CheckerTexture", "Envmap", "GradientSky",
-           "Material", "Mesh", "PanoramaCamera", "PhotoComposite", "PointLight", "Portal", "ProxyPlane",
+           "Material", "Mesh", "PanoramaCamera", "PhotoComposite", "PhysicalSky", "PointLight", "Portal", "ProxyPlane",
            "RenderSettings", "Scene", "SceneObject", "ShadowCatcher", "SpotLight", "Sun", "SunlightMap"]

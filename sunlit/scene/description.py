@@ -374,6 +374,45 @@ class GradientSky:
         self.up = unit_vector(self.up, "sky up direction")
 
 
+#: Physical sky models a :class:`PhysicalSky` can be (the renderer maps them to its own sky textures).
+SKY_MODELS = ("preetham", "hosek_wilkie", "single_scattering", "multiple_scattering")
+
+
+@dataclass
+class PhysicalSky:
+    """An analytic or simulated clear sky with the sun at ``sun_direction``
+    (camera space, unit, above the horizon ``up``): Preetham et al. 1999,
+    Hosek & Wilkie 2012 (``turbidity``), or a single / multiple scattering
+    atmosphere (Nishita et al. 1993 and its multiple-scattering extension;
+    ``air``, ``aerosol``, ``ozone`` densities relative to Earth's,
+    ``altitude`` in metres). No sun disk: the sun is a :class:`Sun`. The sky's
+    radiance is the model's times ``strength``; below the horizon the models
+    give their own ground (``ground_albedo``) or nothing. A renderer turns it
+    into an :class:`Envmap` (``sunlit.render.bake_sky``)."""
+
+    model: str
+    sun_direction: np.ndarray
+    up: np.ndarray
+    turbidity: float = 2.5
+    ground_albedo: float = 0.3
+    strength: float = 1.0
+    air: float = 1.0
+    aerosol: float = 1.0
+    ozone: float = 1.0
+    altitude: float = 0.0
+
+    def __post_init__(self):
+        if self.model not in SKY_MODELS:
+            raise ParameterError(f"sky model must be one of {', '.join(SKY_MODELS)}, got {self.model!r}")
+        self.up = unit_vector(self.up, "sky up direction")
+        self.sun_direction = unit_vector(self.sun_direction, "sun direction")
+        if float(self.sun_direction @ self.up) <= 0.0:
+            raise ParameterError("the sun of a physical sky must be above the horizon")
+        self.turbidity = check_number("turbidity", self.turbidity, 1.0, 10.0)
+        self.ground_albedo = check_number("ground albedo", self.ground_albedo, 0.0, 1.0)
+        self.strength = check_number("sky strength", self.strength, 0.0, 1e9)
+
+
 @dataclass
 class PanoramaCamera:
     """An equirectangular camera at ``position`` with SPEC envmap axes
