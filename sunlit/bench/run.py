@@ -162,7 +162,9 @@ def sun_source_class(source: str) -> str:
     """The estimator that gave the initial sun direction, in a few words."""
     for prefix, name in (("lighting.json", "given"), ("--sun-dir", "given"), ("envmap", "envmap"),
                          ("visibility", "visibility search"), ("shading fit +", "shading + edge plane"),
-                         ("shading fit", "shading fit"), ("shadow-edge plane", "edge plane + prior")):
+                         ("shading fit", "shading fit"), ("shadow-edge plane", "edge plane + prior"),
+                         ("occluder projection", "occluder projection"), ("opening", "opening out of view"),
+                         ("the visible sky alone", "the sky alone")):
         if source.startswith(prefix):
             return name
     return source or "unknown"

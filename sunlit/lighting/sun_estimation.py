@@ -1415,8 +1415,8 @@ def occluder_projection_scorer(camera, depth, regions: SunlitRegions, receiver, 
     the score is ``max(p, 0)^precision_exponent c``: coverage grows with a longer shadow, and the
     exponent makes the few points such a shadow throws onto sunlit ground cost more than the cells it
     gains (4, chosen among 1 / 4 / 10 on the closed-form pole of tests/lighting/test_sun_occluders.py
-    and the 24 outdoor benchmark cases: 1 leaves the peak 1-2 degrees low, 10 loses cases whose shadows
-    the decomposition blurs; docs/benchmarks.md). Unlike screen-space visibility it needs no assumption about what lies
+    and the 24 outdoor benchmark cases in development runs: 1 left the peak 1-2 degrees low, 10 lost
+    cases whose shadows the decomposition blurs). Unlike screen-space visibility it needs no assumption about what lies
     behind a seen surface (a pole is not a wall reaching away from the camera), and the occluders'
     tops fix the elevation through the shadows' length. Occluders out of view (a tree above the frame)
     add shadow no point explains: they lower every direction's coverage alike.
