@@ -355,10 +355,32 @@ def visibility_scorer(camera, depth, normal, regions: SunlitRegions, receiver=No
     return score
 
 
+def search_hemisphere(score, plane_normal, plateau: float = 0.01, n_coarse: int = 450, n_fine: int = 100,
+                      cone_deg: float = 6.0):
+    """The best of ``score`` (directions (K, 3) -> (K,)) over the hemisphere above the plane:
+    ``n_coarse`` directions (450: ~5 degrees apart), then ``n_fine`` within ``cone_deg`` of each of the
+    best three; the answer is the
+    score-weighted mean of the directions scoring within ``plateau`` of the best (a flat top, as from a
+    shadow a few pixels long, would otherwise give one edge of it).
+
+    Returns
+    -------
+    (direction (3,), best score, every direction tried (K, 3), their scores (K,))
+    """
+    coarse = hemisphere_directions(plane_normal, n_coarse)
+    s = score(coarse)
+    best = coarse[np.argsort(-s)[:3]]
+    fine = np.concatenate([hemisphere_directions(plane_normal, n_fine, cone=(b, cone_deg)) for b in best])
+    all_d = np.concatenate([coarse, fine])
+    all_s = np.concatenate([s, score(fine)])
+    top = all_s >= all_s.max() - plateau
+    v = normalize((all_d[top] * (all_s[top, None] + 1e-6)).sum(axis=0))
+    return v, float(all_s.max()), all_d, all_s
+
+
 def sun_visibility_search(scorer, plane_normal) -> VisibilitySearch:
-    """Initial sun direction from the geometry (see the module docstring):
-    450 directions over the hemisphere (~5 degrees apart), then 100 within 6
-    degrees of each of the best three.
+    """Initial sun direction from the geometry (see the module docstring): :func:`search_hemisphere` of
+    the visibility score.
 
     Parameters
     ----------
@@ -378,17 +400,8 @@ def sun_visibility_search(scorer, plane_normal) -> VisibilitySearch:
     ----------
     Projective-shading paper, §3.1.2 (the initial direction v' as the brightest direction).
     """
-    coarse = hemisphere_directions(plane_normal, 450)
-    s = scorer(coarse)[0]
-    best = coarse[np.argsort(-s)[:3]]
-    fine = np.concatenate([hemisphere_directions(plane_normal, 100, cone=(b, 6.0)) for b in best])
-    sf = scorer(fine)[0]
-    all_d = np.concatenate([coarse, fine])
-    all_s = np.concatenate([s, sf])
-    # the direction: score-weighted mean of the top directions (within 0.01 of the best)
-    top = all_s >= all_s.max() - 0.01
-    v = normalize((all_d[top] * (all_s[top, None] + 1e-6)).sum(axis=0))
-    return VisibilitySearch(v, float(all_s.max()), all_d, all_s, scorer.n_lit, scorer.n_shadow)
+    v, best, all_d, all_s = search_hemisphere(lambda d: scorer(d)[0], plane_normal)
+    return VisibilitySearch(v, best, all_d, all_s, scorer.n_lit, scorer.n_shadow)
 
 
 def wall_normals(normal, valid, plane_normal, k: int = 4, min_frac: float = 0.02) -> list:
@@ -1225,6 +1238,7 @@ class SunEstimate:
     confidence: float = 0.0                      # in [0, 1]: how clearly the answer beats its rivals
     irradiance: np.ndarray | None = None         # the sun's irradiance from the shading (SPEC units, RGB)
     opening: OpeningHypothesis | None = None     # from_opening_patch's answer (the window out of view)
+    occluder_score: object = None                # from_occluder_projection's scorer (the sky check reuses it)
 
     def on_side(self, side: str) -> SunEstimate:
         """The estimate with the sun on ``side`` (``"left"`` or ``"right"`` of the view: the sign of the
@@ -1324,7 +1338,7 @@ class SunEvidence:
     jamb_edges: list = field(default_factory=list)   # from_opening_patch: indices of the jamb family's edges
     opening: object = None       # from_opening_patch: its best OpeningHypothesis
     confidence: float | None = None
-    check: object = None         # from_occluder_projection: its scorer (its refinement is not checked)
+    occluder_score: object = None  # from_occluder_projection: its scorer
 
     def shading_fit(self) -> ShadingFit:
         """The closed-form shading fit, computed once (:func:`sun_from_shading`) and kept in ``fit``.
@@ -1498,47 +1512,21 @@ def occluder_projection_scorer(camera, depth, regions: SunlitRegions, receiver, 
     return score
 
 
-def hemisphere_search(score, plane_normal, step_deg: float = 2.0, min_el: float = 3.0, max_el: float = 87.0,
-                      fine_steps: int = 8, plateau: float = 0.02):
-    """The best of ``score`` over directions above the plane: a grid every ``step_deg`` in elevation and
-    azimuth, then a grid ``step_deg / fine_steps`` apart around the best, whose directions within
-    ``plateau`` (relative) of the best score are averaged (a score with a flat top, as from a few
-    pixels of shadow, would otherwise give one edge of it). Returns (direction, its score, the coarse
-    directions (K, 3), their scores (K,))."""
-    n = normalize(plane_normal)
-    e1 = normalize(np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0]))
-    e2 = np.cross(n, e1)
-
-    def grid(el, az):
-        E, A = np.meshgrid(np.radians(el), np.radians(az), indexing="ij")
-        return (np.cos(E)[..., None] * (np.cos(A)[..., None] * e1 + np.sin(A)[..., None] * e2)
-                + np.sin(E)[..., None] * n).reshape(-1, 3)
-    C = grid(np.arange(min_el, max_el + 1e-9, step_deg), np.arange(0.0, 360.0, step_deg))
-    sc = score(C)
-    b = C[int(np.argmax(sc))]
-    el0, az0 = np.degrees(np.arcsin(np.clip(b @ n, -1, 1))), np.degrees(np.arctan2(b @ e2, b @ e1))
-    f = np.arange(-step_deg, step_deg + 1e-9, step_deg / fine_steps)
-    F = grid(np.clip(el0 + f, 1.0, 89.0), az0 + f)
-    sf = score(F)
-    top = sf >= (1.0 - plateau) * sf.max()       # a flat top (a shadow a few pixels long): its centre
-    v = normalize(F[top].mean(axis=0)) if sf.max() > 0 else F[int(np.argmax(sf))]
-    return v, float(score(v[None])[0]), C, sc
-
-
 #: The fewest occluder points :func:`from_occluder_projection` works with.
 MIN_OCCLUDER_POINTS = 50
 
 
 def from_occluder_projection(ev: SunEvidence):
     """The sun whose projection of the occluders in view best explains the shadows on the receiving
-    plane (:func:`occluder_projection_scorer`, searched over the hemisphere by :func:`hemisphere_search`);
+    plane (:func:`occluder_projection_scorer`, searched over the hemisphere by :func:`search_hemisphere`
+    three times as densely as the visibility search: 1500 directions, then 200 within 3 degrees of each
+    of the best three, as the projection's peak is sharper; chosen on the 24 outdoor benchmark cases);
     outdoors first after the envmap (:data:`OUTDOOR_ESTIMATORS`). Its rivals are the best directions
     20 degrees or more away; confidence ``clip((s - s_rival) / (0.2 s), 0, 1)`` (a rival scoring 20%
-    less: confident). Sets ``ev.check`` to the scorer. Its answer's refinement by the shadow edges is
-    kept without the score's check: in closed form (tests/lighting/test_sun_occluders.py) the score's
-    peak lies 1-3 degrees from the sun, as the visible faces' points cover the shadow unevenly, and
-    the edges' plane holds the sun exactly; on the benchmark the refinement halves the error where it
-    applies (docs/benchmarks.md).
+    less: confident). Sets ``ev.occluder_score`` to the scorer (the estimate keeps it for the sky
+    check). Its answer's refinement by the shadow edges is not checked against the score: the score's
+    peak can lie off the sun (the visible faces' points cover the shadow unevenly), while the edges'
+    plane holds it exactly.
 
     Returns
     -------
@@ -1553,11 +1541,11 @@ def from_occluder_projection(ev: SunEvidence):
     if scorer.n_occluders < MIN_OCCLUDER_POINTS:
         ev.notes.append(f"{scorer.n_occluders} occluder points in view (< {MIN_OCCLUDER_POINTS})")
         return None
-    v, s, C, sc = hemisphere_search(scorer, n)
+    v, s, C, sc = search_hemisphere(scorer, n, n_coarse=1500, n_fine=200, cone_deg=3.0)
     if s < 0.05:
         ev.notes.append(f"the occluders in view explain no shadow (score {s:.2f})")
         return None
-    ev.check = scorer
+    ev.occluder_score = scorer
     rivals = visibility_rivals(VisibilitySearch(v, s, C, sc, 0, 0), v)
     for r in rivals:
         r.source = "occluder projection"
@@ -1920,9 +1908,7 @@ def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, rece
         notes.append(ref.note)
         if ref.used_edges:
             v, refined = ref.direction, True
-            if ev.check is not None:
-                pass    # the occluders' score peaks 1-3 degrees off in closed form; the edges' plane is exact
-            elif ev.search is not None and ev.search.score >= min_score:
+            if ev.search is not None and ev.search.score >= min_score:
                 # the geometry in view can check the refinement: keep it only if it
                 # explains the shadows about as well as the initial direction
                 s0, s1 = ev.scorer(np.stack([v0, v]))[0]
@@ -1940,7 +1926,7 @@ def estimate_sun(camera, depth, normal, shading, plane_normal, envmap=None, rece
     irradiance = sun_irradiance_from_shading(shading, normal, regions, receiver, v)
     opening = ev.opening if source.startswith("opening") else None
     return SunEstimate(v, v0, source, refined, notes, regions, edges, ev.search, fit, tried, rivals, confidence,
-                       irradiance, opening)
+                       irradiance, opening, ev.occluder_score if source.startswith("occluder") else None)
 
 
 def sun_focus_point(camera, depth, regions: SunlitRegions | None, receiver, band_frac: float = 0.03):
@@ -2031,7 +2017,7 @@ __all__ = ["CONFIDENT", "INITIAL_ESTIMATORS", "OPENING_CUES", "OUTDOOR_ESTIMATOR
            "PatchFamily", "Rival", "ShadingFit", "ShadowEdge", "SunEstimate", "SunEvidence", "SunFromPairs",
            "SunlitRegions", "VisibilitySearch", "boundary_band", "estimate_photo_sun", "estimate_sun",
            "from_edge_plane_prior", "from_envmap", "from_low_rank_shading_fit", "from_occluder_projection",
-           "from_opening_patch", "hemisphere_search", "MIN_OCCLUDER_POINTS", "occluder_projection_scorer",
+           "from_opening_patch", "MIN_OCCLUDER_POINTS", "occluder_projection_scorer", "search_hemisphere",
            "from_shading_and_edge_plane", "from_shading_fit", "from_visibility", "limit_to_normal",
            "mirrored_azimuth", "opening_hypotheses", "parallel_families", "patch_families", "patch_pixels",
            "penumbra_gradient", "penumbra_samples", "refine_with_edges", "rivals_and_confidence", "shadow_edges",

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sunlit.lighting.sky import sky_fit_error, sun_from_sky
-from sunlit.lighting.sun_estimation import occluder_projection_scorer, refine_with_edges, visibility_scorer
+from sunlit.lighting.sun_estimation import refine_with_edges, visibility_scorer
 
 
 @dataclass
@@ -36,11 +36,12 @@ def sun_from_shadows_and_sky(est, camera, depth, normal, sky, up, receiver=None,
 
     - it came from the occluders in view
       (:func:`~sunlit.lighting.sun_estimation.from_occluder_projection`):
-      their projection's score relative to the best candidate's, and the sky
+      their projection's score (``est.occluder_score``) relative to the best candidate's, and the sky
       weighs ``sky_weight_occluders`` (0.02: it only breaks near-ties). The
       occluders' shadows do not depend on the sky model; the Perez fit does,
       and on skies of other models, cloudy skies and other camera responses
-      its best sun is 9-127 degrees off in 10 of 12 benchmark cases
+      its best sun is 9-88 degrees off in each of the 11 benchmark cases
+      with enough sky
       (docs/benchmarks.md, ``bench/outdoor_sun_eval.py``);
     - otherwise (no occluder in view: the shadows give at best the azimuth's
       line): screen-space visibility through the depth map (a height field),
@@ -85,9 +86,8 @@ def sun_from_shadows_and_sky(est, camera, depth, normal, sky, up, receiver=None,
     V = V / np.linalg.norm(V, axis=1, keepdims=True)
     sky_err = sky_fit_error(dirs, rgb, up, V)
     vis, weight, scored_by = None, sky_weight, "visibility"
-    if est.initial_source.startswith("occluder projection") and receiver is not None and point is not None:
-        occ = occluder_projection_scorer(camera, depth, est.regions, receiver, up, float(np.asarray(point) @ up))
-        s = occ(V)
+    if est.occluder_score is not None:
+        s = est.occluder_score(V)
         # relative to the shadows' (refined) answer, capped at 1: a candidate must explain the shadows
         # as well as it does before the sky's fit can choose it
         ref = max(float(s[names.index("shadows")]), 1e-9)

@@ -822,15 +822,18 @@ def bake_sky(sky, width: int = 512, samples: int = 16, sun_disc: bool = False) -
     scattering models ignore a lookup vector, so the frame cannot be turned
     in the shader), then resampled along each camera-space direction's
     coordinates in that frame (e1, e2, up). The scattering models take the
-    sun as elevation and rotation, Blender's rotation being the azimuth from
-    +Y, i.e. ours from e1 minus 90 degrees; ``sun_disc`` draws the sun (tests
-    find it there)."""
+    sun as elevation and rotation, the rotation being 90 degrees minus our
+    azimuth from e1; Blender 5.0.1's Hosek-Wilkie texture shows its sky at
+    -direction, so it is looked up at -direction. ``sun_disc`` draws the sun
+    (tests/render/test_physical_sky.py finds each model's sun there or, for
+    the two without a disk, its aureole)."""
     from sunlit.lighting.envmap import equirect_directions, sample_envmap
     sc = reset_scene()
     W2 = 2 * int(width)
     setup_equirect_camera(sc, (0.0, 0.0, 0.0), W2, W2 // 2)
-    configure_render(sc, _Settings(samples), film_transparent=False)
-    sc.view_layers[0].use_pass_object_index = True
+    from sunlit.scene.description import RenderSettings
+    configure_render(sc, RenderSettings(samples=samples, denoise=False, max_bounces=0, transparent_film=False),
+                     film_transparent=False)
     nt = sc.world.node_tree
     bg = next(n for n in nt.nodes if n.type == "BACKGROUND")
     tex = nt.nodes.new("ShaderNodeTexSky")
@@ -863,14 +866,6 @@ def bake_sky(sky, width: int = 512, samples: int = 16, sun_disc: bool = False) -
     # the panorama shows world direction d at SPEC pixel d: the sky's frame is the world's here
     d = equirect_directions(int(width), int(width) // 2)
     return sample_envmap(native, d @ R.T).astype(np.float32)
-
-
-class _Settings:
-    """The render settings :func:`bake_sky` needs (no scene description: nothing but the sky)."""
-
-    def __init__(self, samples):
-        self.samples, self.seed, self.adaptive_threshold, self.denoise = int(samples), 0, 0.0, False
-        self.max_bounces, self.region, self.threads = 0, None, 0
 
 
 def gpu_devices(kinds=("OPTIX", "CUDA", "HIP", "ONEAPI", "METAL")) -> tuple:
