@@ -67,7 +67,7 @@ def test_the_pole_gives_back_its_sun(v_w):
     depth, normal, shading, v = pole_scene(v_w)
     est, surf, receiver = _estimate(depth, normal, shading)
     assert est.initial_source.startswith("occluder projection")
-    assert angular_error_deg(est.direction, v) < 2.0      # measured 0.84, 1.60, 0.05 degrees
+    assert angular_error_deg(est.direction, v) < 2.0      # measured 1.05, 1.64, 0.28 degrees
     assert est.confidence >= 0.5
 
 
