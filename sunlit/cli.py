@@ -80,6 +80,20 @@ def parse_lines(text, flag: str, count: int | None = None) -> tuple:
     return check_lines(f"{flag} {text!r}", [np.asarray(p) for p in parts], count)
 
 
+def parse_height_refs(text) -> tuple | None:
+    """``fx,fy,tx,ty,m;...`` -> a tuple of 5-tuples (checked by PhotoOptions), or None."""
+    if text is None:
+        return None
+    parts = []
+    for p in str(text).strip().strip(";").split(";"):
+        try:
+            parts.append(tuple(float(v) for v in p.split(",")))
+        except ValueError:
+            raise ParameterError(f"--height-refs {text!r}: give FOOT_X,FOOT_Y,TOP_X,TOP_Y,METRES per "
+                                 "reference, separated by ';'") from None
+    return tuple(parts)
+
+
 # ---------------------------------------------------------------------------
 # Argument groups = option groups
 # ---------------------------------------------------------------------------
@@ -183,8 +197,13 @@ def _add_photo_only(p, models=True):
                         "vanishing points)")
     g.add_argument("--K", type=numbers(4, "FX,FY,CX,CY"), metavar="FX,FY,CX,CY",
                    help="intrinsics in pixels of the photo, when camera.json is absent")
-    g.add_argument("--camera-height", type=float, default=1.6, metavar="M",
-                   help="photo-only scale: the camera's height above the floor in scene units")
+    g.add_argument("--camera-height", type=float, metavar="M",
+                   help="photo-only scale: the camera's height above the floor in scene units (default: "
+                        "estimated - eye level 1.6 m, the ceiling when the layout sees it, --height-refs)")
+    g.add_argument("--height-refs", metavar="FX,FY,TX,TY,M[;...]",
+                   help="photo-only scale from vertical edges of known height, in photo pixels: each the "
+                        "foot where the edge meets the floor, its top straight above, and its height in "
+                        "metres (a door 2.0, a table 0.75); several are combined, the record has each")
     if not models:
         return
     g.add_argument("--plane-normal", type=numbers(3, "X,Y,Z"), metavar="X,Y,Z",
@@ -276,7 +295,8 @@ def _options(args) -> dict:
                                         unseen_fill=a.get("unseen_fill", "room"), sun_side=a.get("sun_side"),
                                         diffusion_model=a.get("diffusion_model"), lights=a.get("lights"),
                                         lights_exposure=a.get("lights_exposure")),
-        "photo": PhotoOptions(camera_height=args.camera_height, fov_deg=args.fov, K=args.K,
+        "photo": PhotoOptions(camera_height=args.camera_height, height_refs=parse_height_refs(a.get("height_refs")),
+                              fov_deg=args.fov, K=args.K,
                               plane_normal=a.get("plane_normal"), decomposition=a.get("decomposition", "sun_matte"),
                               depth_model=a.get("depth_model"), intrinsics_model=a.get("intrinsics_model"),
                               layout=a.get("layout"),
@@ -445,7 +465,8 @@ def _add_calibrate(sub):
 
 
 def _photo(args) -> tuple:
-    photo = PhotoOptions(camera_height=args.camera_height, fov_deg=args.fov, K=args.K)
+    photo = PhotoOptions(camera_height=args.camera_height, height_refs=parse_height_refs(vars(args).get("height_refs")),
+                         fov_deg=args.fov, K=args.K)
     max_size = None if args.max_size is None else check_number("--max-size", args.max_size, 16, MAX_SIZE_PX,
                                                                  integer=True)
     return photo, max_size
@@ -607,6 +628,7 @@ ABLATIONS = [
     ("no_sky_sun", bool, "sky_sun", lambda v: "noskysun", ("outdoor",)),
     ("plane_photo", bool, "plane_reflects_photo", lambda v: "planephoto", ("outdoor",)),
     ("user_sun_lines", bool, "user_sun_lines", lambda v: "sunlines", ("outdoor", "projective")),
+    ("user_height_refs", bool, "user_height_refs", lambda v: "heightrefs", ("outdoor", "projective")),
     ("shadows", lambda v: v != "sunlight_map", "shadows", lambda v: v, ("outdoor",)),
     ("full_frame", bool, "full_frame", lambda v: "fullframe", None),
     ("adaptive_threshold", lambda v: v > 0, "adaptive_threshold", lambda v: f"adaptive{v:g}", None),
@@ -680,6 +702,10 @@ def _add_bench(sub):
     g.add_argument("--oracle-scale", action="store_true",
                    help="diagnostic, image mode: give the true camera height (from the case's depth) as "
                         "--camera-height, to separate the metric-scale error (oraclescale)")
+    g.add_argument("--user-height-refs", action="store_true",
+                   help="image mode: give --height-refs as a user would click them (heightrefs): up to two "
+                        "vertical edges of the room (walls, furniture) from the floor to 0.5-2.2 m, their "
+                        "heights to the centimetre")
     g.add_argument("--user-sun-lines", action="store_true",
                    help="give --sun-lines as a user would draw them, clicked to the pixel (sunlines): "
                         "outdoor method, a 1.5 m pole at the insertion point and its shadow; projective, "

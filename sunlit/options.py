@@ -134,7 +134,8 @@ class EstimationOptions:
 class PhotoOptions:
     """Photo-only estimation of what a scene folder lacks."""
 
-    camera_height: float = 1.6    # the floor this far below the camera (scene units): the metric scale
+    camera_height: float | None = None  # the floor this far below the camera (scene units); None: estimated
+    height_refs: tuple | None = None  # ((foot_x, foot_y, top_x, top_y, metres), ...) photo pixels: the scale
     fov_deg: float | None = None  # horizontal field of view instead of vanishing points
     K: tuple | None = None        # fx, fy, cx, cy in the photo's pixels
     plane_normal: tuple | None = None  # overrides the normal at the --at pixel
@@ -145,7 +146,19 @@ class PhotoOptions:
     wall_lines: tuple | None = None  # layout "ground": lines on the ground where vertical planes stand
 
     def __post_init__(self):
-        self.camera_height = check_number("--camera-height", self.camera_height, 0, 1e6, lo_open=True)
+        if self.camera_height is not None:
+            self.camera_height = check_number("--camera-height", self.camera_height, 0, 1e6, lo_open=True)
+        if self.height_refs is not None:
+            if self.camera_height is not None:
+                raise ParameterError("give --camera-height or --height-refs, not both")
+            refs = []
+            for i, r in enumerate(self.height_refs, 1):
+                r = check_numbers(f"--height-refs (reference {i})", r, 5, "FOOT_X,FOOT_Y,TOP_X,TOP_Y,METRES")
+                check_number(f"--height-refs (reference {i}) height", r[4], 0, 1e6, lo_open=True)
+                refs.append(tuple(r))
+            if not refs:
+                raise ParameterError("--height-refs: give at least one reference FOOT_X,FOOT_Y,TOP_X,TOP_Y,METRES")
+            self.height_refs = tuple(refs)
         if self.fov_deg is not None and self.K is not None:
             raise ParameterError("give --fov or --K, not both")
         if self.fov_deg is not None:

@@ -197,6 +197,42 @@ def true_camera_height(case: Case) -> float:
     return float(abs(np.dot(normal[row, col, :3], P)))
 
 
+def user_height_refs(case: Case, n_refs: int = 2) -> tuple | None:
+    """``--height-refs`` as a user would click them on the case's photo, from its true maps: points on
+    vertical surfaces (walls, furniture sides; |n . up| < 0.1) 0.5-2.2 m above the floor whose foot
+    straight below is a visible floor pixel (the true depth there within 1% of the foot's), the
+    ``n_refs`` tallest at least a tenth of the width apart; endpoints rounded to pixels (SPEC:
+    integers are pixel centres), heights to the centimetre (a tape measure). None when none is found."""
+    from sunlit.io.scene_folder import load_scene_folder
+    sf = load_scene_folder(case.scene)
+    cam, d, nrm = sf.camera, sf.depth, sf.normal
+    col, row = case.insert["pixel"]
+    up = nrm[row, col, :3].astype(np.float64)
+    up /= np.linalg.norm(up)
+    h = true_camera_height(case)
+    ok = np.isfinite(d) & (d > 0)
+    rows, cols = np.nonzero(ok & (np.abs(nrm[..., :3] @ up) < 0.1))
+    if rows.size == 0:
+        return None
+    P = cam.unproject(np.stack([cols + 0.5, rows + 0.5], 1), d[rows, cols])
+    z = P @ up + h                                  # height above the floor
+    F = P - z[:, None] * up
+    q = cam.project(F)
+    inside = (z > 0.5) & (z < 2.2) & np.all(np.isfinite(q), axis=1) & (q[:, 0] >= 0) & (q[:, 0] < cam.width) \
+        & (q[:, 1] >= 0) & (q[:, 1] < cam.height) & (F[:, 2] > 0)
+    qi = np.floor(np.where(inside[:, None], q, 0)).astype(int)
+    seen = inside & ok[qi[:, 1], qi[:, 0]] & (np.abs(d[qi[:, 1], qi[:, 0]] - F[:, 2]) < 0.01 * F[:, 2]) \
+        & (nrm[qi[:, 1], qi[:, 0], :3] @ up > 0.95)
+    refs, used = [], []
+    for i in np.argsort(-np.where(seen, z, -1)):
+        if not seen[i] or len(refs) == n_refs:
+            break
+        if all(abs(cols[i] - u) > 0.1 * cam.width for u in used):
+            refs.append((float(qi[i, 0]), float(qi[i, 1]), float(cols[i]), float(rows[i]), round(float(z[i]), 2)))
+            used.append(cols[i])
+    return tuple(refs) or None
+
+
 def user_sun_lines(case: Case) -> tuple:
     """``--sun-lines`` as a user would draw them on the case's photo: a 1.5 m
     vertical pole at the insertion point and its shadow from the true sun,
@@ -292,6 +328,8 @@ def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, th
     options = dict(options or {})
     if options.pop("oracle_scale", False):
         options["camera_height"] = true_camera_height(case)
+    if options.pop("user_height_refs", False):
+        options["height_refs"] = user_height_refs(case)
     indoor_lines = None
     if options.pop("user_sun_lines", False):
         if method == "projective":      # indoors: occluder point -> its shadow's point, through the depth

@@ -9,8 +9,8 @@ as named steps over the scene, each calling its role folder's algorithm:
                          length gives the focal length;
 2. ``geometry_step``     depth and normals: a Manhattan box layout
                          (:mod:`sunlit.geometry.layout`) with the floor
-                         ``--camera-height`` (default 1.6 m) below the
-                         camera, or outdoors the ground plane and walls from
+                         the camera height below the camera (``--camera-height``,
+                         else estimated: :mod:`sunlit.geometry.scale`), or outdoors the ground plane and walls from
                          ``--wall-lines`` (:func:`~sunlit.geometry.layout.ground_layout`),
                          or a local ``--depth-model`` (:mod:`sunlit.adapters`);
 3. ``plane_normal_step`` ``--plane-normal`` at the clicked pixel;
@@ -79,29 +79,52 @@ def camera_step(scene, fov_deg=None, K=None, hint: str | None = None):
     return cal
 
 
+def camera_height_step(scene, cal, photo: PhotoOptions, layout=None):
+    """The metric scale: ``--camera-height`` as given, else the camera's height above the floor from the
+    photo's cues (:func:`sunlit.geometry.scale.estimate_camera_height`: the eye-level prior, the
+    ceiling when the layout sees it, the user's ``--height-refs`` in photo pixels)."""
+    from sunlit.geometry.scale import CameraHeight, estimate_camera_height
+    if photo.camera_height is not None:
+        return CameraHeight(float(photo.camera_height), 0.0, [], "--camera-height")
+    refs = [((fx + 0.5) * scene.scale, (fy + 0.5) * scene.scale, (tx + 0.5) * scene.scale,
+             (ty + 0.5) * scene.scale, H) for fx, fy, tx, ty, H in photo.height_refs or ()]
+    return estimate_camera_height(scene.camera, cal.up, layout=layout, references=refs,
+                                  focal_source=cal.focal_source)
+
+
 def geometry_step(scene, cal, pixel, photo: PhotoOptions, at_label: str, layout: str) -> tuple:
     """Depth and normals: the ``--depth-model``, the ground plane (+ walls,
-    outdoor paper §2.2), or the box layout. ``at_label`` names the click in
-    the photo's pixels, for messages. Returns (record, surface labels or None)."""
+    outdoor paper §2.2), or the box layout, at the camera height of
+    :func:`camera_height_step` (the box is fitted at the prior's height and
+    scaled: its labels do not depend on the scale). ``at_label`` names the
+    click in the photo's pixels, for messages. Returns (record, surface
+    labels or None)."""
     from sunlit import adapters
+    from sunlit.geometry.scale import CAMERA_HEIGHT_PRIOR
     if photo.depth_model is not None:
         depth, normal = adapters.run_depth_model(photo.depth_model, scene.image, scene.camera)
         rec, labels = {"depth_source": f"--depth-model {photo.depth_model}"}, None
     elif layout == "ground":
         from sunlit.geometry.layout import ground_layout
+        scale = camera_height_step(scene, cal, photo)
+        h = scale.height
         lines = [np.asarray(ln) * scene.scale for ln in photo.wall_lines or []]
-        g = ground_layout(scene.camera, cal.floor_plane(photo.camera_height).normal, photo.camera_height, lines)
+        g = ground_layout(scene.camera, cal.floor_plane(h).normal, h, lines)
         depth, normal, labels = g.depth, g.normal, g.labels
         rec = {"layout": {"kind": "ground plane" + (f" + {len(lines)} walls" if lines else ""),
-                          "camera_height": photo.camera_height}, "camera_height": photo.camera_height}
+                          "camera_height": h}, "camera_height": h, "camera_height_estimate": scale.to_json()}
         if labels[pixel[1], pixel[0]] < 0:
             raise ParameterError(f"{at_label} is above the horizon of the calibrated camera; "
                                  "pick a ground pixel or give --plane-normal X,Y,Z")
     else:
         from sunlit.geometry.layout import estimate_layout
-        lay = estimate_layout(cal, scene.image, camera_height=photo.camera_height, floor_at=pixel)
+        h0 = photo.camera_height if photo.camera_height is not None else CAMERA_HEIGHT_PRIOR[0]
+        lay = estimate_layout(cal, scene.image, camera_height=h0, floor_at=pixel)
+        scale = camera_height_step(scene, cal, photo, lay)
+        f = scale.height / h0
+        lay.depth, lay.distances = lay.depth * np.float32(f), lay.distances * f
         depth, normal, labels = lay.depth, lay.normal, lay.labels
-        rec = {"layout": lay.to_json(), "camera_height": photo.camera_height}
+        rec = {"layout": lay.to_json(), "camera_height": scale.height, "camera_height_estimate": scale.to_json()}
         if labels[pixel[1], pixel[0]] < 0:
             raise ParameterError(f"{at_label} is on no detected surface (an opening or the sky); "
                                  "pick a floor pixel or give --plane-normal X,Y,Z")
@@ -176,5 +199,5 @@ def complete_scene(scene, pixel, photo: PhotoOptions, at_label: str = "--at", la
     return rec
 
 
-__all__ = ["camera_step", "complete_scene", "geometry_step", "intrinsics_step", "needs_estimation",
-           "plane_normal_step"]
+__all__ = ["camera_height_step", "camera_step", "complete_scene", "geometry_step", "intrinsics_step",
+           "needs_estimation", "plane_normal_step"]

@@ -11,7 +11,8 @@ import numpy as np
 
 from sunlit.colour import linear_to_srgb, srgb_to_linear
 from sunlit.errors import ParameterError
-from sunlit.estimation.photo_only import camera_step
+from sunlit.estimation.photo_only import camera_height_step, camera_step
+from sunlit.geometry.scale import CAMERA_HEIGHT_PRIOR
 from sunlit.io.images import write_image, write_picture
 from sunlit.io.outputs import check_output_folder, check_output_path, write_folder_atomically
 from sunlit.io.scene_folder import SceneFolder, load_scene_folder, write_scene_folder
@@ -75,10 +76,14 @@ def calibrate_cli(image, photo: PhotoOptions | None = None, overlay=None, scene_
     cal = camera_step(scene, fov_deg=photo.fov_deg, K=photo.K_matrix(scene.scale),
                       hint="calibration needs straight lines in the photo (walls, floor edges, windows)")
     segs = detect_segments(scene.image)
-    layout = estimate_layout(cal, scene.image, segs=segs, camera_height=photo.camera_height)
+    h0 = photo.camera_height if photo.camera_height is not None else CAMERA_HEIGHT_PRIOR[0]
+    layout = estimate_layout(cal, scene.image, segs=segs, camera_height=h0)
+    scale = camera_height_step(scene, cal, photo, layout)
+    f = scale.height / h0
+    layout.depth, layout.distances = layout.depth * np.float32(f), layout.distances * f
     rec = cal.to_json()
-    rec.update({"camera_height": photo.camera_height, "layout": layout.to_json(),
-                "floor_plane": {"point": cal.floor_plane(photo.camera_height).point.tolist(),
+    rec.update({"camera_height": scale.height, "camera_height_estimate": scale.to_json(), "layout": layout.to_json(),
+                "floor_plane": {"point": cal.floor_plane(scale.height).point.tolist(),
                                 "normal": cal.floor_normal.tolist()}})
     new_folder = scene_out is not None and not Path(scene_out).exists()
     if scene_out is not None:
@@ -116,7 +121,7 @@ def decompose_cli(image, out_dir, scene_dir=None, method="sun_matte", photo: Pho
         from sunlit.geometry.layout import estimate_layout
         try:
             cal = camera_step(scene, fov_deg=photo.fov_deg, K=photo.K_matrix(scene.scale))
-            labels = estimate_layout(cal, scene.image, camera_height=photo.camera_height).labels
+            labels = estimate_layout(cal, scene.image).labels      # the labels do not depend on the scale
         except ParameterError as exc:
             notes.append(f"no layout ({exc}); the photo is treated as one surface")
     dec = decompose(scene.image, method, labels=labels, normal=scene.normal)
