@@ -88,8 +88,14 @@ def camera_height_step(scene, cal, photo: PhotoOptions, layout=None):
         return CameraHeight(float(photo.camera_height), 0.0, [], "--camera-height")
     refs = [((fx + 0.5) * scene.scale, (fy + 0.5) * scene.scale, (tx + 0.5) * scene.scale,
              (ty + 0.5) * scene.scale, H) for fx, fy, tx, ty, H in photo.height_refs or ()]
-    return estimate_camera_height(scene.camera, cal.up, layout=layout, references=refs,
-                                  focal_source=cal.focal_source)
+    est = estimate_camera_height(scene.camera, cal.up, layout=layout, references=refs,
+                                 focal_source=cal.focal_source)
+    if est.notes:
+        import warnings
+
+        from sunlit.errors import SunlitWarning
+        warnings.warn("; ".join(est.notes), SunlitWarning, stacklevel=2)
+    return est
 
 
 def geometry_step(scene, cal, pixel, photo: PhotoOptions, at_label: str, layout: str) -> tuple:

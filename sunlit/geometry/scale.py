@@ -87,11 +87,13 @@ class CameraHeight:
     sigma: float
     cues: list
     source: str
+    notes: list = field(default_factory=list)   # references left out, and why
 
     def to_json(self) -> dict:
-        """The estimate, its relative spread (``exp(sigma) - 1``), how it was found and each cue."""
+        """The estimate, its relative spread (``exp(sigma) - 1``), how it was found, each cue, the notes."""
         return {"height": self.height, "spread_rel": float(np.expm1(self.sigma)), "sigma_log": self.sigma,
-                "source": self.source, "cues": [c.to_json() for c in self.cues]}
+                "source": self.source, "cues": [c.to_json() for c in self.cues],
+                **({"notes": self.notes} if self.notes else {})}
 
 
 def prior_cue(height: float = CAMERA_HEIGHT_PRIOR[0], sigma: float = CAMERA_HEIGHT_PRIOR[1]) -> HeightCue:
@@ -235,7 +237,9 @@ def estimate_camera_height(camera, up, layout=None, references=(), given: float 
     layout : Layout, optional
         The box layout (any camera height); its ceiling is a cue when seen.
     references : sequence of (foot_x, foot_y, top_x, top_y, height_m)
-        Continuous pixel coordinates of the working image.
+        Continuous pixel coordinates of the working image. One the calibrated camera cannot measure
+        (its foot at or above the calibrated horizon, its top not above the foot: a near-horizon foot
+        and a few degrees of calibration error are enough) is left out and said in ``notes``.
     given : float, optional
         ``--camera-height``: used as it is (no other cue).
     focal_source : str, optional
@@ -255,12 +259,18 @@ def estimate_camera_height(camera, up, layout=None, references=(), given: float 
         if c is not None:
             cues.append(c)
     floor = Plane(point=-1.0 * np.asarray(up, np.float64), normal=up)
+    notes = []
     for i, (fx, fy, tx, ty, H) in enumerate(references, 1):
-        cues.append(reference_cue(camera, floor, (fx, fy), (tx, ty), H, i,
-                                  (0.0, 0.0) if focal_source is None
-                                  else (FOCAL_SIGMA.get(focal_source, 0.0), UP_SIGMA_DEG)))
+        try:
+            cues.append(reference_cue(camera, floor, (fx, fy), (tx, ty), H, i,
+                                      (0.0, 0.0) if focal_source is None
+                                      else (FOCAL_SIGMA.get(focal_source, 0.0), UP_SIGMA_DEG)))
+        except ParameterError as exc:
+            if not (np.isfinite(H) and H > 0):
+                raise
+            notes.append(f"{exc} (left out)")
     h, s = combine(cues)
-    return CameraHeight(h, s, cues, " + ".join(dict.fromkeys(c.name for c in cues)))
+    return CameraHeight(h, s, cues, " + ".join(dict.fromkeys(c.name for c in cues)), notes)
 
 
 __all__ = ["CAMERA_HEIGHT_PRIOR", "CameraHeight", "FOCAL_SIGMA", "HeightCue", "ROOM_HEIGHT_PRIOR", "UP_SIGMA_DEG",

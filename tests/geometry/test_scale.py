@@ -125,9 +125,15 @@ def test_height_refs_on_the_command_line(tmp_path, capsys, box_room):
     assert abs(ref["height"] / 1.5 - 1) < 0.06 and ref["height"] < rec["camera_height"] < CAMERA_HEIGHT_PRIOR[0]
     assert main(["calibrate", str(photo)]) == 0
     assert json.loads(capsys.readouterr().out)["camera_height"] == pytest.approx(CAMERA_HEIGHT_PRIOR[0])
+    # foot and top swapped: the calibrated camera cannot measure it; left out, said, the prior kept
+    assert main(["calibrate", str(photo), "--height-refs", f"{ti[0]:g},{ti[1]:g},{fi[0]:g},{fi[1]:g},1.0"]) == 0
+    out = capsys.readouterr()
+    assert "warning: height reference 1: the top" in out.err and "(left out)" in out.err
+    rec = json.loads(out.out)
+    assert rec["camera_height_estimate"]["source"] == "prior" and len(rec["camera_height_estimate"]["notes"]) == 1
     for bad, msg in ((["--height-refs", "1,2,3"], "5 finite numbers"),
                      (["--height-refs", refs, "--camera-height", "1.5"], "not both"),
-                     (["--height-refs", f"{ti[0]:g},{ti[1]:g},{fi[0]:g},{fi[1]:g},1.0"], "not above its foot")):
+                     (["--height-refs", f"{fi[0]:g},{fi[1]:g},{ti[0]:g},{ti[1]:g},0"], "must be")):
         assert main(["calibrate", str(photo), *bad]) == 2
         err = capsys.readouterr().err.strip()
         assert msg in err and len(err.splitlines()) == 1
