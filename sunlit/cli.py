@@ -557,6 +557,64 @@ def cmd_lights(args):
     return 0
 
 
+def _add_intrinsics(sub):
+    p = sub.add_parser(
+        "intrinsics", help="reflectance, sun, sky and indirect layers of a few photos of a sunlit scene",
+        description="Multi-view paper: structure from motion (COLMAP on the CPU) on the photos, PCA normals "
+                    "and a Poisson proxy, sun / sky / indirect light at the points by ray casting against "
+                    "the proxy and the light probe (§5), then per chosen view the points' illumination "
+                    "propagated over the image (§7.1) and split into sun, sky and indirect by matting "
+                    "(§7.2). Not built yet: the mean-shift sun visibility of §6 (the proxy's shadow ray "
+                    "is used), the sky fit without a probe, the gray-card calibration, CPU densification. "
+                    "Writes per view reflectance.exr, sun.exr, sky.exr, indirect.exr, layers.png and a SPEC "
+                    "scene folder (sunlit insert --scene runs on it), plus points.ply, proxy.ply, record.json.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("photos", type=Path, help="folder of 10-30 photos of the scene at one time of day")
+    p.add_argument("--envmap", type=Path, required=True, metavar="probe.exr",
+                   help="the light probe: an equirectangular HDR map in the camera space of the reference view "
+                        "(SPEC axes)")
+    p.add_argument("--sun-dir", type=numbers(3, "X,Y,Z"), required=True, metavar="X,Y,Z",
+                   help="the direction towards the sun in the reference view's camera space")
+    p.add_argument("--sun-irradiance", metavar="E|R,G,B",
+                   help="the sun's irradiance on a facing surface (the probe's units; one number or RGB), as "
+                        "a gray card in the sun gives it; default: measured on the reconstructed ground in "
+                        "sun and in shadow")
+    p.add_argument("--views", metavar="A.png,B.png", help="the photos to decompose (default: all registered)")
+    p.add_argument("--reference-view", metavar="A.png",
+                   help="the photo whose camera space --envmap and --sun-dir are in (default: the first by name)")
+    p.add_argument("--colmap", type=Path, metavar="MODEL_DIR",
+                   help="an existing COLMAP model of the photos (text or binary) instead of running SfM")
+    p.add_argument("--max-size", type=int, default=1600, metavar="PX", help="feature extraction at most PX pixels")
+    p.add_argument("--rays", type=int, default=64, metavar="N", help="hemisphere rays per point (§5)")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR", help="the layers folder to write")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.set_defaults(func=cmd_intrinsics)
+
+
+def cmd_intrinsics(args):
+    from sunlit.pipelines.rich_intrinsics import IntrinsicsRequest, decompose_views
+    check_number("--max-size", args.max_size, 64, MAX_SIZE_PX, integer=True)
+    check_number("--rays", args.rays, 4, 4096, integer=True)
+    E = None
+    if args.sun_irradiance is not None:
+        try:
+            E = tuple(float(v) for v in args.sun_irradiance.split(","))
+        except ValueError:
+            E = ()
+        if len(E) not in (1, 3):
+            raise ParameterError(f"--sun-irradiance must be E or R,G,B, got {args.sun_irradiance!r}")
+        E = tuple(check_number("--sun-irradiance", v, 0, 1e9, lo_open=True) for v in E)
+    views = None if args.views is None else tuple(v.strip() for v in args.views.split(",") if v.strip())
+    req = IntrinsicsRequest(photos=args.photos, output=args.output, envmap=args.envmap, sun_dir=args.sun_dir,
+                            views=views, sun_irradiance=E, colmap=args.colmap,
+                            reference_view=args.reference_view, max_size=args.max_size, rays=args.rays,
+                            progress=not args.no_progress)
+    rec = decompose_views(req)
+    _say(f"wrote {args.output}: {len(rec['views'])} views from {len(rec['registered'])} registered photos, "
+         f"{rec['points']} points")
+    return 0
+
+
 def _add_demo(sub):
     p = sub.add_parser(
         "demo", help="render an example sunlit scene and insert the bundled bunny into it",
@@ -656,12 +714,14 @@ def _add_bench(sub):
     m.add_argument("out", type=Path, help="benchmark folder to create or extend")
     m.add_argument("--cases", type=int, default=40, help="number of cases")
     m.add_argument("--seed", type=int, default=0, help="random seed (case i uses [seed, i])")
-    m.add_argument("--kind", choices=["indoor", "outdoor", "outdoor-wild", "scan"], default="indoor",
+    m.add_argument("--kind", choices=["indoor", "outdoor", "outdoor-wild", "scan", "multiview"], default="indoor",
                    help="outdoor-wild: outdoor scenes under skies other than the Perez sky the outdoor method "
                         "fits (Hosek-Wilkie, single and multiple scattering), half partly cloudy, half seen "
                         "through a camera response other than sRGB (an 8-bit photo); "
                         "scan: rooms filmed on a walk-through (mesh, auto-exposed frames, poses, depth) with "
-                        "their true lights and exposures, for `sunlit lights` and `bench run --method lights`")
+                        "their true lights and exposures, for `sunlit lights` and `bench run --method lights`; "
+                        "multiview: sunlit courtyards photographed from 12 views in an arc, with each view's "
+                        "true reflectance, sun, sky and indirect layers, cameras and a light probe")
     m.add_argument("--res", type=int, help="image width (height is 3/4 of it); default 512, scans 320")
     m.add_argument("--samples", type=int, help="path-tracing samples (denoised); default 32, scans 16")
     m.add_argument("--frames", type=int, default=40, help="scans: frames on the walk-through (plus up to 3 "
@@ -891,7 +951,8 @@ def build_parser():
                     "and insert virtual 3D objects with consistent shadows.")
     parser.add_argument("--version", action="version", version=f"sunlit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
-    for add in (_add_insert, _add_animate, _add_sun, _add_calibrate, _add_decompose, _add_lights, _add_demo,
+    for add in (_add_insert, _add_animate, _add_sun, _add_calibrate, _add_decompose, _add_intrinsics, _add_lights,
+                _add_demo,
                 _add_bench, _add_dataset, _add_studio):
         add(sub)
     return parser

@@ -174,8 +174,8 @@ def make_benchmark(out, cases: int, seed: int = 0, kind: str = "indoor", res: in
         raise ParameterError(f"--cases must be at least 1, got {cases}")
     if res < 32:
         raise ParameterError(f"--res must be at least 32, got {res}")
-    if kind not in ("indoor", "outdoor", "outdoor-wild"):
-        raise ParameterError(f"--kind must be indoor, outdoor or outdoor-wild, got {kind!r}")
+    if kind not in ("indoor", "outdoor", "outdoor-wild", "multiview"):
+        raise ParameterError(f"--kind must be indoor, outdoor, outdoor-wild or multiview, got {kind!r}")
     if meshes_dir is not None and not Path(meshes_dir).is_dir():
         raise ParameterError(f"--meshes {meshes_dir}: not a folder")
     if out.exists() and not out.is_dir():
@@ -191,8 +191,10 @@ def make_benchmark(out, cases: int, seed: int = 0, kind: str = "indoor", res: in
 
 def _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress, say) -> dict:
     out.mkdir(parents=True, exist_ok=True)
-    objects = prepare_objects(out, meshes_dir)
     from tqdm import tqdm
+    if kind == "multiview":
+        return _make_multiview(out, cases, seed, res, samples, progress, say)
+    objects = prepare_objects(out, meshes_dir)
     made, kept, failed_checks = 0, 0, []
     for i in tqdm(range(cases), desc="bench make", unit="case", disable=not progress):
         case_dir = out / f"case_{i:03d}"
@@ -211,3 +213,31 @@ def _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress, say) -
             failed_checks.append(case_dir.name)
             say(f"warning: {case_dir.name} fails an identity check: {json.dumps(checks)}")
     return {"folder": str(out), "made": made, "kept": kept, "identity_check_failures": failed_checks}
+
+
+def _make_multiview(out, cases, seed, res, samples, progress, say, views: int = 12) -> dict:
+    """``--kind multiview`` (:mod:`sunlit.bench.multiview`): ``views`` photos per case and their layers."""
+    from tqdm import tqdm
+
+    from sunlit.bench.multiview import make_multiview_case
+    made, kept, failed = 0, 0, []
+    for i in range(cases):
+        case_dir = out / f"case_{i:03d}"
+        if (case_dir / "case.json").exists():
+            kept += 1
+            continue
+        partial = case_dir.with_name(case_dir.name + ".partial")
+        bar = tqdm(total=views, desc=f"bench make {case_dir.name}", unit="view", disable=not progress)
+        try:
+            with temporary(partial):
+                checks = make_multiview_case(case_dir, i, seed, res, samples, views, progress=bar.update)
+        except BaseException:
+            shutil.rmtree(partial, ignore_errors=True)
+            raise
+        finally:
+            bar.close()
+        made += 1
+        if not checks["indirect_ok"]:
+            failed.append(case_dir.name)
+            say(f"warning: {case_dir.name} fails the layer check: {json.dumps(checks)}")
+    return {"folder": str(out), "made": made, "kept": kept, "identity_check_failures": failed}

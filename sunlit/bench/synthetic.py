@@ -36,6 +36,7 @@ from sunlit.scene.description import (
     GradientSky,
     Material,
     Mesh,
+    NoiseTexture,
     PanoramaCamera,
     PointLight,
     Portal,
@@ -51,6 +52,7 @@ class Box:
     center: tuple
     size: tuple                  # full extents along room x, y, z
     albedo: tuple = (0.6, 0.6, 0.6)
+    texture: object = None       # a scene texture (CheckerTexture, BandsTexture, NoiseTexture) instead of albedo
 
 
 @dataclass
@@ -64,7 +66,7 @@ class SyntheticScene:
     floor_albedo: tuple = (0.55, 0.42, 0.30)
     floor_albedo2: tuple = (0.30, 0.22, 0.16)   # second checker colour
     floor_checker_size: float = 0.5
-    floor_texture: str = "tiles"             # "tiles" (checker), "wood" (bands), "plain"
+    floor_texture: str = "tiles"             # "tiles" (checker), "wood" (bands), "noise" (stone), "plain"
     boxes: list = field(default_factory=list)
     lamps: list = field(default_factory=list)    # [(position_room, power_w, colour)]
     portals: list = field(default_factory=list)  # [(centre_room, size_xy, normal_room)] window portals
@@ -195,6 +197,8 @@ def floor_material(spec: SyntheticScene) -> Material:
         tex = CheckerTexture(spec.floor_albedo, spec.floor_albedo2, square_size=spec.floor_checker_size)
     elif spec.floor_texture == "wood":
         tex = BandsTexture(spec.floor_albedo, spec.floor_albedo2, band_size=spec.floor_checker_size)
+    elif spec.floor_texture == "noise":
+        tex = NoiseTexture(spec.floor_albedo, spec.floor_albedo2, scale_size=spec.floor_checker_size)
     return lambert(spec.floor_albedo, tex)
 
 
@@ -209,7 +213,7 @@ def room_scene(spec: SyntheticScene, sky: bool = True, lamps: bool = True, camer
     s = 60.0
     floor = Mesh([(-s, -s, 0), (s, -s, 0), (s, s, 0), (-s, s, 0)], [(0, 1, 2, 3)])
     scenery = [SceneObject(mesh=floor, transform=M, material=floor_material(spec))]
-    scenery += [SceneObject(mesh=box_mesh(b.center, b.size), transform=M, material=lambert(b.albedo))
+    scenery += [SceneObject(mesh=box_mesh(b.center, b.size), transform=M, material=lambert(b.albedo, b.texture))
                 for b in spec.boxes]
     lights = [PointLight(position=spec.to_cam(pos), power_w=power, color=colour, radius=0.05)
               for pos, power, colour in (spec.lamps if lamps else [])]

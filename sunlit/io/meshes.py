@@ -135,4 +135,16 @@ def check_mesh_file(path, flag: str | None = "--object") -> Path:
     return path
 
 
-__all__ = ["MESH_EXTENSIONS", "check_mesh_file"]
+def write_ply_points(path, xyz, rgb, normals):
+    """An ASCII PLY of points with normals and 8-bit colours."""
+    P, N = np.asarray(xyz, np.float64), np.asarray(normals, np.float64)
+    C = np.asarray(rgb, np.uint8)
+    head = (f"ply\nformat ascii 1.0\nelement vertex {len(P)}\nproperty float x\nproperty float y\nproperty float z\n"
+            "property float nx\nproperty float ny\nproperty float nz\n"
+            "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n")
+    rows = [f"{p[0]:.6g} {p[1]:.6g} {p[2]:.6g} {n[0]:.4f} {n[1]:.4f} {n[2]:.4f} {c[0]} {c[1]} {c[2]}"
+            for p, n, c in zip(P, N, C)]
+    Path(path).write_text(head + "\n".join(rows) + "\n")
+
+
+__all__ = ["write_ply_points", "MESH_EXTENSIONS", "check_mesh_file"]

@@ -313,7 +313,7 @@ def principled_material(name, material):
 
 def _base_colour_texture(nt, bsdf, texture):
     """Checker squares, or wood-like bands along y from a distorted wave."""
-    from sunlit.scene.description import CheckerTexture
+    from sunlit.scene.description import CheckerTexture, NoiseTexture
     tc = nt.nodes.new("ShaderNodeTexCoord")
     if isinstance(texture, CheckerTexture):
         tex = nt.nodes.new("ShaderNodeTexChecker")
@@ -322,6 +322,23 @@ def _base_colour_texture(nt, bsdf, texture):
         tex.inputs["Scale"].default_value = 1.0 / texture.square_size   # squares of side 1/scale
         nt.links.new(tc.outputs["Object"], tex.inputs["Vector"])
         nt.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+        return
+    if isinstance(texture, NoiseTexture):
+        noise = nt.nodes.new("ShaderNodeTexNoise")
+        noise.inputs["Scale"].default_value = 1.0 / texture.scale_size
+        noise.inputs["Detail"].default_value = texture.detail
+        mix = nt.nodes.new("ShaderNodeMix")
+        mix.data_type = "RGBA"
+        mix.inputs["A"].default_value = (*texture.color1, 1)
+        mix.inputs["B"].default_value = (*texture.color2, 1)
+        stretch = nt.nodes.new("ShaderNodeMapRange")      # noise Fac is about 0.5 +- 0.15: full contrast
+        stretch.clamp = True
+        stretch.inputs["From Min"].default_value = 0.3
+        stretch.inputs["From Max"].default_value = 0.7
+        nt.links.new(tc.outputs["Object"], noise.inputs["Vector"])
+        nt.links.new(noise.outputs["Fac"], stretch.inputs["Value"])
+        nt.links.new(stretch.outputs["Result"], mix.inputs["Factor"])
+        nt.links.new(mix.outputs["Result"], bsdf.inputs["Base Color"])
         return
     wave = nt.nodes.new("ShaderNodeTexWave")
     wave.wave_type = "BANDS"

@@ -9,6 +9,7 @@ from sunlit.scene.description import (
                                       GradientSky,
                                       Material,
                                       Mesh,
+                                      NoiseTexture,
                                       PanoramaCamera,
                                       PhotoComposite,
                                       PhysicalSky,
@@ -25,5 +26,6 @@ from sunlit.scene.description import (
 )
 
 __all__ = ["PASS_NAMES", "AreaLight", "Backdrop", "BandsTexture", "CheckerTexture", "Envmap", "GradientSky",
-           "Material", "Mesh", "PanoramaCamera", "PhotoComposite", "PhysicalSky", "PointLight", "Portal", "ProxyPlane",
-           "RenderSettings", "Scene", "SceneObject", "ShadowCatcher", "SpotLight", "Sun", "SunlightMap"]
+           "Material", "Mesh", "NoiseTexture", "PanoramaCamera", "PhotoComposite", "PhysicalSky", "PointLight",
+           "Portal", "ProxyPlane", "RenderSettings", "Scene", "SceneObject", "ShadowCatcher", "SpotLight", "Sun",
+           "SunlightMap"]

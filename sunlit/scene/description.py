@@ -55,6 +55,18 @@ class BandsTexture:
 
 
 @dataclass
+class NoiseTexture:
+    """Stone-like fractal noise mixing two colours, in object coordinates
+    (features of about ``scale_size`` scene units, ``detail`` octaves): a
+    base colour with texture everywhere, which feature matching needs."""
+
+    color1: tuple
+    color2: tuple
+    scale_size: float = 0.1
+    detail: float = 6.0
+
+
+@dataclass
 class Material:
     """Principled BSDF parameters (Blender / glTF metallic-roughness model)."""
 
@@ -64,7 +76,7 @@ class Material:
     transmission: float = 0.0
     ior: float = 1.45
     specular: float = 0.5          # Principled "Specular IOR Level"; 0 = Lambertian diffuse
-    texture: CheckerTexture | BandsTexture | None = None   # replaces base_color when given
+    texture: CheckerTexture | BandsTexture | NoiseTexture | None = None   # replaces base_color when given
     emission: tuple = (0.0, 0.0, 0.0)   # emitted radiance (linear RGB, the envmap's units); > 0 makes a light
 
     def __post_init__(self):

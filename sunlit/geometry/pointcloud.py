@@ -1,0 +1,111 @@
+"""Oriented points and the geometric proxy (multi-view paper §4.2).
+
+- ``pca_normals``: Hoppe et al.'s normals, the smallest principal axis of
+  each point's ``k`` nearest neighbours; a neighbourhood is *degenerate*
+  when its first singular value is more than twice the second (the paper's
+  rule: points on a line) and *sparse* when its radius is more than
+  ``sparse_factor`` times the median radius; both are discarded.
+  Each normal is turned towards the mean centre of the cameras that see
+  the point.
+- ``proxy_mesh``: Open3D's screened Poisson reconstruction (octree depth 8)
+  of the oriented points, its vertices of the lowest 10% density removed
+  (Poisson's closed surface bulges where there are no points; the paper
+  prefers a mesh with holes there) and faces farther than 3 median point
+  spacings from any point dropped. The paper used scale-space meshing with
+  MeshLab's hole filling, and Poisson on its densest scene.
+- ``up_from_cameras``: the world's up from the cameras' horizontal x axes
+  (photographers hold cameras upright and level), in any SfM frame.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from sunlit.errors import MissingDependencyError, ParameterError
+
+
+def pca_normals(points, k: int = 16, sparse_factor: float = 3.0):
+    """Normals by local PCA and which points keep one.
+
+    Returns
+    -------
+    normals : (N, 3) unit (unoriented: see :func:`orient_normals`)
+    keep : (N,) bool, False for sparse or degenerate neighbourhoods
+    """
+    from scipy.spatial import cKDTree
+    P = np.asarray(points, np.float64).reshape(-1, 3)
+    if len(P) < k + 1:
+        raise ParameterError(f"{len(P)} points: normals need at least {k + 1}")
+    dist, idx = cKDTree(P).query(P, k=k + 1)
+    nb = P[idx]                                     # (N, k+1, 3), the point itself first
+    c = nb - nb.mean(axis=1, keepdims=True)
+    _, s, vt = np.linalg.svd(c, full_matrices=False)
+    normals = vt[:, 2, :]
+    radius = dist[:, -1]
+    degenerate = s[:, 0] > 2.0 * s[:, 1]
+    sparse = radius > sparse_factor * np.median(radius)
+    return normals, ~(degenerate | sparse)
+
+
+def orient_normals(points, normals, visibility, centres) -> np.ndarray:
+    """``normals`` turned towards the mean centre of the views that see each point (``visibility``
+    (N, V) bool, ``centres`` (V, 3))."""
+    vis = np.asarray(visibility, float)
+    C = np.asarray(centres, np.float64)
+    mean_c = (vis @ C) / np.maximum(vis.sum(axis=1, keepdims=True), 1)
+    s = np.sign(np.einsum("ij,ij->i", mean_c - points, normals))
+    return normals * np.where(s == 0, 1.0, s)[:, None]
+
+
+def up_from_cameras(world_to_cameras) -> np.ndarray:
+    """The world's up from the cameras: photographers hold cameras upright and rarely roll them, so every
+    camera's x axis is about horizontal; up is the direction most nearly orthogonal to all of them (the
+    smallest eigenvector of ``sum x x^T``), signed like the mean image-up axis (``-y``). When the x axes
+    are nearly parallel (views from one direction) that eigenvector is ill-determined: the mean image-up
+    with its component along the mean x axis removed."""
+    Ms = [np.asarray(M, np.float64) for M in world_to_cameras]
+    X = np.array([M[0, :3] for M in Ms])
+    u0 = np.array([-M[1, :3] for M in Ms]).mean(axis=0)
+    w, V = np.linalg.eigh(X.T @ X)
+    if w[1] > 4.0 * w[0] + 1e-9 * w[2]:
+        u = V[:, 0]
+    else:
+        x = V[:, 2]
+        u = u0 - (u0 @ x) * x
+    u = u / np.linalg.norm(u)
+    return u if u @ u0 >= 0 else -u
+
+
+def proxy_mesh(points, normals, depth: int = 8, density_quantile: float = 0.1, max_spacings: float = 3.0):
+    """The geometric proxy: screened Poisson (Open3D) trimmed by density and distance to the points.
+
+    Returns
+    -------
+    vertices : (M, 3), faces : (F, 3) int
+    """
+    try:
+        import open3d as o3d
+    except ImportError as e:   # pragma: no cover - a dependency of sunlit
+        raise MissingDependencyError(f"the proxy mesh needs open3d ({e}); pip install open3d") from e
+    from scipy.spatial import cKDTree
+    P = np.asarray(points, np.float64)
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(P))
+    pc.normals = o3d.utility.Vector3dVector(np.asarray(normals, np.float64))
+    with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
+        mesh, dens = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(pc, depth=depth)
+    dens = np.asarray(dens)
+    mesh.remove_vertices_by_mask(dens < np.quantile(dens, density_quantile))
+    V, F = np.asarray(mesh.vertices), np.asarray(mesh.triangles)
+    tree = cKDTree(P)
+    spacing = float(np.median(tree.query(P, k=2)[0][:, 1]))
+    d_v = tree.query(V)[0]
+    far = d_v > max_spacings * max(spacing, 1e-9)
+    F = F[~far[F].any(axis=1)]
+    used = np.unique(F)
+    remap = -np.ones(len(V), np.int64)
+    remap[used] = np.arange(len(used))
+    if len(F) == 0:
+        raise ParameterError("the proxy mesh is empty: too few or too scattered points")
+    return V[used], remap[F]
+
+
+__all__ = ["orient_normals", "pca_normals", "proxy_mesh", "up_from_cameras"]

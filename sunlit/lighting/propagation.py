@@ -1,0 +1,109 @@
+"""Image-guided propagation of the points' illumination to every pixel
+(multi-view paper §7).
+
+- ``propagate_illumination`` (§7.1, Eq. 17): Bousseau et al.'s planar
+  reflectance assumption makes the illumination of a small window a linear
+  function of the image's colour (``s = a^T I`` per window), whose
+  least-squares energy is a matting-Laplacian-type quadratic form ``M``;
+  here ``M`` is Levin et al.'s closed-form matting Laplacian of the image
+  (``pymatting.cf_laplacian``, 3 x 3 windows, which adds an offset to the
+  per-window linear model: a superset of Bousseau's), and the points'
+  ``S_total`` constrain the pixels they project to with the paper's
+  ``w = 1``. Each colour channel is solved separately, as in the paper.
+- ``separate`` (§7.2): the sun's share ``alpha = |v S_sun_hat| / |S_total|``
+  at the points, propagated by matting (the matting Laplacian of the total
+  illumination image, the points as constraints), then ``S_sun = alpha
+  S_total`` and ``S_diff = (1 - alpha) S_total``; the same again splits
+  ``S_diff`` into sky and indirect. The paper then refines F and B by a
+  least-squares problem (its Eq. 20, lambda = 0.1, w = 0.01); that step is
+  not built (the products alpha S are used as they are), nor the
+  shadow-boundary inpainting.
+"""
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import spsolve
+
+from sunlit.errors import ParameterError
+
+
+def constraint_pixels(view_camera, world_to_camera, points, visible):
+    """Pixel indices (row-major, flat) of the ``visible`` points in the view, and which points they are."""
+    P = np.asarray(points, np.float64)[visible]
+    Xc = P @ world_to_camera[:3, :3].T + world_to_camera[:3, 3]
+    q = view_camera.project(Xc)
+    W, H = view_camera.width, view_camera.height
+    ok = (Xc[:, 2] > 0) & (q[:, 0] >= 0) & (q[:, 0] < W) & (q[:, 1] >= 0) & (q[:, 1] < H)
+    col, row = np.floor(q[ok, 0]).astype(int), np.floor(q[ok, 1]).astype(int)
+    return row * W + col, np.nonzero(visible)[0][ok]
+
+
+def _solve(L, idx, values, w: float, n: int):
+    """argmin x^T L x + w sum_p (x_p - v_p)^2 per column of ``values`` (several points on a pixel: their mean)."""
+    if len(idx) == 0:
+        raise ParameterError("no reconstructed point projects into the view: nothing to propagate")
+    uniq, inv = np.unique(idx, return_inverse=True)
+    vals = np.zeros((len(uniq), values.shape[1]))
+    np.add.at(vals, inv, values)
+    vals /= np.bincount(inv)[:, None]
+    d = np.zeros(n)
+    d[uniq] = w
+    A = (L + sp.diags(d)).tocsr()
+    b = np.zeros((n, values.shape[1]))
+    b[uniq] = w * vals
+    if n <= 20_000:
+        return np.column_stack([spsolve(A.tocsc(), b[:, c]) for c in range(values.shape[1])])
+    # large images: conjugate gradients with an incomplete Cholesky preconditioner (pymatting's, the
+    # solver its closed-form matting uses), started from the nearest constraint's value
+    from pymatting import cg, ichol
+    M = ichol(A.tocsc())
+    x0 = _nearest_fill(uniq, vals, n, width=None)
+    return np.column_stack([cg(A, b[:, c], x0=x0[:, c], rtol=1e-6, M=M) for c in range(values.shape[1])])
+
+
+def _nearest_fill(idx, vals, n, width=None):
+    """A start for the iterative solve: each pixel the value of the constraint with the nearest flat index."""
+    order = np.argsort(idx)
+    pos = np.clip(np.searchsorted(idx[order], np.arange(n)), 0, len(idx) - 1)
+    return vals[order][pos]
+
+
+def matting_laplacian(image, epsilon: float = 1e-4):
+    """Levin et al.'s matting Laplacian of ``image`` (3 x 3 windows)."""
+    from pymatting import cf_laplacian
+    img = np.asarray(image, np.float64)
+    scale = max(float(np.percentile(img, 99)), 1e-6)      # the guide in [0, 1]: epsilon is relative to it
+    return cf_laplacian(np.clip(img / scale, 0, 1), epsilon=epsilon, radius=1)
+
+
+def propagate_illumination(image, idx, s_total, w: float = 1.0, L=None) -> np.ndarray:
+    """§7.1: ``S_total`` at every pixel from the points' values ``s_total`` (K, 3) at flat pixel indices
+    ``idx`` (K,), guided by ``image`` (H, W, 3)."""
+    H, W = image.shape[:2]
+    L = matting_laplacian(image) if L is None else L
+    out = _solve(L, idx, np.asarray(s_total, np.float64), w, H * W)
+    return np.clip(out, 1e-6, None).reshape(H, W, 3).astype(np.float32)
+
+
+def propagate_fraction(guide, idx, fraction, w: float = 1.0) -> np.ndarray:
+    """§7.2's matting step: a fraction in [0, 1] at the points (K,) propagated over ``guide`` (H, W, 3)."""
+    H, W = guide.shape[:2]
+    a = _solve(matting_laplacian(guide), idx, np.asarray(fraction, np.float64)[:, None], w, H * W)
+    return np.clip(a[:, 0], 0, 1).reshape(H, W).astype(np.float32)
+
+
+def separate(S_total, idx, sun, sky, ind, w: float = 1.0):
+    """§7.2: (S_sun, S_sky, S_ind) images from the total illumination image and the points' components
+    (K, 3) at ``idx``: the sun's share, then the sky's share of the rest, each by :func:`propagate_fraction`."""
+    tot = sun + sky + ind
+    alpha = np.linalg.norm(sun, axis=1) / np.maximum(np.linalg.norm(tot, axis=1), 1e-9)
+    a = propagate_fraction(S_total, idx, alpha, w)[..., None]
+    S_sun, S_diff = a * S_total, (1 - a) * S_total
+    diff = sky + ind
+    beta = np.linalg.norm(sky, axis=1) / np.maximum(np.linalg.norm(diff, axis=1), 1e-9)
+    b = propagate_fraction(S_diff, idx, beta, w)[..., None]
+    return S_sun.astype(np.float32), (b * S_diff).astype(np.float32), ((1 - b) * S_diff).astype(np.float32)
+
+
+__all__ = ["constraint_pixels", "matting_laplacian", "propagate_fraction", "propagate_illumination", "separate"]

@@ -1,0 +1,292 @@
+"""Rich intrinsic images from several photos (multi-view paper): reflectance,
+sun, sky and indirect layers of the chosen views.
+
+The method as a sequence of named steps (:func:`decompose_views`):
+
+1. ``reconstruct_step``   §4.2: COLMAP structure from motion on the photos
+                          (:mod:`sunlit.estimation.reconstruction`), or ``--colmap``;
+                          the world's up from the cameras and the metric scale from
+                          the eye-level prior (the cameras' median height above the
+                          ground, the points' 5th height percentile, is 1.6 m:
+                          :data:`sunlit.geometry.scale.CAMERA_HEIGHT_PRIOR`);
+2. ``geometry_step``      §4.2: PCA normals (Hoppe), the Poisson proxy
+                          (:mod:`sunlit.geometry.pointcloud`);
+3. ``calibration_step``   the appendix: the probe (SPEC equirect in the camera
+                          space of the reference view) and the sun's direction
+                          turned into the world; the sun's irradiance given, or
+                          estimated from the ground points the proxy puts in the sun
+                          and in shadow (:func:`sun_irradiance_from_points`; the
+                          paper uses a gray card);
+4. ``illumination_step``  §5 at the points
+                          (:mod:`sunlit.lighting.multiview_illumination`);
+5. ``visibility_step``    §6 - **not built**: the sun visibility is the proxy's
+                          shadow ray ``v_sun_init`` (the paper refines it by mean-shift
+                          on candidate reflectance curves);
+6. ``propagation_step``   §7 per view (:mod:`sunlit.lighting.propagation`);
+7. outputs per view: the four layers, a SPEC scene folder (depth and normals
+   from the proxy), a contact sheet; ``points.ply``, ``proxy.ply``, ``record.json``.
+"""
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from sunlit.errors import InputFileError, ParameterError
+
+
+@dataclass
+class IntrinsicsRequest:
+    photos: Path
+    output: Path
+    envmap: Path
+    sun_dir: tuple                         # camera space of the reference view, towards the sun
+    views: tuple | None = None             # names of the views to decompose (default: all registered)
+    sun_irradiance: object = None          # E or (R, G, B) on a surface facing the sun (SPEC); None: estimated
+    colmap: Path | None = None
+    reference_view: str | None = None      # the view whose camera space the probe and --sun-dir are in
+    max_size: int = 1600
+    rays: int = 64
+    progress: bool = True
+    timings: dict = field(default_factory=dict)
+
+
+def _read(path):
+    from sunlit.io.images import read_image
+    return read_image(path)
+
+
+def reconstruct_step(req: IntrinsicsRequest):
+    """§4.2: the registered views and points, metric by the eye-level prior."""
+    from sunlit.estimation.reconstruction import densify, photo_paths, read_colmap, structure_from_motion
+    from sunlit.geometry.pointcloud import up_from_cameras
+    from sunlit.geometry.scale import CAMERA_HEIGHT_PRIOR
+    paths = photo_paths(req.photos)
+    rec = read_colmap(req.colmap, paths, _read) if req.colmap else structure_from_motion(
+        paths, _read, max_size=req.max_size)
+    up = up_from_cameras([v.world_to_camera for v in rec.views])
+    ground = float(np.percentile(rec.points @ up, 5))
+    heights = np.array([v.centre @ up for v in rec.views]) - ground
+    h = float(np.median(heights))
+    if not h > 0:
+        raise InputFileError("the cameras are not above the reconstructed ground; the photos need a view of it")
+    return densify(rec.scaled(CAMERA_HEIGHT_PRIOR[0] / h)), up
+
+
+def geometry_step(rec):
+    """§4.2: oriented normals of the points that keep one, the proxy (vertices, faces), and every point's
+    visibility by a depth test against it (in place)."""
+    from sunlit.estimation.reconstruction import update_visibility
+    from sunlit.geometry.pointcloud import orient_normals, pca_normals, proxy_mesh
+    normals, keep = pca_normals(rec.points)
+    normals = orient_normals(rec.points, normals, rec.visibility, np.array([v.centre for v in rec.views]))
+    V, F = proxy_mesh(rec.points[keep], normals[keep])
+    rec.visibility = update_visibility(rec, V, F)
+    return normals, keep, V, F
+
+
+def sun_irradiance_from_points(I, illum, keep_mask, normals, up, sun_dir) -> np.ndarray:
+    """The sun's irradiance (RGB) from the reconstructed ground (points whose normal is within 25 degrees
+    of up and facing the sun): ``y = I / (S_sky + S_ind)`` is the reflectance in shadow and ``R (1 + E
+    cos / (pi D))`` in the sun, so ``log y`` is two-moded; Otsu's threshold splits it and ``E = pi (k - 1)
+    D / cos`` with ``k`` the ratio of the two modes' medians (per channel) and ``D``, ``cos`` the lit
+    mode's medians. Our choice where the paper photographs a gray card in the sun and in shadow; it does
+    not use the proxy's shadow rays, which are wrong where the proxy is (a third of the ground points
+    on the benchmark, docs/benchmarks.md)."""
+    from skimage.filters import threshold_otsu
+    cos = np.clip(normals @ sun_dir, 0, None)
+    ground = keep_mask & (normals @ up > np.cos(np.radians(25))) & (cos > 0.2)
+    D = illum.sky + illum.indirect
+    y = np.maximum(I, 1e-6) / np.maximum(D, 1e-6)
+    ly = np.log(y[ground].mean(axis=1))
+    if ground.sum() < 50 or np.ptp(ly) < 1e-3:
+        raise InputFileError("too few reconstructed ground points facing the sun to measure its strength; "
+                             "give --sun-irradiance E")
+    lit = ly > threshold_otsu(ly)
+    if min(lit.mean(), 1 - lit.mean()) < 0.02:
+        raise InputFileError("the reconstructed ground is not both in sun and in shadow: its strength cannot be "
+                             "measured; give --sun-irradiance E")
+    yg, Dg, cg = y[ground], D[ground], cos[ground]
+    k = np.median(yg[lit], axis=0) / np.maximum(np.median(yg[~lit], axis=0), 1e-9)
+    E = np.pi * (k - 1.0) * np.median(Dg[lit], axis=0) / max(float(np.median(cg[lit])), 1e-3)
+    return np.clip(E, 1e-6, None)
+
+
+def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep):
+    """§7 on one view: the propagated S_total and its three components, and the reflectance."""
+    from sunlit.lighting.propagation import constraint_pixels, propagate_illumination, separate
+    j = rec.views.index(view)
+    vis = rec.visibility[:, j] & keep
+    idx, which = constraint_pixels(view.camera, view.world_to_camera, rec.points, vis)
+    img = view.image
+    S = propagate_illumination(img, idx, S_pts[which])
+    S_sun, S_sky, S_ind = separate(S, idx, sun_pts[which], sky_pts[which], ind_pts[which])
+    R = (img / np.maximum(S, 1e-6)).astype(np.float32)
+    return {"reflectance": R, "sun": S_sun, "sky": S_sky, "indirect": S_ind, "total": S}, int(len(np.unique(idx)))
+
+
+def proxy_depth_normal(view, V, F):
+    """Z-depth and camera-facing normals of the proxy seen from ``view`` (0 where no face is hit)."""
+    from sunlit.geometry.raycast import MeshRaycaster
+    cam, M = view.camera, view.world_to_camera
+    R = M[:3, :3]
+    rays_c = cam.pixel_rays().reshape(-1, 3)
+    t, tri, _ = MeshRaycaster(V, F).cast(np.broadcast_to(view.centre, rays_c.shape), rays_c @ R)
+    hit = np.isfinite(t)
+    depth = np.where(hit, t * rays_c[:, 2], 0.0)
+    fn = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-12)
+    n = np.zeros_like(rays_c)
+    n[hit] = fn[tri[hit]] @ R.T
+    n[hit] *= -np.sign(np.einsum("ij,ij->i", n[hit], rays_c[hit]))[:, None]
+    H, W = cam.height, cam.width
+    return depth.reshape(H, W).astype(np.float32), n.reshape(H, W, 3).astype(np.float32)
+
+
+def contact_sheet(layers, path):
+    """The view and its layers side by side (each tone-mapped by its own 99th percentile)."""
+    from sunlit.colour import linear_to_srgb
+    from sunlit.io.images import write_picture
+    tiles = []
+    for k in ("photo", "reflectance", "sun", "sky", "indirect"):
+        a = layers[k]
+        s = max(float(np.percentile(a, 99)), 1e-6)
+        tiles.append(np.clip(linear_to_srgb(np.clip(a / s, 0, 1)) * 255 + 0.5, 0, 255).astype(np.uint8))
+    write_picture(path, np.concatenate(tiles, axis=1))
+
+
+@dataclass
+class MethodState:
+    """What the steps found (for the outputs and the benchmark's baselines)."""
+
+    rec: object
+    up: np.ndarray
+    normals: np.ndarray
+    keep: np.ndarray
+    proxy: tuple                  # (vertices, faces)
+    vertex_radiance: np.ndarray
+    env_world: np.ndarray
+    sun_world: np.ndarray
+    sun_irradiance: np.ndarray
+    illum: object
+    ref: object
+    results: dict                 # view name -> (view, layers, depth, normal, constrained pixels)
+
+
+def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> MethodState:
+    """Steps 1-6 (no files written)."""
+    from sunlit.geometry.directions import unit_vector
+    from sunlit.lighting.envmap import rotate_envmap
+    from sunlit.lighting.multiview_illumination import illumination_at_points, point_radiance
+    rec, up = reconstruct_step(req)
+    stage("reconstruction")
+    names = [v.name for v in rec.views]
+    chosen = list(req.views) if req.views else names
+    for n in chosen:
+        rec.view(n)                                   # raises naming the registered views
+    ref = rec.views[rec.view(req.reference_view or sorted(Path(p).name for p in _photo_names(req.photos))[0])]
+    normals, keep, V, F = geometry_step(rec)
+    stage("geometry")
+    R0 = ref.world_to_camera[:3, :3]
+    env_world = rotate_envmap(env_cam, R0.T)          # out(d_world) = env(R0 d_world)
+    l_world = R0.T @ unit_vector(req.sun_dir, "--sun-dir")
+    if l_world @ up <= 0:
+        raise ParameterError("--sun-dir is below the horizon of the reconstructed scene (the cameras' up); "
+                             "give the direction towards the sun, in the reference view's camera space")
+    I_pts = point_radiance(rec.points, rec.visibility, rec.views)
+    from scipy.spatial import cKDTree
+    vrad = I_pts[keep][cKDTree(rec.points[keep]).query(V)[1]]
+    E = np.ones(3) if req.sun_irradiance is None else np.broadcast_to(
+        np.asarray(req.sun_irradiance, np.float64), (3,)).copy()
+    illum = illumination_at_points(rec.points, normals, V, F, vrad, env_world, up, l_world, E, n_rays=req.rays)
+    if req.sun_irradiance is None:
+        E = sun_irradiance_from_points(I_pts, illum, keep, normals, up, l_world)
+        illum.sun_hat = illum.sun_hat * E[None]       # it was computed for E = 1
+    stage("illumination")
+    v_sun = illum.v_sun_init                          # §6 not built: the proxy's shadow ray
+    sun_pts = v_sun[:, None] * illum.sun_hat
+    S_pts = sun_pts + illum.sky + illum.indirect
+    stage("visibility")
+    results = {}
+    for n in chosen:
+        view = rec.views[rec.view(n)]
+        layers, n_px = layers_for_view(view, rec, S_pts, sun_pts, illum.sky, illum.indirect, keep)
+        layers["photo"] = view.image
+        depth, nrm = proxy_depth_normal(view, V, F)
+        results[n] = (view, layers, depth, nrm, n_px)
+    stage("propagation")
+    return MethodState(rec, up, normals, keep, (V, F), vrad, env_world, l_world, E, illum, ref, results)
+
+
+def decompose_views(req: IntrinsicsRequest) -> dict:
+    """Steps 1-7; the output folder is written complete or not at all. Returns the record."""
+    from tqdm import tqdm
+
+    from sunlit.io.images import write_exr
+    from sunlit.io.outputs import check_output_folder, write_folder_atomically
+    from sunlit.io.scene_folder import SceneFolder, write_scene_folder
+    from sunlit.lighting.envmap import rotate_envmap
+    out = Path(req.output)
+    check_output_folder(out, inputs=[req.envmap], input_folders=[req.photos])
+    env_cam = _read(req.envmap)
+    if env_cam.shape[1] != 2 * env_cam.shape[0]:
+        raise InputFileError(f"--envmap {req.envmap}: {env_cam.shape[1]} x {env_cam.shape[0]} pixels is not an "
+                             "equirectangular environment map (2:1)")
+    t, bar = {}, tqdm(total=6, desc="intrinsics", unit="step", disable=not req.progress)
+
+    def stage(name):
+        t[name] = time.perf_counter() - t0_[0]
+        t0_[0] = time.perf_counter()
+        bar.set_postfix_str(name)
+        bar.update(1)
+    t0_ = [time.perf_counter()]
+    st = run_method(req, env_cam, stage)
+    rec, up, normals, keep, (V, F), E, ref, results = (st.rec, st.up, st.normals, st.keep, st.proxy,
+                                                       st.sun_irradiance, st.ref, st.results)
+    l_world, names = st.sun_world, [v.name for v in st.rec.views]
+    record = {"method": "rich-intrinsics", "registered": names, "unregistered": rec.unregistered,
+              "points": int(len(rec.points)), "points_with_normals": int(keep.sum()),
+              "proxy": {"vertices": int(len(V)), "faces": int(len(F))},
+              "up_world": up.tolist(), "sun_direction_world": l_world.tolist(),
+              "sun_irradiance": E.tolist(),
+              "sun_irradiance_source": "--sun-irradiance" if req.sun_irradiance is not None
+              else "ground points in sun and shadow",
+              "sun_visibility": "proxy shadow ray (section 6 not built)",
+              "reference_view": ref.name, "views": {}, "timings": t}
+
+    def write(d):
+        from sunlit.io.meshes import write_ply_points
+        from sunlit.io.scan import write_ply_mesh
+        write_ply_points(d / "points.ply", rec.points, rec.colors, normals)
+        write_ply_mesh(d / "proxy.ply", V, F)
+        for n, (view, layers, depth, nrm, n_px) in results.items():
+            vd = d / Path(n).stem
+            R = view.world_to_camera[:3, :3]
+            sf = SceneFolder(path=None, image=view.image, camera=view.camera, depth=depth, normal=nrm,
+                             albedo=layers["reflectance"], shading=layers["total"], shading_sun=layers["sun"],
+                             shading_env=layers["sky"] + layers["indirect"],
+                             envmap=rotate_envmap(st.env_world, R).astype(np.float32),
+                             lighting={"sun_direction": (R @ l_world).tolist(), "sun_irradiance": E.tolist()})
+            write_scene_folder(vd, sf, image_format="exr")
+            for k in ("reflectance", "sun", "sky", "indirect"):
+                write_exr(vd / f"{k}.exr", layers[k])
+            contact_sheet(layers, vd / "layers.png")
+            record["views"][n] = {"folder": vd.name, "constrained_pixels": n_px,
+                                  "points_seen": int(rec.visibility[:, rec.view(n)].sum())}
+        (d / "record.json").write_text(json.dumps(record, indent=2))
+    write_folder_atomically(out, write)
+    stage("write")
+    bar.close()
+    return record
+
+
+def _photo_names(folder):
+    from sunlit.estimation.reconstruction import photo_paths
+    return photo_paths(folder)
+
+
+__all__ = ["IntrinsicsRequest", "MethodState", "decompose_views", "run_method", "geometry_step", "layers_for_view",
+           "proxy_depth_normal", "reconstruct_step", "sun_irradiance_from_points"]
