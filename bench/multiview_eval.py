@@ -5,7 +5,8 @@ Per case: `sunlit intrinsics`'s steps (``run_method``) on the case's photos alon
 case's probe and sun direction - the paper's calibration - and the sun's irradiance given, as the
 paper's gray card gives it); scored on three views (first, middle, last):
 
-- (a) this method: the four layers of §7;
+- (a) this method: the four layers of §7; also (a') the same without §6 (the points' sun visibility
+  from the proxy's shadow rays alone, the same reconstruction);
 - (b) the single-view baseline: ``sunlit decompose``'s sun-matte decomposition of the view, given its
   true normals for the surfaces (stronger than from the photo alone); it has a sun / environment split
   but no sky / indirect split;
@@ -35,7 +36,12 @@ from sunlit.io.images import read_image
 from sunlit.io.scene_folder import load_scene_folder
 from sunlit.lighting.decomposition import decompose
 from sunlit.lighting.multiview_illumination import illumination_at_points, point_radiance
-from sunlit.pipelines.rich_intrinsics import IntrinsicsRequest, run_method, sun_irradiance_from_points
+from sunlit.pipelines.rich_intrinsics import (
+    IntrinsicsRequest,
+    layers_for_view,
+    run_method,
+    sun_irradiance_from_points,
+)
 
 LAYERS = ("reflectance", "total", "sun", "sky", "indirect")
 
@@ -127,9 +133,18 @@ def evaluate_case(case: Path) -> list:
             & (q[:, 1] < view.camera.height)
         qi = np.floor(q[ok]).astype(int)
         on = valid[qi[:, 1], qi[:, 0]] & (cos[qi[:, 1], qi[:, 0]] > 0.1)
-        v_pts = st.illum.v_sun_init[vis][ok][on] > 0.5
+        v_all = st.illum.v_sun_init if st.visibility is None else st.visibility.v_sun
+        v_pts = v_all[vis][ok][on] > 0.5
         v_true = lit_true[qi[:, 1], qi[:, 0]][on]
+        row["method"]["sun_iou_points_proxy_rays"] = iou(st.illum.v_sun_init[vis][ok][on] > 0.5, v_true)
         row["method"]["sun_iou_points"] = iou(v_pts, v_true)
+        # (a'): the same reconstruction and §5, the proxy's shadow rays for the visibility
+        il = st.illum
+        sun0 = il.v_sun_init[:, None] * il.sun_hat
+        lay0, _ = layers_for_view(view, rec, sun0 + il.sky + il.indirect, sun0, il.sky, il.indirect, st.keep)
+        row["method_no_s6"] = scores(lay0, truth, valid)
+        row["method_no_s6"]["sun_iou_pixels"] = iou(lit_mask(lay0["sun"], cos, valid), lit_true)
+        row["method_no_s6"]["sun_iou_points"] = row["method"]["sun_iou_points_proxy_rays"]
         # (b)
         dec = decompose(view.image, "sun_matte", normal=tf.normal)
         sv = {"reflectance": dec.albedo, "total": dec.shading, "sun": dec.shading_sun}
@@ -152,7 +167,7 @@ def report(rows):
           f"{np.median([r['constrained_pixels'] for r in rows]):.0f}")
     print(f"{'':<14}" + "".join(f"{k + ' si-MSE':>20}{'LMSE':>8}" for k in LAYERS)
           + f"{'sun IoU px':>12}{'at points':>10}")
-    for meth in ("method", "single_view", "proxy_only"):
+    for meth in ("method", "method_no_s6", "single_view", "proxy_only"):
         line = f"{meth:<14}"
         for k in LAYERS:
             v = [r[meth].get(f"{k}_si_mse") for r in rows]

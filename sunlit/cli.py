@@ -557,6 +557,9 @@ def cmd_lights(args):
     return 0
 
 
+VISIBILITY_DEFAULT = "meanshift"
+
+
 def _add_intrinsics(sub):
     p = sub.add_parser(
         "intrinsics", help="reflectance, sun, sky and indirect layers of a few photos of a sunlit scene",
@@ -564,8 +567,10 @@ def _add_intrinsics(sub):
                     "and a Poisson proxy, sun / sky / indirect light at the points by ray casting against "
                     "the proxy and the light probe (§5), then per chosen view the points' illumination "
                     "propagated over the image (§7.1) and split into sun, sky and indirect by matting "
-                    "(§7.2). Not built yet: the mean-shift sun visibility of §6 (the proxy's shadow ray "
-                    "is used), the sky fit without a probe, the gray-card calibration, CPU densification. "
+                    "(§7.2); the points' sun visibility from the proxy's shadow rays, optionally refined by §6's "
+                    "mean-shift on candidate reflectance curves. The points are densified on the CPU (optical "
+                    "flow between neighbouring views, triangulated). Not built yet: the sky fit without a "
+                    "probe, the gray-card calibration, the sun's direction from the views' shadows. "
                     "Writes per view reflectance.exr, sun.exr, sky.exr, indirect.exr, layers.png and a SPEC "
                     "scene folder (sunlit insert --scene runs on it), plus points.ply, proxy.ply, record.json.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
@@ -586,6 +591,9 @@ def _add_intrinsics(sub):
                    help="an existing COLMAP model of the photos (text or binary) instead of running SfM")
     p.add_argument("--max-size", type=int, default=1600, metavar="PX", help="feature extraction at most PX pixels")
     p.add_argument("--rays", type=int, default=64, metavar="N", help="hemisphere rays per point (§5)")
+    p.add_argument("--visibility", choices=["proxy", "meanshift"], default=VISIBILITY_DEFAULT,
+                   help="the points' sun visibility: the proxy's shadow rays, or those refined by §6's mean-shift "
+                        "(docs/benchmarks.md measures both)")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR", help="the layers folder to write")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(func=cmd_intrinsics)
@@ -608,7 +616,7 @@ def cmd_intrinsics(args):
     req = IntrinsicsRequest(photos=args.photos, output=args.output, envmap=args.envmap, sun_dir=args.sun_dir,
                             views=views, sun_irradiance=E, colmap=args.colmap,
                             reference_view=args.reference_view, max_size=args.max_size, rays=args.rays,
-                            progress=not args.no_progress)
+                            refine_visibility=args.visibility == "meanshift", progress=not args.no_progress)
     rec = decompose_views(req)
     _say(f"wrote {args.output}: {len(rec['views'])} views from {len(rec['registered'])} registered photos, "
          f"{rec['points']} points")

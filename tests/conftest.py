@@ -1,6 +1,7 @@
 """Shared test fixtures: an analytic photo of a box room (exact camera,
 layout, albedo, shading and sun patch) for the photo-only estimators, and a
-tiny scene folder of a floor under the camera for the command-line tests."""
+tiny scene folder of a floor under the camera for the command-line tests;
+the colour noise textures the structure-from-motion tests ray-cast."""
 from dataclasses import dataclass
 
 import cv2
@@ -215,3 +216,20 @@ def write_synth_scan(s, folder, drop_pose=None, frames=None):
 def write_scan():
     """:func:`write_synth_scan`, for the tests that write a scan folder."""
     return write_synth_scan
+
+
+def _noise_texture(seed, n=256, lo=0.0, hi=1.0):
+    """Multi-scale colour noise in [lo, hi] (each channel the same noise shifted: the colour detail SIFT
+    needs to match views), n x n x 3."""
+    r = np.random.default_rng(seed)
+    img = np.zeros((n, n), np.float32)
+    for s in (4, 8, 16, 32):
+        img += cv2.resize(r.random((n // s, n // s)).astype(np.float32), (n, n), interpolation=cv2.INTER_CUBIC) * s
+    img = (img - img.min()) / (img.max() - img.min())
+    return lo + (hi - lo) * np.stack([img, np.roll(img, 37, 0), np.roll(img, 71, 1)], -1)
+
+
+@pytest.fixture(scope="session")
+def noise_texture():
+    """:func:`_noise_texture` (seed, n=256, lo=0, hi=1) for ray-cast multi-view captures."""
+    return _noise_texture

@@ -92,12 +92,19 @@ def _frames(normals):
 
 def illumination_at_points(points, normals, vertices, faces, vertex_radiance, envmap_world, up, sun_dir,
                            sun_irradiance, n_rays: int = 64, offset: float | None = None, seed: int = 0,
-                           chunk: int = 2048) -> PointIllumination:
+                           chunk: int = 2048, snap: float | None = None) -> PointIllumination:
     """§5 at ``points`` with ``normals`` (unit, facing out), the proxy (``vertices``, ``faces``, the
     photos' ``vertex_radiance``), the environment ``envmap_world`` (SPEC equirect whose axes are the
     world's), the world ``up``, the sun's direction (world, towards it) and irradiance (RGB, on a
     facing surface). ``offset``: ray origins move this far along the normal (default 1e-3 of the
-    scene's extent)."""
+    scene's extent).
+
+    The rays start from the proxy, not from the points: each point's origin is its nearest proxy
+    point (where that is within ``snap`` of it; elsewhere, at a hole, the point itself). The points
+    scatter by their triangulation noise about the smoother Poisson surface, and a low sun's shadow
+    ray from a point a centimetre under it hits the point's own surface: on the end-to-end test's
+    capture (sun 31 degrees up) a third of the sunlit ground points were shadowed that way. ``snap``
+    defaults to five median point spacings."""
     P = np.asarray(points, np.float64)
     N = np.asarray(normals, np.float64)
     V, F = np.asarray(vertices, np.float64), np.asarray(faces, np.int64)
@@ -108,8 +115,13 @@ def illumination_at_points(points, normals, vertices, faces, vertex_radiance, en
     up = np.asarray(up, np.float64) / np.linalg.norm(up)
     eps = offset if offset is not None else 1e-3 * float(np.ptp(P, axis=0).max())
     rc = MeshRaycaster(V, F)
+    if snap is None:
+        from scipy.spatial import cKDTree
+        snap = 5.0 * float(np.median(cKDTree(P).query(P, k=2)[0][:, 1])) if len(P) > 1 else 0.0
+    Q, _ = rc.closest(P)
+    Q = np.where((np.linalg.norm(Q - P, axis=1) <= snap)[:, None], Q, P)
     sun_hat = E[None] * np.clip(N @ l, 0, None)[:, None] / np.pi
-    t_sun, _, _ = rc.cast(P + eps * N, np.broadcast_to(l, P.shape))
+    t_sun, _, _ = rc.cast(Q + eps * N, np.broadcast_to(l, P.shape))
     v_init = (~np.isfinite(t_sun)).astype(np.float64)
     base = cosine_directions(n_rays)
     rng = np.random.default_rng(seed)
@@ -117,7 +129,7 @@ def illumination_at_points(points, normals, vertices, faces, vertex_radiance, en
     ind = np.zeros((len(P), 3))
     frac = np.zeros(len(P))
     for s in range(0, len(P), chunk):
-        p, n = P[s:s + chunk], N[s:s + chunk]
+        p, n = Q[s:s + chunk], N[s:s + chunk]
         t1, t2, nz = _frames(n)
         ang = rng.uniform(0, 2 * np.pi, len(p))
         c, si = np.cos(ang)[:, None], np.sin(ang)[:, None]

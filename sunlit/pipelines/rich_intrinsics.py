@@ -19,9 +19,9 @@ The method as a sequence of named steps (:func:`decompose_views`):
                           paper uses a gray card);
 4. ``illumination_step``  §5 at the points
                           (:mod:`sunlit.lighting.multiview_illumination`);
-5. ``visibility_step``    §6 - **not built**: the sun visibility is the proxy's
-                          shadow ray ``v_sun_init`` (the paper refines it by mean-shift
-                          on candidate reflectance curves);
+5. ``visibility_step``    §6: the sun visibility refined from the proxy's shadow rays
+                          by mean-shift on the candidate reflectance curves
+                          (:mod:`sunlit.lighting.sun_visibility`);
 6. ``propagation_step``   §7 per view (:mod:`sunlit.lighting.propagation`);
 7. outputs per view: the four layers, a SPEC scene folder (depth and normals
    from the proxy), a contact sheet; ``points.ply``, ``proxy.ply``, ``record.json``.
@@ -50,6 +50,7 @@ class IntrinsicsRequest:
     reference_view: str | None = None      # the view whose camera space the probe and --sun-dir are in
     max_size: int = 1600
     rays: int = 64
+    refine_visibility: bool = True         # §6 (False: the proxy's shadow rays, an ablation)
     progress: bool = True
     timings: dict = field(default_factory=dict)
 
@@ -115,6 +116,13 @@ def sun_irradiance_from_points(I, illum, keep_mask, normals, up, sun_dir) -> np.
     return np.clip(E, 1e-6, None)
 
 
+def visibility_step(I_pts, illum, normals, keep):
+    """§6: the sun visibility at the points by mean-shift on their candidate reflectance curves
+    (:mod:`sunlit.lighting.sun_visibility`), from the proxy's shadow rays."""
+    from sunlit.lighting.sun_visibility import sun_visibility
+    return sun_visibility(I_pts, illum.sun_hat, illum.sky, illum.indirect, normals, illum.v_sun_init, usable=keep)
+
+
 def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep):
     """§7 on one view: the propagated S_total and its three components, and the reflectance."""
     from sunlit.lighting.propagation import constraint_pixels, propagate_illumination, separate
@@ -174,6 +182,7 @@ class MethodState:
     illum: object
     ref: object
     results: dict                 # view name -> (view, layers, depth, normal, constrained pixels)
+    visibility: object = None     # SunVisibility of §6 (None: the proxy's shadow rays)
 
 
 def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> MethodState:
@@ -206,19 +215,21 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
         E = sun_irradiance_from_points(I_pts, illum, keep, normals, up, l_world)
         illum.sun_hat = illum.sun_hat * E[None]       # it was computed for E = 1
     stage("illumination")
-    v_sun = illum.v_sun_init                          # §6 not built: the proxy's shadow ray
+    sv = visibility_step(I_pts, illum, normals, keep) if req.refine_visibility else None
+    v_sun = illum.v_sun_init if sv is None else sv.v_sun
+    used = keep if sv is None else keep & sv.used
     sun_pts = v_sun[:, None] * illum.sun_hat
     S_pts = sun_pts + illum.sky + illum.indirect
     stage("visibility")
     results = {}
     for n in chosen:
         view = rec.views[rec.view(n)]
-        layers, n_px = layers_for_view(view, rec, S_pts, sun_pts, illum.sky, illum.indirect, keep)
+        layers, n_px = layers_for_view(view, rec, S_pts, sun_pts, illum.sky, illum.indirect, used)
         layers["photo"] = view.image
         depth, nrm = proxy_depth_normal(view, V, F)
         results[n] = (view, layers, depth, nrm, n_px)
     stage("propagation")
-    return MethodState(rec, up, normals, keep, (V, F), vrad, env_world, l_world, E, illum, ref, results)
+    return MethodState(rec, up, normals, keep, (V, F), vrad, env_world, l_world, E, illum, ref, results, sv)
 
 
 def decompose_views(req: IntrinsicsRequest) -> dict:
@@ -254,7 +265,9 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
               "sun_irradiance": E.tolist(),
               "sun_irradiance_source": "--sun-irradiance" if req.sun_irradiance is not None
               else "ground points in sun and shadow",
-              "sun_visibility": "proxy shadow ray (section 6 not built)",
+              "sun_visibility": "proxy shadow rays" if st.visibility is None else {
+                  "method": "section 6 mean-shift on candidate curves", "clusters": st.visibility.n_clusters,
+                  "iterations": st.visibility.iterations, "points_used": int(st.visibility.used.sum())},
               "reference_view": ref.name, "views": {}, "timings": t}
 
     def write(d):
@@ -288,5 +301,5 @@ def _photo_names(folder):
     return photo_paths(folder)
 
 
-__all__ = ["IntrinsicsRequest", "MethodState", "decompose_views", "run_method", "geometry_step", "layers_for_view",
-           "proxy_depth_normal", "reconstruct_step", "sun_irradiance_from_points"]
+__all__ = ["IntrinsicsRequest", "MethodState", "decompose_views", "geometry_step", "layers_for_view",
+           "proxy_depth_normal", "reconstruct_step", "run_method", "sun_irradiance_from_points", "visibility_step"]

@@ -8,14 +8,6 @@ W, H, F = 320, 240, 260.0
 K = np.array([[F, 0, W / 2], [0, F, H / 2], [0, 0, 1.0]])
 
 
-def texture(seed, n=256):
-    import cv2
-    r = np.random.default_rng(seed)
-    img = np.zeros((n, n), np.float32)
-    for s in (4, 8, 16, 32):
-        img += cv2.resize(r.random((n // s, n // s)).astype(np.float32), (n, n), interpolation=cv2.INTER_CUBIC) * s
-    img = (img - img.min()) / (img.max() - img.min())
-    return np.stack([img, np.roll(img, 37, 0), np.roll(img, 71, 1)], -1)
 
 
 # a floor (z = 0) and a back wall (y = 2): origin, u edge, v edge
@@ -58,10 +50,10 @@ def render(M, texs):
 
 
 @pytest.fixture(scope="module")
-def scene(tmp_path_factory):
+def scene(tmp_path_factory, noise_texture):
     from sunlit.io.images import write_image
     d = tmp_path_factory.mktemp("views")
-    texs = [texture(i) for i in range(len(RECTS))]
+    texs = [noise_texture(i) for i in range(len(RECTS))]
     truth = {}
     for i, ang in enumerate(np.radians(np.linspace(-120, -60, 7))):
         C = np.array([4.0 * np.cos(ang), 4.0 * np.sin(ang) + 0.5, 1.6])
