@@ -20,11 +20,17 @@ own scale times the true cosine above 0.5; truth: shading_sun over E cos / pi ab
 and at the points the view sees. Also: registered views, points per view, the sun's irradiance measured
 without the gray card (``sun_irradiance_from_points``) against the truth, the time of each step.
 
-    .venv/bin/python bench/multiview_eval.py bench_out/multiview400 [--json out.json]
+    .venv/bin/python bench/multiview_eval.py bench_out/multiview400 [--sky-fit] [--json out.json]
+
+``--sky-fit`` also runs each case without the probe and the sun's direction (``--sky perez --sun
+auto``): the sun from the views' shadows and the proxy (its error against the true direction), a
+Perez sky fitted to the views' sky pixels, and the layers from those ("method_sky_fit"). The
+benchmark's sky is a Perez sky too: for the sky fit this is the best case.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -89,7 +95,7 @@ def proxy_only(st, view, depth, normal):
     return lay, hit
 
 
-def evaluate_case(case: Path) -> list:
+def evaluate_case(case: Path, sky_fit: bool = False) -> list:
     cams = json.loads((case / "cameras.json").read_text())["views"]
     names = [c["name"] for c in cams]
     score_views = [names[0], names[len(names) // 2], names[-1]]
@@ -157,6 +163,28 @@ def evaluate_case(case: Path) -> list:
         row["proxy_only"]["sun_iou_pixels"] = iou(lit_mask(px["sun"], cos, m), lit_true & m)
         row["proxy_only"]["holes"] = float(1 - m.sum() / max(valid.sum(), 1))
         rows.append(row)
+    if sky_fit:
+        # no probe, no sun direction: the sun from the views' shadows, a Perez sky fitted to their sky
+        req2 = dataclasses.replace(req, envmap=None, sun_dir=None)
+        st2 = run_method(req2, None)
+        # the true direction (view_00's camera space, the reference view) in this run's SfM world
+        sun_true = st2.ref.world_to_camera[:3, :3].T @ np.asarray(t0.lighting["sun_direction"])
+        err = float(np.degrees(np.arccos(np.clip(st2.sun_world @ sun_true, -1, 1))))
+        for row in rows:
+            view, layers, _, _, _ = st2.results[row["view"]]
+            tf = load_scene_folder(case / "truth" / Path(row["view"]).stem)
+            truth = {"reflectance": tf.albedo, "total": tf.shading, "sun": tf.shading_sun,
+                     "sky": read_image(case / "truth" / Path(row["view"]).stem / "sky.exr"),
+                     "indirect": read_image(case / "truth" / Path(row["view"]).stem / "indirect.exr")}
+            cos = np.clip(tf.normal @ np.asarray(tf.lighting["sun_direction"]), 0, None)
+            valid = tf.depth > 0
+            lit_true = valid & (cos > 0.1) & (tf.shading_sun.mean(axis=2) > 0.5 * E_true.mean() * cos / np.pi)
+            row["method_sky_fit"] = scores(layers, truth, valid)
+            row["method_sky_fit"]["sun_iou_pixels"] = iou(lit_mask(layers["sun"], cos, valid), lit_true)
+            row["sky_fit"] = {"sun_error_deg": err, "turbidity": st2.sky.turbidity, "rel_rms": st2.sky.rel_rms,
+                              "pixels": st2.sky.pixels, "turbidity_true": json.loads(
+                                  (case / "case.json").read_text())["sky"]["turbidity"],
+                              "sun_z": st2.sun_estimate.score}
     return rows
 
 
@@ -167,7 +195,9 @@ def report(rows):
           f"{np.median([r['constrained_pixels'] for r in rows]):.0f}")
     print(f"{'':<14}" + "".join(f"{k + ' si-MSE':>20}{'LMSE':>8}" for k in LAYERS)
           + f"{'sun IoU px':>12}{'at points':>10}")
-    for meth in ("method", "method_no_s6", "single_view", "proxy_only"):
+    for meth in ("method", "method_no_s6", "method_sky_fit", "single_view", "proxy_only"):
+        if meth not in rows[0]:
+            continue
         line = f"{meth:<14}"
         for k in LAYERS:
             v = [r[meth].get(f"{k}_si_mse") for r in rows]
@@ -176,6 +206,13 @@ def report(rows):
         line += f"{np.median([r[meth]['sun_iou_pixels'] for r in rows]):>12.3f}"
         line += f"{np.median([r[meth].get('sun_iou_points', np.nan) for r in rows]):>10.3f}"
         print(line)
+    if "sky_fit" in rows[0]:
+        e = [r["sky_fit"]["sun_error_deg"] for r in rows[::3]]
+        print(f"no probe (--sky perez --sun auto): the sun from the shadows, error median {np.median(e):.2f} deg "
+              f"(per case {[round(x, 2) for x in e]}); turbidity fitted / true "
+              f"{[(round(r['sky_fit']['turbidity'], 2), round(r['sky_fit']['turbidity_true'], 2)) for r in rows[::3]]}"
+              f", sky samples "
+              f"{np.median([r['sky_fit']['pixels'] for r in rows]):.0f}")
     print(f"proxy-only holes (median share of the pixels): {np.median([r['proxy_only']['holes'] for r in rows]):.3f}")
     print(f"sun irradiance without the gray card / true: {sorted({round(r['E_auto_over_true'], 3) for r in rows})}")
     t = rows[0]["times"]
@@ -188,11 +225,13 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("bench", type=Path)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--sky-fit", action="store_true",
+                    help="also run without the probe and the sun's direction (--sky perez --sun auto)")
     a = ap.parse_args()
     rows = []
     for case in sorted(a.bench.glob("case_*")):
         if (case / "case.json").exists():
-            rows += evaluate_case(case)
+            rows += evaluate_case(case, sky_fit=a.sky_fit)
     report(rows)
     if a.json:
         a.json.write_text(json.dumps(rows, indent=1, default=float))

@@ -575,11 +575,20 @@ def _add_intrinsics(sub):
                     "scene folder (sunlit insert --scene runs on it), plus points.ply, proxy.ply, record.json.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("photos", type=Path, help="folder of 10-30 photos of the scene at one time of day")
-    p.add_argument("--envmap", type=Path, required=True, metavar="probe.exr",
-                   help="the light probe: an equirectangular HDR map in the camera space of the reference view "
-                        "(SPEC axes)")
-    p.add_argument("--sun-dir", type=numbers(3, "X,Y,Z"), required=True, metavar="X,Y,Z",
-                   help="the direction towards the sun in the reference view's camera space")
+    env = p.add_mutually_exclusive_group(required=True)
+    env.add_argument("--envmap", type=Path, metavar="probe.exr",
+                     help="the light probe: an equirectangular HDR map in the camera space of the reference view "
+                          "(SPEC axes)")
+    env.add_argument("--sky", choices=["perez"],
+                     help="no probe: a Perez sky fitted to the sky pixels of all the views (the appendix's "
+                          "suggested extension), the distant ground below the horizon as the ground points' "
+                          "median colour")
+    sun = p.add_mutually_exclusive_group(required=True)
+    sun.add_argument("--sun-dir", type=numbers(3, "X,Y,Z"), metavar="X,Y,Z",
+                     help="the direction towards the sun in the reference view's camera space")
+    sun.add_argument("--sun", choices=["auto"],
+                     help="auto: the sun whose shadows, cast by the proxy, best match the bright and dark "
+                          "points the photos show")
     p.add_argument("--sun-irradiance", metavar="E|R,G,B",
                    help="the sun's irradiance on a facing surface (the probe's units; one number or RGB), as "
                         "a gray card in the sun gives it; default: measured on the reconstructed ground in "
@@ -613,7 +622,8 @@ def cmd_intrinsics(args):
             raise ParameterError(f"--sun-irradiance must be E or R,G,B, got {args.sun_irradiance!r}")
         E = tuple(check_number("--sun-irradiance", v, 0, 1e9, lo_open=True) for v in E)
     views = None if args.views is None else tuple(v.strip() for v in args.views.split(",") if v.strip())
-    req = IntrinsicsRequest(photos=args.photos, output=args.output, envmap=args.envmap, sun_dir=args.sun_dir,
+    req = IntrinsicsRequest(photos=args.photos, output=args.output, envmap=args.envmap,
+                            sun_dir=None if args.sun == "auto" else args.sun_dir,
                             views=views, sun_irradiance=E, colmap=args.colmap,
                             reference_view=args.reference_view, max_size=args.max_size, rays=args.rays,
                             refine_visibility=args.visibility == "meanshift", progress=not args.no_progress)

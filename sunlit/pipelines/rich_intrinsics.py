@@ -13,7 +13,12 @@ The method as a sequence of named steps (:func:`decompose_views`):
                           (:mod:`sunlit.geometry.pointcloud`);
 3. ``calibration_step``   the appendix: the probe (SPEC equirect in the camera
                           space of the reference view) and the sun's direction
-                          turned into the world; the sun's irradiance given, or
+                          turned into the world - or, without a probe, ``sky_step``:
+                          a Perez sky fitted to the sky the views see
+                          (:mod:`sunlit.lighting.multiview_sky`); ``sun_step``:
+                          the sun's direction, when not given, from the views'
+                          shadows and the proxy (:mod:`sunlit.lighting.multiview_sun`);
+                          the sun's irradiance given, or
                           estimated from the ground points the proxy puts in the sun
                           and in shadow (:func:`sun_irradiance_from_points`; the
                           paper uses a gray card);
@@ -42,8 +47,8 @@ from sunlit.errors import InputFileError, ParameterError
 class IntrinsicsRequest:
     photos: Path
     output: Path
-    envmap: Path
-    sun_dir: tuple                         # camera space of the reference view, towards the sun
+    envmap: Path | None                    # the probe; None: a Perez sky fitted to the photos' sky
+    sun_dir: tuple | None                  # camera space of the reference view, towards the sun; None: the sky's fit
     views: tuple | None = None             # names of the views to decompose (default: all registered)
     sun_irradiance: object = None          # E or (R, G, B) on a surface facing the sun (SPEC); None: estimated
     colmap: Path | None = None
@@ -116,6 +121,26 @@ def sun_irradiance_from_points(I, illum, keep_mask, normals, up, sun_dir) -> np.
     return np.clip(E, 1e-6, None)
 
 
+def sun_step(rec, V, F, up, I_pts, normals, keep):
+    """The sun's direction (world) from the views' shadows and the proxy when it is not given
+    (:func:`sunlit.lighting.multiview_sun.sun_from_shadows`)."""
+    from sunlit.lighting.multiview_sun import sun_from_shadows
+    return sun_from_shadows(rec.points[keep], normals[keep], I_pts[keep], V, F, up)
+
+
+def sky_step(rec, V, F, up, I_pts, normals, keep, sun_world=None):
+    """The appendix without a probe: the Perez sky of the views' sky pixels (world frame), the distant
+    ground below the horizon as the median radiance of the ground points (normal within 25 degrees of
+    up); also the sun's direction when ``sun_world`` is None. Returns a :class:`SkyFit`."""
+    from sunlit.geometry.raycast import MeshRaycaster
+    from sunlit.lighting.multiview_sky import fit_sky, sky_samples
+    ldr = all(Path(v.name).suffix.lower() != ".exr" for v in rec.views)
+    dirs, rgb, _ = sky_samples(rec.views, MeshRaycaster(V, F), up, ldr=ldr)
+    ground = keep & (normals @ up > np.cos(np.radians(25)))
+    g = np.median(I_pts[ground], axis=0) if ground.sum() >= 20 else np.median(I_pts[keep], axis=0)
+    return fit_sky(dirs, rgb, up, g, sun_dir=sun_world)
+
+
 def visibility_step(I_pts, illum, normals, keep):
     """§6: the sun visibility at the points by mean-shift on their candidate reflectance curves
     (:mod:`sunlit.lighting.sun_visibility`), from the proxy's shadow rays."""
@@ -183,6 +208,8 @@ class MethodState:
     ref: object
     results: dict                 # view name -> (view, layers, depth, normal, constrained pixels)
     visibility: object = None     # SunVisibility of §6 (None: the proxy's shadow rays)
+    sky: object = None            # SkyFit when the sky came from the photos
+    sun_estimate: object = None   # SunFromShadows when the sun's direction was not given
 
 
 def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> MethodState:
@@ -200,12 +227,19 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     normals, keep, V, F = geometry_step(rec)
     stage("geometry")
     R0 = ref.world_to_camera[:3, :3]
-    env_world = rotate_envmap(env_cam, R0.T)          # out(d_world) = env(R0 d_world)
-    l_world = R0.T @ unit_vector(req.sun_dir, "--sun-dir")
-    if l_world @ up <= 0:
+    I_pts = point_radiance(rec.points, rec.visibility, rec.views)
+    l_world = None if req.sun_dir is None else R0.T @ unit_vector(req.sun_dir, "--sun-dir")
+    if l_world is not None and l_world @ up <= 0:
         raise ParameterError("--sun-dir is below the horizon of the reconstructed scene (the cameras' up); "
                              "give the direction towards the sun, in the reference view's camera space")
-    I_pts = point_radiance(rec.points, rec.visibility, rec.views)
+    sun_est = None
+    if l_world is None:
+        sun_est = sun_step(rec, V, F, up, I_pts, normals, keep)
+        l_world = sun_est.direction
+    sky = None
+    if env_cam is None:
+        sky = sky_step(rec, V, F, up, I_pts, normals, keep, sun_world=l_world)
+    env_world = rotate_envmap(env_cam, R0.T) if env_cam is not None else sky.envmap   # out(d_w) = env(R0 d_w)
     from scipy.spatial import cKDTree
     vrad = I_pts[keep][cKDTree(rec.points[keep]).query(V)[1]]
     E = np.ones(3) if req.sun_irradiance is None else np.broadcast_to(
@@ -229,7 +263,8 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
         depth, nrm = proxy_depth_normal(view, V, F)
         results[n] = (view, layers, depth, nrm, n_px)
     stage("propagation")
-    return MethodState(rec, up, normals, keep, (V, F), vrad, env_world, l_world, E, illum, ref, results, sv)
+    return MethodState(rec, up, normals, keep, (V, F), vrad, env_world, l_world, E, illum, ref, results, sv, sky,
+                       sun_est)
 
 
 def decompose_views(req: IntrinsicsRequest) -> dict:
@@ -241,9 +276,9 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
     from sunlit.io.scene_folder import SceneFolder, write_scene_folder
     from sunlit.lighting.envmap import rotate_envmap
     out = Path(req.output)
-    check_output_folder(out, inputs=[req.envmap], input_folders=[req.photos])
-    env_cam = _read(req.envmap)
-    if env_cam.shape[1] != 2 * env_cam.shape[0]:
+    check_output_folder(out, inputs=[req.envmap] if req.envmap is not None else [], input_folders=[req.photos])
+    env_cam = None if req.envmap is None else _read(req.envmap)
+    if env_cam is not None and env_cam.shape[1] != 2 * env_cam.shape[0]:
         raise InputFileError(f"--envmap {req.envmap}: {env_cam.shape[1]} x {env_cam.shape[0]} pixels is not an "
                              "equirectangular environment map (2:1)")
     t, bar = {}, tqdm(total=6, desc="intrinsics", unit="step", disable=not req.progress)
@@ -268,7 +303,17 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
               "sun_visibility": "proxy shadow rays" if st.visibility is None else {
                   "method": "section 6 mean-shift on candidate curves", "clusters": st.visibility.n_clusters,
                   "iterations": st.visibility.iterations, "points_used": int(st.visibility.used.sum())},
+              "environment": "--envmap" if req.envmap is not None else "a Perez sky fitted to the photos' sky",
+              "sun_direction_source": "--sun-dir" if req.sun_dir is not None else "the views' shadows and the proxy",
               "reference_view": ref.name, "views": {}, "timings": t}
+    if st.sun_estimate is not None:
+        se = st.sun_estimate
+        record["sun_from_shadows"] = {"z": se.score, "log_step": se.step, "points": se.points,
+                                      "runner_up": {"degrees_away": se.runner_up_deg, "score": se.runner_up_score}}
+    if st.sky is not None:
+        record["sky_fit"] = {"turbidity": st.sky.turbidity, "zenith_radiance": st.sky.zenith_radiance.tolist(),
+                             "relative_rms": st.sky.rel_rms, "sky_pixels": st.sky.pixels,
+                             "ground_radiance": st.sky.ground.tolist()}
 
     def write(d):
         from sunlit.io.meshes import write_ply_points
@@ -302,4 +347,5 @@ def _photo_names(folder):
 
 
 __all__ = ["IntrinsicsRequest", "MethodState", "decompose_views", "geometry_step", "layers_for_view",
-           "proxy_depth_normal", "reconstruct_step", "run_method", "sun_irradiance_from_points", "visibility_step"]
+           "proxy_depth_normal", "reconstruct_step", "run_method", "sky_step", "sun_step", "sun_irradiance_from_points",
+           "visibility_step"]
