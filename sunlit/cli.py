@@ -557,6 +557,35 @@ def cmd_lights(args):
     return 0
 
 
+def _add_edit(sub):
+    p = sub.add_parser(
+        "edit", help="recolour a material or warm the sun in a view of `sunlit intrinsics` layers",
+        description="Multi-view paper §8: one view of a layers folder rebuilt as R (S_sun + S_sky + S_ind) with "
+                    "the material under a mask given a new mean colour (its texture and its shadows kept) and / "
+                    "or the sun's colour moved towards a low sun's (its brightness kept; the sky left alone). "
+                    "With no change the result is the photo itself.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("layers", type=Path, help="the layers folder written by `sunlit intrinsics -o`")
+    p.add_argument("--view", required=True, metavar="A.jpg", help="the decomposed photo to edit")
+    p.add_argument("--recolour", type=Path, metavar="MASK.png",
+                   help="the material: a mask the size of the view (white = the material, grey blends)")
+    p.add_argument("--albedo", type=numbers(3, "R,G,B"), metavar="R,G,B",
+                   help="the material's new mean reflectance, linear, each in (0, 1]")
+    p.add_argument("--sunset", type=float, metavar="AMOUNT",
+                   help="0-1: how far the sun's colour moves towards that of a low sun (about 3000 K)")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.png",
+                   help="the edited view (PNG / JPEG: sRGB; EXR: linear)")
+    p.set_defaults(func=cmd_edit)
+
+
+def cmd_edit(args):
+    from sunlit.pipelines.rich_intrinsics import edit_view
+    done = edit_view(args.layers, args.view, args.output, mask=args.recolour, albedo=args.albedo,
+                     sunset=args.sunset)
+    _say(f"wrote {args.output}: {', '.join(k for k in done if k != 'view')} on {args.view}")
+    return 0
+
+
 VISIBILITY_DEFAULT = "meanshift"
 
 
@@ -969,7 +998,8 @@ def build_parser():
                     "and insert virtual 3D objects with consistent shadows.")
     parser.add_argument("--version", action="version", version=f"sunlit {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
-    for add in (_add_insert, _add_animate, _add_sun, _add_calibrate, _add_decompose, _add_intrinsics, _add_lights,
+    for add in (_add_insert, _add_animate, _add_sun, _add_calibrate, _add_decompose, _add_intrinsics, _add_edit,
+                _add_lights,
                 _add_demo,
                 _add_bench, _add_dataset, _add_studio):
         add(sub)

@@ -341,11 +341,53 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
     return record
 
 
+def edit_view(layers: Path, view: str, output: Path, mask: Path | None = None, albedo=None,
+              sunset: float | None = None) -> dict:
+    """`sunlit edit`: one view of a layers folder rebuilt with its material under ``mask`` given the
+    colour ``albedo`` and / or the sun warmed by ``sunset`` (:mod:`sunlit.lighting.edits`); written
+    to ``output`` (PNG / JPEG: sRGB, the photo's exposure; EXR: linear). The sunset leaves the pixels
+    the proxy misses (the sky, the proxy's holes) as photographed. Returns what was done."""
+    from sunlit.io.atomic import atomic_output
+    from sunlit.io.images import read_mask, write_image
+    from sunlit.io.outputs import check_output_path
+    from sunlit.lighting import edits
+    layers = Path(layers)
+    if mask is None and sunset is None:
+        raise ParameterError("no edit asked for: give --recolour MASK.png --albedo R,G,B and / or --sunset AMOUNT")
+    if (mask is None) != (albedo is None):
+        raise ParameterError("--recolour MASK.png and --albedo R,G,B go together")
+    rec_path = layers / "record.json"
+    if not rec_path.is_file():
+        raise InputFileError(f"{layers}: not a layers folder of `sunlit intrinsics` (no record.json)")
+    rec = json.loads(rec_path.read_text())
+    entry = rec.get("views", {}).get(view) or next(
+        (e for n, e in rec.get("views", {}).items() if Path(n).stem == Path(view).stem), None)
+    if entry is None:
+        raise ParameterError(f"--view {view}: not among the decomposed views ({', '.join(rec.get('views', {}))})")
+    check_output_path(output, inputs=[mask] if mask else [], input_folders=[layers])
+    d = layers / entry["folder"]
+    R, sun, sky, ind = (_read(d / f"{k}.exr") for k in ("reflectance", "sun", "sky", "indirect"))
+    done = {"view": view}
+    if mask is not None:
+        R = edits.recolour(R, read_mask(mask), albedo)
+        done["recolour"] = {"mask": str(mask), "albedo": list(albedo)}
+    if sunset is not None:
+        # where the proxy is missed (the sky, holes) the propagated sun layer is not light on a surface:
+        # those pixels keep the photo's colour
+        geo = _read(d / "depth.exr")[..., 0] > 0
+        sun = np.where(geo[..., None], edits.sunset(sun, sunset), sun)
+        done["sunset"] = float(sunset)
+    out = edits.compose(R, sun, sky, ind)
+    with atomic_output(output) as tmp:
+        write_image(tmp, out)
+    return done
+
+
 def _photo_names(folder):
     from sunlit.estimation.reconstruction import photo_paths
     return photo_paths(folder)
 
 
-__all__ = ["IntrinsicsRequest", "MethodState", "decompose_views", "geometry_step", "layers_for_view",
+__all__ = ["IntrinsicsRequest", "MethodState", "decompose_views", "edit_view", "geometry_step", "layers_for_view",
            "proxy_depth_normal", "reconstruct_step", "run_method", "sky_step", "sun_step", "sun_irradiance_from_points",
            "visibility_step"]
