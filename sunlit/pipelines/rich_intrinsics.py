@@ -60,6 +60,9 @@ class IntrinsicsRequest:
     timings: dict = field(default_factory=dict)
 
 
+SMOOTH_NORMAL_ITERATIONS = 30       # Taubin passes for the scene folder's normals (proxy_depth_normal)
+
+
 def _read(path):
     from sunlit.io.images import read_image
     return read_image(path)
@@ -161,19 +164,37 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep):
     return {"reflectance": R, "sun": S_sun, "sky": S_sky, "indirect": S_ind, "total": S}, int(len(np.unique(idx)))
 
 
-def proxy_depth_normal(view, V, F):
-    """Z-depth and camera-facing normals of the proxy seen from ``view`` (0 where no face is hit)."""
+def smooth_vertex_normals(V, F, iterations: int = SMOOTH_NORMAL_ITERATIONS) -> np.ndarray:
+    """Vertex normals of a Taubin-smoothed copy of the proxy (Open3D; Taubin's lambda / mu pairs do
+    not shrink it). The Poisson surface carries the points' triangulation noise as bumps: its face
+    normals on case_000's ground are 9.5 degrees off the true up median (37 at the 90th percentile),
+    and `sunlit insert` fits its plane to them - a bunny stood 17 degrees askew. Only the normals are
+    smoothed; the depth stays the proxy's."""
+    import open3d as o3d
+    mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(V, np.float64)),
+                                     o3d.utility.Vector3iVector(np.asarray(F, np.int32)))
+    sm = mesh.filter_smooth_taubin(number_of_iterations=iterations)
+    sm.compute_vertex_normals()
+    return np.asarray(sm.vertex_normals)
+
+
+def proxy_depth_normal(view, V, F, vertex_normals=None):
+    """Z-depth and camera-facing normals of the proxy seen from ``view`` (0 where no face is hit):
+    ``vertex_normals`` interpolated at the hits (default :func:`smooth_vertex_normals`)."""
     from sunlit.geometry.raycast import MeshRaycaster
     cam, M = view.camera, view.world_to_camera
     R = M[:3, :3]
     rays_c = cam.pixel_rays().reshape(-1, 3)
-    t, tri, _ = MeshRaycaster(V, F).cast(np.broadcast_to(view.centre, rays_c.shape), rays_c @ R)
+    t, tri, uv = MeshRaycaster(V, F).cast(np.broadcast_to(view.centre, rays_c.shape), rays_c @ R)
     hit = np.isfinite(t)
     depth = np.where(hit, t * rays_c[:, 2], 0.0)
-    fn = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    fn /= np.maximum(np.linalg.norm(fn, axis=1, keepdims=True), 1e-12)
+    vn = smooth_vertex_normals(V, F) if vertex_normals is None else np.asarray(vertex_normals, np.float64)
+    f = F[tri[hit]]
+    w1, w2 = uv[hit, 0:1], uv[hit, 1:2]
+    nh = (1 - w1 - w2) * vn[f[:, 0]] + w1 * vn[f[:, 1]] + w2 * vn[f[:, 2]]
+    nh /= np.maximum(np.linalg.norm(nh, axis=1, keepdims=True), 1e-12)
     n = np.zeros_like(rays_c)
-    n[hit] = fn[tri[hit]] @ R.T
+    n[hit] = nh @ R.T
     n[hit] *= -np.sign(np.einsum("ij,ij->i", n[hit], rays_c[hit]))[:, None]
     H, W = cam.height, cam.width
     return depth.reshape(H, W).astype(np.float32), n.reshape(H, W, 3).astype(np.float32)
@@ -256,11 +277,12 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     S_pts = sun_pts + illum.sky + illum.indirect
     stage("visibility")
     results = {}
+    vn = smooth_vertex_normals(V, F)
     for n in chosen:
         view = rec.views[rec.view(n)]
         layers, n_px = layers_for_view(view, rec, S_pts, sun_pts, illum.sky, illum.indirect, used)
         layers["photo"] = view.image
-        depth, nrm = proxy_depth_normal(view, V, F)
+        depth, nrm = proxy_depth_normal(view, V, F, vn)
         results[n] = (view, layers, depth, nrm, n_px)
     stage("propagation")
     return MethodState(rec, up, normals, keep, (V, F), vrad, env_world, l_world, E, illum, ref, results, sv, sky,
@@ -389,5 +411,5 @@ def _photo_names(folder):
 
 
 __all__ = ["IntrinsicsRequest", "MethodState", "decompose_views", "edit_view", "geometry_step", "layers_for_view",
-           "proxy_depth_normal", "reconstruct_step", "run_method", "sky_step", "sun_step", "sun_irradiance_from_points",
-           "visibility_step"]
+           "proxy_depth_normal", "reconstruct_step", "run_method", "sky_step", "smooth_vertex_normals", "sun_step",
+           "sun_irradiance_from_points", "visibility_step"]
