@@ -153,9 +153,13 @@ def from_pycolmap(rec, photos: dict, read_image) -> Reconstruction:
 
 
 def structure_from_motion(paths, read_image, max_size: int = 1600, max_features: int = 8192,
-                          threads: int = -1, progress=None) -> Reconstruction:
+                          threads: int = 1, progress=None) -> Reconstruction:
     """§4.2 with COLMAP: SIFT on the CPU (images at most ``max_size`` px), exhaustive matching, incremental
     mapping; the model with the most registered views is kept. ``progress(stage)`` is called per stage.
+    ``threads`` are COLMAP's (-1: all cores). Our default is one: with more, COLMAP's extraction,
+    matching and mapping each gave another model on a second run of the same photos (their
+    outcomes depend on the threads' order), and the same photos should give the same layers; the
+    time this costs is in docs/benchmarks.md.
 
     Raises
     ------

@@ -13,6 +13,8 @@
   prefers a mesh with holes there) and faces farther than 3 median point
   spacings from any point dropped. The paper used scale-space meshing with
   MeshLab's hole filling, and Poisson on its densest scene.
+- ``dominant_planes``: the scene's large planes (ground, walls) by RANSAC,
+  for the scene folders' normals.
 - ``up_from_cameras``: the world's up from the cameras' horizontal x axes
   (photographers hold cameras upright and level), in any SfM frame.
 """
@@ -91,7 +93,9 @@ def proxy_mesh(points, normals, depth: int = 8, density_quantile: float = 0.1, m
     pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(P))
     pc.normals = o3d.utility.Vector3dVector(np.asarray(normals, np.float64))
     with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
-        mesh, dens = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(pc, depth=depth)
+        # one thread: Open3D's threaded Poisson gave other vertices on a second run of the same points
+        # (and was no faster on two cores: 19-23 s against 10-12 s on 60k points)
+        mesh, dens = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(pc, depth=depth, n_threads=1)
     dens = np.asarray(dens)
     mesh.remove_vertices_by_mask(dens < np.quantile(dens, density_quantile))
     V, F = np.asarray(mesh.vertices), np.asarray(mesh.triangles)
@@ -108,4 +112,32 @@ def proxy_mesh(points, normals, depth: int = 8, density_quantile: float = 0.1, m
     return V[used], remap[F]
 
 
-__all__ = ["orient_normals", "pca_normals", "proxy_mesh", "up_from_cameras"]
+def dominant_planes(points, max_planes: int = 4, min_share: float = 0.05, seed: int = 0):
+    """The scene's large planes (ground, walls): RANSAC (Open3D ``segment_plane``) on the points, one
+    plane at a time, each holding at least ``min_share`` of them; the inlier distance is twice the
+    points' median spacing. Returns [(unit normal n, offset d, tolerance)] with ``n . X + d = 0``."""
+    import open3d as o3d
+    from scipy.spatial import cKDTree
+    P = np.asarray(points, np.float64)
+    if len(P) < 100:
+        return []
+    tol = 2.0 * float(np.median(cKDTree(P).query(P[:: max(1, len(P) // 5000)], k=2)[0][:, 1]))
+    rest, planes = P, []
+    o3d.utility.random.seed(seed)
+    for _ in range(max_planes):
+        if len(rest) < min_share * len(P):
+            break
+        pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(rest))
+        (a, b, c, d), inl = pc.segment_plane(distance_threshold=tol, ransac_n=3, num_iterations=500)
+        if len(inl) < min_share * len(P):
+            break
+        n = np.array([a, b, c])
+        k = np.linalg.norm(n)
+        planes.append((n / k, d / k, tol))
+        keep = np.ones(len(rest), bool)
+        keep[inl] = False
+        rest = rest[keep]
+    return planes
+
+
+__all__ = ["dominant_planes", "orient_normals", "pca_normals", "proxy_mesh", "up_from_cameras"]

@@ -106,4 +106,37 @@ def separate(S_total, idx, sun, sky, ind, w: float = 1.0):
     return S_sun.astype(np.float32), (b * S_diff).astype(np.float32), ((1 - b) * S_diff).astype(np.float32)
 
 
-__all__ = ["constraint_pixels", "matting_laplacian", "propagate_fraction", "propagate_illumination", "separate"]
+def guided_upsample(guide_low, target_low, guide_full, radius: int = 2, epsilon: float = 1e-4) -> np.ndarray:
+    """``target_low`` (h, w) carried to the size of ``guide_full`` (H, W, 3) by the propagation's own local
+    model: in each (2 radius + 1)^2 window of the small image the target is ``a^T I + b`` in the guide
+    (He et al.'s guided filter with a colour guide, ``epsilon`` relative to the guide's 99th percentile,
+    as :func:`matting_laplacian`'s), the mean coefficients are resized to the full image (bilinear,
+    pixel centres aligned) and applied to the full-resolution guide: He & Sun's fast guided filter.
+    Edges of the full image come back sharp where the small solution follows the guide."""
+    import cv2
+    I = np.asarray(guide_low, np.float64)
+    Ifull = np.asarray(guide_full, np.float64)
+    scale = max(float(np.percentile(I, 99)), 1e-6)
+    I, Ifull = I / scale, Ifull / scale
+    p = np.asarray(target_low, np.float64)
+    k = (2 * radius + 1, 2 * radius + 1)
+    box = lambda x: cv2.boxFilter(x, -1, k, normalize=True, borderType=cv2.BORDER_REFLECT)
+    mI = np.stack([box(I[..., c]) for c in range(3)], -1)
+    mp = box(p)
+    cov = np.stack([box(I[..., c] * p) for c in range(3)], -1) - mI * mp[..., None]
+    var = np.empty(I.shape[:2] + (3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            var[..., i, j] = var[..., j, i] = box(I[..., i] * I[..., j]) - mI[..., i] * mI[..., j]
+    a = np.linalg.solve(var + epsilon * np.eye(3), cov[..., None])[..., 0]
+    b = mp - (a * mI).sum(axis=-1)
+    a = np.stack([box(a[..., c]) for c in range(3)], -1)
+    b = box(b)
+    H, W = Ifull.shape[:2]
+    A = np.stack([cv2.resize(a[..., c], (W, H), interpolation=cv2.INTER_LINEAR) for c in range(3)], -1)
+    B = cv2.resize(b, (W, H), interpolation=cv2.INTER_LINEAR)
+    return ((A * Ifull).sum(axis=-1) + B).astype(np.float32)
+
+
+__all__ = ["constraint_pixels", "guided_upsample", "matting_laplacian", "propagate_fraction", "propagate_illumination",
+           "separate"]

@@ -61,6 +61,7 @@ class IntrinsicsRequest:
 
 
 SMOOTH_NORMAL_ITERATIONS = 30       # Taubin passes for the scene folder's normals (proxy_depth_normal)
+MAX_SOLVE_PIXELS = 500_000          # §7's sparse solves at most this size (layers_for_view)
 
 
 def _read(path):
@@ -151,15 +152,41 @@ def visibility_step(I_pts, illum, normals, keep):
     return sun_visibility(I_pts, illum.sun_hat, illum.sky, illum.indirect, normals, illum.v_sun_init, usable=keep)
 
 
-def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep):
-    """§7 on one view: the propagated S_total and its three components, and the reflectance."""
-    from sunlit.lighting.propagation import constraint_pixels, propagate_illumination, separate
+def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve_pixels: int = MAX_SOLVE_PIXELS):
+    """§7 on one view: the propagated S_total and its three components, and the reflectance.
+
+    Views over ``max_solve_pixels`` are solved on the view resized to that many pixels (the camera
+    scaled with it, SPEC centres exact) and carried back by the propagation's own local linear model
+    (:func:`sunlit.lighting.propagation.guided_upsample`): S_total guided by the photo, the sun's share
+    by S_total and the sky's share of the rest by that rest, as §7.2's matting problems are guided.
+    Our choice for speed (the paper solves at full size): the full-size solves took 273 s of a 1.5 MP
+    view's 315 s (docs/benchmarks.md); the benchmark's 400 x 300 views are solved at full size."""
+    import cv2
+
+    from sunlit.lighting.propagation import constraint_pixels, guided_upsample, propagate_illumination, separate
     j = rec.views.index(view)
     vis = rec.visibility[:, j] & keep
-    idx, which = constraint_pixels(view.camera, view.world_to_camera, rec.points, vis)
     img = view.image
-    S = propagate_illumination(img, idx, S_pts[which])
+    H, W = img.shape[:2]
+    f = min(1.0, float(np.sqrt(max_solve_pixels / (H * W))))
+    cam, small = view.camera, img
+    if f < 1.0:
+        cam = view.camera.scaled(f)
+        small = cv2.resize(np.asarray(img, np.float32), (cam.width, cam.height), interpolation=cv2.INTER_AREA)
+    idx, which = constraint_pixels(cam, view.world_to_camera, rec.points, vis)
+    S = propagate_illumination(small, idx, S_pts[which])
     S_sun, S_sky, S_ind = separate(S, idx, sun_pts[which], sky_pts[which], ind_pts[which])
+    if f < 1.0:
+        a = S_sun.sum(-1) / np.maximum(S.sum(-1), 1e-9)
+        diff = S_sky + S_ind
+        b = S_sky.sum(-1) / np.maximum(diff.sum(-1), 1e-9)
+        S_low = S
+        S = np.clip(np.stack([guided_upsample(small, S_low[..., c], img) for c in range(3)], -1), 1e-6, None)
+        A = np.clip(guided_upsample(S_low, a, S), 0, 1)[..., None]
+        D = (1 - A) * S
+        Bf = np.clip(guided_upsample(diff, b, D), 0, 1)[..., None]
+        S_sun, S_sky, S_ind = (A * S).astype(np.float32), (Bf * D).astype(np.float32), ((1 - Bf) * D).astype(np.float32)
+        S = S.astype(np.float32)
     R = (img / np.maximum(S, 1e-6)).astype(np.float32)
     return {"reflectance": R, "sun": S_sun, "sky": S_sky, "indirect": S_ind, "total": S}, int(len(np.unique(idx)))
 
@@ -178,9 +205,13 @@ def smooth_vertex_normals(V, F, iterations: int = SMOOTH_NORMAL_ITERATIONS) -> n
     return np.asarray(sm.vertex_normals)
 
 
-def proxy_depth_normal(view, V, F, vertex_normals=None):
+def proxy_depth_normal(view, V, F, vertex_normals=None, planes=()):
     """Z-depth and camera-facing normals of the proxy seen from ``view`` (0 where no face is hit):
-    ``vertex_normals`` interpolated at the hits (default :func:`smooth_vertex_normals`)."""
+    ``vertex_normals`` interpolated at the hits (default :func:`smooth_vertex_normals`); where a hit
+    lies on one of ``planes`` (:func:`sunlit.geometry.pointcloud.dominant_planes`: within three
+    tolerances of it, its normal within 25 degrees) the plane's normal. The insertion fits its support
+    plane to these normals, and the Poisson surface's bumps tilt it: the planes give the ground and the
+    walls one normal each."""
     from sunlit.geometry.raycast import MeshRaycaster
     cam, M = view.camera, view.world_to_camera
     R = M[:3, :3]
@@ -193,6 +224,11 @@ def proxy_depth_normal(view, V, F, vertex_normals=None):
     w1, w2 = uv[hit, 0:1], uv[hit, 1:2]
     nh = (1 - w1 - w2) * vn[f[:, 0]] + w1 * vn[f[:, 1]] + w2 * vn[f[:, 2]]
     nh /= np.maximum(np.linalg.norm(nh, axis=1, keepdims=True), 1e-12)
+    if len(planes):
+        X = np.broadcast_to(view.centre, rays_c.shape)[hit] + t[hit, None] * (rays_c[hit] @ R)
+        for pn, pd, tol in planes:
+            on = (np.abs(X @ pn + pd) < 3 * tol) & (np.abs(nh @ pn) > np.cos(np.radians(25)))
+            nh[on] = pn * np.sign(nh[on] @ pn)[:, None]
     n = np.zeros_like(rays_c)
     n[hit] = nh @ R.T
     n[hit] *= -np.sign(np.einsum("ij,ij->i", n[hit], rays_c[hit]))[:, None]
@@ -278,11 +314,13 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     stage("visibility")
     results = {}
     vn = smooth_vertex_normals(V, F)
+    from sunlit.geometry.pointcloud import dominant_planes
+    planes = dominant_planes(rec.points[keep])
     for n in chosen:
         view = rec.views[rec.view(n)]
         layers, n_px = layers_for_view(view, rec, S_pts, sun_pts, illum.sky, illum.indirect, used)
         layers["photo"] = view.image
-        depth, nrm = proxy_depth_normal(view, V, F, vn)
+        depth, nrm = proxy_depth_normal(view, V, F, vn, planes)
         results[n] = (view, layers, depth, nrm, n_px)
     stage("propagation")
     return MethodState(rec, up, normals, keep, (V, F), vrad, env_world, l_world, E, illum, ref, results, sv, sky,
@@ -410,6 +448,6 @@ def _photo_names(folder):
     return photo_paths(folder)
 
 
-__all__ = ["IntrinsicsRequest", "MethodState", "decompose_views", "edit_view", "geometry_step", "layers_for_view",
-           "proxy_depth_normal", "reconstruct_step", "run_method", "sky_step", "smooth_vertex_normals", "sun_step",
-           "sun_irradiance_from_points", "visibility_step"]
+__all__ = ["IntrinsicsRequest", "MethodState", "decompose_views", "edit_view", "geometry_step",
+           "layers_for_view", "proxy_depth_normal", "reconstruct_step", "run_method", "sky_step",
+           "smooth_vertex_normals", "sun_irradiance_from_points", "sun_step", "visibility_step"]

@@ -67,7 +67,7 @@ def test_structure_from_motion_recovers_the_cameras(scene):
     from sunlit.estimation.reconstruction import photo_paths, structure_from_motion
     from sunlit.io.images import read_image
     d, truth = scene
-    rec = structure_from_motion(photo_paths(d), read_image, max_size=640, threads=2)
+    rec = structure_from_motion(photo_paths(d), read_image, max_size=640)
     assert sorted(v.name for v in rec.views) == sorted(truth) and rec.unregistered == []
     assert len(rec.points) > 300 and rec.visibility.shape == (len(rec.points), len(truth))
     A = np.array([v.centre for v in rec.views])
@@ -92,6 +92,25 @@ def test_structure_from_motion_recovers_the_cameras(scene):
     assert up_from_cameras([truth[k] for k in truth]) @ [0, 0, 1.0] > np.cos(np.radians(5))
     V, Fc = proxy_mesh(P[keep], n[keep])
     assert len(Fc) > 100 and np.median(np.minimum(np.abs(V[:, 2]), np.abs(V[:, 1] - 2.0))) < 0.05
+    # the same photos again: the same model (COLMAP on one thread, its seed fixed)
+    again = structure_from_motion(photo_paths(d), read_image, max_size=640)
+    assert np.array_equal(again.points, rec.points)
+
+
+def test_dominant_planes_are_the_floor_and_the_wall():
+    from sunlit.geometry.pointcloud import dominant_planes
+    rng = np.random.default_rng(3)
+    floor = np.c_[rng.uniform(-2, 2, (6000, 2)), rng.normal(0, 0.005, 6000)]
+    wall = np.c_[rng.uniform(-2, 2, 3000), 2 + rng.normal(0, 0.005, 3000), rng.uniform(0, 2.5, 3000)]
+    clutter = rng.uniform([-2, -2, 0], [2, 2, 2.5], (500, 3))        # 5% of the points, on no plane
+    planes = dominant_planes(np.r_[floor, wall, clutter])
+    assert len(planes) >= 2
+    (n0, d0, tol), (n1, d1, _) = planes[:2]
+    s0, s1 = np.sign(n0[2]), np.sign(n1[1])
+    assert s0 * n0 @ [0, 0, 1.0] > np.cos(np.radians(0.5)) and abs(d0) < 0.01
+    assert s1 * n1 @ [0, 1.0, 0] > np.cos(np.radians(0.5)) and abs(s1 * d1 + 2.0) < 0.01
+    assert 0.0 < tol < 0.2
+    assert all(len(p) == 3 for p in planes) and dominant_planes(floor[:50]) == []
 
 
 def test_too_few_registered_photos_are_named(tmp_path):

@@ -35,3 +35,27 @@ def test_sun_and_diffuse_are_separated_by_matting():
     assert np.median(np.abs(S_sun - sun)) < 0.05 * sun.max()
     assert np.median(np.abs(S_sky - sky) / sky) < 0.1
     assert np.allclose(S_sun + S_sky + S_ind, S, rtol=1e-4, atol=1e-5)
+
+
+def test_guided_upsample_carries_a_local_linear_model_to_full_size():
+    """A target that is a linear function of the guide (s = a^T I + b, the propagation's local model)
+    comes back exactly at four times the size, sharp edges and all; a smooth target that is not stays
+    near its bilinear resize on average (the guide's texture is imprinted locally, as the matting
+    Laplacian's propagation imprints it)."""
+    import cv2
+
+    from sunlit.lighting.propagation import guided_upsample
+    rng = np.random.default_rng(0)
+    H, W = 96, 128
+    big = np.zeros((H, W, 3))
+    big[:, W // 2:] = [0.8, 0.3, 0.2]                           # a hard edge
+    big += 0.2 * rng.random((H, W, 3))                          # texture
+    small = cv2.resize(big.astype(np.float32), (W // 4, H // 4), interpolation=cv2.INTER_AREA)
+    coef, off = np.array([0.5, -0.2, 0.9]), 0.1
+    out = guided_upsample(small, small @ coef + off, big, epsilon=1e-8)
+    assert np.abs(out - (big @ coef + off)).max() < 1e-3
+    yy, xx = np.mgrid[0:H // 4, 0:W // 4] / 16.0
+    smooth = (np.sin(xx) + np.cos(yy)).astype(np.float32)
+    up = guided_upsample(small, smooth, big)
+    ref = cv2.resize(smooth, (W, H), interpolation=cv2.INTER_LINEAR)
+    assert np.abs(up - ref).mean() < 0.05
