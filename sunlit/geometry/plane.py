@@ -263,6 +263,54 @@ def receiver_pixels(camera: Camera, depth_z, plane: Plane):
     return known & (plane_receiver_mask(d, plane_depth_map(camera, plane)) > 0)
 
 
+def _depth_edge(w: np.ndarray, rel: float) -> np.ndarray:
+    """Pixels of inverse depth ``w`` (0 unknown) where the surface breaks: on a plane ``1/z`` is affine in
+    the pixel coordinates, so its second difference across the pixel (left-right or up-down) is 0; a
+    step to another surface makes it a large part of ``w``. Image borders and unknown pixels count."""
+    e = np.ones(w.shape, bool)
+    inner = w[1:-1, 1:-1]
+    ok = (inner > 0) & (w[1:-1, :-2] > 0) & (w[1:-1, 2:] > 0) & (w[:-2, 1:-1] > 0) & (w[2:, 1:-1] > 0)
+    d2 = np.maximum(np.abs(w[1:-1, :-2] + w[1:-1, 2:] - 2 * inner), np.abs(w[:-2, 1:-1] + w[2:, 1:-1] - 2 * inner))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        e[1:-1, 1:-1] = ~ok | (d2 > rel * inner)
+    return e
+
+
+def surface_normal_at(depth_z, normal_map, col: int, row: int, radius: int = 2, edge_rel: float = 0.02,
+                      same_rel: float = 0.03) -> np.ndarray:
+    """The normal of the surface seen at pixel ``(col, row)``, safe at depth edges.
+
+    A renderer's normal pass is filtered like its colour: a pixel that a silhouette crosses holds the
+    average of the normals of the surfaces it straddles (Cycles' pass at a pillar's edge: 21 degrees
+    off the ground it stands on), while its depth is one surface's. So at a depth edge (the second
+    difference of ``1/z`` over 2% of it, :func:`_depth_edge`) the normal is the mean of the nearest
+    pixels within ``radius`` that are on the same surface (depth within ``same_rel``) and at no edge;
+    elsewhere, or when there is none, the pixel's own normal (unit length, as stored otherwise)."""
+    d = np.asarray(depth_z, np.float64)
+    d = d[..., 0] if d.ndim == 3 else d
+    H, W = d.shape
+    r0, r1 = max(row - radius - 1, 0), min(row + radius + 2, H)
+    c0, c1 = max(col - radius - 1, 0), min(col + radius + 2, W)
+    win = d[r0:r1, c0:c1]
+    with np.errstate(divide="ignore"):
+        w = np.where(np.isfinite(win) & (win > 0), 1.0 / np.where(win > 0, win, 1.0), 0.0)
+    edge = _depth_edge(w, edge_rel)
+    own = np.asarray(normal_map[row, col, :3], np.float64)
+    if not edge[row - r0, col - c0]:
+        return own
+    z = float(d[row, col])
+    rr, cc = np.mgrid[r0:r1, c0:c1]
+    dist = np.maximum(np.abs(rr - row), np.abs(cc - col))
+    good = ~edge & (dist <= radius) & (dist > 0) & (np.abs(win - z) <= same_rel * z)
+    if not good.any():
+        return own
+    near = good & (dist == dist[good].min())
+    n = np.asarray(normal_map, np.float64)[rr[near], cc[near], :3]
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    n = np.where((n @ own < 0)[:, None], -n, n).mean(axis=0)
+    return n / np.linalg.norm(n) if np.linalg.norm(n) > 0 else own
+
+
 def plane_at(camera: Camera, depth_z, normal_map, at, max_angle_deg: float = 10.0,
              max_offset_rel: float = 0.02) -> tuple[Plane, np.ndarray]:
     """The proxy plane at a continuous image coordinate, and the 3D point
@@ -270,13 +318,16 @@ def plane_at(camera: Camera, depth_z, normal_map, at, max_angle_deg: float = 10.
     coordinate ``(c + 0.5, r + 0.5)``).
 
     The pixel holding ``at`` gives the reference plane (its depth and
-    normal, :func:`plane_from_depth_normal`). The four pixel centres around
+    normal, :func:`plane_from_depth_normal`; at a depth edge the normal of
+    the nearest pixels on its surface, :func:`surface_normal_at`, as a
+    filtered normal pass mixes the surfaces there). The four pixel centres around
     ``at`` are then blended bilinearly - their unit normals and their 3D
     points - keeping only those on the reference plane's surface (normal
     within ``max_angle_deg``, point within ``max_offset_rel`` of its depth
     from the reference plane), so a depth edge beside the pixel does not
     tilt or shift the plane. The point is the ray through ``at`` meeting that
-    plane. At a pixel centre the result is the pixel's own plane and point.
+    plane. At a pixel centre the result is the pixel's own plane and point
+    (away from depth edges, its own normal).
 
     Parameters
     ----------
@@ -309,6 +360,8 @@ def plane_at(camera: Camera, depth_z, normal_map, at, max_angle_deg: float = 10.
     col = int(np.clip(np.floor(at[0]), 0, camera.width - 1))
     row = int(np.clip(np.floor(at[1]), 0, camera.height - 1))
     ref = plane_from_depth_normal(camera, depth, normal_map, col, row)
+    n_ref = surface_normal_at(depth, normal_map, col, row)
+    ref = Plane(point=ref.point, normal=n_ref if n_ref @ ref.point < 0 else -n_ref)
     if at[0] == col + 0.5 and at[1] == row + 0.5:
         return ref, ref.point                                   # a pixel centre: exactly its own plane
     c0, r0 = np.floor(at - 0.5).astype(int)

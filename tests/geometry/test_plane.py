@@ -157,3 +157,55 @@ def test_plane_at_a_fractional_pixel_is_the_exact_ray_point():
     ref = plane_from_depth_normal(cam, depth, normal, 12, 40)
     np.testing.assert_array_equal(point, ref.point)
     np.testing.assert_array_equal(plane.normal, ref.normal)
+
+
+def _ground_and_pillar(ss=8):
+    """A camera 1.6 m above a ground plane (camera y down: the ground is y = 1.6), tilted 10 degrees
+    down, and a pillar face (z = 6, x < 0.02: its edge inside a pixel) in front of it. Depth at the
+    pixel centres (what a renderer's z pass holds), normals averaged over ss x ss sub-pixel samples
+    (a filtered normal pass)."""
+    W, H, f = 96, 72, 80.0
+    cam = Camera(K=np.array([[f, 0, W / 2], [0, f, H / 2], [0, 0, 1.0]]), width=W, height=H)
+    t = np.radians(-10)
+    R = np.array([[1, 0, 0], [0, np.cos(t), -np.sin(t)], [0, np.sin(t), np.cos(t)]])   # camera -> level frame
+    n_ground, n_pillar = R.T @ [0, -1.0, 0], R.T @ [0, 0, -1.0]
+
+    def trace(u, v):
+        d = np.stack([(u - W / 2) / f, (v - H / 2) / f, np.ones_like(u)], -1) @ R.T   # level frame
+        lam_g = np.where(d[..., 1] > 0, 1.6 / np.where(d[..., 1] > 0, d[..., 1], 1), np.inf)
+        lam_p = 6.0 / d[..., 2]
+        on_p = (d[..., 0] * lam_p < 0.02) & (d[..., 1] * lam_p < 1.6)
+        lam = np.where(on_p & (lam_p < lam_g), lam_p, lam_g)
+        z_cam = lam * (d @ R)[..., 2]
+        n = np.where((on_p & (lam_p < lam_g))[..., None], n_pillar, n_ground)
+        return np.where(np.isfinite(lam), z_cam, 0.0), n
+    u, v = np.meshgrid(np.arange(W) + 0.5, np.arange(H) + 0.5)
+    depth, _ = trace(u, v)
+    o = (np.arange(ss) + 0.5) / ss - 0.5
+    normal = np.mean([trace(u + a, v + b)[1] for a in o for b in o], axis=0)
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
+    return cam, depth, normal, n_ground, n_pillar
+
+
+def test_plane_at_a_silhouette_takes_the_surface_normal_not_the_filtered_mix():
+    from sunlit.geometry.plane import plane_at
+    cam, depth, normal, n_ground, n_pillar = _ground_and_pillar()
+    row = 30
+    cols = np.nonzero(np.abs(normal[row] @ n_ground) < np.cos(np.radians(3)))[0]
+    edge = [c for c in cols if abs(normal[row, c] @ n_pillar) < np.cos(np.radians(3))]
+    ground_side = [c for c in edge if abs(depth[row, c] - depth[row, -1]) < 0.05 * depth[row, -1]]
+    assert ground_side                                          # a pixel on the ground with a mixed normal
+    c = ground_side[0]
+    assert np.degrees(np.arccos(abs(normal[row, c] @ n_ground))) > 5
+    pl, p = plane_at(cam, depth, normal, (c + 0.5, row + 0.5))
+    assert pl.normal @ n_ground > np.cos(np.radians(0.5))
+    np.testing.assert_allclose(p, cam.unproject(np.array([c + 0.5, row + 0.5]), depth[row, c]), atol=1e-9)
+    # away from the silhouette, on the ground near and far (grazing, ~50 m), the pixel's own normal
+    for cc, rr in ((80, 30), (80, 24), (10, 70)):
+        np.testing.assert_allclose(plane_at(cam, depth, normal, (cc + 0.5, rr + 0.5))[0].normal, normal[rr, cc],
+                                   atol=1e-12)
+    # the depth-edge test: 1/z is affine on a plane, so the ground is no edge even where it grazes
+    from sunlit.geometry.plane import _depth_edge
+    w = np.where(depth > 0, 1 / np.where(depth > 0, depth, 1), 0)
+    e = _depth_edge(w, 0.02)
+    assert not e[24:-1, 60:-1].any() and e[30, c]
