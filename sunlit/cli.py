@@ -628,6 +628,9 @@ def _add_intrinsics(sub):
     p.add_argument("--colmap", type=Path, metavar="MODEL_DIR",
                    help="an existing COLMAP model of the photos (text or binary) instead of running SfM")
     p.add_argument("--max-size", type=int, default=1600, metavar="PX", help="feature extraction at most PX pixels")
+    p.add_argument("--sfm-threads", type=int, default=1, metavar="N",
+                   help="COLMAP's threads (default 1: the same photos give the same model; -1: all cores, "
+                        "about 1.5x faster on two cores, but each run gives a slightly different model)")
     p.add_argument("--rays", type=int, default=64, metavar="N", help="hemisphere rays per point (§5)")
     p.add_argument("--visibility", choices=["proxy", "meanshift"], default=VISIBILITY_DEFAULT,
                    help="the points' sun visibility: the proxy's shadow rays, or those refined by §6's mean-shift "
@@ -650,11 +653,14 @@ def cmd_intrinsics(args):
         if len(E) not in (1, 3):
             raise ParameterError(f"--sun-irradiance must be E or R,G,B, got {args.sun_irradiance!r}")
         E = tuple(check_number("--sun-irradiance", v, 0, 1e9, lo_open=True) for v in E)
+    if args.sfm_threads == 0 or args.sfm_threads < -1:
+        raise ParameterError(f"--sfm-threads must be -1 (all cores) or at least 1, got {args.sfm_threads}")
     views = None if args.views is None else tuple(v.strip() for v in args.views.split(",") if v.strip())
     req = IntrinsicsRequest(photos=args.photos, output=args.output, envmap=args.envmap,
                             sun_dir=None if args.sun == "auto" else args.sun_dir,
                             views=views, sun_irradiance=E, colmap=args.colmap,
-                            reference_view=args.reference_view, max_size=args.max_size, rays=args.rays,
+                            reference_view=args.reference_view, max_size=args.max_size,
+                            sfm_threads=args.sfm_threads, rays=args.rays,
                             refine_visibility=args.visibility == "meanshift", progress=not args.no_progress)
     rec = decompose_views(req)
     _say(f"wrote {args.output}: {len(rec['views'])} views from {len(rec['registered'])} registered photos, "

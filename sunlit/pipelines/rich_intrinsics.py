@@ -54,6 +54,7 @@ class IntrinsicsRequest:
     colmap: Path | None = None
     reference_view: str | None = None      # the view whose camera space the probe and --sun-dir are in
     max_size: int = 1600
+    sfm_threads: int = 1                   # COLMAP's threads: 1 repeatable (the default), -1 all cores
     rays: int = 64
     refine_visibility: bool = True         # §6 (False: the proxy's shadow rays, an ablation)
     progress: bool = True
@@ -76,7 +77,7 @@ def reconstruct_step(req: IntrinsicsRequest):
     from sunlit.geometry.scale import CAMERA_HEIGHT_PRIOR
     paths = photo_paths(req.photos)
     rec = read_colmap(req.colmap, paths, _read) if req.colmap else structure_from_motion(
-        paths, _read, max_size=req.max_size)
+        paths, _read, max_size=req.max_size, threads=req.sfm_threads)
     up = up_from_cameras([v.world_to_camera for v in rec.views])
     ground = float(np.percentile(rec.points @ up, 5))
     heights = np.array([v.centre @ up for v in rec.views]) - ground

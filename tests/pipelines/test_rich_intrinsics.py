@@ -161,7 +161,9 @@ def test_bad_input_is_one_line_and_writes_nothing(capture, tmp_path, capsys):
              ([str(d / "photos"), "--envmap", str(d / "probe.exr"), "--sun-dir", sun, "--views", "nope.png"],
               "did not register"),
              ([str(d / "photos"), "--envmap", str(d / "probe.exr"), "--sun-dir",
-               ",".join(f"{-x:.6f}" for x in sun_cam)], "below the horizon")]
+               ",".join(f"{-x:.6f}" for x in sun_cam)], "below the horizon"),
+             ([str(d / "photos"), "--envmap", str(d / "probe.exr"), "--sun-dir", sun, "--sfm-threads", "0"],
+              "--sfm-threads")]
     for args, msg in cases:
         out = tmp_path / "out"
         assert main(["intrinsics", *args, "--no-progress", "--rays", "8", "-o", str(out)]) == 2
