@@ -49,7 +49,6 @@ GRID_RANGE = ((5.0, 95.0), (-25.0, 25.0), (-25.0, 25.0))
 LAMBDA = 3.0
 SIGMA_PAR2, SIGMA_PERP2 = 0.1, 5.0
 CLUSTER_BANDWIDTH = 12.0
-BINARY = True                  # v at the nearer end of its curve (sun_visibility)
 
 
 @dataclass
@@ -200,17 +199,9 @@ def optimise(tubes, t0, sigma_par2=SIGMA_PAR2, sigma_perp2=SIGMA_PERP2, n_sample
     return t, n_it
 
 
-def sun_visibility(I, sun_hat, sky, indirect, normals, v_init, usable=None, min_share: float = 0.01,
-                   binary: bool = BINARY):
+def sun_visibility(I, sun_hat, sky, indirect, normals, v_init, usable=None, min_share: float = 0.01):
     """§6 at the points: (N,) arrays of §5 and the proxy's ``v_init``; ``usable`` (N,) limits the points
-    taken (e.g. those with a normal). Returns :class:`SunVisibility`.
-
-    ``binary`` (default :data:`BINARY`): each point's ``v`` is the end of its curve nearer to where the
-    optimisation left it (0 or 1). Our choice: the paper keeps ``v`` in [0, 1], but a cluster resting
-    mid-curve is a false intersection, not a penumbra (the sun's penumbra is a pixel or two wide at
-    these distances): on the first multi-view case's sunlit ground a single-illumination cluster
-    stopped at ``v`` 0.5-0.7 and halved the sun there (docs/benchmarks.md); the paper's Fig. 6 has
-    such a curve keep the proxy's visibility, which is what the nearer end gives it."""
+    taken (e.g. those with a normal). Returns :class:`SunVisibility`."""
     N = len(I)
     usable = np.ones(N, bool) if usable is None else np.asarray(usable, bool)
     lab, vs, tt = candidate_curves(np.asarray(I, np.float64), np.asarray(sun_hat, np.float64),
@@ -250,10 +241,7 @@ def sun_visibility(I, sun_hat, sky, indirect, normals, v_init, usable=None, min_
             cluster[m] = k
         iters.append(it)
         ncl.append(len(kept))
-    v_out = np.clip(v_out, 0, 1)
-    if binary:
-        v_out = np.where(used, (v_out >= 0.5).astype(np.float64), v_out)
-    return SunVisibility(v_out, used, group, cluster, iters, ncl)
+    return SunVisibility(np.clip(v_out, 0, 1), used, group, cluster, iters, ncl)
 
 
 __all__ = ["SunVisibility", "candidate_curves", "mean_shift", "optimise", "orientation_groups", "sun_visibility",
