@@ -15,6 +15,8 @@
   MeshLab's hole filling, and Poisson on its densest scene.
 - ``dominant_planes``: the scene's large planes (ground, walls) by RANSAC,
   for the scene folders' normals.
+- ``smooth_vertex_normals``, ``proxy_depth_normal``: the proxy's depth and
+  normals seen from a view (Taubin-smoothed, snapped to those planes).
 - ``up_from_cameras``: the world's up from the cameras' horizontal x axes
   (photographers hold cameras upright and level), in any SfM frame.
 """
@@ -140,4 +142,53 @@ def dominant_planes(points, max_planes: int = 4, min_share: float = 0.05, seed: 
     return planes
 
 
-__all__ = ["dominant_planes", "orient_normals", "pca_normals", "proxy_mesh", "up_from_cameras"]
+SMOOTH_NORMAL_ITERATIONS = 30       # Taubin passes for the scene folders' normals (smooth_vertex_normals)
+
+
+def smooth_vertex_normals(V, F, iterations: int = SMOOTH_NORMAL_ITERATIONS) -> np.ndarray:
+    """Vertex normals of a Taubin-smoothed copy of the proxy (Open3D; Taubin's lambda / mu pairs do
+    not shrink it). The Poisson surface carries the points' triangulation noise as bumps: its face
+    normals on case_000's ground are 9.5 degrees off the true up median (37 at the 90th percentile),
+    and `sunlit insert` fits its plane to them - a bunny stood 17 degrees askew. Only the normals are
+    smoothed; the depth stays the proxy's."""
+    import open3d as o3d
+    mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(V, np.float64)),
+                                     o3d.utility.Vector3iVector(np.asarray(F, np.int32)))
+    sm = mesh.filter_smooth_taubin(number_of_iterations=iterations)
+    sm.compute_vertex_normals()
+    return np.asarray(sm.vertex_normals)
+
+
+def proxy_depth_normal(view, V, F, vertex_normals=None, planes=()):
+    """Z-depth and camera-facing normals of the proxy seen from ``view`` (0 where no face is hit):
+    ``vertex_normals`` interpolated at the hits (default :func:`smooth_vertex_normals`); where a hit
+    lies on one of ``planes`` (:func:`dominant_planes`: within three
+    tolerances of it, its normal within 25 degrees) the plane's normal. The insertion fits its support
+    plane to these normals, and the Poisson surface's bumps tilt it: the planes give the ground and the
+    walls one normal each."""
+    from sunlit.geometry.raycast import MeshRaycaster
+    cam, M = view.camera, view.world_to_camera
+    R = M[:3, :3]
+    rays_c = cam.pixel_rays().reshape(-1, 3)
+    t, tri, uv = MeshRaycaster(V, F).cast(np.broadcast_to(view.centre, rays_c.shape), rays_c @ R)
+    hit = np.isfinite(t)
+    depth = np.where(hit, t * rays_c[:, 2], 0.0)
+    vn = smooth_vertex_normals(V, F) if vertex_normals is None else np.asarray(vertex_normals, np.float64)
+    f = F[tri[hit]]
+    w1, w2 = uv[hit, 0:1], uv[hit, 1:2]
+    nh = (1 - w1 - w2) * vn[f[:, 0]] + w1 * vn[f[:, 1]] + w2 * vn[f[:, 2]]
+    nh /= np.maximum(np.linalg.norm(nh, axis=1, keepdims=True), 1e-12)
+    if len(planes):
+        X = np.broadcast_to(view.centre, rays_c.shape)[hit] + t[hit, None] * (rays_c[hit] @ R)
+        for pn, pd, tol in planes:
+            on = (np.abs(X @ pn + pd) < 3 * tol) & (np.abs(nh @ pn) > np.cos(np.radians(25)))
+            nh[on] = pn * np.sign(nh[on] @ pn)[:, None]
+    n = np.zeros_like(rays_c)
+    n[hit] = nh @ R.T
+    n[hit] *= -np.sign(np.einsum("ij,ij->i", n[hit], rays_c[hit]))[:, None]
+    H, W = cam.height, cam.width
+    return depth.reshape(H, W).astype(np.float32), n.reshape(H, W, 3).astype(np.float32)
+
+
+__all__ = ["dominant_planes", "orient_normals", "pca_normals", "proxy_depth_normal", "proxy_mesh",
+           "smooth_vertex_normals", "up_from_cameras"]

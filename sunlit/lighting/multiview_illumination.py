@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sunlit.errors import InputFileError
 from sunlit.geometry.raycast import MeshRaycaster
 from sunlit.lighting.envmap import sample_envmap
 
@@ -157,4 +158,32 @@ def illumination_at_points(points, normals, vertices, faces, vertex_radiance, en
     return PointIllumination(sun_hat, sky, ind, v_init, frac)
 
 
-__all__ = ["PointIllumination", "bilinear", "cosine_directions", "illumination_at_points", "point_radiance"]
+def sun_irradiance_from_points(I, illum, keep_mask, normals, up, sun_dir) -> np.ndarray:
+    """The sun's irradiance (RGB) from the reconstructed ground (points whose normal is within 25 degrees
+    of up and facing the sun): ``y = I / (S_sky + S_ind)`` is the reflectance in shadow and ``R (1 + E
+    cos / (pi D))`` in the sun, so ``log y`` is two-moded; Otsu's threshold splits it and ``E = pi (k - 1)
+    D / cos`` with ``k`` the ratio of the two modes' medians (per channel) and ``D``, ``cos`` the lit
+    mode's medians. Our choice where the paper photographs a gray card in the sun and in shadow; it does
+    not use the proxy's shadow rays, which are wrong where the proxy is (a third of the ground points
+    on the benchmark, docs/benchmarks.md)."""
+    from skimage.filters import threshold_otsu
+    cos = np.clip(normals @ sun_dir, 0, None)
+    ground = keep_mask & (normals @ up > np.cos(np.radians(25))) & (cos > 0.2)
+    D = illum.sky + illum.indirect
+    y = np.maximum(I, 1e-6) / np.maximum(D, 1e-6)
+    ly = np.log(y[ground].mean(axis=1))
+    if ground.sum() < 50 or np.ptp(ly) < 1e-3:
+        raise InputFileError("too few reconstructed ground points facing the sun to measure its strength; "
+                             "give --sun-irradiance E")
+    lit = ly > threshold_otsu(ly)
+    if min(lit.mean(), 1 - lit.mean()) < 0.02:
+        raise InputFileError("the reconstructed ground is not both in sun and in shadow: its strength cannot be "
+                             "measured; give --sun-irradiance E")
+    yg, Dg, cg = y[ground], D[ground], cos[ground]
+    k = np.median(yg[lit], axis=0) / np.maximum(np.median(yg[~lit], axis=0), 1e-9)
+    E = np.pi * (k - 1.0) * np.median(Dg[lit], axis=0) / max(float(np.median(cg[lit])), 1e-3)
+    return np.clip(E, 1e-6, None)
+
+
+__all__ = ["PointIllumination", "bilinear", "cosine_directions", "illumination_at_points", "point_radiance",
+           "sun_irradiance_from_points"]

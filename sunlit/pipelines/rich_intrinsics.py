@@ -20,7 +20,7 @@ The method as a sequence of named steps (:func:`decompose_views`):
                           shadows and the proxy (:mod:`sunlit.lighting.multiview_sun`);
                           the sun's irradiance given, or
                           estimated from the ground points the proxy puts in the sun
-                          and in shadow (:func:`sun_irradiance_from_points`; the
+                          and in shadow (:func:`sunlit.lighting.multiview_illumination.sun_irradiance_from_points`; the
                           paper uses a gray card);
 4. ``illumination_step``  §5 at the points
                           (:mod:`sunlit.lighting.multiview_illumination`);
@@ -61,7 +61,6 @@ class IntrinsicsRequest:
     timings: dict = field(default_factory=dict)
 
 
-SMOOTH_NORMAL_ITERATIONS = 30       # Taubin passes for the scene folder's normals (proxy_depth_normal)
 MAX_SOLVE_PIXELS = 500_000          # §7's sparse solves at most this size (layers_for_view)
 
 
@@ -97,33 +96,6 @@ def geometry_step(rec):
     V, F = proxy_mesh(rec.points[keep], normals[keep])
     rec.visibility = update_visibility(rec, V, F)
     return normals, keep, V, F
-
-
-def sun_irradiance_from_points(I, illum, keep_mask, normals, up, sun_dir) -> np.ndarray:
-    """The sun's irradiance (RGB) from the reconstructed ground (points whose normal is within 25 degrees
-    of up and facing the sun): ``y = I / (S_sky + S_ind)`` is the reflectance in shadow and ``R (1 + E
-    cos / (pi D))`` in the sun, so ``log y`` is two-moded; Otsu's threshold splits it and ``E = pi (k - 1)
-    D / cos`` with ``k`` the ratio of the two modes' medians (per channel) and ``D``, ``cos`` the lit
-    mode's medians. Our choice where the paper photographs a gray card in the sun and in shadow; it does
-    not use the proxy's shadow rays, which are wrong where the proxy is (a third of the ground points
-    on the benchmark, docs/benchmarks.md)."""
-    from skimage.filters import threshold_otsu
-    cos = np.clip(normals @ sun_dir, 0, None)
-    ground = keep_mask & (normals @ up > np.cos(np.radians(25))) & (cos > 0.2)
-    D = illum.sky + illum.indirect
-    y = np.maximum(I, 1e-6) / np.maximum(D, 1e-6)
-    ly = np.log(y[ground].mean(axis=1))
-    if ground.sum() < 50 or np.ptp(ly) < 1e-3:
-        raise InputFileError("too few reconstructed ground points facing the sun to measure its strength; "
-                             "give --sun-irradiance E")
-    lit = ly > threshold_otsu(ly)
-    if min(lit.mean(), 1 - lit.mean()) < 0.02:
-        raise InputFileError("the reconstructed ground is not both in sun and in shadow: its strength cannot be "
-                             "measured; give --sun-irradiance E")
-    yg, Dg, cg = y[ground], D[ground], cos[ground]
-    k = np.median(yg[lit], axis=0) / np.maximum(np.median(yg[~lit], axis=0), 1e-9)
-    E = np.pi * (k - 1.0) * np.median(Dg[lit], axis=0) / max(float(np.median(cg[lit])), 1e-3)
-    return np.clip(E, 1e-6, None)
 
 
 def sun_step(rec, V, F, up, I_pts, normals, keep):
@@ -192,51 +164,6 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
     return {"reflectance": R, "sun": S_sun, "sky": S_sky, "indirect": S_ind, "total": S}, int(len(np.unique(idx)))
 
 
-def smooth_vertex_normals(V, F, iterations: int = SMOOTH_NORMAL_ITERATIONS) -> np.ndarray:
-    """Vertex normals of a Taubin-smoothed copy of the proxy (Open3D; Taubin's lambda / mu pairs do
-    not shrink it). The Poisson surface carries the points' triangulation noise as bumps: its face
-    normals on case_000's ground are 9.5 degrees off the true up median (37 at the 90th percentile),
-    and `sunlit insert` fits its plane to them - a bunny stood 17 degrees askew. Only the normals are
-    smoothed; the depth stays the proxy's."""
-    import open3d as o3d
-    mesh = o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(np.asarray(V, np.float64)),
-                                     o3d.utility.Vector3iVector(np.asarray(F, np.int32)))
-    sm = mesh.filter_smooth_taubin(number_of_iterations=iterations)
-    sm.compute_vertex_normals()
-    return np.asarray(sm.vertex_normals)
-
-
-def proxy_depth_normal(view, V, F, vertex_normals=None, planes=()):
-    """Z-depth and camera-facing normals of the proxy seen from ``view`` (0 where no face is hit):
-    ``vertex_normals`` interpolated at the hits (default :func:`smooth_vertex_normals`); where a hit
-    lies on one of ``planes`` (:func:`sunlit.geometry.pointcloud.dominant_planes`: within three
-    tolerances of it, its normal within 25 degrees) the plane's normal. The insertion fits its support
-    plane to these normals, and the Poisson surface's bumps tilt it: the planes give the ground and the
-    walls one normal each."""
-    from sunlit.geometry.raycast import MeshRaycaster
-    cam, M = view.camera, view.world_to_camera
-    R = M[:3, :3]
-    rays_c = cam.pixel_rays().reshape(-1, 3)
-    t, tri, uv = MeshRaycaster(V, F).cast(np.broadcast_to(view.centre, rays_c.shape), rays_c @ R)
-    hit = np.isfinite(t)
-    depth = np.where(hit, t * rays_c[:, 2], 0.0)
-    vn = smooth_vertex_normals(V, F) if vertex_normals is None else np.asarray(vertex_normals, np.float64)
-    f = F[tri[hit]]
-    w1, w2 = uv[hit, 0:1], uv[hit, 1:2]
-    nh = (1 - w1 - w2) * vn[f[:, 0]] + w1 * vn[f[:, 1]] + w2 * vn[f[:, 2]]
-    nh /= np.maximum(np.linalg.norm(nh, axis=1, keepdims=True), 1e-12)
-    if len(planes):
-        X = np.broadcast_to(view.centre, rays_c.shape)[hit] + t[hit, None] * (rays_c[hit] @ R)
-        for pn, pd, tol in planes:
-            on = (np.abs(X @ pn + pd) < 3 * tol) & (np.abs(nh @ pn) > np.cos(np.radians(25)))
-            nh[on] = pn * np.sign(nh[on] @ pn)[:, None]
-    n = np.zeros_like(rays_c)
-    n[hit] = nh @ R.T
-    n[hit] *= -np.sign(np.einsum("ij,ij->i", n[hit], rays_c[hit]))[:, None]
-    H, W = cam.height, cam.width
-    return depth.reshape(H, W).astype(np.float32), n.reshape(H, W, 3).astype(np.float32)
-
-
 def contact_sheet(layers, path):
     """The view and its layers side by side (each tone-mapped by its own 99th percentile)."""
     from sunlit.colour import linear_to_srgb
@@ -272,16 +199,22 @@ class MethodState:
 
 def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> MethodState:
     """Steps 1-6 (no files written)."""
+    from sunlit.estimation.reconstruction import photo_paths
     from sunlit.geometry.directions import unit_vector
+    from sunlit.geometry.pointcloud import dominant_planes, proxy_depth_normal, smooth_vertex_normals
     from sunlit.lighting.envmap import rotate_envmap
-    from sunlit.lighting.multiview_illumination import illumination_at_points, point_radiance
+    from sunlit.lighting.multiview_illumination import (
+        illumination_at_points,
+        point_radiance,
+        sun_irradiance_from_points,
+    )
     rec, up = reconstruct_step(req)
     stage("reconstruction")
     names = [v.name for v in rec.views]
     chosen = list(req.views) if req.views else names
     for n in chosen:
         rec.view(n)                                   # raises naming the registered views
-    ref = rec.views[rec.view(req.reference_view or sorted(Path(p).name for p in _photo_names(req.photos))[0])]
+    ref = rec.views[rec.view(req.reference_view or sorted(Path(p).name for p in photo_paths(req.photos))[0])]
     normals, keep, V, F = geometry_step(rec)
     stage("geometry")
     R0 = ref.world_to_camera[:3, :3]
@@ -315,7 +248,6 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     stage("visibility")
     results = {}
     vn = smooth_vertex_normals(V, F)
-    from sunlit.geometry.pointcloud import dominant_planes
     planes = dominant_planes(rec.points[keep])
     for n in chosen:
         view = rec.views[rec.view(n)]
@@ -444,11 +376,5 @@ def edit_view(layers: Path, view: str, output: Path, mask: Path | None = None, a
     return done
 
 
-def _photo_names(folder):
-    from sunlit.estimation.reconstruction import photo_paths
-    return photo_paths(folder)
-
-
 __all__ = ["IntrinsicsRequest", "MethodState", "decompose_views", "edit_view", "geometry_step",
-           "layers_for_view", "proxy_depth_normal", "reconstruct_step", "run_method", "sky_step",
-           "smooth_vertex_normals", "sun_irradiance_from_points", "sun_step", "visibility_step"]
+           "layers_for_view", "reconstruct_step", "run_method", "sky_step", "sun_step", "visibility_step"]
