@@ -630,7 +630,7 @@ def _add_intrinsics(sub):
     p.add_argument("--max-size", type=int, default=1600, metavar="PX", help="feature extraction at most PX pixels")
     p.add_argument("--sfm-threads", type=int, default=1, metavar="N",
                    help="COLMAP's threads (default 1: the same photos give the same model; -1: all cores, "
-                        "about 1.5x faster on two cores, but each run gives a slightly different model)")
+                        "about 1.6x faster on two cores, but each run gives a slightly different model)")
     p.add_argument("--rays", type=int, default=64, metavar="N", help="hemisphere rays per point (§5)")
     p.add_argument("--visibility", choices=["proxy", "meanshift"], default=VISIBILITY_DEFAULT,
                    help="the points' sun visibility: the proxy's shadow rays, or those refined by §6's mean-shift "
