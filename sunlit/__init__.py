@@ -523,12 +523,15 @@ def make_benchmark(out, *, progress: bool = False, **options) -> dict:
     """
     req = _options.BenchMakeRequest.of(out=out, **options)
     if req.kind == "scan":
+        if req.probe_sun:
+            from sunlit.errors import ParameterError
+            raise ParameterError("--probe-sun: scan cases have no envmap to draw the sun in")
         from sunlit.bench.scans import make_scan_benchmark
         return make_scan_benchmark(req.out, req.cases, seed=req.seed, res=req.res, samples=req.samples,
                                    frames=req.frames, progress=progress)
     from sunlit.bench.make import make_benchmark as run
     return run(req.out, req.cases, seed=req.seed, kind=req.kind, res=req.res, samples=req.samples,
-               meshes_dir=req.meshes, progress=progress)
+               meshes_dir=req.meshes, progress=progress, probe_sun=req.probe_sun)
 
 
 @_with_options(_options.BENCH_RUN, skip=("dir",))

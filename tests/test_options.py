@@ -90,7 +90,8 @@ def _flags(p) -> set:
 #: Flags added since the list above was taken: `sunlit sun` takes a bare photo, with insert's method and
 #: photo-only options.
 ADDED = {"sun": "--method --no-sky-sun --fov --K --camera-height --height-refs --plane-normal --depth-model "
-                "--intrinsics-model --decomposition --layout --wall-lines"}
+                "--intrinsics-model --decomposition --layout --wall-lines",
+         "bench make": "--probe-sun"}
 
 
 def test_no_flag_is_lost():

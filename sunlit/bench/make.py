@@ -4,12 +4,15 @@ Each case ``OUT/case_NNN/`` holds
 
     scene/    a SPEC scene folder: image.exr (linear HDR), camera.json, depth, normal, albedo,
               shading, shading_sun, shading_env, envmap (from the insertion
-              point, object absent), lighting.json (true sun direction/strength)
+              point, object absent; with ``--probe-sun`` the sun's disk drawn in, as a light
+              probe shot in sunlight shows it), lighting.json (true sun direction/strength)
     gt/       kept apart for scoring only: insert.exr (the fully path-traced
               insertion, linear), insert.png, mask.png (visible object pixels),
-              insert.json (pixel, height, object file, material, up axis)
+              insert.json (pixel, height, object file, material, up axis); with
+              ``--probe-sun`` also envmap_without_sun.exr (the render without the disk)
     case.json the generator's description of the room and the identity checks
-              (I = A * S where albedo > 0.05, shading = shading_sun + shading_env)
+              (I = A * S where albedo > 0.05, shading = shading_sun + shading_env); ``probe_sun``
+              what was drawn (:func:`sunlit.bench.synthetic.probe_sun_disk`), null without it
 
 ``OUT/objects/`` holds the meshes the cases insert. Cases already made are
 kept (the run resumes), so a large set can be generated once and cached.
@@ -109,15 +112,18 @@ def identity_checks(sf) -> dict:
             "shading_split_ok": bool(split.max() <= 1e-5)}
 
 
-def make_case(case_dir: Path, index: int, seed: int, kind: str, res: int, samples: int, objects: dict):
+def make_case(case_dir: Path, index: int, seed: int, kind: str, res: int, samples: int, objects: dict,
+              probe_sun: bool = False):
     """Render case ``index`` into ``case_dir`` (complete or not at all: :func:`write_complete`).
     Returns its identity checks."""
-    return write_complete(case_dir, lambda tmp: _write_case(tmp, index, seed, kind, res, samples, objects))
+    return write_complete(case_dir, lambda tmp: _write_case(tmp, index, seed, kind, res, samples, objects,
+                                                            probe_sun))
 
 
-def _write_case(tmp: Path, index: int, seed: int, kind: str, res: int, samples: int, objects: dict) -> dict:
+def _write_case(tmp: Path, index: int, seed: int, kind: str, res: int, samples: int, objects: dict,
+                probe_sun: bool = False) -> dict:
     from sunlit.bench.rooms import random_room
-    from sunlit.bench.synthetic import render_insertion_ground_truth, render_scene_folder
+    from sunlit.bench.synthetic import probe_sun_disk, render_insertion_ground_truth, render_scene_folder
     rng = np.random.default_rng([seed, index])
     width, height = res, res * 3 // 4
     if kind == "indoor":
@@ -132,6 +138,9 @@ def _write_case(tmp: Path, index: int, seed: int, kind: str, res: int, samples: 
     wild = spec.wild
     sf = render_scene_folder(spec)
     checks = identity_checks(sf)
+    sunless, probe = sf.envmap, None
+    if probe_sun:                 # the probe as shot in sunlight: the sun's disk in it (drawn after the render)
+        sf.envmap, probe = probe_sun_disk(spec, sunless)
     response = exposure = None
     if wild is not None and wild["response"] is not None:     # the photo as a camera other than sRGB saw it
         from sunlit.bench.outdoor import camera_response
@@ -153,6 +162,8 @@ def _write_case(tmp: Path, index: int, seed: int, kind: str, res: int, samples: 
     write_exr(tmp / "gt" / "insert.exr", gt)
     write_image(tmp / "gt" / "insert.png", gt)
     write_mask_png(tmp / "gt" / "mask.png", mask)
+    if probe is not None:
+        write_exr(tmp / "gt" / "envmap_without_sun.exr", sunless)
     rel_mesh = Path("..") / ".." / "objects" / mesh.name
     atomic_write_json(tmp / "gt" / "insert.json", {
         "pixel": list(pixel), "height": h, "object": str(rel_mesh), "object_name": obj_name,
@@ -169,12 +180,15 @@ def _write_case(tmp: Path, index: int, seed: int, kind: str, res: int, samples: 
         "sky": ({"model": "perez", "turbidity": spec.sky_turbidity, "zenith_radiance": list(spec.sky_zenith)}
                 if spec.sky_model == "perez" else dict(wild) if wild is not None
                 else {"model": "gradient", "color": list(spec.sky_color)}),
-        "camera_response": None if response is None else {**response, "exposure": exposure}})
+        "camera_response": None if response is None else {**response, "exposure": exposure},
+        "probe_sun": probe})
     return checks
 
 
 def make_benchmark(out, cases: int, seed: int = 0, kind: str = "indoor", res: int = 512,
-                   samples: int = 32, meshes_dir=None, progress: bool = True) -> dict:
+                   samples: int = 32, meshes_dir=None, progress: bool = True, probe_sun: bool = False) -> dict:
+    """``cases`` cases of ``kind`` in ``out`` (the module docstring); ``probe_sun``: each envmap
+    shows the sun's disk (indoor and outdoor kinds). Returns the summary."""
     out = Path(out)
     if cases < 1:
         raise ParameterError(f"--cases must be at least 1, got {cases}")
@@ -182,20 +196,23 @@ def make_benchmark(out, cases: int, seed: int = 0, kind: str = "indoor", res: in
         raise ParameterError(f"--res must be at least 32, got {res}")
     if kind not in ("indoor", "outdoor", "outdoor-wild", "multiview"):
         raise ParameterError(f"--kind must be indoor, outdoor, outdoor-wild or multiview, got {kind!r}")
+    if probe_sun and kind not in ("indoor", "outdoor", "outdoor-wild"):
+        raise ParameterError(f"--probe-sun: only indoor and outdoor cases have an envmap to draw the sun in, "
+                             f"not {kind}")
     if meshes_dir is not None and not Path(meshes_dir).is_dir():
         raise ParameterError(f"--meshes {meshes_dir}: not a folder")
     if out.exists() and not out.is_dir():
         raise ParameterError(f"{out}: exists and is not a folder")
     created = not out.exists()
     try:
-        return _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress)
+        return _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress, probe_sun)
     except BaseException:
         if created and not any(out.glob("case_*/case.json")):   # nothing made: leave nothing
             shutil.rmtree(out, ignore_errors=True)
         raise
 
 
-def _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress) -> dict:
+def _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress, probe_sun=False) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     from tqdm import tqdm
     if kind == "multiview":
@@ -204,7 +221,7 @@ def _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress) -> dic
     failed_checks = []
 
     def one(i, case_dir):
-        checks = make_case(case_dir, i, seed, kind, res, samples, objects)
+        checks = make_case(case_dir, i, seed, kind, res, samples, objects, probe_sun)
         if not (checks["I_eq_AS_ok"] and checks["shading_split_ok"]):
             failed_checks.append(case_dir.name)
             log.warning("%s fails an identity check: %s", case_dir.name, json.dumps(checks))

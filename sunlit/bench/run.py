@@ -144,6 +144,11 @@ def score_case(case: Case, result_png: Path, record: dict) -> dict:
                                                                  record["sun_direction"]),
                                                       lighting["sun_direction"])}
     row["sun_source"] = sun_source_class(record.get("sun_direction_source", ""))
+    probe = record.get("envmap_sun")
+    if probe is not None:         # the sun a given envmap showed (bench make --probe-sun), against the truth
+        row["probe_sun"] = probe["status"]
+        if probe.get("removed"):
+            row["probe_sun_error_deg"] = angular_error_deg(probe["direction"], lighting["sun_direction"])
     if "camera" in (record.get("photo_only") or {}).get("estimated", []):   # calibration vs the truth
         cam = json.loads((case.scene / "camera.json").read_text())
         f_true = float(cam["K"][0][0])
@@ -393,6 +398,11 @@ def summarise(rows: list) -> dict:
                           for m in sorted({r["material"] for r in rows})}
     stages = sorted({k for r in rows for k in r if k.startswith("t_") and k != "t_total"})
     out["seconds_per_stage"] = {k[2:]: mean(k) for k in stages}
+    probe = [r["probe_sun_error_deg"] for r in rows if "probe_sun_error_deg" in r]
+    if any("probe_sun" in r for r in rows):     # given envmaps: the sun each showed and lost
+        out["probe_sun"] = {"cases": sum("probe_sun" in r for r in rows), "removed": len(probe),
+                            "error_median_deg": float(np.median(probe)) if probe else float("nan"),
+                            "error_max_deg": float(np.max(probe)) if probe else float("nan")}
     return out
 
 
@@ -445,6 +455,10 @@ def write_tables(root: Path, out_dir: Path, method: str, mode: str, rows: list, 
         md += ["", f"Object SSIM {_fmt(summary['object_ssim_sun_below_10'])} on the "
                    f"{summary['cases_sun_below_10']} cases with the sun within 10°, "
                    f"{_fmt(summary['object_ssim_sun_above_10'])} on the rest."]
+    if "probe_sun" in summary:
+        p = summary["probe_sun"]
+        md += ["", f"The given envmaps' sun: taken out of {p['removed']} of {p['cases']}, its direction "
+                   f"{_fmt(p['error_median_deg'], 2)}° from the truth (median; max {_fmt(p['error_max_deg'], 2)}°)."]
     if "focal_error_pct_median" in summary:
         md += ["", f"Photo-only calibration: focal length error median "
                    f"{_fmt(summary['focal_error_pct_median'], 1)}%, plane (floor) normal error median "

@@ -299,10 +299,79 @@ def render_scene_folder(spec: SyntheticScene, envmap_size=(256, 128)) -> SceneFo
 def render_envmap(spec: SyntheticScene, size=(256, 128)) -> np.ndarray:
     """Equirect panorama (SPEC axes) from ``envmap_height`` above the insertion point."""
     from sunlit.render import render_scene
-    probe = np.asarray(spec.insert_point, float) + np.array([0, 0, spec.envmap_height])
-    camera = PanoramaCamera(position=spec.to_cam(probe), width=size[0], height=size[1])
+    camera = PanoramaCamera(position=spec.to_cam(probe_position_room(spec)), width=size[0], height=size[1])
     scene = room_scene(spec, camera=camera, settings=_settings(spec, samples=max(16, spec.samples // 2)))
     return render_scene(scene).combined[..., :3]
+
+
+def probe_position_room(spec: SyntheticScene) -> np.ndarray:
+    """Where the envmap is seen from (room frame): ``envmap_height`` above the insertion point."""
+    return np.asarray(spec.insert_point, float) + np.array([0, 0, spec.envmap_height])
+
+
+def _blocked_by_boxes(origin, dirs, boxes) -> np.ndarray:
+    """Whether each ray ``origin + t dirs`` (t > 0, room frame) enters one of the axis-aligned ``boxes``
+    (slab test)."""
+    hit = np.zeros(len(dirs), bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / dirs
+    for b in boxes:
+        c, s = np.asarray(b.center, float), np.asarray(b.size, float) / 2
+        t0, t1 = (c - s - origin) * inv, (c + s - origin) * inv
+        near = np.nanmax(np.minimum(t0, t1), axis=1)
+        far = np.nanmin(np.maximum(t0, t1), axis=1)
+        hit |= (far >= np.maximum(near, 1e-6))
+    return hit
+
+
+def probe_sun_disk(spec: SyntheticScene, envmap, samples: int = 4096):
+    """The envmap of ``spec`` as a light probe shot in sunlight sees it: the sun's disk drawn in
+    (``bench make --probe-sun``; a Blender sun lamp is invisible to camera rays, so the render
+    has none).
+
+    The disk has the case's angular diameter ``sun_angle_deg`` (0.53) and the uniform radiance
+    ``L = E / (pi sin^2 rho)`` (``rho`` its angular radius) that gives a surface facing it the
+    case's sun irradiance ``E`` (``int_disk L cos dw = L pi sin^2 rho``). ``samples``
+    directions spread evenly over its solid angle (a Fibonacci spiral on the cap) are traced from
+    the probe's position against the scene's boxes; each pixel then shows ``L`` over the share of
+    it the visible samples cover (``env + share (L - env)``), so a disk smaller than a pixel keeps
+    its energy, and a window bar in front of part of it hides that part.
+
+    Returns
+    -------
+    (envmap, info)
+        The envmap with the disk (float32) and what was drawn: ``direction_cam``, ``angle_deg``,
+        ``radiance_rgb``, ``visible_fraction``, ``irradiance_rgb`` (E times the visible fraction:
+        what the disk delivers to a surface facing it at the probe), ``samples``.
+    """
+    from sunlit.lighting.envmap.equirect import direction_to_equirect, equirect_solid_angle
+    env = np.array(envmap, np.float32, copy=True)
+    H, W = env.shape[:2]
+    rho = np.radians(spec.sun_angle_deg) / 2.0
+    a = spec.sun_direction_room()
+    t1 = np.cross(a, [0.0, 0.0, 1.0] if abs(a[2]) < 0.9 else [1.0, 0.0, 0.0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(a, t1)
+    k = np.arange(samples) + 0.5
+    cos_t = 1.0 - k / samples * (1.0 - np.cos(rho))          # uniform in solid angle over the cap
+    sin_t = np.sqrt(np.maximum(0.0, 1.0 - cos_t ** 2))
+    phi = k * np.pi * (3.0 - np.sqrt(5.0))                   # the golden angle
+    d_room = (cos_t[:, None] * a + sin_t[:, None] * (np.cos(phi)[:, None] * t1 + np.sin(phi)[:, None] * t2))
+    visible = ~_blocked_by_boxes(probe_position_room(spec), d_room, spec.boxes)
+    E = spec.sun_irradiance_rgb()
+    L = E / (np.pi * np.sin(rho) ** 2)
+    omega_cap = 2.0 * np.pi * (1.0 - np.cos(rho))
+    if visible.any():
+        u, v = direction_to_equirect(d_room[visible] @ spec.world_to_camera()[:3, :3].T, W, H)
+        cols, rows = np.minimum(u.astype(int), W - 1), np.minimum(v.astype(int), H - 1)
+        counts = np.zeros((H, W))
+        np.add.at(counts, (rows, cols), 1.0)
+        share = np.minimum(counts * (omega_cap / samples) / equirect_solid_angle(W, H), 1.0)[..., None]
+        env = (env + share * (L[None, None, :] - env)).astype(np.float32)
+    frac = float(visible.mean())
+    return env, {"direction_cam": spec.sun_direction_cam().tolist(), "angle_deg": float(spec.sun_angle_deg),
+                 "radiance_rgb": L.tolist(), "visible_fraction": frac, "irradiance_rgb": (E * frac).tolist(),
+                 "samples": int(samples)}
 
 
 def floor_point_at_pixel(spec: SyntheticScene, col, row):

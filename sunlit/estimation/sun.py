@@ -3,7 +3,8 @@
 The steps a method calls, in order (:mod:`sunlit.pipelines.insertion` wraps them for its ``Prepared``):
 
 1. :func:`given_sun_direction`  ``--sun-dir``, else the sun of ``--sun-lines`` (:func:`sun_from_lines`),
-                                else lighting.json's ``sun_direction``;
+                                else lighting.json's ``sun_direction`` (then ``--lights``' sun and a given
+                                envmap's sun disk, :mod:`sunlit.estimation.probe_sun`);
 2. :func:`scene_sun`            otherwise the photo's estimate on the clicked surface
                                 (:func:`sunlit.lighting.sun.estimate.estimate_photo_sun`, the indoor or
                                 the outdoor list of estimators), ``--sun-side``, and the warnings it
@@ -115,8 +116,8 @@ def scene_sun(scene: SceneFolder, plane, outdoor: bool = False, sky_sun: bool = 
     scene.require("camera", "depth", "normal", "shading",
                   why="estimating the sun direction (or give --sun-dir X,Y,Z)")
     estimators, sky = estimators_for(scene, plane, outdoor, sky_sun)
-    try:
-        est = estimate_photo_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane, envmap=scene.envmap,
+    try:   # no envmap: a given one's sun is the probe step's (sunlit.estimation.probe_sun), its lamps no sun
+        est = estimate_photo_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane, envmap=None,
                                  estimators=estimators, sky=sky, up=plane.normal)[0]
     except ParameterError as exc:
         raise ParameterError(f"{exc}; give --sun-dir X,Y,Z") from None
@@ -156,8 +157,7 @@ def check_sun_lines(scene: SceneFolder, plane, sun_dir) -> dict | None:
     if any(getattr(scene, n) is None for n in ("depth", "normal", "shading")):
         return None
     try:
-        est = estimate_photo_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane,
-                                 envmap=scene.envmap)[0]
+        est = estimate_photo_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane)[0]
     except ParameterError:
         return None
     ang = float(np.degrees(np.arccos(np.clip(est.direction @ sun_dir, -1, 1))))

@@ -32,8 +32,12 @@ FRAMES = Option("frames", kind="int", default=40, type="int",
                 help="scans: frames on the walk-through (plus up to 3 looking at the sun through the window)")
 MESHES = Option("meshes", kind="path", metavar="DIR", type="Path | None",
                 help="extra meshes to insert (OBJ/PLY/STL/glTF)")
+PROBE_SUN = Option("probe_sun", kind="bool", default=False, type="bool",
+                   help="indoor and outdoor: each envmap.exr shows the sun's disk (0.53 deg, the case's sun "
+                        "irradiance) as a light probe shot in sunlight does; gt/envmap_without_sun.exr keeps the "
+                        "render without it")
 #: ``sunlit bench make`` in the command line's order.
-BENCH_MAKE = (OUT, CASES, SEED, KIND, RES, MAKE_SAMPLES, FRAMES, MESHES)
+BENCH_MAKE = (OUT, CASES, SEED, KIND, RES, MAKE_SAMPLES, FRAMES, MESHES, PROBE_SUN)
 
 
 class BenchMakeRequest(OptionGroup, options=BENCH_MAKE):

@@ -15,12 +15,16 @@ light-group renders). It cannot render glossy or glass objects correctly
 refracted ray goes); the benchmark shows that.
 
 Both take everything from the scene folder (the '*' rows): the envmap, the
-sun direction and ``sun_irradiance``.
+sun direction and ``sun_irradiance`` -- a probe's sun (an envmap that shows its
+disk) standing in for a missing direction or irradiance, and taken out of the
+envmap, which would otherwise light the object with it a second time
+(:mod:`sunlit.estimation.probe_sun`).
 """
 from __future__ import annotations
 
 from sunlit.compositing.texture import composite_texture
 from sunlit.errors import InputFileError
+from sunlit.estimation.probe_sun import sun_irradiance
 from sunlit.lighting.decomposition import albedo_for_plane
 from sunlit.lighting.outdoor.shadow_matte import matte_from_sun_shading
 from sunlit.pipelines import insertion as ins
@@ -29,16 +33,16 @@ from sunlit.scene import Sun
 
 def given_sun(prep) -> Sun:
     """The sun of lighting.json (direction, ``sun_irradiance``, angle), or
-    ``--sun-dir`` for the direction."""
+    ``--sun-dir`` for the direction, or the probe's disk for either."""
     scene = prep.scene
     if prep.sun_dir is None:
         scene.require("lighting", why="the sun direction (lighting.json 'sun_direction'), or give --sun-dir")
         raise InputFileError(f"{scene.path}/lighting.json has no 'sun_direction'; add it or give --sun-dir")
-    if "sun_irradiance" not in scene.lighting:
+    E, _ = sun_irradiance(scene, prep.probe_sun)
+    if E is None:
         scene.require("lighting", why="the sun's strength (lighting.json 'sun_irradiance')")
         raise InputFileError(f"{scene.path}/lighting.json has no 'sun_irradiance'; the baselines need it")
-    return Sun(direction=prep.sun_dir, irradiance=scene.lighting["sun_irradiance"],
-               angle_deg=scene.lighting.get("sun_angle_deg", 0.53))
+    return Sun(direction=prep.sun_dir, irradiance=tuple(E), angle_deg=scene.lighting.get("sun_angle_deg", 0.53))
 
 
 def insert_envmap(req: ins.InsertRequest, render=None) -> dict:

@@ -5,7 +5,9 @@
                           they lack (``complete_scene``: the camera, the
                           geometry, the plane normal, the intrinsic layers),
                           the proxy plane at the clicked pixel and the placed
-                          object, and the output files checked before any work;
+                          object, the sun a given envmap shows taken out of it
+                          (``probe_sun_step``), and the output files checked
+                          before any work;
 2. ``estimate_sun_step``  the sun direction from the shadows when it is not
                           given (projective-shading §3.1.2);
 3. ``insertion_scene``    the one place an insertion :class:`~sunlit.scene.Scene`
@@ -31,6 +33,7 @@ from sunlit.compositing.differential import composite_insertion
 from sunlit.errors import InputFileError, ParameterError
 from sunlit.estimation.lights import lights_from_file, without_lamps
 from sunlit.estimation.photo_only import complete_scene, needs_estimation
+from sunlit.estimation.probe_sun import PROBE_SOURCE, probe_sun_step
 from sunlit.estimation.sun import check_sun_lines, given_sun_direction, scene_sun, sun_from_lines
 from sunlit.geometry.layout import room_box
 from sunlit.geometry.placement import Placement, changed_region, object_corners, placement_matrix
@@ -91,6 +94,7 @@ class Prepared:
     rendered: Scene | None = None  # the insertion scene as rendered (for --blend)
     sun_lines: object = None       # SunFromPairs of --sun-lines (projective), found once in prepare
     sun_lines_check: dict | None = None   # the lines' sun against the estimate from the shadows
+    probe_sun: object = None       # ProbeSun: the sun a given envmap showed, taken out of it
 
     @property
     def scale(self) -> float:
@@ -151,10 +155,14 @@ def prepare(req: InsertRequest, mesh_bounds, extras=(), layout: str = "box",
                                                            req.estimation.lights_exposure)
             if sun_dir is None and file_sun is not None:
                 sun_dir, source = file_sun, "--lights"
+    with timer.stage("envmap_sun"):   # the given envmap's sun taken out: counted once, by the sun's light
+        probe = probe_sun_step(scene, sun_dir)
+        if sun_dir is None and probe is not None and probe.direction is not None:
+            sun_dir, source = probe.direction, PROBE_SOURCE
     with timer.stage("mesh"):
         bounds = mesh_bounds(req.placement.mesh)
     prep = Prepared(req, timer, outputs, scene, pixel, plane, sun_dir, source, bounds, estimated=estimated,
-                    lamps=lamps, lamps_info=lamps_info, sun_lines=lines)
+                    lamps=lamps, lamps_info=lamps_info, sun_lines=lines, probe_sun=probe)
     place_object(prep, plane.point, req.placement.rotate_deg)
     return prep
 
@@ -358,6 +366,7 @@ def base_record(prep: Prepared, method: str) -> dict:
            if prep.sun_lines is not None else {}),
         **(prep.sun_lines_check or {}),
         **({"blend": str(req.blend)} if req.blend is not None else {}),
+        **({"envmap_sun": prep.probe_sun.record} if prep.probe_sun is not None else {}),
     }
 
 

@@ -44,8 +44,12 @@ steps 2-7, which ``sunlit animate`` runs once for all frames):
                           ``--shadows texture``: Eqs. 17-19 literally.
 
 Anything the scene folder gives is used as given (the '*' rows); the solve
-then only goes in the record. Units: ``L_sun`` is the sun's irradiance (SPEC
-``sun_irradiance``), ``L_z`` the zenith radiance, Eq. 14 in shading units.
+then only goes in the record. A given envmap that shows the sun (a probe shot
+in sunlight) has lost its disk in ``prepare`` (:mod:`sunlit.estimation.probe_sun`):
+the sun is the separate light, its direction and, when the disk is not
+clipped, its irradiance the probe's unless the folder gives them. Units:
+``L_sun`` is the sun's irradiance (SPEC ``sun_irradiance``), ``L_z`` the
+zenith radiance, Eq. 14 in shading units.
 """
 from __future__ import annotations
 
@@ -56,6 +60,7 @@ import numpy as np
 
 from sunlit.compositing.texture import composite_texture
 from sunlit.errors import ParameterError, SunlitWarning
+from sunlit.estimation.probe_sun import sun_irradiance
 from sunlit.estimation.sun import check_against_sky, scene_sky
 from sunlit.geometry.screen_space import DepthField
 from sunlit.io.images import read_drawing, write_exr, write_mask_png
@@ -135,8 +140,9 @@ def matte_step(prep, receiver):
         sun = read_drawing(o.sun_scribbles, "--sun-scribbles", scene.original_size, size).max(axis=2) > 0.5
         shadow = read_drawing(o.shadow_scribbles, "--shadow-scribbles", scene.original_size, size).max(axis=2) > 0.5
         return shadow_matte(scene.image, trimap_from_scribbles(sun, shadow)), "scribbles (closed-form matting)"
-    if "shading_sun" in scene.given and "sun_irradiance" in scene.lighting:
-        return (matte_from_sun_shading(scene.shading_sun, scene.normal, v, scene.lighting["sun_irradiance"]),
+    E, _ = sun_irradiance(scene, prep.probe_sun)
+    if "shading_sun" in scene.given and E is not None:
+        return (matte_from_sun_shading(scene.shading_sun, scene.normal, v, E),
                 "shading_sun.exr / (sun_irradiance n.l / pi)")
     labels = np.where(receiver, 0, -1).astype(np.int32) if receiver is not None else None
     tri = auto_trimap(scene.image, labels)
@@ -225,7 +231,8 @@ def estimate_lighting(prep, solve: bool = True) -> OutdoorLighting:
         E_env, env_info = surroundings_envmap(scene.camera, scene.depth, scene.image, plane.point, up)
     with timer.stage("solve"):
         solve_rec, sol, T = {"skipped": "the given lighting is used"}, None, DEFAULT_TURBIDITY
-        given_light = scene.envmap is not None and "sun_irradiance" in scene.lighting
+        L_given, L_source = sun_irradiance(scene, prep.probe_sun)
+        given_light = scene.envmap is not None and L_given is not None
         if solve or not given_light:
             labels, mat_source = material_step(prep, receiver, matte)
             solved = solve_step(prep, matte, labels, E_env) if labels is not None else None
@@ -241,8 +248,8 @@ def estimate_lighting(prep, solve: bool = True) -> OutdoorLighting:
                     solve_rec["specular"] = specular_step(prep, matte, labels, E_env, solved)
     with timer.stage("envmap"):
         if given_light:
-            env, L_sun = scene.envmap, np.asarray(scene.lighting["sun_irradiance"], np.float64)
-            light_source = "envmap.exr + lighting.json sun_irradiance"
+            env, L_sun = scene.envmap, L_given
+            light_source = f"envmap.exr + {L_source}"
         else:
             env, L_sun = hdr_envmap(v, up, sol.sky, T, E_env), sol.sun
             light_source = "solved: Perez sky + sun + surroundings"

@@ -18,12 +18,16 @@ The method as a sequence of named steps (:func:`insert`):
    :mod:`sunlit.compositing.shadow_refinement`), composite, write.
 
 ``S_direct`` (Eq. 1) is taken from ``shading_sun.exr`` when the folder has it;
-otherwise ``shading.exr`` minus ``S_env_o`` from the envmap (Eq. 2). With
-neither, but ``sun_irradiance`` in lighting.json, an unoccluded Blender SUN is
-used instead of the sunlight map (a warning says real shadows are then
-missing). The plane's albedo is the albedo map projected from the camera (the
-photo divided by the shading where no albedo map is given), which did better
-than a constant albedo on rendered rooms when the method was built.
+otherwise ``shading.exr`` minus ``S_env_o`` from the envmap (Eq. 2). A given
+envmap that shows the sun (a probe shot in sunlight) has lost it in ``prepare``
+(:mod:`sunlit.estimation.probe_sun`): Eq. 2 integrates the environment
+excluding the sun, which the sunlight map carries. With neither shading map,
+but the sun's irradiance (lighting.json's ``sun_irradiance``, else the probe's
+unclipped disk), an unoccluded Blender SUN is used instead of the sunlight map
+(a warning says real shadows are then missing). The plane's albedo is the
+albedo map projected from the camera (the photo divided by the shading where
+no albedo map is given), which did better than a constant albedo on rendered
+rooms when the method was built.
 """
 from __future__ import annotations
 
@@ -41,6 +45,7 @@ from sunlit.compositing.shadow_refinement import (
     virtual_shadow_mask,
 )
 from sunlit.errors import SunlitWarning
+from sunlit.estimation.probe_sun import sun_irradiance
 from sunlit.geometry.pixels import median_near, valid_geometry
 from sunlit.io.images import write_exr
 from sunlit.lighting.decomposition import albedo_for_plane
@@ -150,12 +155,12 @@ def sunlight_map_step(prep, envmap):
         S_direct, source = scene.shading_sun, "shading_sun.exr"
     elif scene.shading is not None:
         S_direct, source = direct_shading(scene.shading, S_env_o), "shading.exr - S_env_o"
-    elif "sun_irradiance" in scene.lighting:
+    elif sun_irradiance(scene, prep.probe_sun)[0] is not None:
         warnings.warn("no shading_sun.exr or shading.exr: the sun is not occluded by real objects "
                       "(no real shadows on the object)", SunlitWarning, stacklevel=2)
-        sun = Sun(direction=v, irradiance=scene.lighting["sun_irradiance"],
-                  angle_deg=scene.lighting.get("sun_angle_deg", 0.53))
-        return None, sun, S_env_o, "lighting.json sun_irradiance (unoccluded sun: no shading map given)"
+        E, source = sun_irradiance(scene, prep.probe_sun)
+        sun = Sun(direction=v, irradiance=tuple(E), angle_deg=scene.lighting.get("sun_angle_deg", 0.53))
+        return None, sun, S_env_o, f"{source} (unoccluded sun: no shading map given)"
     else:
         scene.require("shading", why="the sunlight map (Eq. 1: S_direct = S - S_env_o)")
     slm = build_sunlight_map(scene.camera, plane, v, prep.corners, S_direct, depth=scene.depth)

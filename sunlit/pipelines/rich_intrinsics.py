@@ -12,8 +12,11 @@ The method as a sequence of named steps (:func:`decompose_views`):
 2. ``geometry_step``      §4.2: PCA normals (Hoppe), the Poisson proxy
                           (:mod:`sunlit.geometry.pointcloud`);
 3. ``calibration_step``   the appendix: the probe (SPEC equirect in the camera
-                          space of the reference view) and the sun's direction
-                          turned into the world - or, without a probe, ``sky_step``:
+                          space of the reference view; the sun's disk it shows taken
+                          out, :mod:`sunlit.estimation.probe_sun`, its direction and
+                          unclipped irradiance the sun's unless given) and the sun's
+                          direction turned into the world - or, without a probe,
+                          ``sky_step``:
                           a Perez sky fitted to the sky the views see
                           (:mod:`sunlit.lighting.multiview.sky`); ``sun_step``:
                           the sun's direction, when not given, from the views'
@@ -183,6 +186,7 @@ class MethodState:
     visibility: object = None     # SunVisibility of §6 (None: the proxy's shadow rays)
     sky: object = None            # SkyFit when the sky came from the photos
     sun_estimate: object = None   # SunFromShadows when the sun's direction was not given
+    probe_sun: object = None      # ProbeSun: the sun the probe showed, taken out of it
 
 
 def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> MethodState:
@@ -196,6 +200,10 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
         point_radiance,
         sun_irradiance_from_points,
     )
+    probe = None
+    if env_cam is not None:       # the probe's sun out of the sky term: the sun is l_world and E
+        from sunlit.estimation.probe_sun import probe_sun
+        env_cam, probe = probe_sun(env_cam, req.sun_dir, f"--envmap {req.envmap}")
     rec, up = reconstruct_step(req)
     stage("reconstruction")
     names = [v.name for v in rec.views]
@@ -208,6 +216,8 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     R0 = ref.world_to_camera[:3, :3]
     I_pts = point_radiance(rec.points, rec.visibility, rec.views)
     l_world = None if req.sun_dir is None else R0.T @ unit_vector(req.sun_dir, "--sun-dir")
+    if l_world is None and probe is not None and probe.direction is not None:
+        l_world = R0.T @ probe.direction
     if l_world is not None and l_world @ up <= 0:
         raise ParameterError("--sun-dir is below the horizon of the reconstructed scene (the cameras' up); "
                              "give the direction towards the sun, in the reference view's camera space")
@@ -221,10 +231,11 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     env_world = rotate_envmap(env_cam, R0.T) if env_cam is not None else sky.envmap   # out(d_w) = env(R0 d_w)
     from scipy.spatial import cKDTree
     vrad = I_pts[keep][cKDTree(rec.points[keep]).query(V)[1]]
-    E = np.ones(3) if req.sun_irradiance is None else np.broadcast_to(
-        np.asarray(req.sun_irradiance, np.float64), (3,)).copy()
+    E_given = req.sun_irradiance if req.sun_irradiance is not None else (
+        None if probe is None else probe.irradiance)
+    E = np.ones(3) if E_given is None else np.broadcast_to(np.asarray(E_given, np.float64), (3,)).copy()
     illum = illumination_at_points(rec.points, normals, V, F, vrad, env_world, up, l_world, E, n_rays=req.rays)
-    if req.sun_irradiance is None:
+    if E_given is None:
         E = sun_irradiance_from_points(I_pts, illum, keep, normals, up, l_world)
         illum.sun_hat = illum.sun_hat * E[None]       # it was computed for E = 1
     stage("illumination")
@@ -245,7 +256,7 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
         results[n] = (view, layers, depth, nrm, n_px)
     stage("propagation")
     return MethodState(rec, up, normals, keep, (V, F), vrad, env_world, l_world, E, illum, ref, results, sv, sky,
-                       sun_est)
+                       sun_est, probe)
 
 
 def decompose_views(req: IntrinsicsRequest) -> dict:
@@ -280,12 +291,15 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
               "up_world": up.tolist(), "sun_direction_world": l_world.tolist(),
               "sun_irradiance": E.tolist(),
               "sun_irradiance_source": "--sun-irradiance" if req.sun_irradiance is not None
+              else "the probe's sun disk" if st.probe_sun is not None and st.probe_sun.irradiance is not None
               else "ground points in sun and shadow",
               "sun_visibility": "proxy shadow rays" if st.visibility is None else {
                   "method": "section 6 mean-shift on candidate curves", "clusters": st.visibility.n_clusters,
                   "iterations": st.visibility.iterations, "points_used": int(st.visibility.used.sum())},
               "environment": "--envmap" if req.envmap is not None else "a Perez sky fitted to the photos' sky",
-              "sun_direction_source": "--sun-dir" if req.sun_dir is not None else "the views' shadows and the proxy",
+              "sun_direction_source": "--sun-dir" if req.sun_dir is not None else "the probe's sun disk"
+              if st.sun_estimate is None else "the views' shadows and the proxy",
+              **({"envmap_sun": st.probe_sun.record} if st.probe_sun is not None else {}),
               "reference_view": ref.name, "views": {}, "timings": t}
     if st.sun_estimate is not None:
         se = st.sun_estimate

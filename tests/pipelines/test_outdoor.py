@@ -261,3 +261,31 @@ def test_sun_command_outdoors_finds_the_insertion_sun(case, tmp_path, capsys):
     assert angular_error_deg(rec["sun_direction"], inserted["sun_direction"]) < 0.01
     assert rec["sun_from_sky"]["choice"] == inserted["sun_from_sky"]["choice"]
     assert rec["sun_estimators_tried"] == inserted["sun_estimators_tried"]
+
+
+def test_a_probe_that_shows_the_sun_is_the_sun(case, tmp_path):
+    """A given envmap showing the sun's disk (drawn whole: this case's fence hides it from the real
+    probe) and no lighting.json: the sun's direction and irradiance are the probe's (the outdoor
+    paper's sun as a separate light), and the HDR environment the object is lit with has no disk."""
+    from dataclasses import replace
+
+    from sunlit.bench.synthetic import probe_sun_disk
+    from sunlit.geometry.directions import angular_error_deg
+    from sunlit.io.images import write_exr
+    spec, _ = random_outdoor(np.random.default_rng([0, INDEX]), RES, RES * 3 // 4, 4)
+    scene = tmp_path / "scene"
+    shutil.copytree(case["scene"], scene)
+    (scene / "lighting.json").unlink()
+    env, info = probe_sun_disk(replace(spec, boxes=[]), read_image(case["scene"] / "envmap.exr"))
+    write_exr(scene / "envmap.exr", env)
+    out = tmp_path / "out.png"
+    assert main(["insert", "--scene", str(scene), "--method", "outdoor", "--object", str(case["mesh"]),
+                 "--at", _at(case), "--height", str(case["insert"]["height"]), "--samples", "4",
+                 "-o", str(out)]) == 0
+    rec = json.loads(out.with_suffix(".json").read_text())
+    assert rec["mode"] == "given" and rec["sun_direction_source"] == "envmap sun disk"
+    assert angular_error_deg(rec["sun_direction"], case["json"]["sun_direction_cam"]) < 1.0
+    assert rec["sun_irradiance_used"] == pytest.approx(case["json"]["sun_irradiance_rgb"], rel=0.02)
+    assert "envmap sun disk" in rec["lighting_source"] and rec["envmap_sun"]["removed"]
+    lit = read_image(out.with_suffix(".envmap.exr"))
+    assert luminance(lit).max() < 0.01 * luminance(env).max()

@@ -11,6 +11,7 @@ from sunlit.bench.metrics import masked_mse, masked_ssim
 from sunlit.bench.synthetic import demo_scene, insertion_pixel, render_insertion_ground_truth, render_scene_folder
 from sunlit.cli import main
 from sunlit.data import bundled_mesh
+from sunlit.geometry.directions import angular_error_deg
 from sunlit.io.images import read_image, read_mask
 from sunlit.io.scene_folder import write_scene_folder
 from sunlit.render.cycles import scene as cycles_scene
@@ -88,3 +89,94 @@ def test_region_render_equals_the_full_frame(tiny_scene, tmp_path):
     assert d.mean() < 2e-3 and np.percentile(d, 99) < 0.05
     mask = read_mask(tmp_path / "region.mask.png")
     assert mask.sum() > 20 and mask[outside].sum() == 0          # the whole object is in the region
+
+
+# ---------------------------------------------------------------------------
+# a given envmap that shows the sun (issue 28, item 1)
+# ---------------------------------------------------------------------------
+
+def _probe_folder(folder, dest, env, lighting=True):
+    import shutil
+
+    from sunlit.io.images import write_exr
+    shutil.copytree(folder, dest)
+    write_exr(dest / "envmap.exr", env)
+    if not lighting:
+        (dest / "lighting.json").unlink()
+    return dest
+
+
+@pytest.fixture(scope="module")
+def probe_scene(tiny_scene, tmp_path_factory):
+    """The tiny scene's envmap as a probe shot in sunlight shows it: the sun's disk drawn in (0.53 deg,
+    the scene's sun irradiance; the courtyard's probe sees it whole)."""
+    from sunlit.bench.synthetic import probe_sun_disk
+    spec, folder = tiny_scene
+    env, info = probe_sun_disk(spec, read_image(folder / "envmap.exr"))
+    assert info["visible_fraction"] == 1.0
+    return _probe_folder(folder, tmp_path_factory.mktemp("probe") / "scene", env), env, info
+
+
+def test_a_probe_that_shows_the_sun_gives_the_sunless_composite(tiny_scene, probe_scene, tmp_path):
+    """Eq. 2 integrates the environment *excluding* the sun: with the disk in the given envmap, the
+    insertion (the calibrated envmap, S_env_o, the sunlight map, the composite) is the sunless
+    envmap's within the fill's difference, and the record says what was removed; left in, the sun
+    would be counted twice (the envmap calibration alone shows it)."""
+    spec, folder = tiny_scene
+    probe, env, info = probe_scene
+    col, row = insertion_pixel(spec)
+    args = ["insert", "--object", str(bundled_mesh()), "--at", f"{col},{row}", "--height", "0.45",
+            "--samples", "8"]
+    assert main([*args, "--scene", str(folder), "-o", str(tmp_path / "sunless.png")]) == 0
+    assert main([*args, "--scene", str(probe), "-o", str(tmp_path / "probe.png")]) == 0
+    a, b = (json.loads((tmp_path / f"{n}.json").read_text()) for n in ("sunless", "probe"))
+    sun = b["envmap_sun"]
+    assert sun["status"] == "sun" and sun["removed"] and not sun["clipped"]
+    assert angular_error_deg(sun["direction"], spec.sun_direction_cam()) < 1.0
+    np.testing.assert_allclose(sun["irradiance"], info["irradiance_rgb"], rtol=0.02)
+    assert sun["angle_to_given_deg"] < 1.0
+    assert a["envmap_sun"]["status"] == "not at the given sun" and not a["envmap_sun"]["removed"]
+    np.testing.assert_allclose(b["envmap_calibration"], a["envmap_calibration"], rtol=0.01)
+    np.testing.assert_allclose(b["shading_env_o"], a["shading_env_o"], rtol=0.01)
+    assert b["sunlight_map"] == a["sunlight_map"]
+    mask = read_mask(tmp_path / "sunless.mask.png") > 0.5
+    assert masked_ssim(read_image(tmp_path / "probe.png"), read_image(tmp_path / "sunless.png"), mask) > 0.99
+    # the sun left in: the calibration (S_env of the plane to the photo's) would take it for sky light
+    from sunlit.lighting.envmap.from_photo import calibrate_to_shadow
+    from sunlit.lighting.envmap.irradiance import shading_from_envmap
+    target = np.asarray(a["envmap_calibration"]) * shading_from_envmap(read_image(folder / "envmap.exr"),
+                                                                       np.asarray(a["plane_normal"])[None])[0]
+    _, f_with_sun = calibrate_to_shadow(env, np.asarray(a["plane_normal"]), target)
+    assert np.all(np.asarray(f_with_sun) < 0.5 * np.asarray(a["envmap_calibration"]))
+
+
+def test_the_probe_gives_the_sun_when_the_folder_does_not(tiny_scene, probe_scene, tmp_path):
+    """No lighting.json: the sun's direction is the probe's disk (sun_direction_source says so), not
+    an estimate from the shadows."""
+    spec, _ = tiny_scene
+    probe = _probe_folder(probe_scene[0], tmp_path / "scene", probe_scene[1], lighting=False)
+    col, row = insertion_pixel(spec)
+    out = tmp_path / "out.png"
+    assert main(["insert", "--scene", str(probe), "--object", str(bundled_mesh()), "--at", f"{col},{row}",
+                 "--height", "0.45", "--samples", "2", "-o", str(out)]) == 0
+    rec = json.loads(out.with_suffix(".json").read_text())
+    assert rec["sun_direction_source"] == "envmap sun disk"
+    assert angular_error_deg(rec["sun_direction"], spec.sun_direction_cam()) < 1.0
+
+
+def test_a_probe_with_two_suns_is_refused(tiny_scene, tmp_path, capsys):
+    """Two comparable suns and no direction: one line naming --sun-dir, exit 2, nothing written."""
+    from sunlit.bench.synthetic import probe_sun_disk
+    spec, folder = tiny_scene
+    env, _ = probe_sun_disk(spec, read_image(folder / "envmap.exr"))
+    v, u = np.argwhere(env.max(axis=2) > 1000)[0]
+    patch = env[v - 2:v + 3, u - 2:u + 3]
+    env[v - 2:v + 3, u + 62:u + 67] = np.maximum(patch * 0.9, env[v - 2:v + 3, u + 62:u + 67])   # 90 deg away
+    probe = _probe_folder(folder, tmp_path / "scene", env, lighting=False)
+    col, row = insertion_pixel(spec)
+    out = tmp_path / "out.png"
+    assert main(["insert", "--scene", str(probe), "--object", str(bundled_mesh()), "--at", f"{col},{row}",
+                 "--height", "0.45", "--samples", "2", "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("sunlit: error:") and "--sun-dir" in err[0], err
+    assert not any(tmp_path.glob("out*"))

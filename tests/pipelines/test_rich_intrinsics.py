@@ -170,3 +170,37 @@ def test_bad_input_is_one_line_and_writes_nothing(capture, tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and msg in err[0], err
         assert not out.exists() and not list(tmp_path.glob("out.tmp-*"))
+
+
+def test_a_probe_that_shows_the_sun_gives_its_direction_and_loses_it(capture, layers, tmp_path):
+    """The probe shows the sun (E over one pixel of a 512 x 256 probe) and ``--sun auto``: the sun's
+    direction is the probe's disk (within 1 deg of --sun-dir's: half a pixel), the disk is taken out
+    of the sky term, and the reflectance is the sunless probe's with --sun-dir (the same model: SfM
+    runs on one thread)."""
+    from sunlit.io.images import read_image, write_exr
+    from sunlit.lighting.envmap.equirect import (
+        direction_to_equirect,
+        equirect_directions,
+        equirect_solid_angle,
+        rotate_envmap,
+    )
+    d, truth, sun_cam = capture
+    R0 = truth["v0.png"][0][:3, :3]
+    env_w = np.where((equirect_directions(512, 256) @ [0, 0, 1.0] > 0)[..., None], AMB, 0.0).astype(np.float32)
+    env = rotate_envmap(env_w, R0)
+    u, v = (int(x) for x in direction_to_equirect(sun_cam, 512, 256))
+    env[v, u] = AMB + E / equirect_solid_angle(512, 256)[v, u]
+    write_exr(tmp_path / "sunny.exr", env)
+    out = tmp_path / "layers"
+    assert main(["intrinsics", str(d / "photos"), "--envmap", str(tmp_path / "sunny.exr"), "--sun", "auto",
+                 "--sun-irradiance", str(E), "--views", "v4.png", "--max-size", "640", "--rays", "32", "--no-progress",
+                 "-o", str(out)]) == 0
+    rec = json.loads((out / "record.json").read_text())
+    assert rec["sun_direction_source"] == "the probe's sun disk" and rec["envmap_sun"]["removed"]
+    given = json.loads((layers / "record.json").read_text())["sun_direction_world"]    # --sun-dir, same model
+    assert np.degrees(np.arccos(np.clip(np.dot(rec["sun_direction_world"], given), -1, 1))) < 1.0
+    np.testing.assert_allclose(rec["envmap_sun"]["irradiance"], E, rtol=0.02)
+    R, R_true_dir = (read_image(p / "v4" / "reflectance.exr") for p in (out, layers))
+    # within 5% (the probes' sizes differ, 64 x 32 and 512 x 256, and the direction by a fraction of a
+    # degree); the sun left in the sky term would add its E cos / pi to every point facing it
+    assert np.median(np.abs(R - R_true_dir) / np.maximum(R_true_dir, 1e-3)) < 0.05

@@ -1,5 +1,10 @@
-"""The sun from a given environment map: its brightest direction (projective-shading paper §3.1.2,
-the initial direction v')."""
+"""The sun from an environment map: its brightest direction (projective-shading paper §3.1.2,
+the initial direction v', from an envmap estimated as Li et al.'s is).
+
+A *given* envmap (a light probe) is not an estimate: the insertion methods find its sun's disk
+with the light detector, take it out and use its direction as measured
+(:mod:`sunlit.estimation.probe_sun`, :mod:`sunlit.lighting.sources.sun_disk`), and hand the
+estimators no envmap; :func:`from_envmap` answers for callers that give it one."""
 from __future__ import annotations
 
 import cv2
