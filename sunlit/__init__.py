@@ -57,6 +57,31 @@ def _with_options(table, skip=(), methods=()):
     return decorate
 
 
+def _recorded(fn):
+    """The call is recorded for the run's record (:func:`sunlit.io.run_record.facade_call`):
+    a record written by a library call says it was one, and how it was called."""
+    import functools
+
+    @functools.wraps(fn)
+    def call(*args, **kwargs):
+        from sunlit.io.run_record import facade_call
+        with facade_call(fn.__name__, args, kwargs):
+            return fn(*args, **kwargs)
+    return call
+
+
+def _run(req, inputs=()) -> dict:
+    """The record of this run (:func:`sunlit.io.run_record.run_record`): how it was called, the
+    version, the inputs' SHA-256 and the options after defaults."""
+    from sunlit.io.run_record import run_record
+    return run_record(req, inputs=inputs)
+
+
+def _with_run(req, record: dict) -> dict:
+    record["run"] = _run(req)
+    return record
+
+
 def _indent(text: str) -> str:
     return "\n".join(("    " + line) if line else line for line in text.splitlines()).lstrip()
 
@@ -68,6 +93,7 @@ def _indent(text: str) -> str:
 
 @_with_options(_options.INSERT_KEYWORDS, skip=("image", "object", "at", "height", "output", "scene", "at_name"),
                methods=METHODS)
+@_recorded
 def insert(image=None, *, object, at, height, output, scene=None, method: str = "projective", **options) -> dict:
     """Insert ``object`` (a mesh file) into a photo (`sunlit insert`); writes ``output``,
     ``OUT.mask.png`` and ``OUT.json`` and returns the record.
@@ -113,6 +139,7 @@ def insert(image=None, *, object, at, height, output, scene=None, method: str = 
     return run_insertion(req, method)
 
 
+@_recorded
 def run_insertion(req, method: str = "projective") -> dict:
     """Run a checked :class:`~sunlit.options.InsertRequest` with ``method`` (what
     :func:`insert` does once the request is made; the studio's worker runs its
@@ -150,6 +177,7 @@ def run_insertion(req, method: str = "projective") -> dict:
 
 
 @_with_options(_options.ANIMATE_KEYWORDS, skip=("image", "object", "height", "path", "output", "scene"))
+@_recorded
 def animate(image=None, *, object, height, path, output, scene=None, progress: bool = False, **options) -> dict:
     """Move ``object`` through an outdoor photo along a keyframed ground path
     (`sunlit animate`, the outdoor method); writes ``OUT.mp4`` (+ ``OUT.json``) or a
@@ -200,6 +228,7 @@ def animate(image=None, *, object, height, path, output, scene=None, progress: b
 
 
 @_with_options(_options.SUN, skip=("image", "scene"))
+@_recorded
 def estimate_sun(image=None, *, scene=None, **options) -> dict:
     """The sun direction from the shadows of a photo (`sunlit sun`, §3.1.2): a bare photo, a scene
     folder, or both; what the folder lacks (camera, depth, normals, the intrinsic layers) is estimated
@@ -232,11 +261,13 @@ def estimate_sun(image=None, *, scene=None, **options) -> dict:
     """
     from sunlit.pipelines.sun import estimate_sun as run
     req = _options.SunRequest.of(scene=scene, image=image, **options)
-    return run(req.image, req.scene_dir, at=req.at, refine=req.refine, overlay=req.overlay, max_size=req.max_size,
-               sun_side=req.sun_side, method=req.method, sky_sun=req.sky_sun, photo=req.photo)
+    return _with_run(req, run(req.image, req.scene_dir, at=req.at, refine=req.refine, overlay=req.overlay,
+                              max_size=req.max_size, sun_side=req.sun_side, method=req.method, sky_sun=req.sky_sun,
+                              photo=req.photo))
 
 
 @_with_options(_options.CALIBRATE, skip=("image",))
+@_recorded
 def calibrate(image, **options) -> dict:
     """Camera, floor, horizon and room layout of one photo from its straight lines
     (`sunlit calibrate`).
@@ -262,10 +293,12 @@ def calibrate(image, **options) -> dict:
     """
     from sunlit.pipelines.photo import calibrate as run
     req = _options.CalibrateRequest.of(image=image, **options)
-    return run(req.image, req.photo, overlay=req.overlay, scene_out=req.scene_out, max_size=req.max_size)
+    return _with_run(req, run(req.image, req.photo, overlay=req.overlay, scene_out=req.scene_out,
+                              max_size=req.max_size))
 
 
 @_with_options(_options.DECOMPOSE, skip=("image", "output", "scene"))
+@_recorded
 def decompose(image=None, *, output, scene=None, **options) -> dict:
     """Albedo and shading (and its sun and environment parts) of one photo, written
     as a SPEC scene folder with ``decomposition.png`` (`sunlit decompose`).
@@ -294,11 +327,12 @@ def decompose(image=None, *, output, scene=None, **options) -> dict:
     """
     from sunlit.pipelines.photo import decompose as run
     req = _options.DecomposeRequest.of(image=image, output=output, scene=scene, **options)
-    return run(req.image, req.output, scene_dir=req.scene_dir, method=req.method, photo=req.photo,
-               max_size=req.max_size)
+    return _with_run(req, run(req.image, req.output, scene_dir=req.scene_dir, method=req.method, photo=req.photo,
+                              max_size=req.max_size))
 
 
 @_with_options(_options.INTRINSICS, skip=("photos", "output", "progress"))
+@_recorded
 def intrinsics(photos, output, *, progress: bool = False, **options) -> dict:
     """Reflectance, sun, sky and indirect layers of a few photos of a sunlit scene
     (`sunlit intrinsics`, the multi-view paper); writes the layers folder and returns its record.
@@ -362,6 +396,7 @@ def edit(layers, view, output, **options) -> dict:
 
 
 @_with_options(_options.LIGHTS, skip=("source", "output", "progress"))
+@_recorded
 def lights(source, output, *, progress: bool = False, **options) -> dict:
     """Light sources of a scan folder or an HDR panorama (`sunlit lights`); writes the
     lights file ``output`` (and the optional overlay / panorama) and returns it as a dict.
@@ -391,7 +426,7 @@ def lights(source, output, *, progress: bool = False, **options) -> dict:
     req = _options.LightsRequest.of(source=source, output=output, progress=progress, **options)
     return find_lights(req.source, req.output, overlay=req.overlay, panorama_out=req.panorama_out,
                        response=req.response, max_lights=req.max_lights, panorama_width=req.panorama_width,
-                       progress=req.progress)
+                       progress=req.progress, run=_run(req, inputs=[("--response", req.response)]))
 
 
 # ---------------------------------------------------------------------------
@@ -400,6 +435,7 @@ def lights(source, output, *, progress: bool = False, **options) -> dict:
 
 
 @_with_options(_options.DatasetOptions.OPTIONS)
+@_recorded
 def make_dataset(scans, objects, output, *, jobs: int = 1, ray: str | None = None, progress: bool = False,
                  **options) -> dict:
     """A BOP dataset of objects dropped into the scans of ``scans`` (`sunlit dataset make`);
@@ -435,7 +471,8 @@ def make_dataset(scans, objects, output, *, jobs: int = 1, ray: str | None = Non
     from sunlit.pipelines.dataset import make_dataset as run
     req = _options.DatasetMakeRequest(scans=scans, objects=objects, output=output, jobs=jobs, ray=ray,
                                       progress=progress, options=_options.DatasetOptions.of(**options))
-    return run(req.scans, req.objects, req.output, req.options, jobs=req.jobs, ray=req.ray, progress=req.progress)
+    return run(req.scans, req.objects, req.output, req.options, jobs=req.jobs, ray=req.ray, progress=req.progress,
+               run=_run(req))
 
 
 def check_dataset(folder, *, limit: int | None = None, progress: bool = False) -> dict:
@@ -498,6 +535,7 @@ def show_dataset(folder, output, **options):
 
 
 @_with_options(_options.BENCH_MAKE, skip=("out",))
+@_recorded
 def make_benchmark(out, *, progress: bool = False, **options) -> dict:
     """Render benchmark cases with their ground truth (`sunlit bench make`); an
     interrupted run resumes.
@@ -532,6 +570,7 @@ def make_benchmark(out, *, progress: bool = False, **options) -> dict:
 
 
 @_with_options(_options.BENCH_RUN, skip=("dir",))
+@_recorded
 def run_benchmark(folder, *, progress: bool = False, **options) -> dict:
     """Score a method on benchmark cases (`sunlit bench run`): SSIM / MSE of the object,
     shadows, the sun's error, timings; writes ``FOLDER/results/METHOD-MODE[-TAG]/``.
@@ -570,6 +609,7 @@ def run_benchmark(folder, *, progress: bool = False, **options) -> dict:
 
 
 @_with_options(_options.DEMO)
+@_recorded
 def demo(*, progress: bool = False, **options) -> dict:
     """Render the bundled sunlit courtyard and insert the bunny into it (`sunlit demo`),
     beside a fully path-traced ground truth.

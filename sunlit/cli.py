@@ -117,10 +117,12 @@ COMMANDS = {
         "rays, optionally refined by §6's mean-shift on candidate reflectance curves. The points are "
         'densified on the CPU (optical flow between neighbouring views, triangulated). Without a probe '
         "(--sky perez) a Perez sky is fitted to the views' sky pixels; without a sun (--sun auto) the sun is "
-        "the one whose proxy shadows best split the points into bright and dark. Not built yet: the gray-card"
-        ' calibration and the exposure check between views. Writes per view reflectance.exr, sun.exr, '
-        'sky.exr, indirect.exr, layers.png and a SPEC scene folder (sunlit insert --scene runs on it), plus '
-        'points.ply, proxy.ply, record.json.'),
+        "the one whose proxy shadows best split the points into bright and dark. The sun's irradiance is "
+        "--sun-irradiance (what a gray card in the sun gives) or measured on the reconstructed ground in sun "
+        'and in shadow; the photos are taken as one exposure. Writes per view reflectance.exr, sun.exr, '
+        'sky.exr, indirect.exr, layers.png and a SPEC scene folder (camera.json with world_to_camera; '
+        'sunlit insert --scene runs on it), plus points.ply and proxy.ply (binary PLY), sparse/0/ (the COLMAP '
+        "model in the layers' world: open it in COLMAP's GUI, or pass it back with --colmap) and record.json."),
     'edit': (
         'recolour a material or warm the sun in a view of `sunlit intrinsics` layers',
         'Multi-view paper §8: one view of a layers folder rebuilt as R (S_sun + S_sky + S_ind) with the '
@@ -496,7 +498,9 @@ def main(argv=None, standalone: bool | None = None):
         print(f"sunlit: error: {one_line(exc)}", file=sys.stderr)
         return 2
     native = contextlib.nullcontext() if level <= logging.DEBUG else native_output_kept_apart()
-    with logging_to_stderr(level) as logger, native:
+    from sunlit.io.run_record import command_line
+    called = command_line(["sunlit", *(sys.argv[1:] if argv is None else argv)])   # each record's "run"
+    with logging_to_stderr(level) as logger, native, called:
         try:
             return args.func(args)
         except BaseException as exc:

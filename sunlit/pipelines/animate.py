@@ -40,6 +40,7 @@ from sunlit.io.atomic import atomic_write_json, temporary
 from sunlit.io.images import write_image
 from sunlit.io.keyframes import parse_keyframes, read_keyframes
 from sunlit.io.outputs import OutputGroup
+from sunlit.io.run_record import run_record
 from sunlit.io.video import check_video_output, require_video_writer, write_mp4
 from sunlit.options import MAX_FRAMES, AnimateRequest
 from sunlit.parallel import map_in_processes
@@ -162,6 +163,7 @@ def animate(req: AnimateRequest, method, progress: bool = True, render=None) -> 
                       "sun_direction_source": prep.sun_dir_source, "lighting": lighting.record,
                       "timings": {"estimate": t1 - t0, "render": t_render}}
             record["timings"]["total"] = time.perf_counter() - t0
+            record["run"] = run_record(req)
             if kind == "mp4":      # the video and its record together, or neither
                 json_path = output.with_suffix(".json")
                 OutputGroup([output, json_path], inputs=inputs).write({

@@ -83,7 +83,7 @@ def _check_out(out: Path, rec: dict) -> None:
     meta = out / "dataset.json"
     if meta.exists():
         old = read_json(meta, "dataset recipe")
-        if old != json.loads(json.dumps(rec)):
+        if not isinstance(old, dict) or {k: v for k, v in old.items() if k != "run"} != json.loads(json.dumps(rec)):
             raise OutputFileError(f"-o {out}: holds a different dataset (other scans, objects or options); "
                                   "choose another -o or remove it")
     elif out.exists() and any(out.iterdir()):
@@ -100,7 +100,7 @@ def _read_plan(plan_file: Path) -> list[FrameJob]:
                              "remove the work folder to plan again") from None
 
 
-def _plan_all(out: Path, scans, models, opts: DatasetOptions, rec: dict) -> list[FrameJob]:
+def _plan_all(out: Path, scans, models, opts: DatasetOptions, rec: dict, run: dict | None = None) -> list[FrameJob]:
     """Every scan's jobs (kept in ``work/scan_*/plan.json``: a resumed run replays them), the
     recipe, models and camera.json written. A refused plan (no floor, too many objects) leaves
     no folder behind when the run made it."""
@@ -108,7 +108,8 @@ def _plan_all(out: Path, scans, models, opts: DatasetOptions, rec: dict) -> list
     fresh = not out.exists()
     try:
         out.mkdir(parents=True, exist_ok=True)
-        atomic_write_json(out / "dataset.json", rec)         # first: a run stopped while planning resumes
+        # first: a run stopped while planning resumes; "run" is this (latest) run's record
+        atomic_write_json(out / "dataset.json", {**rec, "run": run} if run is not None else rec)
         all_jobs, first_camera = [], None
         for s, folder in enumerate(scans):
             scan = read_scan(folder)
@@ -165,10 +166,11 @@ def _run_frames(todo: list[FrameJob], threads: int, jobs: int, ray: str | None, 
 
 
 def make_dataset(scans_dir, objects_dir, out, opts: DatasetOptions, jobs: int = 1, ray: str | None = None,
-                 progress: bool = True, limit: int | None = None) -> dict:
+                 progress: bool = True, limit: int | None = None, run: dict | None = None) -> dict:
     """``sunlit dataset make`` (module docstring): plan, run the frames (skipping the done
     ones), gather the BOP files. Returns a summary; progress messages are logged. ``limit``: make
-    at most that many frames."""
+    at most that many frames. ``run``: the run's record (:func:`sunlit.io.run_record.run_record`),
+    kept in dataset.json (the latest run's: it is not part of the recipe) and the summary."""
     from sunlit.io.objects import read_object_library
     from sunlit.io.outputs import check_output_folder
     out = Path(out)
@@ -181,7 +183,7 @@ def make_dataset(scans_dir, objects_dir, out, opts: DatasetOptions, jobs: int = 
     if ray is not None:
         from sunlit.parallel import ray_connect
         started_ray = ray_connect(ray, jobs * opts.threads)   # a bad address fails before anything is written
-    all_jobs = _plan_all(out, scans, models, opts, rec)
+    all_jobs = _plan_all(out, scans, models, opts, rec, run)
     for stale in (out / "train_pbr").rglob("*.tmp-*"):       # a killed run's half-written files
         stale.unlink(missing_ok=True)
     todo = [j for j in all_jobs if not bop.frame_paths(out, j.chunk, j.im)["record"].exists()]
@@ -194,6 +196,8 @@ def make_dataset(scans_dir, objects_dir, out, opts: DatasetOptions, jobs: int = 
     summary.update({"frames_made": len(results), "frames_skipped": len(all_jobs) - len(todo),
                     "seconds": seconds, "frames_per_minute": 60 * len(results) / seconds if results else None,
                     "mode": "ray" if ray is not None else f"pool x{jobs}" if jobs > 1 else "serial"})
+    if run is not None:
+        summary["run"] = run
     return summary
 
 

@@ -39,6 +39,7 @@ from sunlit.io.atomic import atomic_write_json
 from sunlit.io.images import check_drawing, write_image, write_mask_png
 from sunlit.io.meshes import check_mesh_file
 from sunlit.io.outputs import OutputGroup
+from sunlit.io.run_record import run_record
 from sunlit.io.scene_folder import SceneFolder, load_scene_folder
 from sunlit.options import InsertRequest
 from sunlit.scene import Backdrop, Envmap, PhotoComposite, ProxyPlane, RenderSettings, Scene, SceneObject
@@ -382,6 +383,7 @@ def finish(prep: Prepared, image, visible, record: dict, extras: dict | None = N
     writers.update({o[k]: w for k, w in (extras or {}).items()})
     with prep.timer.stage("write"):
         record["timings"] = dict(prep.timer.timings)
+        record["run"] = run_record(prep.req)
         writers[o["json"]] = lambda p: atomic_write_json(p, record)
         OutputGroup(writers, inputs=_inputs(prep.req), input_folders=[prep.req.scene_dir]).write(writers)
     record["timings"] = dict(prep.timer.timings)

@@ -90,9 +90,10 @@ def _read_response(response):
 
 
 def find_lights(source, output, overlay=None, panorama_out=None, response=None, max_lights: int = 16,
-               panorama_width: int = 1024, progress: bool = True) -> dict:
+               panorama_width: int = 1024, progress: bool = True, run: dict | None = None) -> dict:
     """``sunlit lights``: a scan folder or one HDR panorama -> a lights file (+ overlay, panorama);
-    ``max_lights`` and ``panorama_width`` as :class:`sunlit.options.LightsRequest` checked them.
+    ``max_lights`` and ``panorama_width`` as :class:`sunlit.options.LightsRequest` checked them;
+    ``run``: the record of the run (:func:`sunlit.io.run_record.run_record`), kept in the file.
 
     Everything is checked before anything is written; the outputs are written all or none.
     """
@@ -137,6 +138,8 @@ def find_lights(source, output, overlay=None, panorama_out=None, response=None, 
         result = lights_from_panorama(pano, params)
     result.timings["total"] = time.perf_counter() - t_all
     rec = result.to_json()
+    if run is not None:
+        rec["run"] = run
     writers = {output: lambda p: atomic_write_json(p, rec)}
     if overlay is not None:
         writers[overlay] = lambda p: write_picture(p, draw_lights(result))
