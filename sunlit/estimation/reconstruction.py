@@ -61,6 +61,8 @@ class Reconstruction:
     visibility: np.ndarray        # (N, V) bool: point i is in view j's track
     unregistered: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
+    colmap: object = None         # the engine's model (a pycolmap.Reconstruction, COLMAP's world), kept for output
+    scale: float = 1.0            # this world's scale over the COLMAP model's (:meth:`scaled`)
 
     def view(self, name: str) -> int:
         """The index of the view called ``name``."""
@@ -78,7 +80,7 @@ class Reconstruction:
             M[:3, 3] *= s
             views.append(View(v.name, v.camera, M, v.image))
         return Reconstruction(views, self.points * s, self.colors, self.visibility, self.unregistered,
-                              self.timings)
+                              self.timings, self.colmap, self.scale * s)
 
 
 def photo_paths(folder) -> list:
@@ -155,7 +157,7 @@ def from_pycolmap(rec, photos: dict, read_image) -> Reconstruction:
             vis.append(row)
     unregistered = sorted(set(photos) - {v.name for v in views})
     return Reconstruction(views, np.array(pts).reshape(-1, 3), np.array(cols, np.uint8).reshape(-1, 3),
-                          np.array(vis, bool).reshape(len(vis), len(views)), unregistered)
+                          np.array(vis, bool).reshape(len(vis), len(views)), unregistered, colmap=rec)
 
 
 def structure_from_motion(paths, read_image, max_size: int = 1600, max_features: int = 8192,
@@ -305,7 +307,7 @@ def densify(rec: Reconstruction, stride: int = 2, max_fb_px: float = 0.75, max_r
         keep = np.random.default_rng(seed).choice(len(P) - n_sfm, max_points, replace=False) + n_sfm
         sel = np.concatenate([np.arange(n_sfm), np.sort(keep)])
         P, C, Vis = P[sel], C[sel], Vis[sel]
-    return Reconstruction(rec.views, P, C, Vis, rec.unregistered, rec.timings)
+    return Reconstruction(rec.views, P, C, Vis, rec.unregistered, rec.timings, rec.colmap, rec.scale)
 
 
 def update_visibility(rec: Reconstruction, vertices, faces, tol: float = 0.01) -> np.ndarray:
@@ -330,6 +332,38 @@ def update_visibility(rec: Reconstruction, vertices, faces, tol: float = 0.01) -
     return vis
 
 
+def write_colmap_model(rec: Reconstruction, folder) -> Path:
+    """The engine's model of ``rec`` in COLMAP's binary format (``cameras.bin``, ``images.bin``,
+    ``points3D.bin``: what COLMAP's GUI imports and ``--colmap`` reads back) in ``folder``, in
+    ``rec``'s world (COLMAP's scaled by ``rec.scale``); its cameras as COLMAP estimated them (the
+    photos' distortion kept), its images only those among the views."""
+    pycolmap = _pycolmap()
+    model = pycolmap.Reconstruction(rec.colmap)
+    names = {v.name for v in rec.views}
+    for iid in [i for i, im in model.images.items() if im.name not in names]:
+        model.deregister_image(iid)
+    model.transform(pycolmap.Sim3d(float(rec.scale), pycolmap.Rotation3d(), np.zeros(3)))
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    model.write_binary(str(folder))
+    return folder
+
+
+def _check_model_matches(model, d: Path, photos: dict) -> None:
+    """Every image of a ``--colmap`` model (:class:`sunlit.io.colmap.ColmapModel`) is one of the
+    photos, at its camera's size - else one InputFileError before any photo is read."""
+    from sunlit.io.images import image_size
+    for im in sorted(model.images.values(), key=lambda im: im.name):
+        if im.name not in photos:
+            raise InputFileError(f"--colmap {d}: its image {im.name!r} is not among the photos "
+                                 f"({', '.join(sorted(photos))}); give the model of these photos")
+        cam = model.cameras[im.camera_id]
+        w, h = image_size(photos[im.name])
+        if (w, h) != (cam.width, cam.height):
+            raise InputFileError(f"--colmap {d}: its image {im.name!r} is {cam.width} x {cam.height} pixels, the "
+                                 f"photo {photos[im.name]} is {w} x {h}; give the model of these photos")
+
+
 def read_colmap(model_dir, paths, read_image) -> Reconstruction:
     """An existing COLMAP model (``cameras``, ``images``, ``points3D``; text or binary) of the photos
     ``paths`` (matched by file name). Its files are checked in Python first
@@ -344,6 +378,8 @@ def read_colmap(model_dir, paths, read_image) -> Reconstruction:
     if model_format(d) is None:
         raise InputFileError(f"--colmap {d}: no COLMAP model (cameras/images/points3D .txt or .bin)")
     model = read_colmap_files(d, points=True, flag="--colmap")
+    photos = {Path(p).name: Path(p) for p in paths}
+    _check_model_matches(model, d, photos)
     with tempfile.TemporaryDirectory(prefix="sunlit-colmap-") as td:
         for f in model.files():
             os.symlink(f.resolve(), Path(td) / f.name)
@@ -354,7 +390,6 @@ def read_colmap(model_dir, paths, read_image) -> Reconstruction:
             text = str(e).strip().splitlines()
             raise InputFileError(f"--colmap {d}: not a readable COLMAP model ({text[0] if text else type(e).__name__})"
                                  ) from None
-    photos = {Path(p).name: Path(p) for p in paths}
     out = from_pycolmap(rec, photos, read_image)
     if len(out.views) < 3:
         raise InputFileError(f"--colmap {d}: {len(out.views)} of its images are among the photos; need 3")
@@ -362,4 +397,4 @@ def read_colmap(model_dir, paths, read_image) -> Reconstruction:
 
 
 __all__ = ["PHOTO_SUFFIXES", "Reconstruction", "View", "densify", "from_pycolmap", "neighbour_pairs", "photo_paths",
-           "read_colmap", "structure_from_motion", "update_visibility"]
+           "read_colmap", "structure_from_motion", "update_visibility", "write_colmap_model"]

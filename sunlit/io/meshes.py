@@ -280,15 +280,18 @@ def check_mesh_references(path, inside, embedded: bool = False, flag: str | None
 
 
 def write_ply_points(path, xyz, rgb, normals):
-    """An ASCII PLY of points with normals and 8-bit colours."""
-    P, N = np.asarray(xyz, np.float64), np.asarray(normals, np.float64)
-    C = np.asarray(rgb, np.uint8)
-    head = (f"ply\nformat ascii 1.0\nelement vertex {len(P)}\nproperty float x\nproperty float y\nproperty float z\n"
+    """A binary little-endian PLY of points: float32 ``x y z``, ``nx ny nz`` and uchar ``red green blue``."""
+    P, N = np.asarray(xyz, np.float64).reshape(-1, 3), np.asarray(normals, np.float64).reshape(-1, 3)
+    C = np.asarray(rgb, np.uint8).reshape(-1, 3)
+    head = (f"ply\nformat binary_little_endian 1.0\nelement vertex {len(P)}\n"
+            "property float x\nproperty float y\nproperty float z\n"
             "property float nx\nproperty float ny\nproperty float nz\n"
             "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n")
-    rows = [f"{p[0]:.6g} {p[1]:.6g} {p[2]:.6g} {n[0]:.4f} {n[1]:.4f} {n[2]:.4f} {c[0]} {c[1]} {c[2]}"
-            for p, n, c in zip(P, N, C)]
-    Path(path).write_text(head + "\n".join(rows) + "\n")
+    rows = np.zeros(len(P), dtype=[("p", "<f4", 3), ("n", "<f4", 3), ("c", "u1", 3)])
+    rows["p"], rows["n"], rows["c"] = P, N, C
+    with open(path, "wb") as f:
+        f.write(head.encode("ascii"))
+        f.write(rows.tobytes())
 
 
 __all__ = ["write_ply_points", "MESH_EXTENSIONS", "check_mesh_file", "check_mesh_references", "reference_outside"]

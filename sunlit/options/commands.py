@@ -184,7 +184,8 @@ VIEWS = Option("views", kind="names", metavar="A.png,B.png", type="tuple | None"
 REFERENCE_VIEW = Option("reference_view", metavar="A.png", type="str | None",
                         help="the photo whose camera space --envmap and --sun-dir are in (default: the first by name)")
 COLMAP = Option("colmap", kind="path", metavar="MODEL_DIR", type="Path | None",
-                help="an existing COLMAP model of the photos (text or binary) instead of running SfM")
+                help="an existing COLMAP model of the photos (text or binary; a layers folder's sparse/0) instead of "
+                     "running SfM; its images must be the photos (names and sizes)")
 INTRINSICS_MAX_SIZE = Option("max_size", kind="int", default=1600, metavar="PX", type="int",
                              check=number(64, MAX_SIZE_PX, integer=True), help="feature extraction at most PX pixels")
 SFM_THREADS = Option("sfm_threads", kind="int", default=1, metavar="N", type="int", check=check_sfm_threads,

@@ -29,7 +29,8 @@ The method as a sequence of named steps (:func:`decompose_views`):
                           (:mod:`sunlit.lighting.multiview.visibility`);
 6. ``layers_for_view``    §7 per view (:mod:`sunlit.lighting.multiview.propagation`);
 7. outputs per view: the four layers, a SPEC scene folder (depth and normals
-   from the proxy), a contact sheet; ``points.ply``, ``proxy.ply``, ``record.json``.
+   from the proxy, ``camera.json`` with ``world_to_camera``), a contact sheet; ``points.ply``,
+   ``proxy.ply`` (binary), ``sparse/0/`` (the COLMAP model, binary), ``record.json``.
 """
 from __future__ import annotations
 
@@ -255,6 +256,7 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
 
     from sunlit.io.images import write_exr
     from sunlit.io.outputs import check_output_folder, write_folder_atomically
+    from sunlit.io.run_record import run_record
     from sunlit.io.scene_folder import SceneFolder, write_scene_folder
     from sunlit.lighting.envmap.equirect import rotate_envmap
     out = Path(req.output)
@@ -291,7 +293,7 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
                   "iterations": st.visibility.iterations, "points_used": int(st.visibility.used.sum())},
               "environment": "--envmap" if req.envmap is not None else "a Perez sky fitted to the photos' sky",
               "sun_direction_source": "--sun-dir" if req.sun_dir is not None else "the views' shadows and the proxy",
-              "reference_view": ref.name, "views": {}, "timings": t}
+              "reference_view": ref.name, "views": {}, "timings": t, "run": run_record(req)}
     if st.sun_estimate is not None:
         se = st.sun_estimate
         record["sun_from_shadows"] = {"z": se.score, "log_step": se.step, "points": se.points,
@@ -302,14 +304,19 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
                              "ground_radiance": st.sky.ground.tolist()}
 
     def write(d):
+        from dataclasses import replace
+
+        from sunlit.estimation.reconstruction import write_colmap_model
         from sunlit.io.meshes import write_ply_points
         from sunlit.io.scan import write_ply_mesh
         write_ply_points(d / "points.ply", rec.points, rec.colors, normals)
         write_ply_mesh(d / "proxy.ply", V, F)
+        write_colmap_model(rec, d / "sparse" / "0")          # COLMAP's GUI and --colmap read it
         for n, (view, layers, depth, nrm, n_px) in results.items():
             vd = d / Path(n).stem
             R = view.world_to_camera[:3, :3]
-            sf = SceneFolder(path=None, image=view.image, camera=view.camera, depth=depth, normal=nrm,
+            cam = replace(view.camera, world_to_camera=view.world_to_camera)     # SPEC camera.json
+            sf = SceneFolder(path=None, image=view.image, camera=cam, depth=depth, normal=nrm,
                              albedo=layers["reflectance"], shading=layers["total"], shading_sun=layers["sun"],
                              shading_env=layers["sky"] + layers["indirect"],
                              envmap=rotate_envmap(st.env_world, R).astype(np.float32),

@@ -170,3 +170,158 @@ def test_bad_input_is_one_line_and_writes_nothing(capture, tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and msg in err[0], err
         assert not out.exists() and not list(tmp_path.glob("out.tmp-*"))
+
+
+# --- the layers folder as SPEC and COLMAP users read it ---------------------------------------------
+
+PLY_TYPES = {"char": "i1", "uchar": "u1", "short": "<i2", "ushort": "<u2", "int": "<i4", "uint": "<u4",
+             "float": "<f4", "double": "<f8"}
+
+
+def read_binary_ply(path):
+    """PLY as its format's description defines it (header lines, then the elements' rows), read here:
+    {element: (count, [property words])} and the body's bytes."""
+    data = path.read_bytes()
+    end = data.index(b"end_header\n") + len(b"end_header\n")
+    lines = data[:end].decode("ascii").splitlines()
+    assert lines[0] == "ply" and lines[1] == "format binary_little_endian 1.0", lines[:2]
+    elements = {}
+    for line in lines[2:-1]:
+        w = line.split()
+        if w[0] == "element":
+            elements[w[1]] = (int(w[2]), [])
+            last = w[1]
+        elif w[0] == "property":
+            elements[last][1].append(w[1:])
+    return elements, data[end:]
+
+
+def read_layers_plys(layers):
+    """points.ply and proxy.ply of a layers folder read by the format's definition, checked against the
+    record; the points' xyz."""
+    rec = json.loads((layers / "record.json").read_text())
+    els, body = read_binary_ply(layers / "points.ply")
+    n, props = els["vertex"]
+    assert [p[-1] for p in props] == ["x", "y", "z", "nx", "ny", "nz", "red", "green", "blue"]
+    dtype = np.dtype([(p[-1], PLY_TYPES[p[0]]) for p in props])
+    assert n == rec["points"] and len(body) == n * dtype.itemsize
+    pts = np.frombuffer(body, dtype)
+    xyz = np.stack([pts["x"], pts["y"], pts["z"]], -1)
+    nrm = np.linalg.norm(np.stack([pts["nx"], pts["ny"], pts["nz"]], -1), axis=1)
+    assert np.isfinite(xyz).all() and (np.abs(nrm - 1) < 1e-3).sum() >= rec["points_with_normals"]
+    els, body = read_binary_ply(layers / "proxy.ply")
+    (nv, vprops), (nf, fprops) = els["vertex"], els["face"]
+    assert nv == rec["proxy"]["vertices"] and nf == rec["proxy"]["faces"]
+    assert [p[0] for p in vprops] == ["float"] * 3 and fprops == [["list", "uchar", "int", "vertex_indices"]]
+    V = np.frombuffer(body, "<f4", count=3 * nv).reshape(-1, 3)
+    faces = np.frombuffer(body[12 * nv:], [("n", "u1"), ("i", "<i4", 3)])
+    assert len(body) == 12 * nv + 13 * nf and (faces["n"] == 3).all()
+    assert faces["i"].min() >= 0 and faces["i"].max() < nv and np.isfinite(V).all()
+    return xyz
+
+
+def test_points_and_proxy_are_binary_ply(layers):
+    assert len(read_layers_plys(layers)) > 1000
+
+
+def test_camera_json_has_world_to_camera_as_spec_defines_it(layers, capture):
+    """SPEC: X_cam = world_to_camera @ [X_world, 1], OpenCV axes, row-major. The relative rotation of two
+    views does not depend on the SfM world's frame: it is the true one; the proxy's depth map of a view is
+    the z of the points that matrix puts in front of it."""
+    from sunlit.io.images import read_image
+    _, truth, _ = capture
+    cams = {n: json.loads((layers / n / "camera.json").read_text()) for n in ("v0", "v4")}
+    M = {n: np.asarray(c["world_to_camera"], np.float64) for n, c in cams.items()}
+    for m in M.values():
+        assert m.shape == (4, 4) and np.allclose(m[3], [0, 0, 0, 1])
+        assert np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3), atol=1e-9) and np.linalg.det(m[:3, :3]) > 0
+    rel = M["v4"][:3, :3] @ M["v0"][:3, :3].T
+    rel_true = truth["v4.png"][0][:3, :3] @ truth["v0.png"][0][:3, :3].T
+    ang = np.degrees(np.arccos(np.clip((np.trace(rel.T @ rel_true) - 1) / 2, -1, 1)))
+    assert ang < 2.0, ang                                       # 0.86; read as camera-to-world: 79
+    centre = {n: -m[:3, :3].T @ m[:3, 3] for n, m in M.items()}
+    true_c = {n: -truth[f"{n}.png"][0][:3, :3].T @ truth[f"{n}.png"][0][:3, 3] for n in M}
+    ratio = np.linalg.norm(centre["v4"] - centre["v0"]) / np.linalg.norm(true_c["v4"] - true_c["v0"])
+    assert 0.8 < ratio < 1.25, ratio                          # metric by the eye-level prior
+    xyz = read_layers_plys(layers)
+    Kv = np.asarray(cams["v4"]["K"])
+    Xc = xyz @ M["v4"][:3, :3].T + M["v4"][:3, 3]
+    front = Xc[:, 2] > 0
+    uv = Xc[front] @ Kv.T
+    uv = uv[:, :2] / uv[:, 2:]
+    inside = (uv[:, 0] >= 0) & (uv[:, 0] < W) & (uv[:, 1] >= 0) & (uv[:, 1] < H)
+    assert inside.mean() > 0.5
+    depth = read_image(layers / "v4" / "depth.exr")[..., 0]
+    col, row = np.floor(uv[inside]).astype(int).T
+    d, z = depth[row, col], Xc[front][inside, 2]
+    ok = d > 0
+    assert ok.mean() > 0.8 and np.median(np.abs(d[ok] - z[ok]) / z[ok]) < 0.03
+
+
+def test_the_colmap_model_is_kept_and_reads_in_pycolmap(layers):
+    pycolmap = pytest.importorskip("pycolmap")
+    rec = json.loads((layers / "record.json").read_text())
+    sparse = layers / "sparse" / "0"
+    # what COLMAP 3.12+ writes: the three model files (older COLMAP reads these) and rigs / frames
+    assert {"cameras.bin", "images.bin", "points3D.bin"} <= {p.name for p in sparse.iterdir()}
+    model = pycolmap.Reconstruction(str(sparse))
+    by_name = {im.name: im for im in model.images.values()}
+    assert sorted(by_name) == rec["registered"] and model.num_points3D() > 20
+    for n in ("v0", "v4"):
+        cam = json.loads((layers / n / "camera.json").read_text())
+        im = by_name[f"{n}.png"]
+        assert np.allclose(im.cam_from_world().matrix(), np.asarray(cam["world_to_camera"])[:3], atol=1e-9)
+        c = model.cameras[im.camera_id]
+        assert (c.width, c.height) == (cam["width"], cam["height"]) == (W, H)
+        f, cx, cy = c.params[:3]
+        assert np.allclose(np.asarray(cam["K"]), [[f, 0, cx], [0, f, cy], [0, 0, 1]], atol=1e-9)
+
+
+def test_the_kept_model_passed_back_gives_the_same_cameras(capture, layers, tmp_path, monkeypatch):
+    import hashlib
+
+    import sunlit
+    from sunlit.cli import build_parser
+    from sunlit.io.run_record import options_json
+    from sunlit.options import INTRINSICS, IntrinsicsRequest
+    from sunlit.options.schema import values_from_args
+    d, _, sun_cam = capture
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "again"
+    sparse = layers / "sparse" / "0"
+    assert main(["intrinsics", str(d / "photos"), "--colmap", str(sparse), "--envmap", str(d / "probe.exr"),
+                 "--sun-dir", ",".join(f"{x:.6f}" for x in sun_cam), "--sun-irradiance", str(E), "--views", "v0.png",
+                 "--rays", "8", "--visibility", "proxy", "--no-progress", "-o", str(out)]) == 0
+    a = json.loads((layers / "v0" / "camera.json").read_text())
+    b = json.loads((out / "v0" / "camera.json").read_text())
+    assert np.allclose(a["K"], b["K"], atol=1e-9) and (a["width"], a["height"]) == (b["width"], b["height"])
+    assert np.allclose(a["world_to_camera"], b["world_to_camera"], atol=1e-7)
+    run = json.loads((out / "record.json").read_text())["run"]          # the record of this run
+    assert run["sunlit_version"] == sunlit.__version__ and run["called_as"] == "command line"
+    rows = {r["path"]: r for r in run["inputs"]}
+    for f in [*sorted((d / "photos").iterdir()), d / "probe.exr", *sorted(sparse.iterdir())]:
+        assert rows[str(f)]["sha256"] == hashlib.sha256(f.read_bytes()).hexdigest(), f
+    o = run["options"]
+    assert o["colmap"] == str(sparse) and o["rays"] == 8 and o["max_size"] == 1600 and o["sfm_threads"] == 1
+    values = values_from_args(build_parser().parse_args(run["command_line"][1:]), INTRINSICS)
+    assert json.loads(json.dumps(options_json(IntrinsicsRequest.of(**values)))) == o
+
+
+def test_a_colmap_model_of_other_photos_is_one_line(capture, layers, tmp_path, capsys):
+    import cv2
+    d, _, sun_cam = capture
+    sun = ",".join(f"{x:.6f}" for x in sun_cam)
+    renamed, resized = tmp_path / "renamed", tmp_path / "resized"
+    renamed.mkdir()
+    resized.mkdir()
+    for p in sorted((d / "photos").iterdir()):
+        (renamed / f"w{p.name}").write_bytes(p.read_bytes())
+        (resized / p.name).write_bytes(p.read_bytes())
+    cv2.imwrite(str(resized / "v3.png"), cv2.resize(cv2.imread(str(d / "photos" / "v3.png")), (160, 120)))
+    for photos, msg in ((renamed, "'v0.png' is not among the photos"), (resized, "'v3.png' is 320 x 240 pixels")):
+        out = tmp_path / "out"
+        assert main(["intrinsics", str(photos), "--colmap", str(layers / "sparse" / "0"), "--envmap",
+                     str(d / "probe.exr"), "--sun-dir", sun, "--no-progress", "-o", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("sunlit: error: --colmap") and msg in err[0], err
+        assert not out.exists() and not list(tmp_path.glob("out.tmp-*"))
