@@ -562,11 +562,11 @@ def make_benchmark(out, *, progress: bool = False, **options) -> dict:
     req = _options.BenchMakeRequest.of(out=out, **options)
     if req.kind == "scan":
         from sunlit.bench.scans import make_scan_benchmark
-        return make_scan_benchmark(req.out, req.cases, seed=req.seed, res=req.res, samples=req.samples,
-                                   frames=req.frames, progress=progress)
+        return _with_run(req, make_scan_benchmark(req.out, req.cases, seed=req.seed, res=req.res,
+                                                  samples=req.samples, frames=req.frames, progress=progress))
     from sunlit.bench.make import make_benchmark as run
-    return run(req.out, req.cases, seed=req.seed, kind=req.kind, res=req.res, samples=req.samples,
-               meshes_dir=req.meshes, progress=progress)
+    return _with_run(req, run(req.out, req.cases, seed=req.seed, kind=req.kind, res=req.res, samples=req.samples,
+                              meshes_dir=req.meshes, progress=progress))
 
 
 @_with_options(_options.BENCH_RUN, skip=("dir",))
@@ -599,8 +599,10 @@ def run_benchmark(folder, *, progress: bool = False, **options) -> dict:
         from sunlit.bench.scans import run_scan_benchmark
         return run_scan_benchmark(req.dir, limit=req.limit, progress=progress)
     from sunlit.bench.run import run_benchmark as run
+    from sunlit.io.run_record import run_record
+    record = run_record(options=req)                    # its inputs: the cases' scene files (not the results)
     return run(req.dir, req.method, req.mode, samples=req.samples, limit=req.limit, jobs=req.jobs, fresh=req.fresh,
-               progress=progress, options=req.options, tag=req.tag)
+               progress=progress, options=req.options, tag=req.tag, run=record)
 
 
 # ---------------------------------------------------------------------------
@@ -633,8 +635,8 @@ def demo(*, progress: bool = False, **options) -> dict:
     """
     from sunlit.bench.demo import run_demo
     req = _options.DemoRequest.of(**options)
-    return run_demo(req.output, size=req.size, samples=req.samples, ground_truth=req.ground_truth,
-                    progress=progress)
+    return _with_run(req, run_demo(req.output, size=req.size, samples=req.samples, ground_truth=req.ground_truth,
+                                   progress=progress))
 
 
 @_with_options(_options.STUDIO)

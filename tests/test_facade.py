@@ -51,7 +51,11 @@ def test_load_scene_and_estimate_sun(floor_scene, capsys):
     write_exr(floor_scene / "shading.exr", s)
     rec = sunlit.estimate_sun(scene=floor_scene)
     assert main(["sun", "--scene", str(floor_scene)]) == 0
-    assert json.loads(capsys.readouterr().out) == json.loads(json.dumps(rec))
+    printed = json.loads(capsys.readouterr().out)
+    run, run_py = printed.pop("run"), rec.pop("run")        # how each was called: the only difference
+    assert printed == json.loads(json.dumps(rec))
+    assert (run["called_as"], run_py["called_as"]) == ("command line", "python")
+    assert run["inputs"] == run_py["inputs"] and run["options"] == run_py["options"]
 
 
 def test_render_is_the_renderer(floor_scene):
@@ -113,15 +117,17 @@ def test_calibrate_and_decompose_match_the_command_line(floor_scene, box_room, t
     write_image(photo, np.clip(box_room.image, 0, 1))
     rec = sunlit.calibrate(photo, max_size=160, camera_height=1.4)
     assert main(["calibrate", str(photo), "--max-size", "160", "--camera-height", "1.4"]) == 0
-    assert json.loads(capsys.readouterr().out) == json.loads(json.dumps(rec))
+    printed = json.loads(capsys.readouterr().out)
+    assert printed.pop("run")["options"] == rec.pop("run")["options"]      # how each was called differs
+    assert printed == json.loads(json.dumps(rec))
     assert rec["camera_height"] == 1.4
     _same_error(capsys, lambda: sunlit.calibrate(photo, fov_deg=50, K=(30, 30, 16, 12)),
                 ["calibrate", str(photo), "--fov", "50", "--K", "30,30,16,12"], "--fov or --K")
     rec = sunlit.decompose(output=tmp_path / "py", scene=floor_scene, method="retinex")
     assert main(["decompose", "--scene", str(floor_scene), "--method", "retinex", "-o", str(tmp_path / "cli")]) == 0
     cli = json.loads(capsys.readouterr().out)
-    assert {k: v for k, v in cli.items() if k != "folder"} == {k: v for k, v in json.loads(json.dumps(rec)).items()
-                                                              if k != "folder"}
+    assert {k: v for k, v in cli.items() if k not in ("folder", "run")} == {
+        k: v for k, v in json.loads(json.dumps(rec)).items() if k not in ("folder", "run")}
     np.testing.assert_array_equal(read_image(tmp_path / "py" / "albedo.exr"),
                                   read_image(tmp_path / "cli" / "albedo.exr"))
     _same_error(capsys, lambda: sunlit.decompose(output=tmp_path / "x"), ["decompose", "-o", str(tmp_path / "x")],

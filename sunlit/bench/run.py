@@ -422,9 +422,11 @@ def _fmt(x, nd=3):
     return "—" if x is None or (isinstance(x, float) and not np.isfinite(x)) else f"{x:.{nd}f}"
 
 
-def write_tables(root: Path, out_dir: Path, method: str, mode: str, rows: list, summary: dict):
+def write_tables(root: Path, out_dir: Path, method: str, mode: str, rows: list, summary: dict,
+                 run: dict | None = None):
     atomic_write_json(out_dir / "results.json", {"method": method, "mode": mode,
-                                                 "summary": summary, "cases": rows})
+                                                 "summary": summary, "cases": rows,
+                                                 **({"run": run} if run is not None else {})})
     keys = sorted({k for r in rows for k in r}, key=lambda k: (k.startswith("t_"), k))
     buf = io.StringIO(newline="")
     w = csv.DictWriter(buf, fieldnames=keys)
@@ -502,12 +504,14 @@ def _run_case_safely(args):
 
 def run_benchmark(root, method: str, mode: str = "given", samples: int = 32, limit: int | None = None,
                   jobs: int = 1, fresh: bool = False, progress: bool = True,
-                  options: dict | None = None, tag: str | None = None) -> dict:
+                  options: dict | None = None, tag: str | None = None, run: dict | None = None) -> dict:
     """Score ``method`` in ``mode`` on every case of ``root``. ``jobs`` > 1 runs
     cases in parallel processes, splitting the cores between them. Results of
     an earlier run with the same samples are reused unless ``fresh``.
     ``options`` are extra InsertRequest fields (an ablation); ``tag`` names
-    the run's folder ``METHOD-MODE-TAG`` so it does not overwrite the default."""
+    the run's folder ``METHOD-MODE-TAG`` so it does not overwrite the default. ``run``: the run's
+    record (:func:`sunlit.io.run_record.run_record`), kept in results.json with the cases' scene
+    files as its inputs."""
     root = Path(root)
     if method not in methods():
         raise ParameterError(f"--method must be one of {', '.join(methods())}, got {method!r}")
@@ -549,6 +553,10 @@ def run_benchmark(root, method: str, mode: str = "given", samples: int = 32, lim
     rows.sort(key=lambda r: r["case"])
     summary = summarise(rows)
     summary.update(failed=failures, skipped=problems, wall_s=time.perf_counter() - t0, samples=samples)
-    write_tables(root, out_dir, method + (f" ({tag})" if tag else ""), mode, rows, summary)
+    if run is not None:
+        from sunlit.io.run_record import inputs_json
+        run = {**run, "inputs": inputs_json([("scene", c.scene) for c in cases])}
+    write_tables(root, out_dir, method + (f" ({tag})" if tag else ""), mode, rows, summary, run)
     contact_sheet(cases, out_dir, out_dir / "contact_sheet.png")
-    return {"results": str(out_dir), **{k: v for k, v in summary.items() if k != "by_material"}}
+    return {"results": str(out_dir), **{k: v for k, v in summary.items() if k != "by_material"},
+            **({"run": run} if run is not None else {})}

@@ -100,9 +100,10 @@ def options_json(request) -> dict:
 
 
 def folder_files(folder: Path, option: str = "") -> list[Path]:
-    """The files a run reads in an input folder: a scene folder's SPEC files (``--scene``), else
+    """The files a run reads in an input folder: a scene folder's SPEC files (``--scene``; a benchmark
+    case's ``scene``), else
     every regular file under it (sorted, at most :data:`MAX_FOLDER_FILES`)."""
-    if option == "--scene":
+    if option in ("--scene", "scene"):
         return [folder / n for n in SCENE_FILES if (folder / n).is_file()]
     out = []
     for root, dirs, files in os.walk(folder):

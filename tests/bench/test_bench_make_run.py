@@ -3,6 +3,7 @@ identities, the modes hide what they should, bad cases are reported by name,
 and scoring writes the tables."""
 import json
 import shutil
+from pathlib import Path
 
 import bpy  # noqa: F401  (a hard dependency: fail, do not skip, if it is broken)
 import numpy as np
@@ -102,3 +103,29 @@ def test_outdoor_cases_hold_spec_identities(tmp_path):
     assert summary["identity_check_failures"] == []
     checks = json.loads((tmp_path / "case_000" / "case.json").read_text())["checks"]
     assert checks["I_eq_AS_max_rel_err"] <= 0.01 and checks["shading_split_max_abs_err"] <= 1e-5
+
+
+def test_results_json_records_the_run(tiny_bench, monkeypatch, capsys):
+    """results.json's run (docs/SPEC.md "The run record"): the command line, the version, the cases'
+    scene files with their SHA-256, the options after defaults, and the command line parsed again
+    gives those options."""
+    import hashlib
+
+    import sunlit
+    from sunlit import options as opt
+    from sunlit.cli import build_parser
+    from sunlit.io.run_record import options_json
+    from sunlit.options.schema import values_from_args
+    monkeypatch.chdir(tiny_bench)
+    assert main(["bench", "run", ".", "--samples", "2", "--limit", "1", "-q"]) == 0
+    capsys.readouterr()
+    run = json.loads((tiny_bench / "results" / "projective-given" / "results.json").read_text())["run"]
+    assert run["sunlit_version"] == sunlit.__version__ and run["command_line"][:3] == ["sunlit", "bench", "run"]
+    scene = tiny_bench / "case_000" / "scene"
+    rows = {r["path"]: r for r in run["inputs"]}
+    assert len(rows) == len([p for p in scene.iterdir() if p.is_file()])
+    for p in scene.iterdir():
+        assert rows[str(Path("case_000") / "scene" / p.name)]["sha256"] == hashlib.sha256(p.read_bytes()).hexdigest()
+    assert run["options"]["samples"] == 2 and run["options"]["mode"] == "given" and run["options"]["jobs"] == 1
+    values = values_from_args(build_parser().parse_args(run["command_line"][1:]), opt.BENCH_RUN)
+    assert json.loads(json.dumps(options_json(opt.BenchRunRequest.of(**values)))) == run["options"]

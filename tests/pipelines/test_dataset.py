@@ -45,6 +45,36 @@ def made(inputs, tmp_path_factory, synth_scan):
     return out
 
 
+def test_dataset_json_records_the_run(inputs, made):
+    """dataset.json's run (docs/SPEC.md "The run record"): the command line, the version, every input file
+    with its SHA-256, the options after defaults; the recipe's fields as they were."""
+    import hashlib
+
+    import sunlit
+    from sunlit import options as opt
+    from sunlit.cli import build_parser
+    from sunlit.io.run_record import options_json
+    from sunlit.options.schema import values_from_args
+    rec = json.loads((made / "dataset.json").read_text())
+    assert {"version", "options", "scans", "objects"} <= set(rec)
+    run = rec["run"]
+    assert run["called_as"] == "command line" and run["sunlit_version"] == sunlit.__version__
+    scans, objects = inputs
+    files = [p for p in [*sorted(scans.rglob("*")), *sorted(objects.rglob("*"))] if p.is_file()]
+    rows = {r["path"]: r for r in run["inputs"]}
+    assert len(files) > 3 and set(rows) == {str(p) for p in files}
+    for p in files:
+        assert rows[str(p)]["sha256"] == hashlib.sha256(p.read_bytes()).hexdigest(), p
+    o = run["options"]
+    assert o["options"]["frames_per_scan"] == 2 and o["options"]["seed"] == rec["options"]["seed"] and o["jobs"] == 1
+    values = values_from_args(build_parser().parse_args(run["command_line"][1:]), opt.DATASET_MAKE)
+    lo, hi = opt.parse_range(values.pop("objects_per_frame"))     # as `dataset make` turns its flags into a request
+    req = opt.DatasetMakeRequest(scans=values.pop("scans"), objects=values.pop("objects"), output=values.pop("output"),
+                                 jobs=values.pop("jobs"), ray=values.pop("ray"), progress=values.pop("progress"),
+                                 options=opt.DatasetOptions.of(objects_min=lo, objects_max=hi, **values))
+    assert json.loads(json.dumps(options_json(req))) == o
+
+
 def test_bop_layout_poses_on_the_floor_and_a_clean_check(made, synth_scan, capsys):
     d = bop.chunk_dir(made, 0)
     gt = json.loads((d / "scene_gt.json").read_text())
