@@ -28,6 +28,7 @@ import dataclasses
 import hashlib
 import math
 import os
+import sys
 from pathlib import Path
 
 #: How the current run was called: ("command line", argv) or ("python", call text); None: not known.
@@ -143,7 +144,9 @@ def run_record(request=None, inputs=None, options=None) -> dict:
     """The ``run`` object (module docstring) of ``request`` (an option group): its input paths
     (``inputs``: (option, path) pairs instead, or besides when ``request`` is given) and its options
     (``options``: a JSON-ready dict instead)."""
-    from sunlit import __version__
+    # sunlit.__version__: the package is imported before any of its modules (read so, not imported, since
+    # the package's facade imports the layers above this one)
+    __version__ = sys.modules["sunlit"].__version__
     called = _CALLED.get()
     how, what = called if called is not None else ("python", None)
     pairs = list(request.paths(output=False)) if request is not None and hasattr(request, "paths") else []
