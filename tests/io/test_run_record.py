@@ -50,7 +50,7 @@ def test_sha256_is_of_the_bytes_streamed_in_blocks(tmp_path):
     data = np.random.default_rng(0).integers(0, 256, 3 * (1 << 20) + 17, dtype=np.uint8).tobytes()
     (tmp_path / "f").write_bytes(data)
     assert file_sha256(tmp_path / "f", block=1 << 16) == hashlib.sha256(data).hexdigest()
-    assert file_sha256(tmp_path / "f") == "%s" % hashlib.sha256(data).hexdigest()
+    assert file_sha256(tmp_path / "f") == hashlib.sha256(data).hexdigest()
 
 
 def test_insert_json_records_the_run(floor_scene, tmp_path, monkeypatch):
