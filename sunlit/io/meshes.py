@@ -279,6 +279,33 @@ def check_mesh_references(path, inside, embedded: bool = False, flag: str | None
     return path
 
 
+def referenced_files(path, limit: int = 256) -> list[Path]:
+    """The files a mesh names that are there, each once (glTF/GLB buffers and images, an OBJ's
+    ``mtllib`` files and the texture maps of those): what an importer reads besides ``path``
+    (the run record hashes them). Names that are not files, or that cannot be read, are left out."""
+    path = Path(path)
+    kind = {".gltf": "gltf", ".glb": "gltf", ".obj": "obj", ".mtl": "mtl"}.get(path.suffix.lower())
+    todo, seen, out = ([(path, kind)] if kind else []), {path.resolve()}, []
+    while todo and len(out) < limit:
+        here, kind = todo.pop()
+        try:
+            refs = _references(here, kind, None)
+        except (InputFileError, OSError):
+            continue
+        for _, ref in refs:
+            named = here.parent / urllib.parse.unquote(ref) if kind == "gltf" else here.parent / ref
+            try:
+                if _option_word(ref) or not named.is_file() or named.resolve() in seen:
+                    continue
+            except (OSError, ValueError):
+                continue
+            seen.add(named.resolve())
+            out.append(named)
+            if named.suffix.lower() == ".mtl":
+                todo.append((named, "mtl"))
+    return out[:limit]
+
+
 def write_ply_points(path, xyz, rgb, normals):
     """A binary little-endian PLY of points: float32 ``x y z``, ``nx ny nz`` and uchar ``red green blue``."""
     P, N = np.asarray(xyz, np.float64).reshape(-1, 3), np.asarray(normals, np.float64).reshape(-1, 3)
@@ -294,4 +321,5 @@ def write_ply_points(path, xyz, rgb, normals):
         f.write(rows.tobytes())
 
 
-__all__ = ["write_ply_points", "MESH_EXTENSIONS", "check_mesh_file", "check_mesh_references", "reference_outside"]
+__all__ = ["write_ply_points", "MESH_EXTENSIONS", "check_mesh_file", "check_mesh_references", "reference_outside",
+           "referenced_files"]

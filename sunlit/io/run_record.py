@@ -122,14 +122,16 @@ def input_entry(option: str, path) -> dict:
 
 
 def inputs_json(inputs) -> list[dict]:
-    """``(option, path)`` pairs as :func:`input_entry` rows, folders as their files; paths that
-    are not there (a folder's missing optional file, a name that is not a file) are left out."""
+    """``(option, path)`` pairs as :func:`input_entry` rows, folders as their files, a mesh with the
+    files it names (an OBJ's MTL and textures, a glTF's buffers and images); paths that are not
+    there (a folder's missing optional file, a name that is not a file) are left out."""
+    from sunlit.io.meshes import referenced_files
     rows, seen = [], set()
     for option, path in inputs:
         if path is None:
             continue
         p = Path(path)
-        files = folder_files(p, option) if p.is_dir() else [p] if p.is_file() else []
+        files = folder_files(p, option) if p.is_dir() else [p, *referenced_files(p)] if p.is_file() else []
         for f in files:
             key = os.path.realpath(f)
             if key in seen:

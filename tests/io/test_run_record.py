@@ -113,3 +113,22 @@ def test_lights_file_records_the_run(tmp_path, monkeypatch):
     args = replayed(run)
     values = values_from_args(args, opt.LIGHTS)
     assert as_json(opt.LightsRequest.of(**values)) == run["options"]
+
+
+def test_a_mesh_input_lists_the_files_it_names(tmp_path):
+    """An OBJ's MTL and its texture, a glTF's buffer and image (not its data: URI), each with its SHA-256;
+    a name that is not there is left out."""
+    from sunlit.io.run_record import inputs_json
+    (tmp_path / "tex").mkdir()
+    (tmp_path / "tex" / "wood.png").write_bytes(b"\x89PNG fake texture")
+    (tmp_path / "m.mtl").write_bytes(b"newmtl wood\nmap_Kd -s 1 1 1 tex/wood.png\n")
+    (tmp_path / "a.obj").write_bytes(b"mtllib m.mtl missing.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl wood\nf 1 2 3\n")
+    (tmp_path / "b.bin").write_bytes(bytes(range(36)))
+    (tmp_path / "b.gltf").write_text(json.dumps({
+        "asset": {"version": "2.0"}, "buffers": [{"uri": "b.bin", "byteLength": 36}],
+        "images": [{"uri": "tex/wood.png"}, {"uri": "data:image/png;base64,AAAA"}]}))
+    rows = inputs_json([("--object", tmp_path / "a.obj"), ("--object", tmp_path / "b.gltf")])
+    got = [(Path(r["path"]).relative_to(tmp_path).as_posix(), r["sha256"]) for r in rows]
+    want = ["a.obj", "m.mtl", "tex/wood.png", "b.gltf", "b.bin"]       # wood.png once, though named twice
+    assert got == [(n, sha(tmp_path / n)) for n in want]
+    assert all(r["option"] == "--object" for r in rows)
