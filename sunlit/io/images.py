@@ -662,3 +662,13 @@ def exif_fov_deg(path) -> float | None:
     if not 8.0 <= f35 <= 2000.0:
         return None
     return float(np.degrees(2.0 * np.arctan(0.5 * np.hypot(36.0, 24.0) / f35)))
+
+
+def write_sheet(path, images):
+    """Linear images side by side as one sRGB picture, each tone-mapped by its own 99th percentile
+    (the layers of a view: photo, reflectance, sun, sky, indirect)."""
+    tiles = []
+    for a in images:
+        s = max(float(np.percentile(a, 99)), 1e-6)
+        tiles.append(np.clip(linear_to_srgb(np.clip(a / s, 0, 1)) * 255 + 0.5, 0, 255).astype(np.uint8))
+    write_picture(path, np.concatenate(tiles, axis=1))

@@ -21,10 +21,9 @@ The method as a sequence of named steps (:func:`decompose_views`):
                           (:mod:`sunlit.lighting.multiview.sky`); ``sun_step``:
                           the sun's direction, when not given, from the views'
                           shadows and the proxy (:mod:`sunlit.lighting.sun.multiview`);
-                          the sun's irradiance given, or
-                          estimated from the ground points the proxy puts in the sun
-                          and in shadow (:func:`sunlit.lighting.multiview.illumination.sun_irradiance_from_points`; the
-                          paper uses a gray card);
+                          the sun's irradiance given, or from the ground points the proxy
+                          puts in sun and in shadow (:func:`sunlit.lighting.multiview.illumination.
+                          sun_irradiance_from_points`; the paper uses a gray card);
 4. the illumination      §5 at the points
                           (:mod:`sunlit.lighting.multiview.illumination`);
 5. ``visibility_step``    §6: the sun visibility refined from the proxy's shadow rays
@@ -32,7 +31,8 @@ The method as a sequence of named steps (:func:`decompose_views`):
                           (:mod:`sunlit.lighting.multiview.visibility`);
 6. ``layers_for_view``    §7 per view (:mod:`sunlit.lighting.multiview.propagation`);
 7. outputs per view: the four layers, a SPEC scene folder (depth and normals
-   from the proxy), a contact sheet; ``points.ply``, ``proxy.ply``, ``record.json``.
+   from the proxy, ``camera.json`` with ``world_to_camera``), a contact sheet; ``points.ply``,
+   ``proxy.ply`` (binary), ``sparse/0/`` (the COLMAP model, binary), ``record.json``.
 """
 from __future__ import annotations
 
@@ -156,18 +156,6 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
     return {"reflectance": R, "sun": S_sun, "sky": S_sky, "indirect": S_ind, "total": S}, int(len(np.unique(idx)))
 
 
-def contact_sheet(layers, path):
-    """The view and its layers side by side (each tone-mapped by its own 99th percentile)."""
-    from sunlit.colour import linear_to_srgb
-    from sunlit.io.images import write_picture
-    tiles = []
-    for k in ("photo", "reflectance", "sun", "sky", "indirect"):
-        a = layers[k]
-        s = max(float(np.percentile(a, 99)), 1e-6)
-        tiles.append(np.clip(linear_to_srgb(np.clip(a / s, 0, 1)) * 255 + 0.5, 0, 255).astype(np.uint8))
-    write_picture(path, np.concatenate(tiles, axis=1))
-
-
 @dataclass
 class MethodState:
     """What the steps found (for the outputs and the benchmark's baselines)."""
@@ -264,8 +252,9 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
     """Steps 1-7; the output folder is written complete or not at all. Returns the record."""
     from tqdm import tqdm
 
-    from sunlit.io.images import write_exr
+    from sunlit.io.images import write_exr, write_sheet
     from sunlit.io.outputs import check_output_folder, write_folder_atomically
+    from sunlit.io.run_record import run_record
     from sunlit.io.scene_folder import SceneFolder, write_scene_folder
     from sunlit.lighting.envmap.equirect import rotate_envmap
     out = Path(req.output)
@@ -287,14 +276,13 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
     except BaseException:
         bar.close()                  # its last state before the error line, not after it
         raise
-    rec, up, normals, keep, (V, F), E, ref, results = (st.rec, st.up, st.normals, st.keep, st.proxy,
-                                                       st.sun_irradiance, st.ref, st.results)
-    l_world, names = st.sun_world, [v.name for v in st.rec.views]
+    rec, up, normals, keep, (V, F), E, ref, results, l_world, names = (
+        st.rec, st.up, st.normals, st.keep, st.proxy, st.sun_irradiance, st.ref, st.results, st.sun_world,
+        [v.name for v in st.rec.views])
     record = {"method": "rich-intrinsics", "registered": names, "unregistered": rec.unregistered,
               "points": int(len(rec.points)), "points_with_normals": int(keep.sum()),
               "proxy": {"vertices": int(len(V)), "faces": int(len(F))},
-              "up_world": up.tolist(), "sun_direction_world": l_world.tolist(),
-              "sun_irradiance": E.tolist(),
+              "up_world": up.tolist(), "sun_direction_world": l_world.tolist(), "sun_irradiance": E.tolist(),
               "sun_irradiance_source": "--sun-irradiance" if req.sun_irradiance is not None
               else "the probe's sun disk" if st.probe_sun is not None and st.probe_sun.irradiance is not None
               else "ground points in sun and shadow",
@@ -305,7 +293,7 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
               "sun_direction_source": "--sun-dir" if req.sun_dir is not None else "the probe's sun disk"
               if st.sun_estimate is None else "the views' shadows and the proxy",
               **({"envmap_sun": st.probe_sun.record} if st.probe_sun is not None else {}),
-              "reference_view": ref.name, "views": {}, "timings": t}
+              "reference_view": ref.name, "views": {}, "timings": t, "run": run_record(req)}
     if st.sun_estimate is not None:
         se = st.sun_estimate
         record["sun_from_shadows"] = {"z": se.score, "log_step": se.step, "points": se.points,
@@ -316,14 +304,19 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
                              "ground_radiance": st.sky.ground.tolist()}
 
     def write(d):
+        from dataclasses import replace
+
+        from sunlit.estimation.reconstruction import write_colmap_model
         from sunlit.io.meshes import write_ply_points
         from sunlit.io.scan import write_ply_mesh
         write_ply_points(d / "points.ply", rec.points, rec.colors, normals)
         write_ply_mesh(d / "proxy.ply", V, F)
+        write_colmap_model(rec, d / "sparse" / "0")          # COLMAP's GUI and --colmap read it
         for n, (view, layers, depth, nrm, n_px) in results.items():
             vd = d / Path(n).stem
             R = view.world_to_camera[:3, :3]
-            sf = SceneFolder(path=None, image=view.image, camera=view.camera, depth=depth, normal=nrm,
+            cam = replace(view.camera, world_to_camera=view.world_to_camera)     # SPEC camera.json
+            sf = SceneFolder(path=None, image=view.image, camera=cam, depth=depth, normal=nrm,
                              albedo=layers["reflectance"], shading=layers["total"], shading_sun=layers["sun"],
                              shading_env=layers["sky"] + layers["indirect"],
                              envmap=rotate_envmap(st.env_world, R).astype(np.float32),
@@ -331,7 +324,7 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
             write_scene_folder(vd, sf, image_format="exr")
             for k in ("reflectance", "sun", "sky", "indirect"):
                 write_exr(vd / f"{k}.exr", layers[k])
-            contact_sheet(layers, vd / "layers.png")
+            write_sheet(vd / "layers.png", [layers[k] for k in ("photo", "reflectance", "sun", "sky", "indirect")])
             record["views"][n] = {"folder": vd.name, "constrained_pixels": n_px,
                                   "points_seen": int(rec.visibility[:, rec.view(n)].sum())}
         (d / "record.json").write_text(json.dumps(record, indent=2))
