@@ -87,6 +87,27 @@ class Plane:
         return t1, t2
 
 
+def z_up_frame(plane: Plane) -> np.ndarray:
+    """``world_from_camera`` (4 x 4, rigid): camera space (OpenCV axes) to a
+    Z-up world in the camera's units whose ground is ``plane`` at z = 0, the
+    origin at ``plane.point`` and +Y the camera's viewing direction along the
+    ground (its -y, "up in the photo", when it looks straight down), +X to its
+    right. +Z is the normal on the camera's side, so the camera stands at
+    ``z = |n . C + d|``, its height above the ground (Blender's convention,
+    and fSpy's importer's).
+    """
+    n = plane.normal if plane.signed_distance(np.zeros(3)) >= 0 else -plane.normal
+    f = np.array([0.0, 0.0, 1.0]) - n[2] * n
+    if np.linalg.norm(f) < 1e-6:
+        f = np.array([0.0, -1.0, 0.0]) - (-n[1]) * n
+    f /= np.linalg.norm(f)
+    R = np.stack([np.cross(f, n), f, n])      # rows: the world's axes in camera space (r x f = n)
+    M = np.eye(4)
+    M[:3, :3] = R
+    M[:3, 3] = -R @ plane.point
+    return M
+
+
 def ray_plane_intersection(origins: np.ndarray, directions: np.ndarray,
                            plane: Plane) -> tuple[np.ndarray, np.ndarray]:
     """Intersect rays ``X(t) = o + t dir`` with a plane.

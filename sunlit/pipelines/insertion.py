@@ -34,7 +34,7 @@ from sunlit.estimation.photo_only import complete_scene, needs_estimation
 from sunlit.estimation.sun import check_sun_lines, given_sun_direction, scene_sun, sun_from_lines
 from sunlit.geometry.layout import room_box
 from sunlit.geometry.placement import Placement, changed_region, object_corners, placement_matrix
-from sunlit.geometry.plane import Plane, plane_at, plane_depth_map, plane_receiver_mask, receiver_pixels
+from sunlit.geometry.plane import Plane, plane_at, plane_depth_map, plane_receiver_mask, receiver_pixels, z_up_frame
 from sunlit.io.atomic import atomic_write_json
 from sunlit.io.images import check_drawing, write_image, write_mask_png
 from sunlit.io.meshes import check_mesh_file
@@ -240,7 +240,10 @@ def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None,
             valid = receiver_pixels(prep.scene.camera, prep.scene.depth, plane)
     if prep.lamps:
         envmap = without_lamps(envmap, prep.lamps, plane.point)
-    return Scene(camera=prep.scene.camera,
+    # with --blend the render is built in the .blend's Z-up world, so that the .blend re-renders it
+    # sample for sample (a turned world samples its lights differently: the same image, other noise)
+    world = z_up_frame(plane) if req.blend is not None else None
+    return Scene(camera=prep.scene.camera, world_from_camera=world,
                  objects=[SceneObject(mesh_path=req.placement.mesh, transform=prep.object_to_camera,
                                       material=req.placement.material)],
                  plane=ProxyPlane(point=plane.point, normal=plane.normal, albedo=albedo,

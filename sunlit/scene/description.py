@@ -524,6 +524,9 @@ class Scene:
     sky: GradientSky | None = None
     catchers: list = field(default_factory=list)     # ShadowCatcher meshes (a scanned room)
     composite: PhotoComposite | None = None          # the photo it is composited into (the .blend hand-off)
+    # the rigid 4 x 4 camera space -> world frame the renderer builds the scene in (None: camera space);
+    # the passes are the same up to sampling noise, Position returned in camera space
+    world_from_camera: np.ndarray | None = None
 
     def __post_init__(self):
         if self.envmap is not None and self.sky is not None:

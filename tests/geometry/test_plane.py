@@ -209,3 +209,23 @@ def test_plane_at_a_silhouette_takes_the_surface_normal_not_the_filtered_mix():
     w = np.where(depth > 0, 1 / np.where(depth > 0, depth, 1), 0)
     e = _depth_edge(w, 0.02)
     assert not e[24:-1, 60:-1].any() and e[30, c]
+
+
+@pytest.mark.parametrize("normal", [[0.0, -1.0, -0.3], [0.2, -0.9, 0.1], [0.0, 0.0, -1.0], [0.0, 1.0, 0.4]])
+def test_z_up_frame_puts_the_ground_at_z0_and_the_camera_above_it(normal):
+    from sunlit.geometry.plane import z_up_frame
+    plane = Plane(point=[0.3, 1.2, 4.0], normal=normal)
+    M = z_up_frame(plane)
+    R = M[:3, :3]
+    assert np.allclose(R @ R.T, np.eye(3)) and np.linalg.det(R) == pytest.approx(1.0)
+    t1, t2 = plane.basis()
+    ground = plane.point + np.outer([2.0, -1.0, 0.5], t1) + np.outer([1.0, 3.0, -2.0], t2)
+    assert np.allclose((ground @ R.T + M[:3, 3])[:, 2], 0.0)
+    assert np.allclose(M[:3, 3] - (-R @ plane.point), 0.0) and np.allclose(R @ plane.point + M[:3, 3], 0.0)
+    cam = M[:3, 3]                                   # the camera centre (the origin) in the world
+    assert cam[2] == pytest.approx(abs(plane.signed_distance(np.zeros(3))))
+    forward = R @ [0.0, 0.0, 1.0]
+    if abs(forward[2]) < 0.999:                      # the view along the ground is +Y
+        assert forward[0] == pytest.approx(0.0, abs=1e-12) and forward[1] > 0
+    else:                                            # looking straight down: up in the photo is +Y
+        assert (R @ [0.0, -1.0, 0.0])[1] > 0.99

@@ -13,6 +13,7 @@ import numpy as np
 from sunlit.errors import ParameterError
 from sunlit.io.atomic import exit_on_signal
 from sunlit.render.cycles.arrays import image_from_array
+from sunlit.render.cycles.frame import world_from_camera
 from sunlit.render.cycles.scene import build_scene
 from sunlit.render.cycles.session import quiet_blender, render_folder, reset_scene
 
@@ -75,7 +76,9 @@ def add_photo_compositor(sc, comp, tmpdir: Path):
     with the shadow-catcher pass, the shadow refinement's ratio, the receiver
     and the depth test), so that rendering the saved .blend gives the composite
     sunlit writes. Blender 5 compositing is a node group assigned to the scene
-    whose Group Output "Image" is the render result."""
+    whose Group Output "Image" is the render result. The depth test compares
+    the depth map with the camera-space z of the Position pass (world
+    positions; see :mod:`.frame`)."""
     ng = bpy.data.node_groups.new("sunlit composite", "CompositorNodeTree")
     ng.interface.new_socket("Image", in_out="OUTPUT", socket_type="NodeSocketColor")
     sc.compositing_node_group = ng
@@ -94,12 +97,11 @@ def add_photo_compositor(sc, comp, tmpdir: Path):
         R = _mix(ng, _weight_image(ng, comp.lit, "refine_lit", tmpdir), R, Rk)
     receiver = ones if comp.receiver is None else comp.receiver
     R = _mix(ng, _weight_image(ng, receiver, "receiver", tmpdir), (1.0, 1.0, 1.0), R)
-    sep = _node(ng, "ShaderNodeSeparateXYZ")
-    ng.links.new(rl.outputs["Position"], sep.inputs[0])
     if comp.depth is not None:
         d = _weight_image(ng, comp.depth, "depth", tmpdir)
+        z = _camera_z(sc, ng, rl.outputs["Position"])
         hidden = _math(ng, "MULTIPLY", _math(ng, "GREATER_THAN", d, 0.0),
-                       _math(ng, "LESS_THAN", d, _math(ng, "MULTIPLY", sep.outputs["Z"], 0.99)))
+                       _math(ng, "LESS_THAN", d, _math(ng, "MULTIPLY", z, 0.99)))
         v = _math(ng, "SUBTRACT", 1.0, hidden)
     else:
         v = _math(ng, "ADD", 0.0, 1.0)
@@ -111,6 +113,20 @@ def add_photo_compositor(sc, comp, tmpdir: Path):
     return ng
 
 
+def _camera_z(sc, ng, position):
+    """The camera-space z (depth along the optical axis) of a world ``position`` socket."""
+    M = world_from_camera(sc)
+    if M is None:
+        sep = _node(ng, "ShaderNodeSeparateXYZ")
+        ng.links.new(position, sep.inputs[0])
+        return sep.outputs["Z"]
+    C = np.linalg.inv(M)          # camera_from_world; z_cam = C[2, :3] . P + C[2, 3]
+    dot = _node(ng, "ShaderNodeVectorMath", operation="DOT_PRODUCT")
+    ng.links.new(position, dot.inputs[0])
+    dot.inputs[1].default_value = tuple(float(x) for x in C[2, :3])
+    return _math(ng, "ADD", dot.outputs["Value"], float(C[2, 3]))
+
+
 def save_blend(scene, path, tmpdir: str | os.PathLike | None = None) -> None:
     """The insertion scene as a .blend for Blender 5: the Cycles scene
     :func:`build_scene` makes (camera with the photo's intrinsics, proxy plane
@@ -119,11 +135,26 @@ def save_blend(scene, path, tmpdir: str | os.PathLike | None = None) -> None:
     turned off), the photo as the camera's background image, and the
     compositor of ``scene.composite`` (:func:`add_photo_compositor`), every
     image packed into the file. Rendering it (F12, or :func:`render_blend`)
-    gives the composite."""
+    gives the composite.
+
+    The world is the one an artist expects (:func:`sunlit.geometry.plane.z_up_frame`):
+    Z up, metric (the scene's units), the ground (the proxy plane) at z = 0
+    with the origin where the object stands, the camera above it at its
+    height, +Y the camera's view along the ground; the envmap turned with it
+    by a Mapping node. The scene's ``sunlit_world_from_camera`` holds the
+    4 x 4 camera-space (OpenCV) -> world matrix, row-major."""
+    from sunlit.geometry.plane import Plane, z_up_frame
     path = Path(path)
+    M = scene.world_from_camera
+    if M is None and scene.plane is not None:
+        M = z_up_frame(Plane(scene.plane.point, scene.plane.normal))
     with render_folder(tmpdir) as td:
         sc = reset_scene()
-        stretched = build_scene(sc, scene, td)
+        stretched = build_scene(sc, scene, td, world_from_camera=M)
+        sc.unit_settings.system = "METRIC"
+        sc.unit_settings.scale_length = 1.0
+        if M is not None:
+            sc["sunlit_world_from_camera"] = [float(x) for x in M.ravel()]
         if stretched:
             raise ParameterError("--blend needs square pixels (fx = fy in the camera): Blender's pixel aspect "
                                  "is not used for the hand-off")

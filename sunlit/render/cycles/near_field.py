@@ -11,6 +11,7 @@ import bpy
 import numpy as np
 
 from sunlit.render.cycles.arrays import image_from_array
+from sunlit.render.cycles.frame import camera_space_position
 from sunlit.render.cycles.materials import empty_material
 from sunlit.render.cycles.world import envmap_lookup
 
@@ -99,11 +100,10 @@ def add_room_box(sc, room, origin, envmap, tmpdir: Path):
             poly.flip()
     me.update()
     obj, nt, out = _glossy_and_transmission_emitter(sc, "room_box", me)
-    geo = nt.nodes.new("ShaderNodeNewGeometry")
     sub = nt.nodes.new("ShaderNodeVectorMath")
     sub.operation = "SUBTRACT"
     sub.inputs[1].default_value = tuple(float(x) for x in origin)
-    nt.links.new(geo.outputs["Position"], sub.inputs[0])
+    nt.links.new(camera_space_position(sc, nt), sub.inputs[0])
     image = bpy.data.images.get("envmap") or image_from_array(envmap.radiance, "envmap", tmpdir)
     env = envmap_lookup(nt, sub.outputs["Vector"], image)
     em = nt.nodes.new("ShaderNodeEmission")

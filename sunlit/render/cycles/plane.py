@@ -11,6 +11,7 @@ import bpy
 import numpy as np
 
 from sunlit.render.cycles.arrays import image_from_array
+from sunlit.render.cycles.frame import camera_space_position
 from sunlit.render.cycles.materials import principled_material
 
 
@@ -69,9 +70,8 @@ def add_plane(sc, plane, camera, tmpdir: Path):
         nt.links.new(lp.outputs["Diffuse Depth"], first.inputs[0])
         fac = _multiply(nt, either.outputs[0], first.outputs[0])
         # ... in front of the camera (behind it the window coordinates mirror)
-        geo = nt.nodes.new("ShaderNodeNewGeometry")
         sep = nt.nodes.new("ShaderNodeSeparateXYZ")
-        nt.links.new(geo.outputs["Position"], sep.inputs[0])
+        nt.links.new(camera_space_position(sc, nt), sep.inputs[0])
         ahead = nt.nodes.new("ShaderNodeMath")
         ahead.operation = "GREATER_THAN"
         ahead.inputs[1].default_value = 1e-3
@@ -86,7 +86,7 @@ def add_plane(sc, plane, camera, tmpdir: Path):
             nt.links.new(tc2.outputs["Window"], valid.inputs["Vector"])
             fac = _multiply(nt, fac, valid.outputs["Color"])
         if plane.radiance_beyond is not None:
-            fac = _times_outside_rectangle(nt, fac, plane.radiance_beyond, plane.radiance_inset)
+            fac = _times_outside_rectangle(sc, nt, fac, plane.radiance_beyond, plane.radiance_inset)
         mix = nt.nodes.new("ShaderNodeMixShader")
         nt.links.new(fac, mix.inputs["Fac"])
         nt.links.new(bsdf.outputs["BSDF"], mix.inputs[1])
@@ -106,16 +106,15 @@ def _multiply(nt, a, b):
     return node.outputs[0]
 
 
-def _times_outside_rectangle(nt, fac, slm, inset: float):
+def _times_outside_rectangle(sc, nt, fac, slm, inset: float):
     """``fac`` x (the shading point lies outside the sunlight map's
     rectangle, shrunk to ``inset`` of its size, projected along -v): the
     point's map coordinates are dot products with the map's axes
     (orthographic along v)."""
-    geo = nt.nodes.new("ShaderNodeNewGeometry")
     rel = nt.nodes.new("ShaderNodeVectorMath")
     rel.operation = "SUBTRACT"
     rel.inputs[1].default_value = tuple(float(x) for x in slm.center)
-    nt.links.new(geo.outputs["Position"], rel.inputs[0])
+    nt.links.new(camera_space_position(sc, nt), rel.inputs[0])
     inside = None
     for axis, size in ((slm.axis_x, slm.size[0]), (slm.axis_y, slm.size[1])):
         dot = nt.nodes.new("ShaderNodeVectorMath")

@@ -10,6 +10,7 @@ import numpy as np
 
 from sunlit.errors import ParameterError
 from sunlit.render.cycles.camera import setup_camera, setup_equirect_camera, square_pixel_camera
+from sunlit.render.cycles.frame import add_camera_space, move_to_world
 from sunlit.render.cycles.lights import add_lamp, add_sun, add_sunlight_map
 from sunlit.render.cycles.near_field import add_backdrop, add_room_box
 from sunlit.render.cycles.objects import add_catcher, add_object
@@ -21,14 +22,17 @@ from sunlit.render.cycles.world import set_world_envmap, set_world_sky
 from sunlit.render.result import RenderResult
 
 
-def build_scene(sc, scene, tmpdir: Path, light_groups: bool = False):
+def build_scene(sc, scene, tmpdir: Path, light_groups: bool = False, world_from_camera=None):
     """Translate a :class:`sunlit.scene.Scene` into the (fresh) Cycles scene
     ``sc``: camera, settings and passes, scenery, objects, proxy plane,
-    backdrop, lamps and portals, sunlight map, sun and the world. Returns
-    whether the camera was stretched to square pixels (see
-    :func:`square_pixel_camera`)."""
+    backdrop, lamps and portals, sunlight map, sun and the world; in camera
+    space, or moved by ``world_from_camera`` (4 x 4) into that world (see
+    :mod:`.frame`). Returns whether the camera was stretched to square pixels
+    (see :func:`square_pixel_camera`)."""
     from sunlit.scene.description import PanoramaCamera
     stretched = False
+    if world_from_camera is not None:
+        add_camera_space(sc, world_from_camera)
     if isinstance(scene.camera, PanoramaCamera):
         setup_equirect_camera(sc, scene.camera.position, scene.camera.width, scene.camera.height)
     else:
@@ -71,7 +75,22 @@ def build_scene(sc, scene, tmpdir: Path, light_groups: bool = False):
         for obj in sc.objects:
             if obj.type == "LIGHT":
                 obj.lightgroup = "sun" if obj.name in ("sun", "sunlight_map") else "env"
+    if world_from_camera is not None:
+        sc.view_layers[0].update()      # matrix_world of what was placed by rotation_euler / parent
+        move_to_world(sc)
     return stretched
+
+
+def _position_in_camera_space(position: np.ndarray, world_from_camera) -> np.ndarray:
+    """A world Position pass in camera space, ``R^T (P - t)``; where no surface
+    was hit (Position 0) it stays 0, as in a camera-space render."""
+    M = np.asarray(world_from_camera, np.float64)
+    P = position[..., :3].astype(np.float64)
+    cam = (P - M[:3, 3]) @ M[:3, :3]
+    cam[np.all(P == 0.0, axis=-1)] = 0.0
+    out = position.copy()
+    out[..., :3] = cam
+    return out
 
 
 def render_scene(scene, tmpdir: str | os.PathLike | None = None, progress: bool = False,
@@ -93,10 +112,12 @@ def render_scene(scene, tmpdir: str | os.PathLike | None = None, progress: bool 
     t0 = time.perf_counter()
     with render_folder(tmpdir) as td:
         sc = reset_scene()
-        stretched = build_scene(sc, scene, td, light_groups=light_groups)
+        stretched = build_scene(sc, scene, td, light_groups=light_groups, world_from_camera=scene.world_from_camera)
         timings["build"] = time.perf_counter() - t0
         t1 = time.perf_counter()
         passes = render_passes(sc, td, progress=progress)
+        if scene.world_from_camera is not None:
+            passes["Position"] = _position_in_camera_space(passes["Position"], scene.world_from_camera)
         timings["path_trace"] = time.perf_counter() - t1
         device = sc.get("sunlit_device", "cpu")
     if scene.settings.region is not None:
