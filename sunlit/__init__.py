@@ -262,7 +262,8 @@ def calibrate(image, **options) -> dict:
     """
     from sunlit.pipelines.photo import calibrate as run
     req = _options.CalibrateRequest.of(image=image, **options)
-    return run(req.image, req.photo, overlay=req.overlay, scene_out=req.scene_out, max_size=req.max_size)
+    return run(req.image, req.photo, overlay=req.overlay, scene_out=req.scene_out, max_size=req.max_size,
+               fspy_out=req.fspy_out)
 
 
 @_with_options(_options.DECOMPOSE, skip=("image", "output", "scene"))

@@ -19,7 +19,7 @@ from sunlit.options.schema import Option
 #: Every command's flags before the schema (a flag lost is a test failure).
 FLAGS = {
     'animate': (
-        '--K --adaptive-threshold --albedo --camera-height --decomposition --denoise-quality '
+        '--K --adaptive-threshold --albedo --camera --camera-height --decomposition --denoise-quality '
         '--depth-model --device --fov --full-frame --height --height-refs --intrinsics-model --jobs '
         '--layout --material-strokes --max-size --metallic --min-inv-rho --no-denoise --no-sky-sun '
         '--object/--mesh --path --plane-normal --plane-photo --roughness --samples --scene --seed '
@@ -32,7 +32,7 @@ FLAGS = {
         '--near-field --no-envmap-calibration --no-sky-sun --oracle-scale --plane-photo --samples '
         '--shadow-refine --shadows --unseen-fill --user-height-refs --user-sun-lines <dir>'),
     'calibrate': (
-        '--K --camera-height --fov --height-refs --max-size --scene-out -o/--output <image>'),
+        '--K --camera --camera-height --fov --fspy-out --height-refs --max-size --scene-out -o/--output <image>'),
     'dataset check': (
         '--limit --no-progress <dir>'),
     'dataset make': (
@@ -41,13 +41,13 @@ FLAGS = {
     'dataset show': (
         '--columns --count --width -o/--output <dir>'),
     'decompose': (
-        '--K --camera-height --fov --height-refs --max-size --method --scene -o/--output <image>'),
+        '--K --camera --camera-height --fov --height-refs --max-size --method --scene -o/--output <image>'),
     'demo': (
         '--no-ground-truth --samples --size -o/--output'),
     'edit': (
         '--albedo --recolour --sunset --view -o/--output <layers>'),
     'insert': (
-        '--K --adaptive-threshold --albedo --at --blend --camera-height --composite --decomposition '
+        '--K --adaptive-threshold --albedo --at --blend --camera --camera-height --composite --decomposition '
         '--denoise-quality --depth-model --device --diffusion-model --fov --full-frame --height '
         '--height-refs --intrinsics-model --layout --lights --lights-exposure --material-strokes '
         '--max-size --metallic --method --min-inv-rho --near-field --no-denoise --no-envmap-calibration '
@@ -89,7 +89,7 @@ def _flags(p) -> set:
 
 #: Flags added since the list above was taken: `sunlit sun` takes a bare photo, with insert's method and
 #: photo-only options.
-ADDED = {"sun": "--method --no-sky-sun --fov --K --camera-height --height-refs --plane-normal --depth-model "
+ADDED = {"sun": "--method --no-sky-sun --camera --fov --K --camera-height --height-refs --plane-normal --depth-model "
                 "--intrinsics-model --decomposition --layout --wall-lines"}
 
 

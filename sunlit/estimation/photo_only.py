@@ -39,27 +39,59 @@ import time
 
 import numpy as np
 
-from sunlit.errors import ParameterError
+from sunlit.errors import InputFileError, ParameterError
 from sunlit.options import PhotoOptions
 from sunlit.validate import check_pixel
 
 
-def needs_estimation(scene, plane_normal=None) -> bool:
+def needs_estimation(scene, plane_normal=None, camera=None) -> bool:
     """Whether the scene lacks a camera, geometry or intrinsic layers (or the
-    plane normal is overridden): what :func:`complete_scene` would do."""
+    plane normal is overridden, or an fSpy ``camera`` is given): what
+    :func:`complete_scene` would do."""
     return (scene.camera is None or scene.depth is None or scene.normal is None
-            or (scene.shading is None and scene.shading_sun is None) or plane_normal is not None)
+            or (scene.shading is None and scene.shading_sun is None) or plane_normal is not None
+            or camera is not None)
 
 
-def camera_step(scene, fov_deg=None, K=None, hint: str | None = None):
+def fspy_calibration(scene, path):
+    """``--camera FILE.fspy``: the camera matched in fSpy as the calibration
+    (:func:`sunlit.io.fspy.read_fspy`): its K scaled to the working size, the
+    rotation's columns fSpy's world axes, up its +Z, and the camera height
+    when the project has a reference distance. The project must be for the
+    photo's size."""
+    from sunlit.geometry.camera import Camera
+    from sunlit.geometry.vanishing import Calibration
+    from sunlit.io.fspy import read_fspy
+    if scene.camera is not None:
+        raise ParameterError(f"--camera {path} and the scene folder's camera.json both give the camera; leave "
+                             "one out")
+    fs = read_fspy(path, image_size=scene.original_size or (scene.width, scene.height))
+    K = fs.camera.K.copy()
+    K[:2] *= scene.scale
+    R = fs.camera.world_to_camera[:3, :3]
+    height = fs.camera_height
+    if height is not None and not height > 0:
+        raise InputFileError(f"--camera {path}: the camera is {height:.3g} m from fSpy's ground (z = 0), not above "
+                             "it; put the origin on the floor in fSpy")
+    return Calibration(camera=Camera(K=K, width=scene.width, height=scene.height), rotation=R.copy(),
+                       up=R[:, 2].copy(), up_axis=2, focal_source=f"fSpy {path}", segments=0, inliers=0,
+                       inlier_fraction=0.0, camera_height=height)
+
+
+def camera_step(scene, fov_deg=None, K=None, hint: str | None = None, fspy=None):
     """Vanishing-point calibration; the focal length is taken as known from
     camera.json, ``--K``/``--fov``, or a JPEG's EXIF 35 mm-equivalent focal
     length (in that order), else estimated from the lines. ``hint``: what the
     calling command offers instead when the lines give no up direction (the
-    calibration's message is then ``"<why>; <hint>"``)."""
+    calibration's message is then ``"<why>; <hint>"``). ``fspy``: an fSpy
+    project giving the whole calibration instead (:func:`fspy_calibration`)."""
     from sunlit.geometry.camera import K_from_fov
     from sunlit.geometry.vanishing import calibrate
     from sunlit.io.images import exif_fov_deg
+    if fspy is not None:
+        cal = fspy_calibration(scene, fspy)
+        scene.camera = cal.camera
+        return cal
     source = None
     if K is None and scene.camera is not None:
         K, source = scene.camera.K, "camera.json"
@@ -87,6 +119,8 @@ def camera_height_step(scene, cal, photo: PhotoOptions, layout=None):
     from sunlit.geometry.scale import CameraHeight, estimate_camera_height
     if photo.camera_height is not None:
         return CameraHeight(float(photo.camera_height), 0.0, [], "--camera-height")
+    if cal.camera_height is not None and not photo.height_refs:
+        return CameraHeight(float(cal.camera_height), 0.0, [], "fSpy reference distance")
     size = scene.original_size or (scene.width, scene.height)
     for i, (fx, fy, tx, ty, _) in enumerate(photo.height_refs or (), 1):      # clicks in the user's photo
         check_pixel(f"--height-refs (reference {i}) foot", (fx, fy), *size)
@@ -181,7 +215,7 @@ def complete_scene(scene, pixel, photo: PhotoOptions, at_label: str = "--at", la
     with seconds per step."""
     if pixel is None and photo.plane_normal is not None:
         raise ParameterError("--plane-normal is the normal at --at: give the pixel with --at COL,ROW")
-    need_cam = scene.camera is None
+    need_cam = scene.camera is None or photo.camera is not None
     need_geo = scene.depth is None or scene.normal is None
     need_int = scene.shading is None and scene.shading_sun is None   # a given sun shading is used as is
     rec, t = {"estimated": []}, {}
@@ -195,7 +229,7 @@ def complete_scene(scene, pixel, photo: PhotoOptions, at_label: str = "--at", la
     if need_cam or (need_geo and photo.depth_model is None):
         cal = timed("calibrate", camera_step, scene, photo.fov_deg, photo.K_matrix(scene.scale),
                     "give the camera and geometry with --scene DIR (camera.json, depth.exr, normal.exr) "
-                    "or a --depth-model FILE")
+                    "or a --depth-model FILE", photo.camera)
         rec.update(calibration=cal.to_json(), estimated=["camera"] if need_cam else [],
                    **({"calibration_notes": cal.notes} if cal.notes else {}))
     if need_geo:
@@ -214,5 +248,5 @@ def complete_scene(scene, pixel, photo: PhotoOptions, at_label: str = "--at", la
     return rec
 
 
-__all__ = ["camera_height_step", "camera_step", "complete_scene", "geometry_step", "intrinsics_step",
-           "needs_estimation", "plane_normal_step"]
+__all__ = ["camera_height_step", "camera_step", "complete_scene", "fspy_calibration", "geometry_step",
+           "intrinsics_step", "needs_estimation", "plane_normal_step"]

@@ -443,6 +443,7 @@ class Calibration:
     inliers: int                  # segments on the three vanishing points
     inlier_fraction: float        # of the detected segment length
     notes: list = field(default_factory=list)
+    camera_height: float | None = None   # known above the floor (an fSpy reference distance), scene units
 
     @property
     def floor_normal(self):

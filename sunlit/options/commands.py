@@ -8,6 +8,7 @@ from sunlit.errors import ParameterError
 from sunlit.options.insert import (
     CAMERA_HEIGHT,
     FOV,
+    FSPY_CAMERA,
     HEIGHT_REFS,
     IMAGE,
     METHOD,
@@ -25,7 +26,7 @@ PHOTO_SECTION = {"photo": "photo-only estimation (what the scene folder lacks)"}
 SHORT_MAX_SIZE = Option("max_size", kind="int", metavar="PX", type="int | None",
                         check=number(16, MAX_SIZE_PX, integer=True),
                         help="work at a long side of at most PX pixels")
-PHOTO_ONLY_SCALE = (FOV, K, CAMERA_HEIGHT, HEIGHT_REFS)
+PHOTO_ONLY_SCALE = (FSPY_CAMERA, FOV, K, CAMERA_HEIGHT, HEIGHT_REFS)
 NO_PROGRESS = Option("progress", kind="bool", default=True, flag="--no-progress", type="bool",
                      help="no progress bars")
 
@@ -35,7 +36,7 @@ class _PhotoScale(OptionGroup):
 
     @property
     def photo(self) -> PhotoOptions:
-        return PhotoOptions(fov_deg=self.fov_deg, K=self.K, camera_height=self.camera_height,
+        return PhotoOptions(camera=self.camera, fov_deg=self.fov_deg, K=self.K, camera_height=self.camera_height,
                             height_refs=self.height_refs)
 
     def validate(self):
@@ -99,13 +100,17 @@ CALIBRATE_OVERLAY = Option("overlay", kind="path", flag="--output", aliases=("-o
                            type="Path | None", output=True, help="draw lines, horizon, layout")
 SCENE_OUT = Option("scene_out", kind="path", metavar="DIR", type="Path | None", output=True,
                    help="write a SPEC scene folder (new, or an empty folder)")
+FSPY_OUT = Option("fspy_out", kind="path", metavar="FILE.fspy", type="Path | None", output=True,
+                  help="also write the calibration as an fSpy project (the photo inside, two vanishing points, the "
+                       "principal point, the origin on the floor and a 1 m reference distance) to check and "
+                       "correct in fSpy, then pass back with --camera")
 #: ``sunlit calibrate`` in the command line's order.
 CALIBRATE = (CALIBRATE_IMAGE, SHORT_MAX_SIZE, *PHOTO_ONLY_SCALE, CALIBRATE_OVERLAY,
-             SCENE_OUT)
+             SCENE_OUT, FSPY_OUT)
 
 
 class CalibrateRequest(_PhotoScale, options=(CALIBRATE_IMAGE, SHORT_MAX_SIZE, *PHOTO_ONLY_SCALE, CALIBRATE_OVERLAY,
-                                             SCENE_OUT)):
+                                             SCENE_OUT, FSPY_OUT)):
     """``sunlit calibrate``: camera, floor, horizon and layout of one photo."""
 
 

@@ -207,6 +207,10 @@ def check_height_refs(label, value) -> tuple:
 
 
 # photo: photo-only estimation
+FSPY_CAMERA = Option("camera", kind="path", metavar="FILE.fspy", group="photo", type="Path | None",
+                     help="the camera matched in fSpy (its .fspy project, for this photo): focal length, principal "
+                          "point, rotation (fSpy's +Z up) and, with a reference distance, the camera height - "
+                          "instead of the automatic calibration")
 FOV = Option("fov_deg", kind="float", flag="--fov", metavar="DEG", group="photo", type="float | None",
              check=number(1, 179, lo_open=True, hi_open=True),
              help="horizontal field of view, when camera.json is absent (otherwise from vanishing points)")
@@ -299,8 +303,8 @@ RENDER = (SAMPLES, SEED, DENOISE, DENOISE_QUALITY, FULL_FRAME, ADAPTIVE_THRESHOL
           THREADS, PROGRESS)
 ESTIMATION = (SUN_DIR, SUN_LINES, SHADOW_REFINE, CALIBRATE_ENVMAP, SUN_SIDE, UNSEEN_FILL, LIGHTS, LIGHTS_EXPOSURE,
               DIFFUSION_MODEL)
-PHOTO = (FOV, K, CAMERA_HEIGHT, HEIGHT_REFS, PLANE_NORMAL, DEPTH_MODEL, INTRINSICS_MODEL, DECOMPOSITION, LAYOUT,
-         WALL_LINES)
+PHOTO = (FSPY_CAMERA, FOV, K, CAMERA_HEIGHT, HEIGHT_REFS, PLANE_NORMAL, DEPTH_MODEL, INTRINSICS_MODEL, DECOMPOSITION,
+         LAYOUT, WALL_LINES)
 OUTDOOR_OPTIONS = (OUTDOOR_SUN_LINES, SUN_SCRIBBLES, SHADOW_SCRIBBLES, MATERIAL_STROKES, SHADOWS, MIN_INV_RHO,
                    PLANE_PHOTO, SKY_SUN, SPECULAR, SPECULAR_EXPONENT)
 
@@ -358,6 +362,8 @@ class PhotoOptions(OptionGroup, options=PHOTO):
             raise ParameterError("give --camera-height or --height-refs, not both")
         if self.fov_deg is not None and self.K is not None:
             raise ParameterError("give --fov or --K, not both")
+        if self.camera is not None and (self.fov_deg is not None or self.K is not None):
+            raise ParameterError("--camera FILE.fspy gives the focal length: leave out --fov and --K")
 
     def K_matrix(self, scale: float = 1.0):
         """``--K`` as a 3x3 matrix for an image scaled by ``scale``, or None."""

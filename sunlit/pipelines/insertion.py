@@ -136,7 +136,7 @@ def prepare(req: InsertRequest, mesh_bounds, extras=(), layout: str = "box",
         if needs_envmap:
             scene.require("envmap", why="the environment light at the insertion point")
     estimated = None
-    if needs_estimation(scene, req.photo.plane_normal):
+    if needs_estimation(scene, req.photo.plane_normal, req.photo.camera):
         with timer.stage("photo_only"):
             estimated = complete_scene(scene, pixel, req.photo, req.placement.at_label, req.photo.layout or layout)
     with timer.stage("plane"):

@@ -59,22 +59,54 @@ def draw_calibration(image, cal, layout, segs, path):
     _write_bgr(path, img)
 
 
+def fspy_camera(scene, cal, camera_height: float):
+    """The calibration as an fSpy project takes it (:func:`sunlit.io.fspy.fspy_state`): K at the photo's own
+    size, and a world with +Z up and the floor at z = 0 (``camera_height`` below the camera), its origin on
+    the floor where the photo sees it below its centre (at 85% of the height; else two camera heights
+    straight ahead), the floor's axes turned 45 degrees from the view so that both vanishing points are
+    finite (:func:`sunlit.geometry.plane.z_up_frame`, then the turn)."""
+    from sunlit.geometry.camera import Camera
+    from sunlit.geometry.plane import Plane, ray_plane_intersection, z_up_frame
+    floor = cal.floor_plane(camera_height)
+    K = cal.camera.K
+    t, hit = ray_plane_intersection(np.zeros(3), np.linalg.solve(K, [K[0, 2], 0.85 * scene.height, 1.0]), floor)
+    if not np.isfinite(t):
+        ahead = z_up_frame(floor)[1, :3]            # the view along the floor, in camera space
+        hit = floor.point + 2.0 * camera_height * ahead
+    M = z_up_frame(Plane(hit, cal.up))
+    c = np.sqrt(0.5)
+    M[:3] = np.array([[c, c, 0.0], [-c, c, 0.0], [0.0, 0.0, 1.0]]) @ M[:3]
+    K0 = K.copy()
+    K0[:2] /= scene.scale
+    W0, H0 = scene.original_size or (scene.width, scene.height)
+    return Camera(K=K0, width=W0, height=H0, world_to_camera=np.linalg.inv(M))
+
+
 def calibrate(image, photo: PhotoOptions | None = None, overlay=None, scene_out=None,
-                  max_size: int | None = None) -> dict:
+              max_size: int | None = None, fspy_out=None) -> dict:
     """Camera, up direction and layout of a photo; JSON record, optional
-    overlay picture and a SPEC scene folder (camera.json, depth.exr,
-    normal.exr and the image), written complete or not at all."""
+    overlay picture, a SPEC scene folder (camera.json, depth.exr,
+    normal.exr and the image) and an fSpy project (:func:`fspy_camera`, the
+    photo's file inside), written complete or not at all."""
     from sunlit.geometry.layout import estimate_layout
     from sunlit.geometry.vanishing import detect_segments
     photo = photo or PhotoOptions()
     _check_picture(overlay)
+    inputs = [image, photo.camera]
     if overlay is not None:
-        check_output_path(overlay, inputs=[image])
+        check_output_path(overlay, inputs=inputs)
     if scene_out is not None:
-        check_output_folder(scene_out, flag="--scene-out", inputs=[image])
+        check_output_folder(scene_out, flag="--scene-out", inputs=inputs)
+    if fspy_out is not None:
+        check_output_path(fspy_out, flag="--fspy-out", inputs=inputs)
+        if Path(fspy_out).suffix.lower() != ".fspy":
+            raise ParameterError(f"--fspy-out {fspy_out}: an fSpy project ends in .fspy")
+        if Path(image).suffix.lower() not in (".png", ".jpg", ".jpeg"):
+            raise ParameterError(f"--fspy-out {fspy_out}: fSpy opens PNG and JPEG photos, not {Path(image).name}")
     scene = load_scene_folder(None, image=image, max_size=max_size)
     cal = camera_step(scene, fov_deg=photo.fov_deg, K=photo.K_matrix(scene.scale),
-                      hint="calibration needs straight lines in the photo (walls, floor edges, windows)")
+                      hint="calibration needs straight lines in the photo (walls, floor edges, windows)",
+                      fspy=photo.camera)
     segs = detect_segments(scene.image)
     h0 = photo.camera_height if photo.camera_height is not None else CAMERA_HEIGHT_PRIOR[0]
     layout = estimate_layout(cal, scene.image, segs=segs, camera_height=h0)
@@ -85,6 +117,10 @@ def calibrate(image, photo: PhotoOptions | None = None, overlay=None, scene_out=
     rec.update({"camera_height": scale.height, "camera_height_estimate": scale.to_json(), "layout": layout.to_json(),
                 "floor_plane": {"point": cal.floor_plane(scale.height).point.tolist(),
                                 "normal": cal.floor_normal.tolist()}})
+    fspy_blob = None
+    if fspy_out is not None:              # made before anything is written: a refusal leaves nothing
+        from sunlit.io.fspy import fspy_bytes, fspy_state
+        fspy_blob = fspy_bytes(fspy_state(fspy_camera(scene, cal, scale.height)), Path(image).read_bytes())
     existed = scene_out is not None and Path(scene_out).exists()         # then empty (checked)
     if scene_out is not None:
         write_folder_atomically(scene_out, lambda d: write_scene_folder(d, SceneFolder(
@@ -100,6 +136,11 @@ def calibrate(image, photo: PhotoOptions | None = None, overlay=None, scene_out=
                     Path(scene_out).mkdir()
             raise
         rec["overlay"] = str(overlay)
+    if fspy_blob is not None:
+        from sunlit.io.atomic import atomic_output
+        with atomic_output(fspy_out) as tmp:
+            Path(tmp).write_bytes(fspy_blob)
+        rec["fspy"] = str(fspy_out)
     return rec
 
 
@@ -116,13 +157,13 @@ def decompose(image, out_dir, scene_dir=None, method="sun_matte", photo: PhotoOp
     from sunlit.lighting.decomposition import decompose as decompose_photo
     photo = photo or PhotoOptions()
     out_dir = Path(out_dir)
-    check_output_folder(out_dir, inputs=[image], input_folders=[scene_dir])
+    check_output_folder(out_dir, inputs=[image, photo.camera], input_folders=[scene_dir])
     scene = load_scene_folder(scene_dir, image=image, max_size=max_size)
     notes, labels = [], None
     if scene.normal is None:
         from sunlit.geometry.layout import estimate_layout
         try:
-            cal = camera_step(scene, fov_deg=photo.fov_deg, K=photo.K_matrix(scene.scale))
+            cal = camera_step(scene, fov_deg=photo.fov_deg, K=photo.K_matrix(scene.scale), fspy=photo.camera)
             labels = estimate_layout(cal, scene.image).labels      # the labels do not depend on the scale
         except ParameterError as exc:
             notes.append(f"no layout ({exc}); the photo is treated as one surface")

@@ -104,7 +104,7 @@ def estimate_sun(image, scene_dir, at=None, refine=True, overlay=None, max_size=
     if overlay is not None:
         if Path(overlay).suffix.lower() not in (".png", ".jpg", ".jpeg"):
             raise ParameterError(f"-o {overlay}: the overlay must be .png or .jpg")
-        check_output_path(overlay, inputs=[image], input_folders=[scene_dir])
+        check_output_path(overlay, inputs=[image, photo.camera], input_folders=[scene_dir])
     scene = load_scene_folder(scene_dir, image=image, max_size=max_size)
     outdoor = method == "outdoor"
     pixel = None
@@ -113,7 +113,7 @@ def estimate_sun(image, scene_dir, at=None, refine=True, overlay=None, max_size=
         x, y = scene.to_working(at)
         pixel = (min(int(x), scene.width - 1), min(int(y), scene.height - 1))
     estimated = None
-    if needs_estimation(scene, photo.plane_normal):
+    if needs_estimation(scene, photo.plane_normal, photo.camera):
         # a bare photo: the floor (or ground) kept at the clicked pixel; without one, the best-scoring layout
         label = "--at" if at is None else f"--at {at[0]:g},{at[1]:g}"
         estimated = complete_scene(scene, pixel, photo, label, photo.layout or ("ground" if outdoor else "box"))
