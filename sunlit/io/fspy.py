@@ -149,7 +149,8 @@ def camera_from_state(state: dict, path="FILE.fspy") -> tuple[Camera, float | No
                                                      atol=1e-4):
         raise _bad(path, "viewTransform is not the inverse of cameraTransform")
     R = c2w[:3, :3]
-    if not (np.allclose(R.T @ R, np.eye(3), atol=1e-4) and np.linalg.det(R) > 0) or np.any(c2w[3] != [0, 0, 0, 1]):
+    rigid = np.allclose(R.T @ R, np.eye(3), atol=1e-4) and np.linalg.det(R) > 0
+    if not rigid or not np.allclose(c2w[3], [0, 0, 0, 1]):
         raise _bad(path, "cameraTransform is not a rotation and a translation")
     base = state.get("calibrationSettingsBase") or {}
     metres = None
@@ -223,15 +224,15 @@ def fspy_state(camera: Camera) -> dict:
     if cam_pos[2] <= 0:
         raise ParameterError("the camera is not above the ground: no fSpy project")
     vps, axes, lines = [], [], []
-    for i, name in enumerate(("x", "y", "z")):
+    for i, name in enumerate(("x", "y")):
         d = R[:, i]                                  # the world axis in camera space
-        axes.append(_axis(name, d[2] >= 0))
-        if i < 2:
-            if abs(d[2]) < 1e-3:
-                raise ParameterError(f"the world's {name} axis is parallel to the image: its vanishing point is "
-                                     "at infinity, which fSpy cannot take")
-            vp = K @ (d if d[2] > 0 else -d)
-            vps.append(vp[:2] / vp[2])
+        axes.append(_axis(name, d[2] >= 0))          # fSpy's vanishing point: the direction ahead of the camera
+        if abs(d[2]) < 1e-3:
+            raise ParameterError(f"the world's {name} axis is parallel to the image: its vanishing point is "
+                                 "at infinity, which fSpy cannot take")
+        vp = K @ (d if d[2] > 0 else -d)
+        vps.append(vp[:2] / vp[2])
+    axes.append(_axis("z", (R[2, 0] >= 0) == (R[2, 1] >= 0)))     # fSpy's third axis: the first x the second
     # two ground lines along each axis, either side of the origin, their ends in front of the camera
     r = 0.25 * float(np.linalg.norm(cam_pos))
     for i in range(2):

@@ -178,6 +178,9 @@ def test_round_trip_and_fspys_own_solve_of_the_written_control_points(tmp_path):
     off = np.linalg.norm([x1[0] / 400 - cp["origin"]["x"], x1[1] / 300 - cp["origin"]["y"]])
     assert abs(cp["referenceDistanceHandleOffsets"][1]) == pytest.approx(off, rel=1e-6)
     base = state["calibrationSettingsBase"]
+    sign = {"P": 1, "N": -1}
+    third = sign[base["firstVanishingPointAxis"][1]] * sign[base["secondVanishingPointAxis"][1]]
+    assert state["cameraParameters"]["vanishingPointAxes"][2] == ("zPositive" if third > 0 else "zNegative")
     assert (base["referenceDistanceAxis"], base["referenceDistance"], base["referenceDistanceUnit"]) == \
         ("xPositive", 1.0, "Meters")
 
