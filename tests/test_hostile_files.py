@@ -444,12 +444,13 @@ def write_bop(root: Path, W=64, H=48):
     cv2.imwrite(str(d / "depth/000000.png"), depth)
     for sub in ("mask", "mask_visib"):
         cv2.imwrite(str(d / sub / "000000_000000.png"), m.astype(np.uint8) * 255)
-    (root / "camera.json").write_text(json.dumps({"cx": W / 2, "cy": H / 2, "fx": 80.0, "fy": 80.0, "width": W,
-                                                  "height": H, "depth_scale": 1.0}))
+    (root / "camera.json").write_text(json.dumps({"cx": (W - 1) / 2, "cy": (H - 1) / 2, "fx": 80.0, "fy": 80.0,
+                                                  "width": W, "height": H, "depth_scale": 1.0}))
     (root / "models").mkdir()
     bop.write_ply_mm(root / "models/obj_000001.ply", V, F)
     (root / "models/models_info.json").write_text(json.dumps({"1": bop.models_info(V)}))
-    (d / "scene_camera.json").write_text(json.dumps({"0": {"cam_K": K.ravel().tolist(), "depth_scale": 1.0,
+    cam_K = K - [[0, 0, 0.5], [0, 0, 0.5], [0, 0, 0]]     # BOP: integer coordinates are pixel centres
+    (d / "scene_camera.json").write_text(json.dumps({"0": {"cam_K": cam_K.ravel().tolist(), "depth_scale": 1.0,
                                                            "cam_R_w2c": np.eye(3).ravel().tolist(),
                                                            "cam_t_w2c": [0, 0, 0]}}))
     (d / "scene_gt.json").write_text(json.dumps({"0": [{"cam_R_m2c": R.ravel().tolist(), "cam_t_m2c": t.tolist(),
@@ -460,7 +461,7 @@ def write_bop(root: Path, W=64, H=48):
         "px_count_valid": int((m & (depth > 0)).sum()), "px_count_visib": int(m.sum()), "visib_fract": 1.0}]}))
     (d / "scene_gt_coco.json").write_text(json.dumps({"annotations": [{
         "id": 1, "image_id": 0, "category_id": 1, "iscrowd": 0, "area": int(m.sum()), "bbox": box,
-        "segmentation": bop.rle_encode(m), "gt_index": 0}]}))
+        "segmentation": bop.coco_rle(m), "gt_index": 0}]}))
     return root
 
 

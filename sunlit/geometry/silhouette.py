@@ -24,7 +24,8 @@ def posed_silhouette(V, F, K, W, H):
 
 
 def projected_silhouette(V_mm, F, R, t_mm, K, W, H, supersample: int = 16) -> np.ndarray:
-    """The model projected with ``cam_R_m2c``, ``cam_t_m2c`` and ``cam_K`` alone: a pixel is in
+    """The model projected with ``cam_R_m2c``, ``cam_t_m2c`` and ``K`` alone (SPEC's K: a BOP
+    ``cam_K`` goes through :func:`sunlit.io.bop.spec_K` first): a pixel is in
     when its centre (SPEC: ``(col + 0.5, row + 0.5)``) falls in a projected triangle in front
     of the camera. The triangles are filled by OpenCV at ``supersample`` times the resolution
     (its fill also takes the pixels an edge crosses, so at 1x the silhouette grows by about a

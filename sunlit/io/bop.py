@@ -15,12 +15,18 @@ Layout written by ``sunlit dataset make``::
         scene_gt.json                    {im: [{cam_R_m2c, cam_t_m2c (mm), obj_id}]}
         scene_gt_info.json               {im: [{bbox_obj, bbox_visib, px_count_all, px_count_valid,
                                                 px_count_visib, visib_fract}]}
-        scene_gt_coco.json               COCO instances (uncompressed RLE of mask_visib)
+        scene_gt_coco.json               COCO instances (pycocotools' RLE of mask_visib)
         frames/{im:06d}.json             one frame's record (the resume marker; gathered above)
 
 Rotations are row-major 9 numbers, boxes ``[x, y, w, h]`` in whole pixels of the
 mask (``[-1, -1, 0, 0]`` when empty), as the toolkit's loaders expect. ``sunlit dataset
 check`` is :mod:`sunlit.io.bop_check`, ``sunlit dataset show`` :mod:`sunlit.io.bop_sheet`.
+
+Pixel coordinates: BOP (bop_toolkit, BlenderProc) follows OpenCV, integer coordinates are
+pixel *centres* (a centred camera has ``cx = (W - 1) / 2``); sunlit's K (docs/SPEC.md) puts
+pixel (col, row)'s centre at (col + 0.5, row + 0.5). So ``cam_K`` (and camera.json's cx, cy)
+is SPEC's K with 0.5 subtracted from cx and cy (:func:`bop_K`), and a dataset read back
+gives SPEC cameras (:func:`spec_K`; :func:`read_scene_camera`'s ``K``).
 """
 from __future__ import annotations
 
@@ -55,38 +61,51 @@ def mask_bbox(mask) -> list:
     return [int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1)]
 
 
-def rle_encode(mask) -> dict:
-    """COCO's uncompressed RLE: run lengths in column-major order, starting with zeros."""
-    flat = np.asarray(mask, bool).ravel(order="F")
-    change = np.nonzero(np.diff(flat.astype(np.int8)))[0] + 1
-    edges = np.concatenate([[0], change, [flat.size]])
-    counts = np.diff(edges).tolist()
-    if flat.size and flat[0]:
-        counts = [0] + counts
-    return {"counts": [int(c) for c in counts], "size": [int(mask.shape[0]), int(mask.shape[1])]}
+#: SPEC's continuous image coordinate of a BOP (OpenCV) integer pixel coordinate: + 0.5
+BOP_TO_SPEC_PX = 0.5
+
+
+def bop_K(K) -> np.ndarray:
+    """BOP's ``cam_K`` of a SPEC K: cx, cy minus 0.5 (module docstring)."""
+    K = np.array(K, np.float64).reshape(3, 3)
+    K[0, 2] -= BOP_TO_SPEC_PX
+    K[1, 2] -= BOP_TO_SPEC_PX
+    return K
+
+
+def spec_K(cam_K) -> np.ndarray:
+    """SPEC's K of a BOP ``cam_K``: cx, cy plus 0.5 (module docstring)."""
+    K = np.array(cam_K, np.float64).reshape(3, 3)
+    K[0, 2] += BOP_TO_SPEC_PX
+    K[1, 2] += BOP_TO_SPEC_PX
+    return K
+
+
+def coco_rle(mask) -> dict:
+    """COCO's RLE of a mask as pycocotools encodes it (column-major run lengths, compressed
+    to its ``counts`` string): ``{"size": [h, w], "counts": str}``."""
+    from pycocotools import mask as coco_mask
+    rle = coco_mask.encode(np.asfortranarray(np.asarray(mask, np.uint8)))
+    return {"size": [int(v) for v in rle["size"]], "counts": rle["counts"].decode("ascii")}
 
 
 def rle_matches(seg, mask) -> bool:
-    """Whether ``seg`` is COCO's uncompressed RLE of ``mask`` (a damaged or foreign one is not:
-    its size and counts are checked before anything is decoded)."""
-    if not isinstance(seg, dict) or seg.get("size") != [mask.shape[0], mask.shape[1]]:
+    """Whether the COCO segmentation ``seg`` is the RLE of ``mask``: pycocotools' compressed
+    string (ours, bop_toolkit's), or an uncompressed list of counts (BlenderProc's), compared
+    with the mask's own encoding. A damaged or foreign one is not; nothing of ``seg`` reaches
+    pycocotools' C decoder unchecked (its size, and a list's counts, are checked first; a
+    string is only compared)."""
+    h, w = mask.shape[:2]
+    if not isinstance(seg, dict) or seg.get("size") != [h, w]:
         return False
-    counts = seg.get("counts")
-    if not isinstance(counts, list) or not all(isinstance(c, int) and not isinstance(c, bool) and c >= 0
-                                               for c in counts) or sum(counts) != mask.size:
+    counts, want = seg.get("counts"), coco_rle(mask)["counts"]
+    if isinstance(counts, str):
+        return counts == want
+    if not isinstance(counts, list) or not all(isinstance(c, int) and not isinstance(c, bool) and 0 <= c <= h * w
+                                               for c in counts) or sum(counts) != h * w:
         return False
-    return bool(np.array_equal(rle_decode(seg), mask))
-
-
-def rle_decode(rle) -> np.ndarray:
-    h, w = rle["size"]
-    flat = np.zeros(h * w, bool)
-    pos, val = 0, False
-    for c in rle["counts"]:
-        flat[pos:pos + c] = val
-        pos += c
-        val = not val
-    return flat.reshape((h, w), order="F")
+    from pycocotools import mask as coco_mask
+    return coco_mask.frPyObjects({"size": [h, w], "counts": counts}, h, w)["counts"].decode("ascii") == want
 
 
 def write_depth_png(path, depth) -> Path:
@@ -173,8 +192,10 @@ def _per_image(path, what: str) -> dict:
 
 
 def read_scene_camera(path) -> dict:
-    """scene_camera.json: per image ``cam_K`` (3x3), ``depth_scale`` (> 0) and, when there,
-    ``cam_R_w2c`` (3x3) and ``cam_t_w2c`` (3) as arrays (BOP's ``bop_datasets_format.md``)."""
+    """scene_camera.json: per image ``cam_K`` (3x3, as in the file: BOP's pixel centres),
+    ``K`` (the same camera in SPEC's convention, :func:`spec_K`: what sunlit's geometry takes),
+    ``depth_scale`` (> 0) and, when there, ``cam_R_w2c`` (3x3) and ``cam_t_w2c`` (3) as arrays
+    (BOP's ``bop_datasets_format.md``)."""
     out = {}
     for im, cam in _per_image(path, "scene_camera").items():
         where = f"{path} image {im}"
@@ -182,7 +203,7 @@ def read_scene_camera(path) -> dict:
         K = json_numbers(json_field(cam, "cam_K", "list", where), (3, 3), f"{where} 'cam_K'")
         if not (K[0, 0] > 0 and K[1, 1] > 0):
             raise InputFileError(f"{where}: cam_K has focal lengths {K[0, 0]:g}, {K[1, 1]:g}; they must be positive")
-        rec = {"cam_K": K, "depth_scale": json_field(cam, "depth_scale", "positive number", where)}
+        rec = {"cam_K": K, "K": spec_K(K), "depth_scale": json_field(cam, "depth_scale", "positive number", where)}
         for key, shape in (("cam_R_w2c", (3, 3)), ("cam_t_w2c", (3,))):
             if cam.get(key) is not None:
                 rec[key] = json_numbers(cam[key], shape, f"{where} '{key}'")
@@ -253,8 +274,9 @@ def read_coco(path) -> dict:
     return by_image
 
 
-def gather_chunk(root, chunk: int, records: list) -> None:
-    """The chunk's scene_camera / scene_gt / scene_gt_info / scene_gt_coco from the frame records."""
+def gather_chunk(root, chunk: int, records: list, names: dict | None = None) -> None:
+    """The chunk's scene_camera / scene_gt / scene_gt_info / scene_gt_coco from the frame records;
+    ``names``: each obj_id's COCO category name (else ``obj_{id:06d}``)."""
     d = chunk_dir(root, chunk)
     records = sorted(records, key=lambda r: r["im"])
     atomic_write_json(d / "scene_camera.json", {str(r["im"]): r["camera"] for r in records})
@@ -273,19 +295,28 @@ def gather_chunk(root, chunk: int, records: list) -> None:
     cats = sorted({gt["obj_id"] for r in records for gt in r["gt"]})
     atomic_write_json(d / "scene_gt_coco.json", {
         "info": {"description": "sunlit dataset make", "version": "1"}, "licenses": [],
-        "categories": [{"id": c, "name": f"obj_{c:06d}", "supercategory": "object"} for c in cats],
+        "categories": [{"id": c, "name": (names or {}).get(c, f"obj_{c:06d}"), "supercategory": "object"}
+                       for c in cats],
         "images": images, "annotations": anns})
 
 
-def gather(root) -> dict:
-    """The BOP files of every chunk from the frame records on disk, and the dataset's stats."""
+def category_names(files) -> dict:
+    """COCO category names of the object library's files (obj_id k + 1 for ``files[k]``): each
+    file's stem, or its whole name where two files share a stem."""
+    stems = [Path(f).stem for f in files]
+    return {k + 1: (s if stems.count(s) == 1 else Path(f).name) for k, (f, s) in enumerate(zip(files, stems))}
+
+
+def gather(root, names: dict | None = None) -> dict:
+    """The BOP files of every chunk from the frame records on disk, and the dataset's stats;
+    ``names``: the COCO category names by obj_id (:func:`category_names`)."""
     root = Path(root)
     chunks: dict = {}
     for f in sorted((root / "train_pbr").glob("*/frames/*.json")):
         r = read_json(f, "frame record")
         chunks.setdefault(r["chunk"], []).append(r)
     for c, recs in chunks.items():
-        gather_chunk(root, c, recs)
+        gather_chunk(root, c, recs, names)
     recs = [r for v in chunks.values() for r in v]
     dropped = sum(r["dropped"] for r in recs)
     accepted = sum(r["accepted"] for r in recs)
@@ -299,7 +330,7 @@ def gather(root) -> dict:
             "peak_rss_mb_max": max((r["peak_rss_mb"] for r in recs), default=None)}
 
 
-__all__ = ["DEPTH_SCALE", "chunk_dir", "frame_paths", "gather", "gather_chunk", "mask_bbox", "models_info",
-           "read_coco", "read_json_file", "read_models_info", "read_png", "read_scene_camera", "read_scene_gt",
-           "read_scene_gt_info", "rle_decode", "rle_encode", "rle_matches", "write_depth_png", "write_models",
-           "write_ply_mm"]
+__all__ = ["BOP_TO_SPEC_PX", "DEPTH_SCALE", "bop_K", "category_names", "chunk_dir", "coco_rle", "frame_paths",
+           "gather", "gather_chunk", "mask_bbox", "models_info", "read_coco", "read_json_file", "read_models_info",
+           "read_png", "read_scene_camera", "read_scene_gt", "read_scene_gt_info", "rle_matches", "spec_K",
+           "write_depth_png", "write_models", "write_ply_mm"]

@@ -17,11 +17,13 @@ def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict
     Per image: rgb and depth exist with one size; per object: the masks are 0/255 of that
     size, ``mask_visib`` lies inside ``mask``; the counts, boxes and ``visib_fract`` of
     scene_gt_info are the masks'; the model projected with ``cam_R_m2c``/``cam_t_m2c``/
-    ``cam_K`` (:func:`projected_silhouette`, independent of the renderer) overlaps ``mask``
+    ``cam_K`` (read back to SPEC's K, :func:`sunlit.io.bop.spec_K`: BOP's integer pixel
+    coordinates are pixel centres; :func:`projected_silhouette`, independent of the renderer) overlaps ``mask``
     with IoU >= 0.9 and holds >= 98% of ``mask_visib``; the depth PNG at the visible pixels is
     the model's depth under the pose (ray cast) within 5 mm for >= 95% of them; the COCO file
     (``scene_gt_coco.json``, when there is one: BOP does not require it) has one annotation per
-    visible object with the mask's uncompressed RLE (matched by ``gt_index``, else by
+    visible object with the mask's RLE (pycocotools' compressed string, or COCO's
+    uncompressed counts; matched by ``gt_index``, else by
     category and box, as other writers leave it out). Returns the problems found
     (an empty list: clean) and the per-object IoUs."""
     from tqdm import tqdm
@@ -60,7 +62,7 @@ def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict
                 problems.append(f"{where}: depth is not a {W}x{H} uint16 PNG")
                 continue
             cam = cams[im]
-            K, scale = cam["cam_K"], cam["depth_scale"]
+            K, scale = cam["K"], cam["depth_scale"]        # SPEC's K: cam_K with the half pixel back
             if "cam_R_w2c" in cam and abs(np.linalg.det(cam["cam_R_w2c"]) - 1) > 1e-4:
                 problems.append(f"{where}: cam_R_w2c is not a rotation")
             if len(gts[im]) != len(infos[im]):

@@ -31,7 +31,7 @@ def draw_dataset(root, count: int = 12, columns: int = 4, width: int = 320) -> n
             if img.ndim != 3 or img.shape[2] != 3 or img.dtype != np.uint8:
                 raise InputFileError(f"{rgb_path}: is not an 8-bit RGB PNG (BOP's rgb images are)")
             img = img.astype(np.float32)
-            K = cams[im]["cam_K"]
+            K = cams[im]["cam_K"]            # BOP's: integer coordinates are pixel centres
             for k in range(len(gts[im])):
                 c = np.array(palette[k % len(palette)], np.float32)
                 mask_path = d / "mask_visib" / f"{i:06d}_{k:06d}.png"
@@ -55,8 +55,10 @@ def draw_dataset(root, count: int = 12, columns: int = 4, width: int = 320) -> n
                 P = np.vstack([t] + [t + L * R[:, a] for a in range(3)])
                 if np.all(P[:, 2] > 1):
                     uv = (P[:, :2] / P[:, 2:3]) @ np.diag([K[0, 0], K[1, 1]]) + [K[0, 2], K[1, 2]]
-                    # far-off ends (a pose that is wrong) are clipped to what OpenCV draws
-                    px = np.clip(np.nan_to_num((uv - 0.5) * s), -1e6, 1e6).round().astype(int)
+                    # OpenCV's coordinates of the sheet (pixel centres at integers, as cam_K's): a point
+                    # at u in the image is at (u + 0.5) * s - 0.5 in the resized tile; far-off ends
+                    # (a pose that is wrong) are clipped to what OpenCV draws
+                    px = np.clip(np.nan_to_num((uv + 0.5) * s - 0.5), -1e6, 1e6).round().astype(int)
                     for a, col in enumerate([(255, 0, 0), (0, 255, 0), (0, 0, 255)]):
                         cv2.line(img, tuple(px[0].tolist()), tuple(px[a + 1].tolist()), col, 1, cv2.LINE_AA)
             cv2.putText(img, f"{d.name}/{i:06d}", (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1,

@@ -37,8 +37,6 @@ import time
 from dataclasses import asdict
 from pathlib import Path
 
-import numpy as np
-
 from sunlit.errors import InputFileError, OutputFileError
 from sunlit.io import bop
 from sunlit.io.atomic import atomic_write_json
@@ -54,7 +52,7 @@ from sunlit.synthesis.plan import plan_scan
 
 log = logging.getLogger(__name__)
 
-DATASET_VERSION = 1
+DATASET_VERSION = 2          # 2: cam_K in BOP's pixel convention (cx, cy 0.5 below SPEC's), COCO by pycocotools
 
 
 
@@ -124,7 +122,7 @@ def _plan_all(out: Path, scans, models, opts: DatasetOptions, rec: dict) -> list
                 j.root = str(out)
             all_jobs += jobs_s
             if first_camera is None:
-                K, (W, H) = np.asarray(jobs_s[0].K), jobs_s[0].size
+                K, (W, H) = bop.bop_K(jobs_s[0].K), jobs_s[0].size        # BOP's convention, as cam_K
                 first_camera = {"cx": K[0, 2], "cy": K[1, 2], "fx": K[0, 0], "fy": K[1, 1], "width": W, "height": H,
                                 "depth_scale": bop.DEPTH_SCALE}
         bop.write_models(out, models)
@@ -190,7 +188,7 @@ def make_dataset(scans_dir, objects_dir, out, opts: DatasetOptions, jobs: int = 
     t0 = time.perf_counter()
     results = _run_frames(todo, opts.threads, jobs, ray, progress, started_ray)
     seconds = time.perf_counter() - t0
-    summary = gather(out)
+    summary = gather(out, bop.category_names([m.path for m in models]))
     summary.update({"frames_made": len(results), "frames_skipped": len(all_jobs) - len(todo),
                     "seconds": seconds, "frames_per_minute": 60 * len(results) / seconds if results else None,
                     "mode": "ray" if ray is not None else f"pool x{jobs}" if jobs > 1 else "serial"})

@@ -143,10 +143,11 @@ def make_frame(job: FrameJob) -> dict:
         info.append({"bbox_obj": bop.mask_bbox(full), "bbox_visib": bop.mask_bbox(visib), "px_count_all": n_all,
                      "px_count_valid": int((full & (depth > 0)).sum()), "px_count_visib": n_vis,
                      "visib_fract": n_vis / n_all if n_all else 0.0})
-        rles.append(bop.rle_encode(visib))
+        rles.append(bop.coco_rle(visib))
     write_picture(paths["rgb"], rgb)
     bop.write_depth_png(paths["depth"], depth)
-    camera = {"cam_K": K.ravel().tolist(), "depth_scale": bop.DEPTH_SCALE,
+    camera = {"cam_K": bop.bop_K(K).ravel().tolist(),                       # BOP: pixel centres at integers
+              "depth_scale": bop.DEPTH_SCALE,
               "cam_R_w2c": M[:3, :3].ravel().tolist(), "cam_t_w2c": (M[:3, 3] * 1000).tolist()}
     rec = {"im": job.im, "chunk": job.chunk, "size": [W, H], "camera": camera, "gt": gt, "gt_info": info,
            "rle_visib": rles, "job_objects": [i for i, _ in poses], "frame": job.frame_key, "scan": job.scan,

@@ -256,3 +256,36 @@ def test_a_gltf_object_keeps_its_material_and_its_frame(inputs, tmp_path, capsys
     vis = bop.read_png(d / "mask_visib" / "000000_000000.png", "m") > 0
     r, g, b = rgb[vis].mean(axis=0)
     assert r > 1.5 * g and r > 1.5 * b                                         # red, as the file says
+
+
+def _independent():
+    """experiments/bop_independent_check.py: the masks against the models rasterised from BOP's
+    definition (x = cam_K (R X + t), integer coordinates at pixel centres), nothing of sunlit."""
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[2] / "experiments" / "bop_independent_check.py"
+    spec = importlib.util.spec_from_file_location("bop_independent_check", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_cam_K_is_bops_a_rasteriser_from_bops_definition_finds_the_masks(made):
+    ind = _independent()
+    cam = json.loads((made / "camera.json").read_text())
+    plan = json.loads((made / "work" / "scan_000000" / "plan.json").read_text())
+    K = np.asarray(plan[0]["K"])                                    # SPEC's: pixel centres at +0.5
+    assert (cam["cx"], cam["cy"]) == pytest.approx((K[0, 2] - 0.5, K[1, 2] - 0.5), abs=1e-12)
+    cams = json.loads((bop.chunk_dir(made, 0) / "scene_camera.json").read_text())
+    assert (cams["0"]["cam_K"][2], cams["0"]["cam_K"][5]) == pytest.approx((K[0, 2] - 0.5, K[1, 2] - 0.5))
+    # read back: SPEC's camera again
+    back = bop.read_scene_camera(bop.chunk_dir(made, 0) / "scene_camera.json")["0"]["K"]
+    assert np.allclose(back, K)
+    right = ind.check(made)
+    wrong = ind.check(made, shift=0.5)                                  # the half pixel the old writer left in
+    assert right["objects"] >= 2
+    # measured at 96x72 (2 objects of 64 and 160 px): IoU 1.000 and 1.000, all of mask_visib inside;
+    # half a pixel off (the old writer): IoU 0.786 and 0.839, 86% and 89% of mask_visib inside
+    assert right["iou_median"] >= 0.98 and right["iou_min"] >= 0.95
+    assert wrong["iou_median"] < 0.9
+    assert right["visib_inside_min"] >= 0.97 and wrong["visib_inside_min"] < 0.95
