@@ -21,4 +21,17 @@ def convex_hull(vertices):
     return vertices[h.vertices], np.searchsorted(h.vertices, h.simplices)
 
 
-__all__ = ["convex_hull", "submesh"]
+def vertex_normals(V, F, normals=None) -> np.ndarray:
+    """Unit vertex normals: ``normals`` (a file's own) normalised, else the area-weighted sum of
+    the faces' normals by their winding (Open3D's ``compute_vertex_normals``)."""
+    V, F = np.asarray(V, np.float64), np.asarray(F, np.int64)
+    if normals is None:
+        normals = np.zeros_like(V)
+        fn = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+        for k in range(3):
+            np.add.at(normals, F[:, k], fn)
+    N = np.asarray(normals, np.float64)
+    return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-12)
+
+
+__all__ = ["convex_hull", "submesh", "vertex_normals"]

@@ -6,6 +6,7 @@ Layout written by ``sunlit dataset make``::
       dataset.json                       the recipe (what made it; a resumed run must match)
       camera.json                        cx, cy, fx, fy, width, height, depth_scale (the first frame's)
       models/obj_{id:06d}.ply            the models in millimetres, models_info.json
+      models/models_rendered.json        what the renderer imported of each (vertices, triangles, bounds)
       train_pbr/{chunk:06d}/
         rgb/{im:06d}.png                 the composite
         depth/{im:06d}.png               uint16, depth_mm / depth_scale, 0 = no surface
@@ -36,6 +37,7 @@ import cv2
 import numpy as np
 
 from sunlit.errors import InputFileError
+from sunlit.geometry.mesh import vertex_normals
 from sunlit.io.atomic import atomic_output, atomic_write_json
 from sunlit.io.files import json_field, json_numbers, json_value, optional_input, read_json
 
@@ -132,11 +134,7 @@ def write_ply_mm(path, vertices_mm, faces) -> Path:
     """A model as BOP keeps it: ASCII PLY, vertices in millimetres (with normals)."""
     V = np.asarray(vertices_mm, np.float64)
     F = np.asarray(faces, np.int64)
-    n = np.zeros_like(V)
-    fn = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    for k in range(3):
-        np.add.at(n, F[:, k], fn)
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-30)
+    n = vertex_normals(V, F)
     lines = ["ply", "format ascii 1.0", f"element vertex {len(V)}", "property float x", "property float y",
              "property float z", "property float nx", "property float ny", "property float nz",
              f"element face {len(F)}", "property list uchar int vertex_indices", "end_header"]
@@ -264,6 +262,23 @@ def read_models_info(path) -> dict:
     return out
 
 
+def read_models_rendered(path) -> dict:
+    """models_rendered.json (sunlit's, beside models_info.json): per object id what the renderer
+    made of its file - ``vertices``, ``triangles`` and the bounds ``min_mm``, ``max_mm`` (3 each)."""
+    data = json_value(read_json_file(path, "models_rendered"), "object", str(path))
+    out = {}
+    for key, rec in data.items():
+        where = f"{path} object {key[:20]!r}"
+        if not (key.isdigit() and len(key) < 10):
+            raise InputFileError(f"{path}: key {key[:20]!r} is not an object id")
+        json_value(rec, "object", where)
+        out[int(key)] = {"vertices": json_field(rec, "vertices", "non-negative integer", where),
+                         "triangles": json_field(rec, "triangles", "non-negative integer", where),
+                         "min_mm": json_numbers(json_field(rec, "min_mm", "list", where), 3, f"{where} 'min_mm'"),
+                         "max_mm": json_numbers(json_field(rec, "max_mm", "list", where), 3, f"{where} 'max_mm'")}
+    return out
+
+
 def read_coco(path) -> dict:
     """scene_gt_coco.json's annotations by image id (each an object with integer ``image_id``)."""
     data = json_value(read_json_file(path, "COCO"), "object", str(path))
@@ -318,6 +333,11 @@ def gather(root, names: dict | None = None) -> dict:
     for c, recs in chunks.items():
         gather_chunk(root, c, recs, names)
     recs = [r for v in chunks.values() for r in v]
+    rendered: dict = {}
+    for r in recs:
+        rendered.update(r.get("rendered_models", {}))
+    if rendered:
+        atomic_write_json(root / "models" / "models_rendered.json", {k: rendered[k] for k in sorted(rendered, key=int)})
     dropped = sum(r["dropped"] for r in recs)
     accepted = sum(r["accepted"] for r in recs)
     return {"frames": len(recs), "objects_dropped": dropped, "objects_accepted": accepted,
@@ -332,5 +352,5 @@ def gather(root, names: dict | None = None) -> dict:
 
 __all__ = ["BOP_TO_SPEC_PX", "DEPTH_SCALE", "bop_K", "category_names", "chunk_dir", "coco_rle", "frame_paths",
            "gather", "gather_chunk", "mask_bbox", "models_info", "read_coco", "read_json_file", "read_models_info",
-           "read_png", "read_scene_camera", "read_scene_gt", "read_scene_gt_info", "rle_matches", "spec_K",
-           "write_depth_png", "write_models", "write_ply_mm"]
+           "read_models_rendered", "read_png", "read_scene_camera", "read_scene_gt", "read_scene_gt_info",
+           "rle_matches", "spec_K", "write_depth_png", "write_models", "write_ply_mm"]

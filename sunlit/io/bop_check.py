@@ -11,6 +11,29 @@ from sunlit.io import bop
 from sunlit.io.files import optional_input
 
 
+def _models_vs_render(root: Path, models: dict, problems: list):
+    """Each model file against what the renderer imported of its object (models_rendered.json,
+    sunlit's: a dataset without it is not compared, None): the same triangle count and bounds
+    within 1 um. True when all agree; the disagreements appended to ``problems``."""
+    path = root / "models" / "models_rendered.json"
+    if optional_input(path) is None:
+        return None
+    ok = True
+    for k, r in bop.read_models_rendered(path).items():
+        if k not in models:
+            continue
+        V, F = models[k]
+        lo, hi = V.min(axis=0), V.max(axis=0)
+        tol = 1e-3 + 1e-6 * float(np.max(hi - lo))
+        if len(F) != r["triangles"] or np.abs(lo - r["min_mm"]).max() > tol or np.abs(hi - r["max_mm"]).max() > tol:
+            ok = False
+            problems.append(f"{root / 'models' / f'obj_{k:06d}.ply'}: {len(V)} vertices, {len(F)} triangles, bounds "
+                            f"{np.round(lo, 3).tolist()}..{np.round(hi, 3).tolist()} mm; the rendered object had "
+                            f"{r['vertices']} vertices, {r['triangles']} triangles, bounds "
+                            f"{np.round(r['min_mm'], 3).tolist()}..{np.round(r['max_mm'], 3).tolist()} mm")
+    return ok
+
+
 def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict:
     """``sunlit dataset check``: every file of a BOP dataset against the others.
 
@@ -24,8 +47,10 @@ def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict
     (``scene_gt_coco.json``, when there is one: BOP does not require it) has one annotation per
     visible object with the mask's RLE (pycocotools' compressed string, or COCO's
     uncompressed counts; matched by ``gt_index``, else by
-    category and box, as other writers leave it out). Returns the problems found
-    (an empty list: clean) and the per-object IoUs."""
+    category and box, as other writers leave it out); every image shows at least one object;
+    each model file is the mesh that was rendered (models_rendered.json, when there is one:
+    :func:`_models_vs_render`). Returns the problems found (an empty list: clean), the images
+    without a visible object and the per-object IoUs."""
     from tqdm import tqdm
 
     from sunlit.io.objects import read_mesh_arrays
@@ -39,7 +64,8 @@ def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict
         if optional_input(p) is None:
             raise InputFileError(f"{p}: missing (models_info.json lists object {k})")
         models[k] = read_mesh_arrays(p, "BOP model")
-    problems, ious, visin, depth_ok, n_obj, n_img = [], [], [], [], 0, 0
+    problems, ious, visin, depth_ok, n_obj, n_img, empty = [], [], [], [], 0, 0, []
+    match = _models_vs_render(root, models, problems)
     chunks = sorted(d for d in (root / "train_pbr").iterdir() if d.is_dir())
     for d in chunks:
         cams = bop.read_scene_camera(d / "scene_camera.json")
@@ -124,10 +150,14 @@ def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict
                         seg = ann[0].get("segmentation") if ann else None
                         if not bop.rle_matches(seg, v):
                             problems.append(f"{w2}: the COCO annotation is missing or its RLE is not mask_visib")
+            if not vis_coco:
+                empty.append(where)
+                problems.append(f"{where}: no object is visible in the image (every mask_visib is empty)")
             if coco is not None and len(coco_by.get(i, [])) != vis_coco:
                 problems.append(f"{where}: COCO has {len(coco_by.get(i, []))} annotations, {vis_coco} objects are "
                                 "visible")
-    return {"images": n_img, "objects": n_obj, "problems": problems,
+    return {"images": n_img, "objects": n_obj, "problems": problems, "images_without_objects": empty,
+            "models_match_render": match,
             "iou_median": float(np.median(ious)) if ious else None, "iou_min": min(ious) if ious else None,
             "visib_inside_min": float(min(visin)) if visin else None,
             "depth_agreement_min": float(min(depth_ok)) if depth_ok else None}

@@ -34,13 +34,4 @@ def captured_native_output(stdout: bool = True):
             out.append(sink.read(1 << 20).decode("utf-8", "replace"))
 
 
-@contextlib.contextmanager
-def quiet_open3d():
-    """Open3D's reader with its log at errors only and its own lines (``[Open3D WARNING]``,
-    RPly's ``Error reading ...``) captured."""
-    import open3d as o3d
-    with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error), captured_native_output() as out:
-        yield out
-
-
-__all__ = ["captured_native_output", "quiet_open3d"]
+__all__ = ["captured_native_output"]

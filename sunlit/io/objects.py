@@ -2,7 +2,8 @@
 
 Every ``.ply``, ``.obj``, ``.stl``, ``.glb`` / ``.gltf`` file directly in the
 folder is one object, numbered 1, 2, ... in file-name order (BOP's ``obj_id``).
-Vertices are read with Open3D in the file's own frame (glTF's +Y-up as
+Vertices are read with trimesh (quads and n-gons triangulated, every
+vertex kept in the file's order) in the file's own frame (glTF's +Y-up as
 stored; the renderer maps Blender's import back to it) and scaled to metres by
 ``--units`` (m, cm or mm). A model whose largest extent is under 5 mm or over
 5 m is refused as absurd (a CAD file in millimetres read as metres is 1000x too
@@ -19,8 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from sunlit.errors import InputFileError, ParameterError
+from sunlit.geometry.mesh import vertex_normals
 from sunlit.io.files import check_input_file
-from sunlit.io.native import quiet_open3d
+from sunlit.io.native import captured_native_output
 from sunlit.validate import check_path
 
 MESH_EXTENSIONS = (".ply", ".obj", ".stl", ".glb", ".gltf")
@@ -47,17 +49,47 @@ class ObjectModel:
 _NO_FACES = "has no faces (empty, a point cloud, or unreadable); each object must be a surface mesh"
 
 
+def _load_trimesh(path, unreadable: str):
+    """The file through trimesh in its own frame, as stored: no vertex merged, reordered or
+    dropped (``process=False``; OBJ ``maintain_order``: one vertex per ``v`` line, however many
+    texture coordinates it has), quads and n-gons triangulated (n - 2 triangles each), a glTF
+    scene's meshes under their node transforms; an STL's facet corners merged where they
+    coincide (STL stores each facet's own three)."""
+    import trimesh
+    ext = path.suffix.lower()
+    kwargs = {"maintain_order": True} if ext == ".obj" else {}
+    try:
+        with captured_native_output():
+            mesh = trimesh.load_mesh(str(path), process=False, **kwargs)
+    except Exception as exc:        # trimesh raises what its parsers raise
+        msg = str(exc).strip().splitlines()[-1][:120] if str(exc).strip() else type(exc).__name__
+        raise InputFileError(f"{path}: {unreadable} ({msg})") from None
+    if ext == ".stl" and len(mesh.faces):
+        mesh.merge_vertices(merge_tex=True, merge_norm=True)
+    return mesh
+
+
+def _ply_normals(mesh):
+    """A PLY's own vertex normals (nx, ny, nz), or None (trimesh keeps a PLY's elements as read
+    in its metadata: a dict of columns for ASCII, a structured array for binary)."""
+    raw = getattr(mesh, "metadata", {}).get("_ply_raw", {}).get("vertex", {}).get("data")
+    names = raw.keys() if isinstance(raw, dict) else getattr(getattr(raw, "dtype", None), "names", None) or ()
+    if not {"nx", "ny", "nz"} <= set(names):
+        return None
+    N = np.stack([np.asarray(raw[k], np.float64).ravel() for k in ("nx", "ny", "nz")], axis=1)
+    return N if N.shape == (len(mesh.vertices), 3) and np.all(np.isfinite(N)) else None
+
+
 def read_mesh_arrays(path, what: str = "mesh", normals: bool = False, empty: str | None = None):
-    """Vertices and triangles of a mesh file (Open3D's reader, its own lines and RPly's
-    captured), and with ``normals`` unit vertex normals (the file's, else from the faces'
-    winding). InputFileError (``empty``: its text) when the file is not a regular file, holds
-    no triangles, has NaN/inf vertices or faces naming vertices it does not have."""
-    import open3d as o3d
+    """Vertices and triangles of a mesh file (trimesh, :func:`_load_trimesh`: the one mesh
+    reader of every path, quads and n-gons triangulated as Blender renders them), and with
+    ``normals`` unit vertex normals (a PLY's own, else the area-weighted sum of the faces'
+    by their winding). InputFileError (``empty``: its text) when the file is not a regular
+    file, holds no triangles, has NaN/inf vertices or faces naming vertices it does not have."""
     path = check_input_file(path, what)
-    with quiet_open3d():
-        mesh = o3d.io.read_triangle_mesh(str(path))
-    V = np.asarray(mesh.vertices, np.float64)
-    F = np.asarray(mesh.triangles, np.int64)
+    mesh = _load_trimesh(path, empty or _NO_FACES)
+    V = np.asarray(getattr(mesh, "vertices", np.zeros((0, 3))), np.float64).reshape(-1, 3)
+    F = np.asarray(getattr(mesh, "faces", np.zeros((0, 3))), np.int64).reshape(-1, 3)
     if len(V) == 0 or len(F) == 0:
         raise InputFileError(f"{path}: {empty or _NO_FACES}")
     if not np.all(np.isfinite(V)):
@@ -67,11 +99,7 @@ def read_mesh_arrays(path, what: str = "mesh", normals: bool = False, empty: str
                              f"of {len(V)}; the file is damaged - re-export the mesh")
     if not normals:
         return V, F
-    with quiet_open3d():
-        if not mesh.has_vertex_normals():
-            mesh.compute_vertex_normals()
-    N = np.asarray(mesh.vertex_normals, dtype=np.float64)
-    N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-12)
+    N = vertex_normals(V, F, _ply_normals(mesh))
     return V, F, N
 
 

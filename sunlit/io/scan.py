@@ -101,7 +101,7 @@ def _check_depth(depth: Path, frame_size, where: str) -> None:
 
 def read_scan_mesh(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices (N, 3), triangles (M, 3) and unit vertex normals (N, 3) of a PLY/OBJ mesh
-    (Open3D's reader, :func:`sunlit.io.objects.read_mesh_arrays`; normals from the faces'
+    (trimesh, :func:`sunlit.io.objects.read_mesh_arrays`; normals from the faces'
     winding when the file has none)."""
     return read_mesh_arrays(path, "scan mesh", normals=True,
                             empty="holds no triangles (a point cloud, or not a mesh); give the scan's surface "

@@ -49,6 +49,14 @@ def mesh_bounds(path):
     return bounds(path)
 
 
+def mesh_stats(path) -> dict:
+    """What Blender's importer makes of a mesh file (what is rendered): vertices, triangles,
+    bounds in its own frame (``cycles.meshes.mesh_stats``)."""
+    with _needs_blender():
+        from sunlit.render.cycles.meshes import mesh_stats as stats
+    return stats(path)
+
+
 def save_blend(scene, path, **kwargs) -> None:
     """The scene as a .blend for Blender 5 that renders to the composite (``cycles.blend.save_blend``)."""
     with _needs_blender():
@@ -88,5 +96,5 @@ class _RenderPackage(types.ModuleType):
 
 sys.modules[__name__].__class__ = _RenderPackage
 
-__all__ = ["RenderResult", "bake_sky", "mesh_bounds", "on_samples", "render_blend", "render_scene", "save_blend",
-           "settle_objects"]
+__all__ = ["RenderResult", "bake_sky", "mesh_bounds", "mesh_stats", "on_samples", "render_blend", "render_scene",
+           "save_blend", "settle_objects"]

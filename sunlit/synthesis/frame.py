@@ -36,6 +36,7 @@ from sunlit.synthesis.job import FrameJob
 from sunlit.synthesis.settle import settle
 
 _MESHES: dict = {}
+_RENDERED: dict = {}
 
 
 def _scan_mesh(path):
@@ -45,6 +46,24 @@ def _scan_mesh(path):
         _MESHES.clear()
         _MESHES[path] = read_scan_mesh(path)[:2]
     return _MESHES[path]
+
+
+def rendered_models(job: FrameJob, poses) -> dict:
+    """What the renderer made of each object in the frame (Blender's import,
+    :func:`sunlit.render.mesh_stats`, kept for the worker's next frames), in BOP's millimetres:
+    ``{obj_id: {file, vertices, triangles, min_mm, max_mm}}`` - what ``dataset check`` compares
+    the model files with."""
+    from sunlit.render import mesh_stats
+    out = {}
+    for i, _ in poses:
+        o = job.objects[i]
+        if o.path not in _RENDERED:
+            _RENDERED[o.path] = mesh_stats(o.path)
+        st = _RENDERED[o.path]
+        out[str(o.obj_id)] = {"file": Path(o.path).name, "vertices": st["vertices"], "triangles": st["triangles"],
+                              "min_mm": [v * o.scale * 1000.0 for v in st["min"]],
+                              "max_mm": [v * o.scale * 1000.0 for v in st["max"]]}
+    return out
 
 
 def build_frame_scene(job: FrameJob, poses, scan_V, scan_F):
@@ -121,8 +140,9 @@ def make_frame(job: FrameJob) -> dict:
         out = composite_shadow_catcher(photo, r.combined, r.shadow_catcher)   # the exposure is in the lights
         index = np.rint(r.extra["Object Index"][..., 0]).astype(int)
         z = r.extra["Position"][..., 2]
+        rendered = rendered_models(job, poses)
     else:
-        out, index, z = photo, np.zeros((H, W), int), np.zeros((H, W))
+        out, index, z, rendered = photo, np.zeros((H, W), int), np.zeros((H, W)), {}
     t2 = time.perf_counter()
     rgb = np.clip(np.rint(linear_to_srgb(np.clip(out, 0, 1)) * 255), 0, 255).astype(np.uint8)
     depth_m = np.where(np.isfinite(z) & (z > 0), z, 0.0)
@@ -150,7 +170,8 @@ def make_frame(job: FrameJob) -> dict:
               "depth_scale": bop.DEPTH_SCALE,
               "cam_R_w2c": M[:3, :3].ravel().tolist(), "cam_t_w2c": (M[:3, 3] * 1000).tolist()}
     rec = {"im": job.im, "chunk": job.chunk, "size": [W, H], "camera": camera, "gt": gt, "gt_info": info,
-           "rle_visib": rles, "job_objects": [i for i, _ in poses], "frame": job.frame_key, "scan": job.scan,
+           "rle_visib": rles, "rendered_models": rendered, "job_objects": [i for i, _ in poses],
+           "frame": job.frame_key, "scan": job.scan,
            "exposure": job.exposure,
            "dropped": len(job.objects), "accepted": len(poses), "rejected": rejected, "physics": phys,
            "seconds": {"physics": t1 - t0, "render": t2 - t1, "total": time.perf_counter() - t0},
@@ -159,4 +180,4 @@ def make_frame(job: FrameJob) -> dict:
     return rec
 
 
-__all__ = ["build_frame_scene", "make_frame"]
+__all__ = ["build_frame_scene", "make_frame", "rendered_models"]

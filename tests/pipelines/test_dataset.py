@@ -225,7 +225,7 @@ def test_bad_inputs_are_one_line_errors_and_write_nothing(inputs, tmp_path, caps
 
 def test_a_gltf_object_keeps_its_material_and_its_frame(inputs, tmp_path, capsys):
     # glTF is +Y up; Blender imports it +Z up and the renderer maps it back. The physics and the
-    # annotations read the file's own frame (Open3D), so a frame mix-up would put the rendered
+    # annotations read the file's own frame (trimesh), so a frame mix-up would put the rendered
     # object away from its annotated pose: `dataset check` compares the two.
     import bpy
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -289,3 +289,91 @@ def test_cam_K_is_bops_a_rasteriser_from_bops_definition_finds_the_masks(made):
     assert right["iou_median"] >= 0.98 and right["iou_min"] >= 0.95
     assert wrong["iou_median"] < 0.9
     assert right["visib_inside_min"] >= 0.97 and wrong["visib_inside_min"] < 0.95
+
+
+# --- one mesh reader: quads and n-gons into the BOP model exactly -----------------------------------------
+
+QUAD_OBJ = """# a 0.3 x 0.2 x 0.1 m box of six quads
+v 0 0 0
+v 0.3 0 0
+v 0.3 0.2 0
+v 0 0.2 0
+v 0 0 0.1
+v 0.3 0 0.1
+v 0.3 0.2 0.1
+v 0 0.2 0.1
+f 1 4 3 2
+f 5 6 7 8
+f 1 2 6 5
+f 2 3 7 6
+f 3 4 8 7
+f 4 1 5 8
+"""
+
+# a hexagonal prism: two hexagons (4 triangles each) and six quads (2 each), with texture coordinates
+NGON_OBJ = "".join(f"v {0.1 * np.cos(a):.6f} {0.1 * np.sin(a):.6f} {z}\n"
+                   for z in (0.0, 0.15) for a in np.arange(6) * np.pi / 3) \
+    + "".join(f"vt {u} {v}\n" for u, v in ((0, 0), (1, 0), (1, 1), (0, 1))) \
+    + "f " + " ".join(f"{k}/{k % 4 + 1}" for k in range(6, 0, -1)) + "\n" \
+    + "f " + " ".join(str(k) for k in range(7, 13)) + "\n" \
+    + "".join(f"f {k + 1} {(k + 1) % 6 + 1} {(k + 1) % 6 + 7} {k + 7}\n" for k in range(6))
+
+
+def _obj_text_vertices_and_polygons(text):
+    """The OBJ's own positions (its ``v`` lines) and each face's vertex count, read from the text."""
+    V = [[float(x) for x in ln.split()[1:4]] for ln in text.splitlines() if ln.startswith("v ")]
+    sides = [len(ln.split()) - 1 for ln in text.splitlines() if ln.startswith("f ")]
+    return np.array(V), sides
+
+
+@pytest.mark.parametrize("text", [QUAD_OBJ, NGON_OBJ], ids=["quads", "ngons"])
+def test_quad_and_ngon_objs_round_trip_exactly_into_the_bop_model(text, tmp_path):
+    from sunlit.io.objects import read_object_library
+    folder = tmp_path / "objs"
+    folder.mkdir()
+    (folder / "thing.obj").write_text(text)
+    models = read_object_library(folder)
+    bop.write_models(tmp_path / "ds", models)
+    V_mm, F = _independent().read_ascii_ply(tmp_path / "ds" / "models" / "obj_000001.ply")
+    V, sides = _obj_text_vertices_and_polygons(text)
+    assert len(V_mm) == len(V)                                     # every vertex, in the file's order
+    assert len(F) == sum(n - 2 for n in sides)                     # quads: 2, hexagons: 4 triangles
+    assert np.allclose(V_mm, V * 1000.0, atol=1e-5, rtol=0)
+    # the triangles cover the polygons: their area is the polygons' (Newell's formula on the text's positions)
+    area = 0.5 * np.linalg.norm(np.cross(V_mm[F[:, 1]] - V_mm[F[:, 0]], V_mm[F[:, 2]] - V_mm[F[:, 0]]), axis=1).sum()
+    polys = [[int(w.split("/")[0]) - 1 for w in ln.split()[1:]] for ln in text.splitlines() if ln.startswith("f ")]
+    newell = sum(0.5 * np.linalg.norm(sum(np.cross(V[p[j]], V[p[(j + 1) % len(p)]]) for j in range(len(p))))
+                 for p in polys)
+    assert area == pytest.approx(newell * 1e6, rel=1e-9)
+    # Blender's importer (what is rendered) sees the same mesh
+    from sunlit.render import mesh_stats
+    s = mesh_stats(folder / "thing.obj")
+    assert (s["vertices"], s["triangles"]) == (len(V), len(F))
+    assert np.allclose(s["min"], V.min(axis=0), atol=1e-6) and np.allclose(s["max"], V.max(axis=0), atol=1e-6)
+
+
+def test_a_quad_obj_dataset_has_the_rendered_model_and_check_finds_one_that_is_not(inputs, tmp_path, capsys):
+    scans, _ = inputs
+    objs = tmp_path / "objs"
+    objs.mkdir()
+    (objs / "crate.obj").write_text(QUAD_OBJ)
+    out = tmp_path / "quads"
+    assert main(["dataset", "make", "--scans", str(scans), "--objects", str(objs), "-o", str(out),
+                 "--frames-per-scan", "1", "--objects-per-frame", "1", "--samples", "1", "--threads", "1",
+                 "--no-progress"]) == 0
+    rendered = json.loads((out / "models" / "models_rendered.json").read_text())
+    assert (rendered["1"]["vertices"], rendered["1"]["triangles"]) == (8, 12)
+    assert rendered["1"]["max_mm"] == pytest.approx([300, 200, 100], abs=1e-3)
+    V_mm, F = _independent().read_ascii_ply(out / "models" / "obj_000001.ply")
+    assert (len(V_mm), len(F)) == (8, 12)
+    coco = json.loads((bop.chunk_dir(out, 0) / "scene_gt_coco.json").read_text())
+    assert [c["name"] for c in coco["categories"]] == ["crate"]              # the file's stem
+    capsys.readouterr()
+    assert main(["dataset", "check", str(out), "--no-progress"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["problems_count"] == 0 and report["models_match_render"] is True
+    # a model that lost faces (as Open3D's reader left a quad mesh's): named, with what was rendered
+    bop.write_ply_mm(out / "models" / "obj_000001.ply", V_mm, F[:4])
+    assert main(["dataset", "check", str(out), "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "obj_000001.ply" in err and "4 triangles" in err and "12" in err

@@ -1,5 +1,5 @@
 """Meshes into Blender: a mesh file imported in its own frame
-(:func:`import_mesh`, :func:`mesh_bounds`) and an inline
+(:func:`import_mesh`, :func:`mesh_bounds`, :func:`mesh_stats`) and an inline
 :class:`sunlit.scene.Mesh` as an object (:func:`inline_mesh_object`).
 
 Blender's glTF importer turns +Y-up into +Z-up (glTF front +Z becomes
@@ -73,6 +73,20 @@ def mesh_bounds(path):
     if not np.all(np.isfinite(pts)):
         raise InputFileError(f"{path}: mesh has NaN/inf vertex coordinates")
     return pts.min(axis=0), pts.max(axis=0), len(pts)
+
+
+def mesh_stats(path) -> dict:
+    """What Blender's importer makes of a mesh file, in the file's own frame and units: its
+    ``vertices``, ``triangles`` (each n-gon's n - 2 loop triangles: what Cycles renders) and
+    bounds ``min``, ``max`` (3 each)."""
+    reset_scene()
+    _, meshes, back = import_mesh(path)
+    pts = world_vertices(meshes) @ back[:3, :3].T
+    tris = 0
+    for o in meshes:
+        o.data.calc_loop_triangles()
+        tris += len(o.data.loop_triangles)
+    return {"vertices": len(pts), "triangles": tris, "min": pts.min(axis=0).tolist(), "max": pts.max(axis=0).tolist()}
 
 
 def inline_mesh_object(sc, name: str, mesh):
