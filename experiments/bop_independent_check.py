@@ -4,7 +4,7 @@ Fills docs/benchmarks.md, section "BOP as bop_toolkit reads it (issue 28)": the 
 minimum IoU of every object's ``mask`` with its model projected the BOP way, and the share of
 ``mask_visib`` (the render) inside it, for ``cam_K`` as written and half a pixel off:
 
-    .venv/bin/python experiments/bop_independent_check.py DATASET [--shift 0.5] [--json]
+    .venv/bin/python experiments/bop_independent_check.py DATASET [--shift 0.5] [--json] [--draw FRAME.png]
 
 Nothing here comes from sunlit: the files are read with ``json`` and OpenCV, the models by the
 ASCII PLY reader below, and each model is projected as bop_toolkit's renderer and
@@ -13,6 +13,8 @@ ASCII PLY reader below, and each model is projected as bop_toolkit's renderer an
 x2)`` with OpenCV's convention (integer coordinates are pixel centres: pixel (col, row) is in
 the silhouette when the point (col, row) lies in a projected triangle). ``--shift S`` adds S to
 cx and cy first (0.5: the dataset read as if its cam_K had SPEC's half pixel still in it).
+``--draw`` writes the first image with its annotations drawn by this code (the README's frame):
+``mask_visib`` tinted, the rasterised model's outline in yellow, ``bbox_visib`` in white.
 """
 from __future__ import annotations
 
@@ -116,12 +118,45 @@ def check(root, shift: float = 0.0) -> dict:
             "visib_inside_min": min(inside) if inside else None, "per_object": rows}
 
 
+def draw(root, out, shift: float = 0.0) -> None:
+    """The first image of the first chunk with its annotations drawn by this module (docstring)."""
+    import cv2
+    root = Path(root)
+    d = sorted(p for p in (root / "train_pbr").iterdir() if p.is_dir())[0]
+    cams = json.loads((d / "scene_camera.json").read_text())
+    gts = json.loads((d / "scene_gt.json").read_text())
+    infos = json.loads((d / "scene_gt_info.json").read_text())
+    im = sorted(gts, key=int)[0]
+    i = int(im)
+    img = cv2.imread(str(d / "rgb" / f"{i:06d}.png")).astype(np.float32)
+    K = np.asarray(cams[im]["cam_K"], np.float64).reshape(3, 3)
+    K[:2, 2] += shift
+    tints = [(80, 80, 255), (80, 220, 80), (255, 140, 80), (60, 200, 255)]
+    lines = []
+    for k, gt in enumerate(gts[im]):
+        v = _mask(d / "mask_visib" / f"{i:06d}_{k:06d}.png")
+        img[v] = 0.55 * img[v] + 0.45 * np.array(tints[k % len(tints)], np.float32)
+        V, F = read_ascii_ply(root / "models" / f"obj_{gt['obj_id']:06d}.ply")
+        sil = rasterise(V, F, K, np.reshape(gt["cam_R_m2c"], (3, 3)), gt["cam_t_m2c"], img.shape[1], img.shape[0])
+        lines.append((cv2.findContours(sil.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0],
+                      infos[im][k]["bbox_visib"]))
+    img = np.clip(img, 0, 255).astype(np.uint8)
+    for contours, (x, y, w, h) in lines:
+        cv2.drawContours(img, contours, -1, (0, 255, 255), 1)
+        if w > 0:
+            cv2.rectangle(img, (x, y), (x + w - 1, y + h - 1), (255, 255, 255), 1)
+    cv2.imwrite(str(out), img)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("dataset", help="a BOP dataset folder (camera.json, models/, train_pbr/)")
     ap.add_argument("--shift", type=float, default=0.0, help="added to cam_K's cx and cy first (px)")
     ap.add_argument("--json", action="store_true", help="the whole report (every object) as JSON")
+    ap.add_argument("--draw", metavar="PNG", help="also the first image with its annotations drawn by this code")
     a = ap.parse_args(argv)
+    if a.draw:
+        draw(a.dataset, a.draw, a.shift)
     r = check(a.dataset, a.shift)
     if a.json:
         json.dump(r, sys.stdout, indent=1)

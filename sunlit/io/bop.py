@@ -264,7 +264,8 @@ def read_models_info(path) -> dict:
 
 def read_models_rendered(path) -> dict:
     """models_rendered.json (sunlit's, beside models_info.json): per object id what the renderer
-    made of its file - ``vertices``, ``triangles`` and the bounds ``min_mm``, ``max_mm`` (3 each)."""
+    made of its file - ``vertices``, ``triangles``, ``distinct_triangles`` (distinct vertex sets)
+    and the bounds ``min_mm``, ``max_mm`` (3 each)."""
     data = json_value(read_json_file(path, "models_rendered"), "object", str(path))
     out = {}
     for key, rec in data.items():
@@ -274,6 +275,7 @@ def read_models_rendered(path) -> dict:
         json_value(rec, "object", where)
         out[int(key)] = {"vertices": json_field(rec, "vertices", "non-negative integer", where),
                          "triangles": json_field(rec, "triangles", "non-negative integer", where),
+                         "distinct_triangles": json_field(rec, "distinct_triangles", "non-negative integer", where),
                          "min_mm": json_numbers(json_field(rec, "min_mm", "list", where), 3, f"{where} 'min_mm'"),
                          "max_mm": json_numbers(json_field(rec, "max_mm", "list", where), 3, f"{where} 'max_mm'")}
     return out

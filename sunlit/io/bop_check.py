@@ -13,8 +13,10 @@ from sunlit.io.files import optional_input
 
 def _models_vs_render(root: Path, models: dict, problems: list):
     """Each model file against what the renderer imported of its object (models_rendered.json,
-    sunlit's: a dataset without it is not compared, None): the same triangle count and bounds
-    within 1 um. True when all agree; the disagreements appended to ``problems``."""
+    sunlit's: a dataset without it is not compared, None): the same surface - as many distinct
+    triangles (vertex sets: Blender's importers drop a face given twice, which adds nothing to a
+    silhouette or a depth) - and bounds within 1 um. True when all agree; the disagreements
+    appended to ``problems``."""
     path = root / "models" / "models_rendered.json"
     if optional_input(path) is None:
         return None
@@ -25,11 +27,14 @@ def _models_vs_render(root: Path, models: dict, problems: list):
         V, F = models[k]
         lo, hi = V.min(axis=0), V.max(axis=0)
         tol = 1e-3 + 1e-6 * float(np.max(hi - lo))
-        if len(F) != r["triangles"] or np.abs(lo - r["min_mm"]).max() > tol or np.abs(hi - r["max_mm"]).max() > tol:
+        distinct = len(np.unique(np.sort(F, axis=1), axis=0))
+        off = max(np.abs(lo - r["min_mm"]).max(), np.abs(hi - r["max_mm"]).max())
+        if distinct != r["distinct_triangles"] or off > tol:
             ok = False
-            problems.append(f"{root / 'models' / f'obj_{k:06d}.ply'}: {len(V)} vertices, {len(F)} triangles, bounds "
-                            f"{np.round(lo, 3).tolist()}..{np.round(hi, 3).tolist()} mm; the rendered object had "
-                            f"{r['vertices']} vertices, {r['triangles']} triangles, bounds "
+            problems.append(f"{root / 'models' / f'obj_{k:06d}.ply'}: {len(V)} vertices, {len(F)} triangles "
+                            f"({distinct} distinct), bounds {np.round(lo, 3).tolist()}..{np.round(hi, 3).tolist()} "
+                            f"mm; the rendered object had {r['vertices']} vertices, {r['triangles']} triangles "
+                            f"({r['distinct_triangles']} distinct), bounds "
                             f"{np.round(r['min_mm'], 3).tolist()}..{np.round(r['max_mm'], 3).tolist()} mm")
     return ok
 

@@ -51,7 +51,7 @@ def _scan_mesh(path):
 def rendered_models(job: FrameJob, poses) -> dict:
     """What the renderer made of each object in the frame (Blender's import,
     :func:`sunlit.render.mesh_stats`, kept for the worker's next frames), in BOP's millimetres:
-    ``{obj_id: {file, vertices, triangles, min_mm, max_mm}}`` - what ``dataset check`` compares
+    ``{obj_id: {file, vertices, triangles, distinct_triangles, min_mm, max_mm}}`` - what ``dataset check`` compares
     the model files with."""
     from sunlit.render import mesh_stats
     out = {}
@@ -61,6 +61,7 @@ def rendered_models(job: FrameJob, poses) -> dict:
             _RENDERED[o.path] = mesh_stats(o.path)
         st = _RENDERED[o.path]
         out[str(o.obj_id)] = {"file": Path(o.path).name, "vertices": st["vertices"], "triangles": st["triangles"],
+                              "distinct_triangles": st["distinct_triangles"],
                               "min_mm": [v * o.scale * 1000.0 for v in st["min"]],
                               "max_mm": [v * o.scale * 1000.0 for v in st["max"]]}
     return out

@@ -348,8 +348,23 @@ def test_quad_and_ngon_objs_round_trip_exactly_into_the_bop_model(text, tmp_path
     # Blender's importer (what is rendered) sees the same mesh
     from sunlit.render import mesh_stats
     s = mesh_stats(folder / "thing.obj")
-    assert (s["vertices"], s["triangles"]) == (len(V), len(F))
+    assert (s["vertices"], s["triangles"], s["distinct_triangles"]) == (len(V), len(F), len(F))
     assert np.allclose(s["min"], V.min(axis=0), atol=1e-6) and np.allclose(s["max"], V.max(axis=0), atol=1e-6)
+
+
+def test_a_face_given_twice_is_one_surface_for_the_renderer_and_the_check(tmp_path):
+    # Blender's importers drop a polygon given twice (bunny_lowres.ply has 40 such triangles: 908 of 948
+    # rendered); the check compares distinct triangles, which the duplicate does not change
+    head = ("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+            "element face 5\nproperty list uchar int vertex_indices\nend_header\n")
+    p = tmp_path / "tet.ply"
+    p.write_text(head + "0 0 0\n0.1 0 0\n0 0.1 0\n0 0 0.1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n3 2 1 0\n")
+    from sunlit.render import mesh_stats
+    s = mesh_stats(p)
+    assert (s["vertices"], s["triangles"], s["distinct_triangles"]) == (4, 4, 4)
+    from sunlit.io.objects import read_mesh_arrays
+    V, F = read_mesh_arrays(p)
+    assert len(F) == 5 and len({frozenset(f) for f in F.tolist()}) == 4
 
 
 def test_a_quad_obj_dataset_has_the_rendered_model_and_check_finds_one_that_is_not(inputs, tmp_path, capsys):
@@ -362,7 +377,7 @@ def test_a_quad_obj_dataset_has_the_rendered_model_and_check_finds_one_that_is_n
                  "--frames-per-scan", "1", "--objects-per-frame", "1", "--samples", "1", "--threads", "1",
                  "--no-progress"]) == 0
     rendered = json.loads((out / "models" / "models_rendered.json").read_text())
-    assert (rendered["1"]["vertices"], rendered["1"]["triangles"]) == (8, 12)
+    assert (rendered["1"]["vertices"], rendered["1"]["triangles"], rendered["1"]["distinct_triangles"]) == (8, 12, 12)
     assert rendered["1"]["max_mm"] == pytest.approx([300, 200, 100], abs=1e-3)
     V_mm, F = _independent().read_ascii_ply(out / "models" / "obj_000001.ply")
     assert (len(V_mm), len(F)) == (8, 12)
@@ -377,3 +392,68 @@ def test_a_quad_obj_dataset_has_the_rendered_model_and_check_finds_one_that_is_n
     assert main(["dataset", "check", str(out), "--no-progress"]) == 1
     err = capsys.readouterr().err
     assert "obj_000001.ply" in err and "4 triangles" in err and "12" in err
+
+
+# --- COCO by pycocotools, category names, images without objects, JSON alone on stdout --------------------
+
+def test_coco_masks_decode_with_pycocotools_to_mask_visib(made):
+    from pycocotools import mask as coco_mask
+    d = bop.chunk_dir(made, 0)
+    coco = json.loads((d / "scene_gt_coco.json").read_text())
+    names = {c["id"]: c["name"] for c in coco["categories"]}
+    assert set(names.values()) <= {"ball", "box"} and all(names[a["category_id"]] for a in coco["annotations"])
+    assert names.get(1, "ball") == "ball" and names.get(2, "box") == "box"           # obj_id by file name order
+    info = json.loads((d / "scene_gt_info.json").read_text())
+    assert coco["annotations"]
+    for a in coco["annotations"]:
+        rle = {"size": a["segmentation"]["size"], "counts": a["segmentation"]["counts"].encode("ascii")}
+        m = coco_mask.decode(rle).astype(bool)
+        vis = bop.read_png(d / "mask_visib" / f"{a['image_id']:06d}_{a['gt_index']:06d}.png", "m") > 0
+        assert np.array_equal(m, vis)
+        assert coco_mask.area(rle) == a["area"] == info[str(a["image_id"])][a["gt_index"]]["px_count_visib"]
+        x, y, w, h = coco_mask.toBbox(rle)
+        assert [int(x), int(y), int(w), int(h)] == a["bbox"]
+
+
+def test_check_flags_an_image_without_a_visible_object(made, tmp_path, capsys):
+    import shutil
+
+    from sunlit.io.images import write_mask_png
+    bad = tmp_path / "empty"
+    shutil.copytree(made, bad)
+    d = bop.chunk_dir(bad, 0)
+    info = json.loads((d / "scene_gt_info.json").read_text())
+    for k, inf in enumerate(info["1"]):                 # image 1: every object hidden, consistently
+        write_mask_png(d / "mask_visib" / f"000001_{k:06d}.png", np.zeros((72, 96), bool))
+        inf.update(px_count_visib=0, bbox_visib=[-1, -1, 0, 0], visib_fract=0.0)
+    (d / "scene_gt_info.json").write_text(json.dumps(info))
+    coco = json.loads((d / "scene_gt_coco.json").read_text())
+    coco["annotations"] = [a for a in coco["annotations"] if a["image_id"] != 1]
+    (d / "scene_gt_coco.json").write_text(json.dumps(coco))
+    assert main(["dataset", "check", str(bad), "--no-progress"]) == 1
+    out, err = capsys.readouterr()
+    assert json.loads(out)["images_without_objects"] == ["000000/000001"]
+    assert [ln for ln in err.splitlines() if "problem" in ln] == [
+        "sunlit: problem: 000000/000001: no object is visible in the image (every mask_visib is empty)"]
+
+
+@pytest.mark.parametrize("verbosity", [[], ["-v"]], ids=["default", "verbose"])
+def test_the_json_on_stdout_is_all_of_stdout(inputs, made, tmp_path, verbosity):
+    """A fresh `dataset make` of a quad OBJ (Open3D's reader printed "[Open3D INFO] Skipping
+    non-triangle primitive" on stdout for it; lights found on the scan with Open3D, Blender
+    rendering) and `dataset check`, run as the program: stdout parses as one JSON document, with
+    -v too."""
+    scans, _ = inputs
+    objects = tmp_path / "objs"
+    objects.mkdir()
+    (objects / "crate.obj").write_text(QUAD_OBJ)
+    runs = [["dataset", "make", "--scans", str(scans), "--objects", str(objects), "-o", str(tmp_path / "ds"),
+             "--frames-per-scan", "1", "--objects-per-frame", "1", "--samples", "1", "--threads", "1",
+             "--no-progress"],
+            ["dataset", "check", str(made), "--no-progress"]]
+    for cmd in runs:
+        r = subprocess.run([sys.executable, "-m", "sunlit.cli", *verbosity, *cmd], capture_output=True, text=True,
+                           timeout=300)
+        assert r.returncode == 0, r.stderr
+        report = json.loads(r.stdout)                      # the whole of stdout: no library line in it
+        assert report["frames_made"] == 1 if cmd[1] == "make" else report["problems_count"] == 0

@@ -77,16 +77,22 @@ def mesh_bounds(path):
 
 def mesh_stats(path) -> dict:
     """What Blender's importer makes of a mesh file, in the file's own frame and units: its
-    ``vertices``, ``triangles`` (each n-gon's n - 2 loop triangles: what Cycles renders) and
-    bounds ``min``, ``max`` (3 each)."""
+    ``vertices``, ``triangles`` (each n-gon's n - 2 loop triangles: what Cycles renders; the
+    importers drop a polygon given twice), ``distinct_triangles`` (those with distinct vertex
+    sets: two polygons can still share a triangle) and bounds ``min``, ``max`` (3 each)."""
     reset_scene()
     _, meshes, back = import_mesh(path)
     pts = world_vertices(meshes) @ back[:3, :3].T
-    tris = 0
+    tris, base = [], 0
     for o in meshes:
         o.data.calc_loop_triangles()
-        tris += len(o.data.loop_triangles)
-    return {"vertices": len(pts), "triangles": tris, "min": pts.min(axis=0).tolist(), "max": pts.max(axis=0).tolist()}
+        t = np.empty(len(o.data.loop_triangles) * 3, dtype=np.int64)
+        o.data.loop_triangles.foreach_get("vertices", t)
+        tris.append(t.reshape(-1, 3) + base)
+        base += len(o.data.vertices)
+    T = np.concatenate(tris, axis=0)
+    return {"vertices": len(pts), "triangles": len(T), "distinct_triangles": len(np.unique(np.sort(T, axis=1), axis=0)),
+            "min": pts.min(axis=0).tolist(), "max": pts.max(axis=0).tolist()}
 
 
 def inline_mesh_object(sc, name: str, mesh):
