@@ -1,8 +1,9 @@
 """BOP masks against the models rasterised from BOP's own definition (issue 28).
 
 Fills docs/benchmarks.md, section "BOP as bop_toolkit reads it (issue 28)": the median and
-minimum IoU of every object's ``mask`` with its model projected the BOP way, and the share of
-``mask_visib`` (the render) inside it, for ``cam_K`` as written and half a pixel off:
+minimum IoU of every object's ``mask`` with its model projected the BOP way, the share of
+``mask_visib`` (the render) inside it, and for the objects nothing hides the IoU of ``mask_visib``
+itself, for ``cam_K`` as written and half a pixel off:
 
     .venv/bin/python experiments/bop_independent_check.py DATASET [--shift 0.5] [--json] [--draw FRAME.png]
 
@@ -87,7 +88,7 @@ def check(root, shift: float = 0.0) -> dict:
     ``mask_visib`` inside it (occluded parts are outside mask_visib, so that share, not an IoU)."""
     root = Path(root)
     models: dict = {}
-    ious, inside, rows = [], [], []
+    ious, inside, ious_v, rows = [], [], [], []
     for d in sorted(p for p in (root / "train_pbr").iterdir() if p.is_dir()):
         cams = json.loads((d / "scene_camera.json").read_text())
         gts = json.loads((d / "scene_gt.json").read_text())
@@ -106,16 +107,23 @@ def check(root, shift: float = 0.0) -> dict:
                 sil = rasterise(*models[oid], K, np.reshape(gt["cam_R_m2c"], (3, 3)), gt["cam_t_m2c"], W, H)
                 iou = float((m & sil).sum() / max((m | sil).sum(), 1))
                 vin = float((v & sil).sum() / v.sum()) if v.sum() else None
+                # an object nothing hides (mask_visib is all of mask): the render itself against the model
+                whole = bool(v.sum()) and v.sum() == m.sum()
+                iou_v = float((v & sil).sum() / max((v | sil).sum(), 1)) if whole else None
                 if m.sum():
                     ious.append(iou)
                 if vin is not None:
                     inside.append(vin)
+                if iou_v is not None:
+                    ious_v.append(iou_v)
                 rows.append({"chunk": d.name, "im": i, "gt": k, "obj_id": oid, "px": int(m.sum()),
-                             "iou_mask": iou, "visib_inside": vin})
+                             "iou_mask": iou, "visib_inside": vin, "iou_visib_unhidden": iou_v})
     return {"dataset": str(root), "cx_cy_shift": shift, "objects": len(rows),
             "iou_median": float(np.median(ious)) if ious else None, "iou_min": min(ious) if ious else None,
             "visib_inside_median": float(np.median(inside)) if inside else None,
-            "visib_inside_min": min(inside) if inside else None, "per_object": rows}
+            "visib_inside_min": min(inside) if inside else None,
+            "unhidden_objects": len(ious_v), "iou_visib_unhidden_median": float(np.median(ious_v)) if ious_v else None,
+            "iou_visib_unhidden_min": min(ious_v) if ious_v else None, "per_object": rows}
 
 
 def draw(root, out, shift: float = 0.0) -> None:
@@ -164,7 +172,9 @@ def main(argv=None) -> int:
     else:
         print(f"{r['dataset']}: {r['objects']} objects, cx/cy shift {r['cx_cy_shift']:+g} px: mask IoU median "
               f"{r['iou_median']:.4f} min {r['iou_min']:.4f}; mask_visib inside median "
-              f"{r['visib_inside_median']:.4f} min {r['visib_inside_min']:.4f}")
+              f"{r['visib_inside_median']:.4f} min {r['visib_inside_min']:.4f}; the render (mask_visib) of the "
+              f"{r['unhidden_objects']} objects nothing hides: IoU median {r['iou_visib_unhidden_median'] or 0:.4f} "
+              f"min {r['iou_visib_unhidden_min'] or 0:.4f}")
     return 0
 
 

@@ -289,6 +289,8 @@ def test_cam_K_is_bops_a_rasteriser_from_bops_definition_finds_the_masks(made):
     assert right["iou_median"] >= 0.98 and right["iou_min"] >= 0.95
     assert wrong["iou_median"] < 0.9
     assert right["visib_inside_min"] >= 0.97 and wrong["visib_inside_min"] < 0.95
+    if right["unhidden_objects"]:                       # the render itself, where nothing hides the object
+        assert right["iou_visib_unhidden_min"] >= 0.95 and wrong["iou_visib_unhidden_min"] < 0.9
 
 
 # --- one mesh reader: quads and n-gons into the BOP model exactly -----------------------------------------
