@@ -70,6 +70,11 @@ def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict
             raise InputFileError(f"{p}: missing (models_info.json lists object {k})")
         models[k] = read_mesh_arrays(p, "BOP model")
     problems, ious, visin, depth_ok, n_obj, n_img, empty = [], [], [], [], 0, 0, []
+    recipe = optional_input(root / "dataset.json")
+    if recipe is not None and isinstance(made := bop.read_json_file(recipe, "dataset recipe"), dict) \
+            and made.get("version") == 1:
+        problems.append(f"{recipe}: made by sunlit before issue 28 (version 1): its cam_K is SPEC's K, half a pixel "
+                        "off for BOP's tools (cx, cy 0.5 too large); make it again")
     match = _models_vs_render(root, models, problems)
     chunks = sorted(d for d in (root / "train_pbr").iterdir() if d.is_dir())
     for d in chunks:

@@ -459,3 +459,14 @@ def test_the_json_on_stdout_is_all_of_stdout(inputs, made, tmp_path, verbosity):
         assert r.returncode == 0, r.stderr
         report = json.loads(r.stdout)                      # the whole of stdout: no library line in it
         assert report["frames_made"] == 1 if cmd[1] == "make" else report["problems_count"] == 0
+
+
+def test_check_names_a_dataset_made_before_the_half_pixel_fix(made, tmp_path, capsys):
+    import shutil
+    old = tmp_path / "v1"
+    shutil.copytree(made, old)
+    rec = json.loads((old / "dataset.json").read_text())
+    assert rec["version"] == 2
+    (old / "dataset.json").write_text(json.dumps(dict(rec, version=1)))
+    assert main(["dataset", "check", str(old), "--no-progress"]) == 1
+    assert "before issue 28" in capsys.readouterr().err
