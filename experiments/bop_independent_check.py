@@ -14,8 +14,9 @@ ASCII PLY reader below, and each model is projected as bop_toolkit's renderer an
 x2)`` with OpenCV's convention (integer coordinates are pixel centres: pixel (col, row) is in
 the silhouette when the point (col, row) lies in a projected triangle). ``--shift S`` adds S to
 cx and cy first (0.5: the dataset read as if its cam_K had SPEC's half pixel still in it).
-``--draw`` writes the first image with its annotations drawn by this code (the README's frame):
-``mask_visib`` tinted, the rasterised model's outline in yellow, ``bbox_visib`` in white.
+``--draw`` writes the image with the largest object, its annotations drawn by this code (the
+README's frame): ``mask_visib`` tinted, the rasterised model's outline in yellow, ``bbox_visib``
+in white, and that object enlarged 4x beside it.
 """
 from __future__ import annotations
 
@@ -126,15 +127,16 @@ def check(root, shift: float = 0.0) -> dict:
             "iou_visib_unhidden_min": min(ious_v) if ious_v else None, "per_object": rows}
 
 
-def draw(root, out, shift: float = 0.0) -> None:
-    """The first image of the first chunk with its annotations drawn by this module (docstring)."""
+def draw(root, out, shift: float = 0.0, zoom: int = 4) -> None:
+    """The image of the first chunk with the largest object, its annotations drawn by this module
+    (docstring), and beside it that object ``zoom`` times enlarged (nearest pixel)."""
     import cv2
     root = Path(root)
     d = sorted(p for p in (root / "train_pbr").iterdir() if p.is_dir())[0]
     cams = json.loads((d / "scene_camera.json").read_text())
     gts = json.loads((d / "scene_gt.json").read_text())
     infos = json.loads((d / "scene_gt_info.json").read_text())
-    im = sorted(gts, key=int)[0]
+    im = max(infos, key=lambda k: max([o["px_count_visib"] for o in infos[k]], default=-1))
     i = int(im)
     img = cv2.imread(str(d / "rgb" / f"{i:06d}.png")).astype(np.float32)
     K = np.asarray(cams[im]["cam_K"], np.float64).reshape(3, 3)
@@ -153,7 +155,14 @@ def draw(root, out, shift: float = 0.0) -> None:
         cv2.drawContours(img, contours, -1, (0, 255, 255), 1)
         if w > 0:
             cv2.rectangle(img, (x, y), (x + w - 1, y + h - 1), (255, 255, 255), 1)
-    cv2.imwrite(str(out), img)
+    x, y, w, h = max((o["bbox_visib"] for o in infos[im]), key=lambda b: b[2] * b[3])
+    m = max(w, h) // 2 + 4
+    cx, cy = x + w // 2, y + h // 2
+    crop = img[max(cy - m, 0):cy + m, max(cx - m, 0):cx + m]
+    crop = cv2.resize(crop, None, fx=zoom, fy=zoom, interpolation=cv2.INTER_NEAREST)
+    side = np.zeros((img.shape[0], crop.shape[1], 3), np.uint8)
+    side[:min(crop.shape[0], img.shape[0])] = crop[:img.shape[0]]
+    cv2.imwrite(str(out), np.concatenate([img, side], axis=1))
 
 
 def main(argv=None) -> int:
@@ -161,7 +170,7 @@ def main(argv=None) -> int:
     ap.add_argument("dataset", help="a BOP dataset folder (camera.json, models/, train_pbr/)")
     ap.add_argument("--shift", type=float, default=0.0, help="added to cam_K's cx and cy first (px)")
     ap.add_argument("--json", action="store_true", help="the whole report (every object) as JSON")
-    ap.add_argument("--draw", metavar="PNG", help="also the first image with its annotations drawn by this code")
+    ap.add_argument("--draw", metavar="PNG", help="also an image with its annotations drawn by this code")
     a = ap.parse_args(argv)
     if a.draw:
         draw(a.dataset, a.draw, a.shift)
