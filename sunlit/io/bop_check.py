@@ -11,19 +11,51 @@ from sunlit.io import bop
 from sunlit.io.files import optional_input
 
 
+def _models_vs_render(root: Path, models: dict, problems: list):
+    """Each model file against what the renderer imported of its object (models_rendered.json,
+    sunlit's: a dataset without it is not compared, None): the same surface - as many distinct
+    triangles (vertex sets: Blender's importers drop a face given twice, which adds nothing to a
+    silhouette or a depth) - and bounds within 1 um. True when all agree; the disagreements
+    appended to ``problems``."""
+    path = root / "models" / "models_rendered.json"
+    if optional_input(path) is None:
+        return None
+    ok = True
+    for k, r in bop.read_models_rendered(path).items():
+        if k not in models:
+            continue
+        V, F = models[k]
+        lo, hi = V.min(axis=0), V.max(axis=0)
+        tol = 1e-3 + 1e-6 * float(np.max(hi - lo))
+        distinct = len(np.unique(np.sort(F, axis=1), axis=0))
+        off = max(np.abs(lo - r["min_mm"]).max(), np.abs(hi - r["max_mm"]).max())
+        if distinct != r["distinct_triangles"] or off > tol:
+            ok = False
+            problems.append(f"{root / 'models' / f'obj_{k:06d}.ply'}: {len(V)} vertices, {len(F)} triangles "
+                            f"({distinct} distinct), bounds {np.round(lo, 3).tolist()}..{np.round(hi, 3).tolist()} "
+                            f"mm; the rendered object had {r['vertices']} vertices, {r['triangles']} triangles "
+                            f"({r['distinct_triangles']} distinct), bounds "
+                            f"{np.round(r['min_mm'], 3).tolist()}..{np.round(r['max_mm'], 3).tolist()} mm")
+    return ok
+
+
 def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict:
     """``sunlit dataset check``: every file of a BOP dataset against the others.
 
     Per image: rgb and depth exist with one size; per object: the masks are 0/255 of that
     size, ``mask_visib`` lies inside ``mask``; the counts, boxes and ``visib_fract`` of
     scene_gt_info are the masks'; the model projected with ``cam_R_m2c``/``cam_t_m2c``/
-    ``cam_K`` (:func:`projected_silhouette`, independent of the renderer) overlaps ``mask``
+    ``cam_K`` (read back to SPEC's K, :func:`sunlit.io.bop.spec_K`: BOP's integer pixel
+    coordinates are pixel centres; :func:`projected_silhouette`, independent of the renderer) overlaps ``mask``
     with IoU >= 0.9 and holds >= 98% of ``mask_visib``; the depth PNG at the visible pixels is
     the model's depth under the pose (ray cast) within 5 mm for >= 95% of them; the COCO file
     (``scene_gt_coco.json``, when there is one: BOP does not require it) has one annotation per
-    visible object with the mask's uncompressed RLE (matched by ``gt_index``, else by
-    category and box, as other writers leave it out). Returns the problems found
-    (an empty list: clean) and the per-object IoUs."""
+    visible object with the mask's RLE (pycocotools' compressed string, or COCO's
+    uncompressed counts; matched by ``gt_index``, else by
+    category and box, as other writers leave it out); every image shows at least one object;
+    each model file is the mesh that was rendered (models_rendered.json, when there is one:
+    :func:`_models_vs_render`). Returns the problems found (an empty list: clean), the images
+    without a visible object and the per-object IoUs."""
     from tqdm import tqdm
 
     from sunlit.io.objects import read_mesh_arrays
@@ -37,7 +69,13 @@ def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict
         if optional_input(p) is None:
             raise InputFileError(f"{p}: missing (models_info.json lists object {k})")
         models[k] = read_mesh_arrays(p, "BOP model")
-    problems, ious, visin, depth_ok, n_obj, n_img = [], [], [], [], 0, 0
+    problems, ious, visin, depth_ok, n_obj, n_img, empty = [], [], [], [], 0, 0, []
+    recipe = optional_input(root / "dataset.json")
+    if recipe is not None and isinstance(made := bop.read_json_file(recipe, "dataset recipe"), dict) \
+            and made.get("version") == 1:
+        problems.append(f"{recipe}: made by sunlit before issue 28 (version 1): its cam_K is SPEC's K, half a pixel "
+                        "off for BOP's tools (cx, cy 0.5 too large); make it again")
+    match = _models_vs_render(root, models, problems)
     chunks = sorted(d for d in (root / "train_pbr").iterdir() if d.is_dir())
     for d in chunks:
         cams = bop.read_scene_camera(d / "scene_camera.json")
@@ -60,7 +98,7 @@ def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict
                 problems.append(f"{where}: depth is not a {W}x{H} uint16 PNG")
                 continue
             cam = cams[im]
-            K, scale = cam["cam_K"], cam["depth_scale"]
+            K, scale = cam["K"], cam["depth_scale"]        # SPEC's K: cam_K with the half pixel back
             if "cam_R_w2c" in cam and abs(np.linalg.det(cam["cam_R_w2c"]) - 1) > 1e-4:
                 problems.append(f"{where}: cam_R_w2c is not a rotation")
             if len(gts[im]) != len(infos[im]):
@@ -122,10 +160,14 @@ def check_dataset(root, limit: int | None = None, progress: bool = True) -> dict
                         seg = ann[0].get("segmentation") if ann else None
                         if not bop.rle_matches(seg, v):
                             problems.append(f"{w2}: the COCO annotation is missing or its RLE is not mask_visib")
+            if not vis_coco:
+                empty.append(where)
+                problems.append(f"{where}: no object is visible in the image (every mask_visib is empty)")
             if coco is not None and len(coco_by.get(i, [])) != vis_coco:
                 problems.append(f"{where}: COCO has {len(coco_by.get(i, []))} annotations, {vis_coco} objects are "
                                 "visible")
-    return {"images": n_img, "objects": n_obj, "problems": problems,
+    return {"images": n_img, "objects": n_obj, "problems": problems, "images_without_objects": empty,
+            "models_match_render": match,
             "iou_median": float(np.median(ious)) if ious else None, "iou_min": min(ious) if ious else None,
             "visib_inside_min": float(min(visin)) if visin else None,
             "depth_agreement_min": float(min(depth_ok)) if depth_ok else None}

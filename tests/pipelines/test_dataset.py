@@ -255,7 +255,7 @@ def test_bad_inputs_are_one_line_errors_and_write_nothing(inputs, tmp_path, caps
 
 def test_a_gltf_object_keeps_its_material_and_its_frame(inputs, tmp_path, capsys):
     # glTF is +Y up; Blender imports it +Z up and the renderer maps it back. The physics and the
-    # annotations read the file's own frame (Open3D), so a frame mix-up would put the rendered
+    # annotations read the file's own frame (trimesh), so a frame mix-up would put the rendered
     # object away from its annotated pose: `dataset check` compares the two.
     import bpy
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -286,3 +286,217 @@ def test_a_gltf_object_keeps_its_material_and_its_frame(inputs, tmp_path, capsys
     vis = bop.read_png(d / "mask_visib" / "000000_000000.png", "m") > 0
     r, g, b = rgb[vis].mean(axis=0)
     assert r > 1.5 * g and r > 1.5 * b                                         # red, as the file says
+
+
+def _independent():
+    """experiments/bop_independent_check.py: the masks against the models rasterised from BOP's
+    definition (x = cam_K (R X + t), integer coordinates at pixel centres), nothing of sunlit."""
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[2] / "experiments" / "bop_independent_check.py"
+    spec = importlib.util.spec_from_file_location("bop_independent_check", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_cam_K_is_bops_a_rasteriser_from_bops_definition_finds_the_masks(made):
+    ind = _independent()
+    cam = json.loads((made / "camera.json").read_text())
+    plan = json.loads((made / "work" / "scan_000000" / "plan.json").read_text())
+    K = np.asarray(plan[0]["K"])                                    # SPEC's: pixel centres at +0.5
+    assert (cam["cx"], cam["cy"]) == pytest.approx((K[0, 2] - 0.5, K[1, 2] - 0.5), abs=1e-12)
+    cams = json.loads((bop.chunk_dir(made, 0) / "scene_camera.json").read_text())
+    assert (cams["0"]["cam_K"][2], cams["0"]["cam_K"][5]) == pytest.approx((K[0, 2] - 0.5, K[1, 2] - 0.5))
+    # read back: SPEC's camera again
+    back = bop.read_scene_camera(bop.chunk_dir(made, 0) / "scene_camera.json")["0"]["K"]
+    assert np.allclose(back, K)
+    right = ind.check(made)
+    wrong = ind.check(made, shift=0.5)                                  # the half pixel the old writer left in
+    assert right["objects"] >= 2
+    # measured at 96x72 (2 objects of 64 and 160 px): IoU 1.000 and 1.000, all of mask_visib inside;
+    # half a pixel off (the old writer): IoU 0.786 and 0.839, 86% and 89% of mask_visib inside
+    assert right["iou_median"] >= 0.98 and right["iou_min"] >= 0.95
+    assert wrong["iou_median"] < 0.9
+    assert right["visib_inside_min"] >= 0.97 and wrong["visib_inside_min"] < 0.95
+    if right["unhidden_objects"]:                       # the render itself, where nothing hides the object
+        assert right["iou_visib_unhidden_min"] >= 0.95 and wrong["iou_visib_unhidden_min"] < 0.9
+
+
+# --- one mesh reader: quads and n-gons into the BOP model exactly -----------------------------------------
+
+QUAD_OBJ = """# a 0.3 x 0.2 x 0.1 m box of six quads
+v 0 0 0
+v 0.3 0 0
+v 0.3 0.2 0
+v 0 0.2 0
+v 0 0 0.1
+v 0.3 0 0.1
+v 0.3 0.2 0.1
+v 0 0.2 0.1
+f 1 4 3 2
+f 5 6 7 8
+f 1 2 6 5
+f 2 3 7 6
+f 3 4 8 7
+f 4 1 5 8
+"""
+
+# a hexagonal prism: two hexagons (4 triangles each) and six quads (2 each), with texture coordinates
+NGON_OBJ = "".join(f"v {0.1 * np.cos(a):.6f} {0.1 * np.sin(a):.6f} {z}\n"
+                   for z in (0.0, 0.15) for a in np.arange(6) * np.pi / 3) \
+    + "".join(f"vt {u} {v}\n" for u, v in ((0, 0), (1, 0), (1, 1), (0, 1))) \
+    + "f " + " ".join(f"{k}/{k % 4 + 1}" for k in range(6, 0, -1)) + "\n" \
+    + "f " + " ".join(str(k) for k in range(7, 13)) + "\n" \
+    + "".join(f"f {k + 1} {(k + 1) % 6 + 1} {(k + 1) % 6 + 7} {k + 7}\n" for k in range(6))
+
+
+def _obj_text_vertices_and_polygons(text):
+    """The OBJ's own positions (its ``v`` lines) and each face's vertex count, read from the text."""
+    V = [[float(x) for x in ln.split()[1:4]] for ln in text.splitlines() if ln.startswith("v ")]
+    sides = [len(ln.split()) - 1 for ln in text.splitlines() if ln.startswith("f ")]
+    return np.array(V), sides
+
+
+@pytest.mark.parametrize("text", [QUAD_OBJ, NGON_OBJ], ids=["quads", "ngons"])
+def test_quad_and_ngon_objs_round_trip_exactly_into_the_bop_model(text, tmp_path):
+    from sunlit.io.objects import read_object_library
+    folder = tmp_path / "objs"
+    folder.mkdir()
+    (folder / "thing.obj").write_text(text)
+    models = read_object_library(folder)
+    bop.write_models(tmp_path / "ds", models)
+    V_mm, F = _independent().read_ascii_ply(tmp_path / "ds" / "models" / "obj_000001.ply")
+    V, sides = _obj_text_vertices_and_polygons(text)
+    assert len(V_mm) == len(V)                                     # every vertex, in the file's order
+    assert len(F) == sum(n - 2 for n in sides)                     # quads: 2, hexagons: 4 triangles
+    assert np.allclose(V_mm, V * 1000.0, atol=1e-5, rtol=0)
+    # the triangles cover the polygons: their area is the polygons' (Newell's formula on the text's positions)
+    area = 0.5 * np.linalg.norm(np.cross(V_mm[F[:, 1]] - V_mm[F[:, 0]], V_mm[F[:, 2]] - V_mm[F[:, 0]]), axis=1).sum()
+    polys = [[int(w.split("/")[0]) - 1 for w in ln.split()[1:]] for ln in text.splitlines() if ln.startswith("f ")]
+    newell = sum(0.5 * np.linalg.norm(sum(np.cross(V[p[j]], V[p[(j + 1) % len(p)]]) for j in range(len(p))))
+                 for p in polys)
+    assert area == pytest.approx(newell * 1e6, rel=1e-9)
+    # Blender's importer (what is rendered) sees the same mesh
+    from sunlit.render import mesh_stats
+    s = mesh_stats(folder / "thing.obj")
+    assert (s["vertices"], s["triangles"], s["distinct_triangles"]) == (len(V), len(F), len(F))
+    assert np.allclose(s["min"], V.min(axis=0), atol=1e-6) and np.allclose(s["max"], V.max(axis=0), atol=1e-6)
+
+
+def test_a_face_given_twice_is_one_surface_for_the_renderer_and_the_check(tmp_path):
+    # Blender's importers drop a polygon given twice (bunny_lowres.ply has 40 such triangles: 908 of 948
+    # rendered); the check compares distinct triangles, which the duplicate does not change
+    head = ("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+            "element face 5\nproperty list uchar int vertex_indices\nend_header\n")
+    p = tmp_path / "tet.ply"
+    p.write_text(head + "0 0 0\n0.1 0 0\n0 0.1 0\n0 0 0.1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n3 2 1 0\n")
+    from sunlit.render import mesh_stats
+    s = mesh_stats(p)
+    assert (s["vertices"], s["triangles"], s["distinct_triangles"]) == (4, 4, 4)
+    from sunlit.io.objects import read_mesh_arrays
+    V, F = read_mesh_arrays(p)
+    assert len(F) == 5 and len({frozenset(f) for f in F.tolist()}) == 4
+
+
+def test_a_quad_obj_dataset_has_the_rendered_model_and_check_finds_one_that_is_not(inputs, tmp_path, capsys):
+    scans, _ = inputs
+    objs = tmp_path / "objs"
+    objs.mkdir()
+    (objs / "crate.obj").write_text(QUAD_OBJ)
+    out = tmp_path / "quads"
+    assert main(["dataset", "make", "--scans", str(scans), "--objects", str(objs), "-o", str(out),
+                 "--frames-per-scan", "1", "--objects-per-frame", "1", "--samples", "1", "--threads", "1",
+                 "--no-progress"]) == 0
+    rendered = json.loads((out / "models" / "models_rendered.json").read_text())
+    assert (rendered["1"]["vertices"], rendered["1"]["triangles"], rendered["1"]["distinct_triangles"]) == (8, 12, 12)
+    assert rendered["1"]["max_mm"] == pytest.approx([300, 200, 100], abs=1e-3)
+    V_mm, F = _independent().read_ascii_ply(out / "models" / "obj_000001.ply")
+    assert (len(V_mm), len(F)) == (8, 12)
+    coco = json.loads((bop.chunk_dir(out, 0) / "scene_gt_coco.json").read_text())
+    assert [c["name"] for c in coco["categories"]] == ["crate"]              # the file's stem
+    capsys.readouterr()
+    assert main(["dataset", "check", str(out), "--no-progress"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["problems_count"] == 0 and report["models_match_render"] is True
+    # a model that lost faces (as Open3D's reader left a quad mesh's): named, with what was rendered
+    bop.write_ply_mm(out / "models" / "obj_000001.ply", V_mm, F[:4])
+    assert main(["dataset", "check", str(out), "--no-progress"]) == 1
+    err = capsys.readouterr().err
+    assert "obj_000001.ply" in err and "4 triangles" in err and "12" in err
+
+
+# --- COCO by pycocotools, category names, images without objects, JSON alone on stdout --------------------
+
+def test_coco_masks_decode_with_pycocotools_to_mask_visib(made):
+    from pycocotools import mask as coco_mask
+    d = bop.chunk_dir(made, 0)
+    coco = json.loads((d / "scene_gt_coco.json").read_text())
+    names = {c["id"]: c["name"] for c in coco["categories"]}
+    assert set(names.values()) <= {"ball", "box"} and all(names[a["category_id"]] for a in coco["annotations"])
+    assert names.get(1, "ball") == "ball" and names.get(2, "box") == "box"           # obj_id by file name order
+    info = json.loads((d / "scene_gt_info.json").read_text())
+    assert coco["annotations"]
+    for a in coco["annotations"]:
+        rle = {"size": a["segmentation"]["size"], "counts": a["segmentation"]["counts"].encode("ascii")}
+        m = coco_mask.decode(rle).astype(bool)
+        vis = bop.read_png(d / "mask_visib" / f"{a['image_id']:06d}_{a['gt_index']:06d}.png", "m") > 0
+        assert np.array_equal(m, vis)
+        assert coco_mask.area(rle) == a["area"] == info[str(a["image_id"])][a["gt_index"]]["px_count_visib"]
+        x, y, w, h = coco_mask.toBbox(rle)
+        assert [int(x), int(y), int(w), int(h)] == a["bbox"]
+
+
+def test_check_flags_an_image_without_a_visible_object(made, tmp_path, capsys):
+    import shutil
+
+    from sunlit.io.images import write_mask_png
+    bad = tmp_path / "empty"
+    shutil.copytree(made, bad)
+    d = bop.chunk_dir(bad, 0)
+    info = json.loads((d / "scene_gt_info.json").read_text())
+    for k, inf in enumerate(info["1"]):                 # image 1: every object hidden, consistently
+        write_mask_png(d / "mask_visib" / f"000001_{k:06d}.png", np.zeros((72, 96), bool))
+        inf.update(px_count_visib=0, bbox_visib=[-1, -1, 0, 0], visib_fract=0.0)
+    (d / "scene_gt_info.json").write_text(json.dumps(info))
+    coco = json.loads((d / "scene_gt_coco.json").read_text())
+    coco["annotations"] = [a for a in coco["annotations"] if a["image_id"] != 1]
+    (d / "scene_gt_coco.json").write_text(json.dumps(coco))
+    assert main(["dataset", "check", str(bad), "--no-progress"]) == 1
+    out, err = capsys.readouterr()
+    assert json.loads(out)["images_without_objects"] == ["000000/000001"]
+    assert [ln for ln in err.splitlines() if "problem" in ln] == [
+        "sunlit: problem: 000000/000001: no object is visible in the image (every mask_visib is empty)"]
+
+
+@pytest.mark.parametrize("verbosity", [[], ["-v"]], ids=["default", "verbose"])
+def test_the_json_on_stdout_is_all_of_stdout(inputs, made, tmp_path, verbosity):
+    """A fresh `dataset make` of a quad OBJ (Open3D's reader printed "[Open3D INFO] Skipping
+    non-triangle primitive" on stdout for it; lights found on the scan with Open3D, Blender
+    rendering) and `dataset check`, run as the program: stdout parses as one JSON document, with
+    -v too."""
+    scans, _ = inputs
+    objects = tmp_path / "objs"
+    objects.mkdir()
+    (objects / "crate.obj").write_text(QUAD_OBJ)
+    runs = [["dataset", "make", "--scans", str(scans), "--objects", str(objects), "-o", str(tmp_path / "ds"),
+             "--frames-per-scan", "1", "--objects-per-frame", "1", "--samples", "1", "--threads", "1",
+             "--no-progress"],
+            ["dataset", "check", str(made), "--no-progress"]]
+    for cmd in runs:
+        r = subprocess.run([sys.executable, "-m", "sunlit.cli", *verbosity, *cmd], capture_output=True, text=True,
+                           timeout=300)
+        assert r.returncode == 0, r.stderr
+        report = json.loads(r.stdout)                      # the whole of stdout: no library line in it
+        assert report["frames_made"] == 1 if cmd[1] == "make" else report["problems_count"] == 0
+
+
+def test_check_names_a_dataset_made_before_the_half_pixel_fix(made, tmp_path, capsys):
+    import shutil
+    old = tmp_path / "v1"
+    shutil.copytree(made, old)
+    rec = json.loads((old / "dataset.json").read_text())
+    assert rec["version"] == 2
+    (old / "dataset.json").write_text(json.dumps(dict(rec, version=1)))
+    assert main(["dataset", "check", str(old), "--no-progress"]) == 1
+    assert "before issue 28" in capsys.readouterr().err
