@@ -1,13 +1,17 @@
-"""The README's picture of the hand-off .blend: `sunlit insert --blend` on a rendered courtyard, then the
-saved file opened in Blender and seen from a second camera beside the photo's, so its Z-up world shows:
-the ground at z = 0 (a 0.5 m grid drawn on it), the world axes at the object's foot (X red, Y green,
-Z blue), the photo's camera as a yellow frustum from its centre (the ball) at its height, a line down to its
-foot, the object, and the scene's own geometry
-textured with the photo. Left the composite sunlit wrote, right the overview.
+"""The hand-off .blend seen in Blender from a second camera (the README picture).
+
+`sunlit insert --blend` on a rendered courtyard, then the saved file opened in Blender and seen from
+a second camera beside the photo's, so its Z-up world shows: the ground at z = 0 (a 0.5 m grid drawn
+on it, the ground itself grey), the world axes at the object's foot (X red, Y green, Z blue), the
+photo's camera as a yellow frustum from its centre (the ball) at its height with a line down to its
+foot, the object, and the scene's own geometry textured with the photo. Left the composite sunlit
+wrote, right the overview.
 
     .venv/bin/python experiments/blend_overview.py --out /tmp/blend_overview   # ~1 min on 2 cores
 
-Writes docs/images/blend_zup.jpg. The overview's extra objects are added to a copy in memory; the
+Writes docs/images/blend_zup.jpg and prints what Blender's own data says (camera height, up axis,
+lens, shift, the ground's largest |z|); the re-render's numbers are in docs/benchmarks.md, "The Z-up
+.blend and fSpy cameras". The overview's extra objects are added to a copy in memory; the
 .blend on disk is the one `sunlit insert` wrote.
 """
 from __future__ import annotations
@@ -135,11 +139,11 @@ def overview(blend: Path, picture_path: Path, width=512, height=384, samples=32)
     return facts
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--picture", type=Path, default=PICTURE)
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     blend, comp = make_blend(args.out)
     facts = overview(blend, args.out / "overview.png")
