@@ -23,7 +23,8 @@ in the real browser, tests/studio/test_browser_security.py):
 - uploads are limited in size (413, while the body streams) and checked by their
   content, not their name (415): images by their signature, the size their header
   declares (413 over ``max_pixels``, before any decoding) and by decoding, meshes by
-  their signature and by sunlit's mesh checks; they are stored under names the
+  their signature and by sunlit's mesh checks, an fSpy project by fSpy's layout and
+  camera and the photo it embeds as a photo is (opened by path alike); they are stored under names the
   server makes, and a refused one leaves nothing;
 - no shell command is built from input (renders run in-process, in a worker);
 - one render at a time, in a queue of at most ``MAX_QUEUED`` waiting (429 beyond)
@@ -56,6 +57,8 @@ from sunlit.options.insert import HEIGHT
 from sunlit.studio.files import (
     DEFAULT_MAX_PIXELS,
     StudioError,
+    check_fspy,
+    check_fspy_file,
     check_image_file,
     check_members,
     check_pixels,
@@ -82,6 +85,8 @@ log = logging.getLogger(__name__)
 STATIC = Path(__file__).parent / "static"
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".exr", ".hdr", ".tif", ".tiff")
 MESH_SUFFIXES = (".ply", ".obj", ".stl", ".glb", ".gltf")
+#: An fSpy project: a photo and the camera matched in fSpy (:mod:`sunlit.io.fspy`).
+FSPY = ".fspy"
 DEFAULT_MAX_UPLOAD = 64 * 2**20
 #: The most files the uploads folder holds (a full one refuses more, 429).
 MAX_UPLOADS = 256
@@ -98,6 +103,15 @@ def check_upload(path: Path, suffix: str) -> None:
     if suffix in IMAGE_SUFFIXES:
         from sunlit.io.images import read_image
         read_image(path, max_size=64)
+    elif suffix == FSPY:                      # the photo it embeds, decoded as a photo upload is
+        from sunlit.io.fspy import parse_fspy
+        _, image = parse_fspy(path.read_bytes(), path)
+        photo = path.with_name(f"{path.name}{sniff(image[:65536], len(image))}")
+        try:
+            photo.write_bytes(image)
+            check_upload(photo, photo.suffix)
+        finally:
+            photo.unlink(missing_ok=True)
     else:
         from sunlit.io.meshes import check_mesh_file, check_mesh_references
         check_mesh_file(path, flag=None)
@@ -241,7 +255,7 @@ class Studio:
                 suffix = Path(n).suffix.lower()
                 if n.startswith(".") or not inside(here / n, self.root):
                     continue
-                if suffix in (".png", ".jpg", ".jpeg"):
+                if suffix in (".png", ".jpg", ".jpeg", FSPY):
                     photos.append(str(rel / n))
                 elif suffix in MESH_SUFFIXES:
                     meshes.append(str(rel / n))
@@ -252,9 +266,11 @@ class Studio:
         return {"root": str(self.root), "photos": photos[:limit], "scenes": scenes[:limit],
                 "meshes": meshes[:limit], "bundled_meshes": ["bunny", "suzanne"], "initial": self.initial}
 
-    def check_source(self, source: Path, name: str) -> None:
+    def check_source(self, source: Path, name: str) -> tuple[bytes, str] | None:
         """What opening ``source`` reads is under the root and of a size the studio
-        decodes: a photo's header, a scene folder's every member and its image's header."""
+        decodes: a photo's header, a scene folder's every member and its image's header,
+        an fSpy project (:func:`~sunlit.studio.files.check_fspy`: then the photo it
+        embeds, bytes and suffix, is returned)."""
         if not inside(source, self.root) and not inside(source, self.uploads):
             raise StudioError(415, f"{name}: not a regular file or folder (a FIFO, socket or device?)")
         if source.is_dir():
@@ -263,15 +279,19 @@ class Studio:
             image = next((source / n for n in IMAGE_FILES if (source / n).is_file()), None)
             if image is not None:
                 check_image_file(image, self.max_pixels, f"{name}/{image.name}")
+        elif source.suffix.lower() == FSPY:
+            return check_fspy_file(source, self.max_pixels, name)
         else:
             check_image_file(source, self.max_pixels, name)
+        return None
 
     def open(self, name: str) -> Session:
         source = self.resolve(name)
-        if source.is_file() and source.suffix.lower() not in IMAGE_SUFFIXES:
-            raise StudioError(415, f"{name}: not a photo ({', '.join(IMAGE_SUFFIXES)}) or scene folder")
-        self.check_source(source, name)
-        s = open_session(source, self.out)
+        if source.is_file() and source.suffix.lower() not in (*IMAGE_SUFFIXES, FSPY):
+            raise StudioError(415, f"{name}: not a photo ({', '.join(IMAGE_SUFFIXES)}), fSpy project ({FSPY}) "
+                                   "or scene folder")
+        embedded = self.check_source(source, name)
+        s = open_session(source, self.out, embedded=embedded)
         with self._lock:
             self.sessions[s.id] = s
         return s
@@ -294,10 +314,13 @@ class Studio:
         suffix = sniff(src.read(65536), size)
         src.seek(0)
         if suffix is None:
-            raise StudioError(415, f"{name}: not a picture (PNG, JPEG, EXR, HDR, TIFF) or mesh "
+            raise StudioError(415, f"{name}: not a picture (PNG, JPEG, EXR, HDR, TIFF), fSpy project or mesh "
                                    "(PLY, OBJ, STL, glTF/GLB) by its content")
         if suffix in IMAGE_SUFFIXES:
             check_pixels(src, suffix, self.max_pixels, name)
+        elif suffix == FSPY:
+            check_fspy(src.read(), self.max_pixels, name)
+            src.seek(0)
         stem = f"upload-{secrets.token_hex(6)}"
         part = self.uploads / f".{stem}{suffix}"
         try:
@@ -314,7 +337,7 @@ class Studio:
             raise StudioError(415, f"{name}: cannot be decoded ({type(exc).__name__})") from None
         finally:
             part.unlink(missing_ok=True)
-        kind = "photo" if suffix in IMAGE_SUFFIXES else "mesh"
+        kind = "photo" if suffix in (*IMAGE_SUFFIXES, FSPY) else "mesh"
         return {"path": str(dest.relative_to(self.root)) if dest.is_relative_to(self.root) else str(dest),
                 "kind": kind, "name": name}
 

@@ -7,6 +7,9 @@ the size an image declares in its header, read without decoding it.
 - :func:`check_members`: every entry of a scene folder a real file or folder
   under the root (a member that is a link out, a FIFO or a device: 403);
 - :func:`sniff`: the file type from its first bytes (an upload's name is ignored);
+- :func:`check_fspy`: an fSpy project (``.fspy``: its state JSON, then the photo's
+  file) read as fSpy lays it out, its solved camera, and the photo it embeds
+  checked as a photo is (a PNG or JPEG by content, its header's size);
 - :func:`declared_size`: (width, height) from a PNG, JPEG, OpenEXR, Radiance HDR or
   TIFF header; :func:`check_pixels` refuses more than a pixel limit (413) before
   anything decodes the file, so a small file declaring 16000 x 16000 costs nothing.
@@ -100,6 +103,8 @@ def sniff(head: bytes, size: int | None = None) -> str | None:
         return ".ply"
     if head.startswith(b"glTF"):
         return ".glb"
+    if head.startswith(b"fspy"):                     # fSpy's project header (sunlit.io.fspy)
+        return ".fspy"
     text = head[:512].lstrip()
     if text.startswith(b"{") and b'"asset"' in head[:65536]:
         return ".gltf"
@@ -269,5 +274,45 @@ def check_image_file(path: Path, max_pixels: int, label: str) -> tuple[int, int]
         return check_pixels(f, kind, max_pixels, label)
 
 
-__all__ = ["DEFAULT_MAX_PIXELS", "StudioError", "check_image_file", "check_members", "check_pixels",
-           "declared_size", "inside", "resolve_under", "sniff"]
+# ---------------------------------------------------------------------------
+# fSpy projects
+# ---------------------------------------------------------------------------
+
+#: The most bytes of an fSpy project the studio reads (its state is kilobytes, the rest the photo's file).
+MAX_FSPY_BYTES = 256 << 20
+
+
+def check_fspy(data: bytes, max_pixels: int, label: str) -> tuple[bytes, str]:
+    """The photo an fSpy project's bytes ``data`` embed, and its suffix (".png", ".jpg"):
+    fSpy's header, lengths and state JSON and its solved camera
+    (:func:`sunlit.io.fspy.parse_fspy`, :func:`~sunlit.io.fspy.camera_from_state`), the
+    photo a PNG or JPEG by its content (:func:`sniff`) whose header declares the
+    camera's image size and at most ``max_pixels`` (:func:`check_pixels`). A project
+    that is not so is refused (415, one line naming ``label``; 413 over the pixels)."""
+    from sunlit.errors import InputFileError
+    from sunlit.io.fspy import camera_from_state, parse_fspy
+    try:
+        state, image = parse_fspy(data, label)
+        camera, _ = camera_from_state(state, label)
+    except InputFileError as exc:            # its messages name the command line's flag: the file here
+        raise StudioError(415, str(exc).removeprefix("--camera ")) from None
+    kind = sniff(image[:65536], len(image))
+    if kind not in (".png", ".jpg"):
+        raise StudioError(415, f"{label}: the photo the fSpy project embeds is not a PNG or JPEG by its content")
+    w, h = check_pixels(io.BytesIO(image), kind, max_pixels, f"{label} (its photo)")
+    if (w, h) != (camera.width, camera.height):
+        raise StudioError(415, f"{label}: its photo is {w} x {h} pixels, its camera is for "
+                               f"{camera.width} x {camera.height}")
+    return image, kind
+
+
+def check_fspy_file(path: Path, max_pixels: int, label: str) -> tuple[bytes, str]:
+    """:func:`check_fspy` of a project file on disk (refused over ``MAX_FSPY_BYTES``, 413)."""
+    with open(path, "rb") as f:
+        if os.fstat(f.fileno()).st_size > MAX_FSPY_BYTES:
+            raise StudioError(413, f"{label}: an fSpy project larger than {MAX_FSPY_BYTES >> 20} MiB")
+        return check_fspy(f.read(MAX_FSPY_BYTES + 1), max_pixels, label)
+
+
+__all__ = ["DEFAULT_MAX_PIXELS", "MAX_FSPY_BYTES", "StudioError", "check_fspy", "check_fspy_file", "check_image_file",
+           "check_members", "check_pixels", "declared_size", "inside", "resolve_under", "sniff"]

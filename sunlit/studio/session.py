@@ -20,6 +20,18 @@ floors estimated so far, or another layout or wall lines, pays a new one
 (docs/history.md, "Studio and Blender hand-off"). The final render of a bare photo is ``sunlit insert
 PHOTO ...`` at full size, which estimates again at full size. A scene folder
 is used as it is, previews with ``--max-size PREVIEW_SIZE``.
+
+An fSpy project (``room.fspy``) is a bare photo with its camera: the photo it
+embeds (the bytes of the photo's file, after its state JSON) is written to the
+session folder unchanged and opened as a bare photo, and the project is the
+calibration wherever the photo is estimated (``PhotoOptions(camera=...)``: the
+step ``sunlit insert PHOTO --camera room.fspy`` runs) and in the calibration
+overlay. The final render's command line is ``sunlit insert
+<session folder>/fspy-photo.png --camera room.fspy ...``: the photo it names is
+the file the render read, which stays in the session folder with the render, so
+the line replays the run as it is; the project alone is not an input of
+``sunlit insert`` (the command takes the photo and the camera apart), and no
+file beside the user's project is written for it.
 """
 from __future__ import annotations
 
@@ -80,6 +92,13 @@ class Session:
     estimates: dict = field(default_factory=dict)
     runs: int = 0
     scenes: list = field(default_factory=list)   # a bare photo's estimates (:class:`Estimate`)
+    photo: Path | None = None      # the photo estimated and rendered (an fSpy project's, extracted); None: source
+    camera: Path | None = None     # the fSpy project giving the camera (``--camera``), when one was opened
+
+    @property
+    def image(self) -> Path:
+        """The bare photo's file: the source, or the photo an fSpy project embeds."""
+        return self.photo if self.photo is not None else self.source
 
     def working_pixel(self, at) -> tuple:
         """The preview scene's pixel holding the photo pixel ``at`` (as ``prepare`` finds it)."""
@@ -101,7 +120,7 @@ class Session:
             if e.layout == layout and e.walls == walls and e.on_floor(pixel):
                 return e.folder
         folder = self.folder / f"scene-{len(self.scenes):03d}"
-        estimate_photo(self.source, folder, pixel, layout, walls, f"--at {at[0]:g},{at[1]:g}")
+        estimate_photo(self.image, folder, pixel, layout, walls, f"--at {at[0]:g},{at[1]:g}", self.camera)
         self.scenes.append(Estimate.of(folder, pixel, layout, walls))
         return folder
 
@@ -113,7 +132,7 @@ class Session:
     def to_json(self) -> dict:
         return {"id": self.id, "source": str(self.source), "kind": self.kind, "width": self.width,
                 "height": self.height, "preview_scale": self.preview_scale, "overlays": self.overlays,
-                "estimates": self.estimates}
+                "estimates": self.estimates, "camera": None if self.camera is None else str(self.camera)}
 
 
 @dataclass
@@ -139,15 +158,23 @@ class Estimate:
                     float(self.normal[r, c] @ self.floor_normal) > np.cos(np.radians(tol_deg)))
 
 
-def open_session(source: Path, work: Path) -> Session:
+def open_session(source: Path, work: Path, embedded: tuple[bytes, str] | None = None) -> Session:
     """Open a photo or a scene folder: load it at ``PREVIEW_SIZE``, complete a bare
-    photo (saved as the preview scene folder), and make the overlays."""
+    photo (saved as the preview scene folder), and make the overlays. ``embedded``:
+    ``source`` is an fSpy project, and this the photo it embeds (bytes, suffix; checked
+    by :func:`sunlit.studio.files.check_fspy`), written to the session folder and
+    opened as a bare photo with the project as its camera."""
     from sunlit.estimation.photo_only import complete_scene, needs_estimation
     sid = secrets.token_hex(4)
     folder = work / "sessions" / sid
     folder.mkdir(parents=True)
     is_scene = source.is_dir()
-    scene = load_scene_folder(source if is_scene else None, image=None if is_scene else source,
+    camera = photo = None
+    if embedded is not None:
+        camera, photo = source, folder / f"fspy-photo{embedded[1]}"
+        photo.write_bytes(embedded[0])
+    image = photo if photo is not None else source
+    scene = load_scene_folder(source if is_scene else None, image=None if is_scene else image,
                               max_size=PREVIEW_SIZE)
     W, H = scene.original_size
     t0 = time.perf_counter()
@@ -159,7 +186,7 @@ def open_session(source: Path, work: Path) -> Session:
     if not is_scene:
         log.info("estimating camera, layout and lighting of %s...", source.name)
         pixel = (scene.width // 2, int(0.9 * (scene.height - 1)))
-        rec = complete_scene(scene, pixel, PhotoOptions(), "the studio's default pixel", "box")
+        rec = complete_scene(scene, pixel, PhotoOptions(camera=camera), "the studio's default pixel", "box")
         estimates["photo_only"] = {k: rec[k] for k in ("estimated", "timings") if k in rec}
         preview_scene = write_scene_folder(folder / "scene", scene)
         scale = scene.width / W
@@ -167,12 +194,12 @@ def open_session(source: Path, work: Path) -> Session:
     else:
         preview_scene, scale = source, scene.scale
     estimates["seconds"] = round(time.perf_counter() - t0, 3)
-    display = _srgb8(load_scene_folder(source if is_scene else None, image=None if is_scene else source,
+    display = _srgb8(load_scene_folder(source if is_scene else None, image=None if is_scene else image,
                                        max_size=DISPLAY_SIZE).image)
     write_picture(folder / "photo.png", display)
     s = Session(id=sid, source=source, kind="scene" if is_scene else "photo", folder=folder, width=W, height=H,
                 preview_scene=preview_scene, preview_scale=scale, estimates=estimates,
-                scenes=[] if is_scene else [first])
+                scenes=[] if is_scene else [first], photo=photo, camera=camera)
     s.overlays = make_overlays(s, scene)
     return s
 
@@ -182,12 +209,13 @@ def open_session(source: Path, work: Path) -> Session:
 # ---------------------------------------------------------------------------
 
 
-def estimate_photo(photo: Path, folder: Path, pixel, layout: str, walls, label: str) -> Path:
+def estimate_photo(photo: Path, folder: Path, pixel, layout: str, walls, label: str, camera=None) -> Path:
     """``complete_scene`` of ``photo`` at ``PREVIEW_SIZE`` for the working ``pixel`` (the
-    click), ``layout`` and wall lines (photo pixels), written to ``folder``."""
+    click), ``layout``, wall lines (photo pixels) and fSpy project ``camera`` (None: the
+    calibration is estimated), written to ``folder``."""
     from sunlit.estimation.photo_only import complete_scene
     scene = load_scene_folder(None, image=photo, max_size=PREVIEW_SIZE)
-    complete_scene(scene, pixel, PhotoOptions(layout=layout, wall_lines=walls), label, layout)
+    complete_scene(scene, pixel, PhotoOptions(layout=layout, wall_lines=walls, camera=camera), label, layout)
     return write_scene_folder(folder, scene)
 
 
@@ -221,11 +249,21 @@ def make_overlays(s: Session, scene) -> dict:
 
 
 def calibration_overlay(s: Session, scene, scale) -> dict:
+    """The lines by vanishing direction, the horizon, layout and openings of the
+    calibration: the vanishing points', or an fSpy project's (``s.camera``, read as
+    ``--camera`` reads it, for the scene without the camera it completed)."""
+    import copy
+
     from sunlit.estimation.photo_only import camera_step
     from sunlit.geometry.layout import estimate_layout
     from sunlit.geometry.pixels import label_boundaries
     from sunlit.geometry.vanishing import detect_segments, score_frame
-    cal = camera_step(scene, hint="the photo needs straight lines (walls, floor edges, windows)")
+    if s.camera is not None:
+        bare = copy.copy(scene)
+        bare.camera = None
+        cal = camera_step(bare, fspy=s.camera)
+    else:
+        cal = camera_step(scene, hint="the photo needs straight lines (walls, floor edges, windows)")
     segs = detect_segments(scene.image)
     _, axis = score_frame(segs, cal.camera.K, cal.rotation)
     lines = [[*(np.asarray(a) / scale).tolist(), *(np.asarray(b) / scale).tolist(), int(ax)]
@@ -352,7 +390,10 @@ Placement.__doc__ = ("What the browser sends (photo pixels), one field per optio
 def build_request(s: Session, p: Placement, output: Path, preview: bool) -> tuple[InsertRequest, list]:
     """The :class:`InsertRequest` of ``p`` and the ``sunlit insert`` argv that makes it: the
     argv is written from the option schema and read back with the command line's parser
-    (generated from the same schema), so the request is the one the command line makes."""
+    (generated from the same schema), so the request is the one the command line makes.
+    The final render of an fSpy project's photo is ``sunlit insert PHOTO --camera FILE.fspy``
+    with PHOTO the embedded photo in the session folder (see the module's docstring); its
+    previews insert into an estimate made with that camera (its camera.json)."""
     if p.method not in ("projective", "outdoor"):
         raise ParameterError(f"method must be projective or outdoor, got {p.method!r}")
     photo_run = s.kind == "photo" and not preview
@@ -373,7 +414,8 @@ def build_request(s: Session, p: Placement, output: Path, preview: bool) -> tupl
     drawings = {k: getattr(p, k) for k in DRAWINGS if getattr(p, k) is not None}
     if preview and s.kind == "photo":
         drawings = {k: _scaled_drawing(v, s) for k, v in drawings.items()}
-    values.update(drawings, method=p.method, object=p.mesh, image=s.source if photo_run else None,
+    values.update(drawings, method=p.method, object=p.mesh, image=s.image if photo_run else None,
+                  camera=s.camera if photo_run else None,
                   scene=scene_dir, output=output, save_envmap=not preview and p.method != "outdoor",
                   blend=output.with_suffix(".blend") if (p.blend and not preview) else None,
                   layout="ground" if values["wall_lines"] else None)
