@@ -38,6 +38,7 @@ from __future__ import annotations
 import logging
 import secrets
 import shlex
+import shutil
 import time
 from dataclasses import dataclass, field, make_dataclass
 from pathlib import Path
@@ -163,11 +164,20 @@ def open_session(source: Path, work: Path, embedded: tuple[bytes, str] | None = 
     photo (saved as the preview scene folder), and make the overlays. ``embedded``:
     ``source`` is an fSpy project, and this the photo it embeds (bytes, suffix; checked
     by :func:`sunlit.studio.files.check_fspy`), written to the session folder and
-    opened as a bare photo with the project as its camera."""
-    from sunlit.estimation.photo_only import complete_scene, needs_estimation
+    opened as a bare photo with the project as its camera. One that fails leaves no
+    session folder."""
     sid = secrets.token_hex(4)
     folder = work / "sessions" / sid
     folder.mkdir(parents=True)
+    try:
+        return _open_in(sid, folder, source, embedded)
+    except BaseException:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise
+
+
+def _open_in(sid: str, folder: Path, source: Path, embedded) -> Session:
+    from sunlit.estimation.photo_only import complete_scene, needs_estimation
     is_scene = source.is_dir()
     camera = photo = None
     if embedded is not None:

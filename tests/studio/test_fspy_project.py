@@ -115,6 +115,15 @@ def test_corrupt_fspy_refused_in_one_line_leaving_nothing(studio, room, damage, 
     assert _sessions(st) == before and sorted(st.uploads.iterdir()) == uploads
 
 
+def test_fspy_camera_below_the_floor_refused_leaving_nothing(studio, room, box_room):
+    st, client, info = studio
+    (st.root / "under.fspy").write_bytes(fspy_project(box_room.rotation, room[0], height=-1.5))
+    before = _sessions(st)
+    r = client.post("/api/open", json={"path": "under.fspy"})
+    assert r.status_code == 400 and "not above it" in r.json()["error"] and "\n" not in r.json()["error"]
+    assert _sessions(st) == before
+
+
 def test_fspy_outside_the_root_refused(studio, room, tmp_path):
     st, client, info = studio
     outside = tmp_path / "elsewhere.fspy"
