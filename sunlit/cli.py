@@ -183,8 +183,9 @@ COMMANDS = {
         'blue) projected with its annotated pose.'),
     'studio': (
         'the insertion workflow in the browser (place, draw sun lines, preview, render)',
-        'Serve a local web app: open a photo or scene folder, see what sunlit estimates (calibration lines by'
-        " vanishing direction, horizon, layout, openings, the sun's direction and the shadow edges it used, "
+        'Serve a local web app: open a photo, scene folder or fSpy project, see what sunlit estimates'
+        " (calibration lines by vanishing direction, horizon, layout, openings, the sun's direction and the"
+        " shadow edges it used, "
         'the sunlit mask, the shadow matte), click where the object stands, drag sun lines (occluder point ->'
         ' its shadow), paint scribbles and material strokes, get a preview in seconds and the final render '
         'with its composite, mask, JSON, envmap and .blend. Every run is a `sunlit insert` run; the page '

@@ -318,7 +318,8 @@ class DemoRequest(OptionGroup, options=DEMO):
 
 
 TARGET = Option("target", kind="path", positional=True, metavar="PHOTO|SCENE_DIR", type="Path | None",
-                help="what to open first (default: the bundled example courtyard)")
+                help="what to open first: a photo, a scene folder or an fSpy project (.fspy: its photo with "
+                     "its camera; default: the bundled example courtyard)")
 PORT = Option("port", kind="int", default=8765, type="int", check=number(1, 65535, integer=True), help="TCP port")
 HOST = Option("host", default="127.0.0.1", type="str",
               help="address to bind; anything but a loopback address is reachable from the network (a warning "
