@@ -40,6 +40,9 @@ def run_demo(out_dir, size=320, samples=32, ground_truth=True, progress: bool = 
         import shutil
         shutil.rmtree(out / "scene")
     out.mkdir(parents=True, exist_ok=True)
+    # the set-up command: pymatting's one-time compilation here (announced), not in the first bare photo
+    from sunlit.compiled import import_pymatting
+    import_pymatting()
     spec = demo_scene(size, size * 3 // 4, samples)
     log.info("rendering the example scene (%dx%d, %d samples)...", spec.width, spec.height, samples)
     scene_dir = write_scene_folder(out / "scene", render_scene_folder(spec))

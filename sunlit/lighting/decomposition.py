@@ -393,8 +393,9 @@ def sun_matte(image, trimap, max_width: int = 320):
     matting", IEEE PAMI 2008; outdoor legacy-photo paper, Eq. 12 (the sun
     occlusion coefficient as a matte).
     """
+    from sunlit.compiled import import_pymatting
     try:
-        from pymatting import estimate_alpha_cf
+        estimate_alpha_cf = import_pymatting().estimate_alpha_cf
     except ImportError as exc:   # a declared dependency; say how to get it
         raise MissingDependencyError("the sun matte needs pymatting: pip install pymatting") from exc
     h, w = trimap.shape

@@ -56,8 +56,9 @@ def _solve(L, idx, values, w: float, n: int):
         return np.column_stack([spsolve(A.tocsc(), b[:, c]) for c in range(values.shape[1])])
     # large images: conjugate gradients with an incomplete Cholesky preconditioner (pymatting's, the
     # solver its closed-form matting uses), started from the nearest constraint's value
-    from pymatting import cg, ichol
-    M = ichol(A.tocsc())
+    from sunlit.compiled import import_pymatting
+    pm = import_pymatting()
+    cg, M = pm.cg, pm.ichol(A.tocsc())
     x0 = _nearest_fill(uniq, vals, n, width=None)
     return np.column_stack([cg(A, b[:, c], x0=x0[:, c], rtol=1e-6, M=M) for c in range(values.shape[1])])
 
@@ -71,7 +72,8 @@ def _nearest_fill(idx, vals, n, width=None):
 
 def matting_laplacian(image, epsilon: float = 1e-4):
     """Levin et al.'s matting Laplacian of ``image`` (3 x 3 windows)."""
-    from pymatting import cf_laplacian
+    from sunlit.compiled import import_pymatting
+    cf_laplacian = import_pymatting().cf_laplacian
     img = np.asarray(image, np.float64)
     scale = max(float(np.percentile(img, 99)), 1e-6)      # the guide in [0, 1]: epsilon is relative to it
     return cf_laplacian(np.clip(img / scale, 0, 1), epsilon=epsilon, radius=1)
