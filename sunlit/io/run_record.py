@@ -5,8 +5,8 @@ folder's ``record.json``, ``lights.json``, ``dataset.json``, the JSON of
 ``sunlit sun`` / ``calibrate`` / ``decompose``, the benchmarks' results) holds
 ``"run"`` (docs/SPEC.md, "The run record")::
 
-    {"called_as": "command line" | "python",
-     "command_line": ["sunlit", "insert", ...],     # sys.argv as run (command line), else null
+    {"called_as": "command line" | "studio" | "python",
+     "command_line": ["sunlit", "insert", ...],     # sys.argv as run (the studio: its line), else null
      "call": "sunlit.insert(...)",                  # the facade's call (python), else null
      "cwd": "/home/me/photos",                      # where it ran (relative paths are from there)
      "sunlit_version": "0.1.0",
@@ -31,7 +31,7 @@ import os
 import sys
 from pathlib import Path
 
-#: How the current run was called: ("command line", argv) or ("python", call text); None: not known.
+#: How the current run was called: ("command line" or "studio", argv) or ("python", call text); None: not known.
 _CALLED: contextvars.ContextVar = contextvars.ContextVar("sunlit_run_called", default=None)
 #: The most files of one input folder listed (a larger folder lists these and says how many it holds).
 MAX_FOLDER_FILES = 10_000
@@ -42,9 +42,10 @@ SCENE_FILES = ("image.png", "image.exr", "image.jpg", "image.jpeg", "camera.json
 
 
 @contextlib.contextmanager
-def command_line(argv):
-    """While the command runs: it was called as ``argv`` (``["sunlit", "insert", ...]``)."""
-    token = _CALLED.set(("command line", [str(a) for a in argv]))
+def command_line(argv, called_as: str = "command line"):
+    """While the command runs: it was called as ``argv`` (``["sunlit", "insert", ...]``); ``called_as``
+    "studio" for a studio render, which runs the request that command line makes."""
+    token = _CALLED.set((called_as, [str(a) for a in argv]))
     try:
         yield
     finally:
@@ -153,7 +154,7 @@ def run_record(request=None, inputs=None, options=None) -> dict:
     how, what = called if called is not None else ("python", None)
     pairs = list(request.paths(output=False)) if request is not None and hasattr(request, "paths") else []
     pairs += list(inputs or [])
-    return {"called_as": how, "command_line": what if how == "command line" else None,
+    return {"called_as": how, "command_line": what if how in ("command line", "studio") else None,
             "call": what if how == "python" else None, "cwd": os.getcwd(), "sunlit_version": __version__,
             "inputs": inputs_json(pairs),
             "options": _plain(options) if options is not None else options_json(request) if request is not None

@@ -369,7 +369,7 @@ class Studio:
         output.parent.mkdir(exist_ok=True)
         req, argv = build_request(s, p, output, preview=(kind == "preview"))
         try:
-            job = self.queue.submit(kind, p.method, req)
+            job = self.queue.submit(kind, p.method, req, argv=argv)
         except QueueFull as exc:
             raise StudioError(429, f"{exc}; wait for one or cancel one") from None
         job.session, job.argv, job.output = s.id, argv, output

@@ -41,10 +41,12 @@ def run_insertion(method: str, request):
 
 
 def worker_main(conn, warm: bool = True):    # pragma: no cover - runs in the child process
-    """The worker's loop: ``(job_id, method, request)`` in, ``("progress", id, done, total)``,
+    """The worker's loop: ``(job_id, method, request, argv)`` in (``argv``: the `sunlit insert` line the
+    record's ``run`` names, called as "studio"), ``("progress", id, done, total)``,
     ``("done", id, record, warnings)`` or ``("error", id, message)`` out; ``None`` ends it."""
     from sunlit import render
     from sunlit.errors import SunlitError
+    from sunlit.io.run_record import command_line
     if warm:                        # the pipelines and Blender loaded before the first job
         from sunlit.pipelines import outdoor, projective  # noqa: F401
         with contextlib.suppress(ImportError):   # said by the first job, as the CLI says it
@@ -57,12 +59,13 @@ def worker_main(conn, warm: bool = True):    # pragma: no cover - runs in the ch
             return
         if msg is None:
             return
-        job_id, method, request = msg
+        job_id, method, request, argv = msg
 
         def progress(done, total, job_id=job_id):
             conn.send(("progress", job_id, done, total))
         try:
-            with warnings.catch_warnings(record=True) as caught, render.on_samples(progress):
+            called = command_line(argv, called_as="studio") if argv else contextlib.nullcontext()
+            with warnings.catch_warnings(record=True) as caught, render.on_samples(progress), called:
                 warnings.simplefilter("always")
                 record = run_insertion(method, request)
             conn.send(("done", job_id, record, sorted({str(w.message) for w in caught
@@ -79,6 +82,7 @@ class Job:
     kind: str                      # "preview" or "final"
     method: str
     request: object
+    argv: list | None = None       # the `sunlit insert` line of the request (the record's run)
     state: str = "queued"
     done: int = 0                  # samples path-traced
     total: int = 0
@@ -160,12 +164,13 @@ class RenderQueue:
         """How many jobs are queued (not yet running)."""
         return sum(1 for j in list(self._jobs.values()) if j.state == "queued")
 
-    def submit(self, kind: str, method: str, request) -> Job:
-        """Queue a job; :class:`QueueFull` when ``max_queued`` jobs wait already."""
+    def submit(self, kind: str, method: str, request, argv=None) -> Job:
+        """Queue a job (``argv``: the command line it equals, recorded as its run); :class:`QueueFull`
+        when ``max_queued`` jobs wait already."""
         with self._lock:
             if self.waiting() >= self.max_queued:
                 raise QueueFull(f"{self.max_queued} renders wait already")
-            job = Job(id=f"{next(self._ids)}", kind=kind, method=method, request=request)
+            job = Job(id=f"{next(self._ids)}", kind=kind, method=method, request=request, argv=argv)
             self._jobs[job.id] = job
         self._queue.put(job)
         return job
@@ -210,7 +215,7 @@ class RenderQueue:
                 self._finish(job, "error", error=f"the render worker could not start ({type(exc).__name__}: {exc})")
                 continue
             job.state, job.started = "running", time.time()
-            self._conn.send((job.id, job.method, job.request))
+            self._conn.send((job.id, job.method, job.request, job.argv))
             self._follow(job)
 
     def _follow(self, job: Job):

@@ -111,6 +111,10 @@ def test_final_render_progress_blend_and_downloads(studio):
         got = client.get(url)
         assert got.status_code == 200 and len(got.content) > 100, k
     assert "--blend" in j["command_line"] and "--samples 6" in j["command_line"]
+    # the record's run is the line the page shows (the request the studio ran is the one it makes)
+    run = json.loads(client.get(j["files"]["json"]).content)["run"]
+    assert run["called_as"] == "studio" and run["call"] is None
+    assert run["command_line"] == shlex.split(j["command_line"])
 
 
 def test_cancel_a_running_render_leaves_nothing(studio):
