@@ -166,18 +166,18 @@ def test_image_headers(kind, data, max_size):
         assert size is not None and max(out.shape[:2]) <= max(max_size or 0, max(size))
 
 
-def test_damaged_images_in_a_child_process():
+def test_damaged_images_in_a_child_process(tmp_path):
     """Images of every format with random bytes flipped and cut, read in one child process
     (a native crash would kill it, not pytest): the child ends normally."""
     code = r"""
-import random, sys, tempfile
+import random, sys
 from pathlib import Path
 import cv2, numpy as np
 from sunlit.io.images import read_image, write_exr
 from sunlit.errors import SunlitError
 rng = random.Random(1)
 img = (np.random.default_rng(0).random((21, 34, 3)) * 255).astype(np.uint8)
-d = Path(tempfile.mkdtemp(prefix="sunlit-fuzz-"))
+d = Path(sys.argv[2])
 seeds = {".png": cv2.imencode(".png", img)[1].tobytes(), ".jpg": cv2.imencode(".jpg", img)[1].tobytes(),
          ".hdr": cv2.imencode(".hdr", img.astype(np.float32))[1].tobytes()}
 write_exr(d / "s.exr", img.astype(np.float32))
@@ -200,7 +200,10 @@ for i in range(int(sys.argv[1])):
             pass
 print("done")
 """
-    r = subprocess.run([sys.executable, "-c", code, "150"], capture_output=True, text=True, timeout=300)
+    # its own folder: the other tests' clean-up of sunlit-fuzz-* in the system temp folder (another run's
+    # too) must not take it away while the child writes there
+    r = subprocess.run([sys.executable, "-c", code, "150", str(tmp_path)], capture_output=True, text=True,
+                       timeout=300)
     assert r.returncode == 0 and r.stdout.strip() == "done" and not r.stderr, (r.returncode, r.stderr[-2000:])
 
 
