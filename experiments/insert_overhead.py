@@ -56,8 +56,8 @@ def main(argv=None):
     from sunlit.io.scene_folder import write_scene_folder
     from sunlit.options import InsertRequest, PlacementOptions, RenderOptions
     from sunlit.pipelines import projective
+    from sunlit.render import save_open_scene
     from sunlit.render.cycles import scene as cycles_scene
-    from sunlit.render.cycles.session import quiet_blender
 
     spec = demo_scene(args.size, args.size * 3 // 4, samples=args.samples)
     scene_dir = work / "scene"
@@ -76,7 +76,6 @@ def main(argv=None):
     calls = []
 
     def save_instead(desc, progress=False):
-        import bpy
         real = cycles_scene.render_passes
 
         def capture(sc, td, progress=False):
@@ -84,8 +83,7 @@ def main(argv=None):
             ims = sc.render.image_settings
             ims.media_type = "MULTI_LAYER_IMAGE"
             ims.color_depth = "32"
-            with quiet_blender():
-                bpy.ops.wm.save_as_mainfile(filepath=str(blend))
+            save_open_scene(blend)
             return real(sc, td)
         cycles_scene.render_passes = capture
         try:

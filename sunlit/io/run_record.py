@@ -68,9 +68,11 @@ def facade_call(name: str, args=(), kwargs=None):
 
 
 def file_sha256(path, block: int = 1 << 20) -> str:
-    """The SHA-256 of the file's bytes (hex), read in blocks."""
+    """The SHA-256 of the file's bytes (hex), read in blocks; a path that is not a regular file is
+    refused (:func:`sunlit.io.files.open_input`: a FIFO would never end)."""
+    from sunlit.io.files import open_input
     h = hashlib.sha256()
-    with open(path, "rb") as f:
+    with open_input(path, "input file") as f:
         for chunk in iter(lambda: f.read(block), b""):
             h.update(chunk)
     return h.hexdigest()

@@ -30,7 +30,6 @@ module docstrings (:mod:`sunlit.synthesis.plan`, :mod:`sunlit.synthesis.settle`,
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import time
@@ -43,7 +42,8 @@ from sunlit.io.atomic import atomic_write_json
 from sunlit.io.bop import gather
 from sunlit.io.bop_check import check_dataset
 from sunlit.io.bop_sheet import draw_dataset
-from sunlit.io.files import open_input, read_json
+from sunlit.io.files import read_json
+from sunlit.io.run_record import file_sha256
 from sunlit.io.scan import find_scans
 from sunlit.options.dataset import DatasetOptions, parse_range
 from sunlit.synthesis.frame import make_frame
@@ -58,11 +58,7 @@ DATASET_VERSION = 2          # 2: cam_K in BOP's pixel convention (cx, cy 0.5 be
 
 
 def _sha(path) -> str:
-    h = hashlib.sha256()
-    with open_input(path, "input file") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()[:16]
+    return file_sha256(path)[:16]
 
 
 def recipe(scans, models, opts: DatasetOptions) -> dict:

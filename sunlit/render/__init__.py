@@ -71,6 +71,21 @@ def render_blend(path, output) -> None:
     render(path, output)
 
 
+def render_blend_overview(path, output, **kwargs) -> dict:
+    """A .blend of ``save_blend`` seen from a second camera, its Z-up world drawn as a diagram
+    (``cycles.blend.render_blend_overview``)."""
+    with _needs_blender():
+        from sunlit.render.cycles.blend import render_blend_overview as render
+    return render(path, output, **kwargs)
+
+
+def save_open_scene(path) -> None:
+    """The scene open in Blender now, saved as a .blend unchanged (``cycles.blend.save_open_scene``)."""
+    with _needs_blender():
+        from sunlit.render.cycles.blend import save_open_scene as save
+    save(path)
+
+
 def on_samples(callback):
     """Context manager: ``callback(done, total)`` hears the samples of every render in it."""
     with _needs_blender():
@@ -96,5 +111,5 @@ class _RenderPackage(types.ModuleType):
 
 sys.modules[__name__].__class__ = _RenderPackage
 
-__all__ = ["RenderResult", "bake_sky", "mesh_bounds", "mesh_stats", "on_samples", "render_blend", "render_scene",
-           "save_blend", "settle_objects"]
+__all__ = ["RenderResult", "bake_sky", "mesh_bounds", "mesh_stats", "on_samples", "render_blend",
+           "render_blend_overview", "render_scene", "save_blend", "save_open_scene", "settle_objects"]

@@ -241,3 +241,29 @@ def test_blend_is_a_z_up_metric_world_with_the_photos_camera(small_scene, tmp_pa
         u_s = (np.arctan2(dc[0], dc[2]) / (2 * np.pi) + 0.5) % 1.0
         v_s = 0.5 - np.arcsin(-dc[1]) / np.pi
         assert min(abs(u_b - u_s), 1 - abs(u_b - u_s)) < 1e-5 and v_b == pytest.approx(v_s, abs=1e-5)
+
+
+def test_the_overview_draws_the_saved_world_and_leaves_the_file(small_scene, tmp_path):
+    """``render_blend_overview`` (the README's picture): it reports the camera height sunlit's plane
+    gives and a ground at z = 0, writes a picture with the ground's grid and the camera's frustum in
+    it (not the photo camera's view: another image than the composite), and the .blend is unchanged."""
+    import hashlib
+
+    from sunlit.render import render_blend_overview
+    spec, folder = small_scene
+    out = tmp_path / "out.png"
+    assert _insert(spec, folder, out, "--full-frame") == 0
+    rec = json.loads(out.with_suffix(".json").read_text())
+    p, n = np.array(rec["plane_point"]), np.array(rec["plane_normal"])
+    blend = out.with_suffix(".blend")
+    before = hashlib.sha256(blend.read_bytes()).hexdigest()
+    facts = render_blend_overview(blend, tmp_path / "view.png", width=192, height=144, samples=2)
+    assert facts["camera_height_m"] == pytest.approx(abs(float(n @ p)), rel=1e-3)
+    assert facts["ground_z_max_abs"] < 1e-3
+    view = read_image(tmp_path / "view.png")
+    assert view.shape[:2] == (144, 192)
+    # the yellow frustum (about 100 pixels at this size; the composite has no such pixel)
+    assert ((view[..., 0] - view[..., 2]) > 0.3).sum() > 30
+    comp = read_image(out)
+    assert ((comp[..., 0] - comp[..., 2]) > 0.3).sum() == 0
+    assert hashlib.sha256(blend.read_bytes()).hexdigest() == before

@@ -1,7 +1,9 @@
 """The .blend hand-off: the insertion scene saved for Blender 5 with every
 image packed and a compositor node tree giving the composite sunlit writes
-(:func:`save_blend`, :func:`add_photo_compositor`), and a .blend rendered with
-its own settings (:func:`render_blend`)."""
+(:func:`save_blend`, :func:`add_photo_compositor`), a .blend rendered with
+its own settings (:func:`render_blend`), and one seen from a second camera beside
+the photo's (:func:`render_blend_overview`: its Z-up world drawn as a diagram).
+Also :func:`save_open_scene`, the scene as it is in Blender now, saved as is."""
 from __future__ import annotations
 
 import os
@@ -187,3 +189,101 @@ def render_blend(path, output) -> None:
     sc.render.filepath = str(output)
     with exit_on_signal(), quiet_blender():
         bpy.ops.render.render(write_still=True)
+
+
+def save_open_scene(path) -> None:
+    """Save the scene open in Blender now as a .blend, unchanged (a measurement's copy of what was
+    about to be rendered)."""
+    with quiet_blender():
+        bpy.ops.wm.save_as_mainfile(filepath=str(path))
+
+
+def _emission(name, rgb, strength=1.0):
+    m = bpy.data.materials.new(name)
+    m.use_nodes = True
+    nt = m.node_tree
+    nt.nodes.clear()
+    em = nt.nodes.new("ShaderNodeEmission")
+    em.inputs["Color"].default_value = (*rgb, 1.0)
+    em.inputs["Strength"].default_value = strength
+    nt.links.new(em.outputs[0], nt.nodes.new("ShaderNodeOutputMaterial").inputs["Surface"])
+    return m
+
+
+def _wire(name, verts, edges, rgb, thickness):
+    """Line segments as thin solids: each edge a degenerate quad under a Wireframe modifier (Cycles
+    renders no bare edges)."""
+    V, F = [], []
+    for a, b in edges:
+        k = len(V)
+        V += [verts[a], verts[b], verts[b], verts[a]]
+        F.append((k, k + 1, k + 2, k + 3))
+    me = bpy.data.meshes.new(name)
+    me.from_pydata([tuple(v) for v in V], [], F)
+    ob = bpy.data.objects.new(name, me)
+    bpy.context.scene.collection.objects.link(ob)
+    mod = ob.modifiers.new("wire", "WIREFRAME")
+    mod.thickness, mod.use_replace = thickness, True
+    ob.data.materials.append(_emission(name, rgb, 2.0))
+    ob.visible_shadow = False
+    return ob
+
+
+def render_blend_overview(path, output, width: int = 512, height: int = 384, samples: int = 32) -> dict:
+    """Open the .blend :func:`save_blend` wrote and render it from a second camera beside the photo's,
+    as a diagram of its world: the ground (the proxy plane, grey, no longer a shadow catcher) with a
+    0.5 m grid at z = 0, the world axes at the object's foot (X red, Y green, Z blue), the photo's
+    camera as a yellow frustum from its centre (a ball) with a line down to its foot, the object and
+    the scene's geometry textured with the photo. The additions stay in memory; the file is not
+    changed. Returns what Blender's data says: the camera's height, lens and shift, the ground's
+    largest ``|z|``."""
+    from mathutils import Vector
+    with quiet_blender():
+        bpy.ops.wm.open_mainfile(filepath=str(path))
+    sc = bpy.context.scene
+    cam = sc.camera
+    plane = bpy.data.objects["proxy_plane"]
+    ground = np.array([tuple(plane.matrix_world @ v.co) for v in plane.data.vertices])
+    facts = {"camera_height_m": round(cam.matrix_world.translation.z, 4), "lens_mm": round(cam.data.lens, 3),
+             "shift": [round(cam.data.shift_x, 4), round(cam.data.shift_y, 4)],
+             "ground_z_max_abs": float(np.abs(ground[:, 2]).max())}
+    for ob in sc.objects:
+        if ob.name == "backdrop":
+            ob.visible_camera = True
+        if ob.name == "room_box":           # the envmap's room still lights the scene, unseen
+            ob.visible_camera = False
+    plane.is_shadow_catcher = False         # from another camera the catcher shows nothing: grey
+    plane.data.materials.clear()
+    plane.data.materials.append(_emission("ground_grey", (0.22, 0.22, 0.24)))
+    xs, ys = np.arange(-2.0, 2.01, 0.5), np.arange(-3.0, 2.01, 0.5)
+    verts, edges = [], []
+    for a, b in [((x, ys[0]), (x, ys[-1])) for x in xs] + [((xs[0], y), (xs[-1], y)) for y in ys]:
+        edges.append((len(verts), len(verts) + 1))
+        verts += [(*a, 0.002), (*b, 0.002)]
+    _wire("grid_z0", verts, edges, (0.9, 0.9, 0.9), 0.008)
+    for axis, rgb in ((0, (1, 0.1, 0.1)), (1, (0.1, 1, 0.1)), (2, (0.2, 0.4, 1))):
+        tip = [0.0, 0.0, 0.0]
+        tip[axis] = 0.6
+        _wire(f"axis_{'xyz'[axis]}", [(0, 0, 0.004), tuple(tip)], [(0, 1)], rgb, 0.025)
+    c = cam.matrix_world.translation
+    frame = [cam.matrix_world @ (v * 1.2) for v in cam.data.view_frame(scene=sc)]    # 1.2 m deep
+    _wire("photo_camera", [tuple(c)] + [tuple(v) for v in frame] + [(c.x, c.y, 0.0)],
+          [(0, 1), (0, 2), (0, 3), (0, 4), (1, 2), (2, 3), (3, 4), (4, 1), (0, 5)], (1, 0.85, 0.1), 0.015)
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.06, location=c)
+    bpy.context.object.data.materials.append(_emission("camera_centre", (1, 0.85, 0.1), 2.0))
+    view = bpy.data.objects.new("overview", bpy.data.cameras.new("overview"))
+    sc.collection.objects.link(view)
+    view.data.lens = 24
+    target = Vector((0.0, -1.1, 0.6))
+    a = np.radians(-75)
+    view.location = target + Vector((4.2 * np.sin(a), -4.2 * np.cos(a), 1.3))
+    view.rotation_euler = (target - view.location).to_track_quat("-Z", "Y").to_euler()
+    sc.camera = view
+    sc.render.film_transparent, sc.render.use_compositing, sc.render.use_border = False, False, False
+    sc.render.resolution_x, sc.render.resolution_y, sc.render.resolution_percentage = width, height, 100
+    sc.cycles.samples = samples
+    sc.render.image_settings.file_format = "PNG"
+    sc.render.filepath = str(output)
+    with exit_on_signal(), quiet_blender():
+        bpy.ops.render.render(write_still=True)
+    return facts
