@@ -61,11 +61,15 @@ def given_sun_direction(estimation, scene: SceneFolder, lines=None):
     return None, None
 
 
+def photo_is_ldr(scene: SceneFolder) -> bool:
+    """Whether the scene's photo is an 8-bit one (clipped at 255; not an EXR)."""
+    return scene.image_path is not None and scene.image_path.suffix.lower() != ".exr"
+
+
 def scene_sky(scene: SceneFolder, up, max_pixels: int = 4000):
     """The photo's sky pixels (:func:`~sunlit.lighting.sky.pixels.sky_pixels`); an 8-bit photo's clipped
     pixels are left out."""
-    ldr = scene.image_path is not None and scene.image_path.suffix.lower() != ".exr"
-    return sky_pixels(scene.camera, scene.image, scene.depth, up, ldr=ldr, max_pixels=max_pixels)
+    return sky_pixels(scene.camera, scene.image, scene.depth, up, ldr=photo_is_ldr(scene), max_pixels=max_pixels)
 
 
 def no_sun_found(exc) -> str:
@@ -135,7 +139,8 @@ def scene_sun(scene: SceneFolder, plane, outdoor: bool = False, sky_sun: bool = 
     estimators, sky = estimators_for(scene, plane, outdoor, sky_sun)
     try:   # no envmap: a given one's sun is the probe step's (sunlit.estimation.probe_sun), its lamps no sun
         est = estimate_photo_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane, envmap=None,
-                                 estimators=estimators, sky=sky, up=plane.normal)[0]
+                                 estimators=estimators, sky=sky, up=plane.normal, image=scene.image,
+                                 ldr=photo_is_ldr(scene))[0]
     except ParameterError as exc:     # NoDirectSun stays itself: the insertion lights by the environment alone
         raise type(exc)(f"{exc}; give --sun-dir X,Y,Z") from None
     est = photo_sun_confidence(est, estimated)

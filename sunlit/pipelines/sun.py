@@ -18,7 +18,7 @@ import numpy as np
 from sunlit.colour import linear_to_srgb
 from sunlit.errors import ParameterError, SunlitWarning
 from sunlit.estimation.photo_only import complete_scene, needs_estimation, photo_sun_confidence
-from sunlit.estimation.sun import check_against_sky, estimators_for
+from sunlit.estimation.sun import check_against_sky, estimators_for, photo_is_ldr
 from sunlit.geometry.directions import angular_error_deg
 from sunlit.geometry.pixels import valid_geometry, working_to_photo
 from sunlit.geometry.plane import Plane, plane_from_depth_normal
@@ -55,7 +55,7 @@ def estimate_at(scene, col: int, row: int, refine: bool = True, outdoor: bool = 
     estimators, sky = estimators_for(scene, click, outdoor, sky_sun)
     est, surf, _ = estimate_photo_sun(scene.camera, scene.depth, scene.normal, scene.shading, click,
                                       envmap=scene.envmap, refine=refine, estimators=estimators, sky=sky,
-                                      up=click.normal)
+                                      up=click.normal, image=scene.image, ldr=photo_is_ldr(scene))
     return est, click, Plane(point=click.point, normal=surf.normal)
 
 

@@ -50,6 +50,7 @@ from sunlit.lighting.sun.irradiance import sun_irradiance_from_shading
 from sunlit.lighting.sun.occluders import from_occluder_projection
 from sunlit.lighting.sun.opening import OpeningHypothesis, from_opening_patch
 from sunlit.lighting.sun.regions import SunlitRegions, boundary_band, sunlit_mask
+from sunlit.lighting.sun.response import channel_mask
 from sunlit.lighting.sun.result import Rival, SunResult
 from sunlit.lighting.sun.search import VisibilitySearch, mirrored_azimuth, visibility_rivals
 from sunlit.lighting.sun.shading_fit import (
@@ -487,7 +488,8 @@ def sun_focus_point(camera, depth, regions: SunlitRegions | None, receiver, band
 
 
 def estimate_photo_sun(camera, depth, normal, shading, plane, envmap=None, refine: bool = True,
-                       estimators=INDOOR_ESTIMATORS, sky=None, up=None, checks=SUN_CHECKS):
+                       estimators=INDOOR_ESTIMATORS, sky=None, up=None, checks=SUN_CHECKS, image=None,
+                       ldr: bool = True):
     """One sun per photo: :func:`estimate_sun` on the whole surface a click's ``plane`` selects
     (:func:`~sunlit.geometry.plane.surface_plane`: its least-squares plane and all its pixels), focused
     on the longest stretch of its sunlit region's boundary (:func:`sun_focus_point`) rather than on the
@@ -509,6 +511,12 @@ def estimate_photo_sun(camera, depth, normal, shading, plane, envmap=None, refin
         (:func:`~sunlit.lighting.sun.sky.from_sky_alone`).
     checks : sequence
         As :func:`estimate_sun`.
+    image : (H, W, 3) linear photo, optional
+        Of the depth map's resolution: its clipped and near-black pixels take no part in the ratios and
+        fits, and its shadow-edge test drops material edges (:func:`~sunlit.lighting.sun.evidence.gather_evidence`).
+    ldr : bool
+        ``image`` is an 8-bit photo (clipped at 255, a near-black floor); False for an EXR
+        (:func:`~sunlit.lighting.sun.response.channel_mask`).
 
     Returns
     -------
@@ -522,10 +530,15 @@ def estimate_photo_sun(camera, depth, normal, shading, plane, envmap=None, refin
     """
     d = np.asarray(depth, np.float32)
     surf, receiver = surface_plane(camera, d, plane, normal)
-    regions = sunlit_mask(shading, valid_geometry(d, normal), region=receiver)
+    if image is not None and np.shape(image)[:2] != d.shape:
+        image = None
+    usable = None if image is None else channel_mask(image, ldr)
+    regions = sunlit_mask(shading, valid_geometry(d, normal), region=receiver,
+                          usable=None if usable is None else usable.all(axis=2))
     point = sun_focus_point(camera, d, regions, receiver)
     ev = gather_evidence(camera, d, normal, shading, surf.normal, envmap=envmap, receiver=receiver, point=point,
-                         plane_offset=float(surf.normal @ surf.point), regions=regions, sky=sky, up=up)
+                         plane_offset=float(surf.normal @ surf.point), regions=regions, sky=sky, up=up, image=image,
+                         usable=usable)
     return estimate_sun(ev, estimators, refine=refine, checks=checks), surf, receiver
 
 

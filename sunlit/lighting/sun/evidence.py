@@ -18,6 +18,7 @@ from sunlit.geometry.directions import normalize
 from sunlit.geometry.layout import wall_normals
 from sunlit.geometry.pixels import valid_geometry
 from sunlit.lighting.sun.regions import SunlitRegions, sunlit_mask
+from sunlit.lighting.sun.response import channel_mask
 from sunlit.lighting.sun.shadow_edges import mark_wall_parallel, shadow_edges
 
 
@@ -99,7 +100,7 @@ class SunEvidence:
 
 def gather_evidence(camera, depth, normal, shading, plane_normal, envmap=None, receiver=None, point=None,
                     plane_offset: float | None = None, min_score: float = 0.3, regions=None, sky=None,
-                    up=None) -> SunEvidence:
+                    up=None, image=None, usable=None) -> SunEvidence:
     """The evidence of one estimate: the sunlit regions, the shadow edges and the walls in view.
 
     Parameters
@@ -120,6 +121,14 @@ def gather_evidence(camera, depth, normal, shading, plane_normal, envmap=None, r
         of these arrays on ``receiver``).
     sky, up : optional
         The photo's sky pixels and the up they were taken with (the outdoor sky estimators).
+    image : (H, W, 3) linear photo, optional
+        Of the depth map's resolution: its clipped and near-black pixels are left out of the sunlit
+        regions' threshold and of every ratio and fit (:func:`~sunlit.lighting.sun.response.ratio_mask`),
+        and the shadow edges it shows to be material edges are dropped
+        (:func:`~sunlit.lighting.sun.shadow_edges.shadow_edges`).
+    usable : (H, W, 3) bool, optional
+        Where the photo's channels can be measured; default :func:`~sunlit.lighting.sun.response.channel_mask`
+        of an 8-bit photo.
 
     Returns
     -------
@@ -128,14 +137,19 @@ def gather_evidence(camera, depth, normal, shading, plane_normal, envmap=None, r
     n_o = normalize(plane_normal)
     d = np.asarray(depth, np.float32)
     notes = []
+    if image is not None and np.shape(image)[:2] != d.shape:
+        image = None
+    if image is not None and usable is None:
+        usable = channel_mask(image)
     if regions is None:
-        regions = sunlit_mask(shading, valid_geometry(d, normal), region=receiver)
+        regions = sunlit_mask(shading, valid_geometry(d, normal), region=receiver,
+                              usable=None if usable is None else usable.all(axis=2))
     if regions is None:
         notes.append("no sunlit region found in the shading")
     edges, walls = [], []
     if regions is not None:
         walls = wall_normals(normal, valid_geometry(d, normal), n_o)
-        edges = mark_wall_parallel(shadow_edges(regions, camera, d, normal), walls)
+        edges = mark_wall_parallel(shadow_edges(regions, camera, d, normal, image=image, usable=usable), walls)
     if plane_offset is None and receiver is not None and receiver.any():
         rows, cols = np.nonzero(receiver)
         pts = camera.unproject(np.stack([cols + 0.5, rows + 0.5], axis=1), d[rows, cols])

@@ -13,7 +13,8 @@ def sun_irradiance_from_shading(shading, normal, regions: SunlitRegions | None, 
     """The sun's irradiance on a surface facing it (lighting.json's ``sun_irradiance``, SPEC units) from
     the shading: ``pi (S_lit - S_shadow) / (n . v)`` per channel, the medians of the receiver's sunlit
     and shadowed pixels within ``band_frac`` of the width of the sunlit region's boundary (where the
-    light from everything else is the same on both sides; SPEC: shading is irradiance / pi).
+    light from everything else is the same on both sides; SPEC: shading is irradiance / pi), leaving out
+    the pixels the photo clipped or left near-black (``regions.usable``).
 
     Returns
     -------
@@ -29,6 +30,8 @@ def sun_irradiance_from_shading(shading, normal, regions: SunlitRegions | None, 
     disc5 = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (5, 5))
     lit = (cv2.erode(lit_u8, disc5) > 0) & ~eroded
     shadow = regions.shadow & rec & dilated & ~(cv2.dilate(lit_u8, disc5) > 0)
+    if regions.usable is not None:           # clipped or near-black in the photo: no ratio (response.ratio_mask)
+        lit, shadow = lit & regions.usable, shadow & regions.usable
     if lit.sum() < 20 or shadow.sum() < 20:
         return None
     S = np.asarray(shading, np.float64)[..., :3]

@@ -7,6 +7,9 @@ sunlight and shadow regions"), and the places near them that the estimators look
                            show first, where the sun's irradiance is measured, where the photo's
                            estimate looks).
 
+Pixels a camera clipped or left near-black (:func:`~sunlit.lighting.sun.response.ratio_mask`) take no part
+in the threshold, the contrast, or the ratios and fits downstream (issue 27 item 4).
+
 Choice the paper leaves open: the threshold is Otsu's on the log-luminance histogram of the shading of
 the pixels with known geometry (log makes it independent of exposure; the shading, not the photo, makes
 it independent of texture). If the two classes' mean shading differ by less than 1.5x there is no sunlit
@@ -28,9 +31,20 @@ class SunlitRegions:
     shadow: np.ndarray       # H x W bool
     threshold: float         # shading luminance at the split
     contrast: float          # mean lit / mean shadow shading
+    usable: np.ndarray | None = None   # H x W bool: the photo's pixels a ratio may use (response.ratio_mask)
+
+    @property
+    def lit_usable(self) -> np.ndarray:
+        """The sunlit pixels a ratio or a fit may use (neither clipped nor near-black in the photo)."""
+        return self.lit if self.usable is None else self.lit & self.usable
+
+    @property
+    def shadow_usable(self) -> np.ndarray:
+        """The shadowed pixels a ratio or a fit may use."""
+        return self.shadow if self.usable is None else self.shadow & self.usable
 
 
-def sunlit_mask(shading, valid=None, min_contrast: float = 1.5, region=None) -> SunlitRegions | None:
+def sunlit_mask(shading, valid=None, min_contrast: float = 1.5, region=None, usable=None) -> SunlitRegions | None:
     """Split pixels into sunlit and shadowed by Otsu's threshold on log shading.
 
     The threshold is chosen on ``region`` (the receiving plane, where the
@@ -50,6 +64,12 @@ def sunlit_mask(shading, valid=None, min_contrast: float = 1.5, region=None) -> 
     region : (H, W) bool array, optional
         Where the threshold is chosen and the contrast measured; used when it holds >= 200 usable pixels,
         else all usable pixels are.
+    usable : (H, W) bool, optional
+        The photo's pixels whose ratios can be measured (:func:`~sunlit.lighting.sun.response.ratio_mask`:
+        neither clipped nor near-black). The threshold and the contrast are taken on them alone (when at
+        least 200 remain where the threshold is chosen); every pixel is still classified (a clipped pixel
+        is usually sunlit), and the mask is kept for the ratios and fits downstream
+        (:attr:`SunlitRegions.lit_usable`).
 
     Returns
     -------
@@ -74,6 +94,8 @@ def sunlit_mask(shading, valid=None, min_contrast: float = 1.5, region=None) -> 
     if ok.sum() < 50:
         return None
     pick = ok & region if region is not None and (ok & region).sum() >= 200 else ok
+    if usable is not None and (pick & usable).sum() >= 200:
+        pick = pick & usable
     logy = np.log(Y[pick])
     lo, hi = np.percentile(logy, [0.5, 99.5])
     if hi - lo < 1e-6:
@@ -88,7 +110,7 @@ def sunlit_mask(shading, valid=None, min_contrast: float = 1.5, region=None) -> 
     contrast = float(Y[lit & pick].mean() / max(Y[shadow & pick].mean(), 1e-12))
     if contrast < min_contrast:
         return None
-    return SunlitRegions(lit, shadow, thr, contrast)
+    return SunlitRegions(lit, shadow, thr, contrast, usable)
 
 
 def near_point_mask(camera, depth, point, radius_factor: float = 0.75):

@@ -40,7 +40,8 @@ def sun_from_shading(shading, normal, regions: SunlitRegions, k: int = 6, min_pi
     normal : (H, W, 3) array
         Unit normals, camera space.
     regions : SunlitRegions
-        Only its ``lit`` and ``shadow`` pixels are clustered.
+        Only its ``lit`` and ``shadow`` pixels are clustered; the medians use its usable ones
+        (:attr:`~sunlit.lighting.sun.regions.SunlitRegions.lit_usable`: not clipped or near-black in the photo).
     k : int
         Number of k-means clusters of the normals.
     min_pixels : int
@@ -67,7 +68,7 @@ def sun_from_shading(shading, normal, regions: SunlitRegions, k: int = 6, min_pi
     rows, rhs, clusters = [], [], []
     for j in range(k):
         m = labels == j
-        lit, sh = m & regions.lit, m & regions.shadow
+        lit, sh = m & regions.lit_usable, m & regions.shadow_usable     # no clipped / near-black pixel
         if lit.sum() < min_pixels or sh.sum() < min_pixels:
             continue
         n = normalize(normal[lit].mean(axis=0))

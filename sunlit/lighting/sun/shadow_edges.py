@@ -26,6 +26,7 @@ import numpy as np
 from sunlit.geometry.directions import normalize
 from sunlit.geometry.pixels import point_seen_at, valid_geometry
 from sunlit.lighting.sun.regions import SunlitRegions
+from sunlit.lighting.sun.response import channel_mask, shadow_edge_test
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,7 +45,8 @@ class ShadowEdge:
         return self.length * (0.1 if self.wall_parallel else 1.0)
 
 
-def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float = 0.02) -> list:
+def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float = 0.02, image=None,
+                 usable=None) -> list:
     """Straight shadow edges (OpenCV LSD on the blurred sunlit mask) that lie on
     one surface; each with its occluder direction (normal-aligned occluder).
 
@@ -60,6 +62,13 @@ def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float 
         Unit normals, camera space.
     min_frac : float
         Least edge length, as a fraction of the image diagonal.
+    image : (H, W, 3) linear photo, optional
+        Of the depth map's resolution. When given, an edge the photo shows to be a paint, tile or material
+        edge (:func:`~sunlit.lighting.sun.response.shadow_edge_test` measured it and it failed, the lit side
+        the mask's) is dropped; an edge the test cannot measure (clipped, near-black) is kept.
+    usable : (H, W, 3) bool, optional
+        Where the photo's channels can be measured (default
+        :func:`~sunlit.lighting.sun.response.channel_mask` of an 8-bit photo).
 
     Returns
     -------
@@ -71,7 +80,8 @@ def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float 
 
     Notes
     -----
-    An edge is kept when all six samples have valid geometry, their normals are within 15 degrees of their
+    An edge is kept when the photo's test does not reject it (issue 27 item 5), all six samples have valid
+    geometry, their normals are within 15 degrees of their
     mean, and the 3D points across the edge are within 2% of their depth of one plane.
 
     References
@@ -90,6 +100,10 @@ def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float 
         return []
     min_len = min_frac * np.hypot(w, h)
     valid = valid_geometry(d, normal)
+    photo = None
+    if image is not None and np.shape(image)[:2] == (h, w):
+        photo = np.asarray(image, np.float32)[..., :3]
+        usable = channel_mask(photo) if usable is None else usable
     out = []
     for x0, y0, x1, y1 in lines.reshape(-1, 4):
         p0, p1 = np.array([x0, y0]), np.array([x1, y1])
@@ -124,8 +138,22 @@ def shadow_edges(regions: SunlitRegions, camera, depth, normal, min_frac: float 
             continue
         e_s = normalize(e_s)
         m = np.cross(mean_n, e_s)
+        if photo is not None and not _shadow_in_photo(photo, usable, regions.lit, p0, p1):
+            continue
         out.append(ShadowEdge(p0, p1, e_s, mean_n, normalize(m), L))
     return out
+
+
+def _shadow_in_photo(photo, usable, lit, p0, p1) -> bool:
+    """Whether the photo's test (:func:`~sunlit.lighting.sun.response.shadow_edge_test`) leaves the edge in:
+    not measured, or measured a shadow's, with the lit side the one the sunlit mask holds 3 px from the
+    edge's middle."""
+    h, w = lit.shape
+    t = (p1 - p0) / max(float(np.linalg.norm(p1 - p0)), 1e-9)
+    q = 0.5 * (p0 + p1) + 3.0 * np.array([-t[1], t[0]])
+    c, r = int(np.clip(q[0], 0, w - 1)), int(np.clip(q[1], 0, h - 1))
+    test = shadow_edge_test(photo, p0, p1, usable, lit_sign=1 if lit[r, c] else -1)
+    return test.is_shadow or not test.measured
 
 
 def mark_wall_parallel(edges: list, walls: list, tol_deg: float = 5.0) -> list:
