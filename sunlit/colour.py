@@ -1,5 +1,7 @@
-"""Colour maths shared by every layer: the sRGB transfer functions and
-luminance (SPEC "Colour and images": all computation is in linear RGB).
+"""Colour maths shared by every layer: the sRGB transfer functions,
+luminance (SPEC "Colour and images": all computation is in linear RGB), and
+the pixels of an 8-bit photo whose ratios can be measured (:func:`ratio_mask`:
+neither clipped nor near-black; issue 27 item 4).
 
 These are pure functions on arrays; the image readers and writers in
 :mod:`sunlit.io.images` use them, and so do the estimators that need an
@@ -104,4 +106,63 @@ def luminance(rgb) -> np.ndarray:
     return a if a.ndim == 2 else (a[..., :3] @ LUMA if a.shape[-1] >= 3 else a[..., 0])
 
 
-__all__ = ["LUMA", "linear_to_srgb", "luminance", "srgb_to_linear"]
+#: An 8-bit channel at or above this code is clipped or on the shoulder of the camera's curve (JPEG
+#: ringing spreads 255 a few codes down): its ratio to anything is a lower bound, not a measurement.
+SATURATED_CODE = 250
+#: An 8-bit channel at or below this code is in the noise and quantisation floor: one code step there is
+#: 10% of the value (sRGB's linear toe ends at code 10.3), so a ratio to it is not a measurement.
+DARK_CODE = 10
+
+
+def ratio_mask(image, saturated_code: float = SATURATED_CODE, dark_code: float = DARK_CODE,
+               per_channel: bool = False):
+    """The pixels whose ratios can be measured: every channel strictly between the near-black and the
+    saturated codes.
+
+    Parameters
+    ----------
+    image : (H, W, 3) linear photo (SPEC: decoded from sRGB, so 8-bit code ``c`` is ``srgb_to_linear(c / 255)``)
+    saturated_code, dark_code : float
+        The 8-bit codes (:data:`SATURATED_CODE`, :data:`DARK_CODE`); a channel at or above the first, or at or
+        below the second, leaves its pixel out.
+    per_channel : bool
+        Each channel's own mask instead, (H, W, 3): a pixel clipped in red still measures green and blue.
+
+    Returns
+    -------
+    (H, W) bool, or (H, W, 3) with ``per_channel``
+        False also where a channel is not finite.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sunlit.colour import srgb_to_linear
+    >>> px = srgb_to_linear(np.array([[[0.5, 0.5, 0.5], [1.0, 0.5, 0.5], [0.5, 0.5, 0.02]]]))
+    >>> ratio_mask(px).tolist()
+    [[True, False, False]]
+    """
+    img = np.asarray(image, np.float32)[..., :3]
+    hi = float(srgb_to_linear(saturated_code / 255.0))
+    lo = float(srgb_to_linear(dark_code / 255.0))
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(img) & (img < hi) & (img > lo)
+    return ok if per_channel else ok.all(axis=2)
+
+
+def channel_mask(image, ldr: bool = True):
+    """Per channel, where a ratio of ``image`` can be measured: :func:`ratio_mask` per channel for an 8-bit
+    photo (``ldr``), else (an EXR: nothing clipped, no 8-bit floor) where the channel is finite and positive.
+
+    Returns
+    -------
+    (H, W, 3) bool
+    """
+    img = np.asarray(image, np.float32)[..., :3]
+    if ldr:
+        return ratio_mask(img, per_channel=True)
+    with np.errstate(invalid="ignore"):
+        return np.isfinite(img) & (img > 0)
+
+
+__all__ = ["DARK_CODE", "LUMA", "SATURATED_CODE", "channel_mask", "linear_to_srgb", "luminance", "ratio_mask",
+           "srgb_to_linear"]

@@ -45,6 +45,12 @@ from sunlit.options import PhotoOptions
 from sunlit.validate import check_pixel
 
 
+def photo_is_ldr(scene) -> bool:
+    """Whether the scene's photo is an 8-bit one (clipped at 255, a near-black floor; not an EXR): its
+    ratios leave those pixels out (:func:`~sunlit.colour.ratio_mask`)."""
+    return scene.image_path is not None and scene.image_path.suffix.lower() != ".exr"
+
+
 def needs_estimation(scene, plane_normal=None, camera=None) -> bool:
     """Whether the scene lacks a camera, geometry or intrinsic layers (or the
     plane normal is overridden, or an fSpy ``camera`` is given): what
@@ -278,13 +284,14 @@ def plane_normal_step(scene, pixel, plane_normal, at_label: str) -> dict:
 
 
 def intrinsics_step(scene, photo, labels=None) -> dict:
-    """Albedo and shading: the ``--intrinsics-model`` or the decomposition."""
+    """Albedo and shading: the ``--intrinsics-model`` or the decomposition (an 8-bit photo's clipped and
+    near-black pixels kept out of its sun/shadow ratios: :func:`~sunlit.lighting.decomposition.sun_ratio`)."""
     if photo.intrinsics_model is not None:
         from sunlit import adapters
         scene.albedo, scene.shading = adapters.run_intrinsics_model(photo.intrinsics_model, scene.image)
         return {"decomposition": f"--intrinsics-model {photo.intrinsics_model}", "estimated": ["albedo", "shading"]}
     from sunlit.lighting.decomposition import decompose
-    dec = decompose(scene.image, photo.decomposition, labels=labels, normal=scene.normal)
+    dec = decompose(scene.image, photo.decomposition, labels=labels, normal=scene.normal, ldr=photo_is_ldr(scene))
     scene.albedo, scene.shading = dec.albedo, dec.shading
     split = dec.method != "retinex"
     if split:

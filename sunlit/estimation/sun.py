@@ -20,7 +20,7 @@ import warnings
 import numpy as np
 
 from sunlit.errors import ParameterError, SunlitWarning
-from sunlit.estimation.photo_only import photo_sun_confidence
+from sunlit.estimation.photo_only import photo_is_ldr, photo_sun_confidence
 from sunlit.io.scene_folder import SceneFolder
 from sunlit.lighting.sky.pixels import sky_pixels
 from sunlit.lighting.sun.estimate import (
@@ -59,11 +59,6 @@ def given_sun_direction(estimation, scene: SceneFolder, lines=None):
     if "sun_direction" in scene.lighting:
         return np.asarray(scene.lighting["sun_direction"], dtype=np.float64), "lighting.json"
     return None, None
-
-
-def photo_is_ldr(scene: SceneFolder) -> bool:
-    """Whether the scene's photo is an 8-bit one (clipped at 255; not an EXR)."""
-    return scene.image_path is not None and scene.image_path.suffix.lower() != ".exr"
 
 
 def scene_sky(scene: SceneFolder, up, max_pixels: int = 4000):

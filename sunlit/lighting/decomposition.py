@@ -24,6 +24,8 @@ boundaries, and only the shadow-free rest goes through Retinex:
 3. ``sun_ratio``       per channel, ``r = median I(lit) / median I(shadow)``
                        over pixels within 12 px of the patch boundary on each
                        side (the same texture on both sides, statistically);
+                       in an 8-bit photo, of matched quantiles clear of the
+                       clipped and near-black shares (:func:`sun_ratio`);
 4. the shadow-free photo ``F = I / (1 + (r - 1) alpha)`` goes through
    ``retinex`` for the environment shading ``S_env`` (grey; blurring
    ``log F`` within each surface, or adding a luminance threshold to
@@ -47,7 +49,7 @@ import cv2
 import numpy as np
 from scipy.fft import dctn, idctn
 
-from sunlit.colour import linear_to_srgb, luminance
+from sunlit.colour import DARK_CODE, SATURATED_CODE, linear_to_srgb, luminance, srgb_to_linear
 from sunlit.errors import MissingDependencyError, ParameterError
 from sunlit.geometry.pixels import label_boundaries, resize_map, work_size
 
@@ -411,7 +413,7 @@ def sun_matte(image, trimap, max_width: int = 320):
     return np.clip(resize_map(alpha, (w, h), cv2.INTER_LINEAR), 0, 1)
 
 
-def sun_ratio(image, alpha, band_px: int = 12, region=None):
+def sun_ratio(image, alpha, band_px: int = 12, region=None, ldr: bool = False):
     """Per-channel lit / shadow ratio across the matte's boundary (inside
     ``region`` when given).
 
@@ -423,11 +425,21 @@ def sun_ratio(image, alpha, band_px: int = 12, region=None):
         Only lit pixels within ``band_px`` of a shadow pixel, and shadow
         pixels within ``band_px`` of a lit one, are compared.
     region : (H, W) bool, optional
+    ldr : bool
+        ``image`` is an 8-bit photo: per channel, the ratio is of matched
+        quantiles ``Q_lit(p) / Q_shadow(p)`` with ``p`` the nearest to 0.5
+        that is 5 points clear of the lit side's clipped share (codes >=
+        :data:`~sunlit.colour.SATURATED_CODE`) and of the shadow side's
+        near-black share (<= :data:`~sunlit.colour.DARK_CODE`). The two sides
+        hold the same texture, so a quantile below the clipping compares like
+        with like; leaving the clipped pixels out of one side's median would
+        compare the lit side's darker materials with all of the shadow's.
 
     Returns
     -------
-    (3,) float32 ``median I(lit) / median I(shadow)``, at least 1; None
-    when either side of the band has fewer than 20 pixels.
+    (3,) float32 ``median I(lit) / median I(shadow)`` (the matched quantiles
+    with ``ldr``; the median where no quantile is clear of both), at least
+    1; None when either side of the band has fewer than 20 pixels.
 
     References
     ----------
@@ -444,11 +456,21 @@ def sun_ratio(image, alpha, band_px: int = 12, region=None):
     if a.sum() < 20 or b.sum() < 20:
         return None
     img = np.asarray(image, np.float32)
-    r = np.median(img[a], axis=0) / np.maximum(np.median(img[b], axis=0), 1e-6)
+    if not ldr:
+        r = np.median(img[a], axis=0) / np.maximum(np.median(img[b], axis=0), 1e-6)
+        return np.maximum(r, 1.0)
+    hi, lo = float(srgb_to_linear(SATURATED_CODE / 255.0)), float(srgb_to_linear(DARK_CODE / 255.0))
+    r = np.ones(3, np.float32)
+    for c in range(3):
+        x, y = img[a, c], img[b, c]
+        p_lo, p_hi = float(np.mean(y <= lo)) + 0.05, 1.0 - float(np.mean(x >= hi)) - 0.05
+        p = float(np.clip(0.5, p_lo, p_hi)) if p_lo <= p_hi else 0.5
+        r[c] = np.quantile(x, p) / max(float(np.quantile(y, p)), 1e-6)
     return np.maximum(r, 1.0)
 
 
-def sun_matte_decomposition(image, labels=None, normal=None, max_width: int = 512) -> Decomposition:
+def sun_matte_decomposition(image, labels=None, normal=None, max_width: int = 512,
+                            ldr: bool = False) -> Decomposition:
     """The default method (module docstring); falls back to Retinex, with a
     note, when no sun patch is found.
 
@@ -461,6 +483,10 @@ def sun_matte_decomposition(image, labels=None, normal=None, max_width: int = 51
     normal : (H, W, 3) normals, optional
     max_width : int
         Width of the Retinex passes at most.
+    ldr : bool
+        ``image`` is an 8-bit photo: the sun/shadow ratios are of quantiles
+        clear of its clipped and near-black pixels (:func:`sun_ratio`; a
+        clipped sunlit pixel would lower them).
 
     Returns
     -------
@@ -498,7 +524,7 @@ def sun_matte_decomposition(image, labels=None, normal=None, max_width: int = 51
     alpha, r = np.zeros((h, w), np.float32), None
     if tri is not None:
         alpha = sun_matte(img, tri)
-        r = sun_ratio(img, alpha)
+        r = sun_ratio(img, alpha, ldr=ldr)
     if r is None:
         notes.append("no sunlit patch found (no surface with two light levels 2x apart): "
                      "all shading is environment light")
@@ -510,7 +536,7 @@ def sun_matte_decomposition(image, labels=None, normal=None, max_width: int = 51
         if lab < 0:
             continue
         m = labels == lab
-        r_l = sun_ratio(img, alpha, region=m)
+        r_l = sun_ratio(img, alpha, region=m, ldr=ldr)
         if r_l is not None:
             ratio[m] = r_l
     gain = 1.0 + (ratio - 1.0) * alpha[..., None]
@@ -581,7 +607,7 @@ def albedo_for_plane(image, albedo=None, shading=None):
 METHODS = {"sun_matte": sun_matte_decomposition, "retinex": retinex}
 
 
-def decompose(image, method: str = "sun_matte", labels=None, normal=None) -> Decomposition:
+def decompose(image, method: str = "sun_matte", labels=None, normal=None, ldr: bool = False) -> Decomposition:
     """Intrinsic decomposition ``I = A * S`` by the named method.
 
     Parameters
@@ -592,6 +618,9 @@ def decompose(image, method: str = "sun_matte", labels=None, normal=None) -> Dec
     labels : (H, W) int surfaces, optional (-1 = opening)
     normal : (H, W, 3) normals, optional
         Used by "sun_matte" for surfaces when ``labels`` is None.
+    ldr : bool
+        ``image`` is an 8-bit photo ("sun_matte": the ratios are taken clear
+        of its clipped and near-black pixels).
 
     Returns
     -------
@@ -613,7 +642,7 @@ def decompose(image, method: str = "sun_matte", labels=None, normal=None) -> Dec
         raise ParameterError(f"--method must be one of {', '.join(METHODS)}, got {method!r}")
     if method == "retinex":
         return retinex(image, labels=labels)
-    return sun_matte_decomposition(image, labels=labels, normal=normal)
+    return sun_matte_decomposition(image, labels=labels, normal=normal, ldr=ldr)
 
 
 __all__ = ["METHODS", "Decomposition", "albedo_for_plane", "decompose", "poisson_integrate", "retinex",

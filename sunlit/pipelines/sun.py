@@ -17,8 +17,8 @@ import numpy as np
 
 from sunlit.colour import linear_to_srgb
 from sunlit.errors import ParameterError, SunlitWarning
-from sunlit.estimation.photo_only import complete_scene, needs_estimation, photo_sun_confidence
-from sunlit.estimation.sun import check_against_sky, estimators_for, photo_is_ldr
+from sunlit.estimation.photo_only import complete_scene, needs_estimation, photo_is_ldr, photo_sun_confidence
+from sunlit.estimation.sun import check_against_sky, estimators_for
 from sunlit.geometry.directions import angular_error_deg
 from sunlit.geometry.pixels import valid_geometry, working_to_photo
 from sunlit.geometry.plane import Plane, plane_from_depth_normal

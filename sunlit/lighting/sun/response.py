@@ -6,7 +6,8 @@ brightest pixels clip at code 255 and the darkest sink into the quantisation and
 pixels of one material, one in sun and one in shadow, is ``r = E_lit / E_shadow`` only where both are
 measured; so every ratio and fit the sun estimators take leaves out the pixels :func:`ratio_mask` marks:
 
-- :func:`ratio_mask`        pixels with every channel inside ``(DARK_CODE, SATURATED_CODE)`` 8-bit codes;
+- :func:`~sunlit.colour.ratio_mask`  pixels with every channel inside ``(DARK_CODE, SATURATED_CODE)`` 8-bit
+                            codes (in :mod:`sunlit.colour`, for the decomposition too; re-exported here);
 - :func:`shadow_edge_test`  across one straight edge, whether it is a shadow's (the photo's patch means on
                             both sides, :class:`EdgeTest`).
 
@@ -40,65 +41,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import map_coordinates
 
-from sunlit.colour import luminance, srgb_to_linear
-
-#: An 8-bit channel at or above this code is clipped or on the shoulder of the camera's curve (JPEG
-#: ringing spreads 255 a few codes down): its ratio to anything is a lower bound, not a measurement.
-SATURATED_CODE = 250
-#: An 8-bit channel at or below this code is in the noise and quantisation floor: one code step there is
-#: 10% of the value (sRGB's linear toe ends at code 10.3), so a ratio to it is not a measurement.
-DARK_CODE = 10
-
-
-def ratio_mask(image, saturated_code: float = SATURATED_CODE, dark_code: float = DARK_CODE,
-               per_channel: bool = False):
-    """The pixels whose ratios can be measured: every channel strictly between the near-black and the
-    saturated codes.
-
-    Parameters
-    ----------
-    image : (H, W, 3) linear photo (SPEC: decoded from sRGB, so 8-bit code ``c`` is ``srgb_to_linear(c / 255)``)
-    saturated_code, dark_code : float
-        The 8-bit codes (:data:`SATURATED_CODE`, :data:`DARK_CODE`); a channel at or above the first, or at or
-        below the second, leaves its pixel out.
-    per_channel : bool
-        Each channel's own mask instead, (H, W, 3): a pixel clipped in red still measures green and blue.
-
-    Returns
-    -------
-    (H, W) bool, or (H, W, 3) with ``per_channel``
-        False also where a channel is not finite.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from sunlit.colour import srgb_to_linear
-    >>> px = srgb_to_linear(np.array([[[0.5, 0.5, 0.5], [1.0, 0.5, 0.5], [0.5, 0.5, 0.02]]]))
-    >>> ratio_mask(px).tolist()
-    [[True, False, False]]
-    """
-    img = np.asarray(image, np.float32)[..., :3]
-    hi = float(srgb_to_linear(saturated_code / 255.0))
-    lo = float(srgb_to_linear(dark_code / 255.0))
-    with np.errstate(invalid="ignore"):
-        ok = np.isfinite(img) & (img < hi) & (img > lo)
-    return ok if per_channel else ok.all(axis=2)
-
-
-def channel_mask(image, ldr: bool = True):
-    """Per channel, where a ratio of ``image`` can be measured: :func:`ratio_mask` per channel for an 8-bit
-    photo (``ldr``), else (an EXR: nothing clipped, no 8-bit floor) where the channel is finite and positive.
-
-    Returns
-    -------
-    (H, W, 3) bool
-    """
-    img = np.asarray(image, np.float32)[..., :3]
-    if ldr:
-        return ratio_mask(img, per_channel=True)
-    with np.errstate(invalid="ignore"):
-        return np.isfinite(img) & (img > 0)
-
+from sunlit.colour import DARK_CODE, SATURATED_CODE, channel_mask, luminance, ratio_mask
 
 #: Least luminance ratio (lit / shadow) of a shadow edge: the sunlit regions need 1.5 (regions.py) and the
 #: decomposition 2 between its modes; at 1.25 the edge is either a faint penumbra or not a shadow.

@@ -141,3 +141,16 @@ def test_clipped_pixels_take_no_part_in_the_regions_contrast():
     assert plain.contrast < 4.7
     assert masked.lit[:20, 40:].all()                       # still classified: only the ratios leave it out
     assert not masked.lit_usable[:20, 40:].any() and masked.lit_usable[20:, 40:].all()
+
+
+def test_sun_ratio_of_an_8bit_photo_is_taken_below_its_clipping():
+    """A sun patch whose brighter half clips: the plain medians compare the clipped value with the shadow's
+    median (ratio 2.5 read for 3); the matched quantiles below the clipping give 3 again."""
+    from sunlit.lighting.decomposition import sun_ratio
+    rng = np.random.default_rng(2)
+    albedo = np.where(rng.random((80, 80)) < 0.6, 0.4, 0.2)          # 60% of the texture is the lighter
+    E = np.where(np.arange(80)[None, :] >= 40, 3.0, 1.0)              # sun right, shadow left: ratio 3
+    img = np.repeat(np.clip(albedo * E, 0, 1)[..., None], 3, axis=2).astype(np.float32)   # 1.2 clips at 1
+    alpha = np.broadcast_to((np.arange(80)[None, :] >= 40).astype(np.float32), (80, 80))
+    assert sun_ratio(img, alpha)[0] == pytest.approx(2.5, rel=1e-3)
+    np.testing.assert_allclose(sun_ratio(img, alpha, ldr=True), 3.0, rtol=1e-3)
