@@ -8,21 +8,22 @@ measured; so every ratio and fit the sun estimators take leaves out the pixels :
 
 - :func:`~sunlit.colour.ratio_mask`  pixels with every channel inside ``(DARK_CODE, SATURATED_CODE)`` 8-bit
                             codes (in :mod:`sunlit.colour`, for the decomposition too; re-exported here);
-- :func:`shadow_edge_test`  across one straight edge, whether it is a shadow's (the photo's patch means on
-                            both sides, :class:`EdgeTest`).
+- :func:`shadow_edge_test`  across one straight edge, whether it is a shadow's (pairs of the photo's
+                            samples either side, :class:`EdgeTest`).
 
 A shadow edge on one material multiplies the photo by one illuminant ratio ``r_c = 1 + E_sun,c / E_sky,c``
 per channel: the chromaticity of ``r`` is nearly grey (a little lower in blue: the shadow is lit by the
-bluer sky), the same ``r`` holds all along the edge whatever the texture, and the texture's contrast (its
-coefficient of variation, invariant to a scale) is the same on both sides. A paint, tile or material edge
-changes the chromaticity, flips or changes its ratio from tile to tile along the edge, or changes the
-texture. :func:`shadow_edge_test` checks the four (a clear ratio, a grey-or-bluish chromaticity, one ratio
-along the edge, one texture contrast); the thresholds are documented on its constants.
+bluer sky), and the same ``r`` holds all along the edge whatever the texture (each pair of samples across
+it sees one material, scaled). A paint, tile or material edge changes the chromaticity, or flips or
+changes its ratio from tile to tile along the edge. :func:`shadow_edge_test` checks the three (a clear
+ratio, a grey-or-bluish chromaticity, one ratio along the edge); the thresholds are documented on its
+constants, set on synthetic floors and the development renders, never on the real photos.
 
 The inverse response itself is not estimated: with the clipped and near-black pixels left out, a power-law
 mismatch between the camera's curve and sRGB (``V = E ** (1 / g)`` read as sRGB) scales every channel's log
-ratio by the same factor, so the chromaticity test, the consistency along the edge and the texture test are
-unchanged by it, and the estimators use the split and the edges, not the ratio's size. An S-shaped curve
+ratio by the same factor, so the chromaticity's direction and the consistency along the edge are unchanged
+by it (the chromaticity's size scales with the factor), and the estimators use the split and the edges, not
+the ratio's size. An S-shaped curve
 bends ratios by their level; a one-parameter curve fitted from the edges' consistency across the channels
 was not built (not needed by the tests here; docs/benchmarks.md, "Camera response and textured ground").
 
@@ -49,19 +50,16 @@ MIN_RATIO = 1.25
 #: Largest departure of the ratio's log chromaticity from grey, across the sun/sky line (green against
 #: magenta): daylight's sun and sky both lie near the Planckian locus, so a shadow stays on that line.
 CHROMA_TOL = 0.12
-#: How much bluer (lower ``log r_B - log r_R``, over sqrt 2) a shadow may be than its lit side: the clear
-#: sky's colour temperature against the sun's gives about 0.35 outdoors (the lit/shadow ratio 1.3-1.6x
-#: lower in blue than in red); 0.5 leaves room for a deep blue sky, and -CHROMA_TOL the other way.
-BLUE_TOL = 0.5
+#: How much bluer (``(log r_R - log r_B) / sqrt 2``) a shadow may be than its lit side. Where the sun
+#: outshines the sky many times, ``r_c`` tends to ``E_sun,c / E_sky,c`` and the limit is the two lights'
+#: colours: the sun's red/blue about 1.25 against a clear sky's about 0.5 gives ``log 2.5 / sqrt 2 = 0.65``;
+#: 0.8 leaves room for a deeper sky (the development set's strongest shadows, ratio 22 in red under a clear
+#: Perez sky, measured 0.62). -CHROMA_TOL the other way (a warmer shadow: light bounced off a warm wall).
+BLUE_TOL = 0.8
 #: Along the edge, the share of its segments whose log luminance ratio is within :data:`ALONG_TOL` of the
 #: median (and on the same side): a checker of tiles flips the sign segment by segment.
 ALONG_SHARE = 0.7
 ALONG_TOL = np.log(1.35)
-#: Largest ``|log(cv_lit / cv_shadow)|`` of the two sides' texture contrast (when either is above
-#: :data:`TEXTURE_FLOOR`, a coefficient of variation of 6%, above JPEG and sensor noise on a plain surface):
-#: a texture seen through a shadow keeps its contrast; plain against textured fails.
-TEXTURE_TOL = np.log(2.2)
-TEXTURE_FLOOR = 0.06
 
 
 @dataclass(frozen=True)
@@ -71,12 +69,10 @@ class EdgeTest:
     ``ratio``: (3,) lit / shadow, the median over the pairs across the edge (nan when not measured);
     ``chroma``: the ratio's log chromaticity, (across, along) the sun/sky line; ``along``: the share of
     consistent segments;
-    ``texture``: ``|log(cv_lit / cv_shadow)|`` or None when neither side has texture; ``segments``: how many
-    segments were measured; ``why``: "" for a shadow edge, else the first test failed."""
+    ``segments``: how many segments were measured; ``why``: "" for a shadow edge, else the first test failed."""
     ratio: np.ndarray
     chroma: tuple
     along: float
-    texture: float | None
     segments: int
     why: str
 
@@ -123,10 +119,10 @@ def shadow_edge_test(image, p0, p1, usable=None, gap_px: float = 1.5, depth_px: 
        most :data:`CHROMA_TOL`, along it ``l . (1, 0, -1)/sqrt 2`` in ``[-CHROMA_TOL, BLUE_TOL]``;
     3. along the edge: at least :data:`ALONG_SHARE` of the segments' median log ratio within
        :data:`ALONG_TOL` of the edge's (in luminance, over the pairs that count in every channel; in green
-       when fewer than 4 segments keep 3 such pairs);
-    4. texture: where either strip's luminance (or green, as in 3) has a coefficient of variation above
-       :data:`TEXTURE_FLOOR`, the log ratio of the two (each at least half the floor: a plain side against a
-       textured one fails) at most :data:`TEXTURE_TOL`.
+       when fewer than 4 segments keep 3 such pairs).
+
+    A fourth test, the two sides' texture contrast (coefficient of variation) equal, was built and dropped:
+    on the development renders the shadow side's noise raised its contrast 3-10x across true shadow edges.
 
     A segment is measured when at least 3 of its 12 pairs count in green; the test abstains ("too few
     measurable segments", not a verdict) with fewer than 4 (or half of ``n_seg``) measured segments or
@@ -174,13 +170,12 @@ def shadow_edge_test(image, p0, p1, usable=None, gap_px: float = 1.5, depth_px: 
     seg_ok = pair[..., 1].sum(axis=1) >= 3
     n_ch = pair.reshape(-1, 3).sum(axis=0)
     if seg_ok.sum() < max(4, n_seg // 2) or n_ch.min() < 12:
-        return EdgeTest(np.full(3, np.nan), (np.nan, np.nan), 0.0, None, int(seg_ok.sum()),
-                        "too few measurable segments")
+        return EdgeTest(np.full(3, np.nan), (np.nan, np.nan), 0.0, int(seg_ok.sum()), "too few measurable segments")
     ratio = np.exp(np.array([np.median(log_r[..., c][pair[..., c]]) for c in range(3)]))
     l = np.log(ratio) - np.log(ratio).mean()
     chroma = (float(l @ np.array([1.0, -2.0, 1.0]) / np.sqrt(6.0)),
               float(l @ np.array([1.0, 0.0, -1.0]) / np.sqrt(2.0)))
-    # along the edge and the texture: in luminance where every channel of the pair counts, else in green
+    # along the edge: in luminance where every channel of the pair counts, else in green
     # (the luminance's largest share) where too few do
     all3 = pair.all(axis=2)
     if (all3.sum(axis=1) >= 3).sum() >= max(4, n_seg // 2):
@@ -192,12 +187,6 @@ def shadow_edge_test(image, p0, p1, usable=None, gap_px: float = 1.5, depth_px: 
     g = np.log(np.maximum(y_l, 1e-6)) - np.log(np.maximum(y_s, 1e-6))
     seg_log = np.array([np.median(g[k][use[k]]) for k in np.flatnonzero(seg_ok)])
     along = float(np.mean(np.abs(seg_log - np.median(g[use])) <= ALONG_TOL))
-    y_lit, y_shd = y_l[use], y_s[use]
-    cv_lit, cv_shd = float(y_lit.std() / max(y_lit.mean(), 1e-6)), float(y_shd.std() / max(y_shd.mean(), 1e-6))
-    texture = None
-    if max(cv_lit, cv_shd) > TEXTURE_FLOOR:      # a plain side counts as half the floor's contrast
-        floor = 0.5 * TEXTURE_FLOOR
-        texture = float(abs(np.log(max(cv_lit, floor) / max(cv_shd, floor))))
     why = ""
     if not float(luminance(ratio)) >= MIN_RATIO:
         why = f"lit / shadow ratio {float(luminance(ratio)):.2f} < {MIN_RATIO}"
@@ -206,10 +195,8 @@ def shadow_edge_test(image, p0, p1, usable=None, gap_px: float = 1.5, depth_px: 
                "sun/sky line)")
     elif along < ALONG_SHARE:
         why = f"the ratio varies along the edge ({along:.0%} of segments agree)"
-    elif texture is not None and texture > TEXTURE_TOL:
-        why = f"the texture's contrast changes {np.exp(texture):.1f}x across the edge"
-    return EdgeTest(ratio, chroma, along, texture, int(seg_ok.sum()), why)
+    return EdgeTest(ratio, chroma, along, int(seg_ok.sum()), why)
 
 
 __all__ = ["ALONG_SHARE", "ALONG_TOL", "BLUE_TOL", "CHROMA_TOL", "DARK_CODE", "EdgeTest", "MIN_RATIO",
-           "SATURATED_CODE", "TEXTURE_FLOOR", "TEXTURE_TOL", "channel_mask", "ratio_mask", "shadow_edge_test"]
+           "SATURATED_CODE", "channel_mask", "ratio_mask", "shadow_edge_test"]

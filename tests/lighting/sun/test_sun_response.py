@@ -71,14 +71,9 @@ def test_grey_tile_edges_fail_along_the_edge():
     assert "varies along" in t.why, t
 
 
-def test_plain_against_textured_fails_the_texture_test():
+def test_the_same_texture_scaled_across_the_edge_is_a_shadow():
     rng = np.random.default_rng(1)
-    y = np.where(np.arange(W)[None, :] < 100, 0.6, 0.25 * (1 + 0.35 * rng.standard_normal((H, W))))
-    img = np.repeat(np.broadcast_to(y, (H, W))[..., None], 3, axis=2).astype(np.float32)
-    t = shadow_edge_test(img, (100.0, 5), (100.0, 155))
-    assert "texture" in t.why, t
-    # the same texture on both sides, scaled 2.4x: a shadow
-    tex = 0.25 * (1 + 0.35 * rng.standard_normal((H, W)))
+    tex = 0.25 * (1 + 0.35 * rng.standard_normal((H, W)))         # gravel: per-pixel texture, 35%
     y = np.where(np.arange(W)[None, :] < 100, 2.4 * tex, tex)
     t = shadow_edge_test(np.repeat(y[..., None], 3, axis=2).astype(np.float32), (100.0, 5), (100.0, 155))
     assert t.is_shadow, t.why
