@@ -45,11 +45,11 @@ from sunlit.geometry.plane import surface_plane
 from sunlit.lighting.sun.checks import CERTAIN_CHECKS, SUN_CHECKS, check_hypotheses, describe_failures, failed
 from sunlit.lighting.sun.edge_plane import from_edge_plane_prior
 from sunlit.lighting.sun.envmap import from_envmap
-from sunlit.lighting.sun.evidence import SunEvidence, gather_evidence
+from sunlit.lighting.sun.evidence import SunEvidence, gather_evidence, photo_regions
 from sunlit.lighting.sun.irradiance import sun_irradiance_from_shading
 from sunlit.lighting.sun.occluders import from_occluder_projection
 from sunlit.lighting.sun.opening import OpeningHypothesis, from_opening_patch
-from sunlit.lighting.sun.regions import SunlitRegions, boundary_band, sunlit_mask
+from sunlit.lighting.sun.regions import SunlitRegions, boundary_band
 from sunlit.lighting.sun.response import channel_mask
 from sunlit.lighting.sun.result import Rival, SunResult
 from sunlit.lighting.sun.search import VisibilitySearch, mirrored_azimuth, visibility_rivals
@@ -533,8 +533,7 @@ def estimate_photo_sun(camera, depth, normal, shading, plane, envmap=None, refin
     if image is not None and np.shape(image)[:2] != d.shape:
         image = None
     usable = None if image is None else channel_mask(image, ldr)
-    regions = sunlit_mask(shading, valid_geometry(d, normal), region=receiver,
-                          usable=None if usable is None else usable.all(axis=2))
+    regions = photo_regions(shading, valid_geometry(d, normal), receiver, image, usable)
     point = sun_focus_point(camera, d, regions, receiver)
     ev = gather_evidence(camera, d, normal, shading, surf.normal, envmap=envmap, receiver=receiver, point=point,
                          plane_offset=float(surf.normal @ surf.point), regions=regions, sky=sky, up=up, image=image,

@@ -17,7 +17,7 @@ import numpy as np
 from sunlit.geometry.directions import normalize
 from sunlit.geometry.layout import wall_normals
 from sunlit.geometry.pixels import valid_geometry
-from sunlit.lighting.sun.regions import SunlitRegions, sunlit_mask
+from sunlit.lighting.sun.regions import SunlitRegions, drop_material_patches, sunlit_mask
 from sunlit.lighting.sun.response import channel_mask
 from sunlit.lighting.sun.shadow_edges import mark_wall_parallel, shadow_edges
 
@@ -98,6 +98,31 @@ class SunEvidence:
         return self.plane_normal if self.up is None else self.up
 
 
+def photo_regions(shading, valid, receiver=None, image=None, usable=None):
+    """The sunlit regions (:func:`~sunlit.lighting.sun.regions.sunlit_mask` on ``receiver``) with, when the
+    photo is given, its clipped and near-black pixels out of the threshold and the ratios, and the "lit"
+    patches its edges show to be a material's dropped
+    (:func:`~sunlit.lighting.sun.regions.drop_material_patches`).
+
+    Parameters
+    ----------
+    shading : (H, W, 3); valid : (H, W) bool; receiver : (H, W) bool, optional
+    image : (H, W, 3) linear photo, optional (of the shading's resolution)
+    usable : (H, W, 3) bool, optional
+        Default :func:`~sunlit.colour.channel_mask` of an 8-bit photo.
+
+    Returns
+    -------
+    SunlitRegions or None
+    """
+    if image is not None and usable is None:
+        usable = channel_mask(image)
+    regions = sunlit_mask(shading, valid, region=receiver, usable=None if usable is None else usable.all(axis=2))
+    if regions is not None and image is not None:
+        regions = drop_material_patches(regions, image, usable)[0]
+    return regions
+
+
 def gather_evidence(camera, depth, normal, shading, plane_normal, envmap=None, receiver=None, point=None,
                     plane_offset: float | None = None, min_score: float = 0.3, regions=None, sky=None,
                     up=None, image=None, usable=None) -> SunEvidence:
@@ -123,9 +148,9 @@ def gather_evidence(camera, depth, normal, shading, plane_normal, envmap=None, r
         The photo's sky pixels and the up they were taken with (the outdoor sky estimators).
     image : (H, W, 3) linear photo, optional
         Of the depth map's resolution: its clipped and near-black pixels are left out of the sunlit
-        regions' threshold and of every ratio and fit (:func:`~sunlit.lighting.sun.response.ratio_mask`),
-        and the shadow edges it shows to be material edges are dropped
-        (:func:`~sunlit.lighting.sun.shadow_edges.shadow_edges`).
+        regions' threshold and of every ratio and fit (:func:`~sunlit.colour.ratio_mask`), and the
+        "lit" patches and shadow edges it shows to be material edges are dropped (:func:`photo_regions`,
+        :func:`~sunlit.lighting.sun.shadow_edges.shadow_edges`).
     usable : (H, W, 3) bool, optional
         Where the photo's channels can be measured; default :func:`~sunlit.lighting.sun.response.channel_mask`
         of an 8-bit photo.
@@ -142,8 +167,7 @@ def gather_evidence(camera, depth, normal, shading, plane_normal, envmap=None, r
     if image is not None and usable is None:
         usable = channel_mask(image)
     if regions is None:
-        regions = sunlit_mask(shading, valid_geometry(d, normal), region=receiver,
-                              usable=None if usable is None else usable.all(axis=2))
+        regions = photo_regions(shading, valid_geometry(d, normal), receiver, image, usable)
     if regions is None:
         notes.append("no sunlit region found in the shading")
     edges, walls = [], []
@@ -160,4 +184,4 @@ def gather_evidence(camera, depth, normal, shading, plane_normal, envmap=None, r
                        tuple(edges), tuple(walls), tuple(notes), sky, up)
 
 
-__all__ = ["SunEvidence", "gather_evidence"]
+__all__ = ["SunEvidence", "gather_evidence", "photo_regions"]

@@ -2,6 +2,8 @@
 sunlight and shadow regions"), and the places near them that the estimators look at.
 
 - :func:`sunlit_mask`      Otsu's threshold on the log shading, chosen on the receiving plane;
+- :func:`drop_material_patches`  "lit" patches whose outline the photo shows to be a material's edge
+                           (issue 27 item 5), taken out of the sunlit class;
 - :func:`near_point_mask`  the pixels near the insertion point;
 - :func:`boundary_band`    the band along the sunlit region's boundary (where a direction's errors
                            show first, where the sun's irradiance is measured, where the photo's
@@ -17,12 +19,13 @@ region.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 
-from sunlit.colour import luminance
+from sunlit.colour import channel_mask, luminance
+from sunlit.lighting.sun.response import shadow_edge_test
 
 
 @dataclass
@@ -113,6 +116,74 @@ def sunlit_mask(shading, valid=None, min_contrast: float = 1.5, region=None, usa
     return SunlitRegions(lit, shadow, thr, contrast, usable)
 
 
+def drop_material_patches(regions: SunlitRegions, image, usable=None, min_pixels: int = 30, max_patches: int = 64,
+                          approx_px: float = 2.0, min_piece_px: float = 8.0) -> tuple:
+    """The sunlit regions without the "lit" patches the photo shows to be a material's (a pale tile, a paint
+    line, a light stone), not the sun's: a patch goes when the straight pieces of its outline that
+    :func:`~sunlit.lighting.sun.response.shadow_edge_test` measures are at least twice as long failing (a
+    material edge) as passing (a shadow edge). Its pixels are then in neither class.
+
+    Parameters
+    ----------
+    regions : SunlitRegions
+    image : (H, W, 3) linear photo, of the regions' resolution
+    usable : (H, W, 3) bool, optional
+        Where the photo's channels can be measured (default :func:`~sunlit.colour.channel_mask`, 8-bit).
+    min_pixels : int
+        Smaller patches are left as they are (too short an outline to measure).
+    max_patches : int
+        Only the largest this many patches are tested.
+    approx_px : float
+        The outline's polygon (``cv2.approxPolyDP``) tolerance.
+    min_piece_px : float
+        Shorter polygon sides are not tested; sides on the image's border never are (the frame cuts the
+        patch there).
+
+    Returns
+    -------
+    (SunlitRegions or None, int)
+        The regions (None when fewer than 20 sunlit pixels remain) and how many patches were dropped.
+
+    References
+    ----------
+    Lalonde, Efros & Narasimhan, ECCV 2010 (ground shadows told from material edges by the ratios across
+    them); :mod:`sunlit.lighting.sun.response`.
+    """
+    photo = np.asarray(image, np.float32)[..., :3]
+    usable = channel_mask(photo) if usable is None else usable
+    h, w = regions.lit.shape
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(regions.lit.astype(np.uint8), connectivity=8)
+    order = [k for k in np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if stats[k, cv2.CC_STAT_AREA] >= min_pixels]
+    lit, dropped = regions.lit.copy(), 0
+    for k in order[:max_patches]:
+        x, y, bw, bh = (int(v) for v in stats[k, :4])
+        x0, y0 = max(x - 1, 0), max(y - 1, 0)
+        comp = (lab[y0:y + bh + 1, x0:x + bw + 1] == k).astype(np.uint8)
+        contours, _ = cv2.findContours(comp, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        passed = failed = 0.0
+        for c in contours:
+            poly = cv2.approxPolyDP(c, approx_px, True).reshape(-1, 2).astype(np.float64) + (x0 + 0.5, y0 + 0.5)
+            for p0, p1 in zip(poly, np.roll(poly, -1, axis=0)):
+                L = float(np.linalg.norm(p1 - p0))
+                on_border = any(max(p0[i], p1[i]) < 1.5 or min(p0[i], p1[i]) > s - 1.5 for i, s in ((0, w), (1, h)))
+                if min_piece_px > L or on_border:
+                    continue
+                t = (p1 - p0) / L
+                q = 0.5 * (p0 + p1) + 2.0 * np.array([-t[1], t[0]])
+                cq, rq = int(np.clip(q[0], 0, w - 1)), int(np.clip(q[1], 0, h - 1))
+                test = shadow_edge_test(photo, p0, p1, usable, lit_sign=1 if lab[rq, cq] == k else -1)
+                if test.measured:
+                    passed, failed = passed + L * test.is_shadow, failed + L * (not test.is_shadow)
+        if failed > 0 and failed >= 2.0 * passed:
+            lit[lab == k] = False
+            dropped += 1
+    if not dropped:
+        return regions, 0
+    if lit.sum() < 20:
+        return None, dropped
+    return replace(regions, lit=lit), dropped
+
+
 def near_point_mask(camera, depth, point, radius_factor: float = 0.75):
     """Pixels whose 3D point is within ``radius_factor`` x |point| of ``point``.
 
@@ -158,4 +229,4 @@ def boundary_band(mask, frac: float = 0.03):
     return cv2.erode(m, ker) > 0, cv2.dilate(m, ker) > 0
 
 
-__all__ = ["SunlitRegions", "boundary_band", "near_point_mask", "sunlit_mask"]
+__all__ = ["SunlitRegions", "boundary_band", "drop_material_patches", "near_point_mask", "sunlit_mask"]

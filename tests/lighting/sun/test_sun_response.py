@@ -4,7 +4,7 @@ import pytest
 
 from sunlit.colour import luminance, srgb_to_linear
 from sunlit.geometry.pixels import valid_geometry
-from sunlit.lighting.sun.regions import sunlit_mask
+from sunlit.lighting.sun.regions import drop_material_patches, sunlit_mask
 from sunlit.lighting.sun.response import channel_mask, ratio_mask, shadow_edge_test
 from sunlit.lighting.sun.shadow_edges import shadow_edges
 
@@ -149,3 +149,17 @@ def test_sun_ratio_of_an_8bit_photo_is_taken_below_its_clipping():
     alpha = np.broadcast_to((np.arange(80)[None, :] >= 40).astype(np.float32), (80, 80))
     assert sun_ratio(img, alpha)[0] == pytest.approx(2.5, rel=1e-3)
     np.testing.assert_allclose(sun_ratio(img, alpha, ldr=True), 3.0, rtol=1e-3)
+
+
+def test_a_painted_patch_the_shading_calls_lit_is_dropped():
+    img, lit = tile_floor()
+    stripe = (np.arange(W)[None, :] >= 8) & (np.arange(W)[None, :] < 40) & (np.arange(H)[:, None] > 20)
+    photo = img.copy()
+    photo[stripe] = (img[stripe] * np.array([2.2, 0.9, 0.5])).astype(np.float32)     # red paint in the shadow
+    shading = np.where((lit | stripe)[..., None], 1.0, 0.3).astype(np.float32) * np.ones(3, np.float32)
+    regions = sunlit_mask(shading)
+    kept, dropped = drop_material_patches(regions, photo)
+    assert dropped == 1
+    assert not (kept.lit & stripe).any()
+    assert (kept.lit == (regions.lit & ~stripe)).all()       # the sun patch stays whole
+    assert not (kept.shadow & stripe).any()                  # the paint is in neither class
