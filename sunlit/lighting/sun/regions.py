@@ -121,7 +121,10 @@ def drop_material_patches(regions: SunlitRegions, image, usable=None, min_pixels
     """The sunlit regions without the "lit" patches the photo shows to be a material's (a pale tile, a paint
     line, a light stone), not the sun's: a patch goes when the straight pieces of its outline that
     :func:`~sunlit.lighting.sun.response.shadow_edge_test` measures are at least twice as long failing (a
-    material edge) as passing (a shadow edge). Its pixels are then in neither class.
+    material edge) as passing (a shadow edge). Its pixels are then in neither class. The largest patch is
+    never dropped: on the development set the one misjudged outline (a shadow lit warmer than its sun side,
+    by bounced light) took the whole sunlit region, and the estimate with it; its edges still go through
+    the shadow-edge test (:func:`~sunlit.lighting.sun.shadow_edges.shadow_edges`).
 
     Parameters
     ----------
@@ -132,7 +135,7 @@ def drop_material_patches(regions: SunlitRegions, image, usable=None, min_pixels
     min_pixels : int
         Smaller patches are left as they are (too short an outline to measure).
     max_patches : int
-        Only the largest this many patches are tested.
+        Only the largest this many patches are considered (the largest of all kept).
     approx_px : float
         The outline's polygon (``cv2.approxPolyDP``) tolerance.
     min_piece_px : float
@@ -141,8 +144,8 @@ def drop_material_patches(regions: SunlitRegions, image, usable=None, min_pixels
 
     Returns
     -------
-    (SunlitRegions or None, int)
-        The regions (None when fewer than 20 sunlit pixels remain) and how many patches were dropped.
+    (SunlitRegions, int)
+        The regions and how many patches were dropped.
 
     References
     ----------
@@ -155,7 +158,7 @@ def drop_material_patches(regions: SunlitRegions, image, usable=None, min_pixels
     n, lab, stats, _ = cv2.connectedComponentsWithStats(regions.lit.astype(np.uint8), connectivity=8)
     order = [k for k in np.argsort(-stats[1:, cv2.CC_STAT_AREA]) + 1 if stats[k, cv2.CC_STAT_AREA] >= min_pixels]
     lit, dropped = regions.lit.copy(), 0
-    for k in order[:max_patches]:
+    for k in order[1:max_patches]:
         x, y, bw, bh = (int(v) for v in stats[k, :4])
         x0, y0 = max(x - 1, 0), max(y - 1, 0)
         comp = (lab[y0:y + bh + 1, x0:x + bw + 1] == k).astype(np.uint8)
@@ -179,8 +182,6 @@ def drop_material_patches(regions: SunlitRegions, image, usable=None, min_pixels
             dropped += 1
     if not dropped:
         return regions, 0
-    if lit.sum() < 20:
-        return None, dropped
     return replace(regions, lit=lit), dropped
 
 
