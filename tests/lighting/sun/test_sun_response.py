@@ -167,7 +167,7 @@ def test_a_painted_patch_the_shading_calls_lit_is_dropped():
 
 def test_the_largest_lit_patch_is_never_dropped():
     img, lit = tile_floor()
-    photo = img * np.where(lit[..., None], np.array([1.0, 0.7, 0.5]), 1.0).astype(np.float32)   # a red "patch"
+    photo = img * np.where(lit[..., None], np.array([0.75, 1.0, 0.75]), 1.0).astype(np.float32)   # a green "patch"
     regions = sunlit_mask(np.where(lit[..., None], 1.0, 0.3).astype(np.float32) * np.ones(3, np.float32))
     assert not shadow_edge_test(photo, P0, P1).is_shadow            # its edge reads as a material's
     kept, dropped = drop_material_patches(regions, photo)
