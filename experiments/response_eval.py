@@ -4,7 +4,7 @@ Two subcommands, neither renders:
 
 ``make-8bit OUT DEV [DEV ...]``: each development case's linear render read as a camera's 8-bit photo:
 auto-exposed (its 99th percentile to 1.05, so the brightest ~1% or, on a bright sunlit ground, far more
-clips), clipped at 1, a 1/2.2 power curve (not sRGB's), 8-bit PNG; ``case.json`` and ``gt/`` copied, so
+clips), clipped at 1, a 1/2.2 power curve (not sRGB's), 8-bit PNG; ``case.json``, ``gt/`` and the true ``scene/lighting.json`` copied, so
 ``experiments/confidence_fit.py OUT/DEV_NAME ...`` scores the photo-only sun on it.
 
 ``ground RESULTS.json [RESULTS.json ...]``: the shadow direction on the ground (median, share within 20
@@ -36,6 +36,7 @@ def make_8bit(out: Path, devs: list) -> None:
             dst = out / src.name / case.name
             (dst / "scene").mkdir(parents=True, exist_ok=True)
             shutil.copy(case / "case.json", dst / "case.json")
+            shutil.copy(case / "scene" / "lighting.json", dst / "scene" / "lighting.json")   # the truth
             shutil.copytree(case / "gt", dst / "gt", dirs_exist_ok=True)
             photo = next(p for p in (case / "scene" / "image.exr", case / "scene" / "image.png") if p.exists())
             img = np.asarray(read_image(photo), np.float32)[..., :3]
