@@ -4,8 +4,9 @@ Two subcommands, neither renders:
 
 ``make-8bit OUT DEV [DEV ...]``: each development case's linear render read as a camera's 8-bit photo:
 auto-exposed (its 99th percentile to 1.05, so the brightest ~1% or, on a bright sunlit ground, far more
-clips), clipped at 1, a 1/2.2 power curve (not sRGB's), 8-bit PNG; ``case.json``, ``gt/`` and the true ``scene/lighting.json`` copied, so
-``experiments/confidence_fit.py OUT/DEV_NAME ...`` scores the photo-only sun on it.
+clips), clipped at 1, a 1/2.2 power curve (not sRGB's), 8-bit PNG; ``case.json``, ``gt/`` and the true
+``scene/lighting.json`` copied, so ``experiments/confidence_fit.py OUT/DEV_NAME ...`` scores the
+photo-only sun on it.
 
 ``ground RESULTS.json [RESULTS.json ...]``: the shadow direction on the ground (median, share within 20
 degrees) of ``sunlit bench run --kind real`` results side by side, all sunlit photos and by ground
