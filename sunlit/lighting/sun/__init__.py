@@ -17,7 +17,9 @@ file                          what it estimates from (paper, equation)
                               (outdoor §2.2)
 :mod:`.multiview`             the proxy's shadows over the reconstructed points (multi-view paper §5-6)
 :mod:`.shadow_edges`          the shadow edges and the refinement by them (Fig. 5)
-:mod:`.regions`               sunlit and shadowed pixels (§3.1.2's threshold)
+:mod:`.regions`               sunlit and shadowed pixels (§3.1.2's threshold), material patches dropped
+:mod:`.response`              a shadow edge told from a paint / tile / material edge in the photo
+                              (Finlayson et al. 2006; issue 27 items 4-5)
 :mod:`.search`                the hemisphere search and the rivals
 :mod:`.irradiance`            the sun's irradiance from the shading
 ============================  =====================================================================
