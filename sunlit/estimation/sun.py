@@ -175,7 +175,8 @@ def check_sun_lines(scene: SceneFolder, plane, sun_dir) -> dict | None:
     if any(getattr(scene, n) is None for n in ("depth", "normal", "shading")):
         return None
     try:
-        est = estimate_photo_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane)[0]
+        est = estimate_photo_sun(scene.camera, scene.depth, scene.normal, scene.shading, plane, image=scene.image,
+                                 ldr=photo_is_ldr(scene))[0]
     except ParameterError:
         return None
     ang = float(np.degrees(np.arccos(np.clip(est.direction @ sun_dir, -1, 1))))
