@@ -1,4 +1,4 @@
-"""The multi-view rich intrinsics (issue 29 items 1-2) on real captures, scored on hand-marked patches.
+"""Real captures, issue 29: multi-view layers scored on hand-marked patches.
 
 A capture folder (``experiments/data/<name>/``) holds the photos and ``patches.json``: per patch a view,
 the material, two polygons (pixel ``[col, row]`` corners of the committed photo) of that one material in
