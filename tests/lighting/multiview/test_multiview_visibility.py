@@ -48,3 +48,31 @@ def test_orientation_groups_and_mean_shift():
     X = np.concatenate([rng.normal(0, 1, (200, 6)), rng.normal(20, 1, (100, 6))])
     modes, label = mean_shift(X, 6.0)
     assert len(modes) == 2 and len(set(label[:200])) == 1 and len(set(label[200:])) == 1
+
+
+def test_shadows_of_a_caster_the_proxy_lacks_are_found():
+    """Issue 29 item 2: textured ground (15% log-normal spread) among four other materials, a fifth of
+    it in the shadow of a caster the proxy does not contain (an unreconstructed tree: v_init = 1 there);
+    §6 puts those points in shadow, so their reflectance matches the same ground's in the sun."""
+    rng = np.random.default_rng(1)
+    n = 4000
+    mats = np.array([[0.50, 0.42, 0.33], [0.25, 0.30, 0.45], [0.10, 0.16, 0.06], [0.35, 0.35, 0.35],
+                     [0.60, 0.55, 0.50]])
+    m = rng.integers(0, len(mats), n)
+    m[: n // 2] = 0
+    R = mats[m] * np.exp(0.15 * rng.standard_normal((n, 1))) * (1 + 0.02 * rng.standard_normal((n, 3)))
+    sun = np.tile(SUN * 6, (n, 1)) * rng.uniform(0.8, 1.0, (n, 1))
+    sky, ind = np.tile(SKY, (n, 1)) * rng.uniform(0.7, 1.0, (n, 1)), np.tile(IND, (n, 1))
+    tree = (m == 0) & (rng.random(n) < 0.2)
+    v = np.where(tree | ((m != 0) & (rng.random(n) < 0.2)), 0.0, 1.0)
+    v_init = np.where(tree, 1.0, v)                    # the proxy casts every shadow but the tree's
+    I = R * (v[:, None] * sun + sky + ind)
+    sv = sun_visibility(I, sun, sky, ind, np.tile([0, 0, 1.0], (n, 1)), v_init)
+    assert np.mean(sv.v_sun[tree] < 0.5) > 0.95 and sv.used[tree].all()
+    lit = (m == 0) & ~tree
+    assert np.mean(sv.v_sun[lit] > 0.5) > 0.95
+    lum = lambda x: x @ np.array([0.2126, 0.7152, 0.0722])
+    refl = lum(I) / lum(sv.v_sun[:, None] * sun + sky + ind)
+    ratio = np.median(refl[tree]) / np.median(refl[lit])
+    assert 0.9 < ratio < 1.1                           # the proxy's v_init alone: the photo's ratio
+    assert np.median(lum(I[tree])) / np.median(lum(I[lit])) < 0.2
