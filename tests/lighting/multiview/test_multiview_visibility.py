@@ -50,12 +50,8 @@ def test_orientation_groups_and_mean_shift():
     assert len(modes) == 2 and len(set(label[:200])) == 1 and len(set(label[200:])) == 1
 
 
-def test_shadows_of_a_caster_the_proxy_lacks_are_found():
-    """Issue 29 item 2: textured ground (15% log-normal spread) among four other materials, a fifth of
-    it in the shadow of a caster the proxy does not contain (an unreconstructed tree: v_init = 1 there);
-    §6 puts those points in shadow, so their reflectance matches the same ground's in the sun."""
-    rng = np.random.default_rng(1)
-    n = 4000
+def _tree_scene(n=4000, seed=1):
+    rng = np.random.default_rng(seed)
     mats = np.array([[0.50, 0.42, 0.33], [0.25, 0.30, 0.45], [0.10, 0.16, 0.06], [0.35, 0.35, 0.35],
                      [0.60, 0.55, 0.50]])
     m = rng.integers(0, len(mats), n)
@@ -67,9 +63,17 @@ def test_shadows_of_a_caster_the_proxy_lacks_are_found():
     v = np.where(tree | ((m != 0) & (rng.random(n) < 0.2)), 0.0, 1.0)
     v_init = np.where(tree, 1.0, v)                    # the proxy casts every shadow but the tree's
     I = R * (v[:, None] * sun + sky + ind)
+    return I, sun, sky, ind, v_init, tree, (m == 0) & ~tree
+
+
+def test_shadows_of_a_caster_the_proxy_lacks_are_found():
+    """Issue 29 item 2: textured ground (15% log-normal spread) among four other materials, a fifth of
+    it in the shadow of a caster the proxy does not contain (an unreconstructed tree: v_init = 1 there);
+    §6 puts those points in shadow, so their reflectance matches the same ground's in the sun."""
+    I, sun, sky, ind, v_init, tree, lit = _tree_scene()
+    n = len(I)
     sv = sun_visibility(I, sun, sky, ind, np.tile([0, 0, 1.0], (n, 1)), v_init)
     assert np.mean(sv.v_sun[tree] < 0.5) > 0.95 and sv.used[tree].all()
-    lit = (m == 0) & ~tree
     assert np.mean(sv.v_sun[lit] > 0.5) > 0.95
     lum = lambda x: x @ np.array([0.2126, 0.7152, 0.0722])
     refl = lum(I) / lum(sv.v_sun[:, None] * sun + sky + ind)
