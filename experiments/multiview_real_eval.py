@@ -203,7 +203,11 @@ def main(argv=None):
     views = sorted({p["view"] for p in patches})
     rows = []
     if a.layers is not None:
+        done = json.loads((a.layers / "record.json").read_text())["views"]
         for p in patches:
+            if p["view"] not in done:
+                print(f"{p['view']}: not decomposed in {a.layers}, its patch left out", file=sys.stderr)
+                continue
             rows.append(patch_ratios(p, layers_from_folder(a.layers, a.data, p["view"])))
     else:
         st, I_pts = run_here(a.data, a.colmap, views, a.cache)
