@@ -111,7 +111,8 @@ def visibility_step(I_pts, illum, normals, keep):
     return sun_visibility(I_pts, illum.sun_hat, illum.sky, illum.indirect, normals, illum.v_sun_init, usable=keep)
 
 
-def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve_pixels: int = MAX_SOLVE_PIXELS):
+def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve_pixels: int = MAX_SOLVE_PIXELS,
+                    normals=None):
     """§7 on one view: the propagated S_total and its three components, and the reflectance.
 
     Views over ``max_solve_pixels`` are solved on the view resized to that many pixels (the camera
@@ -120,15 +121,15 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
     by S_total and the sky's share of the rest by that rest, as §7.2's matting problems are guided.
     Our choice for speed (the paper solves at full size): the full-size solves took most of a 1.5 MP
     view's time (docs/history.md, "Speed at full resolution"); the benchmark's 400 x 300 views are solved
-    at full size."""
+    at full size. ``normals`` (the points', world) turn on §7.2's shadow-boundary inpainting."""
     import cv2
 
     from sunlit.lighting.multiview.propagation import (
         constraint_pixels,
         guided_upsample,
         propagate_illumination,
-        separate,
     )
+    from sunlit.lighting.multiview.separation import light_layers
     j = rec.views.index(view)
     vis = rec.visibility[:, j] & keep
     img = view.image
@@ -140,7 +141,8 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
         small = cv2.resize(np.asarray(img, np.float32), (cam.width, cam.height), interpolation=cv2.INTER_AREA)
     idx, which = constraint_pixels(cam, view.world_to_camera, rec.points, vis)
     S = propagate_illumination(small, idx, S_pts[which])
-    S_sun, S_sky, S_ind = separate(S, idx, sun_pts[which], sky_pts[which], ind_pts[which])
+    S, S_sun, S_sky, S_ind = light_layers(small, S, idx, sun_pts[which], sky_pts[which], ind_pts[which],
+                                          None if normals is None else normals[which])       # §7.2
     if f < 1.0:
         a = S_sun.sum(-1) / np.maximum(S.sum(-1), 1e-9)
         diff = S_sky + S_ind
@@ -239,7 +241,7 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     planes = dominant_planes(rec.points[keep])
     for n in chosen:
         view = rec.views[rec.view(n)]
-        layers, n_px = layers_for_view(view, rec, S_pts, sun_pts, illum.sky, illum.indirect, used)
+        layers, n_px = layers_for_view(view, rec, S_pts, sun_pts, illum.sky, illum.indirect, used, normals=normals)
         layers["photo"] = view.image
         depth, nrm = proxy_depth_normal(view, V, F, vn, planes)
         results[n] = (view, layers, depth, nrm, n_px)

@@ -3,8 +3,9 @@
 - :mod:`.illumination`   §5: sun, sky and indirect light at the reconstructed points by ray casting;
 - :mod:`.visibility`     §6: the points' sun visibility from candidate reflectance curves (mean shift,
                          Eq. 15's optimisation);
-- :mod:`.propagation`    §7: the points' illumination propagated over the image (Eq. 17) and split into
-                         sun, sky and indirect by matting;
+- :mod:`.propagation`    §7.1: the points' illumination propagated over the image (Eq. 17);
+- :mod:`.separation`     §7.2: split into sun, sky and indirect by matting and Eq. 20's least squares,
+                         the shadow boundaries inpainted;
 - :mod:`.sky`            appendix: a Perez sky fitted to the views' sky pixels when there is no probe;
 - :mod:`.edits`          §8: recolouring a material, warming the sun.
 

@@ -10,14 +10,10 @@
   per-window linear model: a superset of Bousseau's), and the points'
   ``S_total`` constrain the pixels they project to with the paper's
   ``w = 1``. Each colour channel is solved separately, as in the paper.
-- ``separate`` (§7.2): the sun's share ``alpha = |v S_sun_hat| / |S_total|``
-  at the points, propagated by matting (the matting Laplacian of the total
-  illumination image, the points as constraints), then ``S_sun = alpha
-  S_total`` and ``S_diff = (1 - alpha) S_total``; the same again splits
-  ``S_diff`` into sky and indirect. The paper then refines F and B by a
-  least-squares problem (its Eq. 20, lambda = 0.1, w = 0.01); that step is
-  not built (the products alpha S are used as they are), nor the
-  shadow-boundary inpainting.
+- ``propagate_fraction`` (§7.2's matting step): a fraction at the points
+  propagated by the matting Laplacian of a guide; the separation itself (Eq. 20's
+  least squares, the shadow-boundary inpainting) is
+  :mod:`sunlit.lighting.multiview.separation`.
 """
 from __future__ import annotations
 
@@ -95,19 +91,6 @@ def propagate_fraction(guide, idx, fraction, w: float = 1.0) -> np.ndarray:
     return np.clip(a[:, 0], 0, 1).reshape(H, W).astype(np.float32)
 
 
-def separate(S_total, idx, sun, sky, ind, w: float = 1.0):
-    """§7.2: (S_sun, S_sky, S_ind) images from the total illumination image and the points' components
-    (K, 3) at ``idx``: the sun's share, then the sky's share of the rest, each by :func:`propagate_fraction`."""
-    tot = sun + sky + ind
-    alpha = np.linalg.norm(sun, axis=1) / np.maximum(np.linalg.norm(tot, axis=1), 1e-9)
-    a = propagate_fraction(S_total, idx, alpha, w)[..., None]
-    S_sun, S_diff = a * S_total, (1 - a) * S_total
-    diff = sky + ind
-    beta = np.linalg.norm(sky, axis=1) / np.maximum(np.linalg.norm(diff, axis=1), 1e-9)
-    b = propagate_fraction(S_diff, idx, beta, w)[..., None]
-    return S_sun.astype(np.float32), (b * S_diff).astype(np.float32), ((1 - b) * S_diff).astype(np.float32)
-
-
 def guided_upsample(guide_low, target_low, guide_full, radius: int = 2, epsilon: float = 1e-4) -> np.ndarray:
     """``target_low`` (h, w) carried to the size of ``guide_full`` (H, W, 3) by the propagation's own local
     model: in each (2 radius + 1)^2 window of the small image the target is ``a^T I + b`` in the guide
@@ -140,5 +123,4 @@ def guided_upsample(guide_low, target_low, guide_full, radius: int = 2, epsilon:
     return ((A * Ifull).sum(axis=-1) + B).astype(np.float32)
 
 
-__all__ = ["constraint_pixels", "guided_upsample", "matting_laplacian", "propagate_fraction", "propagate_illumination",
-           "separate"]
+__all__ = ["constraint_pixels", "guided_upsample", "matting_laplacian", "propagate_fraction", "propagate_illumination"]

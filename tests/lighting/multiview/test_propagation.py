@@ -1,9 +1,9 @@
 """Image-guided propagation (multi-view paper §7): a photo of two textured reflectances under a smooth
-illumination with a hard shadow, the true illumination given at 3% of the pixels, recovered everywhere;
-the sun's share recovered by the matting step."""
+illumination with a hard shadow, the true illumination given at 3% of the pixels, recovered everywhere
+(§7.2's separation: tests/lighting/multiview/test_separation.py)."""
 import numpy as np
 
-from sunlit.lighting.multiview.propagation import propagate_illumination, separate
+from sunlit.lighting.multiview.propagation import propagate_illumination
 
 
 def scene(h=48, w=64, seed=0):
@@ -25,16 +25,6 @@ def test_illumination_is_propagated_from_sparse_points():
     assert np.median(rel) < 0.05
     R_est, R = I / est, I / S
     assert np.median(np.abs(R_est - R) / R) < 0.05
-
-
-def test_sun_and_diffuse_are_separated_by_matting():
-    I, S, sun, sky, idx = scene(seed=1)
-    f = S.reshape(-1, 3)[idx]
-    S_sun, S_sky, S_ind = separate(S.astype(np.float32), idx, sun.reshape(-1, 3)[idx], sky.reshape(-1, 3)[idx],
-                                   np.zeros_like(f))
-    assert np.median(np.abs(S_sun - sun)) < 0.05 * sun.max()
-    assert np.median(np.abs(S_sky - sky) / sky) < 0.1
-    assert np.allclose(S_sun + S_sky + S_ind, S, rtol=1e-4, atol=1e-5)
 
 
 def test_guided_upsample_carries_a_local_linear_model_to_full_size():
