@@ -15,7 +15,9 @@ paper's gray card gives it); scored on three views (first, middle, last):
   and left out of (c)'s scores.
 
 Scores over the pixels with true geometry: scale-invariant MSE and LMSE of each layer (reflectance,
-total illumination, sun, sky, indirect); the sun visibility's IoU per pixel (lit: the sun layer over its
+total illumination, sun, sky, indirect); the sun and sky layers in the truly sunlit pixels (and the sky
+in the shadowed ones): median relative error and colour angle (``layer_errors``, §7.2's separation;
+docs/benchmarks.md "§7.2's sun / sky separation"); the sun visibility's IoU per pixel (lit: the sun layer over its
 own scale times the true cosine above 0.5; truth: shading_sun over E cos / pi above 0.5, where cos > 0.1)
 and at the points the view sees. Also: registered views, points per view, the sun's irradiance measured
 without the gray card (``sun_irradiance_from_points``) against the truth, the time of each step.
@@ -75,6 +77,22 @@ def scores(est: dict, truth: dict, mask) -> dict:
     return out
 
 
+def layer_errors(est: dict, truth: dict, lit, shade) -> dict:
+    """The sun and sky layers against the truth in the sunlit pixels (and the sky in the shadowed ones):
+    the median relative error per pixel ``|est - truth| / |truth|`` (absolute: the method is given the
+    sun's irradiance) and the median angle between the estimated and the true RGB (degrees; the colour
+    alone, which the total's chromaticity gets wrong)."""
+    out = {}
+    for k, m, tag in (("sun", lit, "lit"), ("sky", lit, "lit"), ("sky", shade, "shadow")):
+        e, t = np.asarray(est[k], np.float64)[m], np.asarray(truth[k], np.float64)[m]
+        nt, ne = np.linalg.norm(t, axis=-1), np.linalg.norm(e, axis=-1)
+        ok = nt > 1e-6
+        out[f"{k}_rel_{tag}"] = float(np.median(np.linalg.norm(e - t, axis=-1)[ok] / nt[ok])) if ok.any() else np.nan
+        c = (e * t).sum(-1)[ok] / np.maximum(ne[ok] * nt[ok], 1e-12)
+        out[f"{k}_deg_{tag}"] = float(np.degrees(np.median(np.arccos(np.clip(c, -1, 1))))) if ok.any() else np.nan
+    return out
+
+
 def proxy_only(st, view, depth, normal):
     """(c): §5 at each pixel's proxy point (world), ``R = I / S``; None where the proxy is missed."""
     V, F = st.proxy
@@ -127,6 +145,8 @@ def evaluate_case(case: Path, sky_fit: bool = False) -> list:
         # (a)
         row["method"] = scores(layers, truth, valid)
         row["method"]["sun_iou_pixels"] = iou(lit_mask(layers["sun"], cos, valid), lit_true)
+        shade = valid & ~lit_true
+        row["method"].update(layer_errors(layers, truth, lit_true, shade))
         vis = rec.visibility[:, j]
         Xc = rec.points[vis] @ view.world_to_camera[:3, :3].T + view.world_to_camera[:3, 3]
         q = view.camera.project(Xc)
@@ -146,6 +166,14 @@ def evaluate_case(case: Path, sky_fit: bool = False) -> list:
         row["method_no_s6"] = scores(lay0, truth, valid)
         row["method_no_s6"]["sun_iou_pixels"] = iou(lit_mask(lay0["sun"], cos, valid), lit_true)
         row["method_no_s6"]["sun_iou_points"] = row["method"]["sun_iou_points_proxy_rays"]
+        row["method_no_s6"].update(layer_errors(lay0, truth, lit_true, shade))
+        # (a) without §7.2's shadow-boundary inpainting (layers_for_view given no normals)
+        used = st.keep if st.visibility is None else st.keep & st.visibility.used
+        sun1 = v_all[:, None] * il.sun_hat
+        lay1, _ = layers_for_view(view, rec, sun1 + il.sky + il.indirect, sun1, il.sky, il.indirect, used)
+        row["method_no_inpaint"] = scores(lay1, truth, valid)
+        row["method_no_inpaint"]["sun_iou_pixels"] = iou(lit_mask(lay1["sun"], cos, valid), lit_true)
+        row["method_no_inpaint"].update(layer_errors(lay1, truth, lit_true, shade))
         # (b)
         dec = decompose(view.image, "sun_matte", normal=tf.normal)
         sv = {"reflectance": dec.albedo, "total": dec.shading, "sun": dec.shading_sun}
@@ -157,6 +185,7 @@ def evaluate_case(case: Path, sky_fit: bool = False) -> list:
         row["proxy_only"] = scores(px, truth, m)
         row["proxy_only"]["sun_iou_pixels"] = iou(lit_mask(px["sun"], cos, m), lit_true & m)
         row["proxy_only"]["holes"] = float(1 - m.sum() / max(valid.sum(), 1))
+        row["proxy_only"].update(layer_errors(px, truth, lit_true & m, shade & m))
         rows.append(row)
     if sky_fit:
         # no probe, no sun direction: the sun from the views' shadows, a Perez sky fitted to their sky
@@ -176,6 +205,7 @@ def evaluate_case(case: Path, sky_fit: bool = False) -> list:
             lit_true = valid & (cos > 0.1) & (tf.shading_sun.mean(axis=2) > 0.5 * E_true.mean() * cos / np.pi)
             row["method_sky_fit"] = scores(layers, truth, valid)
             row["method_sky_fit"]["sun_iou_pixels"] = iou(lit_mask(layers["sun"], cos, valid), lit_true)
+            row["method_sky_fit"].update(layer_errors(layers, truth, lit_true, valid & ~lit_true))
             row["sky_fit"] = {"sun_error_deg": err, "turbidity": st2.sky.turbidity, "rel_rms": st2.sky.rel_rms,
                               "pixels": st2.sky.pixels, "turbidity_true": json.loads(
                                   (case / "case.json").read_text())["sky"]["turbidity"],
@@ -192,12 +222,12 @@ def report(rows) -> str:
         f"{sorted({r['registered'] for r in rows})} of 12; points {np.median([r['points'] for r in rows]):.0f} "
         f"(median), seen per view {np.median([r['points_seen'] for r in rows]):.0f}, constrained pixels "
         f"{np.median([r['constrained_pixels'] for r in rows]):.0f}")
-    say(f"{'':<14}" + "".join(f"{k + ' si-MSE':>20}{'LMSE':>8}" for k in LAYERS)
+    say(f"{'':<18}" + "".join(f"{k + ' si-MSE':>20}{'LMSE':>8}" for k in LAYERS)
         + f"{'sun IoU px':>12}{'at points':>10}")
-    for meth in ("method", "method_no_s6", "method_sky_fit", "single_view", "proxy_only"):
+    for meth in ("method", "method_no_inpaint", "method_no_s6", "method_sky_fit", "single_view", "proxy_only"):
         if meth not in rows[0]:
             continue
-        line = f"{meth:<14}"
+        line = f"{meth:<18}"
         for k in LAYERS:
             v = [r[meth].get(f"{k}_si_mse") for r in rows]
             w = [r[meth].get(f"{k}_lmse") for r in rows]
@@ -205,6 +235,16 @@ def report(rows) -> str:
         line += f"{np.median([r[meth]['sun_iou_pixels'] for r in rows]):>12.3f}"
         line += f"{np.median([r[meth].get('sun_iou_points', np.nan) for r in rows]):>10.3f}"
         say(line)
+    say("the sun and sky layers against the truth (median over the views of the per-pixel medians): relative "
+        "error | colour angle")
+    say(f"{'':<18}{'sun, sunlit':>22}{'sky, sunlit':>22}{'sky, shadow':>22}")
+    for meth in ("method", "method_no_inpaint", "method_no_s6", "method_sky_fit", "proxy_only"):
+        if meth not in rows[0]:
+            continue
+        say(f"{meth:<18}" + "".join(
+            f"{np.median([r[meth][f'{k}_rel_{t}'] for r in rows]):>12.3f} | "
+            f"{np.median([r[meth][f'{k}_deg_{t}'] for r in rows]):>5.2f}°"
+            for k, t in (("sun", "lit"), ("sky", "lit"), ("sky", "shadow"))))
     if "sky_fit" in rows[0]:
         e = [r["sky_fit"]["sun_error_deg"] for r in rows[::3]]
         say(f"no probe (--sky perez --sun auto): the sun from the shadows, error median {np.median(e):.2f} deg "

@@ -206,6 +206,18 @@ def test_a_probe_that_shows_the_sun_gives_its_direction_and_loses_it(capture, la
     assert np.median(np.abs(R - R_true_dir) / np.maximum(R_true_dir, 1e-3)) < 0.05
 
 
+def test_the_diffuse_layers_in_sun_are_the_ambient(capture, layers):
+    """§7.2 on the sunlit floor of v4: the sky + indirect layers against the render's ambient AMB (grey,
+    unoccluded), the sun against E cos / pi. Measured (docs/benchmarks.md, "§7.2's sun / sky separation"):
+    sky + indirect 16.3% median off (the total's chromaticity split 17.7%, Eq. 20 with the paper's F and
+    B in intensity units 28.1%), the sun 57% (§6's visibility leaves blotches on the lit floor)."""
+    from sunlit.io.images import read_image
+    _, truth, _ = capture
+    M, albedo, floor_lit, which, img = truth["v4.png"]
+    diffuse = sum(read_image(layers / "v4" / f"{k}.exr") for k in ("sky", "indirect"))
+    assert np.median(np.abs(diffuse[floor_lit].mean(-1) - AMB) / AMB) < 0.22
+
+
 # --- the layers folder as SPEC and COLMAP users read it ---------------------------------------------
 
 PLY_TYPES = {"char": "i1", "uchar": "u1", "short": "<i2", "ushort": "<u2", "int": "<i4", "uint": "<u4",

@@ -19,7 +19,12 @@ lighting, the paper's [19]):
   ``w ((alpha F - S_sun)^2 + ((1 - alpha) B - S_diff)^2)`` with the paper's
   ``lambda = 0.1``, ``w = 0.01`` (:data:`LAMBDA`, :data:`W_POINTS`); then
   ``S_sun = alpha F``, ``S_diff = (1 - alpha) B``. So the sun and the diffuse
-  layers take their own colours (the points'), not the total's;
+  layers take their own colours (the points'), not the total's. By default
+  the least squares is solved on the total's chromaticity image and F, B
+  scaled back by ``|S|`` (:data:`SMOOTH_COLOURS`): the smoothness then acts on
+  the lights' colours, which are smooth across shadow edges as the
+  regulariser (and Hsu et al.'s light colours) assume, where the paper's F and
+  B, intensity included, step at every one (:func:`split`);
 - the same on ``S_diff`` for sky and indirect (:func:`separate`).
 
 Inpainting (§7.2, last paragraph; :func:`inpaint_shadow_boundaries`): the
@@ -50,6 +55,11 @@ log = logging.getLogger(__name__)
 #: Eq. 20's smoothness weight and the points' weight, "for all our results" (§7.2)
 LAMBDA = 0.1
 W_POINTS = 0.01
+#: Eq. 20's F and B smoothed as colours (the default: the least squares on the total's chromaticity image
+#: S / |S|, F and B multiplied back by |S|) or in the paper's units (False: F = (s_sun + s_diff) C_sun,
+#: which steps at every shadow edge); see :func:`split` and docs/benchmarks.md "§7.2's sun / sky
+#: separation" for both measured
+SMOOTH_COLOURS = True
 #: Canny's hysteresis thresholds on the sun image scaled to 8 bits by its 99th percentile: a step of
 #: about 10% (high) / 5% (low) of the sunlit level between neighbouring pixels (Sobel gives 4x the step)
 SUN_EDGE_THRESHOLDS = (50, 100)
@@ -125,7 +135,7 @@ def solve_foreground_background(S, alpha, idx, fg, bg, lam: float = LAMBDA, w: f
     return x[0::2].reshape(H, W, 3), x[1::2].reshape(H, W, 3)
 
 
-def split(S, idx, fg, bg, lam: float = LAMBDA, w: float = W_POINTS):
+def split(S, idx, fg, bg, lam: float = LAMBDA, w: float = W_POINTS, colours: bool | None = None):
     """One of §7.2's two matting problems: ``S`` (H, W, 3) as ``fg_layer + bg_layer`` from the points'
     values ``fg``, ``bg`` (K, 3) at ``idx``: alpha at the points (:func:`share`), propagated over ``S``
     by the matting Laplacian (the points' weight w = 1, as Eq. 17's: §7.2 gives none for this step), F and B
@@ -135,23 +145,39 @@ def split(S, idx, fg, bg, lam: float = LAMBDA, w: float = W_POINTS):
     ``r``; the paper does not say where it goes. Here F and B both take ``r`` (the layers ``alpha r`` and
     ``(1 - alpha) r``, each its share), then the foreground is clipped to ``[0, S]`` per channel and the
     background is the rest: the layers are non-negative and sum to ``S`` exactly, which the reflectance
-    ``I / S`` needs to multiply back to the photo."""
+    ``I / S`` needs to multiply back to the photo.
+
+    ``colours`` (default :data:`SMOOTH_COLOURS`): the paper's F and B carry the intensity
+    ``s_sun + s_diff``, which steps wherever the sun's visibility does; Eq. 20's smoothness then pulls
+    B across every shadow edge (and F into the shadows where alpha is not quite 0), against points
+    weighted only ``w (1 - alpha)^2``: the layers relax over ~20 px from each edge (the paper's 3.2 MP
+    views: ~1% of the width), and where the visibility is blotchy they cannot be smooth at all. With
+    ``colours`` the same least squares is solved for ``f = F / |S|`` and ``b = B / |S|`` (the data term
+    and the points' terms divided by ``|S|^2`` pixel by pixel, the smoothness on the colours f and b):
+    the sun's and the diffuse light's chromaticities, which are smooth across shadow edges as Eq. 20's
+    regulariser assumes."""
     from sunlit.lighting.multiview.propagation import propagate_fraction
     S = np.asarray(S, np.float64)
     alpha = propagate_fraction(S, idx, share(fg, bg)).astype(np.float64)
-    F, B = solve_foreground_background(S, alpha, idx, fg, bg, lam, w)
+    if SMOOTH_COLOURS if colours is None else colours:
+        s = np.maximum(np.linalg.norm(S, axis=-1), 1e-9)
+        sp_ = s.ravel()[idx][:, None]
+        F, B = solve_foreground_background(S / s[..., None], alpha, idx, fg / sp_, bg / sp_, lam, w)
+        F, B = F * s[..., None], B * s[..., None]
+    else:
+        F, B = solve_foreground_background(S, alpha, idx, fg, bg, lam, w)
     a = alpha[..., None]
     r = S - (a * F + (1 - a) * B)
     front = np.clip(a * (F + r), 0, S)
     return front, S - front
 
 
-def separate(S_total, idx, sun, sky, ind, lam: float = LAMBDA, w: float = W_POINTS):
+def separate(S_total, idx, sun, sky, ind, lam: float = LAMBDA, w: float = W_POINTS, colours: bool | None = None):
     """§7.2: the (S_sun, S_sky, S_ind) images from the total illumination image (H, W, 3) and the points'
     components (K, 3) at flat pixel indices ``idx``: sun against diffuse (sky + indirect), then the
     diffuse image's sky against indirect, each by :func:`split`. The three sum to ``S_total``."""
-    S_sun, S_diff = split(S_total, idx, sun, np.asarray(sky) + np.asarray(ind), lam, w)
-    S_sky, S_ind = split(S_diff, idx, sky, ind, lam, w)
+    S_sun, S_diff = split(S_total, idx, sun, np.asarray(sky) + np.asarray(ind), lam, w, colours)
+    S_sky, S_ind = split(S_diff, idx, sky, ind, lam, w, colours)
     return S_sun.astype(np.float32), S_sky.astype(np.float32), S_ind.astype(np.float32)
 
 

@@ -36,7 +36,7 @@ def far_from(mask, d):
 def test_sun_and_sky_take_their_own_colours():
     S, sun, sky, shadow, idx = ground()
     S_sun, S_sky, S_ind = sep.separate(S.astype(np.float32), idx, sun.reshape(-1, 3)[idx], sky.reshape(-1, 3)[idx],
-                                       np.zeros((len(idx), 3)))
+                                       np.zeros((len(idx), 3)), colours=False)
     lit = ~shadow
 
     def angle(X, Y, m):
@@ -63,6 +63,31 @@ def test_sun_and_sky_take_their_own_colours():
     # the layers sum to the total, non-negative, and nothing is left for a zero indirect
     assert np.allclose(S_sun + S_sky + S_ind, S, atol=1e-6)
     assert S_sun.min() >= 0 and S_sky.min() >= 0 and np.abs(S_ind).max() < 1e-3
+
+
+def test_smoothing_colours_keeps_the_intensity_off_the_smoothness():
+    """Eq. 20 on the total's chromaticity image (``colours=True``): F and B are then the sun's and the
+    diffuse light's colours, smooth across the shadow's edge, and the layers are right up to it; also
+    where the points' sun visibility is blotchy (0-0.3 in shadow, 0.7-1 in sun, the propagated total
+    following it), where the paper's F and B (intensity included) cannot be smooth."""
+    import cv2
+    S, sun, sky, shadow, idx = ground()
+    lit = ~shadow
+    rng = np.random.default_rng(5)
+    blot = cv2.GaussianBlur(rng.random(shadow.shape), (0, 0), 4)
+    blot = (blot - blot.min()) / (blot.max() - blot.min())
+    for noise, lit_tol, lit_paper in ((0.0, 0.03, 0.2), (0.3, 0.02, 0.2)):
+        v = np.where(shadow, noise * blot, 1 - noise * blot)
+        sun_v = v[..., None] * SUN
+        Sv = sun_v + sky
+        args = (Sv.astype(np.float32), idx, sun_v.reshape(-1, 3)[idx], sky.reshape(-1, 3)[idx],
+                np.zeros((len(idx), 3)))
+        S_sun, S_sky, _ = sep.separate(*args, colours=True)
+        # measured: the sky 1.9% / 0.7% off in sun, the sun 0.6% / 0.3%; the paper's F and B 23% / 23%
+        assert np.median(rel(S_sky, sky, lit)) < lit_tol and np.median(rel(S_sun, sun_v, lit)) < 0.01
+        assert np.median(rel(S_sky, sky, shadow)) < 0.02                # measured 0.0% / 1.0% (paper's 56%)
+        _, P_sky, _ = sep.separate(*args, colours=False)
+        assert np.median(rel(P_sky, sky, lit)) > lit_paper
 
 
 def test_eq20_is_minimised_with_the_papers_weights():
