@@ -187,7 +187,12 @@ def propagate_normals(image, idx, normals) -> np.ndarray:
     paper propagates them with Okabe et al.'s method, also guided by the photo's edges."""
     from sunlit.lighting.multiview.propagation import _solve, matting_laplacian
     H, W = image.shape[:2]
-    N = _solve(matting_laplacian(image), idx, np.asarray(normals, np.float64), 1.0, H * W).reshape(H, W, 3)
+    normals = np.asarray(normals, np.float64)
+    if len(normals) and np.ptp(normals, axis=0).max() < 1e-12:
+        # one normal (a flat scene): the propagation is that constant, which the iterative solve's
+        # start already is (pymatting's conjugate gradients then divide 0 by 0)
+        return np.broadcast_to(normals[0] / max(np.linalg.norm(normals[0]), 1e-9), (H, W, 3)).copy()
+    N = _solve(matting_laplacian(image), idx, normals, 1.0, H * W).reshape(H, W, 3)
     return N / np.maximum(np.linalg.norm(N, axis=-1, keepdims=True), 1e-9)
 
 
