@@ -63,8 +63,8 @@ SMOOTH_COLOURS = True
 #: Canny's hysteresis thresholds on the sun image scaled to 8 bits by its 99th percentile: a step of
 #: about 10% (high) / 5% (low) of the sunlit level between neighbouring pixels (Sobel gives 4x the step)
 SUN_EDGE_THRESHOLDS = (50, 100)
-#: the same on the normal image, each component (n + 1) / 2 in 8 bits: about a 20 (high) / 10 (low)
-#: degree crease between neighbouring pixels
+#: the same on the normal image, each component (n + 1) / 2 in 8 bits: a component changing by 0.16
+#: (high) / 0.08 (low) between neighbouring pixels, a crease of about 9 / 4.5 degrees
 NORMAL_EDGE_THRESHOLDS = (40, 80)
 
 
