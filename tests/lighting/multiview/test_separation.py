@@ -117,7 +117,7 @@ def test_eq20_is_minimised_with_the_papers_weights():
         gF += 2 * w * P * a * (a * F - sun)
         gB += 2 * w * P * (1 - a) * ((1 - a) * B - sky)
         return np.abs(np.concatenate([gF.ravel(), gB.ravel()])).max()
-    assert grad(0.1, 0.01) < 1e-7
+    assert grad(0.1, 0.01) < 1e-5                  # CG to a relative residual of 1e-6
     assert grad(1.0, 0.01) > 1e-3 and grad(0.1, 0.1) > 1e-3
     assert sep.LAMBDA == 0.1 and sep.W_POINTS == 0.01
 
