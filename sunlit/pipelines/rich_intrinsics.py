@@ -146,7 +146,7 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
         diff = S_sky + S_ind
         b = S_sky.sum(-1) / np.maximum(diff.sum(-1), 1e-9)
         S_low = S
-        S = np.clip(np.stack([guided_upsample(small, S_low[..., c], img) for c in range(3)], -1), 1e-6, None)
+        S = np.clip(guided_upsample(small, S_low, img), 1e-6, None)          # the three channels, one guide
         A = np.clip(guided_upsample(S_low, a, S), 0, 1)[..., None]
         D = (1 - A) * S
         Bf = np.clip(guided_upsample(diff, b, D), 0, 1)[..., None]

@@ -109,35 +109,47 @@ def separate(S_total, idx, sun, sky, ind, w: float = 1.0):
 
 
 def guided_upsample(guide_low, target_low, guide_full, radius: int = 2, epsilon: float = 1e-4) -> np.ndarray:
-    """``target_low`` (h, w) carried to the size of ``guide_full`` (H, W, 3) by the propagation's own local
-    model: in each (2 radius + 1)^2 window of the small image the target is ``a^T I + b`` in the guide
-    (He et al.'s guided filter with a colour guide, ``epsilon`` relative to the guide's 99th percentile,
-    as :func:`matting_laplacian`'s), the mean coefficients are resized to the full image (bilinear,
-    pixel centres aligned) and applied to the full-resolution guide: He & Sun's fast guided filter.
-    Edges of the full image come back sharp where the small solution follows the guide."""
+    """``target_low`` (h, w), or (h, w, k): k targets sharing the guide, carried to the size of ``guide_full``
+    (H, W, 3) by the propagation's own local model: in each (2 radius + 1)^2 window of the small image the
+    target is ``a^T I + b`` in the guide (He et al.'s guided filter with a colour guide, ``epsilon`` relative
+    to the guide's 99th percentile, as :func:`matting_laplacian`'s), the mean coefficients are resized to the
+    full image (bilinear, pixel centres aligned) and applied to the full-resolution guide: He & Sun's fast
+    guided filter. Edges of the full image come back sharp where the small solution follows the guide.
+    The guide's window statistics are computed once for all k targets."""
     import cv2
-    I = np.asarray(guide_low, np.float64)
-    Ifull = np.asarray(guide_full, np.float64)
+    I = np.asarray(guide_low, np.float32)
+    Ifull = np.asarray(guide_full, np.float32)
     scale = max(float(np.percentile(I, 99)), 1e-6)
-    I, Ifull = I / scale, Ifull / scale
-    p = np.asarray(target_low, np.float64)
+    I, Ifull = I / np.float32(scale), Ifull / np.float32(scale)
+    p = np.asarray(target_low, np.float32)
+    flat = p.ndim == 2
+    p = p[..., None] if flat else p
     k = (2 * radius + 1, 2 * radius + 1)
-    box = lambda x: cv2.boxFilter(x, -1, k, normalize=True, borderType=cv2.BORDER_REFLECT)
+
+    def box(x):     # float64 sums: the variances are differences of near-equal means
+        return cv2.boxFilter(np.asarray(x, np.float64), -1, k, normalize=True, borderType=cv2.BORDER_REFLECT)
     mI = np.stack([box(I[..., c]) for c in range(3)], -1)
-    mp = box(p)
-    cov = np.stack([box(I[..., c] * p) for c in range(3)], -1) - mI * mp[..., None]
+    mp = np.stack([box(p[..., t]) for t in range(p.shape[-1])], -1)
+    cov = np.stack([np.stack([box(I[..., c] * p[..., t]) for t in range(p.shape[-1])], -1) for c in range(3)], -2)
+    cov -= mI[..., :, None] * mp[..., None, :]                    # (h, w, 3, k)
     var = np.empty(I.shape[:2] + (3, 3))
     for i in range(3):
         for j in range(i, 3):
             var[..., i, j] = var[..., j, i] = box(I[..., i] * I[..., j]) - mI[..., i] * mI[..., j]
-    a = np.linalg.solve(var + epsilon * np.eye(3), cov[..., None])[..., 0]
-    b = mp - (a * mI).sum(axis=-1)
-    a = np.stack([box(a[..., c]) for c in range(3)], -1)
-    b = box(b)
+    var += epsilon * np.eye(3)
+    # one (3, 1) right-hand side per call: numpy's batched solve with a square (3, 3) one is many times slower
+    a = np.stack([np.linalg.solve(var, cov[..., t:t + 1])[..., 0] for t in range(p.shape[-1])], -1)   # (h, w, 3, k)
+    b = mp - np.einsum("hwc,hwck->hwk", mI, a)
     H, W = Ifull.shape[:2]
-    A = np.stack([cv2.resize(a[..., c], (W, H), interpolation=cv2.INTER_LINEAR) for c in range(3)], -1)
-    B = cv2.resize(b, (W, H), interpolation=cv2.INTER_LINEAR)
-    return ((A * Ifull).sum(axis=-1) + B).astype(np.float32)
+
+    def up(x):
+        return cv2.resize(box(x).astype(np.float32), (W, H), interpolation=cv2.INTER_LINEAR)
+    out = np.empty((H, W, p.shape[-1]), np.float32)
+    for t in range(p.shape[-1]):
+        out[..., t] = up(b[..., t])
+        for c in range(3):
+            out[..., t] += up(a[..., c, t]) * Ifull[..., c]
+    return out[..., 0] if flat else out
 
 
 __all__ = ["constraint_pixels", "guided_upsample", "matting_laplacian", "propagate_fraction", "propagate_illumination",

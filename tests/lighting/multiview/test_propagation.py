@@ -59,3 +59,16 @@ def test_guided_upsample_carries_a_local_linear_model_to_full_size():
     up = guided_upsample(small, smooth, big)
     ref = cv2.resize(smooth, (W, H), interpolation=cv2.INTER_LINEAR)
     assert np.abs(up - ref).mean() < 0.05
+
+
+def test_guided_upsample_of_several_targets_is_each_target_upsampled():
+    """k targets sharing a guide (the guide's statistics computed once) give what k calls give."""
+    from sunlit.lighting.multiview.propagation import guided_upsample
+    rng = np.random.default_rng(1)
+    big = rng.random((40, 56, 3)).astype(np.float32)
+    small = big[::2, ::2]
+    targets = rng.random((20, 28, 3)).astype(np.float32)
+    both = guided_upsample(small, targets, big)
+    assert both.shape == (40, 56, 3)
+    for c in range(3):
+        assert np.abs(both[..., c] - guided_upsample(small, targets[..., c], big)).max() < 1e-6
