@@ -46,7 +46,7 @@ import numpy as np
 from sunlit.errors import InputFileError, ParameterError
 from sunlit.options import IntrinsicsRequest
 
-MAX_SOLVE_PIXELS = 500_000          # §7's sparse solves at most this size (layers_for_view)
+MAX_SOLVE_PIXELS = 300_000          # §7's sparse solves at most this size (layers_for_view; the real set's 640 x 427 whole)
 
 
 def _read(path):
@@ -119,8 +119,10 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
     (:func:`sunlit.lighting.multiview.propagation.guided_upsample`): S_total guided by the photo, the sun's share
     by S_total and the sky's share of the rest by that rest, as §7.2's matting problems are guided.
     Our choice for speed (the paper solves at full size): the full-size solves took most of a 1.5 MP
-    view's time (docs/history.md, "Speed at full resolution"); the benchmark's 400 x 300 views are solved
-    at full size."""
+    view's time (docs/history.md, "Speed at full resolution"); 300k pixels rather than 500k is 1.9x
+    faster at 3.2 MP and scores the same against the truth (docs/benchmarks.md, "Multi-view rich
+    intrinsics at 3.2 MP"); the benchmark's 400 x 300 views and the real set's 640 x 427 are solved at
+    full size."""
     import cv2
 
     from sunlit.lighting.multiview.propagation import (
