@@ -46,7 +46,7 @@ import numpy as np
 from sunlit.errors import InputFileError, ParameterError
 from sunlit.options import IntrinsicsRequest
 
-MAX_SOLVE_PIXELS = 300_000          # §7's sparse solves at most this size (layers_for_view; the real set's 640 x 427 whole)
+MAX_SOLVE_PIXELS = 300_000          # §7's sparse solves at most this size (layers_for_view)
 
 
 def _read(path):
