@@ -1,4 +1,6 @@
-"""§7's solve size against the truth (issue 29 item 5): the e2e test's ray-cast capture
+"""§7's solve size in the multi-view layers, scored against the truth.
+
+Issue 29 item 5: the e2e test's ray-cast capture
 (tests/pipelines/test_rich_intrinsics.py) rendered at 4x its size (1280 x 960), decomposed once, then
 v4's layers with the sparse solves at several sizes (``layers_for_view(max_solve_pixels=...)``, the
 rest carried back by ``guided_upsample``), scored against the true albedo: the shadow-removal score
@@ -6,7 +8,7 @@ rest carried back by ``guided_upsample``), scored against the true albedo: the s
 and the scale-free RMS of log reflectance. Fills docs/benchmarks.md, "Multi-view rich intrinsics at
 3.2 MP":
 
-    PYTHONPATH=$PWD .venv/bin/python experiments/multiview_solve_size.py WORKDIR
+    PYTHONPATH=$PWD .venv/bin/python experiments/multiview_solve_size.py WORKDIR [SCALE, 4]
 """
 import importlib.util
 import sys
@@ -19,7 +21,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / 'tests'))
 
 
-def main():
+def main(argv=None):
+    import argparse
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("workdir", type=Path, help="where the capture is written")
+    ap.add_argument("scale", type=int, nargs="?", default=4, help="the e2e test's 320 x 240 times this")
+    a = ap.parse_args(argv)
     spec = importlib.util.spec_from_file_location('tri', ROOT / 'tests' / 'pipelines' / 'test_rich_intrinsics.py')
     tri = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(tri)
@@ -29,10 +36,10 @@ def main():
     from sunlit.io.images import read_image, write_exr, write_image
     from sunlit.lighting.envmap.equirect import equirect_directions, rotate_envmap
     from sunlit.options import IntrinsicsRequest
-    s = 4
+    s = a.scale
     tri.W, tri.H, tri.F = 320 * s, 240 * s, 260.0 * s
     tri.K = np.array([[tri.F, 0, tri.W / 2], [0, tri.F, tri.H / 2], [0, 0, 1.0]])
-    d = Path(sys.argv[1])
+    d = a.workdir
     (d / 'photos').mkdir(parents=True, exist_ok=True)
     texs = [_noise_texture(0, n=1024, lo=0.15, hi=0.85), _noise_texture(1, n=1024, lo=0.15, hi=0.85)]
     truth = {}

@@ -1,5 +1,6 @@
-"""Seconds per stage of `sunlit intrinsics --sky perez --sun auto` on one view after reconstruction
-(issue 29 item 5), the reconstruction done once and reused (pickled to ``--cache``) so that the
+"""Seconds per step of `sunlit intrinsics` on one view after the reconstruction.
+
+`--sky perez --sun auto` (issue 29 item 5), the reconstruction done once and reused (pickled to ``--cache``) so that the
 steps after it can be timed and profiled again and again on the same points.
 
 Fills docs/benchmarks.md, section "Multi-view rich intrinsics at 3.2 MP (issue 29 item 5; ...)":
