@@ -46,7 +46,7 @@ import numpy as np
 from sunlit.errors import InputFileError, ParameterError
 from sunlit.options import IntrinsicsRequest
 
-MAX_SOLVE_PIXELS = 500_000          # §7's sparse solves at most this size (layers_for_view)
+MAX_SOLVE_PIXELS = 300_000          # §7's sparse solves at most this size (layers_for_view)
 
 
 def _read(path):
@@ -120,8 +120,10 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
     (:func:`sunlit.lighting.multiview.propagation.guided_upsample`): S_total guided by the photo, the sun's share
     by S_total and the sky's share of the rest by that rest, as §7.2's matting problems are guided.
     Our choice for speed (the paper solves at full size): the full-size solves took most of a 1.5 MP
-    view's time (docs/history.md, "Speed at full resolution"); the benchmark's 400 x 300 views are solved
-    at full size. ``normals`` (the points', world) turn on §7.2's shadow-boundary inpainting."""
+    view's time (docs/history.md, "Speed at full resolution"); 300k pixels rather than 500k is 1.9x
+    faster at 3.2 MP and scores the same against the truth (docs/benchmarks.md, "Multi-view rich
+    intrinsics at 3.2 MP"); the benchmark's 400 x 300 views and the real set's 640 x 427 are solved at
+    full size. ``normals`` (the points', world) turn on §7.2's shadow-boundary inpainting."""
     import cv2
 
     from sunlit.lighting.multiview.propagation import (
@@ -143,15 +145,15 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
     S = propagate_illumination(small, idx, S_pts[which])
     S, S_sun, S_sky, S_ind = light_layers(small, S, idx, sun_pts[which], sky_pts[which], ind_pts[which],
                                           None if normals is None else normals[which])       # §7.2
-    if f < 1.0:
-        a = S_sun.sum(-1) / np.maximum(S.sum(-1), 1e-9)
+    if f < 1.0:     # the shares per channel, so the lights keep §7.2's colours at full size
+        a = S_sun / np.maximum(S, 1e-9)
         diff = S_sky + S_ind
-        b = S_sky.sum(-1) / np.maximum(diff.sum(-1), 1e-9)
+        b = S_sky / np.maximum(diff, 1e-9)
         S_low = S
-        S = np.clip(np.stack([guided_upsample(small, S_low[..., c], img) for c in range(3)], -1), 1e-6, None)
-        A = np.clip(guided_upsample(S_low, a, S), 0, 1)[..., None]
+        S = np.clip(guided_upsample(small, S_low, img), 1e-6, None)          # the three channels, one guide
+        A = np.clip(guided_upsample(S_low, a, S), 0, 1)
         D = (1 - A) * S
-        Bf = np.clip(guided_upsample(diff, b, D), 0, 1)[..., None]
+        Bf = np.clip(guided_upsample(diff, b, D), 0, 1)
         S_sun, S_sky, S_ind = (A * S).astype(np.float32), (Bf * D).astype(np.float32), ((1 - Bf) * D).astype(np.float32)
         S = S.astype(np.float32)
     R = (img / np.maximum(S, 1e-6)).astype(np.float32)

@@ -168,3 +168,32 @@ def test_light_layers_sum_to_the_total(with_normals):
                                                sky.reshape(-1, 3)[idx], np.zeros((len(idx), 3)), normals)
     assert np.allclose(S_sun + S_sky + S_ind, S2, rtol=1e-5, atol=1e-6)
     assert np.allclose(I / S2 * (S_sun + S_sky + S_ind), I, rtol=1e-5)
+
+
+def test_a_view_solved_small_keeps_the_lights_colours_at_full_size():
+    """``layers_for_view`` on a view over ``max_solve_pixels``: solved at a quarter of the pixels and carried
+    back by the guided upsampling, the sun and sky layers keep their own colours (the shares carried per
+    channel); a scalar share per pixel would give both the total's colour in the sun (36.7 degrees off the
+    sky's, test above)."""
+    from types import SimpleNamespace
+
+    from sunlit.geometry.camera import Camera
+    from sunlit.pipelines.rich_intrinsics import layers_for_view
+    h, w = 72, 96
+    S, sun, sky, shadow, idx = ground(h, w, frac=0.5)
+    cam = Camera(K=np.array([[80.0, 0, w / 2], [0, 80.0, h / 2], [0, 0, 1]]), width=w, height=h)
+    rows, cols = np.divmod(idx, w)
+    pts = cam.unproject(np.stack([cols + 0.5, rows + 0.5], 1), np.ones(len(idx)))     # on z = 1, camera = world
+    view = SimpleNamespace(image=S.astype(np.float32), camera=cam, world_to_camera=np.eye(4))
+    rec = SimpleNamespace(views=[view], points=pts, visibility=np.ones((len(idx), 1), bool))
+    flat = lambda a: a.reshape(-1, 3)[idx]
+    keep = np.ones(len(idx), bool)
+    layers, _ = layers_for_view(view, rec, flat(S), flat(sun), flat(sky), np.zeros((len(idx), 3)), keep,
+                                max_solve_pixels=h * w // 4)
+    lit = ~shadow & far_from(shadow, 3)
+
+    def angle(X, Y):
+        c = (X[lit] * Y[lit]).sum(-1) / np.linalg.norm(X[lit], axis=-1) / np.linalg.norm(Y[lit], axis=-1)
+        return np.degrees(np.median(np.arccos(np.clip(c, -1, 1))))
+    assert angle(layers["sky"], sky) < 5 and angle(layers["sun"], sun) < 5
+    assert np.allclose(layers["sun"] + layers["sky"] + layers["indirect"], layers["total"], rtol=1e-4, atol=1e-5)
