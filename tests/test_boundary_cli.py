@@ -161,7 +161,7 @@ def test_sfm_threads_beyond_what_colmap_can_start(capsys, in_tmp):
 #: Every numeric option of every command (and the Python-only ones), each once.
 NUMERIC = list({id(o): o for table in [*TABLES.values(), opt.INSERT_KEYWORDS, opt.DatasetOptions.OPTIONS]
                 for o in table if o.kind in ("int", "float", "numbers", "lines", "refs")
-                or o.name == "sun_irradiance"}.values())
+                or o.name in ("sun_irradiance", "gray_card_reflectance")}.values())
 #: The magnitude no option's value may reach: every number is bounded far below overflow.
 SANE = 1e10
 

@@ -92,7 +92,7 @@ def _flags(p) -> set:
 ADDED = {"sun": "--method --no-sky-sun --camera --fov --K --camera-height --height-refs --plane-normal --depth-model "
                 "--intrinsics-model --decomposition --layout --wall-lines",
          "bench make": "--probe-sun --profile --photos", "bench run": "--kind --no-render", "insert": "--no-sun",
-         "animate": "--no-sun"}
+         "animate": "--no-sun", "intrinsics": "--gray-card --gray-card-reflectance --white-balance"}
 
 
 def test_no_flag_is_lost():
@@ -316,6 +316,9 @@ def test_the_sun_given_twice_is_refused_for_the_outdoor_method_too():
     (opt.IntrinsicsRequest, {"photos": "p", "output": "o", "sfm_threads": 0}, "--sfm-threads"),
     (opt.IntrinsicsRequest, {"photos": "p", "output": "o", "sun_irradiance": "1,2"}, "--sun-irradiance"),
     (opt.IntrinsicsRequest, {"photos": "p", "output": "o", "max_size": 10}, "--max-size"),
+    (opt.IntrinsicsRequest, {"photos": "p", "output": "o", "gray_card": "a.jpg:0,0,9,9"}, "--gray-card"),
+    (opt.IntrinsicsRequest, {"photos": "p", "output": "o", "gray_card": "a.jpg:0,0,9,9:20,20,30,30",
+                             "gray_card_reflectance": 2}, "--gray-card-reflectance"),
     (opt.SunRequest, {"scene": "s", "at": (float("nan"), 1)}, "--at"),
     (opt.SunRequest, {"scene": "s", "max_size": 3}, "--max-size"),
     (opt.CalibrateRequest, {"image": "p.png", "fov_deg": -5}, "--fov"),

@@ -4,6 +4,9 @@ and their request classes: each checks its values when it is made, so a
 Python caller of the facade gets the command line's messages (naming the flag)."""
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+
 from sunlit.errors import ParameterError
 from sunlit.options.insert import (
     CAMERA_HEIGHT,
@@ -19,7 +22,7 @@ from sunlit.options.insert import (
     PhotoOptions,
     ignored,
 )
-from sunlit.options.schema import Option, OptionGroup, number, numbers
+from sunlit.options.schema import Option, OptionGroup, number, number_text, numbers
 from sunlit.validate import MAX_SAMPLES, MAX_SIZE_PX, MAX_THREADS, check_number, check_numbers
 
 PHOTO_SECTION = {"photo": "photo-only estimation (what the scene folder lacks)"}
@@ -158,6 +161,61 @@ def check_sun_irradiance(label, value) -> tuple:
     return tuple(check_number(label, v, 0, 1e9, lo_open=True) for v in value)
 
 
+@dataclass(frozen=True)
+class GrayCard:
+    """``--gray-card``: the gray card photographed in the sun and in shadow (appendix Eqs. 21-22): each a
+    box ``(x0, y0, x1, y1)`` of a registered photo's pixels (SPEC pixel edges: x0 <= x < x1), the card
+    in shadow in ``shadow_view`` (by default the same photo). Its text (:meth:`__str__`) is the flag's."""
+
+    sun_view: str
+    sun_box: tuple
+    shadow_view: str
+    shadow_box: tuple
+
+    def __str__(self) -> str:
+        def box(b):
+            return ",".join(number_text(v) for v in b)
+        other = f"{self.shadow_view}:" if self.shadow_view != self.sun_view else ""
+        return f"{self.sun_view}:{box(self.sun_box)}:{other}{box(self.shadow_box)}"
+
+
+GRAY_CARD_FORM = "VIEW:X0,Y0,X1,Y1:X0,Y0,X1,Y1 (the card in the sun, then in shadow; VIEW2: before the second box " \
+                 "when the card in shadow is in another photo)"
+
+
+def check_gray_card(label, value) -> GrayCard:
+    """``VIEW:X0,Y0,X1,Y1:[VIEW2:]X0,Y0,X1,Y1`` (text or a :class:`GrayCard`): two boxes of at least
+    2 x 2 pixels, x0 < x1 and y0 < y1 within the largest photo, not overlapping in one photo."""
+    if isinstance(value, dict) and set(value) == {f.name for f in dataclasses.fields(GrayCard)}:
+        value = GrayCard(**value)                  # a run record's options
+    if isinstance(value, GrayCard):
+        value = str(value)
+    parts = value.split(":") if isinstance(value, str) else []
+    if len(parts) not in (3, 4) or not all(p.strip() for p in parts):
+        raise ParameterError(f"{label} must be {GRAY_CARD_FORM}, got {value!r}")
+    names = [parts[0].strip(), parts[2].strip() if len(parts) == 4 else parts[0].strip()]
+    boxes = []
+    for which, text in zip(("in the sun", "in shadow"), (parts[1], parts[-1])):
+        b = check_numbers(f"{label} (the box {which})", text.split(","), 4, "X0,Y0,X1,Y1 (pixels)",
+                          limit=MAX_SIZE_PX)
+        if not (b[0] >= 0 and b[1] >= 0 and b[2] - b[0] >= 2 and b[3] - b[1] >= 2):
+            raise ParameterError(f"{label}: the box {which} {text} must have 0 <= x0, 0 <= y0, x1 >= x0 + 2 and "
+                                 "y1 >= y0 + 2 (pixels)")
+        boxes.append(tuple(int(v) if float(v).is_integer() else v for v in b))
+    (s, h) = boxes
+    if names[0] == names[1] and s[0] < h[2] and h[0] < s[2] and s[1] < h[3] and h[1] < s[3]:
+        raise ParameterError(f"{label}: the box in the sun {parts[1]} and the box in shadow {parts[-1]} overlap")
+    return GrayCard(names[0], s, names[1], h)
+
+
+def check_card_reflectance(label, value) -> tuple:
+    """R or R,G,B (text, a number or numbers), each in (0, 1]."""
+    rgb = check_sun_irradiance(label, value)
+    if not all(v <= 1 for v in rgb):
+        raise ParameterError(f"{label} must be a reflectance in (0, 1] (one number or R,G,B), got {list(rgb)}")
+    return rgb
+
+
 def check_sfm_threads(label, value) -> int:
     v = check_number(label, value, -1, MAX_THREADS, integer=True)
     if v == 0:
@@ -183,6 +241,20 @@ SUN_IRRADIANCE = Option("sun_irradiance", metavar="E|R,G,B", type="tuple | None"
                         help="the sun's irradiance on a facing surface (the probe's units; one number or RGB), as a "
                              "gray card in the sun gives it; default: measured on the reconstructed ground in sun "
                              "and in shadow")
+GRAY_CARD = Option("gray_card", metavar="VIEW:X0,Y0,X1,Y1:X0,Y0,X1,Y1", type="GrayCard | None",
+                   check=check_gray_card,
+                   help="a gray card photographed in the sun and in shadow, on reconstructed ground (appendix "
+                        "Eqs. 21-22): its box in the sun, then in shadow, in one photo's pixels (VIEW2: before the "
+                        "second box when that is in another photo); it gives the sun's irradiance and the colour "
+                        "and scale of the sky and the distant ground, so the reflectance is in the card's units")
+GRAY_CARD_REFLECTANCE = Option("gray_card_reflectance", metavar="R|R,G,B", type="tuple | None",
+                               check=check_card_reflectance,
+                               help="the gray card's reflectance (default 0.18: a photographer's gray card)")
+WHITE_BALANCE = Option("white_balance", choices=("daylight", "none"), type="str | None",
+                       help="without a gray card: daylight scales the layers' colour so that the light on the "
+                            "sunlit ground is white, as a camera's daylight white balance makes a gray card in the "
+                            "sun gray; none keeps the fitted sky's and the measured sun's colours (default: "
+                            "daylight unless --gray-card or --sun-irradiance calibrates the light)")
 VIEWS = Option("views", kind="names", metavar="A.png,B.png", type="tuple | None",
                check=lambda label, value: tuple(value),
                help="the photos to decompose (default: all registered)")
@@ -205,17 +277,23 @@ VISIBILITY = Option("refine_visibility", flag="--visibility", choices={"proxy": 
 LAYERS_OUTPUT = Option("output", kind="path", flag="--output", aliases=("-o",), required=True, metavar="DIR",
                        type="Path", output=True, help="the layers folder to write (new, or empty)")
 #: ``sunlit intrinsics`` in the command line's order.
-INTRINSICS = (PHOTOS, ENVMAP, SKY, INTRINSICS_SUN_DIR, AUTO_SUN, SUN_IRRADIANCE, VIEWS, REFERENCE_VIEW, COLMAP,
-              INTRINSICS_MAX_SIZE, SFM_THREADS, RAYS, VISIBILITY, LAYERS_OUTPUT, NO_PROGRESS)
+INTRINSICS = (PHOTOS, ENVMAP, SKY, INTRINSICS_SUN_DIR, AUTO_SUN, SUN_IRRADIANCE, GRAY_CARD, GRAY_CARD_REFLECTANCE,
+              WHITE_BALANCE, VIEWS, REFERENCE_VIEW, COLMAP, INTRINSICS_MAX_SIZE, SFM_THREADS, RAYS, VISIBILITY,
+              LAYERS_OUTPUT, NO_PROGRESS)
+#: A gray card's reflectance when ``--gray-card-reflectance`` is not given (a photographer's 18% card).
+GRAY_CARD_DEFAULT_REFLECTANCE = 0.18
 
 
 class IntrinsicsRequest(OptionGroup, options=(
         PHOTOS, LAYERS_OUTPUT, ENVMAP, INTRINSICS_SUN_DIR, VIEWS, SUN_IRRADIANCE, COLMAP, REFERENCE_VIEW,
-        INTRINSICS_MAX_SIZE, SFM_THREADS, RAYS, VISIBILITY, NO_PROGRESS, SKY, AUTO_SUN)):
+        INTRINSICS_MAX_SIZE, SFM_THREADS, RAYS, VISIBILITY, NO_PROGRESS, SKY, AUTO_SUN, GRAY_CARD,
+        GRAY_CARD_REFLECTANCE, WHITE_BALANCE)):
     """``sunlit intrinsics`` (multi-view paper): ``envmap`` the probe (None: a Perez sky
     fitted to the photos' sky, ``sky="perez"``), ``sun_dir`` towards the sun in the
     reference view's camera space (None: from the views' shadows, ``sun="auto"``),
     ``sun_irradiance`` E or (R, G, B) on a surface facing the sun (None: estimated),
+    ``gray_card`` the card in the sun and in shadow (:class:`GrayCard`; the appendix's calibration),
+    ``white_balance`` without a card (:attr:`white_balance_mode`),
     ``refine_visibility`` §6 (False: the proxy's shadow rays, an ablation)."""
 
     def validate(self):
@@ -223,6 +301,27 @@ class IntrinsicsRequest(OptionGroup, options=(
             raise ParameterError("give --envmap or --sky, not both")
         if self.sun_dir is not None and self.sun is not None:
             raise ParameterError("give --sun-dir or --sun, not both")
+        if self.gray_card is not None and self.sun_irradiance is not None:
+            raise ParameterError("give --gray-card or --sun-irradiance, not both (the card gives the sun's irradiance)")
+        if self.gray_card is not None and self.white_balance is not None:
+            raise ParameterError("give --gray-card or --white-balance, not both (the card sets the colour)")
+        if self.gray_card_reflectance is not None and self.gray_card is None:
+            raise ParameterError("--gray-card-reflectance needs --gray-card")
+
+    @property
+    def card_reflectance(self) -> tuple:
+        """The gray card's reflectance, RGB."""
+        r = self.gray_card_reflectance or (GRAY_CARD_DEFAULT_REFLECTANCE,)
+        return tuple(r) * 3 if len(r) == 1 else tuple(r)
+
+    @property
+    def white_balance_mode(self) -> str:
+        """"gray card", "daylight" (the default without a card or ``--sun-irradiance``) or "none"."""
+        if self.gray_card is not None:
+            return "gray card"
+        if self.white_balance is not None:
+            return self.white_balance
+        return "none" if self.sun_irradiance is not None else "daylight"
 
 
 EDIT_LAYERS = Option("layers", kind="path", positional=True, required=True, type="Path",
@@ -344,6 +443,6 @@ class StudioRequest(OptionGroup, options=STUDIO):
         return int(self.max_upload_mb * 2**20)
 
 
-__all__ = ["CALIBRATE", "DECOMPOSE", "DEMO", "EDIT", "INTRINSICS", "LIGHTS", "PHOTO_SECTION", "STUDIO", "SUN",
-           "CalibrateRequest", "DecomposeRequest", "DemoRequest", "EditRequest", "IntrinsicsRequest", "LightsRequest",
-           "StudioRequest", "SunRequest"]
+__all__ = ["CALIBRATE", "DECOMPOSE", "DEMO", "EDIT", "GRAY_CARD_DEFAULT_REFLECTANCE", "INTRINSICS", "LIGHTS",
+           "PHOTO_SECTION", "STUDIO", "SUN", "CalibrateRequest", "DecomposeRequest", "DemoRequest", "EditRequest",
+           "GrayCard", "IntrinsicsRequest", "LightsRequest", "StudioRequest", "SunRequest"]

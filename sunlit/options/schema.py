@@ -156,6 +156,8 @@ class Option:
             return ";".join(",".join(number_text(v) for v in _flat(p)) for p in value)
         if self.kind == "names":
             return ",".join(value)
+        if isinstance(value, (tuple, list)) and all(isinstance(v, (int, float)) for v in value):
+            return ",".join(number_text(v) for v in value)        # E|R,G,B (--sun-irradiance) as typed
         return str(value)
 
 

@@ -21,9 +21,9 @@ The method as a sequence of named steps (:func:`decompose_views`):
                           (:mod:`sunlit.lighting.multiview.sky`); ``sun_step``:
                           the sun's direction, when not given, from the views'
                           shadows and the proxy (:mod:`sunlit.lighting.sun.multiview`);
-                          the sun's irradiance given, or from the ground points the proxy
-                          puts in sun and in shadow (:func:`sunlit.lighting.multiview.illumination.
-                          sun_irradiance_from_points`; the paper uses a gray card);
+                          the sun's irradiance given, from ``--gray-card`` (appendix Eqs. 21-22; the views'
+                          exposures and the default white balance too: :mod:`sunlit.lighting.multiview.colour`)
+                          or from the ground points in sun and shadow (``sun_irradiance_from_points``);
 4. the illumination      §5 at the points
                           (:mod:`sunlit.lighting.multiview.illumination`);
 5. ``visibility_step``    §6: the sun visibility refined from the proxy's shadow rays
@@ -176,6 +176,7 @@ class MethodState:
     sky: object = None            # SkyFit when the sky came from the photos
     sun_estimate: object = None   # SunFromShadows when the sun's direction was not given
     probe_sun: object = None      # ProbeSun: the sun the probe showed, taken out of it
+    colour: dict = None           # the exposures, the gray card and the white balance, as recorded
 
 
 def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> MethodState:
@@ -184,6 +185,7 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     from sunlit.geometry.directions import unit_vector
     from sunlit.geometry.pointcloud import dominant_planes, proxy_depth_normal, smooth_vertex_normals
     from sunlit.lighting.envmap.equirect import rotate_envmap
+    from sunlit.lighting.multiview.colour import calibrate_with_card, normalise_exposures, white_balance
     from sunlit.lighting.multiview.illumination import (
         illumination_at_points,
         point_radiance,
@@ -201,6 +203,7 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
         rec.view(n)                                   # raises naming the registered views
     ref = rec.views[rec.view(req.reference_view or sorted(Path(p).name for p in photo_paths(req.photos))[0])]
     normals, keep, V, F = geometry_step(rec)
+    colour = {"exposure": normalise_exposures(rec, ref).record}       # the views at the reference's exposure
     stage("geometry")
     R0 = ref.world_to_camera[:3, :3]
     I_pts = point_radiance(rec.points, rec.visibility, rec.views)
@@ -222,6 +225,9 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     vrad = I_pts[keep][cKDTree(rec.points[keep]).query(V)[1]]
     E_given = req.sun_irradiance if req.sun_irradiance is not None else (
         None if probe is None else probe.irradiance)
+    if req.gray_card is not None:                 # appendix Eqs. 21-22: the environment's K, the sun's E
+        env_world, E_given, colour["gray_card"] = calibrate_with_card(
+            rec.views, req.gray_card, req.card_reflectance, V, F, vrad, env_world, up, l_world, req.rays)
     E = np.ones(3) if E_given is None else np.broadcast_to(np.asarray(E_given, np.float64), (3,)).copy()
     illum = illumination_at_points(rec.points, normals, V, F, vrad, env_world, up, l_world, E, n_rays=req.rays)
     if E_given is None:
@@ -231,6 +237,8 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     sv = visibility_step(I_pts, illum, normals, keep) if req.refine_visibility else None
     v_sun = illum.v_sun_init if sv is None else sv.v_sun
     used = keep if sv is None else keep & sv.used
+    E, env_world, colour["white_balance"] = white_balance(req.white_balance_mode, illum, v_sun, normals, used, up,
+                                                          l_world, E, env_world)
     sun_pts = v_sun[:, None] * illum.sun_hat
     S_pts = sun_pts + illum.sky + illum.indirect
     stage("visibility")
@@ -245,7 +253,7 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
         results[n] = (view, layers, depth, nrm, n_px)
     stage("propagation")
     return MethodState(rec, up, normals, keep, (V, F), vrad, env_world, l_world, E, illum, ref, results, sv, sky,
-                       sun_est, probe)
+                       sun_est, probe, colour)
 
 
 def decompose_views(req: IntrinsicsRequest) -> dict:
@@ -284,6 +292,7 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
               "proxy": {"vertices": int(len(V)), "faces": int(len(F))},
               "up_world": up.tolist(), "sun_direction_world": l_world.tolist(), "sun_irradiance": E.tolist(),
               "sun_irradiance_source": "--sun-irradiance" if req.sun_irradiance is not None
+              else "the gray card in sun and shadow (appendix Eqs. 21-22)" if req.gray_card is not None
               else "the probe's sun disk" if st.probe_sun is not None and st.probe_sun.irradiance is not None
               else "ground points in sun and shadow",
               "sun_visibility": "proxy shadow rays" if st.visibility is None else {
@@ -292,7 +301,7 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
               "environment": "--envmap" if req.envmap is not None else "a Perez sky fitted to the photos' sky",
               "sun_direction_source": "--sun-dir" if req.sun_dir is not None else "the probe's sun disk"
               if st.sun_estimate is None else "the views' shadows and the proxy",
-              **({"envmap_sun": st.probe_sun.record} if st.probe_sun is not None else {}),
+              **({"envmap_sun": st.probe_sun.record} if st.probe_sun is not None else {}), **st.colour,
               "reference_view": ref.name, "views": {}, "timings": t, "run": run_record(req)}
     if st.sun_estimate is not None:
         se = st.sun_estimate
