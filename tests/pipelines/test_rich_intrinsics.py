@@ -359,3 +359,49 @@ def test_a_colmap_model_of_other_photos_is_one_line(capture, layers, tmp_path, c
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("sunlit: error: --colmap") and msg in err[0], err
         assert not out.exists() and not list(tmp_path.glob("out.tmp-*"))
+
+
+# --- colour: the exposure check and the gray card's checks (issue 29 item 4) ------------------------
+
+def test_a_view_exposed_1_5x_is_found_normalised_and_decomposed_as_the_others(capture, layers, tmp_path, capsys):
+    """v4 photographed 1.5x brighter (clipped as an LDR photo is): the record gives its gain (1.5 within 2%,
+    the other views' within 3% of 1), a warning names it, and the view decomposed is the equally exposed
+    photo again (image.exr within 1%, median, of the equally exposed run's; the same model through
+    --colmap). Its reflectance is not compared with that run's: the densification's optical flow on the
+    brighter photo gives other points and another proxy (the shading's median ratio was 0.94 and its
+    spread 0.92-1.61 between the 10th and 90th percentiles, the same as between two reconstructions)."""
+    import shutil
+
+    from sunlit.io.images import read_image, write_image
+    d, _, sun_cam = capture
+    photos = tmp_path / "photos"
+    shutil.copytree(d / "photos", photos)
+    write_image(photos / "v4.png", np.clip(read_image(d / "photos" / "v4.png") * 1.5, 0, 1))
+    out = tmp_path / "layers"
+    assert main(["intrinsics", str(photos), "--colmap", str(layers / "sparse" / "0"), "--envmap", str(d / "probe.exr"),
+                 "--sun-dir", ",".join(f"{x:.6f}" for x in sun_cam), "--sun-irradiance", str(E), "--views", "v4.png",
+                 "--max-size", "640", "--rays", "32", "--no-progress", "-o", str(out)]) == 0
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("sunlit: warning")]
+    assert len(err) == 1 and err[0].startswith("sunlit: warning: v4.png: exposed 1.50x v0.png"), err
+    ex = json.loads((out / "record.json").read_text())["exposure"]
+    assert ex["reference_view"] == "v0.png" and ex["normalised"] == ["v4.png"]
+    assert np.allclose(ex["gains"]["v4.png"], 1.5, rtol=0.02)
+    assert all(np.allclose(g, 1.0, atol=0.03) for n, g in ex["gains"].items() if n != "v4.png")
+    img, img0 = read_image(out / "v4" / "image.exr"), read_image(layers / "v4" / "image.exr")
+    ok = img0 * 1.5 < 0.98                                         # not clipped
+    assert np.median(np.abs(img[ok] / np.maximum(img0[ok], 1e-3) - 1)) < 0.01
+
+
+def test_a_gray_card_the_capture_cannot_use_is_one_line(capture, layers, tmp_path, capsys):
+    d, _, sun_cam = capture
+    sun = ",".join(f"{x:.6f}" for x in sun_cam)
+    for card, msg in (("v9.png:10,10,20,20:40,40,50,50", "--gray-card: view 'v9.png' did not register"),
+                      ("v4.png:10,10,20,20:300,230,330,250", "--gray-card: the box in shadow 300,230,330,250 is "
+                                                             "outside v4.png (320 x 240 pixels)")):
+        out = tmp_path / "out"
+        assert main(["intrinsics", str(d / "photos"), "--colmap", str(layers / "sparse" / "0"), "--envmap",
+                     str(d / "probe.exr"), "--sun-dir", sun, "--gray-card", card, "--rays", "8", "--no-progress",
+                     "-o", str(out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"sunlit: error: {msg}"), err
+        assert not out.exists() and not list(tmp_path.glob("out.tmp-*"))
