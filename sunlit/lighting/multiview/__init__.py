@@ -6,6 +6,8 @@
 - :mod:`.propagation`    §7: the points' illumination propagated over the image (Eq. 17) and split into
                          sun, sky and indirect by matting;
 - :mod:`.sky`            appendix: a Perez sky fitted to the views' sky pixels when there is no probe;
+- :mod:`.colour`         the views' exposure check, the gray card (appendix Eqs. 21-22), the daylight white
+                         balance without one;
 - :mod:`.edits`          §8: recolouring a material, warming the sun.
 
 The sun from the views' shadows is a sun estimator: :mod:`sunlit.lighting.sun.multiview`.
