@@ -21,15 +21,15 @@ The method as a sequence of named steps (:func:`decompose_views`):
                           (:mod:`sunlit.lighting.multiview.sky`); ``sun_step``:
                           the sun's direction, when not given, from the views'
                           shadows and the proxy (:mod:`sunlit.lighting.sun.multiview`);
-                          the sun's irradiance given, or from the ground points the proxy
-                          puts in sun and in shadow (:func:`sunlit.lighting.multiview.illumination.
-                          sun_irradiance_from_points`; the paper uses a gray card);
+                          the sun's irradiance given, from ``--gray-card`` (appendix Eqs. 21-22; the views'
+                          exposures and the default white balance too: :mod:`sunlit.lighting.multiview.colour`)
+                          or from the ground points in sun and shadow (``sun_irradiance_from_points``);
 4. the illumination      §5 at the points
                           (:mod:`sunlit.lighting.multiview.illumination`);
 5. ``visibility_step``    §6: the sun visibility refined from the proxy's shadow rays
                           by mean-shift on the candidate reflectance curves
                           (:mod:`sunlit.lighting.multiview.visibility`);
-6. ``layers_for_view``    §7 per view (:mod:`sunlit.lighting.multiview.propagation`);
+6. ``layers_for_view``    §7 per view (:mod:`sunlit.lighting.multiview.layers`);
 7. outputs per view: the four layers, a SPEC scene folder (depth and normals
    from the proxy, ``camera.json`` with ``world_to_camera``), a contact sheet; ``points.ply``,
    ``proxy.ply`` (binary), ``sparse/0/`` (the COLMAP model, binary), ``record.json``.
@@ -44,9 +44,8 @@ from pathlib import Path
 import numpy as np
 
 from sunlit.errors import InputFileError, ParameterError
+from sunlit.lighting.multiview.layers import MAX_SOLVE_PIXELS, layers_for_view
 from sunlit.options import IntrinsicsRequest
-
-MAX_SOLVE_PIXELS = 300_000          # §7's sparse solves at most this size (layers_for_view)
 
 
 def _read(path):
@@ -111,55 +110,6 @@ def visibility_step(I_pts, illum, normals, keep):
     return sun_visibility(I_pts, illum.sun_hat, illum.sky, illum.indirect, normals, illum.v_sun_init, usable=keep)
 
 
-def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve_pixels: int = MAX_SOLVE_PIXELS,
-                    normals=None):
-    """§7 on one view: the propagated S_total and its three components, and the reflectance.
-
-    Views over ``max_solve_pixels`` are solved on the view resized to that many pixels (the camera
-    scaled with it, SPEC centres exact) and carried back by the propagation's own local linear model
-    (:func:`sunlit.lighting.multiview.propagation.guided_upsample`): S_total guided by the photo, the sun's share
-    by S_total and the sky's share of the rest by that rest, as §7.2's matting problems are guided.
-    Our choice for speed (the paper solves at full size): the full-size solves took most of a 1.5 MP
-    view's time (docs/history.md, "Speed at full resolution"); 300k pixels rather than 500k is 1.9x
-    faster at 3.2 MP and scores the same against the truth (docs/benchmarks.md, "Multi-view rich
-    intrinsics at 3.2 MP"); the benchmark's 400 x 300 views and the real set's 640 x 427 are solved at
-    full size. ``normals`` (the points', world) turn on §7.2's shadow-boundary inpainting."""
-    import cv2
-
-    from sunlit.lighting.multiview.propagation import (
-        constraint_pixels,
-        guided_upsample,
-        propagate_illumination,
-    )
-    from sunlit.lighting.multiview.separation import light_layers
-    j = rec.views.index(view)
-    vis = rec.visibility[:, j] & keep
-    img = view.image
-    H, W = img.shape[:2]
-    f = min(1.0, float(np.sqrt(max_solve_pixels / (H * W))))
-    cam, small = view.camera, img
-    if f < 1.0:
-        cam = view.camera.scaled(f)
-        small = cv2.resize(np.asarray(img, np.float32), (cam.width, cam.height), interpolation=cv2.INTER_AREA)
-    idx, which = constraint_pixels(cam, view.world_to_camera, rec.points, vis)
-    S = propagate_illumination(small, idx, S_pts[which])
-    S, S_sun, S_sky, S_ind = light_layers(small, S, idx, sun_pts[which], sky_pts[which], ind_pts[which],
-                                          None if normals is None else normals[which])       # §7.2
-    if f < 1.0:     # the shares per channel, so the lights keep §7.2's colours at full size
-        a = S_sun / np.maximum(S, 1e-9)
-        diff = S_sky + S_ind
-        b = S_sky / np.maximum(diff, 1e-9)
-        S_low = S
-        S = np.clip(guided_upsample(small, S_low, img), 1e-6, None)          # the three channels, one guide
-        A = np.clip(guided_upsample(S_low, a, S), 0, 1)
-        D = (1 - A) * S
-        Bf = np.clip(guided_upsample(diff, b, D), 0, 1)
-        S_sun, S_sky, S_ind = (A * S).astype(np.float32), (Bf * D).astype(np.float32), ((1 - Bf) * D).astype(np.float32)
-        S = S.astype(np.float32)
-    R = (img / np.maximum(S, 1e-6)).astype(np.float32)
-    return {"reflectance": R, "sun": S_sun, "sky": S_sky, "indirect": S_ind, "total": S}, int(len(np.unique(idx)))
-
-
 @dataclass
 class MethodState:
     """What the steps found (for the outputs and the benchmark's baselines)."""
@@ -180,6 +130,7 @@ class MethodState:
     sky: object = None            # SkyFit when the sky came from the photos
     sun_estimate: object = None   # SunFromShadows when the sun's direction was not given
     probe_sun: object = None      # ProbeSun: the sun the probe showed, taken out of it
+    colour: dict = None           # the exposures, the gray card and the white balance, as recorded
 
 
 def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> MethodState:
@@ -188,6 +139,7 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     from sunlit.geometry.directions import unit_vector
     from sunlit.geometry.pointcloud import dominant_planes, proxy_depth_normal, smooth_vertex_normals
     from sunlit.lighting.envmap.equirect import rotate_envmap
+    from sunlit.lighting.multiview.colour import calibrate_with_card, normalise_exposures, white_balance
     from sunlit.lighting.multiview.illumination import (
         illumination_at_points,
         point_radiance,
@@ -205,6 +157,7 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
         rec.view(n)                                   # raises naming the registered views
     ref = rec.views[rec.view(req.reference_view or sorted(Path(p).name for p in photo_paths(req.photos))[0])]
     normals, keep, V, F = geometry_step(rec)
+    colour = {"exposure": normalise_exposures(rec, ref).record}       # the views at the reference's exposure
     stage("geometry")
     R0 = ref.world_to_camera[:3, :3]
     I_pts = point_radiance(rec.points, rec.visibility, rec.views)
@@ -226,6 +179,9 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     vrad = I_pts[keep][cKDTree(rec.points[keep]).query(V)[1]]
     E_given = req.sun_irradiance if req.sun_irradiance is not None else (
         None if probe is None else probe.irradiance)
+    if req.gray_card is not None:                 # appendix Eqs. 21-22: the environment's K, the sun's E
+        env_world, E_given, colour["gray_card"] = calibrate_with_card(
+            rec.views, req.gray_card, req.card_reflectance, V, F, vrad, env_world, up, l_world, req.rays)
     E = np.ones(3) if E_given is None else np.broadcast_to(np.asarray(E_given, np.float64), (3,)).copy()
     illum = illumination_at_points(rec.points, normals, V, F, vrad, env_world, up, l_world, E, n_rays=req.rays)
     if E_given is None:
@@ -235,6 +191,8 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     sv = visibility_step(I_pts, illum, normals, keep) if req.refine_visibility else None
     v_sun = illum.v_sun_init if sv is None else sv.v_sun
     used = keep if sv is None else keep & sv.used
+    E, env_world, colour["white_balance"] = white_balance(req.white_balance_mode, illum, v_sun, normals, used, up,
+                                                          l_world, E, env_world)
     sun_pts = v_sun[:, None] * illum.sun_hat
     S_pts = sun_pts + illum.sky + illum.indirect
     stage("visibility")
@@ -249,7 +207,7 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
         results[n] = (view, layers, depth, nrm, n_px)
     stage("propagation")
     return MethodState(rec, up, normals, keep, (V, F), vrad, env_world, l_world, E, illum, ref, results, sv, sky,
-                       sun_est, probe)
+                       sun_est, probe, colour)
 
 
 def decompose_views(req: IntrinsicsRequest) -> dict:
@@ -288,6 +246,7 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
               "proxy": {"vertices": int(len(V)), "faces": int(len(F))},
               "up_world": up.tolist(), "sun_direction_world": l_world.tolist(), "sun_irradiance": E.tolist(),
               "sun_irradiance_source": "--sun-irradiance" if req.sun_irradiance is not None
+              else "the gray card in sun and shadow (appendix Eqs. 21-22)" if req.gray_card is not None
               else "the probe's sun disk" if st.probe_sun is not None and st.probe_sun.irradiance is not None
               else "ground points in sun and shadow",
               "sun_visibility": "proxy shadow rays" if st.visibility is None else {
@@ -296,7 +255,7 @@ def decompose_views(req: IntrinsicsRequest) -> dict:
               "environment": "--envmap" if req.envmap is not None else "a Perez sky fitted to the photos' sky",
               "sun_direction_source": "--sun-dir" if req.sun_dir is not None else "the probe's sun disk"
               if st.sun_estimate is None else "the views' shadows and the proxy",
-              **({"envmap_sun": st.probe_sun.record} if st.probe_sun is not None else {}),
+              **({"envmap_sun": st.probe_sun.record} if st.probe_sun is not None else {}), **st.colour,
               "reference_view": ref.name, "views": {}, "timings": t, "run": run_record(req)}
     if st.sun_estimate is not None:
         se = st.sun_estimate
@@ -390,5 +349,5 @@ def edit_view(layers: Path, view: str, output: Path, mask: Path | None = None, a
     return done
 
 
-__all__ = ["IntrinsicsRequest", "MethodState", "decompose_views", "edit_view", "geometry_step",
+__all__ = ["MAX_SOLVE_PIXELS", "IntrinsicsRequest", "MethodState", "decompose_views", "edit_view", "geometry_step",
            "layers_for_view", "reconstruct_step", "run_method", "sky_step", "sun_step", "visibility_step"]
