@@ -1,4 +1,4 @@
-"""Issue 27's per-cue ablation of the single-view sun: where does the photo-only sun go wrong?
+"""The photo-only sun, one cue at a time (issue 27's ablation).
 
 Two test sets, neither tuned on:
 
@@ -21,7 +21,9 @@ For each sunlit photo or case, the estimate as the CLI makes it, then one cue at
   error is the front/back ambiguity (a window behind the camera, the edge-plane estimator's
   two-fold answer).
 
-Everything is recomputed from the records: nothing is tuned here.
+Everything is recomputed from the records: nothing is tuned here. Fills docs/benchmarks.md, section "Real
+photos, the wide test profile and a confidence that is not high by mistake (issue 27)", its part "Where
+the photo-only sun goes wrong, one cue at a time".
 
     python experiments/sun_ablation.py --real bench_out/real [--wide bench_out/wide_indoor384] --json ablation.json
 """

@@ -35,7 +35,7 @@ def constraint_pixels(view_camera, world_to_camera, points, visible):
     return row * W + col, np.nonzero(visible)[0][ok]
 
 
-def _solve(L, idx, values, w: float, n: int):
+def constrained_solve(L, idx, values, w: float, n: int):
     """argmin x^T L x + w sum_p (x_p - v_p)^2 per column of ``values`` (several points on a pixel: their mean)."""
     if len(idx) == 0:
         raise ParameterError("no reconstructed point projects into the view: nothing to propagate")
@@ -80,14 +80,14 @@ def propagate_illumination(image, idx, s_total, w: float = 1.0, L=None) -> np.nd
     ``idx`` (K,), guided by ``image`` (H, W, 3)."""
     H, W = image.shape[:2]
     L = matting_laplacian(image) if L is None else L
-    out = _solve(L, idx, np.asarray(s_total, np.float64), w, H * W)
+    out = constrained_solve(L, idx, np.asarray(s_total, np.float64), w, H * W)
     return np.clip(out, 1e-6, None).reshape(H, W, 3).astype(np.float32)
 
 
 def propagate_fraction(guide, idx, fraction, w: float = 1.0) -> np.ndarray:
     """§7.2's matting step: a fraction in [0, 1] at the points (K,) propagated over ``guide`` (H, W, 3)."""
     H, W = guide.shape[:2]
-    a = _solve(matting_laplacian(guide), idx, np.asarray(fraction, np.float64)[:, None], w, H * W)
+    a = constrained_solve(matting_laplacian(guide), idx, np.asarray(fraction, np.float64)[:, None], w, H * W)
     return np.clip(a[:, 0], 0, 1).reshape(H, W).astype(np.float32)
 
 
@@ -135,4 +135,5 @@ def guided_upsample(guide_low, target_low, guide_full, radius: int = 2, epsilon:
     return out[..., 0] if flat else out
 
 
-__all__ = ["constraint_pixels", "guided_upsample", "matting_laplacian", "propagate_fraction", "propagate_illumination"]
+__all__ = ["constrained_solve", "constraint_pixels", "guided_upsample", "matting_laplacian", "propagate_fraction",
+           "propagate_illumination"]

@@ -185,14 +185,14 @@ def propagate_normals(image, idx, normals) -> np.ndarray:
     """The points' unit normals (K, 3) at ``idx`` propagated over ``image`` (H, W, 3): the photo's
     matting Laplacian with the points as constraints (§7.1's propagation, ``w = 1``), renormalised. The
     paper propagates them with Okabe et al.'s method, also guided by the photo's edges."""
-    from sunlit.lighting.multiview.propagation import _solve, matting_laplacian
+    from sunlit.lighting.multiview.propagation import constrained_solve, matting_laplacian
     H, W = image.shape[:2]
     normals = np.asarray(normals, np.float64)
     if len(normals) and np.ptp(normals, axis=0).max() < 1e-12:
         # one normal (a flat scene): the propagation is that constant, which the iterative solve's
         # start already is (pymatting's conjugate gradients then divide 0 by 0)
         return np.broadcast_to(normals[0] / max(np.linalg.norm(normals[0]), 1e-9), (H, W, 3)).copy()
-    N = _solve(matting_laplacian(image), idx, normals, 1.0, H * W).reshape(H, W, 3)
+    N = constrained_solve(matting_laplacian(image), idx, normals, 1.0, H * W).reshape(H, W, 3)
     return N / np.maximum(np.linalg.norm(N, axis=-1, keepdims=True), 1e-9)
 
 
