@@ -4,9 +4,11 @@ from sunlit.scene.description import (
                                       AreaLight,
                                       Backdrop,
                                       BandsTexture,
+                                      BrickTexture,
                                       CheckerTexture,
                                       Envmap,
                                       GradientSky,
+                                      LeafMask,
                                       Material,
                                       Mesh,
                                       NoiseTexture,
@@ -25,7 +27,7 @@ from sunlit.scene.description import (
                                       SunlightMap,
 )
 
-__all__ = ["PASS_NAMES", "AreaLight", "Backdrop", "BandsTexture", "CheckerTexture", "Envmap", "GradientSky",
-           "Material", "Mesh", "NoiseTexture", "PanoramaCamera", "PhotoComposite", "PhysicalSky", "PointLight",
-           "Portal", "ProxyPlane", "RenderSettings", "Scene", "SceneObject", "ShadowCatcher", "SpotLight", "Sun",
-           "SunlightMap"]
+__all__ = ["PASS_NAMES", "AreaLight", "Backdrop", "BandsTexture", "BrickTexture", "CheckerTexture", "Envmap",
+           "GradientSky", "LeafMask", "Material", "Mesh", "NoiseTexture", "PanoramaCamera", "PhotoComposite",
+           "PhysicalSky", "PointLight", "Portal", "ProxyPlane", "RenderSettings", "Scene", "SceneObject",
+           "ShadowCatcher", "SpotLight", "Sun", "SunlightMap"]

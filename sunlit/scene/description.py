@@ -67,6 +67,66 @@ class NoiseTexture:
 
 
 @dataclass
+class BrickTexture:
+    """Bricks or paving stones in mortar, in the object's ``plane`` ("xy": a floor's paving, "xz" or "yz": a
+    facade's bricks): rows ``row_height`` scene units high of bricks ``brick_width`` wide, alternately offset
+    by half a brick, each brick's colour between ``color1`` and ``color2``; joints ``mortar_size`` wide."""
+
+    color1: tuple
+    color2: tuple
+    mortar: tuple = (0.55, 0.53, 0.50)
+    brick_width: float = 0.25
+    row_height: float = 0.08
+    mortar_size: float = 0.01
+    plane: str = "xz"
+
+    def __post_init__(self):
+        if self.plane not in ("xy", "xz", "yz"):
+            raise ParameterError(f"a brick texture's plane must be xy, xz or yz, got {self.plane!r}")
+
+
+@dataclass
+class LeafMask:
+    """A leaf-alpha texture on a foliage card: opaque (alpha 1) inside leaves, transparent between them.
+
+    The card's plane through ``origin`` is spanned by the orthonormal ``axis_u``, ``axis_v`` (object
+    coordinates); in its coordinates ``(u, v) / cell`` the leaves are ellipses of semi-axes ``semi_axes``
+    (in cells) turned by ``angles_deg[k]``, one per lattice cell, on two lattices, the second shifted by
+    ``offset`` cells. :meth:`alpha` evaluates the same mask in numpy as the renderer's nodes, so a test can
+    trace a sun ray through the card and know whether it meets a leaf."""
+
+    origin: tuple
+    axis_u: tuple
+    axis_v: tuple
+    cell: float = 0.2
+    semi_axes: tuple = (0.45, 0.3)
+    angles_deg: tuple = (35.0, -55.0)
+    offset: tuple = (0.5, 0.5)
+
+    def lattices(self):
+        """Per lattice: (shift in cells (du, dv), cos, sin of its leaves' angle)."""
+        out = []
+        for k, ang in enumerate(self.angles_deg):
+            a = np.radians(ang)
+            out.append(((k * self.offset[0], k * self.offset[1]), float(np.cos(a)), float(np.sin(a))))
+        return out
+
+    def alpha(self, points) -> np.ndarray:
+        """Whether each point (..., 3; object coordinates, on the card's plane) lies on a leaf."""
+        d = np.asarray(points, np.float64) - np.asarray(self.origin, np.float64)
+        u = d @ np.asarray(self.axis_u, np.float64) / self.cell
+        v = d @ np.asarray(self.axis_v, np.float64) / self.cell
+        a, b = self.semi_axes
+        on = np.zeros(u.shape, bool)
+        for (du, dv), c, s in self.lattices():
+            fu = np.mod(u + du, 1.0) - 0.5
+            fv = np.mod(v + dv, 1.0) - 0.5
+            r1, r2 = c * fu + s * fv, -s * fu + c * fv
+            on |= (r1 / a) ** 2 + (r2 / b) ** 2 < 1.0
+        return on
+
+
+@dataclass
 class Material:
     """Principled BSDF parameters (Blender / glTF metallic-roughness model)."""
 
@@ -76,7 +136,8 @@ class Material:
     transmission: float = 0.0
     ior: float = 1.45
     specular: float = 0.5          # Principled "Specular IOR Level"; 0 = Lambertian diffuse
-    texture: CheckerTexture | BandsTexture | NoiseTexture | None = None   # replaces base_color when given
+    texture: CheckerTexture | BandsTexture | NoiseTexture | BrickTexture | None = None   # replaces base_color
+    alpha: LeafMask | None = None       # a leaf-alpha cut-out: transparent (a Transparent BSDF) between the leaves
     emission: tuple = (0.0, 0.0, 0.0)   # emitted radiance (linear RGB, the envmap's units); > 0 makes a light
 
     def __post_init__(self):

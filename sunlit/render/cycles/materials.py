@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import bpy
 
+from sunlit.render.cycles.foliage import brick_colour, cut_out
+
 
 def principled_material(name, material):
     """A Principled BSDF material; a :class:`CheckerTexture` or
@@ -23,12 +25,17 @@ def principled_material(name, material):
         bsdf.inputs["Emission Strength"].default_value = 1.0
     if material.texture is not None:
         _base_colour_texture(mat.node_tree, bsdf, material.texture)
+    if material.alpha is not None:
+        cut_out(mat, bsdf, material.alpha)
     return mat
 
 
 def _base_colour_texture(nt, bsdf, texture):
     """Checker squares, or wood-like bands along y from a distorted wave."""
-    from sunlit.scene.description import CheckerTexture, NoiseTexture
+    from sunlit.scene.description import BrickTexture, CheckerTexture, NoiseTexture
+    if isinstance(texture, BrickTexture):
+        brick_colour(nt, bsdf, texture)
+        return
     tc = nt.nodes.new("ShaderNodeTexCoord")
     if isinstance(texture, CheckerTexture):
         tex = nt.nodes.new("ShaderNodeTexChecker")

@@ -6,6 +6,7 @@ from __future__ import annotations
 import bpy
 
 from sunlit.errors import ParameterError
+from sunlit.render.cycles.foliage import TRANSPARENT_BOUNCES
 from sunlit.render.cycles.session import quiet_blender
 
 
@@ -58,6 +59,7 @@ def configure_render(sc, settings, film_transparent=True):
             sc.cycles.denoising_quality = "FAST"
             sc.cycles.denoising_prefilter = "FAST"
     sc.cycles.max_bounces = settings.max_bounces
+    sc.cycles.transparent_max_bounces = TRANSPARENT_BOUNCES    # leaf cut-outs (foliage.py): a canopy's cards
     sc.render.film_transparent = film_transparent
     if settings.region is not None:
         set_region(sc, settings.region)
