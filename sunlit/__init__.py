@@ -574,7 +574,7 @@ def make_benchmark(out, *, progress: bool = False, **options) -> dict:
     from sunlit.bench.make import make_benchmark as run
     return _with_run(req, run(req.out, req.cases, seed=req.seed, kind=req.kind, res=req.res, samples=req.samples,
                               meshes_dir=req.meshes, progress=progress, probe_sun=req.probe_sun,
-                              profile=req.profile))
+                              profile=req.profile, views=req.views))
 
 
 @_with_options(_options.BENCH_RUN, skip=("dir",))
@@ -616,7 +616,7 @@ def run_benchmark(folder, *, progress: bool = False, **options) -> dict:
     from sunlit.io.run_record import run_record
     record = run_record(options=req)                    # its inputs: the cases' scene files (not the results)
     return run(req.dir, req.method, req.mode, samples=req.samples, limit=req.limit, jobs=req.jobs, fresh=req.fresh,
-               progress=progress, options=req.options, tag=req.tag, run=record)
+               progress=progress, options=req.options, tag=req.tag, run=record, probe=req.probe)
 
 
 # ---------------------------------------------------------------------------

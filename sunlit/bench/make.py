@@ -124,7 +124,7 @@ def identity_checks(sf) -> dict:
             "shading_split_ok": bool(split.max() <= 1e-5)}
 
 
-PROFILES = ("dev", "wide")
+PROFILES = ("dev", "wide", "foliage")
 #: Draws of one case before ``bench make`` gives up on it (each a new random stream, :func:`draw_case`).
 MAX_ATTEMPTS = 20
 
@@ -258,16 +258,19 @@ def _write_case(tmp: Path, index: int, seed: int, kind: str, res: int, samples: 
 
 def make_benchmark(out, cases: int, seed: int = 0, kind: str = "indoor", res: int = 512,
                    samples: int = 32, meshes_dir=None, progress: bool = True, probe_sun: bool = False,
-                   profile: str = "dev") -> dict:
-    """``cases`` cases of ``kind`` in ``out`` (the module docstring); ``probe_sun``: each envmap
+                   profile: str = "dev", views: int = 12) -> dict:
+    """``cases`` cases of ``kind`` in ``out`` (the module docstring); ``views``: a multiview case's
+    photos; ``probe_sun``: each envmap
     shows the sun's disk (indoor and outdoor kinds); ``profile`` ``"wide"``: the test profile of
     :mod:`sunlit.bench.wide` (indoor and outdoor kinds). Returns the summary."""
     out = Path(out)
     if profile not in PROFILES:
-        raise ParameterError(f"--profile must be dev or wide, got {profile!r}")
+        raise ParameterError(f"--profile must be one of {', '.join(PROFILES)}, got {profile!r}")
     if profile == "wide" and kind not in ("indoor", "outdoor", "outdoor-wild"):
         raise ParameterError(f"--profile wide: only indoor, outdoor and outdoor-wild cases have a wide profile, "
                              f"not --kind {kind}")
+    if profile == "foliage" and kind != "multiview":
+        raise ParameterError(f"--profile foliage: only multiview cases have a foliage profile, not --kind {kind}")
     if cases < 1:
         raise ParameterError(f"--cases must be at least 1, got {cases}")
     if res < 32:
@@ -283,15 +286,15 @@ def make_benchmark(out, cases: int, seed: int = 0, kind: str = "indoor", res: in
         raise ParameterError(f"{out}: exists and is not a folder")
     with kept_once_a_case_is_made(out, out / "objects") as case_made:   # nothing made: nothing left
         return _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress, case_made, probe_sun,
-                         profile)
+                         profile, views)
 
 
 def _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress, case_made,
-              probe_sun=False, profile="dev") -> dict:
+              probe_sun=False, profile="dev", views=12) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     from tqdm import tqdm
     if kind == "multiview":
-        return _make_multiview(out, cases, seed, res, samples, progress, case_made)
+        return _make_multiview(out, cases, seed, res, samples, progress, case_made, views, profile)
     objects = prepare_objects(out, meshes_dir)
     failed_checks = []
 
@@ -305,8 +308,10 @@ def _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress, case_m
     return {"folder": str(out), "made": made, "kept": kept, "identity_check_failures": failed_checks}
 
 
-def _make_multiview(out, cases, seed, res, samples, progress, case_made, views: int = 12) -> dict:
-    """``--kind multiview`` (:mod:`sunlit.bench.multiview`): ``views`` photos per case and their layers."""
+def _make_multiview(out, cases, seed, res, samples, progress, case_made, views: int = 12,
+                    profile: str = "dev") -> dict:
+    """``--kind multiview`` (:mod:`sunlit.bench.multiview`): ``views`` photos per case and their layers;
+    ``profile`` "foliage": with the casters the proxy lacks (:mod:`sunlit.bench.casters`)."""
     from tqdm import tqdm
 
     from sunlit.bench.multiview import make_multiview_case
@@ -315,7 +320,7 @@ def _make_multiview(out, cases, seed, res, samples, progress, case_made, views: 
     def one(i, case_dir):
         bar = tqdm(total=views, desc=f"bench make {case_dir.name}", unit="view", disable=not progress)
         try:
-            checks = make_multiview_case(case_dir, i, seed, res, samples, views, progress=bar.update)
+            checks = make_multiview_case(case_dir, i, seed, res, samples, views, progress=bar.update, profile=profile)
         finally:
             bar.close()
         if not checks["indirect_ok"]:

@@ -111,24 +111,72 @@ def sky_direct(spec: SyntheticScene, samples: int) -> np.ndarray:
     return render_scene(scene).extra["Diffuse Direct"][..., :3]
 
 
+def sun_direct(spec: SyntheticScene, samples: int) -> np.ndarray:
+    """The Diffuse Direct pass of the sun alone, no bounces (as ``shading_sun``)."""
+    from sunlit.render import render_scene
+    scene = room_scene(spec, sky=False, lamps=False, settings=RenderSettings(
+        samples=samples, seed=spec.seed, denoise=False, max_bounces=0, transparent_film=False,
+        passes=("diffuse_direct",)))
+    return render_scene(scene).extra["Diffuse Direct"][..., :3]
+
+
+def foliage_courtyard(rng, width, height, samples, views):
+    """``--profile foliage``: a courtyard of :func:`random_courtyard` (its draws unchanged) with the casters
+    the proxy lacks (:func:`sunlit.bench.casters.add_casters`), the sun turned to within 20 degrees of
+    the arc's middle (behind the cameras, the building between it and the courtyard). Returns (spec,
+    placements, the courtyard alone: what a proxy can hold, extra)."""
+    from sunlit.bench.casters import add_casters
+    spec, placements = random_courtyard(rng, width, height, samples, views)
+    centre = np.array([0.2, 1.0, 0.7])
+    mid = np.asarray(placements[len(placements) // 2][0]) - centre
+    radius = float(np.hypot(mid[0], mid[1]))
+    s = spec.sun_direction_room()
+    e, a = np.arcsin(s[2]), np.arctan2(mid[1], mid[0]) + np.radians(rng.uniform(-20, 20))
+    spec = dataclasses.replace(spec, sun_dir_room=(np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)))
+    full, extra = add_casters(spec, rng, centre, radius)
+    proxy = dataclasses.replace(full, boxes=extra["proxy_boxes"], cards=[])
+    return full, placements, proxy, extra
+
+
 def make_multiview_case(case_dir: Path, index: int, seed: int, res: int, samples: int, views: int = 12,
-                        progress=None) -> dict:
-    """Render one multi-view case into ``case_dir`` (complete or not at all: :func:`write_complete`).
-    Returns its checks."""
+                        progress=None, profile: str = "dev") -> dict:
+    """Render one multi-view case into ``case_dir`` (complete or not at all: :func:`write_complete`);
+    ``profile`` "foliage": :func:`foliage_courtyard`. Returns its checks."""
     return write_complete(case_dir, lambda tmp: _write_multiview_case(tmp, index, seed, res, samples, views,
-                                                                      progress))
+                                                                      progress, profile))
+
+
+def _room_points(sf, vs) -> np.ndarray:
+    """The room-frame point of every pixel (H x W x 3) from the true depth (0 where the sky is)."""
+    M = vs.world_to_camera()
+    X = sf.camera.unproject(sf.camera.pixel_grid().reshape(-1, 2), sf.depth.reshape(-1))
+    return ((X - M[:3, 3]) @ M[:3, :3]).reshape(*sf.depth.shape, 3)
 
 
 def _write_multiview_case(tmp: Path, index: int, seed: int, res: int, samples: int, views: int,
-                          progress) -> dict:
+                          progress, profile: str = "dev") -> dict:
     rng = np.random.default_rng([seed, index, 13])
     width, height = res, res * 3 // 4
-    spec, placements = random_courtyard(rng, width, height, samples, views)
+    proxy = extra = None
+    if profile == "foliage":
+        spec, placements, proxy, extra = foliage_courtyard(rng, width, height, samples, views)
+    else:
+        spec, placements = random_courtyard(rng, width, height, samples, views)
     (tmp / "photos").mkdir(parents=True)
-    cams, worst = [], 0.0
+    cams, worst, seen_building, building_shadow = [], 0.0, 0, 0
     for k, placement in enumerate(placements):
         vs = view_spec(spec, placement)
         sf = render_scene_folder(vs)
+        if proxy is not None:
+            from sunlit.bench.casters import sun_blocked
+            S_proxy = np.where(sf.depth[..., None] > 0, sun_direct(view_spec(proxy, placement), max(64, samples)),
+                               0.0).astype(np.float32)
+            b = extra["building"]
+            P = _room_points(sf, vs)[sf.depth > 0]
+            local = np.abs(b.to_local(P)) <= np.asarray(b.size) / 2 + 0.02
+            seen_building += int(np.all(local, axis=1).sum())
+            ground = np.abs(P[:, 2]) < 1e-3
+            building_shadow += int(sun_blocked(P[ground], spec.sun_direction_room(), [b]).sum())
         S_sky = np.where(sf.depth[..., None] > 0, sky_direct(vs, max(64, samples)), 0.0).astype(np.float32)
         S_ind = (sf.shading - sf.shading_sun - S_sky).astype(np.float32)
         worst = max(worst, float(-S_ind.min()))
@@ -136,6 +184,8 @@ def _write_multiview_case(tmp: Path, index: int, seed: int, res: int, samples: i
         write_scene_folder(tmp / "truth" / name, sf, image_format="exr")
         write_exr(tmp / "truth" / name / "sky.exr", S_sky)
         write_exr(tmp / "truth" / name / "indirect.exr", S_ind)
+        if proxy is not None:
+            write_exr(tmp / "truth" / name / "shading_sun_proxy.exr", S_proxy)
         write_image(tmp / "photos" / f"{name}.png", np.clip(sf.image, 0, 1))
         if k == 0:
             write_exr(tmp / "probe.exr", sf.envmap)
@@ -146,9 +196,20 @@ def _write_multiview_case(tmp: Path, index: int, seed: int, res: int, samples: i
     atomic_write_json(tmp / "cameras.json", {"frame": "world: +Z up, metres", "views": cams})
     # S_ind = S - S_sun - S_sky is a difference of noisy passes: slightly negative where they disagree
     checks = {"indirect_min": -worst, "indirect_ok": worst < 0.1}
+    casters = None
+    if extra is not None:
+        checks.update(building_pixels_seen=seen_building, building_shadow_ground_pixels=building_shadow)
+        b = extra["building"]
+        casters = {"ground": extra["ground"], "trees": [{"trunk_base": list(t.center[:2]), "cards": len(c)}
+                                                        for t, c in extra["trees"]],
+                   "poles_and_wires": len(extra["wires"]), "building": {"center": list(b.center), "size": list(b.size),
+                                                                       "yaw_deg": b.yaw_deg},
+                   "in_the_proxy": "the back and side walls, steps, pillar and pergola "
+                                   "(truth/VIEW/shading_sun_proxy.exr: the sun with those alone)"}
     atomic_write_json(tmp / "case.json", {
         "index": index, "seed": seed, "kind": "multiview", "size": [width, height], "samples": samples,
-        "views": len(placements), "sun_direction_world": list(spec.sun_direction_room()),
+        "views": len(placements), "profile": profile, **({"casters": casters} if casters else {}),
+        "sun_direction_world": list(spec.sun_direction_room()),
         "sun_irradiance_rgb": spec.sun_irradiance_rgb().tolist(),
         "sky": {"model": "perez", "turbidity": spec.sky_turbidity, "zenith_radiance": list(spec.sky_zenith)},
         "probe": {"file": "probe.exr", "frame": "camera space of view_00",
@@ -157,4 +218,4 @@ def _write_multiview_case(tmp: Path, index: int, seed: int, res: int, samples: i
     return checks
 
 
-__all__ = ["make_multiview_case", "random_courtyard", "sky_direct", "view_spec"]
+__all__ = ["foliage_courtyard", "make_multiview_case", "random_courtyard", "sky_direct", "sun_direct", "view_spec"]

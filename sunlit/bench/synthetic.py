@@ -31,9 +31,11 @@ from sunlit.geometry.placement import Placement, placement_matrix
 from sunlit.io.scene_folder import SceneFolder
 from sunlit.scene.description import (
     BandsTexture,
+    BrickTexture,
     CheckerTexture,
     Envmap,
     GradientSky,
+    LeafMask,
     Material,
     Mesh,
     NoiseTexture,
@@ -77,6 +79,41 @@ class Box:
 
 
 @dataclass
+class Card:
+    """A foliage card: the rectangle ``origin + s axis_u + t axis_v`` (0 <= s <= size[0], 0 <= t <= size[1];
+    room frame, the axes orthonormal), Lambertian ``albedo`` on its leaves, transparent between them
+    (``mask``, a :class:`LeafMask` in the card's own axes)."""
+    origin: tuple
+    axis_u: tuple
+    axis_v: tuple
+    size: tuple
+    albedo: tuple = (0.15, 0.3, 0.08)
+    mask: LeafMask | None = None
+
+    def corners(self) -> np.ndarray:
+        o, u, v = (np.asarray(x, float) for x in (self.origin, self.axis_u, self.axis_v))
+        return np.array([o, o + self.size[0] * u, o + self.size[0] * u + self.size[1] * v, o + self.size[1] * v])
+
+    def hit(self, origins, dirs):
+        """Where each ray ``origins + t dirs`` (t > 0, room frame) meets the card's rectangle: (hits,
+        points); a ray parallel to it misses."""
+        o, u, v = (np.asarray(x, float) for x in (self.origin, self.axis_u, self.axis_v))
+        n = np.cross(u, v)
+        dn = np.asarray(dirs, float) @ n
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = ((o - np.asarray(origins, float)) @ n) / dn
+        P = np.asarray(origins, float) + np.nan_to_num(t)[..., None] * dirs
+        a, b = (P - o) @ u, (P - o) @ v
+        inside = (np.abs(dn) > 1e-9) & (t > 1e-6) & (a >= 0) & (a <= self.size[0]) & (b >= 0) & (b <= self.size[1])
+        return inside, P
+
+    def blocks(self, origins, dirs) -> np.ndarray:
+        """Whether each ray meets a leaf of the card (its rectangle, and the mask's alpha there)."""
+        inside, P = self.hit(origins, dirs)
+        return inside & (self.mask.alpha(P) if self.mask is not None else True)
+
+
+@dataclass
 class SyntheticScene:
     width: int = 320
     height: int = 240
@@ -88,8 +125,9 @@ class SyntheticScene:
     floor_albedo: tuple = (0.55, 0.42, 0.30)
     floor_albedo2: tuple = (0.30, 0.22, 0.16)   # second checker colour
     floor_checker_size: float = 0.5
-    floor_texture: str = "tiles"             # "tiles" (checker), "wood" (bands), "noise" (stone), "plain"
+    floor_texture: str = "tiles"             # "tiles" (checker), "wood" (bands), "noise" (stone), "paving", "plain"
     boxes: list = field(default_factory=list)
+    cards: list = field(default_factory=list)    # foliage cards (:class:`Card`): leaf-alpha cut-outs
     lamps: list = field(default_factory=list)    # [(position_room, power_w, colour)]
     portals: list = field(default_factory=list)  # [(centre_room, size_xy, normal_room)] window portals
     sun_dir_room: tuple | None = None        # overrides elevation/azimuth when given
@@ -218,6 +256,12 @@ def lambert(color, texture=None) -> Material:
     return Material(base_color=color, roughness=1.0, specular=0.0, texture=texture)
 
 
+def paving(color1, color2, slab: float) -> BrickTexture:
+    """Paving slabs ``slab`` x 0.7 ``slab`` scene units in dark mortar, on the floor's plane."""
+    return BrickTexture(color1, color2, mortar=(0.25, 0.24, 0.22), brick_width=slab, row_height=0.7 * slab,
+                        mortar_size=0.02, plane="xy")
+
+
 def floor_material(spec: SyntheticScene) -> Material:
     """Checker tiles, wood-like bands, or plain (``spec.floor_texture``)."""
     tex = None
@@ -227,6 +271,8 @@ def floor_material(spec: SyntheticScene) -> Material:
         tex = BandsTexture(spec.floor_albedo, spec.floor_albedo2, band_size=spec.floor_checker_size)
     elif spec.floor_texture == "noise":
         tex = NoiseTexture(spec.floor_albedo, spec.floor_albedo2, scale_size=spec.floor_checker_size)
+    elif spec.floor_texture == "paving":
+        tex = paving(spec.floor_albedo, spec.floor_albedo2, spec.floor_checker_size)
     return lambert(spec.floor_albedo, tex)
 
 
@@ -244,6 +290,9 @@ def room_scene(spec: SyntheticScene, sky: bool = True, lamps: bool = True, camer
     scenery += [SceneObject(mesh=box_mesh(b.center, b.size, b.yaw_deg), transform=M,
                             material=lambert(b.albedo, b.texture))
                 for b in spec.boxes]
+    scenery += [SceneObject(mesh=Mesh(c.corners(), [(0, 1, 2, 3)]), transform=M,
+                            material=Material(base_color=c.albedo, roughness=1.0, specular=0.0, alpha=c.mask))
+                for c in spec.cards]
     lights = [PointLight(position=spec.to_cam(pos), power_w=power, color=colour, radius=0.05)
               for pos, power, colour in (spec.lamps if lamps else [])]
     up = M[:3, :3] @ np.array([0.0, 0.0, 1.0])

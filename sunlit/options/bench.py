@@ -10,7 +10,7 @@ from sunlit.options.schema import Option, OptionGroup, number, same_value
 from sunlit.validate import MAX_SAMPLES, MAX_SEED
 
 KINDS = ("indoor", "outdoor", "outdoor-wild", "scan", "multiview", "real")
-RUN_METHODS = ("projective", "outdoor", "envmap", "texture", "lights")
+RUN_METHODS = ("projective", "outdoor", "envmap", "texture", "lights", "rich-intrinsics")
 
 OUT = Option("out", kind="path", positional=True, required=True, type="Path", output=True,
              help="benchmark folder to create or extend")
@@ -34,25 +34,29 @@ MAKE_SAMPLES = Option("samples", kind="int", type="int | None", check=number(1, 
                       help="path-tracing samples (denoised); default 32, scans 16")
 FRAMES = Option("frames", kind="int", default=40, type="int", check=number(1, 10_000, integer=True),
                 help="scans: frames on the walk-through (plus up to 3 looking at the sun through the window)")
+VIEWS = Option("views", kind="int", default=12, type="int", check=number(2, 100, integer=True),
+               help="multiview: photos per case, in an arc of 50-80 deg")
 MESHES = Option("meshes", kind="path", metavar="DIR", type="Path | None",
                 help="extra meshes to insert (OBJ/PLY/STL/glTF)")
 PROBE_SUN = Option("probe_sun", kind="bool", default=False, type="bool",
                    help="indoor and outdoor: each envmap.exr shows the sun's disk (0.53 deg, the case's sun "
                         "irradiance) as a light probe shot in sunlight does; gt/envmap_without_sun.exr keeps the "
                         "render without it")
-PROFILES = ("dev", "wide")
+PROFILES = ("dev", "wide", "foliage")
 _WIDE = ("rooms 2-12 m, 0-3 windows 0.5-2.4 m high with sills at 0-1.2 m, skylights, plain or textured walls, tiled, "
          "wooden or carpet floors, furniture and clutter off the room's axes, field of view 35-100 deg, tilted and "
          "rolled cameras; outdoors streets and courtyards, trees, partly cloudy skies")
 PROFILE = Option("profile", choices=PROFILES, default="dev", type="str", help=(
     f"dev: the development set's ranges (every estimator is tuned on them); wide (indoor and outdoor kinds): a test "
     f"profile drawn outside them ({_WIDE}). Make the wide set once with --seed 90210 and use it only to measure a "
-    f"finished change"))
+    f"finished change; foliage (multiview kind): casters the reconstruction's proxy lacks - two trees of "
+    f"leaf-alpha cards, poles with wires, a building behind the cameras in no view - on gravel, grass or paving "
+    f"before brick facades, the sun behind the cameras (docs/SPEC.md, \"A multi-view benchmark case\")"))
 PHOTOS = Option("photos", kind="path", metavar="DIR", type="Path | None",
                 help="real: the folder of photos and their annotations (annotations.json, or one "
                      "annotations-GROUP.json per annotator); default the repository's experiments/data/real_photos")
 #: ``sunlit bench make`` in the command line's order.
-BENCH_MAKE = (OUT, CASES, SEED, KIND, PROFILE, RES, MAKE_SAMPLES, FRAMES, MESHES, PROBE_SUN, PHOTOS)
+BENCH_MAKE = (OUT, CASES, SEED, KIND, PROFILE, RES, MAKE_SAMPLES, FRAMES, VIEWS, MESHES, PROBE_SUN, PHOTOS)
 
 
 class BenchMakeRequest(OptionGroup, options=BENCH_MAKE):
@@ -63,6 +67,11 @@ class BenchMakeRequest(OptionGroup, options=BENCH_MAKE):
         if self.profile == "wide" and self.kind not in ("indoor", "outdoor", "outdoor-wild"):
             raise ParameterError(f"--profile wide: only indoor, outdoor and outdoor-wild cases have a wide profile, "
                                  f"not --kind {self.kind}")
+        if self.profile == "foliage" and self.kind != "multiview":
+            raise ParameterError(f"--profile foliage: only multiview cases have a foliage profile, "
+                                 f"not --kind {self.kind}")
+        if self.views != VIEWS.default and self.kind != "multiview":
+            raise ParameterError(f"--views: only multiview cases have views, not --kind {self.kind}")
         scan = self.kind == "scan"
         self.res = self.res if self.res is not None else (320 if scan else 512)
         self.samples = self.samples if self.samples is not None else (16 if scan else 32)
@@ -76,7 +85,10 @@ DIR = Option("dir", kind="path", positional=True, required=True, type="Path",
              help="benchmark folder made by `sunlit bench make`")
 METHOD = Option("method", choices=RUN_METHODS, default="projective", type="str",
                 help="lights: `sunlit lights` on scan cases (bench make --kind scan), scored for detection, sun "
-                     "direction, positions, intensities and exposures (--mode and --samples unused)")
+                     "direction, positions, intensities and exposures (--mode and --samples unused); rich-intrinsics: "
+                     "`sunlit intrinsics` on multiview cases (bench make --kind multiview), its layers scored against "
+                     "the true ones beside the single view's (results/rich-intrinsics[-noprobe]/; --mode and "
+                     "--samples unused)")
 MODE = Option("mode", choices=("given", "intrinsics", "geometry", "image"), default="given", type="str")
 RUN_SAMPLES = Option("samples", kind="int", default=32, type="int", check=number(1, MAX_SAMPLES, integer=True),
                      help="path-tracing samples per insertion")
@@ -91,6 +103,9 @@ RUN_KIND = Option("kind", choices=("cases", "real"), type="str | None",
 RENDER = Option("render", kind="bool", default=True, flag="--no-render", type="bool",
                 help="real: only the sun's scores, no insertion (by default the bunny is inserted at each photo's "
                      "ground point with --samples samples, at 512 px, for the contact sheet)")
+PROBE = Option("probe", kind="bool", default=True, flag="--no-probe", type="bool",
+               help="rich-intrinsics: without the case's light probe and sun direction (--sky perez --sun auto: the "
+                    "sun from the views' shadows, a Perez sky fitted to the views), the sun's irradiance still given")
 FRESH = Option("fresh", kind="bool", default=False, type="bool",
                help="re-render every case (by default results of an earlier run with the same samples are reused)")
 
@@ -138,7 +153,7 @@ TAGS = {"shadow_refine": lambda v: f"shadow{v}", "calibrate_envmap": lambda v: "
         "user_height_refs": lambda v: "heightrefs", "shadows": lambda v: v, "full_frame": lambda v: "fullframe",
         "adaptive_threshold": lambda v: f"adaptive{v:g}"}
 #: ``sunlit bench run`` in the command line's order.
-BENCH_RUN = (DIR, METHOD, MODE, RUN_KIND, RUN_SAMPLES, LIMIT, JOBS, FRESH, RENDER, *ABLATIONS)
+BENCH_RUN = (DIR, METHOD, MODE, RUN_KIND, RUN_SAMPLES, LIMIT, JOBS, FRESH, RENDER, PROBE, *ABLATIONS)
 SECTIONS = {ABLATION: "ablations (each writes METHOD-MODE-TAG)"}
 
 
@@ -147,6 +162,8 @@ class BenchRunRequest(OptionGroup, options=BENCH_RUN):
     the ablations (:attr:`options`, :attr:`tag`) change one insertion option each."""
 
     def validate(self):
+        if not self.probe and self.method != "rich-intrinsics":
+            raise ParameterError(f"--no-probe: only --method rich-intrinsics takes it, not --method {self.method}")
         for o in ABLATIONS:
             v = getattr(self, o.name)
             if same_value(v, o.default):
