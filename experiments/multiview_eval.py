@@ -25,6 +25,10 @@ auto``): the sun from the views' shadows and the proxy (its error against the tr
 Perez sky fitted to the views' sky pixels, and the layers from those ("method_sky_fit"). The
 benchmark's sky is a Perez sky too: for the sky fit this is the best case.
 
+The harness's ``sunlit bench run DIR --method rich-intrinsics [--no-probe]`` (sunlit.bench.multiview_run)
+scores the same reflectance si-MSE and sun IoU (the lit rule shared: ``lit_mask``) with results.json and the
+layers kept; this script adds the LMSE, (a') and (c), the points' IoU and the irradiance without the card.
+
 Fills docs/benchmarks.md, section "Multi-view rich intrinsics (issue 13; 2026-12-22)" (its layer
 table, the sky fit, the times):
 
@@ -42,6 +46,7 @@ import harness
 import numpy as np
 
 from sunlit.bench.metrics import lmse, si_mse
+from sunlit.bench.multiview_run import iou, lit_mask
 from sunlit.io.images import read_image
 from sunlit.io.scene_folder import load_scene_folder
 from sunlit.lighting.decomposition import decompose
@@ -49,21 +54,6 @@ from sunlit.lighting.multiview.illumination import illumination_at_points, point
 from sunlit.pipelines.rich_intrinsics import IntrinsicsRequest, layers_for_view, run_method
 
 LAYERS = ("reflectance", "total", "sun", "sky", "indirect")
-
-
-def lit_mask(S_sun, cos, valid):
-    """Pixels lit by the sun: the sun layer over its own scale x the true cosine above 0.5."""
-    ratio = np.where(cos > 0.1, S_sun.mean(axis=2) / np.maximum(cos, 1e-3), 0.0)
-    ref = ratio[valid & (cos > 0.1)]
-    if ref.size == 0 or ref.max() <= 0:
-        return np.zeros_like(valid)
-    k = np.median(ref[ref > 0.2 * np.percentile(ref, 99)])
-    return valid & (cos > 0.1) & (ratio > 0.5 * k)
-
-
-def iou(a, b):
-    u = (a | b).sum()
-    return float((a & b).sum() / u) if u else float("nan")
 
 
 def scores(est: dict, truth: dict, mask) -> dict:

@@ -520,8 +520,10 @@ def _run_case_safely(args):
 
 def run_benchmark(root, method: str, mode: str = "given", samples: int = 32, limit: int | None = None,
                   jobs: int = 1, fresh: bool = False, progress: bool = True,
-                  options: dict | None = None, tag: str | None = None, run: dict | None = None) -> dict:
-    """Score ``method`` in ``mode`` on every case of ``root``. ``jobs`` > 1 runs
+                  options: dict | None = None, tag: str | None = None, run: dict | None = None,
+                  probe: bool = True) -> dict:
+    """Score ``method`` in ``mode`` on every case of ``root``; ``rich-intrinsics`` on multiview cases
+    (:mod:`sunlit.bench.multiview_run`, ``probe``: with the case's light probe and sun direction). ``jobs`` > 1 runs
     cases in parallel processes, splitting the cores between them. Results of
     an earlier run with the same samples are reused unless ``fresh``.
     ``options`` are extra InsertRequest fields (an ablation); ``tag`` names
@@ -529,6 +531,9 @@ def run_benchmark(root, method: str, mode: str = "given", samples: int = 32, lim
     record (:func:`sunlit.io.run_record.run_record`), kept in results.json with the cases' scene
     files as its inputs."""
     root = Path(root)
+    if method == "rich-intrinsics":
+        from sunlit.bench.multiview_run import run_multiview_benchmark
+        return run_multiview_benchmark(root, probe=probe, limit=limit, progress=progress, run=run)
     if method not in methods():
         raise ParameterError(f"--method must be one of {', '.join(methods())}, got {method!r}")
     if mode not in MODE_FILES:

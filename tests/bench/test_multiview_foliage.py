@@ -1,0 +1,184 @@
+"""`bench make --kind multiview --profile foliage` (issue 29 item 1) and `bench run --method
+rich-intrinsics` (item 6) on one tiny case (128 x 96, 5 views, 4 samples):
+
+- the ground under the foliage is in shadow in the true sun layer (0 there), found by tracing the sun
+  ray through the cards' leaf masks in numpy, and lit through the holes between the leaves; the sun with
+  the proxy's casters alone (``shading_sun_proxy``) lights it: the proxy geometry holds no foliage;
+- the building behind the cameras is in no view (no true pixel's point lies in it), and its shadow is in
+  a view's true sun layer;
+- the harness writes results.json whose numbers are those recomputed from the layers it saved."""
+import json
+import shutil
+
+import bpy  # noqa: F401  (a hard dependency: fail, do not skip, if it is broken)
+import numpy as np
+import pytest
+
+from sunlit.bench.metrics import si_mse
+from sunlit.bench.multiview import foliage_courtyard, make_multiview_case, view_spec
+from sunlit.cli import main
+from sunlit.io.images import read_image
+from sunlit.io.scene_folder import load_scene_folder
+
+RES, VIEWS = 128, 5
+OFFSETS = [(dx, dy) for dx in (-0.4, 0.5, 1.4) for dy in (-0.4, 0.5, 1.4)]   # a pixel and its filter's reach
+
+
+@pytest.fixture(scope="module")
+def case(tmp_path_factory):
+    root = tmp_path_factory.mktemp("mvfoliage")
+    checks = make_multiview_case(root / "case_000", 0, 5, RES, 4, VIEWS, profile="foliage")
+    rng = np.random.default_rng([5, 0, 13])
+    spec, placements, proxy, extra = foliage_courtyard(rng, RES, RES * 3 // 4, 4, VIEWS)
+    return root, checks, spec, placements, extra
+
+
+def _ground_rays(vs, offsets):
+    """Per offset: the ground point (z = 0, room frame) each pixel's ray through (col + dx, row + dy)
+    meets (nan where it goes up)."""
+    cam, M = vs.camera(), vs.world_to_camera()
+    C = np.asarray(vs.camera_position, float)
+    out = []
+    for dx, dy in offsets:
+        px = np.stack(np.meshgrid(np.arange(vs.width) + dx, np.arange(vs.height) + dy), -1).reshape(-1, 2)
+        d = cam.rays(px) @ M[:3, :3]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(d[:, 2] < -1e-6, -C[2] / d[:, 2], np.nan)
+        out.append(C + d * t[:, None])
+    return out
+
+
+def _blocked(P, sun, boxes=(), cards=()):
+    from sunlit.bench.casters import sun_blocked
+    ok = np.all(np.isfinite(P), axis=1)
+    hit = np.zeros(len(P), bool)
+    hit[ok] = sun_blocked(P[ok], sun, boxes, cards)
+    return hit, ok
+
+
+def _view_maps(root, k):
+    d = root / "case_000" / "truth" / f"view_{k:02d}"
+    tf = load_scene_folder(d)
+    return tf, read_image(d / "shading_sun_proxy.exr")
+
+
+def test_foliage_shadows_are_in_the_truth_and_not_in_the_proxy(case):
+    root, _, spec, placements, extra = case
+    sun = spec.sun_direction_room()
+    cards = spec.cards
+    under, holes = [], []
+    for k, pl in enumerate(placements):
+        vs = view_spec(spec, pl)
+        tf, S_proxy = _view_maps(root, k)
+        E_cos = spec.sun_irradiance_rgb().mean() * sun[2] / np.pi          # the ground's normal is +Z
+        pts = _ground_rays(vs, OFFSETS)
+        C = np.asarray(vs.camera_position, float)
+        leaf, free, seen = [], [], []
+        for P in pts:
+            by_leaf, ok = _blocked(P, sun, cards=cards)
+            by_box, _ = _blocked(P, sun, boxes=spec.boxes)
+            leaf.append(by_leaf & ~by_box & ok)
+            free.append(~by_leaf & ~by_box & ok)
+            to_cam = np.zeros(len(P), bool)                 # the camera sees the ground there (no card, no box)
+            for c in cards:
+                to_cam[ok] |= c.blocks(P[ok], C - P[ok])
+            seen.append(ok & ~to_cam)
+        ground = (np.abs(tf.normal.reshape(-1, 3) @ vs.up_cam() - 1) < 1e-3) & (tf.depth.reshape(-1) > 0)
+        sel_u = ground & np.all(leaf, 0) & np.all(seen, 0)
+        sel_h = ground & np.all(free, 0) & np.all(seen, 0)
+        Ss, Sp = tf.shading_sun.reshape(-1, 3).mean(1) / E_cos, S_proxy.reshape(-1, 3).mean(1) / E_cos
+        under.append((Ss[sel_u], Sp[sel_u]))
+        holes.append(Ss[sel_h])
+    s_u = np.concatenate([u for u, _ in under])
+    p_u = np.concatenate([p for _, p in under])
+    assert s_u.size >= 30, "too few ground pixels under the foliage to test"
+    # under the leaves: the true sun visibility is 0; the proxy's casters alone leave them in sun
+    assert np.median(s_u) < 0.01 and np.percentile(s_u, 95) < 0.1
+    assert np.percentile(p_u, 5) > 0.9
+    # the ground beyond every caster is fully lit (E cos / pi), so 0 above is the leaves' doing
+    lit = np.concatenate(holes)
+    assert lit.size > 100 and abs(np.median(lit) - 1) < 0.05
+
+
+def test_the_building_behind_the_cameras_shadows_a_view_and_is_in_none(case):
+    root, checks, spec, placements, extra = case
+    b = extra["building"]
+    sun = spec.sun_direction_room()
+    others = [x for x in spec.boxes if x is not b]
+    assert checks["building_pixels_seen"] == 0
+    shadowed = []
+    for k, pl in enumerate(placements):
+        vs = view_spec(spec, pl)
+        tf, S_proxy = _view_maps(root, k)
+        M = vs.world_to_camera()
+        m = tf.depth > 0
+        X = tf.camera.unproject(tf.camera.pixel_grid()[m], tf.depth[m])
+        local = np.abs(b.to_local((X - M[:3, 3]) @ M[:3, :3])) <= np.asarray(b.size) / 2 + 0.05
+        assert not np.all(local, axis=1).any(), f"view {k} sees the building"
+        E_cos = spec.sun_irradiance_rgb().mean() * sun[2] / np.pi
+        sel = np.ones(vs.width * vs.height, bool)
+        for P in _ground_rays(vs, OFFSETS):
+            by_b, ok = _blocked(P, sun, boxes=[b])
+            by_o, _ = _blocked(P, sun, boxes=others, cards=spec.cards)
+            sel &= by_b & ~by_o & ok
+        sel &= (tf.depth.reshape(-1) > 0) & (np.abs(tf.normal.reshape(-1, 3) @ vs.up_cam() - 1) < 1e-3)
+        shadowed.append((tf.shading_sun.reshape(-1, 3).mean(1)[sel] / E_cos,
+                         S_proxy.reshape(-1, 3).mean(1)[sel] / E_cos))
+    s = np.concatenate([a for a, _ in shadowed])
+    p = np.concatenate([q for _, q in shadowed])
+    assert s.size >= 50
+    assert np.percentile(s, 95) < 0.02           # in the building's shadow in the truth
+    assert np.percentile(p, 5) > 0.9             # and lit with the proxy's casters alone
+
+
+def _lit(S, cos, valid):
+    """The documented rule, written again: S / cos over its scale (the median above a fifth of its
+    99th percentile) above 0.5, where cos > 0.1."""
+    r = np.where(cos > 0.1, S.mean(axis=2) / np.maximum(cos, 1e-3), 0.0)
+    ref = r[valid & (cos > 0.1)]
+    k = np.median(ref[ref > 0.2 * np.percentile(ref, 99)])
+    return valid & (cos > 0.1) & (r > 0.5 * k)
+
+
+def test_bench_run_rich_intrinsics_scores_are_those_of_its_saved_layers(case, tmp_path, capsys):
+    root = tmp_path / "bench"
+    shutil.copytree(case[0] / "case_000", root / "case_000")
+    assert main(["bench", "run", str(root), "--method", "rich-intrinsics", "--no-progress"]) == 0
+    out = root / "results" / "rich-intrinsics"
+    res = json.loads((out / "results.json").read_text())
+    assert (out / "results.md").is_file() and len(res["views"]) == 3
+    E = np.mean(json.loads((root / "case_000" / "case.json").read_text())["sun_irradiance_rgb"])
+    ratios = []
+    for row in res["views"]:
+        d = out / "layers" / "case_000" / row["view"].rsplit(".", 1)[0]
+        tf = load_scene_folder(root / "case_000" / "truth" / row["view"].rsplit(".", 1)[0])
+        valid = tf.depth > 0
+        cos = np.clip(tf.normal @ np.asarray(tf.lighting["sun_direction"]), 0, None)
+        truth_lit = valid & (cos > 0.1) & (tf.shading_sun.mean(axis=2) > 0.5 * E * cos / np.pi)
+        for meth, R, S in (("method", "reflectance.exr", "sun.exr"),
+                           ("single_view", "single_view_reflectance.exr", "single_view_sun.exr")):
+            R_est, S_est = read_image(d / R), read_image(d / S)
+            assert row[meth]["reflectance_si_mse"] == pytest.approx(si_mse(R_est, tf.albedo, valid), rel=1e-5)
+            lit = _lit(S_est, cos, valid)
+            want = (lit & truth_lit).sum() / (lit | truth_lit).sum()
+            assert row[meth]["sun_iou"] == pytest.approx(want, abs=1e-9)
+        ratios.append(row["method"]["reflectance_si_mse"] / row["single_view"]["reflectance_si_mse"])
+        assert 0 <= row["proxy_bound_sun_iou"] <= 1 and row["missing_shadow_share"] > 0
+    assert res["summary"]["reflectance_ratio"] == pytest.approx(
+        np.median([r["method"]["reflectance_si_mse"] for r in res["views"]])
+        / np.median([r["single_view"]["reflectance_si_mse"] for r in res["views"]]), rel=1e-9)
+    assert min(ratios) > 0
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["bench", "make", "OUT", "--kind", "indoor", "--profile", "foliage"], "--profile foliage"),
+    (["bench", "run", "DIR", "--method", "projective", "--no-probe"], "--no-probe"),
+    (["bench", "make", "OUT", "--kind", "outdoor", "--views", "5"], "--views"),
+])
+def test_foliage_and_probe_options_refused_elsewhere(tmp_path, capsys, argv, message):
+    argv = [str(tmp_path / a) if a in ("OUT", "DIR") else a for a in argv]
+    (tmp_path / "DIR").mkdir()
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not (tmp_path / "OUT").exists()
