@@ -86,26 +86,54 @@ def multiview_cases(root: Path) -> list:
                   and json.loads((p / "case.json").read_text()).get("kind") == "multiview")
 
 
+def _reconstruct_once(case: Path, model_dir: Path) -> list:
+    """COLMAP on the case's photos once, its model kept in ``model_dir`` (``--colmap`` for the method's
+    run): the names of the registered views, sorted."""
+    from sunlit.estimation.reconstruction import photo_paths, structure_from_motion, write_colmap_model
+    from sunlit.options import IntrinsicsRequest
+    d = IntrinsicsRequest(photos=case / "photos", output=Path("/nonexistent"))
+    rec = structure_from_motion(photo_paths(case / "photos"), read_image, max_size=d.max_size, threads=d.sfm_threads)
+    write_colmap_model(rec, model_dir)
+    return sorted(v.name for v in rec.views)
+
+
 def score_case(case: Path, probe: bool, out_dir: Path) -> list:
-    """Run the method on ``case`` and score its three views; their layers go to ``out_dir/layers``."""
+    """Run the method on ``case`` and score three of its registered views (the first, middle and last);
+    their layers go to ``out_dir/layers``. The reference view is the first registered: the probe (shot in
+    view_00's camera space) is turned into its camera space by the true cameras, the sun's direction is
+    its truth's."""
+    import tempfile
+
     from sunlit.lighting.decomposition import decompose
+    from sunlit.lighting.envmap.equirect import rotate_envmap
     from sunlit.options import IntrinsicsRequest
     from sunlit.pipelines.rich_intrinsics import run_method
     cams = json.loads((case / "cameras.json").read_text())["views"]
-    names = [c["name"] for c in cams]
-    score_views = [names[0], names[len(names) // 2], names[-1]]
-    t0, _ = truth_of(case, names[0])
-    E = np.asarray(t0.lighting["sun_irradiance"], np.float64)
-    req = IntrinsicsRequest(photos=case / "photos", output=Path("/nonexistent"),
-                            envmap=case / "probe.exr" if probe else None,
-                            sun_dir=tuple(t0.lighting["sun_direction"]) if probe else None,
-                            views=tuple(score_views), sun_irradiance=tuple(E), progress=False)
-    t = time.perf_counter()
-    st = run_method(req, read_image(case / "probe.exr") if probe else None)
-    seconds = time.perf_counter() - t
+    W2C = {c["name"]: np.asarray(c["world_to_camera"], np.float64) for c in cams}
+    t_start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="sunlit-mv-") as td:
+        registered = _reconstruct_once(case, Path(td) / "sparse")
+        if len(registered) < 2:
+            raise InputFileError(f"{case.name}: only {len(registered)} view(s) registered")
+        score_views = [registered[0], registered[len(registered) // 2], registered[-1]]
+        ref = registered[0]
+        tr, _ = truth_of(case, ref)
+        E = np.asarray(tr.lighting["sun_irradiance"], np.float64)
+        env = None
+        if probe:
+            env = read_image(case / "probe.exr")
+            if ref != cams[0]["name"]:       # view_00's camera space -> the reference view's
+                env = rotate_envmap(env, W2C[ref][:3, :3] @ W2C[cams[0]["name"]][:3, :3].T)
+        req = IntrinsicsRequest(photos=case / "photos", output=Path("/nonexistent"),
+                                envmap=case / "probe.exr" if probe else None,
+                                sun_dir=tuple(tr.lighting["sun_direction"]) if probe else None,
+                                views=tuple(dict.fromkeys(score_views)), sun_irradiance=tuple(E),
+                                reference_view=ref, colmap=Path(td) / "sparse", progress=False)
+        st = run_method(req, env)
+    seconds = time.perf_counter() - t_start
     sun_err = None
-    if not probe:       # the true direction (view_00's camera space) in this run's SfM world
-        sun_true = st.ref.world_to_camera[:3, :3].T @ np.asarray(t0.lighting["sun_direction"])
+    if not probe:       # the true direction (the reference view's camera space) in this run's SfM world
+        sun_true = st.ref.world_to_camera[:3, :3].T @ np.asarray(tr.lighting["sun_direction"])
         sun_err = float(np.degrees(np.arccos(np.clip(st.sun_world @ sun_true, -1, 1))))
     rows = []
     for n in score_views:
@@ -116,7 +144,8 @@ def score_case(case: Path, probe: bool, out_dir: Path) -> list:
         lit_t = true_lit(tf.shading_sun, cos, valid, float(E.mean()))
         dec = decompose(view.image, "sun_matte", normal=tf.normal)
         single = {"reflectance": dec.albedo, "total": dec.shading, "sun": dec.shading_sun}
-        row = {"case": case.name, "view": n, "registered": len(st.rec.views), "points": int(len(st.rec.points)),
+        row = {"case": case.name, "view": n, "registered": len(st.rec.views), "views": len(cams),
+               "reference_view": ref, "points": int(len(st.rec.points)),
                "constrained_pixels": int(n_px), "seconds_case": seconds,
                "method": {**scores(layers, truth, valid), "sun_iou": iou(lit_mask(layers["sun"], cos, valid), lit_t)},
                "single_view": {**scores(single, truth, valid),

@@ -21,7 +21,8 @@ from sunlit.io.images import read_image
 from sunlit.io.scene_folder import load_scene_folder
 
 RES, VIEWS = 128, 5
-OFFSETS = [(dx, dy) for dx in (-0.4, 0.5, 1.4) for dy in (-0.4, 0.5, 1.4)]   # a pixel and its filter's reach
+# a pixel and its filter's reach (Cycles' 1.5 px filter), densely enough that no gap between leaves slips through
+OFFSETS = [(dx, dy) for dx in np.linspace(-0.5, 1.5, 6) for dy in np.linspace(-0.5, 1.5, 6)]
 
 
 @pytest.fixture(scope="module")
@@ -33,27 +34,64 @@ def case(tmp_path_factory):
     return root, checks, spec, placements, extra
 
 
-def _ground_rays(vs, offsets):
-    """Per offset: the ground point (z = 0, room frame) each pixel's ray through (col + dx, row + dy)
-    meets (nan where it goes up)."""
+def _ground_points(vs, pix, offsets):
+    """Per offset: the ground point (z = 0, room frame) each pixel of ``pix`` (flat indices) sees through
+    (col + dx, row + dy) (nan where the ray goes up)."""
     cam, M = vs.camera(), vs.world_to_camera()
     C = np.asarray(vs.camera_position, float)
+    cols, rows = pix % vs.width, pix // vs.width
     out = []
     for dx, dy in offsets:
-        px = np.stack(np.meshgrid(np.arange(vs.width) + dx, np.arange(vs.height) + dy), -1).reshape(-1, 2)
-        d = cam.rays(px) @ M[:3, :3]
+        d = cam.rays(np.stack([cols + dx, rows + dy], 1).astype(float)) @ M[:3, :3]
         with np.errstate(divide="ignore", invalid="ignore"):
             t = np.where(d[:, 2] < -1e-6, -C[2] / d[:, 2], np.nan)
         out.append(C + d * t[:, None])
     return out
 
 
-def _blocked(P, sun, boxes=(), cards=()):
+def _dense(vs, spec, pix, blockers, clear, offsets=OFFSETS):
+    """Of the pixels ``pix``: those whose every ray (over ``offsets``) meets ground that the camera sees
+    past every card, from where the whole sun disk is hidden by ``blockers`` (boxes, cards) and none
+    of it by ``clear`` (boxes, cards); ``blockers`` None: no part of the disk hidden by anything."""
+    sun = spec.sun_direction_room()
+    C = np.asarray(vs.camera_position, float)
+    keep = np.ones(len(pix), bool)
+    for P in _ground_points(vs, pix, offsets):
+        ok = np.all(np.isfinite(P), axis=1)
+        keep &= ok
+        Q = np.where(ok[:, None], P, 0.0)
+        for c in spec.cards:
+            keep &= ~c.blocks(Q, C - Q)
+        if blockers is not None:
+            keep &= _blocked(Q, sun, *blockers)[0]
+        keep &= ~_blocked(Q, sun, *clear, every=any)[0]
+    return pix[keep]
+
+
+def _ground_pixels(vs, tf):
+    return np.nonzero((np.abs(tf.normal.reshape(-1, 3) @ vs.up_cam() - 1) < 1e-3)
+                       & (tf.depth.reshape(-1) > 0))[0]
+
+
+def _sun_disk(sun, angle_deg=0.53):
+    """The sun's centre and four points on its rim (the penumbra: leaves 2.4 m up blur 2 cm)."""
+    t1 = np.cross(sun, [0.0, 0.0, 1.0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(sun, t1)
+    r = np.tan(np.radians(angle_deg) / 2)
+    return [sun] + [(sun + r * a) / np.linalg.norm(sun + r * a) for a in (t1, -t1, t2, -t2)]
+
+
+def _blocked(P, sun, boxes=(), cards=(), every=all):
+    """Whether the sun (``every`` of its disk's five rays: all, any) is hidden from each point."""
     from sunlit.bench.casters import sun_blocked
     ok = np.all(np.isfinite(P), axis=1)
-    hit = np.zeros(len(P), bool)
-    hit[ok] = sun_blocked(P[ok], sun, boxes, cards)
-    return hit, ok
+    hits = []
+    for d in _sun_disk(sun):
+        hit = np.zeros(len(P), bool)
+        hit[ok] = sun_blocked(P[ok], d, boxes, cards)
+        hits.append(hit)
+    return (np.all(hits, 0) if every is all else np.any(hits, 0)), ok
 
 
 def _view_maps(root, k):
@@ -65,38 +103,27 @@ def _view_maps(root, k):
 def test_foliage_shadows_are_in_the_truth_and_not_in_the_proxy(case):
     root, _, spec, placements, extra = case
     sun = spec.sun_direction_room()
-    cards = spec.cards
-    under, holes = [], []
+    E_cos = spec.sun_irradiance_rgb().mean() * sun[2] / np.pi          # the ground's normal is +Z
+    s_u, p_u, lit = [], [], []
     for k, pl in enumerate(placements):
         vs = view_spec(spec, pl)
         tf, S_proxy = _view_maps(root, k)
-        E_cos = spec.sun_irradiance_rgb().mean() * sun[2] / np.pi          # the ground's normal is +Z
-        pts = _ground_rays(vs, OFFSETS)
-        C = np.asarray(vs.camera_position, float)
-        leaf, free, seen = [], [], []
-        for P in pts:
-            by_leaf, ok = _blocked(P, sun, cards=cards)
-            by_box, _ = _blocked(P, sun, boxes=spec.boxes)
-            leaf.append(by_leaf & ~by_box & ok)
-            free.append(~by_leaf & ~by_box & ok)
-            to_cam = np.zeros(len(P), bool)                 # the camera sees the ground there (no card, no box)
-            for c in cards:
-                to_cam[ok] |= c.blocks(P[ok], C - P[ok])
-            seen.append(ok & ~to_cam)
-        ground = (np.abs(tf.normal.reshape(-1, 3) @ vs.up_cam() - 1) < 1e-3) & (tf.depth.reshape(-1) > 0)
-        sel_u = ground & np.all(leaf, 0) & np.all(seen, 0)
-        sel_h = ground & np.all(free, 0) & np.all(seen, 0)
+        g = _ground_pixels(vs, tf)
+        P = _ground_points(vs, g, [(0.5, 0.5)])[0]
+        leaf = _blocked(P, sun, (), spec.cards)[0] & ~_blocked(P, sun, spec.boxes)[0]
+        under = _dense(vs, spec, g[leaf], ((), spec.cards), (spec.boxes, ()))
+        free = g[~_blocked(P, sun, spec.boxes, spec.cards, every=any)[0]][::7]
+        free = _dense(vs, spec, free, None, (spec.boxes, spec.cards))
         Ss, Sp = tf.shading_sun.reshape(-1, 3).mean(1) / E_cos, S_proxy.reshape(-1, 3).mean(1) / E_cos
-        under.append((Ss[sel_u], Sp[sel_u]))
-        holes.append(Ss[sel_h])
-    s_u = np.concatenate([u for u, _ in under])
-    p_u = np.concatenate([p for _, p in under])
+        s_u.append(Ss[under])
+        p_u.append(Sp[under])
+        lit.append(Ss[free])
+    s_u, p_u, lit = np.concatenate(s_u), np.concatenate(p_u), np.concatenate(lit)
     assert s_u.size >= 30, "too few ground pixels under the foliage to test"
     # under the leaves: the true sun visibility is 0; the proxy's casters alone leave them in sun
-    assert np.median(s_u) < 0.01 and np.percentile(s_u, 95) < 0.1
+    assert np.median(s_u) < 0.01 and np.percentile(s_u, 90) < 0.05
     assert np.percentile(p_u, 5) > 0.9
     # the ground beyond every caster is fully lit (E cos / pi), so 0 above is the leaves' doing
-    lit = np.concatenate(holes)
     assert lit.size > 100 and abs(np.median(lit) - 1) < 0.05
 
 
@@ -105,8 +132,9 @@ def test_the_building_behind_the_cameras_shadows_a_view_and_is_in_none(case):
     b = extra["building"]
     sun = spec.sun_direction_room()
     others = [x for x in spec.boxes if x is not b]
+    E_cos = spec.sun_irradiance_rgb().mean() * sun[2] / np.pi
     assert checks["building_pixels_seen"] == 0
-    shadowed = []
+    s, p = [], []
     for k, pl in enumerate(placements):
         vs = view_spec(spec, pl)
         tf, S_proxy = _view_maps(root, k)
@@ -115,17 +143,13 @@ def test_the_building_behind_the_cameras_shadows_a_view_and_is_in_none(case):
         X = tf.camera.unproject(tf.camera.pixel_grid()[m], tf.depth[m])
         local = np.abs(b.to_local((X - M[:3, 3]) @ M[:3, :3])) <= np.asarray(b.size) / 2 + 0.05
         assert not np.all(local, axis=1).any(), f"view {k} sees the building"
-        E_cos = spec.sun_irradiance_rgb().mean() * sun[2] / np.pi
-        sel = np.ones(vs.width * vs.height, bool)
-        for P in _ground_rays(vs, OFFSETS):
-            by_b, ok = _blocked(P, sun, boxes=[b])
-            by_o, _ = _blocked(P, sun, boxes=others, cards=spec.cards)
-            sel &= by_b & ~by_o & ok
-        sel &= (tf.depth.reshape(-1) > 0) & (np.abs(tf.normal.reshape(-1, 3) @ vs.up_cam() - 1) < 1e-3)
-        shadowed.append((tf.shading_sun.reshape(-1, 3).mean(1)[sel] / E_cos,
-                         S_proxy.reshape(-1, 3).mean(1)[sel] / E_cos))
-    s = np.concatenate([a for a, _ in shadowed])
-    p = np.concatenate([q for _, q in shadowed])
+        g = _ground_pixels(vs, tf)
+        P = _ground_points(vs, g, [(0.5, 0.5)])[0]
+        cand = g[_blocked(P, sun, [b])[0]][::5]
+        sel = _dense(vs, spec, cand, ([b], ()), (others, spec.cards))
+        s.append(tf.shading_sun.reshape(-1, 3).mean(1)[sel] / E_cos)
+        p.append(S_proxy.reshape(-1, 3).mean(1)[sel] / E_cos)
+    s, p = np.concatenate(s), np.concatenate(p)
     assert s.size >= 50
     assert np.percentile(s, 95) < 0.02           # in the building's shadow in the truth
     assert np.percentile(p, 5) > 0.9             # and lit with the proxy's casters alone
@@ -143,7 +167,7 @@ def _lit(S, cos, valid):
 def test_bench_run_rich_intrinsics_scores_are_those_of_its_saved_layers(case, tmp_path, capsys):
     root = tmp_path / "bench"
     shutil.copytree(case[0] / "case_000", root / "case_000")
-    assert main(["bench", "run", str(root), "--method", "rich-intrinsics", "--no-progress"]) == 0
+    assert main(["bench", "run", str(root), "--method", "rich-intrinsics", "-q"]) == 0
     out = root / "results" / "rich-intrinsics"
     res = json.loads((out / "results.json").read_text())
     assert (out / "results.md").is_file() and len(res["views"]) == 3
