@@ -92,7 +92,8 @@ def _flags(p) -> set:
 ADDED = {"sun": "--method --no-sky-sun --camera --fov --K --camera-height --height-refs --plane-normal --depth-model "
                 "--intrinsics-model --decomposition --layout --wall-lines",
          "bench make": "--probe-sun --profile --photos --views", "bench run": "--kind --no-render --no-probe",
-         "insert": "--no-sun", "animate": "--no-sun", "intrinsics": "--gray-card --gray-card-reflectance --white-balance"}
+         "insert": "--no-sun", "animate": "--no-sun",
+         "intrinsics": "--gray-card --gray-card-reflectance --white-balance"}
 
 
 def test_no_flag_is_lost():
