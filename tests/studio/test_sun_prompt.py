@@ -34,7 +34,10 @@ def test_an_uncertain_estimate_asks_for_one_sun_line(studio, monkeypatch, confid
     assert [c["name"] for c in est["checks"]] == ["below_horizon", "lit_vs_shadow", "shadow_edge_directions",
                                                   "through_opaque_wall"]
     if asks:
-        assert sun["prompt"].startswith(f"The sun is uncertain (confidence {est['confidence']:.2f})")
+        # why: the confidence, or (the estimate itself failing a check) every hypothesis rejected
+        rejected = any(c["result"] == "fail" for c in est["checks"])
+        why = "every hypothesis fails a physical check" if rejected else f"confidence {est['confidence']:.2f}"
+        assert sun["prompt"].startswith(f"The sun is uncertain ({why})")
         assert 'the tool "sun line"' in sun["prompt"] and "its shadow falls" in sun["prompt"]
     else:
         assert "prompt" not in sun
