@@ -159,6 +159,12 @@ def split(S, idx, fg, bg, lam: float = LAMBDA, w: float = W_POINTS, colours: boo
     from sunlit.lighting.multiview.propagation import propagate_fraction
     S = np.asarray(S, np.float64)
     alpha = propagate_fraction(S, idx, share(fg, bg)).astype(np.float64)
+    # the points' two layers scaled to sum to the image at their pixel (their colours and shares kept):
+    # the image is a propagated solution (the diffuse image the rest of the first split), and a point
+    # whose own total differs from it would pull F or B past S, clipped there, the other layer left 0
+    fg, bg = np.asarray(fg, np.float64), np.asarray(bg, np.float64)
+    k = S.reshape(-1, 3)[idx].sum(1) / np.maximum((fg + bg).sum(1), 1e-12)
+    fg, bg = fg * k[:, None], bg * k[:, None]
     if SMOOTH_COLOURS if colours is None else colours:
         s = np.maximum(np.linalg.norm(S, axis=-1), 1e-9)
         sp_ = s.ravel()[idx][:, None]

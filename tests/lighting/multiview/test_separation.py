@@ -197,3 +197,18 @@ def test_a_view_solved_small_keeps_the_lights_colours_at_full_size():
         return np.degrees(np.median(np.arccos(np.clip(c, -1, 1))))
     assert angle(layers["sky"], sky) < 5 and angle(layers["sun"], sun) < 5
     assert np.allclose(layers["sun"] + layers["sky"] + layers["indirect"], layers["total"], rtol=1e-4, atol=1e-5)
+
+
+def test_points_whose_total_is_not_the_images_keep_their_shares():
+    """The points' layers are scaled to the image at their pixel before Eq. 20 (the diffuse image of the
+    second split is a propagated solution, not the points' own sum): points 1.5x too bright give the same
+    layers as exact ones; unscaled, the sun layer would be pulled 1.5x over the total and clipped there,
+    the sky left nothing (the real capture's indirect layer was 0 on 66% of its pixels that way)."""
+    S, sun, sky, shadow, idx = ground()
+    flat = lambda a: a.reshape(-1, 3)[idx]
+    zero = np.zeros((len(idx), 3))
+    exact = sep.separate(S.astype(np.float32), idx, flat(sun), flat(sky), zero)
+    bright = sep.separate(S.astype(np.float32), idx, 1.5 * flat(sun), 1.5 * flat(sky), zero)
+    for a, b in zip(exact, bright):
+        assert np.abs(a - b).max() < 1e-4
+    assert np.median(rel(bright[1], sky, ~shadow)) < 0.1
