@@ -269,7 +269,7 @@ def through_opaque_wall(ev: SunEvidence, dirs, n_samples: int = 300) -> list:
             better = (t > 1e-3) & (t < t_best)
             t_best[better], k_best[better] = t[better], k
         hit = k_best >= 0
-        Hp = P + t_best[:, None] * v[None]
+        Hp = P + np.where(hit, t_best, 0.0)[:, None] * v[None]        # no hit: t = inf, and inf * 0 is NaN
         pix = ev.camera.project(np.where(hit[:, None], Hp, 1.0))
         c, r = np.floor(pix[:, 0]), np.floor(pix[:, 1])
         m = WALL_MARGIN * W_        # away from the frame, where a layout's walls are guessed
