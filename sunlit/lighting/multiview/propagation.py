@@ -35,14 +35,19 @@ def constraint_pixels(view_camera, world_to_camera, points, visible):
     return row * W + col, np.nonzero(visible)[0][ok]
 
 
+def pixel_means(idx, values):
+    """The constrained pixels (sorted flat indices) and the mean of the values (K, C) of the points on each."""
+    uniq, inv = np.unique(idx, return_inverse=True)
+    vals = np.zeros((len(uniq), values.shape[1]))
+    np.add.at(vals, inv, values)
+    return uniq, vals / np.bincount(inv)[:, None]
+
+
 def constrained_solve(L, idx, values, w: float, n: int):
     """argmin x^T L x + w sum_p (x_p - v_p)^2 per column of ``values`` (several points on a pixel: their mean)."""
     if len(idx) == 0:
         raise ParameterError("no reconstructed point projects into the view: nothing to propagate")
-    uniq, inv = np.unique(idx, return_inverse=True)
-    vals = np.zeros((len(uniq), values.shape[1]))
-    np.add.at(vals, inv, values)
-    vals /= np.bincount(inv)[:, None]
+    uniq, vals = pixel_means(idx, values)
     d = np.zeros(n)
     d[uniq] = w
     A = (L + sp.diags(d)).tocsr()
@@ -135,5 +140,5 @@ def guided_upsample(guide_low, target_low, guide_full, radius: int = 2, epsilon:
     return out[..., 0] if flat else out
 
 
-__all__ = ["constrained_solve", "constraint_pixels", "guided_upsample", "matting_laplacian", "propagate_fraction",
-           "propagate_illumination"]
+__all__ = ["constrained_solve", "constraint_pixels", "guided_upsample", "matting_laplacian", "pixel_means",
+           "propagate_fraction", "propagate_illumination"]

@@ -84,14 +84,6 @@ def _gradient_operator(H: int, W: int) -> sp.csr_matrix:
     return (Dx.T @ Dx + Dy.T @ Dy).tocsr()
 
 
-def _pixel_means(idx, values, n):
-    """The constrained pixels and the mean of the values of the points on each."""
-    uniq, inv = np.unique(idx, return_inverse=True)
-    v = np.zeros((len(uniq), values.shape[1]))
-    np.add.at(v, inv, values)
-    return uniq, v / np.bincount(inv)[:, None]
-
-
 def solve_foreground_background(S, alpha, idx, fg, bg, lam: float = LAMBDA, w: float = W_POINTS):
     """Eq. 20: the F and B images (H, W, 3) minimising
 
@@ -112,8 +104,9 @@ def solve_foreground_background(S, alpha, idx, fg, bg, lam: float = LAMBDA, w: f
     n = H * W
     a = np.asarray(alpha, np.float64).ravel()
     b1 = 1.0 - a
-    uniq, vals_f = _pixel_means(idx, np.asarray(fg, np.float64), n)
-    _, vals_b = _pixel_means(idx, np.asarray(bg, np.float64), n)
+    from sunlit.lighting.multiview.propagation import pixel_means
+    uniq, vals_f = pixel_means(idx, np.asarray(fg, np.float64))
+    _, vals_b = pixel_means(idx, np.asarray(bg, np.float64))
     P = np.zeros(n)
     P[uniq] = w
     # unknowns 2i = F_i, 2i + 1 = B_i: the 2 x 2 block of pixel i is the compositing term's
