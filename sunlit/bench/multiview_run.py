@@ -17,7 +17,11 @@ true geometry:
   casters the proxy lacks (``--profile foliage``) count;
 - with ``--profile foliage`` cases, ``proxy_bound_sun_iou``: the same IoU for the sun rendered with the
   casters a proxy can hold alone (``shading_sun_proxy.exr``): the best a visibility from the proxy's
-  shadow rays alone can do; ``missing_shadow_share``: the share of the truly shadowed pixels lit there.
+  shadow rays alone can do; ``missing_shadow_share``: the share of the truly shadowed pixels lit there;
+- ``points``: the same lit/shadow call at the reconstructed points, before §7 spreads them over the
+  pixels (:func:`point_sun_scores`): the IoU of the proxy's shadow rays (``v_sun_init``) and of §6's
+  visibility against the truth at each point, and the share of the points in shadows of casters the
+  proxy lacks that §6 puts in shadow - which tells a loss of §6 from one of the propagation.
 
 ``results/rich-intrinsics[-noprobe]/``: ``results.json`` (summary and one row per scored view),
 ``results.md``, and ``layers/CASE/VIEW/`` the layers scored (``reflectance.exr``, ``sun.exr``,
@@ -97,6 +101,51 @@ def _reconstruct_once(case: Path, model_dir: Path) -> list:
     return sorted(v.name for v in rec.views)
 
 
+def points_truth(rec, per_view) -> tuple:
+    """Each point's true lit/shadow from per-view truth images ``per_view`` (one ``(lit, facing, albedo)``
+    of (H, W) arrays per registered view, in ``rec.views``' order): the majority of ``lit`` at its pixel
+    (the pixel it falls in, the photos' size scaled to the truth's) over the views of its track where
+    ``facing``, and the largest ``albedo`` seen. Returns (lit (N,) bool, seen (N,) counts, albedo (N,))."""
+    N = len(rec.points)
+    lit, seen, alb = np.zeros(N), np.zeros(N), np.zeros(N)
+    for j, (view, (lt, facing, albedo)) in enumerate(zip(rec.views, per_view)):
+        H, W = lt.shape
+        sel = np.nonzero(rec.visibility[:, j])[0]
+        Xc = rec.points[sel] @ view.world_to_camera[:3, :3].T + view.world_to_camera[:3, 3]
+        q = view.camera.project(Xc)
+        cols = np.floor(q[:, 0] * W / view.camera.width).astype(int)
+        rows = np.floor(q[:, 1] * H / view.camera.height).astype(int)
+        ok = (Xc[:, 2] > 0) & (cols >= 0) & (cols < W) & (rows >= 0) & (rows < H)
+        sel, cols, rows = sel[ok], cols[ok], rows[ok]
+        f = facing[rows, cols]
+        lit[sel[f]] += lt[rows, cols][f]
+        seen[sel[f]] += 1
+        alb[sel] = np.maximum(alb[sel], albedo[rows, cols])
+    return lit > 0.5 * seen, seen, alb
+
+
+def point_sun_scores(st, case: Path, E_mean: float) -> dict:
+    """§6 judged at the points (:func:`points_truth` with :func:`true_lit`, ``cos > 0.1``): points no view
+    sees facing the sun, or whose true albedo is under 0.02 (sky, and the leaf cards, which have no
+    albedo in the truth) are left out. Returns the IoUs of the lit points called by the proxy's shadow
+    rays (``proxy_iou``) and by §6 (``iou``), the number of points scored, of points in shadows of casters
+    the proxy lacks (the proxy calls them lit), and the share of those §6 puts in shadow (``unseen_moved``)."""
+    per_view = []
+    for view in st.rec.views:
+        tf, truth = truth_of(case, view.name)
+        cos = np.clip(tf.normal @ np.asarray(tf.lighting["sun_direction"]), 0, None)
+        per_view.append((true_lit(tf.shading_sun, cos, tf.depth > 0, E_mean), cos > 0.1,
+                         truth["reflectance"].mean(axis=2)))
+    true, seen, alb = points_truth(st.rec, per_view)
+    scored = np.asarray(st.keep, bool) & (seen > 0) & (alb > 0.02)
+    v_init = np.asarray(st.illum.v_sun_init) > 0.5
+    v_fin = v_init if st.visibility is None else np.asarray(st.visibility.v_sun) > 0.5
+    unseen = scored & v_init & ~true
+    return {"points": int(scored.sum()), "proxy_iou": iou(v_init & scored, true & scored),
+            "iou": iou(v_fin & scored, true & scored), "unseen_caster_points": int(unseen.sum()),
+            "unseen_moved": float((unseen & ~v_fin).sum() / max(unseen.sum(), 1))}
+
+
 def score_case(case: Path, probe: bool, out_dir: Path) -> list:
     """Run the method on ``case`` and score three of its registered views (the first, middle and last);
     their layers go to ``out_dir/layers``. The reference view is the first registered: the probe (shot in
@@ -135,6 +184,7 @@ def score_case(case: Path, probe: bool, out_dir: Path) -> list:
     if not probe:       # the true direction (the reference view's camera space) in this run's SfM world
         sun_true = st.ref.world_to_camera[:3, :3].T @ np.asarray(tr.lighting["sun_direction"])
         sun_err = float(np.degrees(np.arccos(np.clip(st.sun_world @ sun_true, -1, 1))))
+    pts = point_sun_scores(st, case, float(E.mean()))
     rows = []
     for n in score_views:
         view, layers, _, _, n_px = st.results[n]
@@ -146,7 +196,7 @@ def score_case(case: Path, probe: bool, out_dir: Path) -> list:
         single = {"reflectance": dec.albedo, "total": dec.shading, "sun": dec.shading_sun}
         row = {"case": case.name, "view": n, "registered": len(st.rec.views), "views": len(cams),
                "reference_view": ref, "points": int(len(st.rec.points)),
-               "constrained_pixels": int(n_px), "seconds_case": seconds,
+               "constrained_pixels": int(n_px), "seconds_case": seconds, "points_sun": pts,
                "method": {**scores(layers, truth, valid), "sun_iou": iou(lit_mask(layers["sun"], cos, valid), lit_t)},
                "single_view": {**scores(single, truth, valid),
                                "sun_iou": iou(lit_mask(dec.shading_sun, cos, valid), lit_t)}}
@@ -182,6 +232,9 @@ def summarise(rows: list) -> dict:
         vals = [r[k] for r in rows if k in r]
         if vals:
             out[k] = med(vals)
+    per_case = list({r["case"]: r["points_sun"] for r in rows if "points_sun" in r}.values())
+    if per_case:
+        out["points_sun"] = {k: med([p[k] for p in per_case]) for k in per_case[0]}
     out["targets"] = {"reflectance_ratio_max": TARGET_RATIO, "sun_iou_min": TARGET_IOU,
                       "reflectance_met": bool(out["reflectance_ratio"] <= TARGET_RATIO),
                       "sun_iou_met": bool(out["method"]["sun_iou"] >= TARGET_IOU)}
@@ -205,6 +258,11 @@ def _markdown(title: str, summary: dict, rows: list) -> str:
         md.append(f"the sun with the proxy's casters alone: IoU {f(summary['proxy_bound_sun_iou'], 3)} against the "
                   f"truth; {f(100 * summary['missing_shadow_share'], 1)}% of the shadowed pixels are shadows of "
                   f"casters the proxy lacks")
+    if "points_sun" in summary:
+        p = summary["points_sun"]
+        md.append(f"at the points, before §7 spreads them (median of {summary['cases']} cases): sun IoU "
+                  f"{f(p['iou'], 3)} after §6, {f(p['proxy_iou'], 3)} from the proxy's shadow rays; §6 puts "
+                  f"{f(100 * p['unseen_moved'], 1)}% of the points in shadows of casters the proxy lacks in shadow")
     if "sun_error_deg" in summary:
         md.append(f"the sun from the shadows (no probe): {f(summary['sun_error_deg'], 2)} deg median error")
     md += ["", "| case | view | registered | reflectance si-MSE | single view | ratio | sun IoU | proxy bound |",
@@ -249,5 +307,5 @@ def run_multiview_benchmark(root, probe: bool = True, limit: int | None = None, 
     return {"results": str(out_dir), **summary}
 
 
-__all__ = ["iou", "lit_mask", "multiview_cases", "run_multiview_benchmark", "score_case", "scores", "summarise",
-           "true_lit", "truth_of"]
+__all__ = ["iou", "lit_mask", "multiview_cases", "point_sun_scores", "points_truth", "run_multiview_benchmark",
+           "score_case", "scores", "summarise", "true_lit", "truth_of"]

@@ -175,8 +175,8 @@ def test_bad_input_is_one_line_and_writes_nothing(capture, tmp_path, capsys):
 def test_a_probe_that_shows_the_sun_gives_its_direction_and_loses_it(capture, layers, tmp_path):
     """The probe shows the sun (E over one pixel of a 512 x 256 probe) and ``--sun auto``: the sun's
     direction is the probe's disk (within 1 deg of --sun-dir's: half a pixel), the disk is taken out
-    of the sky term, and the reflectance is the sunless probe's with --sun-dir (the same model: SfM
-    runs on one thread)."""
+    of the sky term, and the reflectance is the sunless probe's with --sun-dir (the same model: the
+    kept one is passed back with --colmap)."""
     from sunlit.io.images import read_image, write_exr
     from sunlit.lighting.envmap.equirect import (
         direction_to_equirect,
@@ -192,7 +192,8 @@ def test_a_probe_that_shows_the_sun_gives_its_direction_and_loses_it(capture, la
     env[v, u] = AMB + E / equirect_solid_angle(512, 256)[v, u]
     write_exr(tmp_path / "sunny.exr", env)
     out = tmp_path / "layers"
-    assert main(["intrinsics", str(d / "photos"), "--envmap", str(tmp_path / "sunny.exr"), "--sun", "auto",
+    assert main(["intrinsics", str(d / "photos"), "--colmap", str(layers / "sparse" / "0"),
+                 "--envmap", str(tmp_path / "sunny.exr"), "--sun", "auto",
                  "--sun-irradiance", str(E), "--views", "v4.png", "--max-size", "640", "--rays", "32", "--no-progress",
                  "-o", str(out)]) == 0
     rec = json.loads((out / "record.json").read_text())
