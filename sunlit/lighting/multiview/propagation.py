@@ -10,6 +10,13 @@
   per-window linear model: a superset of Bousseau's), and the points'
   ``S_total`` constrain the pixels they project to with the paper's
   ``w = 1``. Each colour channel is solved separately, as in the paper.
+  Bousseau's own form (no offset, :func:`illumination_laplacian`) was
+  measured against it (docs/benchmarks.md, "§7.1 with Bousseau's model"):
+  better on the benchmark's three cases and the real capture's patches,
+  but outside its planar model it fails - a reflectance textured in
+  intensity alone comes back 9.6% off (Levin's 2.4%), and a constant
+  illumination at the points does not come back constant (up to 0.5 off
+  at 0.7) - so it is not the default.
 - ``propagate_fraction`` (§7.2's matting step): a fraction at the points
   propagated by the matting Laplacian of a guide; the separation itself (Eq. 20's
   least squares, the shadow-boundary inpainting) is
@@ -80,9 +87,59 @@ def matting_laplacian(image, epsilon: float = 1e-4):
     return cf_laplacian(np.clip(img / scale, 0, 1), epsilon=epsilon, radius=1)
 
 
+def _inv3(G):
+    """The inverses of a stack of 3 x 3 matrices (..., 3, 3) by their adjugates (numpy's batched inverse
+    is many times slower on small matrices)."""
+    a, b, c = G[..., 0, 0], G[..., 0, 1], G[..., 0, 2]
+    d, e, f = G[..., 1, 0], G[..., 1, 1], G[..., 1, 2]
+    g, h, i = G[..., 2, 0], G[..., 2, 1], G[..., 2, 2]
+    A = np.stack([np.stack([e * i - f * h, c * h - b * i, b * f - c * e], -1),
+                  np.stack([f * g - d * i, a * i - c * g, c * d - a * f], -1),
+                  np.stack([d * h - e * g, b * g - a * h, a * e - b * d], -1)], -2)
+    det = a * A[..., 0, 0] + b * A[..., 1, 0] + c * A[..., 2, 0]
+    return A / det[..., None, None]
+
+
+def illumination_laplacian(image, epsilon: float = 1e-4):
+    """Bousseau et al.'s quadratic form for §7.1 (3 x 3 windows): in each window the illumination is
+    ``s = a^T I`` - no offset - so that ``s^T M s = sum_w min_a |s_w - X_w a|^2 + epsilon |a|^2`` with
+    ``M_w = Id - X_w (X_w^T X_w + epsilon Id)^-1 X_w^T`` (``X_w`` the window's 9 colours, the guide scaled
+    to [0, 1] by its 99th percentile as :func:`matting_laplacian`'s). Its null space is an illumination
+    whose reflectance ``I / s`` lies on a plane off the origin (``n^T R = 1``: ``s = n^T I``), the
+    planar reflectance assumption the paper takes from Bousseau et al. Built by the 25 offsets
+    between a window's pixels (each pixel pair's sum over the windows holding both)."""
+    img = np.asarray(image, np.float64)
+    img = np.clip(img / max(float(np.percentile(img, 99)), 1e-6), 0, 1)
+    H, W = img.shape[:2]
+    h, w = H - 2, W - 2
+    X = np.stack([img[dy:dy + h, dx:dx + w] for dy in range(3) for dx in range(3)], axis=2)   # (h, w, 9, 3)
+    Xt = np.swapaxes(X, -1, -2)
+    G = Xt @ X + epsilon * np.eye(3)
+    M = -((X @ _inv3(G)) @ Xt)                                                  # (h, w, 9, 9)
+    M[..., np.arange(9), np.arange(9)] += 1.0
+    rows, cols, vals = [], [], []
+    pix = np.arange(H * W).reshape(H, W)
+    acc = {}
+    for k in range(9):
+        ky, kx = divmod(k, 3)
+        for m in range(9):
+            my, mx = divmod(m, 3)
+            off = (my - ky, mx - kx)
+            a = acc.setdefault(off, np.zeros((H, W)))
+            a[ky:ky + h, kx:kx + w] += M[..., k, m]          # the entry (p, p + off), p = window origin + k
+    for (oy, ox), a in acc.items():
+        y0, y1 = max(0, -oy), min(H, H - oy)
+        x0, x1 = max(0, -ox), min(W, W - ox)
+        rows.append(pix[y0:y1, x0:x1].ravel())
+        cols.append(pix[y0 + oy:y1 + oy, x0 + ox:x1 + ox].ravel())
+        vals.append(a[y0:y1, x0:x1].ravel())
+    return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(H * W, H * W))
+
+
 def propagate_illumination(image, idx, s_total, w: float = 1.0, L=None) -> np.ndarray:
     """§7.1: ``S_total`` at every pixel from the points' values ``s_total`` (K, 3) at flat pixel indices
-    ``idx`` (K,), guided by ``image`` (H, W, 3)."""
+    ``idx`` (K,), guided by ``image`` (H, W, 3); ``L`` another quadratic form (e.g.
+    :func:`illumination_laplacian`)."""
     H, W = image.shape[:2]
     L = matting_laplacian(image) if L is None else L
     out = constrained_solve(L, idx, np.asarray(s_total, np.float64), w, H * W)
@@ -140,5 +197,5 @@ def guided_upsample(guide_low, target_low, guide_full, radius: int = 2, epsilon:
     return out[..., 0] if flat else out
 
 
-__all__ = ["constrained_solve", "constraint_pixels", "guided_upsample", "matting_laplacian", "pixel_means",
-           "propagate_fraction", "propagate_illumination"]
+__all__ = ["constrained_solve", "constraint_pixels", "guided_upsample", "illumination_laplacian", "matting_laplacian",
+           "pixel_means", "propagate_fraction", "propagate_illumination"]
