@@ -9,7 +9,9 @@
                           (``probe_sun_step``), and the output files checked
                           before any work;
 2. ``estimate_sun_step``  the sun direction from the shadows when it is not
-                          given (projective-shading §3.1.2);
+                          given (projective-shading §3.1.2), and
+   ``shadow_length_step`` its elevation and azimuth refined by where the
+                          shadows of occluders in view end (issue 32 item 3);
 3. ``insertion_scene``    the one place an insertion :class:`~sunlit.scene.Scene`
                           is assembled: object, proxy plane, envmap, sunlight
                           map or sun, backdrop, settings;
@@ -44,6 +46,7 @@ from sunlit.io.meshes import check_mesh_file
 from sunlit.io.outputs import OutputGroup
 from sunlit.io.run_record import run_record
 from sunlit.io.scene_folder import SceneFolder, load_scene_folder
+from sunlit.lighting.sun.shadow_length import refine_estimate
 from sunlit.options import InsertRequest
 from sunlit.scene import Backdrop, Envmap, PhotoComposite, ProxyPlane, RenderSettings, Scene, SceneObject
 from sunlit.validate import check_pixel
@@ -233,6 +236,17 @@ def estimate_sun_step(prep: Prepared, outdoor: bool = False):
         without_sun(prep, no_sun_found(exc))
         return None
     prep.sun_dir, prep.sun_dir_source = est.direction, est.initial_source
+    return est
+
+
+def shadow_length_step(prep: Prepared, est):
+    """The estimated sun's elevation and azimuth refined by where the shadows of occluders in view end
+    on the receiving plane (:func:`sunlit.lighting.sun.shadow_length.refine_estimate`; issue 32 item 3):
+    sets ``prep.sun_dir`` and returns the estimate; None (a given sun, or none found) stays None."""
+    if est is None:
+        return None
+    est = refine_estimate(est)
+    prep.sun_dir = est.direction
     return est
 
 

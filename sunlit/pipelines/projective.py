@@ -128,7 +128,7 @@ def estimate_lighting(prep) -> ProjectiveLighting:
     scene, timer = prep.scene, prep.timer
     receiver = ins.receiver(prep)
     with timer.stage("sun"):
-        est = ins.estimate_sun_step(prep)
+        est = ins.shadow_length_step(prep, ins.estimate_sun_step(prep))
         regions = est.regions if est is not None else None
         if regions is None and scene.shading is not None and not prep.no_direct_sun:
             regions = sunlit_mask(scene.shading, valid_geometry(scene.depth, scene.normal)

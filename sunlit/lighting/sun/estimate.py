@@ -100,6 +100,7 @@ class SunEstimate:
     checks: list = field(default_factory=list)   # Check: the chosen sun's physical checks (sunlit.lighting.sun.checks)
     rejected: list = field(default_factory=list)  # (Rival, its checks): the hypotheses a check dropped
     all_rejected: bool = False                   # every hypothesis failed a check (the confidence is 0)
+    shadow_length: dict | None = None            # the shadow-length refinement's record (.shadow_length)
 
     @property
     def answered_by(self) -> str:
@@ -200,7 +201,8 @@ class SunEstimate:
             (each ``name``, ``result`` pass / fail / unknown, ``value``, ``threshold``;
             :mod:`sunlit.lighting.sun.checks`), ``sun_rejected``, the hypotheses a check dropped (each
             ``direction``, ``score``, ``source``, ``angle_to_sun_deg`` and its failed ``sun_checks``), and
-            ``sun_all_rejected``.
+            ``sun_all_rejected``; after the shadow-length refinement ``sun_shadow_length``
+            (:meth:`~sunlit.lighting.sun.shadow_length.ShadowLength.record`).
         """
         rec = {"sun_direction": self.direction.tolist(), "sun_direction_initial": self.initial.tolist(),
                "sun_direction_source": self.initial_source, "sun_refined": self.refined,
@@ -224,6 +226,8 @@ class SunEstimate:
             r.direction @ self.direction, -1, 1)))), "sun_checks": [c.record() for c in failed(cs)]}
             for r, cs in self.rejected]
         rec["sun_all_rejected"] = bool(self.all_rejected)
+        if self.shadow_length is not None:
+            rec["sun_shadow_length"] = self.shadow_length
         if self.extra:
             rec.update(self.extra)
         return rec
