@@ -53,7 +53,8 @@ def _box_hit(o, d, lo, hi):
 
 def box_scene(v_w, centre=(0.5, 4.5), size=(0.8, 0.5, 0.8)):
     """Depth, normals, shading (ambient 0.1 + n . v where the sun is seen), the floor's pixels and the
-    sun, camera space, for the floor, the back wall's opening and a box of ``size`` (x, height, z) standing on the floor at ``centre`` (x, z)."""
+    sun, camera space, for the floor, the back wall's opening (unknown depth) and a box of ``size``
+    (x, height, z) standing on the floor at ``centre`` (x, z)."""
     sx, sh, sz = size
     lo = np.array([centre[0] - sx / 2, FLOOR_Y - sh, centre[1] - sz / 2])
     hi = np.array([centre[0] + sx / 2, FLOOR_Y, centre[1] + sz / 2])
