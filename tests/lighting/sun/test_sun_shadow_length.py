@@ -8,12 +8,16 @@ import pytest
 
 from sunlit.geometry.camera import Camera
 from sunlit.geometry.directions import angular_error_deg, normalize
+from sunlit.lighting.sun.estimate import estimate_sun
+from sunlit.lighting.sun.evidence import gather_evidence
 from sunlit.lighting.sun.regions import SunlitRegions
+from sunlit.lighting.sun.result import SunResult
 from sunlit.lighting.sun.shadow_length import (
     ELEVATION_RANGE_DEG,
     candidate_suns,
     elevation_azimuth_frame,
     penumbra_length_m,
+    refine_estimate,
     refine_shadow_length,
 )
 
@@ -154,3 +158,20 @@ def test_a_window_patch_without_occluders_in_view_leaves_the_estimate():
     assert not r.refined and r.samples < 15, r.note
     np.testing.assert_array_equal(r.direction, normalize(v0))
     assert ELEVATION_RANGE_DEG > 4.0          # the range holds the 4-degree error the tests start from
+
+
+def test_refined_estimate_carries_the_record_and_the_irradiance():
+    # the driver's estimate from an estimator 4 degrees too high, then the step: the record says what it
+    # did, and the sun's irradiance follows the new direction. The shading's sunlit minus shadowed step is
+    # n . v = sin 20 deg (E / pi = 1), so the irradiance read with a sun at elevation e is pi sin 20 / sin e:
+    # pi (the truth) within 5% after, 2.64 (16% low) with the 24-degree sun
+    depth, normal, shading, floor, v = box_scene(sun_w())
+    ev = gather_evidence(CAM, depth, normal, shading, R_CW.T @ UP_W, receiver=floor, regions=regions_of(shading, floor))
+    v0 = R_CW.T @ sun_w(ELEV + np.radians(4.0))
+    est = estimate_sun(ev, (lambda _: SunResult(v0, "4 degrees too high"),), refine=False, checks=())
+    assert est.irradiance[0] == pytest.approx(np.pi * np.sin(ELEV) / np.sin(ELEV + np.radians(4.0)), rel=0.02)
+    out = refine_estimate(est)
+    assert out.record()["sun_shadow_length"]["refined"] is True
+    assert angular_error_deg(out.direction, v) < 1.2
+    assert out.irradiance[0] == pytest.approx(np.pi, rel=0.05)
+    assert out.confidence == est.confidence and out.initial_source == est.initial_source
