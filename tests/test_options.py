@@ -91,7 +91,8 @@ def _flags(p) -> set:
 #: photo-only options.
 ADDED = {"sun": "--method --no-sky-sun --camera --fov --K --camera-height --height-refs --plane-normal --depth-model "
                 "--intrinsics-model --decomposition --layout --wall-lines",
-         "bench make": "--probe-sun --profile --photos --views", "bench run": "--kind --no-render --no-probe",
+         "bench make": "--probe-sun --profile --photos --views",
+         "bench run": "--kind --no-render --no-probe --oracle-sun --oracle-envmap --oracle-strength",
          "insert": "--no-sun", "animate": "--no-sun",
          "intrinsics": "--gray-card --gray-card-reflectance --white-balance"}
 

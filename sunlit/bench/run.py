@@ -104,14 +104,15 @@ def discover_cases(root) -> tuple[list, list]:
     return cases, problems
 
 
-def mode_view(scene_dir: Path, mode: str, into: Path) -> Path:
-    """A folder of links to the files ``mode`` lets the method see."""
+def mode_view(scene_dir: Path, mode: str, into: Path, extra: tuple = ()) -> Path:
+    """A folder of links to the files ``mode`` lets the method see, and the ``extra``
+    files (an ``--oracle-*`` diagnostic's truth)."""
     if mode not in MODE_FILES:
         raise ParameterError(f"--mode must be one of {', '.join(MODE_FILES)}, got {mode!r}")
     into.mkdir(parents=True, exist_ok=True)
     allowed = MODE_FILES[mode]
     for f in scene_dir.iterdir():
-        if allowed is None or f.name in allowed:
+        if allowed is None or f.name in allowed or f.name in extra:
             (into / f.name).symlink_to(f.resolve())
     return into
 
@@ -325,6 +326,18 @@ def indoor_sun_lines(case: Case, n_pairs: int = 2, walls_only: bool = False) -> 
     return tuple(lines)
 
 
+def oracle_view_files(options: dict) -> tuple:
+    """The true files the ``--oracle-envmap`` and ``--oracle-strength`` diagnostics add to a mode's
+    view (popped from ``options``): envmap.exr (the environment's shape), shading_env.exr (its
+    strength: the envmap is calibrated to it near the object), shading_sun.exr (the sun's: the
+    sunlight map's direct shading)."""
+    files = ("envmap.exr",) if options.pop("oracle_envmap", False) else ()
+    strength = options.pop("oracle_strength", "none")
+    files += ("shading_env.exr",) if strength in ("env", "both") else ()
+    files += ("shading_sun.exr",) if strength in ("sun", "both") else ()
+    return files
+
+
 def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, threads: int = 0,
              options: dict | None = None) -> dict:
     """Insert and score one case; a result already in ``out_dir`` made with the
@@ -341,6 +354,9 @@ def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, th
         options["camera_height"] = true_camera_height(case)
     if options.pop("user_height_refs", False):
         options["height_refs"] = user_height_refs(case)
+    oracle_files = oracle_view_files(options)
+    if options.pop("oracle_sun", False):
+        options["sun_dir"] = tuple(read_json(case.scene / "lighting.json", "lighting.json")["sun_direction"])
     indoor_lines = None
     if options.pop("user_sun_lines", False):
         if method == "projective":      # indoors: occluder point -> its shadow's point, through the depth
@@ -348,7 +364,7 @@ def run_case(case: Case, method: str, mode: str, out_dir: Path, samples: int, th
         else:
             options["sun_lines"] = user_sun_lines(case)
     with tempfile.TemporaryDirectory(prefix="sunlit-bench-") as td, temporary(td):
-        view = mode_view(case.scene, mode, Path(td) / "scene")
+        view = mode_view(case.scene, mode, Path(td) / "scene", extra=oracle_files)
         mesh = (case.path / "gt" / case.insert["object"]).resolve()
         placement = PlacementOptions(mesh=mesh, at=tuple(case.insert["pixel"]), height=case.insert["height"],
                                      up_axis=case.insert.get("up", "y"),

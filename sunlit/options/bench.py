@@ -114,6 +114,21 @@ ABLATION = "ablation"
 ORACLE_SCALE = Option("oracle_scale", kind="bool", default=False, group=ABLATION, type="bool", methods=ins.METHODS,
                       help="diagnostic, image mode: give the true camera height (from the case's depth) as "
                            "--camera-height, to separate the metric-scale error (oraclescale)")
+#: The ``--oracle-*`` diagnostics (issue 32 item 5): each replaces one part intrinsics (or geometry,
+#: image) mode estimates by the case's truth, so that a run with it separates that part's loss.
+ORACLE_SUN = Option("oracle_sun", kind="bool", default=False, group=ABLATION, type="bool", methods=("projective",),
+                    help="diagnostic: give the case's true sun direction as --sun-dir (the sun estimate, and the "
+                         "window out of view it finds for the envmap, are then not run) (oraclesun)")
+ORACLE_ENVMAP = Option("oracle_envmap", kind="bool", default=False, group=ABLATION, type="bool",
+                       methods=("projective",),
+                       help="diagnostic: give the case's envmap.exr, the true shape of the environment light (its "
+                            "scale still calibrated to the photo, as any given envmap) (oracleenv)")
+ORACLE_STRENGTHS = ("none", "env", "sun", "both")
+ORACLE_STRENGTH = Option("oracle_strength", choices=ORACLE_STRENGTHS, default="none", group=ABLATION, type="str",
+                         methods=("projective",),
+                         help="diagnostic: give the true strength of the environment (env: shading_env.exr, the "
+                              "envmap scaled to it near the object), of the sun (sun: shading_sun.exr, the sunlight "
+                              "map's direct shading), or both (tag strengthVALUE)")
 USER_HEIGHT_REFS = Option("user_height_refs", kind="bool", default=False, group=ABLATION, type="bool",
                           methods=("outdoor", "projective"),
                           help="image mode: give --height-refs as a user would click them (heightrefs): up to two "
@@ -138,7 +153,7 @@ ABLATIONS = (
     _ablation(ins.UNSEEN_FILL, "projective, envmap estimated: the unseen directions' fill (tag unseenVALUE)"),
     _ablation(ins.NEAR_FIELD, "what reflections and refractions see (tag nearVALUE)"),
     _ablation(ins.DECOMPOSITION, "geometry/image modes: the intrinsic decomposition (tag VALUE)"),
-    ORACLE_SCALE, USER_HEIGHT_REFS, USER_SUN_LINES,
+    ORACLE_SCALE, ORACLE_SUN, ORACLE_ENVMAP, ORACLE_STRENGTH, USER_HEIGHT_REFS, USER_SUN_LINES,
     _ablation(ins.SKY_SUN, "outdoor method: the automatic sun from the shadows alone (noskysun)"),
     _ablation(ins.PLANE_PHOTO, "outdoor method: reflections and refractions see the photo's ground (planephoto)"),
     _ablation(ins.SHADOWS, "outdoor method: real shadows on the object (tag texture)"),
@@ -148,7 +163,9 @@ ABLATIONS = (
 #: Each ablation's tag in the run's folder name METHOD-MODE-TAG, in the tags' order.
 TAGS = {"shadow_refine": lambda v: f"shadow{v}", "calibrate_envmap": lambda v: "nocalib",
         "unseen_fill": lambda v: f"unseen{v}", "near_field": lambda v: f"near{v}",
-        "oracle_scale": lambda v: "oraclescale", "decomposition": lambda v: v, "sky_sun": lambda v: "noskysun",
+        "oracle_scale": lambda v: "oraclescale", "oracle_sun": lambda v: "oraclesun",
+        "oracle_envmap": lambda v: "oracleenv", "oracle_strength": lambda v: f"strength{v}",
+        "decomposition": lambda v: v, "sky_sun": lambda v: "noskysun",
         "plane_reflects_photo": lambda v: "planephoto", "user_sun_lines": lambda v: "sunlines",
         "user_height_refs": lambda v: "heightrefs", "shadows": lambda v: v, "full_frame": lambda v: "fullframe",
         "adaptive_threshold": lambda v: f"adaptive{v:g}"}

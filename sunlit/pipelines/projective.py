@@ -88,8 +88,13 @@ def estimate_envmap_step(prep, regions, receiver, sun_estimate=None):
     est = sun_estimate
     if est is not None and est.opening is not None and est.irradiance is not None:
         opening = (est.direction, est.opening.wall_inward, est.opening.patch_points, est.irradiance)
+    shading = scene.shading
+    if scene.shading_env is not None and receiver is not None:
+        # the environment's own shading given (bench run --oracle-strength): calibrate to it near the
+        # object on the plane, as calibrate_envmap_step does a given envmap
+        shading, shadow = scene.shading_env, receiver
     env, info = envmap_from_photo(scene.camera, scene.depth, scene.image, prep.plane.point, prep.plane.normal,
-                                  shading=scene.shading, shadow=shadow, at=prep.pixel,
+                                  shading=shading, shadow=shadow, at=prep.pixel,
                                   per_channel=not estimated, opening=opening,
                                   normal=scene.normal if prep.req.estimation.unseen_fill == "room" else None)
     scene.envmap = env
