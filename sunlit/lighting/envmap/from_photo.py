@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from sunlit.colour import luminance
+from sunlit.colour import LUMA, luminance
 from sunlit.geometry.pixels import median_near
 from sunlit.geometry.screen_space import DepthField
 from sunlit.lighting.envmap.equirect import equirect_directions, equirect_solid_angle
@@ -223,6 +223,8 @@ def window_in_room(box: RadianceBox, sun_dir, wall_inward, patch_points, up, rad
     """Put the window a sunlit patch came through (the opening estimator's) into the
     room: the patch's points traced back along the sun to the box face facing ``-wall_inward``, their
     2nd-98th percentile rectangle on it (along the wall and up), given ``radiance`` (the sky).
+    ``wall_inward`` None (a sun direction known otherwise: given, or from another estimator): the
+    wall most of the patch's rays towards the sun meet first (:meth:`RadianceBox.first_face`).
 
     Returns
     -------
@@ -231,11 +233,20 @@ def window_in_room(box: RadianceBox, sun_dir, wall_inward, patch_points, up, rad
     """
     from sunlit.geometry.directions import normalize
     v = normalize(np.asarray(sun_dir, np.float64))
-    face = int(np.argmax(box.axes @ -np.asarray(wall_inward, np.float64)))
+    X = np.asarray(patch_points, np.float64)
+    if wall_inward is None:
+        if len(X) == 0:
+            return box
+        den = box.axes @ v                                    # (6,)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (box.offsets[None] - X @ box.axes.T) / den[None]
+        t = np.where((den[None] > 1e-9) & (t > 0), t, np.inf)
+        face = int(np.bincount(np.argmin(t, axis=1), minlength=6).argmax())
+    else:
+        face = int(np.argmax(box.axes @ -np.asarray(wall_inward, np.float64)))
     a, o = box.axes[face], box.offsets[face]
     if a @ v < 0.05 or face < 2:
         return box
-    X = np.asarray(patch_points, np.float64)
     t = (o - X @ a) / float(a @ v)
     Wp = X + t[:, None] * v
     up = normalize(np.asarray(up, np.float64))               # the faces are vertical: a . up = 0
@@ -274,6 +285,56 @@ def fill_unseen_from_room(env, seen, box: RadianceBox, point):
         rad = np.where(inside[:, None], sky[None], rad)
     filled[unseen] = rad[unseen].astype(np.float32)
     return cv2.GaussianBlur(filled.reshape(h, w, 3), (0, 0), 1.0, borderType=cv2.BORDER_REFLECT)
+
+
+def otsu_threshold(values, bins: int = 128) -> float:
+    """Otsu's threshold of ``values`` (1-D): the split of a ``bins``-bin histogram maximising the
+    between-class variance ``w0 w1 (mu0 - mu1)^2``; the value at the upper edge of the lower class."""
+    v = np.asarray(values, np.float64)
+    hist, edges = np.histogram(v, bins=bins)
+    p = hist / max(hist.sum(), 1)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    w0 = np.cumsum(p)
+    m0 = np.cumsum(p * centres)
+    w1, total = 1.0 - w0, m0[-1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        between = (total * w0 - m0) ** 2 / (w0 * w1)
+    between = np.where((w0 > 0) & (w1 > 0), between, -1.0)
+    return float(edges[int(np.argmax(between)) + 1])
+
+
+def local_shadow(shading, receiver, at, shadow=None, n: int = 4000, min_contrast: float = 1.5, margin: int = 2):
+    """The shadowed receiver pixels near ``at`` for the calibration target, split again on the ``n``
+    receiver pixels nearest it (Otsu on log luminance): a split of the whole plane follows the
+    environment light's own gradient across a large floor (brighter near the window and the sunlit
+    patch, darker far from it) and takes the far, darker floor for shadow, which left the
+    environment ~30% too dark on the benchmark's rooms. Kept only where the two sides' median
+    luminances differ by ``min_contrast`` (a sun patch near the object); otherwise ``shadow``.
+
+    Returns
+    -------
+    (H, W) bool array, or ``shadow`` unchanged.
+    """
+    rec = np.asarray(receiver, bool)
+    rows, cols = np.nonzero(rec)
+    if rows.size < 50:
+        return shadow
+    k = np.argsort((cols - at[0]) ** 2 + (rows - at[1]) ** 2)[:n]
+    rows, cols = rows[k], cols[k]
+    lum = np.log(np.maximum(np.asarray(shading, np.float64)[rows, cols, :3] @ LUMA, 1e-6))
+    t = otsu_threshold(lum)
+    low, high = lum <= t, lum > t
+    if low.sum() < 20 or high.sum() < 20 or np.exp(np.median(lum[high]) - np.median(lum[low])) < min_contrast:
+        return shadow
+    out = np.zeros(rec.shape, bool)
+    out[rows[low], cols[low]] = True
+    if margin:            # not the penumbra (nor a blind's slat shadow narrower than it): sun still reaches it
+        lit = np.zeros(rec.shape, np.uint8)
+        lit[rows[high], cols[high]] = 1
+        near_lit = cv2.dilate(lit, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * margin + 1,) * 2)) > 0
+        if (out & ~near_lit).sum() >= 20:
+            out &= ~near_lit
+    return out
 
 
 def calibrate_to_shadow(env, plane_normal, target, per_channel: bool = True):
@@ -346,7 +407,8 @@ def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, s
         (:func:`radiance_box`, :func:`fill_unseen_from_room`; indoors, ``plane_normal`` the floor's); without
         it, with the seen mean (:func:`fill_unseen`; outdoors).
     opening : (sun_dir, wall_inward, patch_points, sun_irradiance), optional
-        The window out of view the sun came through (the sun estimate's opening): its directions see the
+        The window out of view the sun came through (the sun estimate's opening, or with ``wall_inward``
+        None the wall the sunlit patch's rays meet, :func:`window_in_room`): its directions see the
         sky (:func:`window_in_room`), of the photo's median radiance where rays escape through an
         opening in view, else :data:`SKY_PER_SUN_IRRADIANCE` x the sun's irradiance.
 

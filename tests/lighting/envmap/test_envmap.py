@@ -153,3 +153,43 @@ def test_resample_up_bilinear_and_constant():
     up = resample_envmap(smooth, 64, 32)
     assert up.shape == (32, 64, 1)
     np.testing.assert_allclose(_integral(up), 4 * np.pi, rtol=1e-2)   # integral of 1 + 0.5 z
+
+
+def _gradient_floor_with_a_patch(H=200, W=300, at=(225, 100)):
+    """Shading 0.1 + 0.4 col / (W - 1) (the environment brighter towards the window) plus 1.0 in a
+    41 x 41 sun patch centred on ``at``: the environment at ``at`` is 0.1 + 0.4 * 225 / 299."""
+    cols = np.arange(W)[None].repeat(H, 0)
+    env = 0.1 + 0.4 * cols / (W - 1)
+    patch = (np.abs(cols - at[0]) <= 20) & (np.abs(np.arange(H)[:, None] - at[1]) <= 20)
+    return np.repeat((env + patch)[..., None], 3, 2).astype(np.float32), env[at[1], at[0]]
+
+
+def test_otsu_splits_two_clusters_between_them():
+    from sunlit.lighting.envmap.from_photo import otsu_threshold
+    v = np.concatenate([np.full(900, 1.0), np.full(100, 3.0)])
+    assert 1.0 < otsu_threshold(v) < 3.0
+
+
+def test_the_local_shadow_gives_the_environment_at_the_object_where_the_plane_split_does_not():
+    """Split over the whole floor (Otsu on log shading), the gradient is split at ~0.27 and the
+    shadow nearest the object is the far floor (target 0.26, 35% low); split on the 4000 receiver
+    pixels nearest it, the shadow is the floor around the patch: the median of the 400 nearest is
+    the environment at the object, 0.401, by the ring's symmetry."""
+    from sunlit.geometry.pixels import median_near
+    from sunlit.lighting.envmap.from_photo import local_shadow, otsu_threshold
+    S, env_at = _gradient_floor_with_a_patch()
+    at, rec = (225, 100), np.ones(S.shape[:2], bool)
+    whole = np.log(S[..., 0]) <= otsu_threshold(np.log(S[..., 0][rec]))
+    assert median_near(S, whole, at)[0] < 0.7 * env_at
+    local = local_shadow(S, rec, at, whole)
+    np.testing.assert_allclose(median_near(S, local, at), env_at, rtol=0.01)
+    assert not (local & (S[..., 0] > 0.6)).any()                    # no sunlit pixel in it
+
+
+def test_the_local_shadow_keeps_the_plane_split_without_a_sun_patch_near_the_object():
+    from sunlit.lighting.envmap.from_photo import local_shadow
+    S, _ = _gradient_floor_with_a_patch()
+    whole = np.zeros(S.shape[:2], bool)
+    whole[:, :10] = True
+    # far from the patch the 4000 nearest pixels hold only the gradient (contrast < 1.5)
+    assert local_shadow(S, np.ones(S.shape[:2], bool), (40, 100), whole) is whole

@@ -293,3 +293,46 @@ def test_sun_side_picks_the_best_hypothesis_on_that_side():
         only_right.on_side("left")
     with pytest.raises(ParameterError, match="--sun-side"):
         EstimationOptions(sun_side="left", sun_dir=(0.0, -1.0, 0.0))
+
+
+# ---------------------------------------------------------------------------
+# The window from the sunlit patch when the sun's direction is known (issue 32, item 5)
+# ---------------------------------------------------------------------------
+
+def test_the_window_from_the_sunlit_patch_and_a_known_sun_in_closed_form():
+    """With the true sun (given, or from an estimator other than the opening's), the sunlit floor
+    traced back along it meets the right wall (x = 2) in the window: z 0.8-2.0, 0.8-2.1 m above the
+    floor. The patch's 2nd-98th percentile rectangle is 96% of it (half-extents 0.96 x 0.6 and
+    0.96 x 0.65 m), centred on (1.4, 1.45 m); the sun's irradiance from the patch's boundary is the
+    shading's 0.8 pi."""
+    from types import SimpleNamespace
+
+    from sunlit.lighting.envmap.from_photo import radiance_box, window_in_room
+    from sunlit.pipelines.projective import sunlit_patch_opening
+    depth, normal, shading, v, _ = window_room()
+    plane = floor_plane(depth, normal)
+    valid = valid_geometry(depth, normal)
+    receiver = valid & (normal @ plane.normal > 0.99)
+    regions = sunlit_mask(shading, valid, region=receiver)
+    scene = SimpleNamespace(camera=CAM, depth=depth, normal=normal, shading=shading)
+    v_given, wall, points, E = sunlit_patch_opening(scene, regions, receiver, v)
+    assert wall is None
+    np.testing.assert_allclose(E, 0.8 * np.pi, rtol=0.01)
+    np.testing.assert_allclose(points @ plane.normal, plane.point @ plane.normal, atol=1e-4)   # on the floor
+    box = radiance_box(CAM, depth, normal, _painted(depth, normal), plane.normal, plane.point)
+    box = window_in_room(box, v_given, wall, points, plane.normal, np.ones(3))
+    face, centre, (hu, hz), _ = box.window
+    c_w = R_CW @ centre
+    assert angular_error_deg(box.axes[face], R_CW.T @ np.array([1.0, 0, 0])) < 0.5         # the right wall
+    assert c_w[0] == pytest.approx(X_RIGHT, abs=1e-6)
+    assert c_w[2] == pytest.approx(1.4, abs=0.03) and FLOOR_Y - c_w[1] == pytest.approx(1.45, abs=0.03)
+    assert hu == pytest.approx(0.96 * 0.6, abs=0.02) and hz == pytest.approx(0.96 * 0.65, abs=0.02)
+
+
+def test_no_window_without_a_sunlit_patch():
+    from types import SimpleNamespace
+
+    from sunlit.pipelines.projective import sunlit_patch_opening
+    depth, normal, shading, v, _ = window_room()
+    scene = SimpleNamespace(camera=CAM, depth=depth, normal=normal, shading=shading)
+    assert sunlit_patch_opening(scene, None, np.ones(depth.shape, bool), v) is None
