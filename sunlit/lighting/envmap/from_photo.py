@@ -117,6 +117,10 @@ MIN_WALL_DISTANCE_M = 1.0
 #: the sun's irradiance (per steradian). A clear sky near the horizon is ~5-10 kcd/m^2 under ~100 klx of
 #: direct sun (0.05-0.1 sr^-1); hazier skies are brighter.
 SKY_PER_SUN_IRRADIANCE = 0.1
+#: A window traced from the sunlit patch along a sun known otherwise (``window_in_room`` without a
+#: wall) must lie on its wall between the floor and the ceiling, within this much (metres): the trace
+#: of a patch that came another way (a skylight, a window in view, a shadow misread) does not.
+WINDOW_TOLERANCE_M = 0.3
 
 
 @dataclass
@@ -252,6 +256,9 @@ def window_in_room(box: RadianceBox, sun_dir, wall_inward, patch_points, up, rad
     up = normalize(np.asarray(up, np.float64))               # the faces are vertical: a . up = 0
     along = normalize(np.cross(up, a))
     cu, cz = np.percentile(Wp @ along, [2, 98]), np.percentile(Wp @ up, [2, 98])
+    if wall_inward is None and (cz[0] < -box.offsets[0] - WINDOW_TOLERANCE_M
+                                or cz[1] > box.offsets[1] + WINDOW_TOLERANCE_M):
+        return box       # not a window in that wall: the patch's trace leaves it below the floor or above the ceiling
     centre = a * o + along * cu.mean() + up * cz.mean()        # on the face: a . centre = o
     box.window = (face, centre, (float(cu[1] - cu[0]) / 2, float(cz[1] - cz[0]) / 2),
                   np.asarray(radiance, np.float64))

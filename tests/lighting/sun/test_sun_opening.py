@@ -336,3 +336,27 @@ def test_no_window_without_a_sunlit_patch():
     depth, normal, shading, v, _ = window_room()
     scene = SimpleNamespace(camera=CAM, depth=depth, normal=normal, shading=shading)
     assert sunlit_patch_opening(scene, None, np.ones(depth.shape, bool), v) is None
+
+
+def test_no_window_where_the_patch_traced_back_leaves_the_wall():
+    """With the room's ceiling 1.6 m above the floor, most of the patch's rays towards the sun still
+    meet the right wall first, but the window they came through (0.8-2.1 m) reaches 0.5 m above that
+    ceiling, more than the 0.3 m tolerance: that is no window in this room, and none is put there;
+    with the ceiling at 2.7 m it is."""
+    from types import SimpleNamespace
+
+    from sunlit.lighting.envmap.from_photo import radiance_box, window_in_room
+    from sunlit.pipelines.projective import sunlit_patch_opening
+    depth, normal, shading, v, _ = window_room()
+    plane = floor_plane(depth, normal)
+    valid = valid_geometry(depth, normal)
+    receiver = valid & (normal @ plane.normal > 0.99)
+    regions = sunlit_mask(shading, valid, region=receiver)
+    scene = SimpleNamespace(camera=CAM, depth=depth, normal=normal, shading=shading)
+    _, _, points, _ = sunlit_patch_opening(scene, regions, receiver, v)
+    box = radiance_box(CAM, depth, normal, _painted(depth, normal), plane.normal, plane.point)
+    box.offsets[1] = -box.offsets[0] + 2.7
+    assert window_in_room(box, v, None, points, plane.normal, np.ones(3)).window is not None
+    box.window = None
+    box.offsets[1] = -box.offsets[0] + 1.6
+    assert window_in_room(box, v, None, points, plane.normal, np.ones(3)).window is None
