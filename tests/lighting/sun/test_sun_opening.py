@@ -299,22 +299,27 @@ def test_sun_side_picks_the_best_hypothesis_on_that_side():
 # The window from the sunlit patch when the sun's direction is known (issue 32, item 5)
 # ---------------------------------------------------------------------------
 
+def _sunlit_patch_inputs():
+    """The window room as the pipeline's envmap step sees it: (scene, regions, receiver, v, plane)."""
+    from types import SimpleNamespace
+    depth, normal, shading, v, _ = window_room()
+    plane = floor_plane(depth, normal)
+    valid = valid_geometry(depth, normal)
+    receiver = valid & (normal @ plane.normal > 0.99)
+    regions = sunlit_mask(shading, valid, region=receiver)
+    return SimpleNamespace(camera=CAM, depth=depth, normal=normal, shading=shading), regions, receiver, v, plane
+
+
 def test_the_window_from_the_sunlit_patch_and_a_known_sun_in_closed_form():
     """With the true sun (given, or from an estimator other than the opening's), the sunlit floor
     traced back along it meets the right wall (x = 2) in the window: z 0.8-2.0, 0.8-2.1 m above the
     floor. The patch's 2nd-98th percentile rectangle is 96% of it (half-extents 0.96 x 0.6 and
     0.96 x 0.65 m), centred on (1.4, 1.45 m); the sun's irradiance from the patch's boundary is the
     shading's 0.8 pi."""
-    from types import SimpleNamespace
-
     from sunlit.lighting.envmap.from_photo import radiance_box, window_in_room
     from sunlit.pipelines.projective import sunlit_patch_opening
-    depth, normal, shading, v, _ = window_room()
-    plane = floor_plane(depth, normal)
-    valid = valid_geometry(depth, normal)
-    receiver = valid & (normal @ plane.normal > 0.99)
-    regions = sunlit_mask(shading, valid, region=receiver)
-    scene = SimpleNamespace(camera=CAM, depth=depth, normal=normal, shading=shading)
+    scene, regions, receiver, v, plane = _sunlit_patch_inputs()
+    depth, normal = scene.depth, scene.normal
     v_given, wall, points, E = sunlit_patch_opening(scene, regions, receiver, v)
     assert wall is None
     np.testing.assert_allclose(E, 0.8 * np.pi, rtol=0.01)
@@ -343,16 +348,10 @@ def test_no_window_where_the_patch_traced_back_leaves_the_wall():
     meet the right wall first, but the window they came through (0.8-2.1 m) reaches 0.5 m above that
     ceiling, more than the 0.3 m tolerance: that is no window in this room, and none is put there;
     with the ceiling at 2.7 m it is."""
-    from types import SimpleNamespace
-
     from sunlit.lighting.envmap.from_photo import radiance_box, window_in_room
     from sunlit.pipelines.projective import sunlit_patch_opening
-    depth, normal, shading, v, _ = window_room()
-    plane = floor_plane(depth, normal)
-    valid = valid_geometry(depth, normal)
-    receiver = valid & (normal @ plane.normal > 0.99)
-    regions = sunlit_mask(shading, valid, region=receiver)
-    scene = SimpleNamespace(camera=CAM, depth=depth, normal=normal, shading=shading)
+    scene, regions, receiver, v, plane = _sunlit_patch_inputs()
+    depth, normal = scene.depth, scene.normal
     _, _, points, _ = sunlit_patch_opening(scene, regions, receiver, v)
     box = radiance_box(CAM, depth, normal, _painted(depth, normal), plane.normal, plane.point)
     box.offsets[1] = -box.offsets[0] + 2.7
