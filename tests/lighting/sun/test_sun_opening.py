@@ -293,3 +293,69 @@ def test_sun_side_picks_the_best_hypothesis_on_that_side():
         only_right.on_side("left")
     with pytest.raises(ParameterError, match="--sun-side"):
         EstimationOptions(sun_side="left", sun_dir=(0.0, -1.0, 0.0))
+
+
+# ---------------------------------------------------------------------------
+# The window from the sunlit patch when the sun's direction is known (issue 32, item 5)
+# ---------------------------------------------------------------------------
+
+def _sunlit_patch_inputs():
+    """The window room as the pipeline's envmap step sees it: (scene, regions, receiver, v, plane)."""
+    from types import SimpleNamespace
+    depth, normal, shading, v, _ = window_room()
+    plane = floor_plane(depth, normal)
+    valid = valid_geometry(depth, normal)
+    receiver = valid & (normal @ plane.normal > 0.99)
+    regions = sunlit_mask(shading, valid, region=receiver)
+    return SimpleNamespace(camera=CAM, depth=depth, normal=normal, shading=shading), regions, receiver, v, plane
+
+
+def test_the_window_from_the_sunlit_patch_and_a_known_sun_in_closed_form():
+    """With the true sun (given, or from an estimator other than the opening's), the sunlit floor
+    traced back along it meets the right wall (x = 2) in the window: z 0.8-2.0, 0.8-2.1 m above the
+    floor. The patch's 2nd-98th percentile rectangle is 96% of it (half-extents 0.96 x 0.6 and
+    0.96 x 0.65 m), centred on (1.4, 1.45 m); the sun's irradiance from the patch's boundary is the
+    shading's 0.8 pi."""
+    from sunlit.lighting.envmap.from_photo import radiance_box, window_in_room
+    from sunlit.pipelines.projective import sunlit_patch_opening
+    scene, regions, receiver, v, plane = _sunlit_patch_inputs()
+    depth, normal = scene.depth, scene.normal
+    v_given, wall, points, E = sunlit_patch_opening(scene, regions, receiver, v)
+    assert wall is None
+    np.testing.assert_allclose(E, 0.8 * np.pi, rtol=0.01)
+    np.testing.assert_allclose(points @ plane.normal, plane.point @ plane.normal, atol=1e-4)   # on the floor
+    box = radiance_box(CAM, depth, normal, _painted(depth, normal), plane.normal, plane.point)
+    box = window_in_room(box, v_given, wall, points, plane.normal, np.ones(3))
+    face, centre, (hu, hz), _ = box.window
+    c_w = R_CW @ centre
+    assert angular_error_deg(box.axes[face], R_CW.T @ np.array([1.0, 0, 0])) < 0.5         # the right wall
+    assert c_w[0] == pytest.approx(X_RIGHT, abs=1e-6)
+    assert c_w[2] == pytest.approx(1.4, abs=0.03) and FLOOR_Y - c_w[1] == pytest.approx(1.45, abs=0.03)
+    assert hu == pytest.approx(0.96 * 0.6, abs=0.02) and hz == pytest.approx(0.96 * 0.65, abs=0.02)
+
+
+def test_no_window_without_a_sunlit_patch():
+    from types import SimpleNamespace
+
+    from sunlit.pipelines.projective import sunlit_patch_opening
+    depth, normal, shading, v, _ = window_room()
+    scene = SimpleNamespace(camera=CAM, depth=depth, normal=normal, shading=shading)
+    assert sunlit_patch_opening(scene, None, np.ones(depth.shape, bool), v) is None
+
+
+def test_no_window_where_the_patch_traced_back_leaves_the_wall():
+    """With the room's ceiling 1.6 m above the floor, most of the patch's rays towards the sun still
+    meet the right wall first, but the window they came through (0.8-2.1 m) reaches 0.5 m above that
+    ceiling, more than the 0.3 m tolerance: that is no window in this room, and none is put there;
+    with the ceiling at 2.7 m it is."""
+    from sunlit.lighting.envmap.from_photo import radiance_box, window_in_room
+    from sunlit.pipelines.projective import sunlit_patch_opening
+    scene, regions, receiver, v, plane = _sunlit_patch_inputs()
+    depth, normal = scene.depth, scene.normal
+    _, _, points, _ = sunlit_patch_opening(scene, regions, receiver, v)
+    box = radiance_box(CAM, depth, normal, _painted(depth, normal), plane.normal, plane.point)
+    box.offsets[1] = -box.offsets[0] + 2.7
+    assert window_in_room(box, v, None, points, plane.normal, np.ones(3)).window is not None
+    box.window = None
+    box.offsets[1] = -box.offsets[0] + 1.6
+    assert window_in_room(box, v, None, points, plane.normal, np.ones(3)).window is None
