@@ -533,6 +533,40 @@ def room_box(camera: Camera, depth_z, normal_map, up, floor_point, min_points: i
     return RoomBox(axes=axes, lo=np.array([lo[0], *(lo[1:] - push * span[1:])]), hi=hi + push * span)
 
 
+def seen_room(room: RoomBox, points, valid, tol: float = 0.05, min_points: int = 20,
+              far: float = 50.0) -> RoomBox:
+    """``room`` with each wall or ceiling that no surface of the view
+    supports moved ``far`` (scene units) from the camera along its axis; the
+    floor stays.
+
+    A box side fitted to the points' extent is a wall only where surfaces
+    facing along its axis (normals from the ``points`` grid, H x W x 3 camera
+    space, where ``valid``: the view off the floor) lie on it, within ``tol``
+    of the box's span; elsewhere the extent is the photo's frame (the floor's
+    last visible row, the end of a side wall, the camera's margin). Emitting
+    the envmap there with a near wall's parallax bends the directions the
+    object sees by up to offset / distance (a side 0.3 m from an object 0.15 m
+    across: ~27 deg); moved far, the box shows the envmap along the ray,
+    which is what the envmap seen from the object's place holds."""
+    P = np.asarray(points, np.float64)
+    du, dv = np.gradient(P, axis=1), np.gradient(P, axis=0)
+    n = np.cross(du, dv)
+    n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
+    ok = np.asarray(valid, bool) & np.all(np.isfinite(n), axis=-1)
+    Q, N = P[ok] @ room.axes, n[ok] @ room.axes
+    lo, hi = room.lo.astype(np.float64).copy(), room.hi.astype(np.float64).copy()
+    span = hi - lo
+    for k in range(3):
+        facing = np.abs(N[:, k]) > 0.9
+        for side, ext in ((0, lo), (1, hi)):
+            if k == 0 and side == 0:
+                continue                        # the floor: the proxy plane
+            on = facing & (np.abs(Q[:, k] - ext[k]) < tol * span[k])
+            if on.sum() < min_points:
+                ext[k] = far if side else -far
+    return RoomBox(axes=room.axes, lo=lo, hi=hi)
+
+
 def wall_normals(normal, valid, plane_normal, k: int = 4, min_frac: float = 0.02) -> list:
     """Normals of the large surfaces perpendicular to the receiving plane (walls).
 

@@ -195,6 +195,8 @@ def render_and_composite(prep, light: ProjectiveLighting, render):
     with timer.stage("near_field"):
         kind = req.render.near_field
         backdrop, near_rec = ins.near_field(prep, kind, box=ins.room_of(prep) if kind == "room" else None)
+        if backdrop is not None and "envmap_calibration" in light.record:   # reflections: the envmap's own radiance
+            backdrop.room_scale = tuple(1.0 / np.asarray(light.record["envmap_calibration"], float))
     with timer.stage("sunlight_map"):
         slm, sun, S_env_o, direct_source = sunlight_map_step(prep, light.envmap)
         albedo, albedo_source = albedo_for_plane(scene.image, scene.albedo, scene.shading)

@@ -283,6 +283,9 @@ class Backdrop:
     max_depth_jump: float = 0.05     # relative z step that breaks the mesh
     room: object | None = None       # RoomBox
     origin: np.ndarray | None = None  # where the envmap was seen from (camera space)
+    # per channel, the room box's radiance over the envmap's: a given envmap scaled to the photo's
+    # shading (the calibration, for the diffuse light) shows its own radiance in reflections with 1 / factor
+    room_scale: tuple | None = None
 
     @classmethod
     def from_depth(cls, camera, depth, image, plane, max_width: int = 256, room=None, origin=None):
@@ -301,8 +304,11 @@ class Backdrop:
         cam = camera.scaled(w / camera.width)
         on_plane = plane_receiver_mask(d, plane_depth_map(cam, plane)) > 0
         known = np.isfinite(d) & (d > 0)
-        return cls(points=cam.points_from_depth(np.where(known, d, 1.0)), radiance=image,
-                   valid=known & ~on_plane, room=room,
+        points, valid = cam.points_from_depth(np.where(known, d, 1.0)), known & ~on_plane
+        if room is not None:          # its sides where the view sees a wall, the others far
+            from sunlit.geometry.layout import seen_room
+            room = seen_room(room, points, valid)
+        return cls(points=points, radiance=image, valid=valid, room=room,
                    origin=None if origin is None else np.asarray(origin, np.float64).reshape(3))
 
 

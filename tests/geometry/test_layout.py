@@ -84,3 +84,43 @@ def test_room_box_recovers_a_turned_room_from_its_depth_and_normals():
         got = box.hi[j] if s > 0 else -box.lo[j]
         assert got == pytest.approx(dist[k], rel=0.01), (k, got, dist[k])
     assert np.all(box.lo < 0) and np.all(box.hi > 0)          # the camera inside
+
+
+def test_seen_room_keeps_the_walls_the_view_sees_and_moves_the_rest_far():
+    """A box room photographed 40 deg down: the floor and some walls seen,
+    the ceiling and the walls behind the camera not. The fit bounds the
+    unseen sides by the photo's frame (the floor's last row, the camera's
+    margin); seen_room keeps every side whose wall the view shows at its true
+    distance and moves the others ``far``. A side kept at the frame's extent
+    (the fit's ~0.1-1 m) or a seen wall moved would fail."""
+    from sunlit.geometry.camera import Camera
+    from sunlit.geometry.layout import room_box, seen_room
+    cam = Camera(K=[[120, 0, 80], [0, 120, 60], [0, 0, 1]], width=160, height=120)
+    tilt = np.radians(40.0)
+    up = np.array([0.0, -np.cos(tilt), -np.sin(tilt)])
+    t1 = np.cross(up, [1.0, 0, 0])
+    t1 /= np.linalg.norm(t1)
+    a, b = t1, np.cross(up, t1)
+    normals = np.stack([-up, up, a, -a, b, -b])          # floor, ceiling, then the walls
+    dist = np.array([1.5, 1.2, 2.0, 3.0, 4.0, 2.5])
+    rays = cam.pixel_rays().reshape(-1, 3)
+    lab, t = box_labels(rays, normals, dist)
+    depth = (t * rays[:, 2]).reshape(120, 160)
+    normal = (-normals[lab]).reshape(120, 160, 3)
+    box = room_box(cam, depth, normal, up, -1.5 * up)
+    pts = (rays * t[:, None]).reshape(120, 160, 3)       # the backdrop: the view off the floor
+    seen = set(lab.tolist()) - {0}
+    assert 1 not in seen and len(seen) >= 1 and len(set(range(2, 6)) - seen) >= 2
+    room = seen_room(box, pts, (lab != 0).reshape(120, 160), far=50.0)
+    assert room.lo[0] == box.lo[0]                       # the floor stays
+    assert room.hi[0] == 50.0                            # the ceiling is not seen
+    for k in range(2, 6):
+        n = normals[k]
+        j = 1 + int(np.argmax(np.abs(box.axes[:, 1:].T @ n)))
+        s = float(box.axes[:, j] @ n)
+        got = room.hi[j] if s > 0 else -room.lo[j]
+        if k in seen:
+            assert got == pytest.approx(dist[k], rel=0.05), (k, got)   # the fit's push: 2% of the span
+        else:
+            fitted = box.hi[j] if s > 0 else -box.lo[j]
+            assert fitted < 1.6 and got == 50.0, (k, fitted, got)   # the fit: the frame, not the wall

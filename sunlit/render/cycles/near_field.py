@@ -82,10 +82,11 @@ def _glossy_and_transmission_emitter(sc, name, me):
     return obj, nt, out
 
 
-def add_room_box(sc, room, origin, envmap, tmpdir: Path):
+def add_room_box(sc, room, origin, envmap, tmpdir: Path, scale=None):
     """The room's walls and ceiling (:class:`sunlit.geometry.layout.RoomBox`,
     no floor: the proxy plane is the floor), facing inwards, emitting the
-    envmap along (wall point - ``origin``); glossy and transmission rays only."""
+    envmap along (wall point - ``origin``), times ``scale`` per channel
+    when given; glossy and transmission rays only."""
     if envmap is None or room is None:
         return None
     C = room.corners()
@@ -108,6 +109,13 @@ def add_room_box(sc, room, origin, envmap, tmpdir: Path):
     env = envmap_lookup(nt, sub.outputs["Vector"], image)
     em = nt.nodes.new("ShaderNodeEmission")
     em.inputs["Strength"].default_value = float(envmap.strength)
-    nt.links.new(env.outputs["Color"], em.inputs["Color"])
+    colour = env.outputs["Color"]
+    if scale is not None:
+        mul = nt.nodes.new("ShaderNodeVectorMath")
+        mul.operation = "MULTIPLY"
+        mul.inputs[1].default_value = tuple(float(x) for x in np.broadcast_to(np.asarray(scale, float), 3))
+        nt.links.new(colour, mul.inputs[0])
+        colour = mul.outputs["Vector"]
+    nt.links.new(colour, em.inputs["Color"])
     nt.links.new(em.outputs["Emission"], out.inputs["Surface"])
     return obj

@@ -67,7 +67,8 @@ def build_scene(sc, scene, tmpdir: Path, light_groups: bool = False, world_from_
     else:
         set_world_envmap(sc, scene.envmap, tmpdir)
     if scene.backdrop is not None and scene.backdrop.room is not None:
-        add_room_box(sc, scene.backdrop.room, scene.backdrop.origin, scene.envmap, tmpdir)
+        add_room_box(sc, scene.backdrop.room, scene.backdrop.origin, scene.envmap, tmpdir,
+                     scale=scene.backdrop.room_scale)
     if light_groups:
         vl.lightgroups.add(name="sun")
         vl.lightgroups.add(name="env")
