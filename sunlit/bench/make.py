@@ -124,7 +124,7 @@ def identity_checks(sf) -> dict:
             "shading_split_ok": bool(split.max() <= 1e-5)}
 
 
-PROFILES = ("dev", "wide", "foliage")
+PROFILES = ("dev", "wide", "foliage", "cluttered")
 #: Draws of one case before ``bench make`` gives up on it (each a new random stream, :func:`draw_case`).
 MAX_ATTEMPTS = 20
 
@@ -183,6 +183,10 @@ def draw_case(index: int, seed: int, kind: str, res: int, samples: int, objects:
         rotate = float(rng.uniform(-60, 60))
         validity = check_case(spec, pixel, h, FOOTPRINT[obj_name], indoor=kind == "indoor")
         if validity["ok"]:
+            if profile == "cluttered":        # the dev draw, then its clutter from a stream of its own
+                from sunlit.bench.rooms import add_clutter
+                spec.draw = {"profile": "cluttered", **add_clutter(spec, pixel, h, FOOTPRINT[obj_name])}
+                validity = check_case(spec, pixel, h, FOOTPRINT[obj_name], indoor=True)
             return CaseDraw(spec, tuple(pixel), obj_name, mesh, mat_name, material, h, rotate, attempt + 1,
                             validity, rejected)
         log.info("case %d, draw %d fails the validity check (%s); drawing it again", index, attempt + 1,
@@ -271,6 +275,8 @@ def make_benchmark(out, cases: int, seed: int = 0, kind: str = "indoor", res: in
                              f"not --kind {kind}")
     if profile == "foliage" and kind != "multiview":
         raise ParameterError(f"--profile foliage: only multiview cases have a foliage profile, not --kind {kind}")
+    if profile == "cluttered" and kind != "indoor":
+        raise ParameterError(f"--profile cluttered: only indoor cases have a cluttered profile, not --kind {kind}")
     if cases < 1:
         raise ParameterError(f"--cases must be at least 1, got {cases}")
     if res < 32:

@@ -237,3 +237,45 @@ def random_room(rng, width=512, height=384, samples=32, max_tries=200):
                            float(rng.uniform(15, 50)), (1.0, 0.85, 0.7))]
         return spec, (col, row)
     raise RuntimeError("could not place a room; try another seed")
+
+
+def add_clutter(spec, pixel, object_height: float, footprint: float, count=(6, 11)) -> dict:
+    """The ``cluttered`` profile: a dev room (as drawn, same stream) with its walls textured
+    and textured boxes standing behind the insertion point, what refraction and reflection in
+    the object see in a lived-in room. Drawn from their own stream (``[spec.seed, 32]``), so the
+    room, the object and every later draw are the dev case's; a box is kept only if the case
+    still passes the validity check with it (the sun's path, the object's footprint, the
+    camera). Returns the record of what was added."""
+    from sunlit.bench.validity import check_case
+    from sunlit.scene.description import BandsTexture, CheckerTexture, NoiseTexture
+    rng = np.random.default_rng([int(spec.seed), 32])
+
+    def texture():
+        c1 = tuple(rng.uniform(0.1, 0.85, 3))
+        c2 = tuple(np.clip(np.asarray(c1) * rng.uniform(0.3, 0.7), 0, 1))
+        pick = rng.integers(3)
+        if pick == 0:
+            return CheckerTexture(c1, c2, square_size=float(rng.uniform(0.04, 0.2)))
+        if pick == 1:
+            return NoiseTexture(c1, c2, scale_size=float(rng.uniform(0.03, 0.15)))
+        return BandsTexture(c1, c2, band_size=float(rng.uniform(0.03, 0.12)))
+    walls = [i for i, b in enumerate(spec.boxes) if tuple(b.albedo) in PALE]
+    for i in walls:
+        b = spec.boxes[i]
+        spec.boxes[i] = Box(b.center, b.size, b.albedo, texture(), b.yaw_deg)
+    P = np.asarray(spec.insert_point, float)
+    away = P[:2] - np.asarray(spec.camera_position, float)[:2]
+    away /= max(np.linalg.norm(away), 1e-9)
+    side = np.array([-away[1], away[0]])
+    kept = 0
+    for _ in range(int(rng.integers(*count))):
+        s = (rng.uniform(0.15, 0.6), rng.uniform(0.15, 0.6), rng.uniform(0.2, 1.1))
+        xy = P[:2] + away * rng.uniform(0.5, 2.2) + side * rng.uniform(-1.5, 1.5)
+        box = Box((float(xy[0]), float(xy[1]), s[2] / 2), s, tuple(rng.uniform(0.1, 0.85, 3)), texture(),
+                  yaw_deg=float(rng.uniform(0, 90)))
+        spec.boxes.append(box)
+        if not check_case(spec, pixel, object_height, footprint, indoor=True)["ok"]:
+            spec.boxes.pop()
+            continue
+        kept += 1
+    return {"clutter_boxes": kept, "textured_walls": len(walls)}

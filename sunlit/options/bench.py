@@ -42,7 +42,7 @@ PROBE_SUN = Option("probe_sun", kind="bool", default=False, type="bool",
                    help="indoor and outdoor: each envmap.exr shows the sun's disk (0.53 deg, the case's sun "
                         "irradiance) as a light probe shot in sunlight does; gt/envmap_without_sun.exr keeps the "
                         "render without it")
-PROFILES = ("dev", "wide", "foliage")
+PROFILES = ("dev", "wide", "foliage", "cluttered")
 _WIDE = ("rooms 2-12 m, 0-3 windows 0.5-2.4 m high with sills at 0-1.2 m, skylights, plain or textured walls, tiled, "
          "wooden or carpet floors, furniture and clutter off the room's axes, field of view 35-100 deg, tilted and "
          "rolled cameras; outdoors streets and courtyards, trees, partly cloudy skies")
@@ -51,7 +51,9 @@ PROFILE = Option("profile", choices=PROFILES, default="dev", type="str", help=(
     f"profile drawn outside them ({_WIDE}). Make the wide set once with --seed 90210 and use it only to measure a "
     f"finished change; foliage (multiview kind): casters the reconstruction's proxy lacks - two trees of "
     f"leaf-alpha cards, poles with wires, a building behind the cameras in no view - on gravel, grass or paving "
-    f"before brick facades, the sun behind the cameras (docs/SPEC.md, \"A multi-view benchmark case\")"))
+    f"before brick facades, the sun behind the cameras (docs/SPEC.md, \"A multi-view benchmark case\"); cluttered "
+    f"(indoor kind): the dev rooms and objects as drawn, their walls textured and 6-10 textured boxes standing "
+    f"behind the object (what glass and metal see in a lived-in room)"))
 PHOTOS = Option("photos", kind="path", metavar="DIR", type="Path | None",
                 help="real: the folder of photos and their annotations (annotations.json, or one "
                      "annotations-GROUP.json per annotator); default the repository's experiments/data/real_photos")
@@ -69,6 +71,9 @@ class BenchMakeRequest(OptionGroup, options=BENCH_MAKE):
                                  f"not --kind {self.kind}")
         if self.profile == "foliage" and self.kind != "multiview":
             raise ParameterError(f"--profile foliage: only multiview cases have a foliage profile, "
+                                 f"not --kind {self.kind}")
+        if self.profile == "cluttered" and self.kind != "indoor":
+            raise ParameterError(f"--profile cluttered: only indoor cases have a cluttered profile, "
                                  f"not --kind {self.kind}")
         if self.views != VIEWS.default and self.kind != "multiview":
             raise ParameterError(f"--views: only multiview cases have views, not --kind {self.kind}")

@@ -251,3 +251,23 @@ def test_a_tiny_wide_case_end_to_end(tmp_path):
     scene = tmp_path / "case_000" / "scene"
     assert read_exr(scene / "depth.exr")[row, col, 0] > 0
     assert read_exr(scene / "normal.exr")[row, col] @ np.asarray(case["up_cam"]) > np.cos(np.radians(15))
+
+
+@pytest.mark.parametrize("index", [3, 6])
+def test_cluttered_profile_is_the_dev_case_with_clutter_behind_the_object(index):
+    """--profile cluttered: the dev case's room, pixel, object, material,
+    height and turn exactly (its clutter comes from a stream of its own), its
+    walls textured, textured boxes standing farther from the camera than the
+    object, and the case still valid."""
+    dev = draw_case(index, 0, "indoor", 256, 32, OBJECTS, "dev")
+    cl = draw_case(index, 0, "indoor", 256, 32, OBJECTS, "cluttered")
+    assert cl.pixel == dev.pixel and cl.attempts == dev.attempts and cl.validity["ok"]
+    assert (cl.height, cl.rotate_deg, cl.material_kind, cl.material) == \
+        (dev.height, dev.rotate_deg, dev.material_kind, dev.material)
+    n = len(dev.spec.boxes)
+    assert [(b.center, b.size) for b in cl.spec.boxes[:n]] == [(b.center, b.size) for b in dev.spec.boxes]
+    extra = cl.spec.boxes[n:]
+    assert len(extra) == cl.spec.draw["clutter_boxes"] >= 3
+    assert all(b.texture is not None for b in extra) and cl.spec.draw["textured_walls"] >= 3
+    cam, P = np.asarray(dev.spec.camera_position)[:2], np.asarray(dev.spec.insert_point)[:2]
+    assert all(np.linalg.norm(np.asarray(b.center[:2]) - cam) > np.linalg.norm(P - cam) for b in extra)
