@@ -310,7 +310,7 @@ def near_field(prep: Prepared, kind: str, box=None):
     box = box if kind == "room" else None
     backdrop = Backdrop.from_depth(scene.camera, scene.depth, scene.image, plane, room=box, origin=plane.point)
     return backdrop, {"near_field": "room" if box is not None else "mesh",
-                      **({"room_box": box.to_json()} if box is not None else {})}
+                      **({"room_box": backdrop.room.to_json()} if backdrop.room is not None else {})}
 
 
 @dataclass
