@@ -256,43 +256,6 @@ def test_plane_radiance_is_what_a_mirror_sees(sphere_obj):
                        rtol=0.05)
 
 
-def test_room_box_shows_the_envmap_from_its_origin_in_a_mirror():
-    """A flat mirror facing the camera reflects the room box's back wall
-    (behind the camera); the wall emits the envmap along (wall point -
-    origin), so the reflection over the plain-envmap one is the closed-form
-    ratio env(W - O) / env(reflected ray); the camera sees no box."""
-    from sunlit.geometry.layout import RoomBox
-    from sunlit.scene import Backdrop, Mesh
-    cam = Camera(K=[[60, 0, 32], [0, 60, 24], [0, 0, 1]], width=64, height=48)
-    w, h = 64, 32
-    d = equirect_directions(w, h)
-    env = np.repeat((1.0 + 0.9 * d[..., :1]).astype(np.float32), 3, axis=2)   # varies with x only
-    mirror = Mesh(vertices=[[-0.8, -0.6, 2.0], [0.8, -0.6, 2.0], [0.8, 0.6, 2.0], [-0.8, 0.6, 2.0]],
-                  faces=[(0, 3, 2, 1)])
-    chrome = Material(base_color=(1, 1, 1), metallic=1.0, roughness=0.0)
-    up = np.array([0.0, -1.0, 0.0])
-    room = RoomBox(axes=np.stack([up, [1.0, 0, 0], [0, 0, 1.0]], axis=1),
-                   lo=np.array([-1.5, -3.0, -1.0]), hi=np.array([1.5, 3.0, 4.0]))
-    origin = np.array([2.0, 0.0, 2.0])
-    empty = Backdrop(points=np.zeros((2, 2, 3)), radiance=np.zeros((2, 2, 3), np.float32),
-                     valid=np.zeros((2, 2), bool), room=room, origin=origin)
-
-    def render(backdrop):
-        return render_scene(Scene(camera=cam, objects=[SceneObject(mesh=mirror, transform=np.eye(4),
-                                                                      material=chrome)],
-                                     envmap=Envmap(env), backdrop=backdrop, settings=FAST))
-    boxed, plain = render(empty), render(None)
-    c = (slice(22, 26), slice(30, 34))                   # rays near the axis: the wall point ~ (0, 0, -1)
-    wall = np.array([0.0, 0.0, -1.0])
-    dirn = (wall - origin) / np.linalg.norm(wall - origin)
-    expected = (1.0 + 0.9 * dirn[0]) / (1.0 + 0.9 * 0.0)
-    ratio = boxed.combined[c][..., 0].mean() / plain.combined[c][..., 0].mean()
-    assert abs(ratio - expected) < 0.03, (ratio, expected)
-    assert expected < 0.6                                   # a ratio the plain envmap could not give
-    corner = (slice(0, 4), slice(0, 4))                    # off the mirror: the camera sees the world, not the box
-    assert np.allclose(boxed.combined[corner][..., :3], plain.combined[corner][..., :3], rtol=0.02)
-
-
 def test_device_auto_falls_back_to_the_cpu_and_gpu_without_one_is_an_error():
     from sunlit.errors import ParameterError
     kind, _ = gpu_devices()

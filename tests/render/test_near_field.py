@@ -102,24 +102,59 @@ def test_mirror_shows_the_backdrop_texel_the_reflection_law_predicts():
     assert abs(hit[2] - centre[2]) > 1.0                 # the texel is far from the mirror's own depth
 
 
-def test_room_box_scale_divides_out_the_envmaps_calibration():
-    """A mirror facing the camera reflects the room box behind it; with
-    ``room_scale`` (1 / the calibration's factors) each channel of the
-    reflection is the envmap's radiance times its factor: a grey envmap of
-    radiance 1 seen through scale (0.5, 1, 2) gives (0.5, 1, 2) x the mirror's
-    reflectance. Ignoring the scale gives (1, 1, 1)."""
+def _mirror_in_a_room():
+    """A flat mirror facing the camera 2 m ahead, and a room box around the camera."""
     from sunlit.geometry.layout import RoomBox
-    cam = Camera(K=[[60, 0, 32], [0, 60, 24], [0, 0, 1]], width=64, height=48)
     mirror = Mesh(vertices=[[-0.8, -0.6, 2.0], [0.8, -0.6, 2.0], [0.8, 0.6, 2.0], [-0.8, 0.6, 2.0]],
                   faces=[(0, 3, 2, 1)])
     chrome = Material(base_color=(1, 1, 1), metallic=1.0, roughness=0.0)
     up = np.array([0.0, -1.0, 0.0])
     room = RoomBox(axes=np.stack([up, [1.0, 0, 0], [0, 0, 1.0]], axis=1),
                    lo=np.array([-1.5, -3.0, -1.0]), hi=np.array([1.5, 3.0, 4.0]))
-    empty = Backdrop(points=np.zeros((2, 2, 3)), radiance=np.zeros((2, 2, 3), np.float32),
-                     valid=np.zeros((2, 2), bool), room=room, origin=np.zeros(3), room_scale=(0.5, 1.0, 2.0))
-    r = render_scene(Scene(camera=cam, objects=[SceneObject(mesh=mirror, transform=np.eye(4), material=chrome)],
-                           envmap=Envmap(np.ones((16, 32, 3), np.float32)), backdrop=empty, settings=FAST))
+    return SceneObject(mesh=mirror, transform=np.eye(4), material=chrome), room
+
+
+def _empty_backdrop(room, origin, **kw):
+    return Backdrop(points=np.zeros((2, 2, 3)), radiance=np.zeros((2, 2, 3), np.float32),
+                    valid=np.zeros((2, 2), bool), room=room, origin=origin, **kw)
+
+
+def test_room_box_shows_the_envmap_from_its_origin_in_a_mirror():
+    """A flat mirror facing the camera reflects the room box's back wall
+    (behind the camera); the wall emits the envmap along (wall point -
+    origin), so the reflection over the plain-envmap one is the closed-form
+    ratio env(W - O) / env(reflected ray); the camera sees no box."""
+    from sunlit.lighting.envmap.equirect import equirect_directions
+    d = equirect_directions(64, 32)
+    env = np.repeat((1.0 + 0.9 * d[..., :1]).astype(np.float32), 3, axis=2)   # varies with x only
+    mirror, room = _mirror_in_a_room()
+    origin = np.array([2.0, 0.0, 2.0])
+
+    def render(backdrop):
+        return render_scene(Scene(camera=CAM, objects=[mirror], envmap=Envmap(env), backdrop=backdrop,
+                                  settings=FAST))
+    boxed, plain = render(_empty_backdrop(room, origin)), render(None)
+    c = (slice(22, 26), slice(30, 34))                   # rays near the axis: the wall point ~ (0, 0, -1)
+    wall = np.array([0.0, 0.0, -1.0])
+    dirn = (wall - origin) / np.linalg.norm(wall - origin)
+    expected = (1.0 + 0.9 * dirn[0]) / (1.0 + 0.9 * 0.0)
+    ratio = boxed.combined[c][..., 0].mean() / plain.combined[c][..., 0].mean()
+    assert abs(ratio - expected) < 0.03, (ratio, expected)
+    assert expected < 0.6                                   # a ratio the plain envmap could not give
+    corner = (slice(0, 4), slice(0, 4))                    # off the mirror: the camera sees the world, not the box
+    assert np.allclose(boxed.combined[corner][..., :3], plain.combined[corner][..., :3], rtol=0.02)
+
+
+def test_room_box_scale_divides_out_the_envmaps_calibration():
+    """A mirror facing the camera reflects the room box behind it; with
+    ``room_scale`` (1 / the calibration's factors) each channel of the
+    reflection is the envmap's radiance times its factor: a grey envmap of
+    radiance 1 seen through scale (0.5, 1, 2) gives (0.5, 1, 2) x the mirror's
+    reflectance. Ignoring the scale gives (1, 1, 1)."""
+    mirror, room = _mirror_in_a_room()
+    backdrop = _empty_backdrop(room, np.zeros(3), room_scale=(0.5, 1.0, 2.0))
+    r = render_scene(Scene(camera=CAM, objects=[mirror], envmap=Envmap(np.ones((16, 32, 3), np.float32)),
+                           backdrop=backdrop, settings=FAST))
     c = r.combined[20:28, 28:36, :3].mean(axis=(0, 1))
     assert c[0] / c[1] == pytest.approx(0.5, rel=0.02) and c[2] / c[1] == pytest.approx(2.0, rel=0.02), c
     assert c[1] == pytest.approx(1.0, rel=0.05)          # the mirror's reflectance ~1 at normal incidence
