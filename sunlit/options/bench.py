@@ -137,6 +137,7 @@ ABLATIONS = (
     _ablation(ins.CALIBRATE_ENVMAP, "given envmaps used as they are (nocalib)"),
     _ablation(ins.UNSEEN_FILL, "projective, envmap estimated: the unseen directions' fill (tag unseenVALUE)"),
     _ablation(ins.NEAR_FIELD, "what reflections and refractions see (tag nearVALUE)"),
+    _ablation(ins.SHADOW_RECEIVERS, "projective: what receives the object's shadow (tag receiversVALUE)"),
     _ablation(ins.DECOMPOSITION, "geometry/image modes: the intrinsic decomposition (tag VALUE)"),
     ORACLE_SCALE, USER_HEIGHT_REFS, USER_SUN_LINES,
     _ablation(ins.SKY_SUN, "outdoor method: the automatic sun from the shadows alone (noskysun)"),
@@ -148,6 +149,7 @@ ABLATIONS = (
 #: Each ablation's tag in the run's folder name METHOD-MODE-TAG, in the tags' order.
 TAGS = {"shadow_refine": lambda v: f"shadow{v}", "calibrate_envmap": lambda v: "nocalib",
         "unseen_fill": lambda v: f"unseen{v}", "near_field": lambda v: f"near{v}",
+        "shadow_receivers": lambda v: f"receivers{v}",
         "oracle_scale": lambda v: "oraclescale", "decomposition": lambda v: v, "sky_sun": lambda v: "noskysun",
         "plane_reflects_photo": lambda v: "planephoto", "user_sun_lines": lambda v: "sunlines",
         "user_height_refs": lambda v: "heightrefs", "shadows": lambda v: v, "full_frame": lambda v: "fullframe",

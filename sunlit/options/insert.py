@@ -135,6 +135,11 @@ NEAR_FIELD = Option("near_field", choices=NEAR_FIELDS, default="room", group="re
                          "the visible scene meshed from the depth map, textured with the photo; room = also a box "
                          "fitted to the room around that mesh, its walls showing the envmap with the room's "
                          "parallax (indoor method; outdoors room means plane, which measured best there)")
+SHADOW_RECEIVERS = Option("shadow_receivers", choices=("depth", "plane"), default="depth", group="render",
+                          methods=PROJECTIVE, type="str",
+                          help="what receives the object's shadow: depth = the plane and the real surfaces the depth "
+                               "map shows around the object (a wall behind it, a step), as shadow catchers; plane = "
+                               "the proxy plane alone")
 THREADS = Option("threads", kind="int", default=0, flag="", group="render", type="int",
                  check=number(0, MAX_THREADS, integer=True), help="render threads, 0 = every core")
 PROGRESS = Option("progress", kind="bool", default=False, flag="", group="render", type="bool",
@@ -305,7 +310,7 @@ ANIMATION_OUTPUT = OUTPUT.but(help="OUT.mp4 (H.264, needs imageio-ffmpeg) or a n
 PLACEMENT = (MESH, AT, HEIGHT, UP, ROTATE, MATERIAL, AT_NAME)
 MATERIAL_PARTS = (ALBEDO, ROUGHNESS, METALLIC, TRANSMISSION)
 RENDER = (SAMPLES, SEED, DENOISE, DENOISE_QUALITY, FULL_FRAME, ADAPTIVE_THRESHOLD, DEVICE, COMPOSITE, NEAR_FIELD,
-          THREADS, PROGRESS)
+          SHADOW_RECEIVERS, THREADS, PROGRESS)
 ESTIMATION = (SUN_DIR, SUN_LINES, NO_SUN, SHADOW_REFINE, CALIBRATE_ENVMAP, SUN_SIDE, UNSEEN_FILL, LIGHTS,
               LIGHTS_EXPOSURE, DIFFUSION_MODEL)
 PHOTO = (FSPY_CAMERA, FOV, K, CAMERA_HEIGHT, HEIGHT_REFS, PLANE_NORMAL, DEPTH_MODEL, INTRINSICS_MODEL, DECOMPOSITION,

@@ -38,6 +38,7 @@ from sunlit.estimation.sun import check_sun_lines, given_sun_direction, no_sun_f
 from sunlit.geometry.layout import room_box
 from sunlit.geometry.placement import Placement, changed_region, object_corners, placement_matrix
 from sunlit.geometry.plane import Plane, plane_at, plane_depth_map, plane_receiver_mask, receiver_pixels, z_up_frame
+from sunlit.geometry.receivers import depth_receiver_mesh, shadow_reach
 from sunlit.io.atomic import atomic_write_json
 from sunlit.io.images import check_drawing, write_image, write_mask_png
 from sunlit.io.meshes import check_mesh_file
@@ -45,7 +46,7 @@ from sunlit.io.outputs import OutputGroup
 from sunlit.io.run_record import run_record
 from sunlit.io.scene_folder import SceneFolder, load_scene_folder
 from sunlit.options import InsertRequest
-from sunlit.scene import Backdrop, Envmap, PhotoComposite, ProxyPlane, RenderSettings, Scene, SceneObject
+from sunlit.scene import Backdrop, Envmap, PhotoComposite, ProxyPlane, RenderSettings, Scene, SceneObject, ShadowCatcher
 from sunlit.validate import check_pixel
 
 OUTPUT_EXTENSIONS = (".png", ".jpg", ".jpeg", ".exr")
@@ -97,6 +98,7 @@ class Prepared:
     sun_lines_check: dict | None = None   # the lines' sun against the estimate from the shadows
     probe_sun: object = None       # ProbeSun: the sun a given envmap showed, taken out of it
     no_direct_sun: str | None = None    # why the object has no direct sun (--no-sun; none found); None: it has
+    receivers: np.ndarray | None = None  # H x W bool: the depth map's receivers of the shadow off the plane
 
     @property
     def scale(self) -> float:
@@ -242,7 +244,7 @@ def estimate_sun_step(prep: Prepared, outdoor: bool = False):
 
 
 def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None, shadow_catcher: bool = True,
-                    plane_radiance=None, backdrop=None, lights=()) -> Scene:
+                    plane_radiance=None, backdrop=None, lights=(), catchers=()) -> Scene:
     """The insertion :class:`~sunlit.scene.Scene`: the placed object, the
     proxy plane (albedo seen from the camera; a shadow catcher for the ratio
     form), the environment, the sunlight map or sun, and the settings.
@@ -272,10 +274,29 @@ def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None,
                                   shadow_catcher=shadow_catcher, radiance=plane_radiance,
                                   radiance_beyond=beyond, radiance_valid=valid),
                  envmap=Envmap(envmap), sunlight_map=sunlight_map, sun=sun, lights=list(lights) + list(prep.lamps),
-                 backdrop=backdrop,
+                 backdrop=backdrop, catchers=list(catchers),
                  settings=RenderSettings(samples=r.samples, seed=r.seed, denoise=r.denoise, threads=r.threads,
                                          region=region, adaptive_threshold=r.adaptive_threshold, device=r.device,
                                          denoise_quality=r.denoise_quality))
+
+
+def depth_receivers(prep: Prepared, albedo):
+    """The real surfaces off the plane the object's shadow can reach, from the depth map
+    (:mod:`sunlit.geometry.receivers`), as a catch-only :class:`~sunlit.scene.ShadowCatcher` with
+    ``albedo`` (constant or seen from the camera); sets ``prep.receivers`` (its pixels, where the
+    composite takes its shadow). Returns ([catcher] or [], record)."""
+    scene = prep.scene
+    if scene.depth is None:
+        return [], {"shadow_receivers": "plane"}
+    centre, radius = shadow_reach(prep.plane, prep.corners, None if prep.no_direct_sun else prep.sun_dir)
+    region = None if prep.req.render.full_frame or prep.lamps else insertion_region(prep)
+    mesh = depth_receiver_mesh(scene.camera, scene.depth, prep.plane, centre, radius, region=region)
+    if mesh is None:
+        return [], {"shadow_receivers": "plane"}
+    prep.receivers = mesh.mask
+    return [ShadowCatcher.from_receiver(mesh, albedo)], {
+        "shadow_receivers": "plane+depth", "receiver_triangles": int(len(mesh.triangles)),
+        "receiver_pixels": int(mesh.mask.sum())}
 
 
 def insertion_region(prep: Prepared):
@@ -346,9 +367,13 @@ def render_insertion(desc: Scene, render, progress: bool = False, form: str = "r
 
 def shadow_receiver(prep: Prepared):
     """Where virtual shadows may fall: the plane's pixels and unknown depth
-    (:func:`~sunlit.geometry.plane.plane_receiver_mask`; None without depth)."""
+    (:func:`~sunlit.geometry.plane.plane_receiver_mask`; None without depth), and the depth map's
+    receivers the render had (:func:`depth_receivers`)."""
     scene = prep.scene
-    return None if scene.depth is None else plane_receiver_mask(scene.depth, plane_depth_map(scene.camera, prep.plane))
+    if scene.depth is None:
+        return None
+    mask = plane_receiver_mask(scene.depth, plane_depth_map(scene.camera, prep.plane))
+    return mask if prep.receivers is None else np.maximum(mask, prep.receivers.astype(np.float32))
 
 
 def composite(prep: Prepared, renders: Renders):

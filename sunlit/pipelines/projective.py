@@ -198,7 +198,10 @@ def render_and_composite(prep, light: ProjectiveLighting, render):
     with timer.stage("sunlight_map"):
         slm, sun, S_env_o, direct_source = sunlight_map_step(prep, light.envmap)
         albedo, albedo_source = albedo_for_plane(scene.image, scene.albedo, scene.shading)
-    desc = ins.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=sun, backdrop=backdrop)
+        catchers, receivers_rec = ([], {"shadow_receivers": "plane"}) if req.render.shadow_receivers == "plane" \
+            else ins.depth_receivers(prep, albedo)
+    desc = ins.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=sun, backdrop=backdrop,
+                               catchers=catchers)
     with timer.stage("render"):
         renders = ins.render_insertion(desc, render, req.render.progress, form=req.render.composite)
     with timer.stage("shadow_refinement"):
@@ -217,7 +220,7 @@ def render_and_composite(prep, light: ProjectiveLighting, render):
               "sunlight_map": None if slm is None else {
                   "center": slm.center.tolist(), "axis_x": slm.axis_x.tolist(),
                   "size": list(slm.size), "resolution": list(slm.resolution)},
-              **refine_rec, **near_rec,
+              **refine_rec, **near_rec, **receivers_rec,
               "compositing": req.render.composite, **renders.record()}
     prep.rendered = desc
     return image, visible, record

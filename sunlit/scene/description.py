@@ -242,18 +242,41 @@ class ShadowCatcher:
     camera's sees that radiance instead of a lit surface: the objects are lit by the
     room as it was measured (its inter-reflections included, with parallax), and
     the catcher's own indirect light comes from it too, so the objects' shadows in
-    that light are in the shadow-catcher ratio as well."""
+    that light are in the shadow-catcher ratio as well.
+
+    ``albedo`` may also be one RGB per mesh vertex (N x 3). With ``catch_only``
+    the catcher is seen by camera rays alone: it catches the objects' shadows
+    (and the light they bounce onto it) but neither lights, hides nor shadows
+    them, whose light the envmap and the sunlight map already hold - the
+    depth map's surfaces around an inserted object (:meth:`from_receiver`)."""
 
     mesh: Mesh
-    albedo: tuple = (0.5, 0.5, 0.5)
+    albedo: object = (0.5, 0.5, 0.5)
     radiance: np.ndarray | None = None   # (N, 3) per vertex: what every ray but the camera's sees
+    catch_only: bool = False             # seen by camera rays only (a receiver of the shadows, no scenery)
 
     def __post_init__(self):
-        self.albedo = tuple(float(x) for x in np.clip(_rgb(self.albedo), 0.0, 1.0))
+        a = np.asarray(self.albedo, np.float64)
+        if a.ndim == 2:
+            if a.shape != (len(self.mesh.vertices), 3) or not np.all(np.isfinite(a)):
+                raise ParameterError("a shadow catcher's per-vertex albedo needs one finite RGB per mesh vertex")
+            self.albedo = np.clip(a, 0.0, 1.0).astype(np.float32)
+        else:
+            self.albedo = tuple(float(x) for x in np.clip(_rgb(self.albedo), 0.0, 1.0))
         if self.radiance is not None:
             self.radiance = np.asarray(self.radiance, np.float32).reshape(-1, 3)
             if len(self.radiance) != len(self.mesh.vertices) or not np.all(np.isfinite(self.radiance)):
                 raise ParameterError("a shadow catcher's radiance needs one finite RGB per mesh vertex")
+
+    @classmethod
+    def from_receiver(cls, receiver, albedo=(0.5, 0.5, 0.5)):
+        """A catch-only catcher of a :class:`sunlit.geometry.receivers.ReceiverMesh` (the depth map
+        around the object), its albedo a constant RGB or an H x W x 3 image seen from the camera,
+        read at each vertex's pixel."""
+        if isinstance(albedo, np.ndarray) and albedo.ndim == 3:
+            cols, rows = receiver.pixels[:, 0], receiver.pixels[:, 1]
+            albedo = np.asarray(albedo, np.float32)[rows, cols, :3]
+        return cls(mesh=Mesh(receiver.vertices, receiver.triangles.tolist()), albedo=albedo, catch_only=True)
 
 
 @dataclass

@@ -56,8 +56,11 @@ def add_catcher(sc, catcher, i: int):
     film, its shadows in the Shadow Catcher pass, opaque to what lies behind it)."""
     from sunlit.scene.description import Material
     obj = inline_mesh_object(sc, f"catcher{i}", catcher.mesh)
-    mat = principled_material(f"catcher{i}_material", Material(base_color=catcher.albedo, specular=0.0,
-                                                               roughness=1.0))
+    per_vertex = isinstance(catcher.albedo, np.ndarray)
+    mat = principled_material(f"catcher{i}_material", Material(
+        base_color=(0.5, 0.5, 0.5) if per_vertex else catcher.albedo, specular=0.0, roughness=1.0))
+    if per_vertex:          # one albedo per vertex: a colour attribute as the base colour
+        _vertex_colour(obj, mat, "albedo", catcher.albedo)
     if catcher.radiance is not None:
         attr = obj.data.color_attributes.new("radiance", "FLOAT_COLOR", "POINT")
         rgba = np.concatenate([catcher.radiance, np.ones((len(catcher.radiance), 1), np.float32)], axis=1)
@@ -80,7 +83,23 @@ def add_catcher(sc, catcher, i: int):
     obj.data.materials.append(mat)
     obj.is_shadow_catcher = True
     obj.pass_index = 0
+    if catcher.catch_only:   # camera rays alone: it catches, but neither lights, hides nor shadows the objects
+        obj.visible_diffuse = obj.visible_glossy = obj.visible_transmission = False
+        obj.visible_shadow = obj.visible_volume_scatter = False
     return obj
+
+
+def _vertex_colour(obj, mat, name, rgb):
+    """``rgb`` (N x 3, one per vertex) as the colour attribute ``name`` of ``obj``, the base colour of
+    the Principled BSDF of ``mat``."""
+    attr = obj.data.color_attributes.new(name, "FLOAT_COLOR", "POINT")
+    rgba = np.concatenate([rgb, np.ones((len(rgb), 1), np.float32)], axis=1).astype(np.float32)
+    attr.data.foreach_set("color", rgba.ravel())
+    nt = mat.node_tree
+    bsdf = next(n for n in nt.nodes if n.type == "BSDF_PRINCIPLED")
+    col = nt.nodes.new("ShaderNodeAttribute")
+    col.attribute_name = name
+    nt.links.new(col.outputs["Color"], bsdf.inputs["Base Color"])
 
 
 def _default_material():

@@ -1,0 +1,128 @@
+"""The real surfaces besides the proxy plane that an inserted object's shadow
+can fall on (projective-shading paper, non-planar receivers): the depth map
+around the object as a triangle mesh in camera space, limited to the part its
+shadow can reach.
+
+:func:`shadow_reach` bounds that part (a ball around the object holding its
+bounding box and the box's shadow on the plane: a shadow ray from the object
+meets a surface before it meets the plane, so on the segment between them);
+:func:`depth_receiver_mesh` triangulates the depth map's pixels inside it, off
+the plane (which receives for itself), broken where the depth jumps (an
+occluding edge is no surface) or the surface is seen edge-on.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sunlit.geometry.plane import Plane, receiver_pixels
+
+
+def shadow_reach(plane: Plane, corners, sun_dir=None, pad_rel: float = 0.25):
+    """Centre and radius of the ball an object's shadow stays in.
+
+    Parameters
+    ----------
+    plane : Plane
+        The proxy plane the object stands on.
+    corners : (N, 3) camera-space points bounding the object
+    sun_dir : (3,) towards the sun, or None
+        With the sun above the plane the corners' shadows on the plane count.
+    pad_rel : float
+        Added to the radius, as a fraction of the object's bounding radius
+        (the penumbra, the light the object occludes from the sky near it).
+
+    Returns
+    -------
+    (centre (3,), radius float)
+    """
+    corners = np.asarray(corners, np.float64).reshape(-1, 3)
+    centre = corners.mean(axis=0)
+    r_obj = float(np.linalg.norm(corners - centre, axis=1).max())
+    pts = [corners]
+    if sun_dir is not None:
+        v = np.asarray(sun_dir, np.float64)
+        vn = float(v @ plane.normal)
+        if vn > 1e-3:
+            pts.append(corners - (((corners - plane.point) @ plane.normal) / vn)[:, None] * v)
+    pts = np.concatenate(pts)
+    radius = float(np.linalg.norm(pts - centre, axis=1).max()) + pad_rel * r_obj
+    return centre, max(radius, 2.0 * r_obj)
+
+
+@dataclass
+class ReceiverMesh:
+    """A triangle mesh of the depth map: ``vertices`` (N x 3, camera space),
+    ``triangles`` (M x 3 indices, counter-clockwise seen from the camera),
+    ``pixels`` (N x 2 (col, row) of each vertex) and ``mask`` (H x W bool:
+    the pixels that are a vertex of a triangle, where the mesh stands for
+    the photo's surface)."""
+
+    vertices: np.ndarray
+    triangles: np.ndarray
+    pixels: np.ndarray
+    mask: np.ndarray
+
+
+def depth_receiver_mesh(camera, depth_z, plane: Plane, centre, radius: float, region=None,
+                        max_jump: float = 0.05, min_cos: float = 0.08) -> ReceiverMesh | None:
+    """The depth map's surface within ``radius`` of ``centre``, off ``plane``.
+
+    Each pixel centre with known depth is a vertex; each 2 x 2 block of
+    vertices gives two triangles, each kept when its three vertices are
+    inside the ball and off the plane (:func:`receiver_pixels`), its depths
+    differ by at most ``max_jump`` relative to the nearest, and it faces the
+    camera by at least ``min_cos`` (|cos| between its normal and the ray to
+    it): the skin an occluding edge would stretch over the gap is left out.
+
+    Parameters
+    ----------
+    camera : Camera
+    depth_z : (H, W) z-depth (0 or non-finite: unknown)
+    plane : Plane
+    centre, radius : the ball (:func:`shadow_reach`)
+    region : (x0, y0, x1, y1) or None
+        Only these pixels (the render's region).
+    max_jump, min_cos : float
+
+    Returns
+    -------
+    ReceiverMesh, or None when no triangle is kept.
+    """
+    d = np.asarray(depth_z, np.float64)
+    H, W = d.shape
+    known = np.isfinite(d) & (d > 0)
+    P = camera.points_from_depth(np.where(known, d, 1.0))
+    near = np.linalg.norm(P - np.asarray(centre, np.float64), axis=2) <= radius
+    use = known & near & ~receiver_pixels(camera, np.where(known, d, 0.0), plane)
+    if region is not None:
+        x0, y0, x1, y1 = region
+        box = np.zeros_like(use)
+        box[y0:y1, x0:x1] = True
+        use &= box
+    idx = np.arange(H * W).reshape(H, W)
+    a, b, c, e = idx[:-1, :-1], idx[:-1, 1:], idx[1:, :-1], idx[1:, 1:]     # top-left, top-right, ...
+    # image rows grow downwards, so (a, c, b) turns counter-clockwise as the camera sees it
+    tris = np.concatenate([np.stack([a, c, b], -1).reshape(-1, 3), np.stack([b, c, e], -1).reshape(-1, 3)])
+    flat_use, flat_z, flat_p = use.ravel(), d.ravel(), P.reshape(-1, 3)
+    ok = flat_use[tris].all(axis=1)
+    tris = tris[ok]
+    z = flat_z[tris]
+    zmin = z.min(axis=1)
+    ok = (z.max(axis=1) - zmin) <= max_jump * zmin
+    p0, p1, p2 = flat_p[tris[:, 0]], flat_p[tris[:, 1]], flat_p[tris[:, 2]]
+    n = np.cross(p1 - p0, p2 - p0)
+    ray = (p0 + p1 + p2) / 3.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = np.abs(np.sum(n * ray, axis=1)) / (np.linalg.norm(n, axis=1) * np.linalg.norm(ray, axis=1))
+    ok &= np.nan_to_num(cos) >= min_cos
+    tris = tris[ok]
+    if len(tris) == 0:
+        return None
+    used, inverse = np.unique(tris.ravel(), return_inverse=True)
+    rows, cols = np.divmod(used, W)
+    mask = np.zeros((H, W), bool)
+    mask[rows, cols] = True
+    return ReceiverMesh(vertices=flat_p[used], triangles=inverse.reshape(-1, 3),
+                        pixels=np.stack([cols, rows], axis=1), mask=mask)
