@@ -13,8 +13,9 @@ Each case ``OUT/case_NNN/`` holds
     case.json the generator's description of the room and the identity checks
               (I = A * S where albedo > 0.05, shading = shading_sun + shading_env); ``probe_sun``
               what was drawn (:func:`sunlit.bench.synthetic.probe_sun_disk`), null without it;
-              ``profile`` (dev, or wide: :mod:`sunlit.bench.wide`) and ``scene_draw`` (what the
-              wide profile drew); ``validity``, ``attempts`` and ``rejected_draws`` (below)
+              ``profile`` (dev, wide: :mod:`sunlit.bench.wide`, or receivers: :mod:`sunlit.bench.receivers`)
+              and ``scene_draw`` (what the wide and receivers profiles drew); ``validity``, ``attempts`` and
+              ``rejected_draws`` (below)
 
 Before a case is rendered its draw is checked (:mod:`sunlit.bench.validity`:
 the insertion pixel sees the floor, the object's footprint is clear, the sun
@@ -124,7 +125,7 @@ def identity_checks(sf) -> dict:
             "shading_split_ok": bool(split.max() <= 1e-5)}
 
 
-PROFILES = ("dev", "wide", "foliage")
+PROFILES = ("dev", "wide", "foliage", "receivers")
 #: Draws of one case before ``bench make`` gives up on it (each a new random stream, :func:`draw_case`).
 MAX_ATTEMPTS = 20
 
@@ -148,6 +149,9 @@ class CaseDraw:
 
 def _draw_scene(rng, kind, profile, width, height, samples):
     if kind == "indoor":
+        if profile == "receivers":
+            from sunlit.bench.receivers import random_room_receivers
+            return random_room_receivers(rng, width, height, samples)
         if profile == "wide":
             from sunlit.bench.wide import random_room_wide
             return random_room_wide(rng, width, height, samples)
@@ -181,6 +185,9 @@ def draw_case(index: int, seed: int, kind: str, res: int, samples: int, objects:
         material = MATERIALS[mat_name](rng)
         h = float(rng.uniform(*HEIGHTS[obj_name]))
         rotate = float(rng.uniform(-60, 60))
+        if profile == "receivers":      # a wall or step across the shadow's way, from a stream of its own
+            from sunlit.bench.receivers import add_receiver_block
+            add_receiver_block(np.random.default_rng([seed, index, attempt, 1]), spec, h, FOOTPRINT[obj_name])
         validity = check_case(spec, pixel, h, FOOTPRINT[obj_name], indoor=kind == "indoor")
         if validity["ok"]:
             return CaseDraw(spec, tuple(pixel), obj_name, mesh, mat_name, material, h, rotate, attempt + 1,
@@ -271,6 +278,8 @@ def make_benchmark(out, cases: int, seed: int = 0, kind: str = "indoor", res: in
                              f"not --kind {kind}")
     if profile == "foliage" and kind != "multiview":
         raise ParameterError(f"--profile foliage: only multiview cases have a foliage profile, not --kind {kind}")
+    if profile == "receivers" and kind != "indoor":
+        raise ParameterError(f"--profile receivers: only indoor cases have a receivers profile, not --kind {kind}")
     if cases < 1:
         raise ParameterError(f"--cases must be at least 1, got {cases}")
     if res < 32:

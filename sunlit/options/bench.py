@@ -42,7 +42,7 @@ PROBE_SUN = Option("probe_sun", kind="bool", default=False, type="bool",
                    help="indoor and outdoor: each envmap.exr shows the sun's disk (0.53 deg, the case's sun "
                         "irradiance) as a light probe shot in sunlight does; gt/envmap_without_sun.exr keeps the "
                         "render without it")
-PROFILES = ("dev", "wide", "foliage")
+PROFILES = ("dev", "wide", "foliage", "receivers")
 _WIDE = ("rooms 2-12 m, 0-3 windows 0.5-2.4 m high with sills at 0-1.2 m, skylights, plain or textured walls, tiled, "
          "wooden or carpet floors, furniture and clutter off the room's axes, field of view 35-100 deg, tilted and "
          "rolled cameras; outdoors streets and courtyards, trees, partly cloudy skies")
@@ -51,7 +51,9 @@ PROFILE = Option("profile", choices=PROFILES, default="dev", type="str", help=(
     f"profile drawn outside them ({_WIDE}). Make the wide set once with --seed 90210 and use it only to measure a "
     f"finished change; foliage (multiview kind): casters the reconstruction's proxy lacks - two trees of "
     f"leaf-alpha cards, poles with wires, a building behind the cameras in no view - on gravel, grass or paving "
-    f"before brick facades, the sun behind the cameras (docs/SPEC.md, \"A multi-view benchmark case\")"))
+    f"before brick facades, the sun behind the cameras (docs/SPEC.md, \"A multi-view benchmark case\"); receivers "
+    f"(indoor kind): dev rooms with a low sun and a wall section or step across the object's shadow, which falls "
+    f"partly on it"))
 PHOTOS = Option("photos", kind="path", metavar="DIR", type="Path | None",
                 help="real: the folder of photos and their annotations (annotations.json, or one "
                      "annotations-GROUP.json per annotator); default the repository's experiments/data/real_photos")
@@ -66,6 +68,9 @@ class BenchMakeRequest(OptionGroup, options=BENCH_MAKE):
     def validate(self):
         if self.profile == "wide" and self.kind not in ("indoor", "outdoor", "outdoor-wild"):
             raise ParameterError(f"--profile wide: only indoor, outdoor and outdoor-wild cases have a wide profile, "
+                                 f"not --kind {self.kind}")
+        if self.profile == "receivers" and self.kind != "indoor":
+            raise ParameterError(f"--profile receivers: only indoor cases have a receivers profile, "
                                  f"not --kind {self.kind}")
         if self.profile == "foliage" and self.kind != "multiview":
             raise ParameterError(f"--profile foliage: only multiview cases have a foliage profile, "
