@@ -157,6 +157,19 @@ def object_corners(bbox_min, bbox_max, M) -> np.ndarray:
     return c @ M[:3, :3].T + M[:3, 3]
 
 
+def with_plane_shadows(points, plane, sun_dir=None) -> np.ndarray:
+    """``points`` (N x 3, camera space) and, with the sun above ``plane``, their shadows on it
+    along ``sun_dir`` (towards the sun): (N or 2N) x 3."""
+    points = np.asarray(points, np.float64).reshape(-1, 3)
+    if sun_dir is None:
+        return points
+    v = np.asarray(sun_dir, np.float64)
+    vn = float(v @ plane.normal)
+    if vn <= 1e-3:
+        return points
+    return np.concatenate([points, points - (((points - plane.point) @ plane.normal) / vn)[:, None] * v])
+
+
 def changed_region(camera, plane, corners, sun_dir=None, pad_rel: float = 0.5, pad_px: int = 8,
                    max_fraction: float = 0.6):
     """The image rectangle an inserted object can change: its bounding box
@@ -182,13 +195,7 @@ def changed_region(camera, plane, corners, sun_dir=None, pad_rel: float = 0.5, p
     when a point lies behind the camera.
     """
     corners = np.asarray(corners, np.float64).reshape(-1, 3)
-    pts = [corners]
-    if sun_dir is not None:
-        v = np.asarray(sun_dir, np.float64)
-        vn = float(v @ plane.normal)
-        if vn > 1e-3:
-            pts.append(corners - (((corners - plane.point) @ plane.normal) / vn)[:, None] * v)
-    pts = np.concatenate(pts)
+    pts = with_plane_shadows(corners, plane, sun_dir)
     if np.any(pts[:, 2] < 1e-3 * max(float(np.abs(pts[:, 2]).max()), 1e-6)):
         return None
     uv, obj = camera.project(pts), camera.project(corners)

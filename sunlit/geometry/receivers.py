@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sunlit.geometry.placement import with_plane_shadows
 from sunlit.geometry.plane import Plane, receiver_pixels
 
 
@@ -40,13 +41,7 @@ def shadow_reach(plane: Plane, corners, sun_dir=None, pad_rel: float = 0.25):
     corners = np.asarray(corners, np.float64).reshape(-1, 3)
     centre = corners.mean(axis=0)
     r_obj = float(np.linalg.norm(corners - centre, axis=1).max())
-    pts = [corners]
-    if sun_dir is not None:
-        v = np.asarray(sun_dir, np.float64)
-        vn = float(v @ plane.normal)
-        if vn > 1e-3:
-            pts.append(corners - (((corners - plane.point) @ plane.normal) / vn)[:, None] * v)
-    pts = np.concatenate(pts)
+    pts = with_plane_shadows(corners, plane, sun_dir)
     radius = float(np.linalg.norm(pts - centre, axis=1).max()) + pad_rel * r_obj
     return centre, max(radius, 2.0 * r_obj)
 
