@@ -121,3 +121,44 @@ def depth_receiver_mesh(camera, depth_z, plane: Plane, centre, radius: float, re
     mask[rows, cols] = True
     return ReceiverMesh(vertices=flat_p[used], triangles=inverse.reshape(-1, 3),
                         pixels=np.stack([cols, rows], axis=1), mask=mask)
+
+
+def confirmed_sun(points, normals, sun_dir, map_image, map_projection, measured) -> np.ndarray:
+    """The share of the sun a sunlight map brings to receiver points that the photo confirms.
+
+    The map, built from the plane's pixels, lights a point off the plane with the texel of the
+    plane point behind it along the sun, which the photo need not show lit: a wall in a real
+    shadow would be lit in the render, and the object's shadow on it would darken the photo's
+    shadow twice. The rendered direct shading there is ``L(texel) (n . v)``; the photo's is
+    ``measured``; their ratio, clipped to [0, 1], is the weight the shadow-catcher ratio gets
+    there (``R' = w R + 1 - w``). Points the map does not light keep weight 1 (the render
+    holds no sun to take away there).
+
+    Parameters
+    ----------
+    points, normals : (N, 3) camera space (unit normals)
+    sun_dir : (3,) towards the sun
+    map_image : (h, w, 3) the sunlight map's image (shading values)
+    map_projection : (3, 4) world point -> map pixel (continuous)
+    measured : (N,) or (N, 3) the photo's direct shading at the points
+
+    Returns
+    -------
+    (N,) float32 in [0, 1]
+    """
+    X = np.asarray(points, np.float64)
+    P = np.asarray(map_projection, np.float64)
+    uv = X @ P[:2, :3].T + P[:2, 3]
+    h, w = map_image.shape[:2]
+    col, row = np.floor(uv[:, 0]).astype(np.int64), np.floor(uv[:, 1]).astype(np.int64)
+    inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
+    L = np.zeros(len(X))
+    L[inside] = np.asarray(map_image, np.float64)[row[inside], col[inside]].reshape(inside.sum(), -1).mean(axis=1)
+    cos = np.clip(np.asarray(normals, np.float64) @ np.asarray(sun_dir, np.float64), 0.0, None)
+    expected = L * cos
+    m = np.asarray(measured, np.float64)
+    m = m.mean(axis=1) if m.ndim == 2 else m
+    out = np.ones(len(X))
+    lit = expected > 1e-3 * max(float(expected.max(initial=0.0)), 1e-12)
+    out[lit] = np.clip(m[lit] / expected[lit], 0.0, 1.0)
+    return out.astype(np.float32)

@@ -38,7 +38,7 @@ from sunlit.estimation.sun import check_sun_lines, given_sun_direction, no_sun_f
 from sunlit.geometry.layout import room_box
 from sunlit.geometry.placement import Placement, changed_region, object_corners, placement_matrix
 from sunlit.geometry.plane import Plane, plane_at, plane_depth_map, plane_receiver_mask, receiver_pixels, z_up_frame
-from sunlit.geometry.receivers import depth_receiver_mesh, shadow_reach
+from sunlit.geometry.receivers import confirmed_sun, depth_receiver_mesh, shadow_reach
 from sunlit.io.atomic import atomic_write_json
 from sunlit.io.images import check_drawing, write_image, write_mask_png
 from sunlit.io.meshes import check_mesh_file
@@ -98,7 +98,7 @@ class Prepared:
     sun_lines_check: dict | None = None   # the lines' sun against the estimate from the shadows
     probe_sun: object = None       # ProbeSun: the sun a given envmap showed, taken out of it
     no_direct_sun: str | None = None    # why the object has no direct sun (--no-sun; none found); None: it has
-    receivers: np.ndarray | None = None  # H x W bool: the depth map's receivers of the shadow off the plane
+    receivers: np.ndarray | None = None  # H x W weights: the depth map's receivers of the shadow off the plane
 
     @property
     def scale(self) -> float:
@@ -280,11 +280,13 @@ def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None,
                                          denoise_quality=r.denoise_quality))
 
 
-def depth_receivers(prep: Prepared, albedo):
+def depth_receivers(prep: Prepared, albedo, sunlight_map=None, shading_direct=None):
     """The real surfaces off the plane the object's shadow can reach, from the depth map
     (:mod:`sunlit.geometry.receivers`), as a catch-only :class:`~sunlit.scene.ShadowCatcher` with
     ``albedo`` (constant or seen from the camera); sets ``prep.receivers`` (its pixels, where the
-    composite takes its shadow). Returns ([catcher] or [], record)."""
+    composite takes its shadow: with the ``sunlight_map`` and the photo's direct shading
+    ``shading_direct`` and normals, weighted by the share of the map's sun there that the photo
+    confirms, :func:`~sunlit.geometry.receivers.confirmed_sun`). Returns ([catcher] or [], record)."""
     scene = prep.scene
     if scene.depth is None:
         return [], {"shadow_receivers": "plane"}
@@ -293,10 +295,17 @@ def depth_receivers(prep: Prepared, albedo):
     mesh = depth_receiver_mesh(scene.camera, scene.depth, prep.plane, centre, radius, region=region)
     if mesh is None:
         return [], {"shadow_receivers": "plane"}
-    prep.receivers = mesh.mask
+    weight = mesh.mask.astype(np.float32)
+    if sunlight_map is not None and shading_direct is not None and scene.normal is not None:
+        cols, rows = mesh.pixels[:, 0], mesh.pixels[:, 1]
+        weight[rows, cols] = confirmed_sun(mesh.vertices, scene.normal[rows, cols, :3], sunlight_map.direction,
+                                           sunlight_map.image, sunlight_map.projection_matrix(),
+                                           shading_direct[rows, cols, :3])
+    prep.receivers = weight
     return [ShadowCatcher.from_receiver(mesh, albedo)], {
         "shadow_receivers": "plane+depth", "receiver_triangles": int(len(mesh.triangles)),
-        "receiver_pixels": int(mesh.mask.sum())}
+        "receiver_pixels": int(mesh.mask.sum()),
+        "receiver_sun_confirmed": float(weight[mesh.mask].mean())}
 
 
 def insertion_region(prep: Prepared):
@@ -373,7 +382,7 @@ def shadow_receiver(prep: Prepared):
     if scene.depth is None:
         return None
     mask = plane_receiver_mask(scene.depth, plane_depth_map(scene.camera, prep.plane))
-    return mask if prep.receivers is None else np.maximum(mask, prep.receivers.astype(np.float32))
+    return mask if prep.receivers is None else np.where(prep.receivers > 0, prep.receivers, mask)
 
 
 def composite(prep: Prepared, renders: Renders):

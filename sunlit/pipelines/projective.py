@@ -198,8 +198,10 @@ def render_and_composite(prep, light: ProjectiveLighting, render):
     with timer.stage("sunlight_map"):
         slm, sun, S_env_o, direct_source = sunlight_map_step(prep, light.envmap)
         albedo, albedo_source = albedo_for_plane(scene.image, scene.albedo, scene.shading)
+        direct = scene.shading_sun if scene.shading_sun is not None else \
+            None if scene.shading is None else direct_shading(scene.shading, S_env_o)
         catchers, receivers_rec = ([], {"shadow_receivers": "plane"}) if req.render.shadow_receivers == "plane" \
-            else ins.depth_receivers(prep, albedo)
+            else ins.depth_receivers(prep, albedo, slm, direct)
     desc = ins.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=sun, backdrop=backdrop,
                                catchers=catchers)
     with timer.stage("render"):

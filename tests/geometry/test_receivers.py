@@ -59,3 +59,18 @@ def test_the_ball_holds_the_shadow_and_limits_the_mesh():
     assert np.all(np.linalg.norm(m.vertices - c, axis=1) <= r + 1e-9)
     assert m.mask.sum() < (z < 4.0 + 1e-6).sum()                 # not the whole wall
     assert depth_receiver_mesh(CAM, z, FLOOR, c, r, region=(0, 0, 5, 5)) is None
+
+
+def test_the_photo_confirms_the_maps_sun_in_closed_form():
+    from sunlit.geometry.receivers import confirmed_sun
+    v = np.array([0.0, 0.0, -1.0])
+    # a 4 x 4 map of shading 2 over x, y in [0, 4): pixel = (x, y)
+    P = np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
+    img = np.full((4, 4, 3), 2.0, np.float32)
+    pts = np.array([[1.5, 1.5, 5.0], [2.5, 0.5, 5.0], [1.5, 2.5, 5.0], [9.0, 9.0, 5.0], [0.5, 0.5, 5.0]])
+    c60 = np.array([0.0, np.sqrt(0.75), -0.5])        # n . v = 0.5: the map brings 2 x 0.5 = 1
+    normals = np.array([c60, c60, c60, c60, [0.0, 0.0, 1.0]])
+    measured = np.array([0.25, 3.0, 0.0, 0.0, 0.0])
+    w = confirmed_sun(pts, normals, v, img, P, measured)
+    # 0.25 of the sun confirmed; more than the map's: 1; a real shadow: 0; off the map, facing away: 1
+    assert w == pytest.approx([0.25, 1.0, 0.0, 1.0, 1.0])
