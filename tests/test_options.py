@@ -91,8 +91,9 @@ def _flags(p) -> set:
 #: photo-only options.
 ADDED = {"sun": "--method --no-sky-sun --camera --fov --K --camera-height --height-refs --plane-normal --depth-model "
                 "--intrinsics-model --decomposition --layout --wall-lines",
-         "bench make": "--probe-sun --profile --photos --views", "bench run": "--kind --no-render --no-probe",
-         "insert": "--no-sun", "animate": "--no-sun",
+         "bench make": "--probe-sun --profile --photos --views",
+         "bench run": "--kind --no-render --no-probe --shadow-receivers",
+         "insert": "--no-sun --shadow-receivers", "animate": "--no-sun",
          "intrinsics": "--gray-card --gray-card-reflectance --white-balance"}
 
 
