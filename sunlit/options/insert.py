@@ -138,8 +138,8 @@ NEAR_FIELD = Option("near_field", choices=NEAR_FIELDS, default="room", group="re
 SHADOW_RECEIVERS = Option("shadow_receivers", choices=("depth", "plane"), default="depth", group="render",
                           methods=PROJECTIVE, type="str",
                           help="what receives the object's shadow: depth = the plane and the real surfaces the depth "
-                               "map shows around the object (a wall behind it, a step), as shadow catchers; plane = "
-                               "the proxy plane alone")
+                               "map shows around the object (a wall behind it, a step), as shadow catchers (the ratio "
+                               "composite); plane = the proxy plane alone")
 THREADS = Option("threads", kind="int", default=0, flag="", group="render", type="int",
                  check=number(0, MAX_THREADS, integer=True), help="render threads, 0 = every core")
 PROGRESS = Option("progress", kind="bool", default=False, flag="", group="render", type="bool",

@@ -200,7 +200,8 @@ def render_and_composite(prep, light: ProjectiveLighting, render):
         albedo, albedo_source = albedo_for_plane(scene.image, scene.albedo, scene.shading)
         direct = scene.shading_sun if scene.shading_sun is not None else \
             None if scene.shading is None else direct_shading(scene.shading, S_env_o)
-        catchers, receivers_rec = ([], {"shadow_receivers": "plane"}) if req.render.shadow_receivers == "plane" \
+        plane_only = req.render.shadow_receivers == "plane" or req.render.composite != "ratio"
+        catchers, receivers_rec = ([], {"shadow_receivers": "plane"}) if plane_only \
             else ins.depth_receivers(prep, albedo, slm, direct)
     desc = ins.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=sun, backdrop=backdrop,
                                catchers=catchers)
