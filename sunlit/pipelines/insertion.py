@@ -38,7 +38,6 @@ from sunlit.estimation.sun import check_sun_lines, given_sun_direction, no_sun_f
 from sunlit.geometry.layout import room_box
 from sunlit.geometry.placement import Placement, changed_region, object_corners, placement_matrix
 from sunlit.geometry.plane import Plane, plane_at, plane_depth_map, plane_receiver_mask, receiver_pixels, z_up_frame
-from sunlit.geometry.receivers import confirmed_sun, depth_receiver_mesh, shadow_reach
 from sunlit.io.atomic import atomic_write_json
 from sunlit.io.images import check_drawing, write_image, write_mask_png
 from sunlit.io.meshes import check_mesh_file
@@ -46,7 +45,7 @@ from sunlit.io.outputs import OutputGroup
 from sunlit.io.run_record import run_record
 from sunlit.io.scene_folder import SceneFolder, load_scene_folder
 from sunlit.options import InsertRequest
-from sunlit.scene import Backdrop, Envmap, PhotoComposite, ProxyPlane, RenderSettings, Scene, SceneObject, ShadowCatcher
+from sunlit.scene import Backdrop, Envmap, PhotoComposite, ProxyPlane, RenderSettings, Scene, SceneObject
 from sunlit.validate import check_pixel
 
 OUTPUT_EXTENSIONS = (".png", ".jpg", ".jpeg", ".exr")
@@ -280,34 +279,6 @@ def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None,
                                          denoise_quality=r.denoise_quality))
 
 
-def depth_receivers(prep: Prepared, albedo, sunlight_map=None, shading_direct=None):
-    """The real surfaces off the plane the object's shadow can reach, from the depth map
-    (:mod:`sunlit.geometry.receivers`), as a catch-only :class:`~sunlit.scene.ShadowCatcher` with
-    ``albedo`` (constant or seen from the camera); sets ``prep.receivers`` (its pixels, where the
-    composite takes its shadow: with the ``sunlight_map`` and the photo's direct shading
-    ``shading_direct`` and normals, weighted by the share of the map's sun there that the photo
-    confirms, :func:`~sunlit.geometry.receivers.confirmed_sun`). Returns ([catcher] or [], record)."""
-    scene = prep.scene
-    if scene.depth is None:
-        return [], {"shadow_receivers": "plane"}
-    centre, radius = shadow_reach(prep.plane, prep.corners, None if prep.no_direct_sun else prep.sun_dir)
-    region = None if prep.req.render.full_frame or prep.lamps else insertion_region(prep)
-    mesh = depth_receiver_mesh(scene.camera, scene.depth, prep.plane, centre, radius, region=region)
-    if mesh is None:
-        return [], {"shadow_receivers": "plane"}
-    weight = mesh.mask.astype(np.float32)
-    if sunlight_map is not None and shading_direct is not None and scene.normal is not None:
-        cols, rows = mesh.pixels[:, 0], mesh.pixels[:, 1]
-        weight[rows, cols] = confirmed_sun(mesh.vertices, scene.normal[rows, cols, :3], sunlight_map.direction,
-                                           sunlight_map.image, sunlight_map.projection_matrix(),
-                                           shading_direct[rows, cols, :3])
-    prep.receivers = weight
-    return [ShadowCatcher.from_receiver(mesh, albedo)], {
-        "shadow_receivers": "plane+depth", "receiver_triangles": int(len(mesh.triangles)),
-        "receiver_pixels": int(mesh.mask.sum()),
-        "receiver_sun_confirmed": float(weight[mesh.mask].mean())}
-
-
 def insertion_region(prep: Prepared):
     """The pixels the insertion can change (:func:`changed_region`: the
     object, its shadow, padding), None for the whole frame. Outside it the
@@ -377,7 +348,7 @@ def render_insertion(desc: Scene, render, progress: bool = False, form: str = "r
 def shadow_receiver(prep: Prepared):
     """Where virtual shadows may fall: the plane's pixels and unknown depth
     (:func:`~sunlit.geometry.plane.plane_receiver_mask`; None without depth), and the depth map's
-    receivers the render had (:func:`depth_receivers`)."""
+    receivers the render had (``prep.receivers``)."""
     scene = prep.scene
     if scene.depth is None:
         return None

@@ -14,6 +14,8 @@ The method as a sequence of named steps (:func:`insert`):
                               given, else ``calibrate_envmap_step``;
 4. ``sunlight_map_step``      Eqs. 1-3 and the camera -> sun warp (§3.2.2,
                               :func:`sunlit.lighting.sunlight_map.build_sunlight_map`);
+   ``receivers_step``         the depth map's surfaces the shadow can reach, off
+                              the plane, as shadow catchers beside it;
 5. render (one path trace), ``refine_shadows_step`` (§3.3 step 1,
    :mod:`sunlit.compositing.shadow_refinement`), composite, write.
 
@@ -47,6 +49,7 @@ from sunlit.compositing.shadow_refinement import (
 from sunlit.errors import SunlitWarning
 from sunlit.estimation.probe_sun import sun_irradiance
 from sunlit.geometry.pixels import median_near, valid_geometry
+from sunlit.geometry.receivers import confirmed_sun, depth_receiver_mesh, shadow_reach
 from sunlit.io.images import write_exr
 from sunlit.lighting.decomposition import albedo_for_plane
 from sunlit.lighting.envmap.from_photo import calibrate_to_shadow, envmap_from_photo
@@ -54,7 +57,7 @@ from sunlit.lighting.envmap.irradiance import shading_from_envmap
 from sunlit.lighting.sun.regions import sunlit_mask
 from sunlit.lighting.sunlight_map import build_sunlight_map, direct_shading
 from sunlit.pipelines import insertion as ins
-from sunlit.scene import Sun
+from sunlit.scene import ShadowCatcher, Sun
 
 
 @dataclass
@@ -169,6 +172,34 @@ def sunlight_map_step(prep, envmap):
     return slm, None, S_env_o, source
 
 
+def receivers_step(prep, albedo, sunlight_map=None, shading_direct=None):
+    """The real surfaces off the plane the object's shadow can reach, from the depth map
+    (:mod:`sunlit.geometry.receivers`), as a catch-only :class:`~sunlit.scene.ShadowCatcher` with
+    ``albedo`` (constant or seen from the camera); sets ``prep.receivers`` (its pixels, where the
+    composite takes its shadow: with the ``sunlight_map`` and the photo's direct shading
+    ``shading_direct`` and normals, weighted by the share of the map's sun there that the photo
+    confirms, :func:`~sunlit.geometry.receivers.confirmed_sun`). Returns ([catcher] or [], record)."""
+    scene = prep.scene
+    if scene.depth is None:
+        return [], {"shadow_receivers": "plane"}
+    centre, radius = shadow_reach(prep.plane, prep.corners, None if prep.no_direct_sun else prep.sun_dir)
+    region = None if prep.req.render.full_frame or prep.lamps else ins.insertion_region(prep)
+    mesh = depth_receiver_mesh(scene.camera, scene.depth, prep.plane, centre, radius, region=region)
+    if mesh is None:
+        return [], {"shadow_receivers": "plane"}
+    weight = mesh.mask.astype(np.float32)
+    if sunlight_map is not None and shading_direct is not None and scene.normal is not None:
+        cols, rows = mesh.pixels[:, 0], mesh.pixels[:, 1]
+        weight[rows, cols] = confirmed_sun(mesh.vertices, scene.normal[rows, cols, :3], sunlight_map.direction,
+                                           sunlight_map.image, sunlight_map.projection_matrix(),
+                                           shading_direct[rows, cols, :3])
+    prep.receivers = weight
+    return [ShadowCatcher.from_receiver(mesh, albedo)], {
+        "shadow_receivers": "plane+depth", "receiver_triangles": int(len(mesh.triangles)),
+        "receiver_pixels": int(mesh.mask.sum()),
+        "receiver_sun_confirmed": float(weight[mesh.mask].mean())}
+
+
 def refine_shadows_step(prep, result, light: ProjectiveLighting):
     """§3.3 step 1 on the shadow-catcher ratio (in place); returns the record.
     "auto" runs it only when the envmap was estimated: with a given envmap it
@@ -202,7 +233,7 @@ def render_and_composite(prep, light: ProjectiveLighting, render):
             None if scene.shading is None else direct_shading(scene.shading, S_env_o)
         plane_only = req.render.shadow_receivers == "plane" or req.render.composite != "ratio"
         catchers, receivers_rec = ([], {"shadow_receivers": "plane"}) if plane_only \
-            else ins.depth_receivers(prep, albedo, slm, direct)
+            else receivers_step(prep, albedo, slm, direct)
     desc = ins.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=sun, backdrop=backdrop,
                                catchers=catchers)
     with timer.stage("render"):
@@ -249,4 +280,4 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
 
 
 __all__ = ["ProjectiveLighting", "calibrate_envmap_step", "estimate_envmap_step", "estimate_lighting", "insert",
-           "refine_shadows_step", "render_and_composite", "sunlight_map_step"]
+           "receivers_step", "refine_shadows_step", "render_and_composite", "sunlight_map_step"]
