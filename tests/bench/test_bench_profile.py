@@ -236,7 +236,8 @@ def test_help_explains_the_profile(capsys):
     with pytest.raises(SystemExit):
         main(["bench", "make", "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    assert "--profile {dev,wide,foliage,receivers}" in text and "90210" in text and "only to measure a finished change" in text
+    assert "--profile {dev,wide,foliage,receivers}" in text and "90210" in text
+    assert "only to measure a finished change" in text
 
 
 def test_a_tiny_wide_case_end_to_end(tmp_path):
