@@ -92,8 +92,8 @@ def _flags(p) -> set:
 ADDED = {"sun": "--method --no-sky-sun --camera --fov --K --camera-height --height-refs --plane-normal --depth-model "
                 "--intrinsics-model --decomposition --layout --wall-lines",
          "bench make": "--probe-sun --profile --photos --views",
-         "bench run": "--kind --no-render --no-probe --oracle-sun --oracle-envmap --oracle-strength",
-         "insert": "--no-sun", "animate": "--no-sun",
+         "bench run": "--kind --no-render --no-probe --oracle-sun --oracle-envmap --oracle-strength --shadow-receivers",
+         "insert": "--no-sun --shadow-receivers", "animate": "--no-sun",
          "intrinsics": "--gray-card --gray-card-reflectance --white-balance"}
 
 

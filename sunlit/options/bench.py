@@ -42,7 +42,7 @@ PROBE_SUN = Option("probe_sun", kind="bool", default=False, type="bool",
                    help="indoor and outdoor: each envmap.exr shows the sun's disk (0.53 deg, the case's sun "
                         "irradiance) as a light probe shot in sunlight does; gt/envmap_without_sun.exr keeps the "
                         "render without it")
-PROFILES = ("dev", "wide", "foliage", "cluttered")
+PROFILES = ("dev", "wide", "foliage", "cluttered", "receivers")
 _WIDE = ("rooms 2-12 m, 0-3 windows 0.5-2.4 m high with sills at 0-1.2 m, skylights, plain or textured walls, tiled, "
          "wooden or carpet floors, furniture and clutter off the room's axes, field of view 35-100 deg, tilted and "
          "rolled cameras; outdoors streets and courtyards, trees, partly cloudy skies")
@@ -53,7 +53,8 @@ PROFILE = Option("profile", choices=PROFILES, default="dev", type="str", help=(
     f"leaf-alpha cards, poles with wires, a building behind the cameras in no view - on gravel, grass or paving "
     f"before brick facades, the sun behind the cameras (docs/SPEC.md, \"A multi-view benchmark case\"); cluttered "
     f"(indoor kind): the dev rooms and objects as drawn, their walls textured and 6-10 textured boxes standing "
-    f"behind the object (what glass and metal see in a lived-in room)"))
+    f"behind the object (what glass and metal see in a lived-in room); receivers (indoor kind): dev rooms with a "
+    f"low sun and a wall section or step across the object's shadow, which falls partly on it"))
 PHOTOS = Option("photos", kind="path", metavar="DIR", type="Path | None",
                 help="real: the folder of photos and their annotations (annotations.json, or one "
                      "annotations-GROUP.json per annotator); default the repository's experiments/data/real_photos")
@@ -68,6 +69,9 @@ class BenchMakeRequest(OptionGroup, options=BENCH_MAKE):
     def validate(self):
         if self.profile == "wide" and self.kind not in ("indoor", "outdoor", "outdoor-wild"):
             raise ParameterError(f"--profile wide: only indoor, outdoor and outdoor-wild cases have a wide profile, "
+                                 f"not --kind {self.kind}")
+        if self.profile == "receivers" and self.kind != "indoor":
+            raise ParameterError(f"--profile receivers: only indoor cases have a receivers profile, "
                                  f"not --kind {self.kind}")
         if self.profile == "foliage" and self.kind != "multiview":
             raise ParameterError(f"--profile foliage: only multiview cases have a foliage profile, "
@@ -157,6 +161,7 @@ ABLATIONS = (
     _ablation(ins.CALIBRATE_ENVMAP, "given envmaps used as they are (nocalib)"),
     _ablation(ins.UNSEEN_FILL, "projective, envmap estimated: the unseen directions' fill (tag unseenVALUE)"),
     _ablation(ins.NEAR_FIELD, "what reflections and refractions see (tag nearVALUE)"),
+    _ablation(ins.SHADOW_RECEIVERS, "projective: what receives the object's shadow (tag receiversVALUE)"),
     _ablation(ins.DECOMPOSITION, "geometry/image modes: the intrinsic decomposition (tag VALUE)"),
     ORACLE_SCALE, ORACLE_SUN, ORACLE_ENVMAP, ORACLE_STRENGTH, USER_HEIGHT_REFS, USER_SUN_LINES,
     _ablation(ins.SKY_SUN, "outdoor method: the automatic sun from the shadows alone (noskysun)"),
@@ -168,6 +173,7 @@ ABLATIONS = (
 #: Each ablation's tag in the run's folder name METHOD-MODE-TAG, in the tags' order.
 TAGS = {"shadow_refine": lambda v: f"shadow{v}", "calibrate_envmap": lambda v: "nocalib",
         "unseen_fill": lambda v: f"unseen{v}", "near_field": lambda v: f"near{v}",
+        "shadow_receivers": lambda v: f"receivers{v}",
         "oracle_scale": lambda v: "oraclescale", "oracle_sun": lambda v: "oraclesun",
         "oracle_envmap": lambda v: "oracleenv", "oracle_strength": lambda v: f"strength{v}",
         "decomposition": lambda v: v, "sky_sun": lambda v: "noskysun",

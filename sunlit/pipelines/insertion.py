@@ -100,6 +100,7 @@ class Prepared:
     sun_lines_check: dict | None = None   # the lines' sun against the estimate from the shadows
     probe_sun: object = None       # ProbeSun: the sun a given envmap showed, taken out of it
     no_direct_sun: str | None = None    # why the object has no direct sun (--no-sun; none found); None: it has
+    receivers: np.ndarray | None = None  # H x W weights: the depth map's receivers of the shadow off the plane
 
     @property
     def scale(self) -> float:
@@ -256,7 +257,7 @@ def shadow_length_step(prep: Prepared, est):
 
 
 def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None, shadow_catcher: bool = True,
-                    plane_radiance=None, backdrop=None, lights=()) -> Scene:
+                    plane_radiance=None, backdrop=None, lights=(), catchers=()) -> Scene:
     """The insertion :class:`~sunlit.scene.Scene`: the placed object, the
     proxy plane (albedo seen from the camera; a shadow catcher for the ratio
     form), the environment, the sunlight map or sun, and the settings.
@@ -286,7 +287,7 @@ def insertion_scene(prep: Prepared, envmap, albedo, sunlight_map=None, sun=None,
                                   shadow_catcher=shadow_catcher, radiance=plane_radiance,
                                   radiance_beyond=beyond, radiance_valid=valid),
                  envmap=Envmap(envmap), sunlight_map=sunlight_map, sun=sun, lights=list(lights) + list(prep.lamps),
-                 backdrop=backdrop,
+                 backdrop=backdrop, catchers=list(catchers),
                  settings=RenderSettings(samples=r.samples, seed=r.seed, denoise=r.denoise, threads=r.threads,
                                          region=region, adaptive_threshold=r.adaptive_threshold, device=r.device,
                                          denoise_quality=r.denoise_quality))
@@ -360,9 +361,13 @@ def render_insertion(desc: Scene, render, progress: bool = False, form: str = "r
 
 def shadow_receiver(prep: Prepared):
     """Where virtual shadows may fall: the plane's pixels and unknown depth
-    (:func:`~sunlit.geometry.plane.plane_receiver_mask`; None without depth)."""
+    (:func:`~sunlit.geometry.plane.plane_receiver_mask`; None without depth), and the depth map's
+    receivers the render had (``prep.receivers``)."""
     scene = prep.scene
-    return None if scene.depth is None else plane_receiver_mask(scene.depth, plane_depth_map(scene.camera, prep.plane))
+    if scene.depth is None:
+        return None
+    mask = plane_receiver_mask(scene.depth, plane_depth_map(scene.camera, prep.plane))
+    return mask if prep.receivers is None else np.where(prep.receivers > 0, prep.receivers, mask)
 
 
 def composite(prep: Prepared, renders: Renders):
