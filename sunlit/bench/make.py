@@ -13,8 +13,9 @@ Each case ``OUT/case_NNN/`` holds
     case.json the generator's description of the room and the identity checks
               (I = A * S where albedo > 0.05, shading = shading_sun + shading_env); ``probe_sun``
               what was drawn (:func:`sunlit.bench.synthetic.probe_sun_disk`), null without it;
-              ``profile`` (dev, wide: :mod:`sunlit.bench.wide`, or receivers: :mod:`sunlit.bench.receivers`)
-              and ``scene_draw`` (what the wide and receivers profiles drew); ``validity``, ``attempts`` and
+              ``profile`` (dev, wide: :mod:`sunlit.bench.wide`, cluttered: :func:`sunlit.bench.rooms.add_clutter`,
+              or receivers: :mod:`sunlit.bench.receivers`) and ``scene_draw`` (what the wide, cluttered and
+              receivers profiles drew); ``validity``, ``attempts`` and
               ``rejected_draws`` (below)
 
 Before a case is rendered its draw is checked (:mod:`sunlit.bench.validity`:
