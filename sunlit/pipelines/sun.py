@@ -26,6 +26,7 @@ from sunlit.io.images import write_picture
 from sunlit.io.outputs import check_output_path
 from sunlit.io.scene_folder import load_scene_folder
 from sunlit.lighting.sun.estimate import SunEstimate, estimate_photo_sun
+from sunlit.lighting.sun.shadow_length import refine_estimate
 from sunlit.options import PhotoOptions
 from sunlit.validate import check_pixel
 
@@ -129,6 +130,8 @@ def estimate_sun(image, scene_dir, at=None, refine=True, overlay=None, max_size=
     est = photo_sun_confidence(est, estimated)
     if sun_side is not None:
         est = est.on_side(sun_side)
+    if not outdoor:         # the shadow's length, as `sunlit insert`'s projective method refines it
+        est = refine_estimate(est)
     message = est.warning or (est.uncertainty(method=method) if sun_side is None else None)
     if message is not None:
         warnings.warn(message, SunlitWarning, stacklevel=2)
