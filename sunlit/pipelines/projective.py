@@ -54,7 +54,7 @@ from sunlit.io.images import write_exr
 from sunlit.lighting.decomposition import albedo_for_plane
 from sunlit.lighting.envmap.from_photo import calibrate_to_shadow, envmap_from_photo, local_shadow
 from sunlit.lighting.envmap.irradiance import shading_from_envmap
-from sunlit.lighting.sun.irradiance import sun_irradiance_from_shading
+from sunlit.lighting.sun.opening import opening_from_sunlit_patch
 from sunlit.lighting.sun.regions import sunlit_mask
 from sunlit.lighting.sunlight_map import build_sunlight_map, direct_shading
 from sunlit.pipelines import insertion as ins
@@ -93,7 +93,7 @@ def estimate_envmap_step(prep, regions, receiver, sun_estimate=None):
     if est is not None and est.opening is not None and est.irradiance is not None:
         opening = (est.direction, est.opening.wall_inward, est.opening.patch_points, est.irradiance)
     elif prep.sun_dir is not None:     # given, or another estimator's: the window the sunlit patch came through
-        opening = sunlit_patch_opening(scene, regions, receiver, prep.sun_dir)
+        opening = opening_from_sunlit_patch(scene, regions, receiver, prep.sun_dir)
     shading = scene.shading
     if shading is not None and receiver is not None:     # the shadow near the object, split there
         shadow = local_shadow(shading, receiver, prep.pixel, shadow)
@@ -107,24 +107,6 @@ def estimate_envmap_step(prep, regions, receiver, sun_estimate=None):
                                   normal=scene.normal if prep.req.estimation.unseen_fill == "room" else None)
     scene.envmap = env
     return info
-
-
-def sunlit_patch_opening(scene, regions, receiver, v, max_points: int = 2000):
-    """The window out of view for :func:`envmap_from_photo` from a known sun direction ``v``: the
-    sunlit receiver pixels (a subsample of ``max_points``) traced back along ``v`` to the wall they
-    meet (``wall_inward`` None), the sun's irradiance from the shading across the patch's boundary
-    (:func:`sun_irradiance_from_shading`). None without a sunlit patch or shading."""
-    if regions is None or receiver is None or scene.shading is None or scene.normal is None:
-        return None
-    E = sun_irradiance_from_shading(scene.shading, scene.normal, regions, receiver, v)
-    lit = regions.lit & receiver
-    if E is None or lit.sum() < 20:
-        return None
-    rows, cols = np.nonzero(lit)
-    step = max(1, len(rows) // max_points)
-    X = scene.camera.unproject(np.stack([cols[::step] + 0.5, rows[::step] + 0.5], 1), scene.depth[rows[::step],
-                                                                                                    cols[::step]])
-    return (np.asarray(v, np.float64), None, X, E)
 
 
 def calibrate_envmap_step(prep, regions, receiver):

@@ -5,16 +5,15 @@ rich-intrinsics` (item 6) on one tiny case (128 x 96, 8 views, 4 samples):
   ray through the cards' leaf masks in numpy, and lit through the holes between the leaves; the sun with
   the proxy's casters alone (``shading_sun_proxy``) lights it: the proxy geometry holds no foliage;
 - the building behind the cameras is in no view (no true pixel's point lies in it), and its shadow is in
-  a view's true sun layer;
-- the harness writes results.json whose numbers are those recomputed from the layers it saved."""
-import json
-import shutil
+  a view's true sun layer.
+
+`bench run --method rich-intrinsics` needs a case COLMAP registers (not this 128 px one): its numbers are
+recomputed from the layers it saved by experiments/multiview_run_check.py on a made benchmark."""
 
 import bpy  # noqa: F401  (a hard dependency: fail, do not skip, if it is broken)
 import numpy as np
 import pytest
 
-from sunlit.bench.metrics import si_mse
 from sunlit.bench.multiview import foliage_courtyard, make_multiview_case, view_spec
 from sunlit.cli import main
 from sunlit.io.images import read_image
@@ -154,46 +153,6 @@ def test_the_building_behind_the_cameras_shadows_a_view_and_is_in_none(case):
     assert s.size >= 50
     assert np.percentile(s, 95) < 0.02           # in the building's shadow in the truth
     assert np.percentile(p, 5) > 0.9             # and lit with the proxy's casters alone
-
-
-def _lit(S, cos, valid):
-    """The documented rule, written again: S / cos over its scale (the median above a fifth of its
-    99th percentile) above 0.5, where cos > 0.1."""
-    r = np.where(cos > 0.1, S.mean(axis=2) / np.maximum(cos, 1e-3), 0.0)
-    ref = r[valid & (cos > 0.1)]
-    k = np.median(ref[ref > 0.2 * np.percentile(ref, 99)])
-    return valid & (cos > 0.1) & (r > 0.5 * k)
-
-
-@pytest.mark.skip(reason="COLMAP registers no two of the 128 px views; checked on a 240 px case (see the report)")
-def test_bench_run_rich_intrinsics_scores_are_those_of_its_saved_layers(case, tmp_path, capsys):
-    root = tmp_path / "bench"
-    shutil.copytree(case[0] / "case_000", root / "case_000")
-    assert main(["bench", "run", str(root), "--method", "rich-intrinsics", "-q"]) == 0
-    out = root / "results" / "rich-intrinsics"
-    res = json.loads((out / "results.json").read_text())
-    assert (out / "results.md").is_file() and len(res["views"]) == 3
-    E = np.mean(json.loads((root / "case_000" / "case.json").read_text())["sun_irradiance_rgb"])
-    ratios = []
-    for row in res["views"]:
-        d = out / "layers" / "case_000" / row["view"].rsplit(".", 1)[0]
-        tf = load_scene_folder(root / "case_000" / "truth" / row["view"].rsplit(".", 1)[0])
-        valid = tf.depth > 0
-        cos = np.clip(tf.normal @ np.asarray(tf.lighting["sun_direction"]), 0, None)
-        truth_lit = valid & (cos > 0.1) & (tf.shading_sun.mean(axis=2) > 0.5 * E * cos / np.pi)
-        for meth, R, S in (("method", "reflectance.exr", "sun.exr"),
-                           ("single_view", "single_view_reflectance.exr", "single_view_sun.exr")):
-            R_est, S_est = read_image(d / R), read_image(d / S)
-            assert row[meth]["reflectance_si_mse"] == pytest.approx(si_mse(R_est, tf.albedo, valid), rel=1e-5)
-            lit = _lit(S_est, cos, valid)
-            want = (lit & truth_lit).sum() / (lit | truth_lit).sum()
-            assert row[meth]["sun_iou"] == pytest.approx(want, abs=1e-9)
-        ratios.append(row["method"]["reflectance_si_mse"] / row["single_view"]["reflectance_si_mse"])
-        assert 0 <= row["proxy_bound_sun_iou"] <= 1 and row["missing_shadow_share"] > 0
-    assert res["summary"]["reflectance_ratio"] == pytest.approx(
-        np.median([r["method"]["reflectance_si_mse"] for r in res["views"]])
-        / np.median([r["single_view"]["reflectance_si_mse"] for r in res["views"]]), rel=1e-9)
-    assert min(ratios) > 0
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -18,6 +18,7 @@ from sunlit.colour import luminance
 from sunlit.geometry.directions import normalize
 from sunlit.geometry.plane import Plane, ray_plane_intersection
 from sunlit.lighting.sun.evidence import SunEvidence
+from sunlit.lighting.sun.irradiance import sun_irradiance_from_shading
 from sunlit.lighting.sun.regions import SunlitRegions
 from sunlit.lighting.sun.result import Rival, SunResult
 from sunlit.lighting.sun.shadow_edges import parallel_families
@@ -331,6 +332,27 @@ def from_opening_patch(ev: SunEvidence) -> SunResult:
                      notes=(note,), refine_edges=tuple(int(k) for k in fams[best.jamb].members), opening=best)
 
 
+def opening_from_sunlit_patch(scene, regions, receiver, v, max_points: int = 2000):
+    """The window out of view for :func:`sunlit.lighting.envmap.from_photo.envmap_from_photo` when the
+    sun's direction ``v`` was found otherwise (given, or by another estimator; the opening estimator
+    keeps its own, ``OpeningHypothesis.patch_points``): ``(v, None, points, E)``, the sunlit receiver
+    pixels (a subsample of ``max_points``) at their depth, to be traced back along ``v`` to the wall
+    they meet (``wall_inward`` None), and the sun's irradiance from the shading across the patch's
+    boundary (:func:`sun_irradiance_from_shading`). ``scene`` needs ``camera``, ``depth``, ``normal``
+    and ``shading``. None without a sunlit patch or shading."""
+    if regions is None or receiver is None or scene.shading is None or scene.normal is None:
+        return None
+    E = sun_irradiance_from_shading(scene.shading, scene.normal, regions, receiver, v)
+    lit = regions.lit & receiver
+    if E is None or lit.sum() < 20:
+        return None
+    rows, cols = np.nonzero(lit)
+    step = max(1, len(rows) // max_points)
+    rows, cols = rows[::step], cols[::step]
+    X = scene.camera.unproject(np.stack([cols + 0.5, rows + 0.5], 1), scene.depth[rows, cols])
+    return (np.asarray(v, np.float64), None, X, E)
+
+
 __all__ = ["OPENING_CUES", "OpeningHypothesis", "PatchFamily", "SUN_DIAMETER_RAD", "WINDOW_HEIGHT_M",
-           "from_opening_patch", "opening_hypotheses", "patch_families", "patch_pixels",
+           "from_opening_patch", "opening_from_sunlit_patch", "opening_hypotheses", "patch_families", "patch_pixels",
            "penumbra_gradient", "penumbra_samples"]

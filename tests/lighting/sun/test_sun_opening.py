@@ -317,10 +317,10 @@ def test_the_window_from_the_sunlit_patch_and_a_known_sun_in_closed_form():
     0.96 x 0.65 m), centred on (1.4, 1.45 m); the sun's irradiance from the patch's boundary is the
     shading's 0.8 pi."""
     from sunlit.lighting.envmap.from_photo import radiance_box, window_in_room
-    from sunlit.pipelines.projective import sunlit_patch_opening
+    from sunlit.lighting.sun.opening import opening_from_sunlit_patch
     scene, regions, receiver, v, plane = _sunlit_patch_inputs()
     depth, normal = scene.depth, scene.normal
-    v_given, wall, points, E = sunlit_patch_opening(scene, regions, receiver, v)
+    v_given, wall, points, E = opening_from_sunlit_patch(scene, regions, receiver, v)
     assert wall is None
     np.testing.assert_allclose(E, 0.8 * np.pi, rtol=0.01)
     np.testing.assert_allclose(points @ plane.normal, plane.point @ plane.normal, atol=1e-4)   # on the floor
@@ -337,10 +337,10 @@ def test_the_window_from_the_sunlit_patch_and_a_known_sun_in_closed_form():
 def test_no_window_without_a_sunlit_patch():
     from types import SimpleNamespace
 
-    from sunlit.pipelines.projective import sunlit_patch_opening
+    from sunlit.lighting.sun.opening import opening_from_sunlit_patch
     depth, normal, shading, v, _ = window_room()
     scene = SimpleNamespace(camera=CAM, depth=depth, normal=normal, shading=shading)
-    assert sunlit_patch_opening(scene, None, np.ones(depth.shape, bool), v) is None
+    assert opening_from_sunlit_patch(scene, None, np.ones(depth.shape, bool), v) is None
 
 
 def test_no_window_where_the_patch_traced_back_leaves_the_wall():
@@ -349,10 +349,10 @@ def test_no_window_where_the_patch_traced_back_leaves_the_wall():
     ceiling, more than the 0.3 m tolerance: that is no window in this room, and none is put there;
     with the ceiling at 2.7 m it is."""
     from sunlit.lighting.envmap.from_photo import radiance_box, window_in_room
-    from sunlit.pipelines.projective import sunlit_patch_opening
+    from sunlit.lighting.sun.opening import opening_from_sunlit_patch
     scene, regions, receiver, v, plane = _sunlit_patch_inputs()
     depth, normal = scene.depth, scene.normal
-    _, _, points, _ = sunlit_patch_opening(scene, regions, receiver, v)
+    _, _, points, _ = opening_from_sunlit_patch(scene, regions, receiver, v)
     box = radiance_box(CAM, depth, normal, _painted(depth, normal), plane.normal, plane.point)
     box.offsets[1] = -box.offsets[0] + 2.7
     assert window_in_room(box, v, None, points, plane.normal, np.ones(3)).window is not None
