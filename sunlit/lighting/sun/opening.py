@@ -32,6 +32,14 @@ WINDOW_HEIGHT_M = 1.3
 SUN_DIAMETER_RAD = np.radians(0.53)
 
 
+#: The most an estimate from a window's patch cut by the frame is trusted (:func:`from_opening_patch`):
+#: below the driver's ``CONFIDENT`` (0.5), so the user is told, with the remedy.
+CUT_CONFIDENCE = 0.3
+#: A cut patch's elevation: the ``q`` quantiles of its posterior (:func:`cut_elevation_deg`) taken as the
+#: estimate (the median) and as its likely range (the quartiles).
+CUT_QUANTILES = (0.5, 0.25, 0.75)
+
+
 #: The cues :func:`from_opening_patch` scores (:func:`opening_hypotheses`; experiments/sun_photo_eval.py's
 #: ablation changes it).
 OPENING_CUES = ("family", "penumbra", "visibility")
@@ -155,6 +163,111 @@ def penumbra_gradient(points, widths, footprints, direction):
 
 
 @dataclass
+class PatchEnds:
+    """Where a window's sunlit patch ends along the wall's inward normal ``n_in`` (:func:`patch_ends`)."""
+
+    cut: tuple                   # (near end, far end): True where the patch runs out of view there
+    edge_fraction: tuple         # (near, far): the share of the end's marches that stopped at a shadow edge
+    extension_m: tuple           # (near, far): the sunlit run beyond the patch's pixels, metres along n_in
+
+
+def patch_ends(camera, plane_normal, offset, lit_points, n_in, along, lit, receiver, band_frac: float = 0.05,
+               max_points: int = 600, min_edge_fraction: float = 0.5, gap_frac: float = 0.04) -> PatchEnds:
+    """Whether the patch's two ends along ``n_in`` (towards the window's wall and away from it) are seen.
+
+    From lit points of the patch (a subsample of ``max_points``) a march goes on in the image, a pixel at
+    a time, along the line on the plane through the point in the jamb edges' direction ``along`` (along
+    the patch's sides, so a stripe between mullions' shadows is not left sideways), towards each end,
+    until the pixel is not a sunlit receiver pixel. It stops at a shadow edge when that pixel is on the
+    receiver (shadowed or in the penumbra: the head's or the sill's shadow; a shadow narrower than
+    ``gap_frac`` of the image's width with sunlight beyond it is a bar's between two panes and is
+    crossed), else where the photo stops showing the plane: the frame, or a surface off the plane (a wall
+    the patch climbs, an object in front). At each end the marches that get farthest (within ``band_frac`` of the
+    patch's extent of the farthest, the 99th percentile) decide: the end is cut when fewer than
+    ``min_edge_fraction`` of them stop at an edge, and its ``extension`` is how far past the patch's
+    pixels (1st / 99th percentile along ``n_in``, as :func:`opening_hypotheses`' ``L``; they end at the
+    hull of the edges, :func:`patch_pixels`) the sunlit run goes, in metres along ``n_in``.
+
+    Parameters
+    ----------
+    camera : Camera
+    plane_normal : (3,) array; offset : float
+        The receiving plane ``n . X = offset``.
+    lit_points : (K, 3) array
+        The patch's lit points on the plane.
+    n_in : (3,) array
+        The window wall's inward normal (in the plane).
+    along : (3,) array
+        The jamb edges' direction on the plane (either sign).
+    lit, receiver : (H, W) bool
+        The sunlit pixels and the receiving surface's.
+
+    Returns
+    -------
+    PatchEnds
+    """
+    n_in = normalize(n_in)
+    a = normalize(np.asarray(along, np.float64))
+    a = a if a @ n_in > 0 else -a                      # marching along +a increases X . n_in
+    H, W = lit.shape
+    ok = lit & receiver
+    pts = np.asarray(lit_points, np.float64)
+    s = pts @ n_in
+    lo, hi = np.percentile(s, [1, 99])
+    span = max(hi - lo, 1e-6)
+    pts = pts[:: max(1, len(pts) // max_points)]
+    steps = np.arange(1, H + W + 1, dtype=np.float64)
+    gap = max(2, int(round(gap_frac * W)))
+    cut, frac, ext = [], [], []
+    for sign, end in ((-1.0, lo), (1.0, hi)):
+        p0 = camera.project(pts)
+        d = camera.project(pts + sign * 0.01 * span * a) - p0
+        d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-12)
+        good = np.isfinite(p0).all(axis=1) & np.isfinite(d).all(axis=1)
+        p0, d = p0[good], d[good]
+        if len(p0) == 0:
+            cut.append(True), frac.append(0.0), ext.append(0.0)
+            continue
+        Q = p0[:, None, :] + steps[None, :, None] * d[:, None, :]
+        c, r = np.floor(Q[..., 0]).astype(int), np.floor(Q[..., 1]).astype(int)
+        inside = (c >= 0) & (c < W) & (r >= 0) & (r < H)
+        cc, rr = np.clip(c, 0, W - 1), np.clip(r, 0, H - 1)
+        on = inside & ok[rr, cc]
+        shade = inside & receiver[rr, cc] & ~on
+        cs = np.concatenate([np.zeros((len(p0), 1), int), np.cumsum(on, axis=1)], axis=1)
+        ahead = cs[:, np.minimum(np.arange(len(steps)) + 1 + gap, len(steps))] - cs[:, 1:] > 0
+        first = np.argmax(~(on | (shade & ahead)), axis=1)          # a bar's narrow shadow is crossed
+        k = np.arange(len(p0))
+        at_edge = inside[k, first] & receiver[rr[k, first], cc[k, first]]
+        idx = np.arange(len(steps))[None]
+        last = np.where(on & (idx < first[:, None]), idx, -1).max(axis=1)      # the last sunlit pixel
+        X = _plane_points(camera, plane_normal, offset, Q[k, np.maximum(last, 0)])
+        reach = sign * np.where(last >= 0, X @ n_in, pts[good] @ n_in)   # how far along the end's way
+        fin = np.isfinite(reach)
+        if not fin.any():
+            cut.append(True), frac.append(0.0), ext.append(0.0)
+            continue
+        far = np.percentile(reach[fin], 99)
+        top = fin & (reach >= far - band_frac * span)
+        f = float(at_edge[top].mean())
+        cut.append(f < min_edge_fraction), frac.append(f), ext.append(float(max(far - sign * end, 0.0)))
+    return PatchEnds(tuple(cut), tuple(frac), tuple(ext))
+
+
+def cut_elevation_deg(bound_deg: float, q: float = 0.5) -> float:
+    """The ``q`` quantile of a cut patch's elevation, degrees, given its upper bound ``bound_deg`` (the
+    elevation from the length seen, :func:`opening_hypotheses`): ``arccos(cos(bound) ** q)``.
+
+    With the elevation a priori uniform (nothing before the photo favours one) and the cut anywhere along
+    the patch (``p(l | L) = 1 / L`` for the length seen ``l`` of a patch ``L`` long, and ``L = H tan(zenith)
+    c`` ~ ``1 / tan(elevation)``), the posterior is ``p(e) ~ tan(e)`` on ``0 < e < bound``; its CDF is
+    ``ln cos(e) / ln cos(bound)``. The median of a 41-degree bound is 29.7 degrees, its quartiles 21.2 and
+    35.9 (tests/lighting/sun/test_sun_opening.py)."""
+    b = np.radians(float(np.clip(bound_deg, 0.0, 90.0)))
+    return float(np.degrees(np.arccos(np.cos(b) ** q)))
+
+
+@dataclass
 class OpeningHypothesis:
     """A sun through an out-of-view opening whose sill and head cast the ``sill`` family's edges and
     whose jambs (vertical) cast the ``jamb`` family's."""
@@ -169,6 +282,14 @@ class OpeningHypothesis:
     visibility_term: float
     wall_inward: np.ndarray | None = None     # (3,) the window wall's inward normal n_in
     patch_points: np.ndarray | None = None    # (K, 3) lit points of the patch (a subsample)
+    ends: PatchEnds | None = None             # where the patch ends along n_in (:func:`patch_ends`)
+    zenith_bound_deg: float | None = None     # a cut patch: the zenith from what is seen (a lower bound)
+    zenith_range_deg: tuple | None = None     # a cut patch: the zenith from the length's quartiles
+
+    @property
+    def cut(self) -> bool:
+        """The frame (or a surface off the plane) cuts the patch along ``n_in``: its extent is a lower bound."""
+        return self.ends is not None and any(self.ends.cut)
 
     @property
     def score(self) -> float:
@@ -177,7 +298,8 @@ class OpeningHypothesis:
 
 
 def opening_hypotheses(edges: list, families: list, camera, shading, plane_normal, offset, lit_points,
-                       scorer=None, window_height: float | None = None, use=OPENING_CUES):
+                       scorer=None, window_height: float | None = None, use=OPENING_CUES, lit=None,
+                       receiver=None):
     """The sun from a sunlit patch cast on the receiving plane through an opening out of view: four
     hypotheses (which family is the sill's, which way the sun is), each scored.
 
@@ -187,6 +309,19 @@ def opening_hypotheses(edges: list, families: list, camera, shading, plane_norma
     the wall's inward normal ``n_in`` is perpendicular to ``s`` and faces away from the sun, and the lit
     patch's extent along ``n_in``, ``L`` (1st to 99th percentile of ``lit_points``), is the window's
     height times ``tan(zenith) (-h . n_in)``; the window-height prior ``window_height`` gives the zenith.
+
+    A patch the frame cuts (``lit`` and ``receiver`` given; :func:`patch_ends`: an end along ``n_in``
+    runs out of the image, or onto a surface off the plane, instead of ending at the head's or the sill's
+    shadow): what is seen, ``l`` (``L`` and the sunlit run beyond the patch's pixels), is a lower bound of
+    the length, so the zenith from it is a lower bound and the elevation an upper bound
+    (``zenith_bound_deg``). The projective-shading paper takes the elevation from a separate estimate (the
+    envmap's brightest direction) and lets the jamb edges fix only the plane ``Pi`` the sun lies in (§3.1.2,
+    Fig. 5), and names shadows out of view as its limit (§5); with no separate elevation in view here, the
+    elevation is the median of its posterior under the bound (:func:`cut_elevation_deg`: the elevation a
+    priori uniform, the cut anywhere along the patch; ``zenith_range_deg`` from the quartiles), and the
+    azimuth (the plane ``Pi``) is
+    unchanged. Extrapolating the seen shape cannot replace this: the jamb edges' shadows are parallel on
+    the plane (the sun is a direction), so the part in view says nothing of where the patch ends.
 
     Scores (summed; which ``use`` includes):
 
@@ -217,6 +352,9 @@ def opening_hypotheses(edges: list, families: list, camera, shading, plane_norma
         Metres (:data:`WINDOW_HEIGHT_M`).
     use : tuple of str
         The cues scored (an ablation leaves some out).
+    lit, receiver : (H, W) bool, optional
+        The sunlit pixels and the receiving plane's; with both, a patch the frame cuts is found and read
+        as above (without them every ``L`` is taken as the patch's whole length, as before).
 
     Returns
     -------
@@ -256,6 +394,15 @@ def opening_hypotheses(edges: list, families: list, camera, shading, plane_norma
             if 0.02 * abs(offset) > L or c < 0.05:
                 continue
             z = np.arctan2(L, window_height * c)
+            ends = z_bound = z_range = None
+            if lit is not None and receiver is not None:
+                ends = patch_ends(camera, n, offset, lit_points, n_in, a.direction, lit, receiver)
+                if any(ends.cut):
+                    seen = L + sum(x for x, k in zip(ends.extension_m, ends.cut) if k)
+                    z_bound = float(np.degrees(np.arctan2(seen, window_height * c)))
+                    q50, q25, q75 = (cut_elevation_deg(90.0 - z_bound, q) for q in CUT_QUANTILES)
+                    z_range = (90.0 - q75, 90.0 - q25)
+                    z = np.radians(90.0 - q50)
             v = np.cos(z) * n + np.sin(z) * h
             pt = 0.0
             if P is not None:
@@ -264,7 +411,7 @@ def opening_hypotheses(edges: list, families: list, camera, shading, plane_norma
             if scorer is not None and "visibility" in use:
                 vt = -10.0 * float(scorer(v[None])[1][0])
             out.append(OpeningHypothesis(v, j, sign, float(np.degrees(z)), L, fam, pt, vt, n_in,
-                                         lit_points[:: max(1, len(lit_points) // 2000)]))
+                                         lit_points[:: max(1, len(lit_points) // 2000)], ends, z_bound, z_range))
     return sorted(out, key=lambda hy: -hy.score)
 
 
@@ -304,7 +451,10 @@ def from_opening_patch(ev: SunEvidence) -> SunResult:
     SunResult
         ``source`` ``"opening out of view (sill/head and jamb edges)"``; the other three hypotheses as its
         rivals, confidence ``tanh((s_best - s_second) / 2)``; the jamb family's edges refine it
-        (``refine_edges``), and its hypothesis is kept (``opening``: the envmap's window).
+        (``refine_edges``), and its hypothesis is kept (``opening``: the envmap's window). When the frame
+        cuts the best hypothesis's patch (``OpeningHypothesis.cut``) the confidence is at most
+        :data:`CUT_CONFIDENCE`, a note gives the elevation's bound and range, and ``warning`` the remedy
+        (``--sun-dir``; ``--sun-lines`` where an occluder and its shadow are in view).
     """
     if ev.regions is None or ev.offset is None:
         return SunResult.nothing()
@@ -317,7 +467,8 @@ def from_opening_patch(ev: SunEvidence) -> SunResult:
         rows, cols = rows[keep], cols[keep]
     lit_points = _plane_points(ev.camera, ev.plane_normal, ev.offset, np.stack([cols + 0.5, rows + 0.5], axis=1))
     hyps = opening_hypotheses(ev.edges, fams, ev.camera, ev.shading, ev.plane_normal, ev.offset, lit_points,
-                              ev.scorer, window_height=WINDOW_HEIGHT_M, use=OPENING_CUES)
+                              ev.scorer, window_height=WINDOW_HEIGHT_M, use=OPENING_CUES, lit=ev.regions.lit,
+                              receiver=ev.receiver if ev.receiver is not None else np.ones_like(ev.regions.lit))
     if not hyps:
         return SunResult.nothing()
     best = hyps[0]
@@ -326,10 +477,21 @@ def from_opening_patch(ev: SunEvidence) -> SunResult:
     note = (f"opening out of view: zenith {best.zenith_deg:.0f} deg from the patch's {best.patch_depth_m:.2f} m "
             f"and a {WINDOW_HEIGHT_M:g} m window (prior); cues family {best.family_term:+.1f}, penumbra "
             f"{best.penumbra_term:+.1f}, visibility {best.visibility_term:+.1f}")
+    confidence = float(np.tanh(0.5 * (best.score - hyps[1].score))) if len(hyps) > 1 else 0.5
+    notes, warning = (note,), None
+    if best.cut:
+        e_hi, e_lo = 90.0 - best.zenith_range_deg[0], 90.0 - best.zenith_range_deg[1]
+        which = " and ".join(w for w, k in zip(("near the window's wall", "far from it"), best.ends.cut) if k)
+        cut = (f"the window's sunlit patch runs out of view ({which}): its elevation is at most "
+               f"{90.0 - best.zenith_bound_deg:.0f} deg, taken as {90.0 - best.zenith_deg:.0f} deg (the median "
+               f"under that bound; {e_lo:.0f}-{e_hi:.0f} deg as likely)")
+        confidence = min(confidence, CUT_CONFIDENCE)
+        notes = (note, cut)
+        warning = (f"the sun's elevation is uncertain: {cut}; give --sun-dir X,Y,Z, or one sun line --sun-lines "
+                   "XO,YO,XS,YS where an occluder and its shadow are both in view")
     return SunResult(best.direction, "opening out of view (sill/head and jamb edges)", score=best.score,
-                     rivals=rivals,
-                     confidence=float(np.tanh(0.5 * (best.score - hyps[1].score))) if len(hyps) > 1 else 0.5,
-                     notes=(note,), refine_edges=tuple(int(k) for k in fams[best.jamb].members), opening=best)
+                     rivals=rivals, confidence=confidence, notes=notes,
+                     refine_edges=tuple(int(k) for k in fams[best.jamb].members), opening=best, warning=warning)
 
 
 def opening_from_sunlit_patch(scene, regions, receiver, v, max_points: int = 2000):
@@ -353,6 +515,7 @@ def opening_from_sunlit_patch(scene, regions, receiver, v, max_points: int = 200
     return (np.asarray(v, np.float64), None, X, E)
 
 
-__all__ = ["OPENING_CUES", "OpeningHypothesis", "PatchFamily", "SUN_DIAMETER_RAD", "WINDOW_HEIGHT_M",
-           "from_opening_patch", "opening_from_sunlit_patch", "opening_hypotheses", "patch_families", "patch_pixels",
+__all__ = ["CUT_CONFIDENCE", "CUT_QUANTILES", "OPENING_CUES", "OpeningHypothesis", "PatchEnds", "PatchFamily",
+           "SUN_DIAMETER_RAD", "WINDOW_HEIGHT_M", "cut_elevation_deg", "from_opening_patch",
+           "opening_from_sunlit_patch", "opening_hypotheses", "patch_ends", "patch_families", "patch_pixels",
            "penumbra_gradient", "penumbra_samples"]
