@@ -359,3 +359,89 @@ def test_no_window_where_the_patch_traced_back_leaves_the_wall():
     box.window = None
     box.offsets[1] = -box.offsets[0] + 1.6
     assert window_in_room(box, v, None, points, plane.normal, np.ones(3)).window is None
+
+
+# --- a window's sunlit patch cut by the frame (issue 32 item 3, round 2) -----------------------------------------
+
+def _cropped(top):
+    """The window room with its top ``top`` rows cut off (the frame moved down: the same rays, K's cy
+    shifted): the far end of the patch (rows 78-139 of the whole frame) runs out of view."""
+    depth, normal, shading, v, _ = window_room()
+    K = CAM.K.copy()
+    K[1, 2] -= top
+    cam = Camera(K=K, width=W, height=H - top)
+    d, n, s = depth[top:], normal[top:], shading[top:]
+    plane = plane_at(cam, d, n, (120.5, 150.5 - top))[0]
+    return cam, d, n, s, plane, v
+
+
+def test_cut_elevation_is_the_median_of_its_posterior():
+    """The posterior p(e) ~ tan(e) on (0, bound), integrated numerically: its CDF is 0.5 at the median
+    and 0.25 / 0.75 at the quartiles the closed form arccos(cos(bound) ** q) gives (41 deg: 29.69,
+    21.24, 35.93)."""
+    from sunlit.lighting.sun.opening import cut_elevation_deg
+    bound = 41.0
+    e = np.linspace(0.0, np.radians(bound), 200001)
+    cdf = np.cumsum(np.tan(e))
+    cdf /= cdf[-1]
+    for q, expected in ((0.5, 29.69), (0.25, 21.24), (0.75, 35.93)):
+        got = cut_elevation_deg(bound, q)
+        assert got == pytest.approx(expected, abs=0.01)
+        assert np.interp(np.radians(got), e, cdf) == pytest.approx(q, abs=1e-3)
+    assert cut_elevation_deg(bound, 1.0) == pytest.approx(bound) and cut_elevation_deg(bound, 1e-9) < 0.1
+
+
+def test_a_patch_in_view_is_read_as_before():
+    """The whole patch in view (its head's and sill's shadows seen): no end cut, and the same zenith as
+    the window-height prior gives without the ends looked at."""
+    depth, normal, shading, v, _ = window_room()
+    inputs = _opening_inputs(depth, normal, shading)
+    plain = opening_hypotheses(*inputs)[0]
+    from sunlit.geometry.plane import surface_plane
+    surf, rec = surface_plane(CAM, depth, floor_plane(depth, normal), normal)
+    lit = sunlit_mask(shading, valid_geometry(depth, normal), region=rec).lit
+    ended = opening_hypotheses(*inputs, lit=lit, receiver=rec)[0]
+    assert not ended.cut and ended.ends.edge_fraction[0] > 0.9 and ended.ends.edge_fraction[1] > 0.9
+    assert ended.zenith_deg == plain.zenith_deg
+    np.testing.assert_array_equal(ended.direction, plain.direction)
+    est = estimate_photo_sun(CAM, depth, normal, shading, floor_plane(depth, normal))[0]
+    assert not est.opening.cut and angular_error_deg(est.direction, v) < 3.0 and est.confidence > 0.5
+
+
+def test_a_patch_cut_by_the_frame_bounds_the_elevation_from_above():
+    """The frame cuts the patch's far end (the top 100 rows gone): read as whole, the length seen gives
+    an elevation more than 3 deg too high (the truth is 36.9); with the cut seen, the length seen (with
+    the sunlit run past the edges' hull) gives the upper bound (41.1: the truth is below it), the
+    estimate is the median under it (29.7 deg: not above the truth, 7 deg below), the azimuth's plane is
+    the jamb edges' as before, the confidence at most 0.3 and the warning names --sun-dir."""
+    from sunlit.lighting.sun.opening import CUT_CONFIDENCE, cut_elevation_deg
+    cam, d, n, s, plane, v = _cropped(100)
+    up = R_CW.T @ UP_W
+    el_true = 90.0 - np.degrees(np.arccos(v @ up))                       # 36.9
+    est = estimate_photo_sun(cam, d, n, s, plane)[0]
+    op = est.opening
+    assert op is not None and op.cut and op.ends.cut == (False, True)    # the far end, not the wall's
+    bound = 90.0 - op.zenith_bound_deg
+    assert bound > el_true + 3.0                                         # an upper bound, and 4 deg high
+    # the plain reading (the length seen taken as the whole) would have been that bound, less the run
+    # past the hull: above the truth
+    from sunlit.geometry.plane import surface_plane
+    surf, rec = surface_plane(cam, d, plane, n)
+    regions = sunlit_mask(s, valid_geometry(d, n), region=rec)
+    edges = shadow_edges(regions, cam, d, n)
+    walls = wall_normals(n, valid_geometry(d, n), surf.normal)
+    fams = patch_families(edges, surf.normal, walls)
+    offset = float(surf.normal @ surf.point)
+    rows, cols = np.nonzero(patch_pixels(regions, rec, [edges[k] for f in fams for k in f.members]))
+    lit_pts = cam.rays(np.stack([cols + 0.5, rows + 0.5], 1))
+    lit_pts = lit_pts * (offset / (lit_pts @ surf.normal))[:, None]
+    plain = opening_hypotheses(edges, fams, cam, s, surf.normal, offset, lit_pts)[0]
+    assert 90.0 - plain.zenith_deg > el_true + 3.0
+    el = 90.0 - np.degrees(np.arccos(est.direction @ up))
+    assert el == pytest.approx(cut_elevation_deg(bound), abs=0.05)
+    assert el_true - 8.0 < el <= el_true
+    h_true, h_est = normalize(v - (v @ up) * up), normalize(est.direction - (est.direction @ up) * up)
+    assert angular_error_deg(h_est, h_true) < 2.0
+    assert est.confidence <= CUT_CONFIDENCE
+    (warning,) = est.warnings()
+    assert "runs out of view" in warning and "--sun-dir" in warning and f"at most {bound:.0f} deg" in warning
