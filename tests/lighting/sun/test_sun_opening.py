@@ -122,19 +122,19 @@ def test_the_window_height_prior_sets_the_elevation_in_closed_form():
     assert angular_error_deg(h_est, h_true) < 2.0
 
 
-def _opening_inputs(depth, normal, shading):
-    plane = floor_plane(depth, normal)
+def _opening_inputs(depth, normal, shading, cam=CAM, plane=None):
+    plane = floor_plane(depth, normal) if plane is None else plane
     from sunlit.geometry.plane import surface_plane
-    surf, rec = surface_plane(CAM, depth, plane, normal)
+    surf, rec = surface_plane(cam, depth, plane, normal)
     regions = sunlit_mask(shading, valid_geometry(depth, normal), region=rec)
-    edges = shadow_edges(regions, CAM, depth, normal)
+    edges = shadow_edges(regions, cam, depth, normal)
     walls = wall_normals(normal, valid_geometry(depth, normal), surf.normal)
     fams = patch_families(edges, surf.normal, walls)
     offset = float(surf.normal @ surf.point)
     rows, cols = np.nonzero(patch_pixels(regions, rec, [edges[k] for f in fams for k in f.members]))
-    lit = CAM.rays(np.stack([cols + 0.5, rows + 0.5], 1))
+    lit = cam.rays(np.stack([cols + 0.5, rows + 0.5], 1))
     lit = lit * (offset / (lit @ surf.normal))[:, None]
-    return edges, fams, CAM, shading, surf.normal, offset, lit
+    return edges, fams, cam, shading, surf.normal, offset, lit
 
 
 def test_penumbrae_widen_away_from_the_window():
@@ -423,19 +423,8 @@ def test_a_patch_cut_by_the_frame_bounds_the_elevation_from_above():
     assert op is not None and op.cut and op.ends.cut == (False, True)    # the far end, not the wall's
     bound = 90.0 - op.zenith_bound_deg
     assert bound > el_true + 3.0                                         # an upper bound, and 4 deg high
-    # the plain reading (the length seen taken as the whole) would have been that bound, less the run
-    # past the hull: above the truth
-    from sunlit.geometry.plane import surface_plane
-    surf, rec = surface_plane(cam, d, plane, n)
-    regions = sunlit_mask(s, valid_geometry(d, n), region=rec)
-    edges = shadow_edges(regions, cam, d, n)
-    walls = wall_normals(n, valid_geometry(d, n), surf.normal)
-    fams = patch_families(edges, surf.normal, walls)
-    offset = float(surf.normal @ surf.point)
-    rows, cols = np.nonzero(patch_pixels(regions, rec, [edges[k] for f in fams for k in f.members]))
-    lit_pts = cam.rays(np.stack([cols + 0.5, rows + 0.5], 1))
-    lit_pts = lit_pts * (offset / (lit_pts @ surf.normal))[:, None]
-    plain = opening_hypotheses(edges, fams, cam, s, surf.normal, offset, lit_pts)[0]
+    # the plain reading (the length seen taken as the whole): above the truth
+    plain = opening_hypotheses(*_opening_inputs(d, n, s, cam, plane))[0]
     assert 90.0 - plain.zenith_deg > el_true + 3.0
     el = 90.0 - np.degrees(np.arccos(est.direction @ up))
     assert el == pytest.approx(cut_elevation_deg(bound), abs=0.05)
