@@ -2,7 +2,9 @@
 
 Its sill and head edges run along a wall (the more Manhattan-aligned edge family), its jamb edges along
 the sun's azimuth; the side comes from the penumbra gradient, the elevation from the patch's depth across
-the wall and a window-height prior (:func:`opening_hypotheses`); the four hypotheses are the rivals.
+the wall and a window-height prior (:func:`opening_hypotheses`; where the frame cuts the patch that depth is a
+lower bound, the elevation an upper one, :func:`patch_ends`, :func:`cut_elevation_deg`); the four hypotheses are
+the rivals.
 This estimator and its cues are sunlit's, built on the projective-shading paper's §3.1.2 (the sunlit
 region is the opening's projection; Fig. 5's planes of the jamb edges contain the sun); docs/method.md
 and docs/benchmarks.md measure the cues alone and together.
