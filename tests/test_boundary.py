@@ -139,11 +139,11 @@ def test_full_disk_leaves_nothing(tmp_path, box_room):
 def test_outputs_appear_together_or_not_at_all(capsys, floor_scene, tmp_path, monkeypatch):
     """The mask cannot be written (the disk is full): neither OUT.png nor
     OUT.json is left, nor any temporary."""
-    from sunlit.pipelines import insertion
+    from sunlit.pipelines import insertion_render
 
     def full(path, mask):
         raise OSError(errno.ENOSPC, "No space left on device")
-    monkeypatch.setattr(insertion, "write_mask_png", full)
+    monkeypatch.setattr(insertion_render, "write_mask_png", full)
     _one_error(capsys, _insert(floor_scene, tmp_path / "out.png"), "out", "no space left")
     _no_outputs(tmp_path)
 

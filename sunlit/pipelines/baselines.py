@@ -28,6 +28,7 @@ from sunlit.estimation.probe_sun import sun_irradiance
 from sunlit.lighting.decomposition import albedo_for_plane
 from sunlit.lighting.outdoor.shadow_matte import matte_from_sun_shading
 from sunlit.pipelines import insertion as ins
+from sunlit.pipelines import insertion_render as rend
 from sunlit.scene import Sun
 
 
@@ -52,14 +53,14 @@ def insert_envmap(req: ins.InsertRequest, render=None) -> dict:
     prep = ins.prepare(req, render_mod.mesh_bounds, needs_envmap=True)
     scene = prep.scene
     albedo, _ = albedo_for_plane(scene.image, scene.albedo, scene.shading)
-    desc = ins.insertion_scene(prep, scene.envmap, albedo, sun=given_sun(prep))
+    desc = rend.insertion_scene(prep, scene.envmap, albedo, sun=given_sun(prep))
     with prep.timer.stage("render"):
-        renders = ins.render_insertion(desc, render, req.render.progress)
+        renders = rend.render_insertion(desc, render, req.render.progress)
     with prep.timer.stage("composite"):
-        image, visible = ins.composite(prep, renders)
-    record = ins.base_record(prep, "envmap")
+        image, visible = rend.composite(prep, renders)
+    record = rend.base_record(prep, "envmap")
     record.update({"mode": "given", **renders.record()})
-    return ins.finish(prep, image, visible, record)
+    return rend.finish(prep, image, visible, record)
 
 
 def insert_texture(req: ins.InsertRequest, render=None) -> dict:
@@ -73,16 +74,16 @@ def insert_texture(req: ins.InsertRequest, render=None) -> dict:
         scene.require("shading_sun", why="the texture baseline's ground shadow matte")
         matte = matte_from_sun_shading(scene.shading_sun, scene.normal, prep.sun_dir, sun.irradiance)
     albedo, _ = albedo_for_plane(scene.image, scene.albedo, scene.shading)
-    desc = ins.insertion_scene(prep, scene.envmap, albedo, sun=sun)
+    desc = rend.insertion_scene(prep, scene.envmap, albedo, sun=sun)
     with prep.timer.stage("render"):
-        renders = ins.render_insertion(desc, render, req.render.progress, form="light_groups")
+        renders = rend.render_insertion(desc, render, req.render.progress, form="light_groups")
     with prep.timer.stage("composite"):
         image, visible = composite_texture(scene.image, scene.camera, plane, prep.sun_dir, matte,
                                            renders.with_object, renders.without_object, depth=scene.depth,
-                                           receiver=ins.shadow_receiver(prep))
-    record = ins.base_record(prep, "texture")
+                                           receiver=rend.shadow_receiver(prep))
+    record = rend.base_record(prep, "texture")
     record.update({"mode": "given", **renders.record()})
-    return ins.finish(prep, image, visible, record)
+    return rend.finish(prep, image, visible, record)
 
 
 __all__ = ["given_sun", "insert_envmap", "insert_texture"]

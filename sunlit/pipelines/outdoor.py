@@ -79,6 +79,7 @@ from sunlit.lighting.sky.perez import ground_sun_sky_ratio, hdr_envmap
 from sunlit.lighting.sun.user_lines import sun_from_shadow_lines
 from sunlit.lighting.sunlight_map import build_sunlight_map
 from sunlit.pipelines import insertion as ins
+from sunlit.pipelines import insertion_render as rend
 from sunlit.scene import Sun
 
 EXTRAS = (("envmap", "envmap.exr"), ("matte", "matte.png"))   # OUT.envmap.exr, OUT.matte.png
@@ -331,23 +332,23 @@ def render_and_composite(prep, light: OutdoorLighting, render):
         # outdoors "room" (the default) is the plane part only: the visible-scene mesh measured worse
         # there (docs/history.md, "Rendering fidelity and speed"); "mesh" asks for it
         kind = "plane" if req.render.near_field == "room" else req.render.near_field
-        backdrop, near_rec = ins.near_field(prep, kind)
+        backdrop, near_rec = rend.near_field(prep, kind)
     sun = Sun(direction=v, irradiance=tuple(float(x) for x in light.sun_irradiance),
               angle_deg=scene.lighting.get("sun_angle_deg", 0.53))
-    desc = ins.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=None if sunlight else sun,
+    desc = rend.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=None if sunlight else sun,
                                shadow_catcher=sunlight,
                                plane_radiance=scene.image if req.outdoor.plane_reflects_photo else None,
                                backdrop=backdrop)
     with timer.stage("render"):
-        renders = ins.render_insertion(desc, render, req.render.progress,
+        renders = rend.render_insertion(desc, render, req.render.progress,
                                        form="ratio" if sunlight else "light_groups")
     with timer.stage("composite"):
         if sunlight:
-            image, visible = ins.composite(prep, renders)
+            image, visible = rend.composite(prep, renders)
         else:
             image, visible = composite_texture(scene.image, scene.camera, plane, v, light.matte,
                                                renders.with_object, renders.without_object,
-                                               depth=scene.depth, receiver=ins.shadow_receiver(prep))
+                                               depth=scene.depth, receiver=rend.shadow_receiver(prep))
     prep.rendered = desc
     return image, visible, {"shading_env_o": np.asarray(S_env_o).tolist(), "plane_albedo_source": albedo_source,
                             "shadows": req.outdoor.shadows, **near_rec, **renders.record()}
@@ -361,7 +362,7 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
     prep = ins.prepare(req, render_mod.mesh_bounds, extras=EXTRAS, layout="ground")
     light = estimate_lighting(prep)
     image, visible, render_rec = render_and_composite(prep, light, render)
-    record = ins.base_record(prep, "outdoor")
+    record = rend.base_record(prep, "outdoor")
     if light.sun_estimate is not None:
         record.update(light.sun_estimate.record())
         # the shadows' estimate may have been overruled by the sky check
@@ -371,10 +372,10 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
     record.update({**light.record, **render_rec})
     out = prep.outputs
     record["extra_outputs"] = {"envmap": out["envmap"].name, "shadow_matte": out["matte"].name}
-    return ins.finish(prep, image, visible, record, extras={
+    return rend.finish(prep, image, visible, record, extras={
         "envmap": lambda p: write_exr(p, light.envmap),          # Fig. 4's HDR environment (no sun disk)
         "matte": lambda p: write_mask_png(p, light.matte),       # M_S^img: 0 shadow, 1 sunlit
-        **ins.blend_extras(prep)})
+        **rend.blend_extras(prep)})
 
 
 __all__ = ["EXTRAS", "OutdoorLighting", "albedo_estimated", "estimate_lighting", "insert", "light_scene",

@@ -58,6 +58,7 @@ from sunlit.lighting.sun.opening import opening_from_sunlit_patch
 from sunlit.lighting.sun.regions import sunlit_mask
 from sunlit.lighting.sunlight_map import build_sunlight_map, direct_shading
 from sunlit.pipelines import insertion as ins
+from sunlit.pipelines import insertion_render as rend
 from sunlit.scene import ShadowCatcher, Sun
 
 
@@ -193,7 +194,7 @@ def receivers_step(prep, albedo, sunlight_map=None, shading_direct=None):
     if scene.depth is None:
         return [], {"shadow_receivers": "plane"}
     centre, radius = shadow_reach(prep.plane, prep.corners, None if prep.no_direct_sun else prep.sun_dir)
-    region = None if prep.req.render.full_frame or prep.lamps else ins.insertion_region(prep)
+    region = None if prep.req.render.full_frame or prep.lamps else rend.insertion_region(prep)
     mesh = depth_receiver_mesh(scene.camera, scene.depth, prep.plane, centre, radius, region=region)
     if mesh is None:
         return [], {"shadow_receivers": "plane"}
@@ -235,7 +236,7 @@ def render_and_composite(prep, light: ProjectiveLighting, render):
     req, scene, timer = prep.req, prep.scene, prep.timer
     with timer.stage("near_field"):
         kind = req.render.near_field
-        backdrop, near_rec = ins.near_field(prep, kind, box=ins.room_of(prep) if kind == "room" else None)
+        backdrop, near_rec = rend.near_field(prep, kind, box=rend.room_of(prep) if kind == "room" else None)
         if backdrop is not None and "envmap_calibration" in light.record:   # reflections: the envmap's own radiance
             backdrop.room_scale = tuple(1.0 / np.asarray(light.record["envmap_calibration"], float))
     with timer.stage("sunlight_map"):
@@ -246,16 +247,16 @@ def render_and_composite(prep, light: ProjectiveLighting, render):
         plane_only = req.render.shadow_receivers == "plane" or req.render.composite != "ratio"
         catchers, receivers_rec = ([], {"shadow_receivers": "plane"}) if plane_only \
             else receivers_step(prep, albedo, slm, direct)
-    desc = ins.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=sun, backdrop=backdrop,
+    desc = rend.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=sun, backdrop=backdrop,
                                catchers=catchers)
     with timer.stage("render"):
-        renders = ins.render_insertion(desc, render, req.render.progress, form=req.render.composite)
+        renders = rend.render_insertion(desc, render, req.render.progress, form=req.render.composite)
     with timer.stage("shadow_refinement"):
         refine_rec = {"shadow_refinement": "none"}
         if renders.without_object is None:
             refine_rec = refine_shadows_step(prep, renders.with_object, light)
     with timer.stage("composite"):
-        image, visible = ins.composite(prep, renders)
+        image, visible = rend.composite(prep, renders)
         if req.estimation.diffusion_model:
             virt = virtual_shadow_mask(renders.with_object.shadow_catcher) & ~(visible > 0)
             image = srgb_to_linear(diffusion_inpaint(linear_to_srgb(np.clip(image, 0, 1)), virt,
@@ -282,13 +283,13 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
     prep = ins.prepare(req, render_mod.mesh_bounds, extras=extras)
     light = estimate_lighting(prep)
     image, visible, render_rec = render_and_composite(prep, light, render)
-    record = ins.base_record(prep, "projective")
+    record = rend.base_record(prep, "projective")
     record.update({**light.record, **render_rec})
-    writers = ins.blend_extras(prep)
+    writers = rend.blend_extras(prep)
     if req.save_envmap:          # the envmap the object was lit with (camera space, SPEC axes, calibrated)
         record["extra_outputs"] = {"envmap": prep.outputs["envmap"].name}
         writers["envmap"] = lambda p: write_exr(p, light.envmap)
-    return ins.finish(prep, image, visible, record, extras=writers)
+    return rend.finish(prep, image, visible, record, extras=writers)
 
 
 __all__ = ["ProjectiveLighting", "calibrate_envmap_step", "estimate_envmap_step", "estimate_lighting", "insert",
