@@ -8,6 +8,11 @@
 4. ``warp_to_sun_view``      camera view -> sun view by the homography induced
                              by the proxy plane (Hartley-Zisserman 13.1), so
                              occluders in the image never cover their shadows.
+5. ``trace_to_receivers``    (:func:`build_sunlight_map_at_receivers`) each sun
+                             ray followed through the depth map below the object:
+                             where it meets a real surface off the plane first,
+                             the texel is Eq. 3 at that surface
+                             (``receiver_sunlight``, its own normal).
 
 Choices the paper leaves open (measured in docs/benchmarks.md):
 - Pixels of the camera-view map that do not show the proxy plane (depth off
@@ -33,7 +38,7 @@ from scipy import ndimage
 
 from sunlit.errors import ParameterError
 from sunlit.geometry.homography import homography_from_projections, warp_image
-from sunlit.geometry.plane import Plane, plane_depth_map, plane_receiver_mask
+from sunlit.geometry.plane import Plane, plane_depth_map, plane_receiver_mask, receiver_pixels
 from sunlit.scene.description import SunlightMap
 
 
@@ -259,7 +264,7 @@ def fill_along(image, known, direction):
     return out
 
 
-def warp_to_sun_view(L_cam, camera, plane: Plane, sun_dir, frame, known_cam=None) -> SunlightMap:
+def warp_to_sun_view(L_cam, camera, plane: Plane, sun_dir, frame, known_cam=None, fill: bool = True) -> SunlightMap:
     """Transform the camera-view map ``L_cam`` (H x W x 3) to the sun's view.
 
     The sun view is the orthographic projection of the map rectangle
@@ -281,6 +286,8 @@ def warp_to_sun_view(L_cam, camera, plane: Plane, sun_dir, frame, known_cam=None
         ``(center, axis_x, size, (width, height))`` from :func:`sunlight_map_frame`.
     known_cam : (H, W) bool array, optional
         Camera pixels to read; all when None.
+    fill : bool
+        False: unknown sun-view pixels are left NaN (for :func:`fill_sun_view` after more is known).
 
     Returns
     -------
@@ -317,11 +324,191 @@ def warp_to_sun_view(L_cam, camera, plane: Plane, sun_dir, frame, known_cam=None
     weight = warped[..., 3]
     good = weight > 0.5
     img = np.where(good[..., None], warped[..., :3] / np.maximum(weight, 1e-6)[..., None], 0.0)
+    slm.image = img.astype(np.float32)
+    if not fill:
+        slm.image[~good] = np.nan
+        return slm
+    return fill_sun_view(slm, plane, good)
+
+
+def fill_sun_view(slm: SunlightMap, plane: Plane, known) -> SunlightMap:
+    """The sun-view pixels not ``known`` (h x w bool) filled in place (:func:`fill_along`, along the
+    plane's normal as the sun sees it); returns ``slm``."""
+    w, h = slm.resolution
+    size = slm.size
     n = np.asarray(plane.normal, np.float64)
     p = n - (n @ slm.direction) * slm.direction               # the normal as the sun sees it
     direction = (p @ slm.axis_x * w / size[0], -(p @ slm.axis_y) * h / size[1])
-    slm.image = fill_along(img.astype(np.float32), good, direction).astype(np.float32)
+    slm.image = fill_along(np.where(known[..., None], slm.image, 0.0).astype(np.float32), known,
+                           direction).astype(np.float32)
     return slm
+
+
+def receiver_sunlight(shading_direct, normal, sun_dir, min_cos: float = 0.1):
+    """Eq. 3 at each pixel's own surface: ``L_x = S_direct_x / (N_x . v)`` where ``N_x . v >= min_cos``,
+    NaN elsewhere (a surface turned from the sun, or so grazing that the division only amplifies noise).
+
+    Parameters
+    ----------
+    shading_direct : (H, W, 3) array, ``S_direct`` (Eq. 1)
+    normal : (H, W, 3) camera-space unit normals (non-finite: unknown)
+    sun_dir : (3,) unit vector towards the sun
+    min_cos : float
+
+    Returns
+    -------
+    (H, W, 3) float32
+    """
+    cos = np.asarray(normal, np.float64)[..., :3] @ np.asarray(sun_dir, np.float64)
+    ok = np.isfinite(cos) & (cos >= min_cos)
+    S = np.asarray(shading_direct, np.float32)[..., :3]
+    return np.where(ok[..., None], S / np.where(ok, cos, 1.0)[..., None], np.nan).astype(np.float32)
+
+
+def _box_entry(T, v, corners):
+    """Where rays ``T - t v`` (N x 3) enter the box of ``corners`` (8 x 3, :func:`object_corners`'s order:
+    index 4 i_x + 2 i_y + i_z): (N,) t, NaN for rays that miss it."""
+    c = np.asarray(corners, np.float64).reshape(8, 3)
+    centre = c.mean(axis=0)
+    t0 = np.full(len(T), -np.inf)
+    t1 = np.full(len(T), np.inf)
+    for edge in (c[4] - c[0], c[2] - c[0], c[1] - c[0]):
+        half = 0.5 * float(np.linalg.norm(edge))
+        e = edge / max(2.0 * half, 1e-12)
+        o = (T - centre) @ e
+        d = -float(v @ e)
+        if abs(d) < 1e-12:
+            outside = np.abs(o) > half
+            t0[outside], t1[outside] = np.inf, -np.inf
+            continue
+        a, b = (-half - o) / d, (half - o) / d
+        t0, t1 = np.maximum(t0, np.minimum(a, b)), np.minimum(t1, np.maximum(a, b))
+    return np.where(t0 <= t1, t0, np.nan)
+
+
+def _pixel_of(camera, X):
+    """(col, row) int64 pixels holding camera-space points ``X`` (N x 3) and their z."""
+    K = camera.K
+    z = X[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = (K[0, 0] * X[:, 0] + K[0, 1] * X[:, 1]) / z + K[0, 2]
+        r = K[1, 1] * X[:, 1] / z + K[1, 2]
+    ok = np.isfinite(u) & np.isfinite(r) & (np.abs(u) < 1e9) & (np.abs(r) < 1e9)
+    return np.where(ok, np.floor(u), -1).astype(np.int64), np.where(ok, np.floor(r), -1).astype(np.int64), z
+
+
+def _may_meet_off_plane(slm: SunlightMap, camera, depth, on_plane, plane: Plane, d_start, pad: int = 3):
+    """Sun-view pixels whose ray may meet a surface off the plane below its start (``d_start``, (h w,)
+    distance along v): those an off-plane depth pixel above the plane and below the start projects
+    to, grown by ``pad`` pixels (a camera pixel covers about two map pixels)."""
+    import cv2
+    w, h = slm.resolution
+    known = np.isfinite(depth) & ~on_plane
+    mask = np.zeros((h, w), np.uint8)
+    if not known.any():
+        return mask > 0
+    P = camera.points_from_depth(np.where(known, depth, 1.0))[known]
+    P = P[(P - plane.point) @ plane.normal > 0]
+    uv = P @ slm.projection_matrix()[:2, :3].T + slm.projection_matrix()[:2, 3]
+    c, r = np.floor(uv[:, 0]).astype(np.int64), np.floor(uv[:, 1]).astype(np.int64)
+    inside = (c >= 0) & (c < w) & (r >= 0) & (r < h)
+    c, r, P = c[inside], r[inside], P[inside]
+    below = P @ slm.direction <= d_start.reshape(h, w)[r, c] + 1e-9
+    mask[r[below], c[below]] = 1
+    return cv2.dilate(mask, np.ones((2 * pad + 1, 2 * pad + 1), np.uint8)) > 0
+
+
+def trace_to_receivers(slm: SunlightMap, camera, depth_z, plane: Plane, object_corners, normal=None,
+                       max_jump: float = 0.05, step: float = 2.0, max_steps: int = 512, plane_cos: float = 0.9):
+    """Where each sun-view pixel's ray meets a real surface off the plane before the plane.
+
+    The ray of pixel (col, row) leaves the map rectangle along -v. It is followed from below the
+    object's top - from where it enters the object's bounding box, or, if it misses the box, from where
+    it is below both the plane perpendicular to v through the box's highest corner and the box's top
+    height above the plane - down to the proxy plane, in steps of
+    ``step`` map pixels, and projected into the camera at each step (a screen-space ray march): its
+    hit is the first step where it passes from in front of the depth map's visible surface to behind
+    it while that surface is continuous (``0 <= z - D <= max_jump D``; passing behind an occluding
+    edge is no hit, the ray goes on in the space the camera does not see). A hit on a pixel that shows
+    the plane is no hit (the plane's own value, by the homography, stands): its depth within 5 % of the
+    plane's (:func:`receiver_pixels`) and, with ``normal``, its normal within ``acos(plane_cos)`` of
+    the plane's (the foot of a wall or a step is within 5 % of the floor's depth, but not its normal).
+
+    Real surfaces above the object's top along the ray are skipped on purpose: they shadow the
+    object, and the shadow they cast is what the surface below the object shows.
+
+    Parameters
+    ----------
+    slm : SunlightMap
+        Its frame (image size, centre, axes, direction).
+    camera : Camera
+    depth_z : (H, W) z-depth (0 or non-finite: unknown)
+    plane : Plane
+    object_corners : (8, 3) the placed object's bounding box (:func:`object_corners`)
+    normal : (H, W, 3) camera-space normals, optional
+    max_jump, step, plane_cos : float
+    max_steps : int
+
+    Returns
+    -------
+    hit : (h, w) bool
+    pixel : (h, w, 2) int (col, row) of the camera pixel hit (-1 where no hit)
+    """
+    w, h = slm.resolution
+    sx, sy = slm.size
+    v = slm.direction
+    jj, ii = np.meshgrid(np.arange(w), np.arange(h))
+    x = (jj.ravel() + 0.5 - 0.5 * w) * sx / w
+    y = -(ii.ravel() + 0.5 - 0.5 * h) * sy / h
+    T = slm.center + x[:, None] * slm.axis_x + y[:, None] * slm.axis_y
+    n, p0 = np.asarray(plane.normal, np.float64), np.asarray(plane.point, np.float64)
+    t_end = ((T - p0) @ n) / float(n @ v)
+    corners = np.asarray(object_corners, np.float64).reshape(-1, 3)
+    t_top = float(slm.center @ v - (corners @ v).max())       # the plane perpendicular to v through the top
+    t_high = t_end - float(((corners - p0) @ n).max()) / float(n @ v)   # as high above the plane as the top
+    t_start = _box_entry(T, v, corners)
+    t_start = np.where(np.isfinite(t_start), np.maximum(t_start, 0.0), np.maximum(t_top, t_high))
+    d = np.asarray(depth_z, np.float64)
+    H, W = d.shape
+    d = np.where(np.isfinite(d) & (d > 0), d, np.nan)
+    on_plane = receiver_pixels(camera, np.nan_to_num(d), plane)
+    if normal is not None:
+        cos = np.asarray(normal, np.float64)[..., :3] @ n
+        on_plane &= ~(np.isfinite(cos) & (cos < plane_cos))
+    ds = step * min(sx / w, sy / h)
+    hit = np.zeros(len(T), bool)
+    pixel = np.full((len(T), 2), -1, np.int64)
+    cand = _may_meet_off_plane(slm, camera, d, on_plane, plane, T @ v - t_start)
+    active = np.nonzero(cand.ravel() & (t_end > t_start))[0]
+    n_steps = 0 if len(active) == 0 else min(int(np.ceil((t_end[active] - t_start[active]).max() / ds)) + 1,
+                                             max_steps)
+    prev = np.full(len(T), np.nan)            # z - D at the previous step (NaN: unknown)
+    for k in range(n_steps):
+        if len(active) == 0:
+            break
+        t = np.minimum(t_start[active] + k * ds, t_end[active])
+        X = T[active] - t[:, None] * v
+        col, row, z = _pixel_of(camera, X)
+        inside = (z > 0) & (col >= 0) & (col < W) & (row >= 0) & (row < H)
+        ci, ri = np.where(inside, col, 0), np.where(inside, row, 0)
+        D = np.where(inside, d[ri, ci], np.nan)
+        f = z - D
+        f_prev = prev[active]
+        crossed = (f_prev < 0) & (f >= 0) & (f <= max_jump * D)
+        if crossed.any():       # the crossing between the two steps, where z - D changed sign
+            a = f_prev[crossed] / (f_prev[crossed] - f[crossed])
+            Xc = X[crossed] + ((1.0 - a) * np.minimum(ds, t[crossed] - t_start[active][crossed]))[:, None] * v
+            cc, rc, zc = _pixel_of(camera, Xc)
+            ok = (zc > 0) & (cc >= 0) & (cc < W) & (rc >= 0) & (rc < H)
+            ci[crossed] = np.where(ok, cc, ci[crossed])
+            ri[crossed] = np.where(ok, rc, ri[crossed])
+        got = crossed & ~on_plane[ri, ci]
+        hit[active[got]] = True
+        pixel[active[got]] = np.stack([ci[got], ri[got]], axis=1)
+        prev[active] = f
+        done = crossed | (t >= t_end[active])
+        active = active[~done]
+    return hit.reshape(h, w), pixel.reshape(h, w, 2)
 
 
 def build_sunlight_map(camera, plane: Plane, sun_dir, object_corners, shading_direct,
@@ -361,3 +548,42 @@ def build_sunlight_map(camera, plane: Plane, sun_dir, object_corners, shading_di
     known = None if depth is None else plane_receiver_mask(depth, plane_depth_map(camera, plane)) > 0
     frame = sunlight_map_frame(plane, sun_dir, object_corners, camera)
     return warp_to_sun_view(L_cam, camera, plane, sun_dir, frame, known_cam=known)
+
+
+def build_sunlight_map_at_receivers(camera, plane: Plane, sun_dir, object_corners, shading_direct, depth,
+                                    normal, min_cos: float = 0.1):
+    """:func:`build_sunlight_map` with each sun ray's light read where it meets the real scene below
+    the object, not where it meets the plane (the projective paper's non-planar receivers, §4 Fig. 15b).
+
+    The paper warps the camera-view map through the plane's homography (§3.2.2), so a ray that
+    passes the object and then meets a block, a step or a wall before the floor takes the texel of
+    the floor point behind it - which the photo shows in the block's shadow, or not at all (the fill
+    then guesses). The light the object receives along that ray is what the real surface it meets
+    first below the object receives: that surface is lit by exactly the rays that passed the object
+    (nothing lies between them). So each ray is traced through the depth map
+    (:func:`trace_to_receivers`) and, where it meets a surface off the plane, the texel is Eq. 3 at
+    that surface with its own normal (:func:`receiver_sunlight`: ``S_direct_x / (N_x . v)``, the
+    generalisation of Eq. 3's ``N_o`` to a surface that is not the plane); surfaces too grazing to the
+    sun (``N_x . v < min_cos``) leave the texel unknown, filled as the plane's unknown texels are.
+    Texels whose ray meets no surface off the plane are the paper's, bit for bit.
+
+    Parameters
+    ----------
+    As :func:`build_sunlight_map`, and
+    normal : (H, W, 3) camera-space unit normals of the depth map's surfaces
+    min_cos : float
+
+    Returns
+    -------
+    (SunlightMap, hit) : the map and the (h, w) bool sun-view pixels read off the plane.
+    """
+    L_cam = camera_view_sunlight(shading_direct, plane.normal, sun_dir)
+    known = plane_receiver_mask(depth, plane_depth_map(camera, plane)) > 0
+    frame = sunlight_map_frame(plane, sun_dir, object_corners, camera)
+    slm = warp_to_sun_view(L_cam, camera, plane, sun_dir, frame, known_cam=known, fill=False)
+    hit, pixel = trace_to_receivers(slm, camera, depth, plane, object_corners, normal=normal)
+    if hit.any():
+        L_own = receiver_sunlight(shading_direct, normal, slm.direction, min_cos)
+        slm.image[hit] = L_own[pixel[hit][:, 1], pixel[hit][:, 0]]
+    good = np.all(np.isfinite(slm.image), axis=2)
+    return fill_sun_view(slm, plane, good), hit

@@ -14,6 +14,9 @@ The method as a sequence of named steps (:func:`insert`):
                               given, else ``calibrate_envmap_step``;
 4. ``sunlight_map_step``      Eqs. 1-3 and the camera -> sun warp (§3.2.2,
                               :func:`sunlit.lighting.sunlight_map.build_sunlight_map`);
+                              with the depth map's receivers, each sun ray read
+                              where it meets the real scene below the object
+                              (:func:`~sunlit.lighting.sunlight_map.build_sunlight_map_at_receivers`);
    ``receivers_step``         the depth map's surfaces the shadow can reach, off
                               the plane, as shadow catchers beside it;
 5. render (one path trace), ``refine_shadows_step`` (§3.3 step 1,
@@ -56,7 +59,7 @@ from sunlit.lighting.envmap.from_photo import calibrate_to_shadow, envmap_from_p
 from sunlit.lighting.envmap.irradiance import shading_from_envmap
 from sunlit.lighting.sun.opening import opening_from_sunlit_patch
 from sunlit.lighting.sun.regions import sunlit_mask
-from sunlit.lighting.sunlight_map import build_sunlight_map, direct_shading
+from sunlit.lighting.sunlight_map import build_sunlight_map, build_sunlight_map_at_receivers, direct_shading
 from sunlit.pipelines import insertion as ins
 from sunlit.pipelines import insertion_render as rend
 from sunlit.scene import ShadowCatcher, Sun
@@ -179,8 +182,21 @@ def sunlight_map_step(prep, envmap):
         return None, sun, S_env_o, f"{source} (unoccluded sun: no shading map given)"
     else:
         scene.require("shading", why="the sunlight map (Eq. 1: S_direct = S - S_env_o)")
+    if at_receivers(prep):       # each sun ray's light where it meets the real scene below the object
+        slm, _ = build_sunlight_map_at_receivers(scene.camera, plane, v, prep.corners, S_direct, scene.depth,
+                                                 scene.normal)
+        return slm, None, S_env_o, source
     slm = build_sunlight_map(scene.camera, plane, v, prep.corners, S_direct, depth=scene.depth)
     return slm, None, S_env_o, source
+
+
+def at_receivers(prep) -> bool:
+    """Whether the depth map's surfaces receive (``--shadow-receivers depth`` with the ratio form,
+    a depth and a normal map): then the sunlight map is read at them too
+    (:func:`~sunlit.lighting.sunlight_map.build_sunlight_map_at_receivers`)."""
+    r, scene = prep.req.render, prep.scene
+    return r.shadow_receivers == "depth" and r.composite == "ratio" and scene.depth is not None \
+        and scene.normal is not None
 
 
 def receivers_step(prep, albedo, sunlight_map=None, shading_direct=None):
