@@ -8,7 +8,8 @@ bounding box and the box's shadow on the plane: a shadow ray from the object
 meets a surface before it meets the plane, so on the segment between them);
 :func:`depth_receiver_mesh` triangulates the depth map's pixels inside it, off
 the plane (which receives for itself), broken where the depth jumps (an
-occluding edge is no surface) or the surface is seen edge-on.
+occluding edge is no surface) or the surface is seen edge-on
+(:mod:`sunlit.geometry.depth_mesh`, the near field's triangulation too).
 """
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sunlit.geometry.depth_mesh import depth_map_triangles
 from sunlit.geometry.placement import with_plane_shadows
 from sunlit.geometry.plane import Plane, receiver_pixels
 
@@ -64,12 +66,10 @@ def depth_receiver_mesh(camera, depth_z, plane: Plane, centre, radius: float, re
                         max_jump: float = 0.05, min_cos: float = 0.08) -> ReceiverMesh | None:
     """The depth map's surface within ``radius`` of ``centre``, off ``plane``.
 
-    Each pixel centre with known depth is a vertex; each 2 x 2 block of
-    vertices gives two triangles, each kept when its three vertices are
-    inside the ball and off the plane (:func:`receiver_pixels`), its depths
-    differ by at most ``max_jump`` relative to the nearest, and it faces the
-    camera by at least ``min_cos`` (|cos| between its normal and the ray to
-    it): the skin an occluding edge would stretch over the gap is left out.
+    The depth map's triangles (:func:`sunlit.geometry.depth_mesh.depth_map_triangles`: two per
+    2 x 2 block of pixels, broken where the depth jumps by more than ``max_jump`` or the surface is
+    seen edge-on, ``|cos| < min_cos``) whose three vertices are inside the ball and off the plane
+    (:func:`receiver_pixels`): the skin an occluding edge would stretch over the gap is left out.
 
     Parameters
     ----------
@@ -86,7 +86,6 @@ def depth_receiver_mesh(camera, depth_z, plane: Plane, centre, radius: float, re
     ReceiverMesh, or None when no triangle is kept.
     """
     d = np.asarray(depth_z, np.float64)
-    H, W = d.shape
     known = np.isfinite(d) & (d > 0)
     P = camera.points_from_depth(np.where(known, d, 1.0))
     near = np.linalg.norm(P - np.asarray(centre, np.float64), axis=2) <= radius
@@ -96,31 +95,10 @@ def depth_receiver_mesh(camera, depth_z, plane: Plane, centre, radius: float, re
         box = np.zeros_like(use)
         box[y0:y1, x0:x1] = True
         use &= box
-    idx = np.arange(H * W).reshape(H, W)
-    a, b, c, e = idx[:-1, :-1], idx[:-1, 1:], idx[1:, :-1], idx[1:, 1:]     # top-left, top-right, ...
-    # image rows grow downwards, so (a, c, b) turns counter-clockwise as the camera sees it
-    tris = np.concatenate([np.stack([a, c, b], -1).reshape(-1, 3), np.stack([b, c, e], -1).reshape(-1, 3)])
-    flat_use, flat_z, flat_p = use.ravel(), d.ravel(), P.reshape(-1, 3)
-    ok = flat_use[tris].all(axis=1)
-    tris = tris[ok]
-    z = flat_z[tris]
-    zmin = z.min(axis=1)
-    ok = (z.max(axis=1) - zmin) <= max_jump * zmin
-    p0, p1, p2 = flat_p[tris[:, 0]], flat_p[tris[:, 1]], flat_p[tris[:, 2]]
-    n = np.cross(p1 - p0, p2 - p0)
-    ray = (p0 + p1 + p2) / 3.0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cos = np.abs(np.sum(n * ray, axis=1)) / (np.linalg.norm(n, axis=1) * np.linalg.norm(ray, axis=1))
-    ok &= np.nan_to_num(cos) >= min_cos
-    tris = tris[ok]
-    if len(tris) == 0:
+    vertices, triangles, pixels, mask = depth_map_triangles(P, use, max_jump, min_cos)
+    if len(triangles) == 0:
         return None
-    used, inverse = np.unique(tris.ravel(), return_inverse=True)
-    rows, cols = np.divmod(used, W)
-    mask = np.zeros((H, W), bool)
-    mask[rows, cols] = True
-    return ReceiverMesh(vertices=flat_p[used], triangles=inverse.reshape(-1, 3),
-                        pixels=np.stack([cols, rows], axis=1), mask=mask)
+    return ReceiverMesh(vertices=vertices, triangles=triangles, pixels=pixels, mask=mask)
 
 
 def confirmed_sun(points, normals, sun_dir, map_image, map_projection, measured) -> np.ndarray:

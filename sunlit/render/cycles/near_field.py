@@ -10,48 +10,31 @@ from pathlib import Path
 import bpy
 import numpy as np
 
+from sunlit.geometry.depth_mesh import depth_map_triangles
 from sunlit.render.cycles.arrays import image_from_array
 from sunlit.render.cycles.frame import camera_space_position
 from sunlit.render.cycles.materials import empty_material
 from sunlit.render.cycles.world import envmap_lookup
 
 
-def grid_mesh(points, valid, max_jump):
-    """Triangles between neighbouring valid pixels of an H x W x 3 point grid,
-    broken where z jumps by more than ``max_jump`` (relative). Returns
-    (vertices N x 3, quads M x 4 indices, pixel (col, row) of each vertex)."""
-    H, W = valid.shape
-    idx = -np.ones((H, W), np.int64)
-    idx[valid] = np.arange(int(valid.sum()))
-    z = points[..., 2]
-    a, b, c, d = idx[:-1, :-1], idx[:-1, 1:], idx[1:, 1:], idx[1:, :-1]
-    quad_ok = (a >= 0) & (b >= 0) & (c >= 0) & (d >= 0)
-    zs = np.stack([z[:-1, :-1], z[:-1, 1:], z[1:, 1:], z[1:, :-1]], axis=0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        jump = (zs.max(axis=0) - zs.min(axis=0)) / np.maximum(zs.min(axis=0), 1e-6)
-    quad_ok &= jump < max_jump
-    quads = np.stack([a[quad_ok], d[quad_ok], c[quad_ok], b[quad_ok]], axis=1)
-    rows, cols = np.nonzero(valid)
-    return points[valid], quads, np.stack([cols, rows], axis=1)
-
-
 def add_backdrop(sc, backdrop, tmpdir: Path):
     """The photo on the depth map's surface, emissive, seen only by glossy and
-    transmission rays (see :class:`sunlit.scene.Backdrop`)."""
-    verts, quads, pix = grid_mesh(backdrop.points, backdrop.valid, backdrop.max_depth_jump)
-    if len(quads) == 0:
+    transmission rays (see :class:`sunlit.scene.Backdrop`); the surface is the depth map's
+    triangulation (:func:`sunlit.geometry.depth_mesh.depth_map_triangles`, the receivers' too)."""
+    verts, tris, pix, _ = depth_map_triangles(backdrop.points, backdrop.valid, backdrop.max_depth_jump)
+    if len(tris) == 0:
         return None
     me = bpy.data.meshes.new("backdrop")
     me.vertices.add(len(verts))
     me.vertices.foreach_set("co", verts.astype(np.float32).ravel())
-    me.loops.add(quads.size)
-    me.loops.foreach_set("vertex_index", quads.astype(np.int32).ravel())
-    me.polygons.add(len(quads))
-    me.polygons.foreach_set("loop_start", np.arange(0, quads.size, 4, dtype=np.int32))
-    me.polygons.foreach_set("loop_total", np.full(len(quads), 4, np.int32))
+    me.loops.add(tris.size)
+    me.loops.foreach_set("vertex_index", tris.astype(np.int32).ravel())
+    me.polygons.add(len(tris))
+    me.polygons.foreach_set("loop_start", np.arange(0, tris.size, 3, dtype=np.int32))
+    me.polygons.foreach_set("loop_total", np.full(len(tris), 3, np.int32))
     H, W = backdrop.valid.shape
     uv = me.uv_layers.new(name="UVMap")
-    vpix = pix[quads.ravel()].astype(np.float32)
+    vpix = pix[tris.ravel()].astype(np.float32)
     uv.data.foreach_set("uv", np.stack([(vpix[:, 0] + 0.5) / W, 1.0 - (vpix[:, 1] + 0.5) / H],
                                        axis=1).ravel())
     me.update()
