@@ -419,7 +419,8 @@ def _may_meet_off_plane(slm: SunlightMap, camera, depth, on_plane, plane: Plane,
 
 
 def trace_to_receivers(slm: SunlightMap, camera, depth_z, plane: Plane, object_corners, normal=None,
-                       max_jump: float = 0.05, step: float = 2.0, max_steps: int = 512, plane_cos: float = 0.9):
+                       max_jump: float = 0.05, step: float = 2.0, max_steps: int = 512, plane_cos: float = 0.9,
+                       stride: int = 2):
     """Where each sun-view pixel's ray meets a real surface off the plane before the plane.
 
     The ray of pixel (col, row) leaves the map rectangle along -v. It is followed from below the
@@ -433,6 +434,9 @@ def trace_to_receivers(slm: SunlightMap, camera, depth_z, plane: Plane, object_c
     the plane is no hit (the plane's own value, by the homography, stands): its depth within 5 % of the
     plane's (:func:`receiver_pixels`) and, with ``normal``, its normal within ``acos(plane_cos)`` of
     the plane's (the foot of a wall or a step is within 5 % of the floor's depth, but not its normal).
+    Rays are marched for one map pixel in ``stride`` x ``stride`` (the map has about two pixels per
+    camera pixel); the others take its crossing's distance along the ray, kept where their own ray
+    finds the same continuous surface there (a map pixel is the camera's half pixel: little is lost).
 
     Real surfaces above the object's top along the ray are skipped on purpose: they shadow the
     object, and the shadow they cast is what the surface below the object shows.
@@ -447,7 +451,7 @@ def trace_to_receivers(slm: SunlightMap, camera, depth_z, plane: Plane, object_c
     object_corners : (8, 3) the placed object's bounding box (:func:`object_corners`)
     normal : (H, W, 3) camera-space normals, optional
     max_jump, step, plane_cos : float
-    max_steps : int
+    max_steps, stride : int
 
     Returns
     -------
@@ -476,10 +480,11 @@ def trace_to_receivers(slm: SunlightMap, camera, depth_z, plane: Plane, object_c
         cos = np.asarray(normal, np.float64)[..., :3] @ n
         on_plane &= ~(np.isfinite(cos) & (cos < plane_cos))
     ds = step * min(sx / w, sy / h)
-    hit = np.zeros(len(T), bool)
-    pixel = np.full((len(T), 2), -1, np.int64)
+    t_hit = np.full(len(T), np.nan)
     cand = _may_meet_off_plane(slm, camera, d, on_plane, plane, T @ v - t_start)
-    active = np.nonzero(cand.ravel() & (t_end > t_start))[0]
+    coarse = np.zeros((h, w), bool)
+    coarse[::stride, ::stride] = True
+    active = np.nonzero((cand & coarse).ravel() & (t_end > t_start))[0]
     n_steps = 0 if len(active) == 0 else min(int(np.ceil((t_end[active] - t_start[active]).max() / ds)) + 1,
                                              max_steps)
     prev = np.full(len(T), np.nan)            # z - D at the previous step (NaN: unknown)
@@ -487,27 +492,33 @@ def trace_to_receivers(slm: SunlightMap, camera, depth_z, plane: Plane, object_c
         if len(active) == 0:
             break
         t = np.minimum(t_start[active] + k * ds, t_end[active])
-        X = T[active] - t[:, None] * v
-        col, row, z = _pixel_of(camera, X)
+        col, row, z = _pixel_of(camera, T[active] - t[:, None] * v)
         inside = (z > 0) & (col >= 0) & (col < W) & (row >= 0) & (row < H)
-        ci, ri = np.where(inside, col, 0), np.where(inside, row, 0)
-        D = np.where(inside, d[ri, ci], np.nan)
+        D = np.where(inside, d[np.where(inside, row, 0), np.where(inside, col, 0)], np.nan)
         f = z - D
         f_prev = prev[active]
         crossed = (f_prev < 0) & (f >= 0) & (f <= max_jump * D)
-        if crossed.any():       # the crossing between the two steps, where z - D changed sign
-            a = f_prev[crossed] / (f_prev[crossed] - f[crossed])
-            Xc = X[crossed] + ((1.0 - a) * np.minimum(ds, t[crossed] - t_start[active][crossed]))[:, None] * v
-            cc, rc, zc = _pixel_of(camera, Xc)
-            ok = (zc > 0) & (cc >= 0) & (cc < W) & (rc >= 0) & (rc < H)
-            ci[crossed] = np.where(ok, cc, ci[crossed])
-            ri[crossed] = np.where(ok, rc, ri[crossed])
-        got = crossed & ~on_plane[ri, ci]
-        hit[active[got]] = True
-        pixel[active[got]] = np.stack([ci[got], ri[got]], axis=1)
+        # the crossing between the two steps, where z - D changed sign
+        a = f_prev[crossed] / (f_prev[crossed] - f[crossed])
+        t_hit[active[crossed]] = t[crossed] - (1.0 - a) * np.minimum(ds, t[crossed] - t_start[active][crossed])
         prev[active] = f
         done = crossed | (t >= t_end[active])
         active = active[~done]
+    # every map pixel takes the crossing of the marched pixel of its stride x stride block, checked at its
+    # own ray: the surface is there (continuous with the depth map) and it is not the plane
+    jj, ii = np.meshgrid(np.arange(w) // stride * stride, np.arange(h) // stride * stride)
+    t_own = t_hit[(ii * w + jj).ravel()]
+    found = np.isfinite(t_own)
+    col, row, z = _pixel_of(camera, T[found] - t_own[found][:, None] * v)
+    inside = (z > 0) & (col >= 0) & (col < W) & (row >= 0) & (row < H)
+    ci, ri = np.where(inside, col, 0), np.where(inside, row, 0)
+    D = np.where(inside, d[ri, ci], np.nan)
+    ok = inside & (np.abs(z - D) <= max_jump * D) & ~on_plane[ri, ci]
+    hit = np.zeros(len(T), bool)
+    pixel = np.full((len(T), 2), -1, np.int64)
+    idx = np.nonzero(found)[0][ok]
+    hit[idx] = True
+    pixel[idx] = np.stack([ci[ok], ri[ok]], axis=1)
     return hit.reshape(h, w), pixel.reshape(h, w, 2)
 
 
