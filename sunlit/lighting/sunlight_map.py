@@ -397,6 +397,40 @@ def _pixel_of(camera, X):
     return np.where(ok, np.floor(u), -1).astype(np.int64), np.where(ok, np.floor(r), -1).astype(np.int64), z
 
 
+def _march(camera, depth, T, v, t_start, t_end, ds, max_jump, max_steps):
+    """The first crossing of rays ``T - t v`` (t from ``t_start`` to ``t_end``, steps ``ds``) from in front
+    of the depth map's surface to just behind it (``0 <= z - D <= max_jump D``), interpolated where
+    ``z - D`` changes sign; NaN where none."""
+    t_hit = np.full(len(T), np.nan)
+    active = np.nonzero(t_end > t_start)[0]
+    if len(active) == 0:
+        return t_hit
+    n_steps = min(int(np.ceil((t_end[active] - t_start[active]).max() / ds)) + 1, max_steps)
+    prev = np.full(len(T), np.nan)            # z - D at the previous step (NaN: unknown)
+    for k in range(n_steps):
+        if len(active) == 0:
+            break
+        t = np.minimum(t_start[active] + k * ds, t_end[active])
+        f, D, _, _ = _behind(camera, T[active] - t[:, None] * v, depth)
+        f_prev = prev[active]
+        crossed = (f_prev < 0) & (f >= 0) & (f <= max_jump * D)
+        a = f_prev[crossed] / (f_prev[crossed] - f[crossed])
+        t_hit[active[crossed]] = t[crossed] - (1.0 - a) * np.minimum(ds, t[crossed] - t_start[active][crossed])
+        prev[active] = f
+        active = active[~(crossed | (t >= t_end[active]))]
+    return t_hit
+
+
+def _behind(camera, X, depth):
+    """How far camera-space points ``X`` (N x 3) are behind the depth map's surface, ``z - D`` (NaN
+    outside the photo or where the depth is unknown), ``D``, and their pixels (col, row; -1 outside)."""
+    H, W = depth.shape
+    col, row, z = _pixel_of(camera, X)
+    inside = (z > 0) & (col >= 0) & (col < W) & (row >= 0) & (row < H)
+    D = np.where(inside, depth[np.where(inside, row, 0), np.where(inside, col, 0)], np.nan)
+    return z - D, D, np.where(inside, col, -1), np.where(inside, row, -1)
+
+
 def _may_meet_off_plane(slm: SunlightMap, camera, depth, on_plane, plane: Plane, d_start, pad: int = 3):
     """Sun-view pixels whose ray may meet a surface off the plane below its start (``d_start``, (h w,)
     distance along v): those an off-plane depth pixel above the plane and below the start projects
@@ -435,8 +469,9 @@ def trace_to_receivers(slm: SunlightMap, camera, depth_z, plane: Plane, object_c
     plane's (:func:`receiver_pixels`) and, with ``normal``, its normal within ``acos(plane_cos)`` of
     the plane's (the foot of a wall or a step is within 5 % of the floor's depth, but not its normal).
     Rays are marched for one map pixel in ``stride`` x ``stride`` (the map has about two pixels per
-    camera pixel); the others take its crossing's distance along the ray, kept where their own ray
-    finds the same continuous surface there (a map pixel is the camera's half pixel: little is lost).
+    camera pixel); the others of a block whose marched ray met a surface are marched over three steps
+    either side of its crossing, then, where that finds none, over their whole ray, as are those of the
+    blocks beside such a block; the others are taken to meet none.
 
     Real surfaces above the object's top along the ray are skipped on purpose: they shadow the
     object, and the shadow they cast is what the surface below the object shows.
@@ -473,52 +508,42 @@ def trace_to_receivers(slm: SunlightMap, camera, depth_z, plane: Plane, object_c
     t_start = _box_entry(T, v, corners)
     t_start = np.where(np.isfinite(t_start), np.maximum(t_start, 0.0), np.maximum(t_top, t_high))
     d = np.asarray(depth_z, np.float64)
-    H, W = d.shape
     d = np.where(np.isfinite(d) & (d > 0), d, np.nan)
     on_plane = receiver_pixels(camera, np.nan_to_num(d), plane)
     if normal is not None:
         cos = np.asarray(normal, np.float64)[..., :3] @ n
         on_plane &= ~(np.isfinite(cos) & (cos < plane_cos))
     ds = step * min(sx / w, sy / h)
-    t_hit = np.full(len(T), np.nan)
-    cand = _may_meet_off_plane(slm, camera, d, on_plane, plane, T @ v - t_start)
+    cand = _may_meet_off_plane(slm, camera, d, on_plane, plane, T @ v - t_start).ravel() & (t_end > t_start)
     coarse = np.zeros((h, w), bool)
     coarse[::stride, ::stride] = True
-    active = np.nonzero((cand & coarse).ravel() & (t_end > t_start))[0]
-    n_steps = 0 if len(active) == 0 else min(int(np.ceil((t_end[active] - t_start[active]).max() / ds)) + 1,
-                                             max_steps)
-    prev = np.full(len(T), np.nan)            # z - D at the previous step (NaN: unknown)
-    for k in range(n_steps):
-        if len(active) == 0:
-            break
-        t = np.minimum(t_start[active] + k * ds, t_end[active])
-        col, row, z = _pixel_of(camera, T[active] - t[:, None] * v)
-        inside = (z > 0) & (col >= 0) & (col < W) & (row >= 0) & (row < H)
-        D = np.where(inside, d[np.where(inside, row, 0), np.where(inside, col, 0)], np.nan)
-        f = z - D
-        f_prev = prev[active]
-        crossed = (f_prev < 0) & (f >= 0) & (f <= max_jump * D)
-        # the crossing between the two steps, where z - D changed sign
-        a = f_prev[crossed] / (f_prev[crossed] - f[crossed])
-        t_hit[active[crossed]] = t[crossed] - (1.0 - a) * np.minimum(ds, t[crossed] - t_start[active][crossed])
-        prev[active] = f
-        done = crossed | (t >= t_end[active])
-        active = active[~done]
-    # every map pixel takes the crossing of the marched pixel of its stride x stride block, checked at its
-    # own ray: the surface is there (continuous with the depth map) and it is not the plane
+    t_hit = np.full(len(T), np.nan)
+    idx = np.nonzero(cand & coarse.ravel())[0]
+    t_hit[idx] = _march(camera, d, T[idx], v, t_start[idx], t_end[idx], ds, max_jump, max_steps)
+    # the others start from the crossing of the marched pixel of their stride x stride block: a march over
+    # a few steps around it, then over their whole ray where that finds none
     jj, ii = np.meshgrid(np.arange(w) // stride * stride, np.arange(h) // stride * stride)
-    t_own = t_hit[(ii * w + jj).ravel()]
-    found = np.isfinite(t_own)
-    col, row, z = _pixel_of(camera, T[found] - t_own[found][:, None] * v)
-    inside = (z > 0) & (col >= 0) & (col < W) & (row >= 0) & (row < H)
-    ci, ri = np.where(inside, col, 0), np.where(inside, row, 0)
-    D = np.where(inside, d[ri, ci], np.nan)
-    ok = inside & (np.abs(z - D) <= max_jump * D) & ~on_plane[ri, ci]
+    t_parent = t_hit[(ii * w + jj).ravel()]
+    idx = np.nonzero(cand & ~coarse.ravel() & np.isfinite(t_parent))[0]
+    lo = np.maximum(t_parent[idx] - 3 * ds, t_start[idx])
+    t_hit[idx] = _march(camera, d, T[idx], v, lo, np.minimum(t_parent[idx] + 3 * ds, t_end[idx]), ds, max_jump, 8)
+    # those that found none, and those of the blocks beside a block whose marched ray met a surface
+    import cv2
+    met = np.isfinite(t_hit.reshape(h, w)[::stride, ::stride]).astype(np.uint8)
+    near = cv2.dilate(met, np.ones((3, 3), np.uint8)) > 0
+    near = np.repeat(np.repeat(near, stride, axis=0), stride, axis=1)[:h, :w].ravel()
+    again = np.zeros(len(T), bool)
+    again[idx[~np.isfinite(t_hit[idx])]] = True
+    again |= cand & ~coarse.ravel() & near & ~np.isfinite(t_parent)
+    idx = np.nonzero(again)[0]
+    t_hit[idx] = _march(camera, d, T[idx], v, t_start[idx], t_end[idx], ds, max_jump, max_steps)
+    idx = np.nonzero(np.isfinite(t_hit))[0]
+    _, _, ci, ri = _behind(camera, T[idx] - t_hit[idx][:, None] * v, d)
+    keep = (ci >= 0) & ~on_plane[np.maximum(ri, 0), np.maximum(ci, 0)]
     hit = np.zeros(len(T), bool)
     pixel = np.full((len(T), 2), -1, np.int64)
-    idx = np.nonzero(found)[0][ok]
-    hit[idx] = True
-    pixel[idx] = np.stack([ci[ok], ri[ok]], axis=1)
+    hit[idx[keep]] = True
+    pixel[idx[keep]] = np.stack([ci[keep], ri[keep]], axis=1)
     return hit.reshape(h, w), pixel.reshape(h, w, 2)
 
 
