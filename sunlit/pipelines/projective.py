@@ -205,7 +205,9 @@ def receivers_step(prep, albedo, sunlight_map=None, shading_direct=None):
     ``albedo`` (constant or seen from the camera); sets ``prep.receivers`` (its pixels, where the
     composite takes its shadow: with the ``sunlight_map`` and the photo's direct shading
     ``shading_direct`` and normals, weighted by the share of the map's sun there that the photo
-    confirms, :func:`~sunlit.geometry.receivers.confirmed_sun`). Returns ([catcher] or [], record)."""
+    confirms, :func:`~sunlit.geometry.receivers.confirmed_sun`; with the map read at the receivers
+    (:func:`at_receivers`) a surface the sun's rays meet first has its own texel, so the weight is about 1
+    there). Returns ([catcher] or [], record)."""
     scene = prep.scene
     if scene.depth is None:
         return [], {"shadow_receivers": "plane"}
