@@ -62,7 +62,7 @@ def _scene(block=True):
         front = t_box < depth
         depth = np.where(front, t_box, depth)
         normal[front] = n_box[front]
-    X = d * depth[..., None]
+    X = d * np.where(np.isfinite(depth), depth, 0.0)[..., None]     # no surface (above the horizon): 0
     vis = np.ones(depth.shape)
     if block:                                                        # the block's own shadow
         t_b, _, _ = _box_hit(X + 1e-6 * SUN, np.broadcast_to(SUN, X.shape), BLOCK)
