@@ -14,6 +14,9 @@ The method as a sequence of named steps (:func:`insert`):
                               given, else ``calibrate_envmap_step``;
 4. ``sunlight_map_step``      Eqs. 1-3 and the camera -> sun warp (§3.2.2,
                               :func:`sunlit.lighting.sunlight_map.build_sunlight_map`);
+                              with the depth map's receivers, each sun ray read
+                              where it meets the real scene below the object
+                              (:func:`~sunlit.lighting.sunlight_map.build_sunlight_map_at_receivers`);
    ``receivers_step``         the depth map's surfaces the shadow can reach, off
                               the plane, as shadow catchers beside it;
 5. render (one path trace), ``refine_shadows_step`` (§3.3 step 1,
@@ -56,8 +59,9 @@ from sunlit.lighting.envmap.from_photo import calibrate_to_shadow, envmap_from_p
 from sunlit.lighting.envmap.irradiance import shading_from_envmap
 from sunlit.lighting.sun.opening import opening_from_sunlit_patch
 from sunlit.lighting.sun.regions import sunlit_mask
-from sunlit.lighting.sunlight_map import build_sunlight_map, direct_shading
+from sunlit.lighting.sunlight_map import build_sunlight_map, build_sunlight_map_at_receivers, direct_shading
 from sunlit.pipelines import insertion as ins
+from sunlit.pipelines import insertion_render as rend
 from sunlit.scene import ShadowCatcher, Sun
 
 
@@ -178,8 +182,21 @@ def sunlight_map_step(prep, envmap):
         return None, sun, S_env_o, f"{source} (unoccluded sun: no shading map given)"
     else:
         scene.require("shading", why="the sunlight map (Eq. 1: S_direct = S - S_env_o)")
+    if at_receivers(prep):       # each sun ray's light where it meets the real scene below the object
+        slm, _ = build_sunlight_map_at_receivers(scene.camera, plane, v, prep.corners, S_direct, scene.depth,
+                                                 scene.normal)
+        return slm, None, S_env_o, source
     slm = build_sunlight_map(scene.camera, plane, v, prep.corners, S_direct, depth=scene.depth)
     return slm, None, S_env_o, source
+
+
+def at_receivers(prep) -> bool:
+    """Whether the depth map's surfaces receive (``--shadow-receivers depth`` with the ratio form,
+    a depth and a normal map): then the sunlight map is read at them too
+    (:func:`~sunlit.lighting.sunlight_map.build_sunlight_map_at_receivers`)."""
+    r, scene = prep.req.render, prep.scene
+    return r.shadow_receivers == "depth" and r.composite == "ratio" and scene.depth is not None \
+        and scene.normal is not None
 
 
 def receivers_step(prep, albedo, sunlight_map=None, shading_direct=None):
@@ -188,12 +205,14 @@ def receivers_step(prep, albedo, sunlight_map=None, shading_direct=None):
     ``albedo`` (constant or seen from the camera); sets ``prep.receivers`` (its pixels, where the
     composite takes its shadow: with the ``sunlight_map`` and the photo's direct shading
     ``shading_direct`` and normals, weighted by the share of the map's sun there that the photo
-    confirms, :func:`~sunlit.geometry.receivers.confirmed_sun`). Returns ([catcher] or [], record)."""
+    confirms, :func:`~sunlit.geometry.receivers.confirmed_sun`; with the map read at the receivers
+    (:func:`at_receivers`) a surface the sun's rays meet first has its own texel, so the weight is about 1
+    there). Returns ([catcher] or [], record)."""
     scene = prep.scene
     if scene.depth is None:
         return [], {"shadow_receivers": "plane"}
     centre, radius = shadow_reach(prep.plane, prep.corners, None if prep.no_direct_sun else prep.sun_dir)
-    region = None if prep.req.render.full_frame or prep.lamps else ins.insertion_region(prep)
+    region = None if prep.req.render.full_frame or prep.lamps else rend.insertion_region(prep)
     mesh = depth_receiver_mesh(scene.camera, scene.depth, prep.plane, centre, radius, region=region)
     if mesh is None:
         return [], {"shadow_receivers": "plane"}
@@ -235,7 +254,7 @@ def render_and_composite(prep, light: ProjectiveLighting, render):
     req, scene, timer = prep.req, prep.scene, prep.timer
     with timer.stage("near_field"):
         kind = req.render.near_field
-        backdrop, near_rec = ins.near_field(prep, kind, box=ins.room_of(prep) if kind == "room" else None)
+        backdrop, near_rec = rend.near_field(prep, kind, box=rend.room_of(prep) if kind == "room" else None)
         if backdrop is not None and "envmap_calibration" in light.record:   # reflections: the envmap's own radiance
             backdrop.room_scale = tuple(1.0 / np.asarray(light.record["envmap_calibration"], float))
     with timer.stage("sunlight_map"):
@@ -246,16 +265,16 @@ def render_and_composite(prep, light: ProjectiveLighting, render):
         plane_only = req.render.shadow_receivers == "plane" or req.render.composite != "ratio"
         catchers, receivers_rec = ([], {"shadow_receivers": "plane"}) if plane_only \
             else receivers_step(prep, albedo, slm, direct)
-    desc = ins.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=sun, backdrop=backdrop,
+    desc = rend.insertion_scene(prep, light.envmap, albedo, sunlight_map=slm, sun=sun, backdrop=backdrop,
                                catchers=catchers)
     with timer.stage("render"):
-        renders = ins.render_insertion(desc, render, req.render.progress, form=req.render.composite)
+        renders = rend.render_insertion(desc, render, req.render.progress, form=req.render.composite)
     with timer.stage("shadow_refinement"):
         refine_rec = {"shadow_refinement": "none"}
         if renders.without_object is None:
             refine_rec = refine_shadows_step(prep, renders.with_object, light)
     with timer.stage("composite"):
-        image, visible = ins.composite(prep, renders)
+        image, visible = rend.composite(prep, renders)
         if req.estimation.diffusion_model:
             virt = virtual_shadow_mask(renders.with_object.shadow_catcher) & ~(visible > 0)
             image = srgb_to_linear(diffusion_inpaint(linear_to_srgb(np.clip(image, 0, 1)), virt,
@@ -282,13 +301,13 @@ def insert(req: ins.InsertRequest, render=None) -> dict:
     prep = ins.prepare(req, render_mod.mesh_bounds, extras=extras)
     light = estimate_lighting(prep)
     image, visible, render_rec = render_and_composite(prep, light, render)
-    record = ins.base_record(prep, "projective")
+    record = rend.base_record(prep, "projective")
     record.update({**light.record, **render_rec})
-    writers = ins.blend_extras(prep)
+    writers = rend.blend_extras(prep)
     if req.save_envmap:          # the envmap the object was lit with (camera space, SPEC axes, calibrated)
         record["extra_outputs"] = {"envmap": prep.outputs["envmap"].name}
         writers["envmap"] = lambda p: write_exr(p, light.envmap)
-    return ins.finish(prep, image, visible, record, extras=writers)
+    return rend.finish(prep, image, visible, record, extras=writers)
 
 
 __all__ = ["ProjectiveLighting", "calibrate_envmap_step", "estimate_envmap_step", "estimate_lighting", "insert",
