@@ -1,8 +1,12 @@
 """Shared test fixtures: an analytic photo of a box room (exact camera,
 layout, albedo, shading and sun patch) for the photo-only estimators, and a
 tiny scene folder of a floor under the camera for the command-line tests;
-the colour noise textures the structure-from-motion tests ray-cast."""
+the colour noise textures the structure-from-motion tests ray-cast; under
+pytest-xdist (the README's ``-n 2``) a system temp folder of each worker's own."""
+import os
+import shutil
 import signal
+import tempfile
 from dataclasses import dataclass
 
 import cv2
@@ -80,6 +84,22 @@ def box_room_photo(width=320, height=240, fov=62.0, pitch=-24.0, yaw=18.0, roll=
     return BoxRoom(image=down(image), camera=Camera(K=K, width=width, height=height), up=up,
                    rotation=axes, normals=normals, distances=distances, labels=lab_small, depth=depth,
                    albedo=down(albedo), shading=down(shading), sun=sun_small, sun_ratio=sun_ratio, window=window_small)
+
+
+def pytest_configure(config):
+    """An xdist worker gets a system temp folder of its own (``TMPDIR``, inherited by the commands the
+    tests start): tests that clear ``sunlit-*`` folders from the system temp folder, or check that none is
+    left, then see only their own worker's."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    if worker and not hasattr(config, "_sunlit_tmp"):
+        config._sunlit_tmp = tempfile.mkdtemp(prefix=f"sunlit-tests-{worker}-")
+        os.environ["TMPDIR"] = tempfile.tempdir = config._sunlit_tmp
+
+
+def pytest_unconfigure(config):
+    if getattr(config, "_sunlit_tmp", None):
+        tempfile.tempdir = None
+        shutil.rmtree(config._sunlit_tmp, ignore_errors=True)
 
 
 @pytest.fixture
