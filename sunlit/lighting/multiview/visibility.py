@@ -86,26 +86,66 @@ def candidate_curves(I, sun_hat, diffuse, n: int = CURVE_SAMPLES):
     return lab, v, t
 
 
+def _ball_means(tree, data, seeds, radius: float, dense_max: int = 10_000_000):
+    """The mean of ``data`` (``tree``: its k-d tree) within ``radius`` of each seed (closed ball) and the
+    count; a seed whose ball is empty keeps its place. Vectorised two ways, the same sums: with up to
+    ``dense_max`` seed-point distances, by blocks of seeds (``|s|^2 + |x|^2 - 2 s.x`` on centred points,
+    the 0/1 membership matrix times ``[data, 1]``: BLAS); beyond, the pairs from the k-d trees and
+    ``bincount`` over them (many seeds with small balls)."""
+    out, counts = seeds.copy(), np.zeros(len(seeds), np.int64)
+    if len(seeds) * len(data) <= dense_max:
+        c = data.mean(axis=0)
+        X, S = data - c, seeds - c
+        x2 = np.einsum("ij,ij->i", X, X)
+        X1 = np.concatenate([X, np.ones((len(X), 1))], axis=1)
+        for b in range(0, len(S), 512):
+            s = S[b:b + 512]
+            d2 = np.einsum("ij,ij->i", s, s)[:, None] + x2[None] - 2.0 * (s @ X.T)
+            acc = (d2 <= radius * radius).astype(np.float64) @ X1
+            n = np.round(acc[:, -1]).astype(np.int64)
+            ok = n > 0
+            out[b:b + 512][ok] = acc[ok, :-1] / n[ok, None] + c
+            counts[b:b + 512] = n
+        return out, counts
+    from scipy.spatial import cKDTree
+    for b in range(0, len(seeds), 2048):
+        s = seeds[b:b + 2048]
+        pairs = cKDTree(s).sparse_distance_matrix(tree, radius, output_type="ndarray")
+        i, x = pairs["i"], data[pairs["j"]]
+        n = np.bincount(i, minlength=len(s))
+        acc = np.stack([np.bincount(i, weights=x[:, k], minlength=len(s)) for k in range(data.shape[1])], 1)
+        ok = n > 0
+        out[b:b + 2048][ok] = acc[ok] / n[ok, None]
+        counts[b:b + 2048] = n
+    return out, counts
+
+
 def mean_shift(X, bandwidth: float, max_iter: int = 30, max_points: int = 20000, seed: int = 0):
-    """Flat-kernel mean-shift with bin seeding: modes and each point's nearest mode."""
+    """Flat-kernel mean-shift with bin seeding: modes and each point's nearest mode.
+
+    Every seed moves to the mean of the points within ``bandwidth`` of it until none moves more than
+    1e-3 bandwidth; the seeds, by decreasing count, become modes unless within bandwidth / 2 of a mode
+    already taken. Seeds that coincide move together, so each distinct one is moved once."""
     from scipy.spatial import cKDTree
     X = np.asarray(X, np.float64)
     data = X if len(X) <= max_points else X[np.random.default_rng(seed).choice(len(X), max_points, replace=False)]
     tree = cKDTree(data)
     seeds = np.unique(np.round(data / bandwidth), axis=0) * bandwidth
     for _ in range(max_iter):
-        nb = tree.query_ball_point(seeds, bandwidth)
-        new = np.array([data[i].mean(axis=0) if len(i) else s for i, s in zip(nb, seeds)])
+        uniq, inv = np.unique(seeds, axis=0, return_inverse=True)
+        moved, _ = _ball_means(tree, data, uniq, bandwidth)
+        new = moved[inv.ravel()]
         done = np.max(np.linalg.norm(new - seeds, axis=1)) < 1e-3 * bandwidth
         seeds = new
         if done:
             break
-    counts = np.array([len(i) for i in tree.query_ball_point(seeds, bandwidth)])
-    modes = []
-    for k in np.argsort(-counts):
-        if all(np.linalg.norm(seeds[k] - m) > bandwidth / 2 for m in modes):
-            modes.append(seeds[k])
-    modes = np.array(modes)
+    counts = tree.query_ball_point(seeds, bandwidth, return_length=True)
+    order = np.argsort(-counts)
+    _, first = np.unique(seeds[order], axis=0, return_index=True)     # a repeated seed decides as its first
+    modes = np.zeros((0, X.shape[1]))
+    for k in order[np.sort(first)]:
+        if not len(modes) or np.min(np.linalg.norm(modes - seeds[k], axis=1)) > bandwidth / 2:
+            modes = np.concatenate([modes, seeds[k][None]])
     label = cKDTree(modes).query(X)[1]
     return modes, label
 

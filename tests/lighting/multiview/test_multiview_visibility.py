@@ -2,6 +2,7 @@
 with the proxy's initial visibility wrong for 30% of the points: the curves' intersections give every
 point's visibility back; a single reflectance seen only in the sun keeps its (right) initial guess."""
 import numpy as np
+import pytest
 
 from sunlit.geometry.pointcloud import orientation_groups
 from sunlit.lighting.multiview.visibility import candidate_curves, mean_shift, sun_visibility
@@ -48,6 +49,47 @@ def test_orientation_groups_and_mean_shift():
     X = np.concatenate([rng.normal(0, 1, (200, 6)), rng.normal(20, 1, (100, 6))])
     modes, label = mean_shift(X, 6.0)
     assert len(modes) == 2 and len(set(label[:200])) == 1 and len(set(label[200:])) == 1
+
+
+def _mean_shift_per_seed(X, bandwidth, max_iter=30):
+    """The direct flat-kernel mean-shift (each seed's ball from a k-d tree query, its mean by a loop)."""
+    from scipy.spatial import cKDTree
+    tree = cKDTree(X)
+    seeds = np.unique(np.round(X / bandwidth), axis=0) * bandwidth
+    for _ in range(max_iter):
+        new = np.array([X[i].mean(axis=0) if len(i) else s
+                        for i, s in zip(tree.query_ball_point(seeds, bandwidth), seeds)])
+        done = np.max(np.linalg.norm(new - seeds, axis=1)) < 1e-3 * bandwidth
+        seeds = new
+        if done:
+            break
+    counts = np.array([len(i) for i in tree.query_ball_point(seeds, bandwidth)])
+    modes = []
+    for k in np.argsort(-counts):
+        if all(np.linalg.norm(seeds[k] - m) > bandwidth / 2 for m in modes):
+            modes.append(seeds[k])
+    return np.array(modes), cKDTree(np.array(modes)).query(X)[1]
+
+
+@pytest.mark.parametrize("dense_max", [10_000_000, 0])
+def test_vectorised_mean_shift_is_the_per_seed_one(dense_max, monkeypatch):
+    """Issue 29 item 5: the vectorised mean-shift (both of its ways to sum a ball) gives the direct
+    per-seed loop's modes and labels on overlapping clusters with scattered points between them."""
+    import sunlit.lighting.multiview.visibility as vis
+    rng = np.random.default_rng(3)
+    centres = rng.uniform(-30, 40, (6, 6))
+    X = np.concatenate([c + rng.normal(0, rng.uniform(2, 7), (rng.integers(50, 400), 6)) for c in centres]
+                       + [rng.uniform(-40, 50, (150, 6))])
+    ball = vis._ball_means
+    monkeypatch.setattr(vis, "_ball_means", lambda *a: ball(*a, dense_max=dense_max))
+    m0, l0 = _mean_shift_per_seed(X, 12.0)
+    m1, l1 = mean_shift(X, 12.0)
+    assert len(m0) > 6 and m1.shape == m0.shape
+    assert np.abs(m1 - m0).max() < 1e-9
+    assert np.array_equal(l1, l0)
+    from scipy.spatial import cKDTree
+    out, n = ball(cKDTree(X), X, X[:5] + 100.0, 1.0, dense_max=dense_max)     # empty balls: the seeds stay
+    assert np.array_equal(out, X[:5] + 100.0) and not n.any()
 
 
 def _tree_scene(n=4000, seed=1):
