@@ -61,6 +61,18 @@ class MeshRaycaster:
             uv[s:s + chunk] = ans["primitive_uvs"].numpy()
         return t, tri, uv
 
+    def occluded(self, origins, directions, chunk: int = 1 << 20) -> np.ndarray:
+        """Whether each ray ``origins + t directions`` (t > 0) meets the mesh: ``isfinite`` of
+        :meth:`cast`'s ``t_hit``, from Embree's any-hit query (cheaper: no nearest hit, no hit data)."""
+        o = np.asarray(origins, dtype=np.float32).reshape(-1, 3)
+        d = np.asarray(directions, dtype=np.float32).reshape(-1, 3)
+        o, d = np.broadcast_arrays(o, d)
+        out = np.empty(len(d), bool)
+        for s in range(0, len(d), chunk):
+            rays = np.ascontiguousarray(np.concatenate([o[s:s + chunk], d[s:s + chunk]], axis=1))
+            out[s:s + chunk] = self.scene.test_occlusions(self._o3d.core.Tensor(rays)).numpy()
+        return out
+
     def closest(self, points):
         """The nearest mesh point to each of ``points`` (N, 3) and its triangle's index."""
         q = np.asarray(points, dtype=np.float32).reshape(-1, 3)

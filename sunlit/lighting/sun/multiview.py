@@ -11,6 +11,9 @@ and the materials of different surfaces do not count as shadow), and the score i
 z-statistic: the sun-to-sky step over its standard error. Texture is independent of the shadows and
 averages out; a wrong sun puts bright and dark points on both sides. Candidates: a Fibonacci cap of
 the sky (~1500, every ~3 degrees, elevations 5-85), then a finer one (0.3 degrees) around the best.
+Coarse to fine in the points too (issue 29 item 5): the cap is scored on ``coarse_points`` of the points,
+its ``rescored`` best (and as many away from the best, for the runner-up) on all of them, the fine cap on
+all of them; each candidate's shadow rays in batches, candidates whose labels agree scored once.
 Our choice where the paper leaves it (it calibrates the sun with the probe): a grid search, because
 the score is piecewise constant in ``l`` (a shadow edge jumps from point to point), on up to
 ``max_points`` points. Measured in docs/benchmarks.md; the pair-wise alternative (the brightness step
@@ -35,36 +38,74 @@ class SunFromShadows:
     step: float                # the best candidate's beta: log-luminance step from shadow to sun
 
 
-def _labels(rc, origins, normals, l, neighbours):
-    lit = normals @ l > 0.1
-    if lit.any():
-        t, _, _ = rc.cast(origins[lit], np.broadcast_to(l, (int(lit.sum()), 3)))
-        lit[lit] = ~np.isfinite(t)
-    k = neighbours.shape[1]
-    return (lit[neighbours].sum(axis=1) + lit) / (k + 1) > 0.5
+def _labels(rc, origins, normals, dirs, neighbours):
+    """(B, n) bool: the points each direction of ``dirs`` (B, 3) lights (facing it, ``n . l > 0.1``, and its
+    shadow ray missing the proxy), smoothed by a majority over each point and its k neighbours. The
+    batch's shadow rays in one any-hit query."""
+    facing = np.stack([normals @ l > 0.1 for l in dirs])       # per direction, as it alone would be
+    b, i = np.nonzero(facing)
+    lit = facing.copy()
+    lit[b, i] = ~rc.occluded(origins[i], dirs[b])
+    count = lit.astype(np.int16)
+    for j in range(neighbours.shape[1]):
+        count += lit[:, neighbours[:, j]]
+    return 2 * count > neighbours.shape[1] + 1               # (sum + own) / (k + 1) > 0.5
 
 
-def _scores(rc, origins, normals, yc, group, neighbours, dirs):
-    """(z, beta) of each candidate direction; ``yc``: log luminance centred per group."""
+def _z(x, yc, members):
+    """(z, beta) of one candidate's labels ``x`` (float, centred here per group; z -inf with too few lit)."""
+    for m in members:
+        if len(m):
+            x[m] -= x[m].mean()
+    sxx = float(x @ x)
+    if sxx < 10:
+        return -np.inf, 0.0
+    b = float(x @ yc) / sxx
+    r = yc - b * x
+    se = np.sqrt(float(r @ r) / max(len(yc) - 4, 1) / sxx)
+    return b / max(se, 1e-12), b
+
+
+def _scores(rc, origins, normals, yc, group, neighbours, dirs, batch: int = 32):
+    """(z, beta) of each candidate direction; ``yc``: log luminance centred per group. Candidates whose
+    labels are the same (near ones often are) share one regression."""
     z, beta = np.full(len(dirs), -np.inf), np.zeros(len(dirs))
-    members = [group == g for g in range(3)]
-    for i, l in enumerate(dirs):
-        x = _labels(rc, origins, normals, l, neighbours).astype(np.float64)
-        for m in members:
-            if m.any():
-                x[m] -= x[m].mean()
-        sxx = float(x @ x)
-        if sxx < 10:
-            continue
-        b = float(x @ yc) / sxx
-        r = yc - b * x
-        se = np.sqrt(float(r @ r) / max(len(yc) - 4, 1) / sxx)
-        beta[i], z[i] = b, b / max(se, 1e-12)
+    members = [np.nonzero(group == g)[0] for g in range(3)]
+    done = {}
+    for s in range(0, len(dirs), batch):
+        for j, x in enumerate(_labels(rc, origins, normals, dirs[s:s + batch], neighbours), s):
+            key = np.packbits(x).tobytes()
+            if key not in done:
+                done[key] = _z(x.astype(np.float64), yc, members)
+            z[j], beta[j] = done[key]
     return z, beta
 
 
+def _coarse_scores(rc, O, N, y, group, neighbours, coarse, rng, coarse_points: int, rescored: int):
+    """The z of the coarse candidates: all of them on ``coarse_points`` of the points (their own k nearest
+    neighbours smoothing the labels), then the ``rescored`` best and the ``rescored`` best at least 15
+    degrees from the best (the runner-up's) on every point; -inf for the rest. With fewer than twice
+    ``coarse_points`` points, every candidate on every point."""
+    from scipy.spatial import cKDTree
+    if len(O) < 2 * coarse_points:
+        return _scores(rc, O, N, y, group, neighbours, coarse)[0]
+    sub = np.sort(rng.choice(len(O), coarse_points, replace=False))
+    ys, gs = y[sub].copy(), group[sub]
+    for g in range(3):
+        if (gs == g).any():
+            ys[gs == g] -= ys[gs == g].mean()
+    _, nb = cKDTree(O[sub]).query(O[sub], k=neighbours.shape[1] + 1)
+    z = _scores(rc, O[sub], N[sub], ys, gs, nb[:, 1:], coarse)[0]
+    far = coarse @ coarse[int(np.argmax(z))] < np.cos(np.radians(15.0))
+    top = np.concatenate([np.argsort(-z)[:rescored], np.argsort(-np.where(far, z, -np.inf))[:rescored]])
+    top = np.unique(top[np.isfinite(z[top])])
+    s = np.full(len(coarse), -np.inf)
+    s[top] = _scores(rc, O, N, y, group, neighbours, coarse[top])[0]
+    return s
+
+
 def sun_from_shadows(points, normals, I, vertices, faces, up, max_points: int = 20000, k: int = 6, seed: int = 0,
-                     offset: float | None = None) -> SunFromShadows:
+                     offset: float | None = None, coarse_points: int = 5000, rescored: int = 24) -> SunFromShadows:
     """The sun direction (world) whose proxy shadows best split the points into bright and dark."""
     from scipy.spatial import cKDTree
 
@@ -92,7 +133,7 @@ def sun_from_shadows(points, normals, I, vertices, faces, up, max_points: int = 
     O = Q + eps * Ns
     coarse = hemisphere_directions(up, 1600, max_zenith_deg=85.0)
     coarse = coarse[coarse @ up > np.sin(np.radians(5.0))]
-    s, _ = _scores(rc, O, Ns, y, group, nb[:, 1:], coarse)
+    s = _coarse_scores(rc, O, Ns, y, group, nb[:, 1:], coarse, rng, coarse_points, rescored)
     if not np.isfinite(s).any():
         raise ParameterError("no sun direction casts a shadow across the reconstructed points: give "
                              "--sun-dir X,Y,Z")

@@ -64,3 +64,60 @@ def test_too_few_points_are_refused():
     P, N, I, V, F = scene(np.array([0.5, 0.0, 0.866]), n=100)
     with pytest.raises(ParameterError, match="--sun-dir"):
         sun_from_shadows(P[:150], N[:150], I[:150], V, F, UP)
+
+
+def test_any_hit_query_is_the_nearest_hits_finiteness():
+    """`MeshRaycaster.occluded` (Embree's any-hit query) says a ray hits exactly where `cast` finds a hit."""
+    _, _, _, V, F = scene(np.array([0.5, 0.0, 0.866]), n=10)
+    rng = np.random.default_rng(4)
+    O = rng.uniform([-3, -3, 0.01], [3, 3, 1.5], (20000, 3))
+    D = rng.normal(size=(20000, 3))
+    rc = MeshRaycaster(V, F)
+    hit = rc.occluded(O, D)
+    assert np.array_equal(hit, np.isfinite(rc.cast(O, D)[0]))
+    assert 0.2 < hit.mean() < 0.8
+
+
+def test_batched_scores_are_one_candidate_at_a_time():
+    """The batched labels and the shared regressions give each candidate's (z, beta) as scoring it alone."""
+    from scipy.spatial import cKDTree
+
+    import sunlit.lighting.sun.multiview as sm
+    from sunlit.geometry.directions import hemisphere_directions
+    from sunlit.geometry.pointcloud import orientation_groups
+    sun = np.array([0.45, -0.5, 0.74])
+    P, N, I, V, F = scene(sun / np.linalg.norm(sun), n=4000)
+    g = orientation_groups(N)
+    y = np.log(I @ [0.2126, 0.7152, 0.0722])
+    y -= np.array([y[g == m].mean() if (g == m).any() else 0.0 for m in range(3)])[g]     # centred per group
+    nb = cKDTree(P).query(P, k=7)[1][:, 1:]
+    rc = MeshRaycaster(V, F)
+    O = P + 1e-3 * N
+    dirs = np.concatenate([hemisphere_directions(UP, 40, max_zenith_deg=80.0), np.repeat(sun[None], 3, 0)])
+    z, beta = sm._scores(rc, O, N, y, g, nb, dirs, batch=16)
+    for i in list(range(0, len(dirs), 7)) + [len(dirs) - 1]:
+        lit = (N @ dirs[i] > 0.1) & ~np.isfinite(rc.cast(O, np.broadcast_to(dirs[i], O.shape))[0])
+        x = ((lit[nb].sum(axis=1) + lit) / 7 > 0.5).astype(float)
+        x -= np.array([x[g == m].mean() if (g == m).any() else 0.0 for m in range(3)])[g]
+        if x @ x < 10:
+            assert z[i] == -np.inf
+            continue
+        b = x @ y / (x @ x)
+        r = y - b * x
+        assert beta[i] == pytest.approx(b, rel=1e-9)
+        assert z[i] == pytest.approx(b / np.sqrt(r @ r / (len(y) - 4) / (x @ x)), rel=1e-9)
+    assert np.all(z[-3:] == z[-1]) and np.isfinite(z).sum() > 30
+
+
+@pytest.mark.parametrize("elev, azim", [(35.0, -50.0), (58.0, 120.0)])
+def test_coarse_to_fine_finds_the_full_grids_sun(elev, azim):
+    """Issue 29 item 5: the coarse cap scored on a quarter of the points, its best rescored on all, finds the
+    same sun as the whole cap scored on every point (and the same runner-up)."""
+    e, a = np.radians(elev), np.radians(azim)
+    sun = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+    P, N, I, V, F = scene(sun)
+    fast = sun_from_shadows(P, N, I, V, F, UP)
+    full = sun_from_shadows(P, N, I, V, F, UP, coarse_points=10 ** 9)
+    assert np.degrees(np.arccos(np.clip(fast.direction @ full.direction, -1, 1))) < 0.1
+    assert fast.score == pytest.approx(full.score, rel=1e-9)
+    assert fast.runner_up_deg == pytest.approx(full.runner_up_deg, abs=1e-6)
