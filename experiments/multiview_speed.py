@@ -8,7 +8,7 @@ Fills docs/benchmarks.md, section "Multi-view rich intrinsics at 3.2 MP (issue 2
     .venv/bin/python experiments/multiview_speed.py PHOTOS --view DSC_6470.jpg --cache /tmp/rec.pkl \
         [--repeats 2] [--profile out.prof]
 
-Prints the stages' seconds per repeat (geometry, illumination with the sky and the sun's direction,
+Prints the stages' seconds per repeat (wall, and "cpu": this process's CPU seconds, `time.process_time`) (geometry, illumination with the sky and the sun's direction,
 §6's visibility, §7's propagation of the view) and their sum, "decomposition after reconstruction".
 """
 from __future__ import annotations
@@ -55,12 +55,12 @@ def main(argv=None):
         for r in range(a.repeats):
             rec, up = pickle.loads(a.cache.read_bytes())         # fresh: geometry_step edits the visibility
             ri.reconstruct_step = lambda req, _r=(rec, up): _r
-            t, last = {}, [time.perf_counter()]
+            t, last = {}, [time.perf_counter(), time.process_time()]
 
             def stage(name, t=t, last=last):
-                now = time.perf_counter()
-                t[name] = now - last[0]
-                last[0] = now
+                now = time.perf_counter(), time.process_time()
+                t[name], t[name + " cpu"] = now[0] - last[0], now[1] - last[1]
+                last[:] = now
             if a.profile and r == 0:
                 import cProfile
                 prof = cProfile.Profile()
@@ -71,7 +71,10 @@ def main(argv=None):
             else:
                 ri.run_method(req, None, stage)
             t.pop("reconstruction", None)
-            t["after reconstruction"] = sum(t.values())
+            t.pop("reconstruction cpu", None)
+            wall = {k: v for k, v in t.items() if not k.endswith(" cpu")}
+            t["after reconstruction"] = sum(wall.values())
+            t["after reconstruction cpu"] = sum(v for k, v in t.items() if k.endswith(" cpu"))
             rows.append(t)
             print(f"repeat {r}: " + ", ".join(f"{k} {v:.1f}" for k, v in t.items()), flush=True)
     finally:
