@@ -8,8 +8,9 @@ Fills docs/benchmarks.md, section "Multi-view rich intrinsics at 3.2 MP (issue 2
     .venv/bin/python experiments/multiview_speed.py PHOTOS --view DSC_6470.jpg --cache /tmp/rec.pkl \
         [--repeats 2] [--profile out.prof]
 
-Prints the stages' seconds per repeat (wall, and "cpu": this process's CPU seconds, `time.process_time`) (geometry, illumination with the sky and the sun's direction,
-§6's visibility, §7's propagation of the view) and their sum, "decomposition after reconstruction".
+Prints the stages' seconds per repeat (geometry, illumination with the sky and the sun's direction,
+§6's visibility, §7's propagation of the view) and their sum, "decomposition after reconstruction": wall
+seconds, and "cpu": this process's CPU seconds (`time.process_time`, what a shared machine can compare).
 """
 from __future__ import annotations
 
