@@ -11,9 +11,9 @@ and the materials of different surfaces do not count as shadow), and the score i
 z-statistic: the sun-to-sky step over its standard error. Texture is independent of the shadows and
 averages out; a wrong sun puts bright and dark points on both sides. Candidates: a Fibonacci cap of
 the sky (~1500, every ~3 degrees, elevations 5-85), then a finer one (0.3 degrees) around the best.
-Coarse to fine in the points too (issue 29 item 5): the cap is scored on ``coarse_points`` of the points,
-its ``rescored`` best (and as many away from the best, for the runner-up) on all of them, the fine cap on
-all of them; each candidate's shadow rays in batches, candidates whose labels agree scored once.
+Each candidate's shadow rays go in batches through an any-hit query, candidates whose labels agree are
+scored once (issue 29 item 5: the same scores, 0.5x the CPU seconds; scoring the cap on a quarter of the
+points and rescoring its best on all moved the sun of a benchmark case: docs/benchmarks.md).
 Our choice where the paper leaves it (it calibrates the sun with the probe): a grid search, because
 the score is piecewise constant in ``l`` (a shadow edge jumps from point to point), on up to
 ``max_points`` points. Measured in docs/benchmarks.md; the pair-wise alternative (the brightness step
@@ -81,31 +81,8 @@ def _scores(rc, origins, normals, yc, group, neighbours, dirs, batch: int = 32):
     return z, beta
 
 
-def _coarse_scores(rc, O, N, y, group, neighbours, coarse, rng, coarse_points: int, rescored: int):
-    """The z of the coarse candidates: all of them on ``coarse_points`` of the points (their own k nearest
-    neighbours smoothing the labels), then the ``rescored`` best and the ``rescored`` best at least 15
-    degrees from the best (the runner-up's) on every point; -inf for the rest. With fewer than twice
-    ``coarse_points`` points, every candidate on every point."""
-    from scipy.spatial import cKDTree
-    if len(O) < 2 * coarse_points:
-        return _scores(rc, O, N, y, group, neighbours, coarse)[0]
-    sub = np.sort(rng.choice(len(O), coarse_points, replace=False))
-    ys, gs = y[sub].copy(), group[sub]
-    for g in range(3):
-        if (gs == g).any():
-            ys[gs == g] -= ys[gs == g].mean()
-    _, nb = cKDTree(O[sub]).query(O[sub], k=neighbours.shape[1] + 1)
-    z = _scores(rc, O[sub], N[sub], ys, gs, nb[:, 1:], coarse)[0]
-    far = coarse @ coarse[int(np.argmax(z))] < np.cos(np.radians(15.0))
-    top = np.concatenate([np.argsort(-z)[:rescored], np.argsort(-np.where(far, z, -np.inf))[:rescored]])
-    top = np.unique(top[np.isfinite(z[top])])
-    s = np.full(len(coarse), -np.inf)
-    s[top] = _scores(rc, O, N, y, group, neighbours, coarse[top])[0]
-    return s
-
-
 def sun_from_shadows(points, normals, I, vertices, faces, up, max_points: int = 20000, k: int = 6, seed: int = 0,
-                     offset: float | None = None, coarse_points: int = 5000, rescored: int = 24) -> SunFromShadows:
+                     offset: float | None = None) -> SunFromShadows:
     """The sun direction (world) whose proxy shadows best split the points into bright and dark."""
     from scipy.spatial import cKDTree
 
@@ -133,7 +110,7 @@ def sun_from_shadows(points, normals, I, vertices, faces, up, max_points: int = 
     O = Q + eps * Ns
     coarse = hemisphere_directions(up, 1600, max_zenith_deg=85.0)
     coarse = coarse[coarse @ up > np.sin(np.radians(5.0))]
-    s = _coarse_scores(rc, O, Ns, y, group, nb[:, 1:], coarse, rng, coarse_points, rescored)
+    s, _ = _scores(rc, O, Ns, y, group, nb[:, 1:], coarse)
     if not np.isfinite(s).any():
         raise ParameterError("no sun direction casts a shadow across the reconstructed points: give "
                              "--sun-dir X,Y,Z")

@@ -107,17 +107,3 @@ def test_batched_scores_are_one_candidate_at_a_time():
         assert beta[i] == pytest.approx(b, rel=1e-9)
         assert z[i] == pytest.approx(b / np.sqrt(r @ r / (len(y) - 4) / (x @ x)), rel=1e-9)
     assert np.all(z[-3:] == z[-1]) and np.isfinite(z).sum() > 30
-
-
-@pytest.mark.parametrize("elev, azim", [(35.0, -50.0), (58.0, 120.0)])
-def test_coarse_to_fine_finds_the_full_grids_sun(elev, azim):
-    """Issue 29 item 5: the coarse cap scored on a quarter of the points, its best rescored on all, finds the
-    same sun as the whole cap scored on every point (and the same runner-up)."""
-    e, a = np.radians(elev), np.radians(azim)
-    sun = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
-    P, N, I, V, F = scene(sun)
-    fast = sun_from_shadows(P, N, I, V, F, UP)
-    full = sun_from_shadows(P, N, I, V, F, UP, coarse_points=10 ** 9)
-    assert np.degrees(np.arccos(np.clip(fast.direction @ full.direction, -1, 1))) < 0.1
-    assert fast.score == pytest.approx(full.score, rel=1e-9)
-    assert fast.runner_up_deg == pytest.approx(full.runner_up_deg, abs=1e-6)
