@@ -12,7 +12,7 @@ z-statistic: the sun-to-sky step over its standard error. Texture is independent
 averages out; a wrong sun puts bright and dark points on both sides. Candidates: a Fibonacci cap of
 the sky (~1500, every ~3 degrees, elevations 5-85), then a finer one (0.3 degrees) around the best.
 Each candidate's shadow rays go in batches through an any-hit query, candidates whose labels agree are
-scored once (issue 29 item 5: the same scores, 0.5x the CPU seconds; scoring the cap on a quarter of the
+scored once (issue 29 item 5: the same scores, ~0.6x the CPU seconds; scoring the cap on a quarter of the
 points and rescoring its best on all moved the sun of a benchmark case: docs/benchmarks.md).
 Our choice where the paper leaves it (it calibrates the sun with the probe): a grid search, because
 the score is piecewise constant in ``l`` (a shadow edge jumps from point to point), on up to
