@@ -11,6 +11,9 @@ and the materials of different surfaces do not count as shadow), and the score i
 z-statistic: the sun-to-sky step over its standard error. Texture is independent of the shadows and
 averages out; a wrong sun puts bright and dark points on both sides. Candidates: a Fibonacci cap of
 the sky (~1500, every ~3 degrees, elevations 5-85), then a finer one (0.3 degrees) around the best.
+Each candidate's shadow rays go in batches through an any-hit query, candidates whose labels agree are
+scored once (issue 29 item 5: the same scores, ~0.6x the CPU seconds; scoring the cap on a quarter of the
+points and rescoring its best on all moved the sun of a benchmark case: docs/benchmarks.md).
 Our choice where the paper leaves it (it calibrates the sun with the probe): a grid search, because
 the score is piecewise constant in ``l`` (a shadow edge jumps from point to point), on up to
 ``max_points`` points. Measured in docs/benchmarks.md; the pair-wise alternative (the brightness step
@@ -35,31 +38,46 @@ class SunFromShadows:
     step: float                # the best candidate's beta: log-luminance step from shadow to sun
 
 
-def _labels(rc, origins, normals, l, neighbours):
-    lit = normals @ l > 0.1
-    if lit.any():
-        t, _, _ = rc.cast(origins[lit], np.broadcast_to(l, (int(lit.sum()), 3)))
-        lit[lit] = ~np.isfinite(t)
-    k = neighbours.shape[1]
-    return (lit[neighbours].sum(axis=1) + lit) / (k + 1) > 0.5
+def _labels(rc, origins, normals, dirs, neighbours):
+    """(B, n) bool: the points each direction of ``dirs`` (B, 3) lights (facing it, ``n . l > 0.1``, and its
+    shadow ray missing the proxy), smoothed by a majority over each point and its k neighbours. The
+    batch's shadow rays in one any-hit query."""
+    facing = np.stack([normals @ l > 0.1 for l in dirs])       # per direction, as it alone would be
+    b, i = np.nonzero(facing)
+    lit = facing.copy()
+    lit[b, i] = ~rc.occluded(origins[i], dirs[b])
+    count = lit.astype(np.int16)
+    for j in range(neighbours.shape[1]):
+        count += lit[:, neighbours[:, j]]
+    return 2 * count > neighbours.shape[1] + 1               # (sum + own) / (k + 1) > 0.5
 
 
-def _scores(rc, origins, normals, yc, group, neighbours, dirs):
-    """(z, beta) of each candidate direction; ``yc``: log luminance centred per group."""
+def _z(x, yc, members):
+    """(z, beta) of one candidate's labels ``x`` (float, centred here per group; z -inf with too few lit)."""
+    for m in members:
+        if len(m):
+            x[m] -= x[m].mean()
+    sxx = float(x @ x)
+    if sxx < 10:
+        return -np.inf, 0.0
+    b = float(x @ yc) / sxx
+    r = yc - b * x
+    se = np.sqrt(float(r @ r) / max(len(yc) - 4, 1) / sxx)
+    return b / max(se, 1e-12), b
+
+
+def _scores(rc, origins, normals, yc, group, neighbours, dirs, batch: int = 32):
+    """(z, beta) of each candidate direction; ``yc``: log luminance centred per group. Candidates whose
+    labels are the same (near ones often are) share one regression."""
     z, beta = np.full(len(dirs), -np.inf), np.zeros(len(dirs))
-    members = [group == g for g in range(3)]
-    for i, l in enumerate(dirs):
-        x = _labels(rc, origins, normals, l, neighbours).astype(np.float64)
-        for m in members:
-            if m.any():
-                x[m] -= x[m].mean()
-        sxx = float(x @ x)
-        if sxx < 10:
-            continue
-        b = float(x @ yc) / sxx
-        r = yc - b * x
-        se = np.sqrt(float(r @ r) / max(len(yc) - 4, 1) / sxx)
-        beta[i], z[i] = b, b / max(se, 1e-12)
+    members = [np.nonzero(group == g)[0] for g in range(3)]
+    done = {}
+    for s in range(0, len(dirs), batch):
+        for j, x in enumerate(_labels(rc, origins, normals, dirs[s:s + batch], neighbours), s):
+            key = np.packbits(x).tobytes()
+            if key not in done:
+                done[key] = _z(x.astype(np.float64), yc, members)
+            z[j], beta[j] = done[key]
     return z, beta
 
 
