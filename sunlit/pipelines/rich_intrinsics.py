@@ -139,7 +139,12 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     from sunlit.geometry.directions import unit_vector
     from sunlit.geometry.pointcloud import dominant_planes, proxy_depth_normal, smooth_vertex_normals
     from sunlit.lighting.envmap.equirect import rotate_envmap
-    from sunlit.lighting.multiview.colour import calibrate_with_card, normalise_exposures, white_balance
+    from sunlit.lighting.multiview.colour import (
+        calibrate_with_card,
+        check_card_views,
+        normalise_exposures,
+        white_balance,
+    )
     from sunlit.lighting.multiview.illumination import (
         illumination_at_points,
         point_radiance,
@@ -155,6 +160,8 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     chosen = list(req.views) if req.views else names
     for n in chosen:
         rec.view(n)                                   # raises naming the registered views
+    if req.gray_card is not None:                     # a card the capture cannot use: said before the minutes
+        check_card_views({v.name: v for v in rec.views}, req.gray_card)
     ref = rec.views[rec.view(req.reference_view or sorted(Path(p).name for p in photo_paths(req.photos))[0])]
     normals, keep, V, F = geometry_step(rec)
     colour = {"exposure": normalise_exposures(rec, ref).record}       # the views at the reference's exposure

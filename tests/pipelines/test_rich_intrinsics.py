@@ -405,7 +405,13 @@ def test_a_view_exposed_1_5x_is_found_normalised_and_decomposed_as_the_others(ca
     assert np.median(np.abs(img[ok] / np.maximum(img0[ok], 1e-3) - 1)) < 0.01
 
 
-def test_a_gray_card_the_capture_cannot_use_is_one_line(capture, layers, tmp_path, capsys):
+def test_a_gray_card_the_capture_cannot_use_is_one_line(capture, layers, tmp_path, capsys, monkeypatch):
+    """Said right after the reconstruction: the proxy's geometry step (and all after it) never runs."""
+    import sunlit.pipelines.rich_intrinsics as ri
+
+    def no_geometry(*_):
+        raise AssertionError("the card was checked after the geometry step")
+    monkeypatch.setattr(ri, "geometry_step", no_geometry)
     d, _, sun_cam = capture
     sun = ",".join(f"{x:.6f}" for x in sun_cam)
     for card, msg in (("v9.png:10,10,20,20:40,40,50,50", "--gray-card: view 'v9.png' did not register"),

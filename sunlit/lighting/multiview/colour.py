@@ -190,6 +190,21 @@ def card_surface(view, box, raycaster, faces_normals, label: str, which: str, ma
     return centre + tt[hit, None] * d[hit], n / np.linalg.norm(n), share, px.mean(axis=0)
 
 
+def check_card_views(views: dict, card, label: str = "--gray-card") -> tuple:
+    """The card's two views registered (``views``: name -> registered view) and its boxes inside them, or a
+    ParameterError naming which; the pipeline checks this right after the reconstruction, before the
+    steps that take minutes. Returns the ((which, view name, box), ...) pairs, sun first."""
+    boxes = (("in the sun", card.sun_view, card.sun_box), ("in shadow", card.shadow_view, card.shadow_box))
+    for which, name, box in boxes:
+        if name not in views:
+            raise ParameterError(f"{label}: view {name!r} did not register; registered: {', '.join(views)}")
+        H, W = views[name].image.shape[:2]
+        if np.ceil(box[2]) > W or np.ceil(box[3]) > H:
+            raise ParameterError(f"{label}: the box {which} {','.join(f'{v:g}' for v in box)} is outside {name} "
+                                 f"({W} x {H} pixels)")
+    return boxes
+
+
 def gray_card(views: dict, card, reflectance, vertices, faces, vertex_radiance, envmap_world, up, sun_dir,
               n_rays: int = 64, label: str = "--gray-card") -> CardCalibration:
     """Eqs. 21-22 (module docstring). ``views``: name -> registered view; ``card`` has ``sun_view``,
@@ -203,14 +218,7 @@ def gray_card(views: dict, card, reflectance, vertices, faces, vertex_radiance, 
     rc = MeshRaycaster(V, F)
     rho = np.asarray(reflectance, np.float64) * np.ones(3)
     l = np.asarray(sun_dir, np.float64) / np.linalg.norm(sun_dir)
-    boxes = (("in the sun", card.sun_view, card.sun_box), ("in shadow", card.shadow_view, card.shadow_box))
-    for which, name, box in boxes:
-        if name not in views:
-            raise ParameterError(f"{label}: view {name!r} did not register; registered: {', '.join(views)}")
-        H, W = views[name].image.shape[:2]
-        if np.ceil(box[2]) > W or np.ceil(box[3]) > H:
-            raise ParameterError(f"{label}: the box {which} {','.join(f'{v:g}' for v in box)} is outside {name} "
-                                 f"({W} x {H} pixels)")
+    boxes = check_card_views(views, card, label)
     parts = {}
     for which, name, box in boxes:
         P, n, share, rgb = card_surface(views[name], box, rc, fn, label, which)
@@ -308,5 +316,5 @@ def white_balance(mode: str, illum, v_sun, normals, used, up, sun_dir, sun_irrad
 
 
 __all__ = ["CLIPPED", "DARK", "EXPOSURE_TOLERANCE", "EXPOSURE_WARNING", "CardCalibration", "Exposures",
-           "WhiteBalance", "calibrate_with_card", "card_surface", "daylight_white_balance", "gray_card",
-           "normalise_exposures", "view_exposures", "view_observations", "white_balance"]
+           "WhiteBalance", "calibrate_with_card", "card_surface", "check_card_views", "daylight_white_balance",
+           "gray_card", "normalise_exposures", "view_exposures", "view_observations", "white_balance"]
