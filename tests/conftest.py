@@ -96,20 +96,6 @@ def pytest_configure(config):
         os.environ["TMPDIR"] = tempfile.tempdir = config._sunlit_tmp
 
 
-#: The slowest modules (a serial run's --durations, 2026-12-24), collected first: the workers of the README's
-#: ``-n 2 --dist loadscope`` take modules in collection order, so these start at once and the short ones
-#: fill in after, and the two workers end about together. Order only; nothing else depends on it.
-SLOW_MODULES = ("tests/pipelines/test_rich_intrinsics.py", "tests/bench/test_multiview_foliage.py",
-                "tests/pipelines/test_rich_intrinsics_real.py", "tests/pipelines/test_dataset.py",
-                "tests/pipelines/test_outdoor.py", "tests/lighting/sun/test_sun_multiview.py")
-
-
-def pytest_collection_modifyitems(session, config, items):
-    rank = {m: i for i, m in enumerate(SLOW_MODULES)}
-    first = {id(it): rank.get(it.nodeid.split("::")[0], len(rank)) for it in items}
-    items[:] = sorted(items, key=lambda it: first[id(it)])          # stable: each module's order kept
-
-
 def pytest_unconfigure(config):
     if getattr(config, "_sunlit_tmp", None):
         tempfile.tempdir = None
