@@ -139,7 +139,7 @@ def test_full_disk_leaves_nothing(tmp_path, box_room):
 def test_outputs_appear_together_or_not_at_all(capsys, floor_scene, tmp_path, monkeypatch):
     """The mask cannot be written (the disk is full): neither OUT.png nor
     OUT.json is left, nor any temporary."""
-    from sunlit.pipelines import insertion_render
+    from sunlit.pipelines.insertion import render as insertion_render
 
     def full(path, mask):
         raise OSError(errno.ENOSPC, "No space left on device")

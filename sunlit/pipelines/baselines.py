@@ -28,7 +28,7 @@ from sunlit.estimation.probe_sun import sun_irradiance
 from sunlit.lighting.decomposition import albedo_for_plane
 from sunlit.lighting.outdoor.shadow_matte import matte_from_sun_shading
 from sunlit.pipelines import insertion as ins
-from sunlit.pipelines import insertion_render as rend
+from sunlit.pipelines.insertion import render as rend
 from sunlit.scene import Sun
 
 

@@ -79,7 +79,7 @@ from sunlit.lighting.sky.perez import ground_sun_sky_ratio, hdr_envmap
 from sunlit.lighting.sun.user_lines import sun_from_shadow_lines
 from sunlit.lighting.sunlight_map import build_sunlight_map
 from sunlit.pipelines import insertion as ins
-from sunlit.pipelines import insertion_render as rend
+from sunlit.pipelines.insertion import render as rend
 from sunlit.scene import Sun
 
 EXTRAS = (("envmap", "envmap.exr"), ("matte", "matte.png"))   # OUT.envmap.exr, OUT.matte.png

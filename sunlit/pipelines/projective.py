@@ -61,7 +61,7 @@ from sunlit.lighting.sun.opening import opening_from_sunlit_patch
 from sunlit.lighting.sun.regions import sunlit_mask
 from sunlit.lighting.sunlight_map import build_sunlight_map, build_sunlight_map_at_receivers, direct_shading
 from sunlit.pipelines import insertion as ins
-from sunlit.pipelines import insertion_render as rend
+from sunlit.pipelines.insertion import render as rend
 from sunlit.scene import ShadowCatcher, Sun
 
 

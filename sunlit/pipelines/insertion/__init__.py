@@ -1,6 +1,6 @@
-"""The steps every insertion method shares before its lights, in the order a method calls them
-(steps 3-6, the scene assembled, rendered, composited and written, are
-:mod:`sunlit.pipelines.insertion_render`):
+"""The steps package every insertion method shares (the one module the pipelines import besides their
+own role folders); here the steps before its lights, in the order a method calls them (steps 3-6, the
+scene assembled, rendered, composited and written, are :mod:`sunlit.pipelines.insertion.render`):
 
 1. ``prepare``            the inputs (photo and scene folder, at most
                           ``--max-size``), the photo-only completion of what

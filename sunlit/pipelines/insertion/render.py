@@ -1,5 +1,5 @@
 """The steps every insertion method shares after choosing its lights, in the order a method calls
-them (steps 1-2, the inputs, the plane, the object and the sun, are :mod:`sunlit.pipelines.insertion`):
+them (steps 1-2, the inputs, the plane, the object and the sun, are this package's ``__init__``):
 
 3. ``insertion_scene``    the one place an insertion :class:`~sunlit.scene.Scene`
                           is assembled: object, proxy plane, envmap, sunlight
