@@ -13,7 +13,8 @@ as named steps over the scene, each calling its role folder's algorithm:
                          else estimated: :mod:`sunlit.geometry.scale`), or outdoors the ground plane and walls from
                          ``--wall-lines`` (:func:`~sunlit.geometry.layout.ground_layout`),
                          or a local ``--depth-model`` (:mod:`sunlit.adapters`);
-3. ``plane_normal_step`` ``--plane-normal`` at the clicked pixel;
+3. ``plane_normal_step`` ``--plane-normal`` at the clicked pixel (outdoors, with the ground
+                         layout, ``ground_up_step`` makes it the ground's normal: the up);
 4. ``intrinsics_step``   albedo, shading and the sun / environment split
                          (:mod:`sunlit.lighting.decomposition`), or a local
                          ``--intrinsics-model``.
@@ -251,8 +252,9 @@ def geometry_step(scene, cal, pixel, photo: PhotoOptions, at_label: str, layout:
         rec = {"layout": {"kind": "ground plane" + (f" + {len(lines)} walls" if lines else ""),
                           "camera_height": h}, "camera_height": h, "camera_height_estimate": scale.to_json()}
         if pixel is not None and labels[pixel[1], pixel[0]] < 0:
-            raise ParameterError(f"{at_label} is above the horizon of the calibrated camera; "
-                                 "pick a ground pixel or give --plane-normal X,Y,Z")
+            raise ParameterError(f"{at_label} is above the horizon of the calibrated camera; pick a ground pixel, "
+                                 "or if it is on the ground the calibration's vertical is wrong: give the "
+                                 "ground's --plane-normal X,Y,Z or the camera (--camera FILE.fspy)")
     else:
         from sunlit.geometry.layout import estimate_layout
         h0 = photo.camera_height if photo.camera_height is not None else CAMERA_HEIGHT_PRIOR[0]
@@ -264,10 +266,34 @@ def geometry_step(scene, cal, pixel, photo: PhotoOptions, at_label: str, layout:
         rec = {"layout": lay.to_json(), "camera_height": scale.height, "camera_height_estimate": scale.to_json()}
         if pixel is not None and labels[pixel[1], pixel[0]] < 0:
             raise ParameterError(f"{at_label} is on no detected surface (an opening or the sky); "
-                                 "pick a floor pixel or give --plane-normal X,Y,Z")
+                                 "pick a floor pixel, or give the geometry with --scene DIR (depth.exr, "
+                                 "normal.exr) or a --depth-model FILE")
     scene.depth = scene.depth if scene.depth is not None else depth
     scene.normal = scene.normal if scene.normal is not None else normal
     return rec, labels
+
+
+def ground_up_step(cal, camera, pixel, plane_normal):
+    """Outdoors (the ground layout) ``--plane-normal`` at ``--at`` is the ground's normal, so it is the world's
+    up: it replaces the calibration's (and with it the horizon and the ground plane) instead of only the
+    clicked pixel's normal, which the ground plane of a wrong vertical would not even reach when the click is
+    above that horizon. The normal is turned to face the camera from the click's ray (the ground is below
+    the camera), the Manhattan frame turned by the least rotation taking the old up to it; a note records
+    how far the calibration's up was. Returns the new calibration (the old one is not changed)."""
+    from scipy.spatial.transform import Rotation
+    n = np.asarray(plane_normal, np.float64)
+    n = n / np.linalg.norm(n)
+    if float(n @ camera.pixel_rays()[pixel[1], pixel[0]]) > 0:
+        n = -n                                         # SPEC: normals face the camera
+    old = np.asarray(cal.up, np.float64)
+    axis = np.cross(old, n)
+    s, c = float(np.linalg.norm(axis)), float(np.clip(old @ n, -1.0, 1.0))
+    angle = float(np.degrees(np.arctan2(s, c)))
+    turn = Rotation.from_rotvec(axis / s * np.arctan2(s, c)).as_matrix() if s > 1e-12 else np.eye(3)
+    R = turn @ cal.rotation
+    R[:, cal.up_axis] = n * np.sign(R[:, cal.up_axis] @ n)
+    note = f"up from --plane-normal, {angle:.1f} deg from the vanishing points' up"
+    return replace(cal, rotation=R, up=n, notes=[*cal.notes, note])
 
 
 def plane_normal_step(scene, pixel, plane_normal, at_label: str) -> dict:
@@ -323,6 +349,8 @@ def complete_scene(scene, pixel, photo: PhotoOptions, at_label: str = "--at", la
         cal = timed("calibrate", camera_step, scene, photo.fov_deg, photo.K_matrix(scene.scale),
                     "give the camera and geometry with --scene DIR (camera.json, depth.exr, normal.exr) "
                     "or a --depth-model FILE", photo.camera)
+        if layout == "ground" and photo.plane_normal is not None and pixel is not None:
+            cal = ground_up_step(cal, scene.camera, pixel, photo.plane_normal)
         rec.update(calibration=cal.to_json(), estimated=["camera"] if need_cam else [],
                    **({"calibration_notes": cal.notes} if cal.notes else {}))
     if need_geo:
@@ -343,4 +371,4 @@ def complete_scene(scene, pixel, photo: PhotoOptions, at_label: str = "--at", la
 
 __all__ = ["SUN_DEG_PER_LOG_FOCAL", "SUN_TOLERANCE_DEG", "calibrated_sun_confidence", "camera_height_step",
            "camera_step", "complete_scene", "focal_spread_confidence", "fspy_calibration", "geometry_step",
-           "intrinsics_step", "needs_estimation", "photo_sun_confidence", "plane_normal_step"]
+           "ground_up_step", "intrinsics_step", "needs_estimation", "photo_sun_confidence", "plane_normal_step"]

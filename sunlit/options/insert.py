@@ -238,7 +238,8 @@ HEIGHT_REFS = Option("height_refs", kind="refs", metavar="FX,FY,TX,TY,M[;...]", 
 PLANE_NORMAL = Option("plane_normal", kind="numbers", count=3, what="X,Y,Z", metavar="X,Y,Z", group="photo",
                       type="tuple | None", check=direction,
                       help="normal of the surface at --at (camera space), instead of normal.exr or the estimated "
-                           "layout (e.g. a table top)")
+                           "layout (e.g. a table top); outdoors on the ground layout it is the ground's normal "
+                           "and so the up and the horizon, instead of the vanishing points'")
 DEPTH_MODEL = Option("depth_model", kind="path", metavar="FILE", group="photo", type="Path | None",
                      help="optional learned depth (and normal) estimator: a local TorchScript file (see "
                           "sunlit.adapters) instead of the classical layout")

@@ -127,13 +127,17 @@ def test_no_lines_says_what_helps(tmp_path, capsys):
     assert not out.exists() and not out.with_suffix(".json").exists()
 
 
-def test_pixel_on_an_opening_suggests_plane_normal(photo, box_room, tmp_path, capsys):
+def test_pixel_on_an_opening_names_what_helps(photo, box_room, tmp_path, capsys):
+    """A click on the window has no depth, so a normal there cannot help (``--plane-normal`` needs a surface
+    at the pixel): the message names the geometry's inputs, and with ``--plane-normal`` it is the same."""
     rows, cols = np.nonzero(box_room.window)
     at = f"{int(np.median(cols))},{int(np.median(rows))}"
     out = tmp_path / "o.png"
-    assert main(["insert", str(photo), "--object", str(BUNNY), "--at", at, "--height", "0.3",
-                 "-o", str(out)]) == 2
-    assert "--plane-normal" in _error_line(capsys)
+    for extra in ([], ["--plane-normal", "0,-1,0"]):
+        assert main(["insert", str(photo), "--object", str(BUNNY), "--at", at, "--height", "0.3",
+                     "-o", str(out), *extra]) == 2
+        line = _error_line(capsys)
+        assert "no detected surface" in line and "--scene DIR" in line and "--plane-normal" not in line
     assert not out.exists()
 
 
@@ -206,3 +210,47 @@ def test_ground_layout_with_a_wall_line():
     assert g.labels[20, 2] == -1                             # beyond the wall's end: sky
     with pytest.raises(ParameterError, match="above the horizon"):
         ground_layout(cam, up, h, wall_lines=[np.array([[10.0, 5.0], [70.0, 5.0]])])
+
+
+def test_plane_normal_outdoors_is_the_ground_and_the_horizon():
+    """Outdoors a wrong vertical (the camera taken as looking up 29 deg, its horizon below the photo) puts a
+    ground click above the horizon; ``--plane-normal`` at the click is the ground's normal, so it replaces the
+    up: the horizon crosses the centre column at ``cy - f tan(p)`` and the click's ground lies at z-depth
+    ``h / (sin(p) + cos(p) (y - cy) / f)`` for the true pitch p, the frame stays a rotation with the given up
+    as its up column."""
+    from types import SimpleNamespace
+
+    from sunlit.errors import ParameterError
+    from sunlit.estimation.photo_only import geometry_step, ground_up_step
+    from sunlit.geometry.camera import Camera, K_from_fov
+    from sunlit.geometry.vanishing import Calibration
+    from sunlit.options import PhotoOptions
+
+    def pitched(deg):                      # up of a camera looking down by deg (no roll), and its frame
+        p = np.radians(deg)
+        up = np.array([0.0, -np.cos(p), -np.sin(p)])
+        fwd = np.array([0.0, -np.sin(p), np.cos(p)])
+        return up, np.stack([np.array([1.0, 0.0, 0.0]), fwd, up], axis=1)
+
+    cam = Camera(K=K_from_fov(160, 120, 60.0), width=160, height=120)
+    f, cy, h = cam.K[0, 0], cam.K[1, 2], 1.6
+    up_wrong, R_wrong = pitched(-29.0)
+    cal = Calibration(camera=cam, rotation=R_wrong, up=up_wrong, up_axis=2, focal_source="--fov", segments=9,
+                      inliers=9, inlier_fraction=1.0)
+    at = (80, 70)
+    with pytest.raises(ParameterError, match="the calibration's vertical is wrong.*--plane-normal"):
+        geometry_step(SimpleNamespace(camera=cam, depth=None, normal=None, scale=1.0), cal, at,
+                      PhotoOptions(camera_height=h), "--at 80,70", "ground")
+    up_true, _ = pitched(8.0)
+    new = ground_up_step(cal, cam, at, -up_true)          # the sign is turned to face the camera
+    assert np.allclose(new.up, up_true, atol=1e-12) and np.array_equal(cal.up, up_wrong)
+    assert np.allclose(new.rotation.T @ new.rotation, np.eye(3), atol=1e-12)
+    assert np.linalg.det(new.rotation) == pytest.approx(1.0) and np.allclose(new.rotation[:, 2], up_true)
+    hz = new.horizon()
+    assert -(hz[0] * cam.K[0, 2] + hz[2]) / hz[1] == pytest.approx(cy - f * np.tan(np.radians(8.0)), abs=1e-6)
+    assert "37.0 deg from the vanishing points' up" in new.notes[-1]
+    scene = SimpleNamespace(camera=cam, depth=None, normal=None, scale=1.0)
+    geometry_step(scene, new, at, PhotoOptions(camera_height=h), "--at 80,70", "ground")
+    p = np.radians(8.0)
+    y = at[1] + 0.5 - cy                                  # the pixel's centre below the principal point
+    assert scene.depth[at[1], at[0]] == pytest.approx(h / (np.sin(p) + np.cos(p) * y / f), rel=1e-4)
