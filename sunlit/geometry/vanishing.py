@@ -64,6 +64,8 @@ INLIER_DEG = 2.0
 REACH_FRACTION = 0.25     # a segment ending this close (x its length) to a candidate point does not vote for it
 MAX_ROLL_DEG = 25.0       # photos are taken roughly upright
 ROLL_SIGMA_DEG = 20.0     # and a frame's score is weighted by exp(-roll^2 / 2 sigma^2)
+PITCH_CENTRE_DEG = -15.0  # which axis is up: photos of a floor or a table look down more often than up
+PITCH_SIGMA_DEG = 25.0
 
 
 @dataclass
@@ -578,10 +580,35 @@ def roll_prior(up, sigma_deg: float = ROLL_SIGMA_DEG) -> float:
     return float(np.exp(-0.5 * (roll_deg(up) / sigma_deg) ** 2))
 
 
+def _towards_top(axis):
+    """The unit axis turned towards the top of the image (-y)."""
+    up = axis * (-np.sign(axis[1]) if axis[1] != 0 else 1.0)
+    return up / np.linalg.norm(up)
+
+
+def pitch_deg(up) -> float:
+    """Camera pitch: the optical axis's angle above the horizon, ``asin(up_z)`` for ``up`` in camera space
+    (negative when the camera looks down)."""
+    u = np.asarray(up, np.float64)
+    return float(np.degrees(np.arcsin(np.clip(u[2] / np.linalg.norm(u), -1.0, 1.0))))
+
+
+def upright_prior(up) -> float:
+    """How likely a frame's up is: :func:`roll_prior` times ``exp(-(pitch - PITCH_CENTRE_DEG)^2 /
+    (2 PITCH_SIGMA_DEG^2))`` with the pitch of :func:`pitch_deg`; in (0, 1]."""
+    return roll_prior(up) * float(np.exp(-0.5 * ((pitch_deg(up) - PITCH_CENTRE_DEG) / PITCH_SIGMA_DEG) ** 2))
+
+
 def _up_from_rotation(R):
-    k = int(np.argmax(np.abs(R[1])))          # most vertical in the image (camera y)
-    up = R[:, k] * (-np.sign(R[1, k]))        # towards the top of the image (-y)
-    return up / np.linalg.norm(up), k
+    """Which of the frame's axes is up, turned towards the image's top: the one :func:`upright_prior`
+    likes best. A camera pitched by 45 deg sees its up and its forward horizontal axis equally vertical in
+    the image, so taking the axis most vertical in the image (as this did) turns every camera looking down
+    more than 45 deg by 90 deg; the pitch's prior is centred below the horizon (photos for inserting objects
+    look down at a floor or a table more often than up), which moves the switch to 60 deg down and 30 deg
+    up."""
+    ups = [(upright_prior(_towards_top(R[:, k])), k) for k in range(3) if abs(R[1, k]) > 1e-9]
+    k = max(ups)[1]
+    return _towards_top(R[:, k]), k
 
 
 def _single_vp_fallback(cands, segs, w, h, K_given, source) -> Calibration:
@@ -745,12 +772,13 @@ def calibrate_segments(segs: Segments, w: int, h: int, K=None, source: str = "va
         boot = (float(np.log(Kb[0, 0])), float(np.std(samples)), flat)
     loose = flat is not None
     fit = {}
+    _, k = _up_from_rotation(Rb)              # the frame's up: refining it does not make another axis up
     for _ in range(2):
         _, axis = score_frame(segs, Kb, Rb)
         fit.clear()
         Kb, Rb = refine_frame(segs, Kb, Rb, axis, fix_focal=K_given is not None or loose, fit=fit)
     total, axis = score_frame(segs, Kb, Rb)
-    up, k = _up_from_rotation(Rb)
+    up = _towards_top(Rb[:, k])
     if K_given is not None:
         focal = given_focal(Kb[0, 0], source=source)
     else:
@@ -761,7 +789,7 @@ def calibrate_segments(segs: Segments, w: int, h: int, K=None, source: str = "va
                 _, axis = score_frame(segs, Kb, Rb)
                 Kb, Rb = refine_frame(segs, Kb, Rb, axis, fix_focal=True)
             total, axis = score_frame(segs, Kb, Rb)
-            up, k = _up_from_rotation(Rb)
+            up = _towards_top(Rb[:, k])
         if focal.evidence == "weak":
             notes.append(f"the focal length is weakly determined: {focal.reason} (give --fov if you know it)")
     return Calibration(camera=Camera(K=Kb, width=w, height=h), rotation=Rb, up=up, up_axis=k,
