@@ -12,9 +12,12 @@ step, made automatic), as named steps:
                          frame's three vanishing points
 5. ``refine_frame``      robust least squares (soft-L1) over rotation and log f
                          on the assigned segments
-6. ``calibrate``         all of it; the axis nearest the image's vertical is
-                         "up" (pointing to the top of the image), the floor
-                         normal; the horizon is ``K^-T up``.
+6. ``calibrate``         all of it; "up" (pointing to the top of the image),
+                         the floor normal, is the frame's axis whose roll and
+                         pitch the prior likes best (``upright_prior``: the
+                         pitch about 15 deg down, sigma 25 deg; the roll's
+                         below), kept through the refinement; the horizon is
+                         ``K^-T up``.
 
 Choices the papers leave open: the principal point is the image centre and
 pixels are square (both true of phone and DSLR JPEGs after the usual
@@ -822,4 +825,5 @@ def _focal_from_fit(K, fit, boot, w, h, segs, axis, up_axis) -> FocalEstimate:
 
 
 __all__ = ["Calibration", "Segments", "calibrate", "calibrate_segments", "detect_segments", "frame_vps",
-           "manhattan_hypotheses", "refine_frame", "score_frame", "vp_candidates", "vp_residual_deg"]
+           "manhattan_hypotheses", "pitch_deg", "refine_frame", "score_frame", "upright_prior", "vp_candidates",
+           "vp_residual_deg"]

@@ -56,6 +56,20 @@ def test_exact_segments_give_the_focal_length_and_up(fov, pitch, yaw, roll):
         assert min(angular_error_deg(vp, t) for t in np.vstack([true_vps, -true_vps])) < 0.5
 
 
+@pytest.mark.parametrize("pitch", [-58, -50, -46, 20, 28])
+@pytest.mark.parametrize("known_focal", [True, False])
+def test_up_beyond_45_degrees_of_pitch(pitch, known_focal):
+    """A camera pitched past 45 deg sees its forward horizontal axis more vertical in the image than its up;
+    the up is still the frame's up axis from 60 deg down to 30 deg up (the pitch's prior), within 0.2 deg
+    on exact segments, with the focal length known or found."""
+    w, h = 640, 480
+    K = K_from_fov(w, h, 60)
+    R = _frame(pitch, 15, 2)
+    cal = calibrate_segments(_box_segments(K, R, np.random.default_rng(3)), w, h, K=K if known_focal else None)
+    assert angular_error_deg(cal.up, R[:, 2]) < 0.2
+    assert abs(cal.rotation[:, cal.up_axis] @ cal.up) == pytest.approx(1.0)     # the up column, either sign
+
+
 def test_known_focal_length_is_kept():
     w, h = 640, 480
     K = K_from_fov(w, h, 60)
