@@ -10,10 +10,14 @@
    box, :func:`radiance_box`) their ray meets (indoors, with a normal map);
    ``fill_unseen`` the mean radiance of the seen ones (outdoors); then the
    map is smoothed by a 1-pixel Gaussian.
-3. ``calibrate_to_shadow``  the map is scaled per channel so that its shading
-   on the proxy plane (Eq. 2) equals the median shading of the shadowed plane
-   pixels nearest the insertion point - the one place where the photo shows
-   the environment term alone. Scale factors are kept within [1/20, 20].
+3. ``calibrate_unseen_to_shadow`` the map is scaled per channel so that its
+   shading on the proxy plane (Eq. 2) equals the median shading of the
+   shadowed plane pixels nearest the insertion point - the one place where
+   the photo shows the environment term alone. With the photo's own shading
+   (``intrinsics`` mode) only the directions the photo does not show are
+   scaled: the seen ones already hold the radiance the camera measured
+   (``calibrate_to_shadow``, the whole map, with an estimated shading).
+   Scale factors are kept within [1/20, 20].
 
 The direct sun is not in the map: it is the sunlight map's job (§3.2).
 Resolution 64 x 32 (the shading it feeds is low-frequency; the object's
@@ -265,9 +269,10 @@ def window_in_room(box: RadianceBox, sun_dir, wall_inward, patch_points, up, rad
     return box
 
 
-def fill_unseen_from_room(env, seen, box: RadianceBox, point):
+def fill_unseen_from_room(env, seen, box: RadianceBox, point, blur: bool = True):
     """Unseen directions take the radiance of the :class:`RadianceBox` face their ray from ``point`` meets
-    first, then the map is smoothed by a 1-pixel Gaussian (as :func:`fill_unseen`).
+    first, then the map is smoothed by a 1-pixel Gaussian (as :func:`fill_unseen`; ``blur`` False: not,
+    for :func:`calibrate_unseen_to_shadow`, which blurs the seen and unseen parts itself).
 
     Returns
     -------
@@ -291,7 +296,82 @@ def fill_unseen_from_room(env, seen, box: RadianceBox, point):
         inside = (face == f) & np.isfinite(t[:, f]) & (np.abs(rel @ along) <= hu) & (np.abs(rel @ up) <= hz)
         rad = np.where(inside[:, None], sky[None], rad)
     filled[unseen] = rad[unseen].astype(np.float32)
+    if not blur:
+        return filled.reshape(h, w, 3)
     return cv2.GaussianBlur(filled.reshape(h, w, 3), (0, 0), 1.0, borderType=cv2.BORDER_REFLECT)
+
+
+def split_seen(filled, seen):
+    """The filled map (not yet smoothed) as the sum of its seen and unseen parts, each smoothed by the
+    fill's 1-pixel Gaussian: ``blur(filled * seen)`` and ``blur(filled * ~seen)``. The blur is linear, so
+    ``seen_part + f * unseen_part`` is the map whose unseen directions were scaled by ``f`` before the
+    smoothing, and with ``f`` = 1 the map :func:`fill_unseen_from_room` returns.
+
+    Returns
+    -------
+    seen_part, unseen_part : (h, w, 3) float32
+    """
+    m = np.asarray(seen, bool)[..., None]
+    f = np.asarray(filled, np.float32)
+    blur = lambda x: cv2.GaussianBlur(x, (0, 0), 1.0, borderType=cv2.BORDER_REFLECT)
+    return blur(np.where(m, f, 0.0).astype(np.float32)), blur(np.where(m, 0.0, f).astype(np.float32))
+
+
+def calibrate_unseen_to_shadow(filled, seen, plane_normal, target, min_unseen: float = 0.05):
+    """Scale only the directions the photo does not show, per channel, so the map's plane shading
+    (Eq. 2) equals ``target``: ``S_seen + f S_unseen = target``, ``f = (target - S_seen) / S_unseen``.
+
+    Why. Eq. 2 integrates the environment's radiance over the plane's hemisphere. Where a ray from the
+    insertion point meets a surface (or leaves through an opening) the photo shows, the map holds that
+    surface's radiance as the camera measured it - the same linear pixel values the shading and the
+    sunlight map are in (Eq. 1), so those directions are not unknown. What the photo does not give is the
+    room behind the camera and above the frame (the ceiling, the window the sun came through, lamps):
+    their radiance is a prior (the box's faces take the seen walls' median, the window a sky prior), and
+    the shadowed plane's shading is the measurement that fixes its level. Scaling the whole map instead
+    multiplies the seen floor and walls by the factor the unseen ceiling needs; on the development rooms
+    that factor is 1.3-3.3 (the plane sees mostly the unseen upper hemisphere: the seen directions give
+    1-14% of its true environment shading), so the object's sides and underside, which face the seen
+    floor and walls, got 1.5-1.9 x their true irradiance.
+
+    When the seen part alone reaches the target in some channel (``target - S_seen`` below
+    ``min_unseen`` x target: the shadowed pixels see less of the room than the insertion point, or the
+    shading is not in the photo's units), there is nothing left to give the unseen part and the
+    whole map is scaled as :func:`calibrate_to_shadow` does.
+
+    Parameters
+    ----------
+    filled : (h, w, 3) array
+        The filled map before its smoothing (:func:`fill_unseen_from_room` with ``blur`` False).
+    seen : (h, w) bool array
+        The directions :func:`reproject_photo` saw.
+    plane_normal : (3,) array
+    target : (3,) array, SPEC radiance units
+    min_unseen : float
+
+    Returns
+    -------
+    env : (h, w, 3) float32
+        Smoothed by the fill's 1-pixel Gaussian.
+    factors : (3,) float64
+        The unseen part's factors (or the whole map's), clipped to [1/20, 20].
+    part : str
+        ``"unseen directions"`` or ``"whole map"``.
+
+    References
+    ----------
+    Projective-shading paper, Eq. 2 (``S_env``) and §3.1.1 (``E_o``).
+    """
+    seen_part, unseen_part = split_seen(filled, seen)
+    n = np.asarray(plane_normal, np.float64)[None]
+    s_seen = shading_from_envmap(seen_part, n)[0].astype(np.float64)
+    s_unseen = shading_from_envmap(unseen_part, n)[0].astype(np.float64)
+    t = np.asarray(target, np.float64)
+    rest = t - s_seen
+    if not seen.any() or np.any(rest < min_unseen * t) or np.any(s_unseen <= 1e-9):
+        out, f = calibrate_to_shadow(seen_part + unseen_part, plane_normal, target)
+        return out, f, "whole map"
+    f = np.clip(rest / s_unseen, 1 / 20, 20)
+    return (seen_part + unseen_part * f.astype(np.float32)).astype(np.float32), f, "unseen directions"
 
 
 def otsu_threshold(values, bins: int = 128) -> float:
@@ -384,8 +464,9 @@ def calibrate_to_shadow(env, plane_normal, target, per_channel: bool = True):
 
 
 def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, shadow=None, at=None,
-                      width: int = 64, per_channel: bool = True, normal=None, opening=None):
-    """Steps 1-3; returns ``(envmap, info)``. ``per_channel`` False scales by
+                      width: int = 64, per_channel: bool = True, normal=None, opening=None,
+                      seen_absolute: bool = True):
+    """Steps 1-3; returns ``(envmap, info)``. ``per_channel`` False scales the whole map by
     one factor (for an estimated, grey shading).
 
     Parameters
@@ -418,6 +499,11 @@ def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, s
         None the wall the sunlit patch's rays meet, :func:`window_in_room`): its directions see the
         sky (:func:`window_in_room`), of the photo's median radiance where rays escape through an
         opening in view, else :data:`SKY_PER_SUN_IRRADIANCE` x the sun's irradiance.
+    seen_absolute : bool
+        The photo's radiance and ``shading`` are in the same linear units (the photo's own shading):
+        with the room box's fill (``normal`` given) the calibration scales only the unseen directions
+        (:func:`calibrate_unseen_to_shadow`); else (or with ``per_channel`` False, or the seen mean's
+        fill) the whole map (:func:`calibrate_to_shadow`).
 
     Returns
     -------
@@ -425,7 +511,8 @@ def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, s
         Equirectangular radiance, SPEC axes; no direct sun.
     info : dict
         ``seen_fraction``, ``resolution`` ``[width, height]``; when calibrated, ``calibration`` (the
-        factors) and ``shading_env_o_target``.
+        factors), ``calibration_of`` (``"unseen directions"`` or ``"whole map"``) and
+        ``shading_env_o_target``.
 
     References
     ----------
@@ -449,18 +536,26 @@ def envmap_from_photo(camera, depth, image, point, plane_normal, shading=None, s
             if box.window is not None:
                 info["window_out_of_view"] = {"radiance": np.asarray(sky).tolist(), "radiance_source": src,
                                               "half_extents_m": list(box.window[2])}
-        env = fill_unseen_from_room(env, seen, box, point)
+        env = fill_unseen_from_room(env, seen, box, point, blur=False)
         info["unseen_fill"] = "room box"
         info["room_faces_seen"] = [n for n, f in zip(box.names, box.seen) if f]
+        filled = env
+        seen_part, unseen_part = split_seen(filled, seen)
+        env = seen_part + unseen_part                # smoothed as fill_unseen_from_room does
     else:
         env = fill_unseen(env, seen)
         info["unseen_fill"] = "seen mean"
+        filled = None
     target = None
     if shading is not None and shadow is not None and at is not None:
         target = median_near(shading, shadow, at)
     if target is not None and luminance(env).max() > 0:
-        env, f = calibrate_to_shadow(env, plane_normal, target, per_channel=per_channel)
+        if per_channel and seen_absolute and filled is not None:
+            env, f, part = calibrate_unseen_to_shadow(filled, seen, plane_normal, target)
+        else:
+            (env, f), part = calibrate_to_shadow(env, plane_normal, target, per_channel=per_channel), "whole map"
         info["calibration"] = np.asarray(f).tolist()
+        info["calibration_of"] = part
         info["shading_env_o_target"] = np.asarray(target).tolist()
     return env, info
 
