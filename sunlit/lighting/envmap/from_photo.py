@@ -330,7 +330,7 @@ def calibrate_unseen_to_shadow(filled, seen, plane_normal, target, min_unseen: f
     the shadowed plane's shading is the measurement that fixes its level. Scaling the whole map instead
     multiplies the seen floor and walls by the factor the unseen ceiling needs; on the development rooms
     that factor is 1.3-3.3 (the plane sees mostly the unseen upper hemisphere: the seen directions give
-    1-14% of its true environment shading, while they match the true envmap's radiance within 10%),
+    1-14% of its true environment shading, while they hold 0.85-1.08 x the true envmap's radiance),
     so the median normal of a sphere at the object got 1.3-1.9 x the true map's irradiance (dev cases
     0, 4, 7, 15; 0.87-1.01 x with the unseen part alone scaled).
 
