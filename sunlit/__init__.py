@@ -571,10 +571,12 @@ def make_benchmark(out, *, progress: bool = False, **options) -> dict:
     if req.kind == "real":
         from sunlit.bench.real import make_real_benchmark
         return _with_run(req, make_real_benchmark(req.out, req.photos))
-    from sunlit.bench.make import make_benchmark as run
-    return _with_run(req, run(req.out, req.cases, seed=req.seed, kind=req.kind, res=req.res, samples=req.samples,
-                              meshes_dir=req.meshes, progress=progress, probe_sun=req.probe_sun,
-                              profile=req.profile, views=req.views))
+    from sunlit.bench.make import make_benchmark as make
+    record = _run(req)                          # the summary's and each new case.json's
+    summary = make(req.out, req.cases, seed=req.seed, kind=req.kind, res=req.res, samples=req.samples,
+                   meshes_dir=req.meshes, progress=progress, probe_sun=req.probe_sun, profile=req.profile,
+                   views=req.views, run=record)
+    return {**summary, "run": record}
 
 
 @_with_options(_options.BENCH_RUN, skip=("dir",))

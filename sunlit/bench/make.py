@@ -204,15 +204,16 @@ def draw_case(index: int, seed: int, kind: str, res: int, samples: int, objects:
 
 
 def make_case(case_dir: Path, index: int, seed: int, kind: str, res: int, samples: int, objects: dict,
-              probe_sun: bool = False, profile: str = "dev"):
-    """Render case ``index`` into ``case_dir`` (complete or not at all: :func:`write_complete`).
+              probe_sun: bool = False, profile: str = "dev", run: dict | None = None):
+    """Render case ``index`` into ``case_dir`` (complete or not at all: :func:`write_complete`); ``run``: the
+    record of the run making it (:func:`sunlit.io.run_record.run_record`), kept in its case.json.
     Returns its identity checks."""
     return write_complete(case_dir, lambda tmp: _write_case(tmp, index, seed, kind, res, samples, objects,
-                                                            probe_sun, profile))
+                                                            probe_sun, profile, run))
 
 
 def _write_case(tmp: Path, index: int, seed: int, kind: str, res: int, samples: int, objects: dict,
-                probe_sun: bool = False, profile: str = "dev") -> dict:
+                probe_sun: bool = False, profile: str = "dev", run: dict | None = None) -> dict:
     from sunlit.bench.synthetic import probe_sun_disk, render_insertion_ground_truth, render_scene_folder
     width, height = res, res * 3 // 4
     drawn = draw_case(index, seed, kind, res, samples, objects, profile)
@@ -264,15 +265,15 @@ def _write_case(tmp: Path, index: int, seed: int, kind: str, res: int, samples: 
                 if spec.sky_model == "perez" else dict(wild) if wild is not None
                 else {"model": "gradient", "color": list(spec.sky_color)}),
         "camera_response": None if response is None else {**response, "exposure": exposure},
-        "probe_sun": probe})
+        "probe_sun": probe, **({"run": run} if run is not None else {})})
     return checks
 
 
 def make_benchmark(out, cases: int, seed: int = 0, kind: str = "indoor", res: int = 512,
                    samples: int = 32, meshes_dir=None, progress: bool = True, probe_sun: bool = False,
-                   profile: str = "dev", views: int = 12) -> dict:
+                   profile: str = "dev", views: int = 12, run: dict | None = None) -> dict:
     """``cases`` cases of ``kind`` in ``out`` (the module docstring); ``views``: a multiview case's
-    photos; ``probe_sun``: each envmap
+    photos; ``run``: the run's record, kept in each case.json it makes; ``probe_sun``: each envmap
     shows the sun's disk (indoor and outdoor kinds); ``profile`` ``"wide"``: the test profile of
     :mod:`sunlit.bench.wide` (indoor and outdoor kinds). Returns the summary."""
     out = Path(out)
@@ -302,20 +303,20 @@ def make_benchmark(out, cases: int, seed: int = 0, kind: str = "indoor", res: in
         raise ParameterError(f"{out}: exists and is not a folder")
     with kept_once_a_case_is_made(out, out / "objects") as case_made:   # nothing made: nothing left
         return _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress, case_made, probe_sun,
-                         profile, views)
+                         profile, views, run)
 
 
 def _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress, case_made,
-              probe_sun=False, profile="dev", views=12) -> dict:
+              probe_sun=False, profile="dev", views=12, run=None) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     from tqdm import tqdm
     if kind == "multiview":
-        return _make_multiview(out, cases, seed, res, samples, progress, case_made, views, profile)
+        return _make_multiview(out, cases, seed, res, samples, progress, case_made, views, profile, run)
     objects = prepare_objects(out, meshes_dir)
     failed_checks = []
 
     def one(i, case_dir):
-        checks = make_case(case_dir, i, seed, kind, res, samples, objects, probe_sun, profile)
+        checks = make_case(case_dir, i, seed, kind, res, samples, objects, probe_sun, profile, run)
         if not (checks["I_eq_AS_ok"] and checks["shading_split_ok"]):
             failed_checks.append(case_dir.name)
             log.warning("%s fails an identity check: %s", case_dir.name, json.dumps(checks))
@@ -325,7 +326,7 @@ def _make_all(out, cases, seed, kind, res, samples, meshes_dir, progress, case_m
 
 
 def _make_multiview(out, cases, seed, res, samples, progress, case_made, views: int = 12,
-                    profile: str = "dev") -> dict:
+                    profile: str = "dev", run: dict | None = None) -> dict:
     """``--kind multiview`` (:mod:`sunlit.bench.multiview`): ``views`` photos per case and their layers;
     ``profile`` "foliage": with the casters the proxy lacks (:mod:`sunlit.bench.casters`)."""
     from tqdm import tqdm
@@ -336,7 +337,8 @@ def _make_multiview(out, cases, seed, res, samples, progress, case_made, views: 
     def one(i, case_dir):
         bar = tqdm(total=views, desc=f"bench make {case_dir.name}", unit="view", disable=not progress)
         try:
-            checks = make_multiview_case(case_dir, i, seed, res, samples, views, progress=bar.update, profile=profile)
+            checks = make_multiview_case(case_dir, i, seed, res, samples, views, progress=bar.update, profile=profile,
+                                         run=run)
         finally:
             bar.close()
         if not checks["indirect_ok"]:

@@ -139,11 +139,12 @@ def foliage_courtyard(rng, width, height, samples, views):
 
 
 def make_multiview_case(case_dir: Path, index: int, seed: int, res: int, samples: int, views: int = 12,
-                        progress=None, profile: str = "dev") -> dict:
+                        progress=None, profile: str = "dev", run: dict | None = None) -> dict:
     """Render one multi-view case into ``case_dir`` (complete or not at all: :func:`write_complete`);
-    ``profile`` "foliage": :func:`foliage_courtyard`. Returns its checks."""
+    ``profile`` "foliage": :func:`foliage_courtyard`; ``run``: the record of the run making it, kept in its
+    case.json. Returns its checks."""
     return write_complete(case_dir, lambda tmp: _write_multiview_case(tmp, index, seed, res, samples, views,
-                                                                      progress, profile))
+                                                                      progress, profile, run))
 
 
 def _room_points(sf, vs) -> np.ndarray:
@@ -154,7 +155,7 @@ def _room_points(sf, vs) -> np.ndarray:
 
 
 def _write_multiview_case(tmp: Path, index: int, seed: int, res: int, samples: int, views: int,
-                          progress, profile: str = "dev") -> dict:
+                          progress, profile: str = "dev", run: dict | None = None) -> dict:
     rng = np.random.default_rng([seed, index, 13])
     width, height = res, res * 3 // 4
     proxy = extra = None
@@ -214,7 +215,7 @@ def _write_multiview_case(tmp: Path, index: int, seed: int, res: int, samples: i
         "sky": {"model": "perez", "turbidity": spec.sky_turbidity, "zenith_radiance": list(spec.sky_zenith)},
         "probe": {"file": "probe.exr", "frame": "camera space of view_00",
                   "position_world": list(np.asarray(spec.insert_point) + [0, 0, spec.envmap_height])},
-        "checks": checks})
+        "checks": checks, **({"run": run} if run is not None else {})})
     return checks
 
 

@@ -1,7 +1,7 @@
 """The record of a run that reproduces it: the ``run`` object every JSON record carries.
 
 Every record sunlit writes or prints (``OUT.json`` of an insertion, a layers
-folder's ``record.json``, ``lights.json``, ``dataset.json``, the JSON of
+folder's ``record.json``, ``lights.json``, ``dataset.json``, a benchmark case's ``case.json``, the JSON of
 ``sunlit sun`` / ``calibrate`` / ``decompose``, the benchmarks' results) holds
 ``"run"`` (docs/SPEC.md, "The run record")::
 

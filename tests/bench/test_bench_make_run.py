@@ -18,9 +18,27 @@ from sunlit.io.images import read_exr, read_image
 @pytest.fixture(scope="module")
 def tiny_bench(tmp_path_factory):
     root = tmp_path_factory.mktemp("bench")
-    summary = make_benchmark(root, cases=2, seed=3, res=64, samples=4, progress=False)
-    assert summary["made"] == 2 and summary["identity_check_failures"] == []
+    argv = ["bench", "make", str(root), "--cases", "2", "--seed", "3", "--res", "64", "--samples", "4", "-q"]
+    assert main(argv) == 0
+    for case in sorted(root.glob("case_*")):              # no identity-check failure
+        checks = json.loads((case / "case.json").read_text())["checks"]
+        assert checks["I_eq_AS_ok"] and checks["shading_split_ok"]
     return root
+
+
+def test_each_case_records_the_run_that_made_it(tiny_bench, capsys):
+    """case.json holds the run record of the `bench make` that made the case (the summary's), its command
+    line the one run, parsed back to the same options."""
+    for case in sorted(tiny_bench.glob("case_*")):
+        rec = json.loads((case / "case.json").read_text())
+        run = rec["run"]
+        assert run["called_as"] == "command line" and run["command_line"][1:4] == ["bench", "make", str(tiny_bench)]
+        assert run["options"]["cases"] == 2 and run["options"]["seed"] == 3 and run["options"]["res"] == 64
+        assert rec["seed"] == run["options"]["seed"] and rec["samples"] == run["options"]["samples"]
+    # a second run keeps the cases made, and their records with them
+    before = (tiny_bench / "case_000" / "case.json").read_bytes()
+    summary = make_benchmark(tiny_bench, cases=2, seed=3, res=64, samples=4, progress=False)
+    assert summary["kept"] == 2 and (tiny_bench / "case_000" / "case.json").read_bytes() == before
 
 
 def test_cases_hold_spec_identities(tiny_bench):
