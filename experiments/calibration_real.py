@@ -5,7 +5,8 @@ length; the world's up is the normal of the ground: the plane RANSAC finds among
 normal is within 30 deg of the cameras' mean up (photographers hold cameras roughly upright), oriented
 towards the cameras. Each photo is calibrated alone (`sunlit.geometry.vanishing.calibrate`, the EXIF focal
 length as `sunlit calibrate` takes it, or the lines' own with ``--no-exif``); printed per view: the up's
-error in degrees, the pitch and roll of both, the focal length's ratio to COLMAP's.
+error in degrees, the pitch and roll of both, the focal length's ratio to COLMAP's. Fills docs/benchmarks.md,
+"Which axis is up: cameras looking down past 45°".
 
     python experiments/calibration_real.py PHOTOS --colmap SPARSE [--no-exif] [--json out.json]
 """

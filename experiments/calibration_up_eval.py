@@ -5,7 +5,8 @@ case.json's ``up_cam`` (the generator's).
 
 ``--known-focal``: the case's camera.json K given (as `geometry`-like runs with EXIF have it); otherwise the
 focal length from the lines, as in image mode. Prints each case's up error, pitch and the true pitch, and the
-median / mean / share within 3 and 10 deg.
+median / mean / share within 3 and 10 deg. Fills docs/benchmarks.md, "Which axis is up: cameras looking down
+past 45°".
 """
 from __future__ import annotations
 
