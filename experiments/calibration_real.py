@@ -53,7 +53,7 @@ def main(argv=None) -> int:
     from sunlit.geometry.directions import angular_error_deg
     from sunlit.geometry.vanishing import calibrate, roll_deg
     from sunlit.io.images import exif_fov_deg, read_ldr
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("photos", type=Path)
     ap.add_argument("--colmap", type=Path, required=True, help="a COLMAP sparse model of the photos")
     ap.add_argument("--no-exif", action="store_true", help="the focal length from the lines, not EXIF")

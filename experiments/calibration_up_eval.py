@@ -22,7 +22,7 @@ def main(argv=None) -> int:
     from sunlit.geometry.directions import angular_error_deg
     from sunlit.geometry.vanishing import calibrate, pitch_deg
     from sunlit.io.images import read_image
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("bench", type=Path, nargs="+")
     ap.add_argument("--known-focal", action="store_true")
     a = ap.parse_args(argv)
