@@ -137,9 +137,11 @@ def run_here(data: Path, colmap: Path, views, cache: Path | None):
     return st, I_pts
 
 
-def relayer(st, I_pts, views, refine: bool, casters: bool, layers: bool = True):
+def relayer(st, I_pts, views, refine: bool, casters: bool, layers: bool = True, paper_layers: bool = False):
     """§6 (``refine``) and §7 on ``views`` from the §5 state: with ``casters`` False every point's ``v_init``
-    is 1, as if the proxy cast no shadow (every caster missing from it, as an unreconstructed tree is)."""
+    is 1, as if the proxy cast no shadow (every caster missing from it, as an unreconstructed tree is).
+    ``paper_layers``: §7.1's propagation of S_total and §7.2's separation (the pipeline's layers before
+    the visibility was carried to the pixels, ``layers_for_view`` without ``v_pts``)."""
     import dataclasses
 
     from sunlit.pipelines.rich_intrinsics import layers_for_view, visibility_step
@@ -152,7 +154,8 @@ def relayer(st, I_pts, views, refine: bool, casters: bool, layers: bool = True):
     st2 = dataclasses.replace(st, illum=il, visibility=sv, results={})
     for n in views if layers else ():
         view = st.rec.views[st.rec.view(n)]
-        layers, _ = layers_for_view(view, st.rec, S_pts, sun_pts, il.sky, il.indirect, used)
+        extra = {} if paper_layers else {"v_pts": v, "sun_hat_pts": il.sun_hat}
+        layers, _ = layers_for_view(view, st.rec, S_pts, sun_pts, il.sky, il.indirect, used, **extra)
         layers["photo"] = view.image
         st2.results[n] = (view, layers, None, None, None)
     return st2
@@ -197,6 +200,8 @@ def main(argv=None):
                     help="with --colmap: also the layers as if the proxy cast no shadow (v_init = 1)")
     ap.add_argument("--cache", type=Path, help="with --colmap: the state after §5 pickled here / read from here")
     ap.add_argument("--points-only", action="store_true", help="with --colmap: only the points' numbers (no §7)")
+    ap.add_argument("--paper-layers", action="store_true",
+                    help="with --colmap: §7.1-§7.2 as the paper writes them (not §6's visibility at the pixels)")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args(argv)
     patches = read_patches(a.data)
@@ -213,7 +218,8 @@ def main(argv=None):
         st, I_pts = run_here(a.data, a.colmap, views, a.cache)
         conds = [("proxy casters", True)] + ([("no casters", False)] if a.no_casters else [])
         for label, casters in conds:
-            s_ = relayer(st, I_pts, views, a.visibility == "meanshift", casters, layers=not a.points_only)
+            s_ = relayer(st, I_pts, views, a.visibility == "meanshift", casters, layers=not a.points_only,
+                         paper_layers=a.paper_layers)
             for p in patches:
                 if a.points_only:
                     r = {"view": p["view"], "caster": p.get("caster", "")}

@@ -208,7 +208,8 @@ def run_method(req: IntrinsicsRequest, env_cam, stage=lambda name: None) -> Meth
     planes = dominant_planes(rec.points[keep])
     for n in chosen:
         view = rec.views[rec.view(n)]
-        layers, n_px = layers_for_view(view, rec, S_pts, sun_pts, illum.sky, illum.indirect, used, normals=normals)
+        layers, n_px = layers_for_view(view, rec, S_pts, sun_pts, illum.sky, illum.indirect, used, normals=normals,
+                                       v_pts=v_sun, sun_hat_pts=illum.sun_hat)
         layers["photo"] = view.image
         depth, nrm = proxy_depth_normal(view, V, F, vn, planes)
         results[n] = (view, layers, depth, nrm, n_px)

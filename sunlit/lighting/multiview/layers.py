@@ -10,7 +10,7 @@ MAX_SOLVE_PIXELS = 300_000          # §7's sparse solves at most this size (lay
 
 
 def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve_pixels: int = MAX_SOLVE_PIXELS,
-                    normals=None):
+                    normals=None, v_pts=None, sun_hat_pts=None):
     """§7 on one view: the propagated S_total and its three components, and the reflectance.
 
     Views over ``max_solve_pixels`` are solved on the view resized to that many pixels (the camera
@@ -21,7 +21,13 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
     view's time (docs/history.md, "Speed at full resolution"); 300k pixels rather than 500k is 1.9x
     faster at 3.2 MP and scores the same against the truth (docs/benchmarks.md, "Multi-view rich
     intrinsics at 3.2 MP"); the benchmark's 400 x 300 views and the real set's 640 x 427 are solved at
-    full size. ``normals`` (the points', world) turn on §7.2's shadow-boundary inpainting."""
+    full size. ``normals`` (the points', world) turn on §7.2's shadow-boundary inpainting.
+
+    ``v_pts`` (§6's visibility) with ``sun_hat_pts`` (§5's unshadowed sun), the points' (N,) and (N, 3):
+    the layers from the visibility propagated over the photo and the smooth lights spread without it
+    (:func:`sunlit.lighting.multiview.visibility.lights_at_pixels`, whose docstring says why it departs from
+    §7.1-§7.2), then §7.2's inpainting; without them §7.1's propagation of ``S_total`` and §7.2's
+    separation, as the paper writes them."""
     import cv2
 
     from sunlit.lighting.multiview.propagation import (
@@ -40,9 +46,19 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
         cam = view.camera.scaled(f)
         small = cv2.resize(np.asarray(img, np.float32), (cam.width, cam.height), interpolation=cv2.INTER_AREA)
     idx, which = constraint_pixels(cam, view.world_to_camera, rec.points, vis)
-    S = propagate_illumination(small, idx, S_pts[which])
-    S, S_sun, S_sky, S_ind = light_layers(small, S, idx, sun_pts[which], sky_pts[which], ind_pts[which],
-                                          None if normals is None else normals[which])       # §7.2
+    if v_pts is not None and sun_hat_pts is not None:
+        from sunlit.lighting.multiview.separation import inpaint_shadow_boundaries, propagate_normals
+        from sunlit.lighting.multiview.visibility import lights_at_pixels
+        S_sun, S_sky, S_ind = lights_at_pixels(small, idx, np.asarray(v_pts)[which], np.asarray(sun_hat_pts)[which],
+                                               sky_pts[which], ind_pts[which])
+        S = np.clip(S_sun + S_sky + S_ind, 1e-6, None)
+        if normals is not None:
+            S, S_sun, S_sky, S_ind, _ = inpaint_shadow_boundaries(small, S, S_sun, S_sky, S_ind,
+                                                                   propagate_normals(small, idx, normals[which]))
+    else:
+        S = propagate_illumination(small, idx, S_pts[which])                                            # §7.1
+        S, S_sun, S_sky, S_ind = light_layers(small, S, idx, sun_pts[which], sky_pts[which], ind_pts[which],
+                                              None if normals is None else normals[which])           # §7.2
     if f < 1.0:     # the shares per channel, so the lights keep §7.2's colours at full size
         a = S_sun / np.maximum(S, 1e-9)
         diff = S_sky + S_ind

@@ -266,4 +266,59 @@ def sun_visibility(I, sun_hat, sky, indirect, normals, v_init, usable=None, min_
     return SunVisibility(np.clip(v_out, 0, 1), used, group, cluster, iters, ncl)
 
 
-__all__ = ["SunVisibility", "candidate_curves", "mean_shift", "optimise", "sun_visibility", "to_lab"]
+#: the membrane's weight against the points (w = 1) when the unshadowed sun, the sky and the indirect light
+#: are spread over the pixels (:func:`lights_at_pixels`): a smoothing length of about sqrt(30 / 0.2) = 12 px
+#: where a fifth of the pixels hold points (the benchmark's views); measured at 1, 30 and 100 on the
+#: foliage case (docs/benchmarks.md, "§6's visibility at the pixels")
+SMOOTH_LIGHT = 30.0
+
+
+def pixel_visibility(image, idx, v, epsilon: float = 1e-4) -> np.ndarray:
+    """§6's sun visibility at every pixel (H, W) in [0, 1]: the points' ``v`` (K,) at flat pixel indices
+    ``idx`` propagated over the photo ``image`` (H, W, 3) by its matting Laplacian (w = 1, as §7.1's
+    constraints). The visibility is the one quantity of the lights with the photo's edges (the shadows'),
+    and it is nearly constant elsewhere: where all the points of a region are lit, ``v = 1`` is in the
+    Laplacian's null space and comes back exactly, whatever the region's texture."""
+    from sunlit.lighting.multiview.propagation import constrained_solve, matting_laplacian
+    H, W = image.shape[:2]
+    x = constrained_solve(matting_laplacian(image, epsilon), idx, np.asarray(v, np.float64)[:, None], 1.0, H * W)
+    return np.clip(x[:, 0], 0, 1).reshape(H, W)
+
+
+def smooth_at_pixels(idx, values, H: int, W: int, lam: float = SMOOTH_LIGHT) -> np.ndarray:
+    """The points' ``values`` (K, C) spread over an H x W view as a membrane: ``argmin lam |grad x|^2 + sum_p
+    (x_p - v_p)^2`` (forward differences; several points on a pixel: their mean). No image guide: it
+    keeps the photo's texture out and averages the points' noise (their normals' scatter)."""
+    from sunlit.lighting.multiview.propagation import constrained_solve
+    from sunlit.lighting.multiview.separation import _gradient_operator
+    return constrained_solve(lam * _gradient_operator(H, W), idx, np.asarray(values, np.float64), 1.0,
+                             H * W).reshape(H, W, -1)
+
+
+def lights_at_pixels(image, idx, v, sun_hat, sky, ind, lam: float = SMOOTH_LIGHT):
+    """The sun, sky and indirect layers (H, W, 3) of a view from its points' §5-§6 values at flat pixel
+    indices ``idx``: ``S_sun = v S_sun_hat`` with §6's visibility ``v`` (K,) propagated over the photo
+    (:func:`pixel_visibility`), the unshadowed sun ``sun_hat``, the sky and the indirect light (K, 3)
+    spread without the photo (:func:`smooth_at_pixels`, clipped at 0).
+
+    The paper (§7.1, Eq. 17) propagates ``S_total = v S_sun_hat + S_sky + S_ind`` over the photo with
+    Bousseau et al.'s planar-reflectance model, then splits it by two matting problems (§7.2). With
+    COLMAP's sparse points instead of PMVS's dense ones, ``S_total`` between the points follows the
+    photo's texture (the local linear model has no term against it), the points' own scatter (their
+    normals' noise in ``S_sun_hat``) is carried to the pixels, and §7.2's share propagated over that
+    total takes both along: on the foliage benchmark the sunlit brick facades got the bricks' pattern in
+    the sun layer and the pixels' sun IoU was 0.70 where §6's at the points was 0.92 (docs/benchmarks.md,
+    "§6's visibility at the pixels"). Of the lights only the visibility has the photo's edges (the
+    shadows'); the unshadowed sun (a cosine), the sky and the indirect light are smooth. So here the
+    visibility alone is propagated over the photo, the rest is spread as a smooth membrane, and the layers
+    come out with their own colours (what §7.2's separation is for)."""
+    H, W = image.shape[:2]
+    vp = pixel_visibility(image, idx, v)
+    light = np.clip(smooth_at_pixels(idx, np.concatenate([np.asarray(a, np.float64) for a in (sun_hat, sky, ind)], 1),
+                                     H, W, lam), 0, None)
+    f = np.float32
+    return (vp[..., None] * light[..., :3]).astype(f), light[..., 3:6].astype(f), light[..., 6:].astype(f)
+
+
+__all__ = ["SMOOTH_LIGHT", "SunVisibility", "candidate_curves", "lights_at_pixels", "mean_shift", "optimise",
+           "pixel_visibility", "smooth_at_pixels", "sun_visibility", "to_lab"]
