@@ -137,11 +137,13 @@ def run_here(data: Path, colmap: Path, views, cache: Path | None):
     return st, I_pts
 
 
-def relayer(st, I_pts, views, refine: bool, casters: bool, layers: bool = True, paper_layers: bool = False):
+def relayer(st, I_pts, views, refine: bool, casters: bool, layers: bool = True, paper_layers: bool = False,
+            total_from_visibility: bool | None = None):
     """§6 (``refine``) and §7 on ``views`` from the §5 state: with ``casters`` False every point's ``v_init``
     is 1, as if the proxy cast no shadow (every caster missing from it, as an unreconstructed tree is).
     ``paper_layers``: §7.1's propagation of S_total and §7.2's separation (the pipeline's layers before
-    the visibility was carried to the pixels, ``layers_for_view`` without ``v_pts``)."""
+    the visibility was carried to the pixels, ``layers_for_view`` without ``v_pts``);
+    ``total_from_visibility``: ``layers_for_view``'s."""
     import dataclasses
 
     from sunlit.pipelines.rich_intrinsics import layers_for_view, visibility_step
@@ -154,7 +156,8 @@ def relayer(st, I_pts, views, refine: bool, casters: bool, layers: bool = True, 
     st2 = dataclasses.replace(st, illum=il, visibility=sv, results={})
     for n in views if layers else ():
         view = st.rec.views[st.rec.view(n)]
-        extra = {} if paper_layers else {"v_pts": v, "sun_hat_pts": il.sun_hat}
+        extra = {} if paper_layers else {"v_pts": v, "sun_hat_pts": il.sun_hat,
+                                         "total_from_visibility": total_from_visibility}
         layers, _ = layers_for_view(view, st.rec, S_pts, sun_pts, il.sky, il.indirect, used, **extra)
         layers["photo"] = view.image
         st2.results[n] = (view, layers, None, None, None)
@@ -202,6 +205,9 @@ def main(argv=None):
     ap.add_argument("--points-only", action="store_true", help="with --colmap: only the points' numbers (no §7)")
     ap.add_argument("--paper-layers", action="store_true",
                     help="with --colmap: §7.1-§7.2 as the paper writes them (not §6's visibility at the pixels)")
+    ap.add_argument("--total-from-visibility", action="store_true",
+                    help="with --colmap: the layers and S_total from §6's visibility at the pixels "
+                         "(layers.TOTAL_FROM_VISIBILITY)")
     ap.add_argument("--json", type=Path)
     a = ap.parse_args(argv)
     patches = read_patches(a.data)
@@ -219,7 +225,7 @@ def main(argv=None):
         conds = [("proxy casters", True)] + ([("no casters", False)] if a.no_casters else [])
         for label, casters in conds:
             s_ = relayer(st, I_pts, views, a.visibility == "meanshift", casters, layers=not a.points_only,
-                         paper_layers=a.paper_layers)
+                         paper_layers=a.paper_layers, total_from_visibility=a.total_from_visibility or None)
             for p in patches:
                 if a.points_only:
                     r = {"view": p["view"], "caster": p.get("caster", "")}

@@ -128,7 +128,7 @@ def solve_foreground_background(S, alpha, idx, fg, bg, lam: float = LAMBDA, w: f
     return x[0::2].reshape(H, W, 3), x[1::2].reshape(H, W, 3)
 
 
-def split(S, idx, fg, bg, lam: float = LAMBDA, w: float = W_POINTS, colours: bool | None = None):
+def split(S, idx, fg, bg, lam: float = LAMBDA, w: float = W_POINTS, colours: bool | None = None, alpha=None):
     """One of §7.2's two matting problems: ``S`` (H, W, 3) as ``fg_layer + bg_layer`` from the points'
     values ``fg``, ``bg`` (K, 3) at ``idx``: alpha at the points (:func:`share`), propagated over ``S``
     by the matting Laplacian (the points' weight w = 1, as Eq. 17's: §7.2 gives none for this step), F and B
@@ -148,10 +148,13 @@ def split(S, idx, fg, bg, lam: float = LAMBDA, w: float = W_POINTS, colours: boo
     ``colours`` the same least squares is solved for ``f = F / |S|`` and ``b = B / |S|`` (the data term
     and the points' terms divided by ``|S|^2`` pixel by pixel, the smoothness on the colours f and b):
     the sun's and the diffuse light's chromaticities, which are smooth across shadow edges as Eq. 20's
-    regulariser assumes."""
+    regulariser assumes.
+
+    ``alpha`` (H, W): the foreground's share at every pixel, given (§6's visibility at the pixels,
+    :func:`sunlit.lighting.multiview.visibility.sun_share_at_pixels`) instead of propagated."""
     from sunlit.lighting.multiview.propagation import propagate_fraction
     S = np.asarray(S, np.float64)
-    alpha = propagate_fraction(S, idx, share(fg, bg)).astype(np.float64)
+    alpha = (propagate_fraction(S, idx, share(fg, bg)) if alpha is None else np.clip(alpha, 0, 1)).astype(np.float64)
     # the points' two layers scaled to sum to the image at their pixel (their colours and shares kept):
     # the image is a propagated solution (the diffuse image the rest of the first split), and a point
     # whose own total differs from it would pull F or B past S, clipped there, the other layer left 0
@@ -171,11 +174,13 @@ def split(S, idx, fg, bg, lam: float = LAMBDA, w: float = W_POINTS, colours: boo
     return front, S - front
 
 
-def separate(S_total, idx, sun, sky, ind, lam: float = LAMBDA, w: float = W_POINTS, colours: bool | None = None):
+def separate(S_total, idx, sun, sky, ind, lam: float = LAMBDA, w: float = W_POINTS, colours: bool | None = None,
+             sun_alpha=None):
     """§7.2: the (S_sun, S_sky, S_ind) images from the total illumination image (H, W, 3) and the points'
     components (K, 3) at flat pixel indices ``idx``: sun against diffuse (sky + indirect), then the
-    diffuse image's sky against indirect, each by :func:`split`. The three sum to ``S_total``."""
-    S_sun, S_diff = split(S_total, idx, sun, np.asarray(sky) + np.asarray(ind), lam, w, colours)
+    diffuse image's sky against indirect, each by :func:`split`. The three sum to ``S_total``.
+    ``sun_alpha`` (H, W): the sun's share at every pixel, given to the first split."""
+    S_sun, S_diff = split(S_total, idx, sun, np.asarray(sky) + np.asarray(ind), lam, w, colours, alpha=sun_alpha)
     S_sky, S_ind = split(S_diff, idx, sky, ind, lam, w, colours)
     return S_sun.astype(np.float32), S_sky.astype(np.float32), S_ind.astype(np.float32)
 
@@ -274,11 +279,12 @@ def inpaint_shadow_boundaries(image, S_total, S_sun, S_sky, S_ind, normal_image)
     return S_new.astype(f), sun.astype(f), sky.astype(f), ind.astype(f), hole
 
 
-def light_layers(image, S_total, idx, sun, sky, ind, normals=None):
+def light_layers(image, S_total, idx, sun, sky, ind, normals=None, sun_alpha=None):
     """§7.2 on one view: (S_total, S_sun, S_sky, S_ind) from the propagated total (H, W, 3) and the
-    points' components (K, 3) at ``idx``: :func:`separate`, then, given the points' ``normals`` (K, 3,
-    any one frame), :func:`inpaint_shadow_boundaries` on the normals :func:`propagate_normals` gives."""
-    S_sun, S_sky, S_ind = separate(S_total, idx, sun, sky, ind)
+    points' components (K, 3) at ``idx``: :func:`separate` (``sun_alpha``: the sun's share at the pixels,
+    given), then, given the points' ``normals`` (K, 3, any one frame), :func:`inpaint_shadow_boundaries`
+    on the normals :func:`propagate_normals` gives."""
+    S_sun, S_sky, S_ind = separate(S_total, idx, sun, sky, ind, sun_alpha=sun_alpha)
     if normals is None:
         return S_total, S_sun, S_sky, S_ind
     N = propagate_normals(image, idx, normals)

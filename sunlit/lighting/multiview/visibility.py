@@ -320,5 +320,16 @@ def lights_at_pixels(image, idx, v, sun_hat, sky, ind, lam: float = SMOOTH_LIGHT
     return (vp[..., None] * light[..., :3]).astype(f), light[..., 3:6].astype(f), light[..., 6:].astype(f)
 
 
+def sun_share_at_pixels(lights) -> np.ndarray:
+    """§7.2's ``alpha = s_sun / (s_sun + s_diff)`` (H, W) of the (sun, sky, indirect) layers
+    :func:`lights_at_pixels` gives (0.5 where all are 0): the sun's share from §6's visibility at the
+    pixels, for §7.2's separation of the propagated total in place of the share at the points propagated
+    over that total (which takes the total's texture along)."""
+    sun = np.linalg.norm(lights[0], axis=-1)
+    diff = np.linalg.norm(lights[1] + lights[2], axis=-1)
+    tot = sun + diff
+    return np.where(tot > 0, sun / np.maximum(tot, 1e-12), 0.5)
+
+
 __all__ = ["SMOOTH_LIGHT", "SunVisibility", "candidate_curves", "lights_at_pixels", "mean_shift", "optimise",
-           "pixel_visibility", "smooth_at_pixels", "sun_visibility", "to_lab"]
+           "pixel_visibility", "smooth_at_pixels", "sun_share_at_pixels", "sun_visibility", "to_lab"]

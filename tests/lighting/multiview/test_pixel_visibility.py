@@ -49,7 +49,7 @@ def test_a_membrane_fill_of_a_constant_is_that_constant_and_averages_noise():
     assert np.std(noisy) < 0.02          # the points' 10% scatter averaged over ~22 px
 
 
-def layers(with_visibility: bool):
+def layers(with_visibility: bool, total: bool = True):
     from sunlit.geometry.camera import Camera
     from sunlit.lighting.multiview.layers import layers_for_view
     R, S, v, shadow, idx, rng = wall()
@@ -65,18 +65,18 @@ def layers(with_visibility: bool):
     sun_pts = vk[:, None] * sun_hat
     sky = np.tile(DIFF, (len(idx), 1))
     ind = np.zeros((len(idx), 3))
-    extra = {"v_pts": vk, "sun_hat_pts": sun_hat} if with_visibility else {}
+    extra = {"v_pts": vk, "sun_hat_pts": sun_hat, "total_from_visibility": total} if with_visibility else {}
     out, _ = layers_for_view(view, rec, sun_pts + sky + ind, sun_pts, sky, ind, np.ones(len(idx), bool), **extra)
     return out, R, S, v, shadow
 
 
 def test_an_unmodelled_casters_shadow_goes_to_the_sun_layer_and_the_bricks_to_the_reflectance():
-    """With §6's visibility at the pixels: the sun layer is lit (> half its median) on the lit wall and
-    dark in the caster's shadow (IoU >= 0.97 against the truth; its core under a tenth of the lit level);
-    it holds no bricks: its scatter over the lit wall is 4.0% where the points' unshadowed sun scatters by
-    25% (the paper's S_total propagated over the photo and split by §7.2, the same points: 11.7%); and the
-    reflectance takes the bricks and not the shadow: over the truth it is the same in the shadow's core
-    and on the lit wall (within 5%; 0.97) and scatters by under 5% (log) on either."""
+    """With the layers from §6's visibility at the pixels (``total_from_visibility``): the sun layer is lit (> half its
+    median) on the lit wall and dark in the caster's shadow (IoU >= 0.97 against the truth; its core under a tenth
+    of the lit level); it holds no bricks: its scatter over the lit wall is 4.0% where the points' unshadowed sun
+    scatters by 25% (the paper's S_total propagated over the photo and split by §7.2, the same points: 11.7%); and
+    the reflectance takes the bricks and not the shadow: over the truth it is the same in the shadow's core and on
+    the lit wall (within 5%; 0.97) and scatters by under 5% (log) on either."""
     import cv2
     out, R, S, v, shadow = layers(True)
     paper, *_ = layers(False)
@@ -95,3 +95,26 @@ def test_an_unmodelled_casters_shadow_goes_to_the_sun_layer_and_the_bricks_to_th
     r = out["reflectance"].mean(-1) / R.mean(-1)
     assert abs(np.median(r[core]) / np.median(r[inner]) - 1) < 0.05
     assert np.std(np.log(r[inner])) < 0.05 and np.std(np.log(r[core])) < 0.06
+
+
+def test_the_default_keeps_the_papers_total_and_takes_the_suns_share_from_the_visibility():
+    """``layers_for_view``'s default with §6's visibility (``TOTAL_FROM_VISIBILITY`` False): S_total and so
+    the reflectance are §7.1's exactly (the same as without the visibility), and §7.2's sun layer is
+    split off it by the share from the visibility at the pixels: dark in the caster's shadow (IoU >= 0.97,
+    the core under a tenth) and less textured than the paper's share propagated over S_total (7.7%
+    against 11.7% scatter over the lit bricks)."""
+    import cv2
+
+    from sunlit.lighting.multiview.layers import TOTAL_FROM_VISIBILITY
+    assert TOTAL_FROM_VISIBILITY is False
+    out, R, S, v, shadow = layers(True, total=False)
+    paper, *_ = layers(False)
+    np.testing.assert_allclose(out["reflectance"], paper["reflectance"], rtol=1e-6)
+    inner = cv2.erode((~shadow).astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    core = cv2.erode(shadow.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    s = out["sun"].mean(-1)
+    lit = s > 0.5 * np.median(s[inner])
+    assert (lit & ~shadow).sum() / (lit | ~shadow).sum() >= 0.97
+    assert s[core].max() < 0.1 * np.median(s[inner])
+    sp = paper["sun"].mean(-1)[inner]
+    assert np.std(s[inner]) / np.mean(s[inner]) < 0.75 * np.std(sp) / np.mean(sp)
