@@ -118,3 +118,32 @@ def test_the_default_keeps_the_papers_total_and_takes_the_suns_share_from_the_vi
     assert s[core].max() < 0.1 * np.median(s[inner])
     sp = paper["sun"].mean(-1)[inner]
     assert np.std(s[inner]) / np.mean(s[inner]) < 0.75 * np.std(sp) / np.mean(sp)
+
+
+def test_a_view_solved_small_keeps_the_visibility_at_full_size():
+    """Both ways on a view over ``max_solve_pixels`` (solved at a quarter of the pixels, carried back by the
+    guided upsampling): the layers sum to the total and the caster's shadow core stays dark (under a tenth
+    of the lit level)."""
+    import cv2
+
+    from sunlit.geometry.camera import Camera
+    from sunlit.lighting.multiview.layers import layers_for_view
+    R, S, v, shadow, idx, rng = wall()
+    h, w = v.shape
+    cam = Camera(K=np.array([[80.0, 0, w / 2], [0, 80.0, h / 2], [0, 0, 1]]), width=w, height=h)
+    rows, cols = np.divmod(idx, w)
+    pts = cam.unproject(np.stack([cols + 0.5, rows + 0.5], 1), np.ones(len(idx)))
+    view = SimpleNamespace(image=(R * S).astype(np.float32), camera=cam, world_to_camera=np.eye(4))
+    rec = SimpleNamespace(views=[view], points=pts, visibility=np.ones((len(idx), 1), bool))
+    vk, sky, ind = v.ravel()[idx], np.tile(DIFF, (len(idx), 1)), np.zeros((len(idx), 3))
+    sun_hat = np.tile(SUN, (len(idx), 1))
+    core = cv2.erode(shadow.astype(np.uint8), np.ones((7, 7), np.uint8)) > 0
+    inner = cv2.erode((~shadow).astype(np.uint8), np.ones((7, 7), np.uint8)) > 0
+    for total in (False, True):
+        out, _ = layers_for_view(view, rec, vk[:, None] * sun_hat + sky, vk[:, None] * sun_hat, sky, ind,
+                                 np.ones(len(idx), bool), max_solve_pixels=h * w // 4, v_pts=vk, sun_hat_pts=sun_hat,
+                                 total_from_visibility=total)
+        assert out["sun"].shape == (h, w, 3)
+        assert np.allclose(out["sun"] + out["sky"] + out["indirect"], out["total"], rtol=1e-4, atol=1e-5)
+        s = out["sun"].mean(-1)
+        assert np.median(s[core]) < 0.1 * np.median(s[inner])
