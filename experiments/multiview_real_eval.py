@@ -18,7 +18,9 @@ Two ways in:
   ``--sky perez --sun auto``, the patches' views) on that model, and also report, per patch, the
   reconstructed points the view sees inside each polygon: how many, their sun visibility from the
   proxy's shadow rays (``v_init``) and after §6 (``v``), and how many §6 used (kept clusters).
-  ``--visibility proxy`` runs the ablation without §6.
+  ``--visibility proxy`` runs the ablation without §6; ``--paper-layers`` §7.1-§7.2 as the paper writes
+  them (not §6's visibility at the pixels), ``--total-from-visibility`` the layers themselves from it
+  (docs/benchmarks.md, "§6's visibility at the pixels").
 
     .venv/bin/python experiments/multiview_real_eval.py experiments/data/lund_street --layers /tmp/layers
     .venv/bin/python experiments/multiview_real_eval.py experiments/data/lund_street --colmap /tmp/layers/sparse/0
