@@ -1,4 +1,5 @@
-"""Sun visibility at the reconstructed points (multi-view paper §6).
+"""Sun visibility at the reconstructed points (multi-view paper §6), and carried to the pixels for §7
+(:func:`lights_at_pixels`, :func:`sun_share_at_pixels`; the end of this module).
 
 Each point's candidate reflectances ``R(v) = I / (v S_sun_hat + S_sky + S_ind)``
 (Eq. 9), ``v`` in [0, 1], form a curve; points sharing a reflectance have
@@ -268,7 +269,7 @@ def sun_visibility(I, sun_hat, sky, indirect, normals, v_init, usable=None, min_
 
 #: the membrane's weight against the points (w = 1) when the unshadowed sun, the sky and the indirect light
 #: are spread over the pixels (:func:`lights_at_pixels`): a smoothing length of about sqrt(30 / 0.2) = 12 px
-#: where a fifth of the pixels hold points (the benchmark's views); measured at 1, 30 and 100 on the
+#: where a fifth of the pixels hold points (the benchmark's views); measured from 1 to 100 on the
 #: foliage case (docs/benchmarks.md, "§6's visibility at the pixels")
 SMOOTH_LIGHT = 30.0
 
@@ -288,11 +289,17 @@ def pixel_visibility(image, idx, v, epsilon: float = 1e-4) -> np.ndarray:
 def smooth_at_pixels(idx, values, H: int, W: int, lam: float = SMOOTH_LIGHT) -> np.ndarray:
     """The points' ``values`` (K, C) spread over an H x W view as a membrane: ``argmin lam |grad x|^2 + sum_p
     (x_p - v_p)^2`` (forward differences; several points on a pixel: their mean). No image guide: it
-    keeps the photo's texture out and averages the points' noise (their normals' scatter)."""
+    keeps the photo's texture out and averages the points' noise (their normals' scatter). A column that
+    is one constant at every point is that constant everywhere (the solution; the iterative solve would
+    divide 0 by 0 on an all-zero one)."""
     from sunlit.lighting.multiview.propagation import constrained_solve
     from sunlit.lighting.multiview.separation import _gradient_operator
-    return constrained_solve(lam * _gradient_operator(H, W), idx, np.asarray(values, np.float64), 1.0,
-                             H * W).reshape(H, W, -1)
+    vals = np.asarray(values, np.float64)
+    out = np.broadcast_to(vals[:1] if len(vals) else np.zeros((1, vals.shape[1])), (H * W, vals.shape[1])).copy()
+    vary = np.ptp(vals, axis=0) > 1e-12 if len(vals) else np.zeros(vals.shape[1], bool)
+    if vary.any():
+        out[:, vary] = constrained_solve(lam * _gradient_operator(H, W), idx, vals[:, vary], 1.0, H * W)
+    return out.reshape(H, W, -1)
 
 
 def lights_at_pixels(image, idx, v, sun_hat, sky, ind, lam: float = SMOOTH_LIGHT):

@@ -147,3 +147,15 @@ def test_a_view_solved_small_keeps_the_visibility_at_full_size():
         assert np.allclose(out["sun"] + out["sky"] + out["indirect"], out["total"], rtol=1e-4, atol=1e-5)
         s = out["sun"].mean(-1)
         assert np.median(s[core]) < 0.1 * np.median(s[inner])
+
+
+def test_a_large_view_with_an_unlit_channel_gives_finite_lights():
+    """Over 20 000 pixels the membrane is solved iteratively; an all-zero column (no indirect light) must come
+    back 0, not 0 / 0."""
+    rng = np.random.default_rng(3)
+    h, w = 150, 150
+    idx = rng.choice(h * w, h * w // 5, replace=False)
+    vals = np.column_stack([1 + 0.1 * rng.standard_normal(len(idx)), np.zeros(len(idx))])
+    out = smooth_at_pixels(idx, vals, h, w)
+    assert np.isfinite(out).all() and np.abs(out[..., 1]).max() == 0
+    assert abs(out[..., 0].mean() - 1) < 0.01
