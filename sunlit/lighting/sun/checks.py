@@ -23,7 +23,10 @@ too thin), with the number it measured and the threshold it compared it with:
                                   through an opening, not through a seen opaque wall: where it meets the
                                   nearest wall plane in view (:func:`~sunlit.geometry.layout.wall_normals`)
                                   at a pixel that shows that wall, it is blocked; at most
-                                  :data:`OPAQUE_WALL_MAX_SHARE` of the rays with a known outcome may be.
+                                  :data:`OPAQUE_WALL_MAX_SHARE` of the rays with a known outcome may be;
+- :func:`lit_faces_sun`           a surface the sun lights faces it: the clearly sunlit pixels off the
+                                  receiver (a wall, a box's side) must have ``n . v > 0``; at most
+                                  :data:`FACING_AWAY_MAX_SHARE` of them may face away.
 
 The driver (:func:`sunlit.lighting.sun.estimate.estimate_sun`) runs :data:`SUN_CHECKS` on its estimate
 and its rivals with :func:`check_hypotheses` and chooses (:func:`~sunlit.lighting.sun.estimate.apply_checks`):
@@ -71,6 +74,11 @@ CLEARLY_LIT = 1.25
 #: :func:`through_opaque_wall`: a ray is blocked only where it meets a wall at least this share of the
 #: image width inside the wall's pixels and the frame (a window's frame, a layout's guessed wall edge).
 WALL_MARGIN = 0.03
+#: :func:`lit_faces_sun`: the largest share of the clearly sunlit pixels off the receiver that may face away
+#: from the sun (``n . v < -sin 3 deg``; normals near the boundary of a surface, a bright paint).
+FACING_AWAY_MAX_SHARE = 0.5
+#: :func:`lit_faces_sun`: fewer such pixels than this: unknown.
+FACING_MIN_PIXELS = 50
 
 
 @dataclass(frozen=True)
@@ -294,8 +302,35 @@ def through_opaque_wall(ev: SunEvidence, dirs, n_samples: int = 300) -> list:
     return out
 
 
+def lit_faces_sun(ev: SunEvidence, dirs) -> list:
+    """A sun that lights a surface turned away from it.
+
+    Direct sunlight on a surface of normal ``n`` is ``E max(0, n . v) / pi`` (SPEC's shading): a pixel the
+    sun lights faces it. The samples are the clearly sunlit pixels (:data:`CLEARLY_LIT`) off the receiver
+    with valid geometry, 2 pixels inside their region (not a normal's edge); the value is the share with
+    ``n . v < -sin 3 deg``. Fail above :data:`FACING_AWAY_MAX_SHARE`; unknown with fewer than
+    :data:`FACING_MIN_PIXELS` samples or without sunlit regions (the receiver's own pixels say nothing
+    here: every hypothesis above the horizon lights them).
+    """
+    dirs = np.atleast_2d(np.asarray(dirs, np.float64))
+    name, thr = "lit_faces_sun", FACING_AWAY_MAX_SHARE
+    if ev.regions is None:
+        return _unknown(name, thr, len(dirs))
+    lit = ev.regions.lit & valid_geometry(ev.depth, ev.normal)
+    lit &= luminance(ev.shading) >= CLEARLY_LIT * ev.regions.threshold
+    if ev.receiver is not None:
+        lit &= ~ev.receiver
+    lit = cv2.erode(lit.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    if lit.sum() < FACING_MIN_PIXELS:
+        return _unknown(name, thr, len(dirs))
+    N = ev.normal[lit].astype(np.float64)
+    away = np.sin(np.radians(3.0))
+    share = (N @ dirs.T + away < 0).mean(axis=0)
+    return [Check(name, "fail" if s > thr else "pass", float(s), thr) for s in share]
+
+
 #: The checks the driver runs, in this order.
-SUN_CHECKS = (below_horizon, lit_vs_shadow, shadow_edge_directions, through_opaque_wall)
+SUN_CHECKS = (below_horizon, lit_vs_shadow, shadow_edge_directions, through_opaque_wall, lit_faces_sun)
 #: The checks of the direction alone: their failure is certain, whatever the geometry's errors (the
 #: others read the depth, normals and shading the estimate came from).
 CERTAIN_CHECKS = ("below_horizon",)
@@ -317,14 +352,15 @@ def describe_failures(checks: list) -> str:
     """``"lit_vs_shadow 0.31 < 0.5, ..."`` for the failed checks."""
     def one(c):
         op = {"below_horizon": "<=", "lit_vs_shadow": "<", "shadow_edge_directions": ">",
-              "through_opaque_wall": ">"}.get(c.name, "vs")
+              "through_opaque_wall": ">", "lit_faces_sun": ">"}.get(c.name, "vs")
         return f"{c.name} {c.value:.2f} {op} {c.threshold:g}"
     return ", ".join(one(c) for c in failed(checks))
 
 
 __all__ = ["CERTAIN_CHECKS", "CLEARLY_LIT", "Check", "EDGE_DIRECTION_TOL_DEG", "EDGE_DOMINANT_SHARE",
-           "EDGE_MIN_COUNT", "EDGE_STRONG_SHARE", "HORIZON_MARGIN_DEG", "LIT_SHADOW_MIN_AGREEMENT",
+           "EDGE_MIN_COUNT", "EDGE_STRONG_SHARE", "FACING_AWAY_MAX_SHARE", "FACING_MIN_PIXELS", "HORIZON_MARGIN_DEG",
+           "LIT_SHADOW_MIN_AGREEMENT",
            "LIT_SHADOW_MIN_KNOWN",
            "OPAQUE_WALL_MAX_SHARE", "OPAQUE_WALL_MIN_KNOWN", "SUN_CHECKS", "WALL_MARGIN", "below_horizon",
-           "check_hypotheses", "describe_failures", "edge_direction_errors", "failed", "lit_vs_shadow",
+           "check_hypotheses", "describe_failures", "edge_direction_errors", "failed", "lit_faces_sun", "lit_vs_shadow",
            "shadow_edge_directions", "through_opaque_wall", "wall_planes"]

@@ -8,7 +8,14 @@ import numpy as np
 
 from sunlit.geometry.directions import normalize
 from sunlit.lighting.sun.evidence import SunEvidence
-from sunlit.lighting.sun.result import SunResult
+from sunlit.lighting.sun.result import Rival, SunResult
+from sunlit.lighting.sun.search import mirrored_azimuth
+
+#: The most the edges' plane with the elevation prior is trusted (:func:`from_edge_plane_prior`): below the
+#: driver's ``CONFIDENT`` (0.5), so the user is told, with the remedy. Its elevation is a prior, and which
+#: plane holds the sun rests on one edge family being a normal-aligned occluder's (a sill's or a lintel's
+#: edge spans a plane the sun is not in): nothing in view measured either.
+PRIOR_CONFIDENCE = 0.3
 
 
 def sun_from_edge_plane(edges: list, plane_normal, scorer=None, zenith_deg: float = 45.0):
@@ -76,7 +83,8 @@ def from_edge_plane_prior(ev: SunEvidence) -> SunResult:
     -------
     SunResult
         ``source`` ``"shadow-edge plane with a 45-degree elevation prior"``, with a note that the elevation
-        is a prior.
+        is a prior; its rival the mirrored azimuth, confidence the visibility margin over it
+        (``clip((s - s_m) / 0.2, 0, 1)``, as the driver's) at most :data:`PRIOR_CONFIDENCE`.
 
     References
     ----------
@@ -87,9 +95,17 @@ def from_edge_plane_prior(ev: SunEvidence) -> SunResult:
     v = sun_from_edge_plane(ev.edges, ev.plane_normal, ev.scorer)
     if v is None:
         return SunResult.nothing()
+    m = mirrored_azimuth(v, ev.plane_normal)
+    margin = 0.0
+    if ev.scorer is not None:
+        s_v, s_m = ev.scorer(np.stack([v, m]))[0]
+        c = (float(s_v) - float(s_m)) / 0.2
+        margin = float(np.clip(c, 0.0, 1.0)) if np.isfinite(c) else 0.0
     return SunResult(v, "shadow-edge plane with a 45-degree elevation prior",
+                     rivals=(Rival(m, float("nan") if ev.scorer is None else float(s_m), "mirrored azimuth"),),
+                     confidence=min(margin, PRIOR_CONFIDENCE),
                      notes=("the sun's elevation is a prior: neither an envmap nor the geometry in view "
-                            "determines it",))
+                            f"determines it (at most {PRIOR_CONFIDENCE:g} confident)",))
 
 
-__all__ = ["from_edge_plane_prior", "sun_from_edge_plane"]
+__all__ = ["PRIOR_CONFIDENCE", "from_edge_plane_prior", "sun_from_edge_plane"]

@@ -14,7 +14,7 @@ paper does:
    own);
 4. the physical checks of the estimate and its rivals (:mod:`sunlit.lighting.sun.checks`: not below the
    horizon, not contradicting the sunlit and shadowed pixels, along the dominant shadow edges, not
-   through a seen opaque wall): a rival that fails one is dropped; an estimate below the horizon gives
+   through a seen opaque wall, lighting only surfaces that face it): a rival that fails one is dropped; an estimate below the horizon gives
    way to its best rival that passes them all, one that fails a check of the evidence is kept at most
    :data:`PENALISED_CONFIDENCE` confident; when no hypothesis passes, confidence 0, said
    (:func:`apply_checks`);
@@ -250,7 +250,12 @@ def rivals_and_confidence(ev: SunEvidence, v, search: VisibilitySearch | None = 
     - the visibility search's answer (``search`` given): its best directions 20 degrees away
       (:func:`~sunlit.lighting.sun.search.visibility_rivals`), confidence ``clip((s - s_rival) / 0.2, 0, 1)``;
     - the others: the mirrored azimuth (:func:`~sunlit.lighting.sun.search.mirrored_azimuth`) scored by the
-      visibility scorer, the same formula (0 without a scorer: nothing in view tells them apart).
+      visibility scorer, the same formula (0 without a scorer: nothing in view tells them apart), at most
+      :data:`PENALISED_CONFIDENCE` when the answer's own score is below ``ev.min_score`` (the visibility
+      search's bar for an answer): then the margin says the rival is contradicted, not that the answer is
+      right -- the geometry in view explains the shadows no better with it than with any untested
+      direction (on the development room 6 a 56-degree error scored 0, as did the true sun, against its
+      mirror's -0.36, and was 1.0 confident).
 
     Returns
     -------
@@ -265,7 +270,10 @@ def rivals_and_confidence(ev: SunEvidence, v, search: VisibilitySearch | None = 
     if ev.scorer is None:
         return [Rival(m, 0.0, "mirrored azimuth")], 0.0
     s_v, s_m = ev.scorer(np.stack([v, m]))[0]
-    return [Rival(m, float(s_m), "mirrored azimuth")], _margin(s_v, s_m)
+    margin = _margin(s_v, s_m)
+    if not float(s_v) >= ev.min_score:
+        margin = min(margin, PENALISED_CONFIDENCE)
+    return [Rival(m, float(s_m), "mirrored azimuth")], margin
 
 
 def _margin(s, s_rival) -> float:

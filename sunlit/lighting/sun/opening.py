@@ -19,6 +19,7 @@ import numpy as np
 from sunlit.colour import luminance
 from sunlit.geometry.directions import normalize
 from sunlit.geometry.plane import Plane, ray_plane_intersection
+from sunlit.lighting.sun.checks import wall_planes
 from sunlit.lighting.sun.evidence import SunEvidence
 from sunlit.lighting.sun.irradiance import sun_irradiance_from_shading
 from sunlit.lighting.sun.regions import SunlitRegions
@@ -44,7 +45,18 @@ CUT_QUANTILES = (0.5, 0.25, 0.75)
 
 #: The cues :func:`from_opening_patch` scores (:func:`opening_hypotheses`; experiments/sun_photo_eval.py's
 #: ablation changes it).
-OPENING_CUES = ("family", "penumbra", "visibility")
+OPENING_CUES = ("family", "penumbra", "visibility", "window")
+
+#: Where a window stands in its wall, metres above the floor (:func:`window_fit`; architecture, not fitted):
+#: its sill at most :data:`SILL_MAX_M` (0.3-1.2 m in most rooms, a bathroom's high sill 1.5 m), its head
+#: (lintel) between :data:`HEAD_MIN_M` and :data:`HEAD_MAX_M` (at about a door's height, 2.0-2.2 m; a tall
+#: room's ceiling).
+SILL_MAX_M = 1.5
+HEAD_MIN_M = 1.8
+HEAD_MAX_M = 3.5
+#: An uncut patch's window heights (head minus sill, metres) :func:`window_fit` weighs its elevations by:
+#: residential windows are mostly this tall (:data:`WINDOW_HEIGHT_M` is their middle).
+WINDOW_HEIGHT_RANGE_M = (1.0, 1.6)
 
 
 @dataclass
@@ -256,6 +268,66 @@ def patch_ends(camera, plane_normal, offset, lit_points, n_in, along, lit, recei
     return PatchEnds(tuple(cut), tuple(frac), tuple(ext))
 
 
+def window_fit(d_near: float, d_far: float, cut: tuple, bound_deg: float | None = None,
+               along_factor: float = 1.0, patch_length: float | None = None) -> float:
+    """How plausible a window in a seen wall is for a sun hypothesis: the share of the hypothesis's
+    elevations at which the window stands where windows stand (:data:`SILL_MAX_M`, :data:`HEAD_MIN_M`,
+    :data:`HEAD_MAX_M`).
+
+    A sun ray from a point of the patch at horizontal distance ``D`` from the window's wall, along the
+    sun's azimuth, meets the wall ``D tan(e)`` above the floor at elevation ``e``. The patch's near end
+    (``d_near``, towards the wall) is the sill's shadow and its far end (``d_far``) the head's: a seen end
+    gives the sill's (head's) height; an end the frame cuts (``cut``, near then far, as
+    :class:`PatchEnds`) only a bound (the sill lower, the head higher than what is seen). The elevations
+    weighed: a cut patch's posterior under its bound ``bound_deg`` (``p(e) ~ tan(e)``,
+    :func:`cut_elevation_deg`); an uncut one's from its length ``patch_length`` along the wall's normal with
+    the window heights of :data:`WINDOW_HEIGHT_RANGE_M` (``tan(e) = h c / L``, ``c`` = ``along_factor``, as
+    :func:`opening_hypotheses`).
+
+    Returns
+    -------
+    float
+        In [0, 1]: 1 when every weighed elevation gives a plausible window, 0 when none does.
+    """
+    if bound_deg is not None:
+        e = np.radians((np.arange(120) + 0.5) / 120 * float(np.clip(bound_deg, 0.5, 89.0)))   # midpoints
+        w = np.tan(e)
+    else:
+        h = np.linspace(*WINDOW_HEIGHT_RANGE_M, 25)
+        e = np.arctan2(h * along_factor, max(float(patch_length), 1e-6))
+        w = np.ones_like(e)
+    t = np.tan(e)
+    sill, head = d_near * t, d_far * t
+    ok = np.ones(len(e), bool)
+    if not cut[0]:
+        ok &= (sill >= -0.05) & (sill <= SILL_MAX_M)
+    if cut[1]:
+        ok &= head <= HEAD_MAX_M
+    else:
+        ok &= (head >= HEAD_MIN_M) & (head <= HEAD_MAX_M)
+    return float((w * ok).sum() / w.sum())
+
+
+def _window_distances(walls, n_in, h, lit_points):
+    """The patch's near and far horizontal distances (1st and 99th percentiles) along the azimuth ``h`` to
+    the seen wall the window would be in: of ``walls`` ((normal, offset) pairs, ``w . X = offset``, the
+    normal into the room) the one within 12 degrees of ``n_in`` that the sun rays meet first ahead, with
+    the patch in front of it. None when no such wall is seen."""
+    best = None
+    for w, off in walls:
+        w = normalize(w)
+        hw = float(h @ w)
+        if w @ n_in < np.cos(np.radians(12.0)) or hw > -0.05:
+            continue
+        D = (off - lit_points @ w) / hw
+        lo, hi = np.percentile(D, [1, 99])
+        if lo < -0.05:
+            continue
+        if best is None or lo < best[0]:
+            best = (float(max(lo, 0.0)), float(hi))
+    return best
+
+
 def cut_elevation_deg(bound_deg: float, q: float = 0.5) -> float:
     """The ``q`` quantile of a cut patch's elevation, degrees, given its upper bound ``bound_deg`` (the
     elevation from the length seen, :func:`opening_hypotheses`): ``arccos(cos(bound) ** q)``.
@@ -287,6 +359,8 @@ class OpeningHypothesis:
     ends: PatchEnds | None = None             # where the patch ends along n_in (:func:`patch_ends`)
     zenith_bound_deg: float | None = None     # a cut patch: the zenith from what is seen (a lower bound)
     zenith_range_deg: tuple | None = None     # a cut patch: the zenith from the length's quartiles
+    window_term: float = 0.0                  # the window's place in a seen wall (:func:`window_fit`)
+    window_share: float | None = None         # its share of plausible elevations (None: the wall not seen)
 
     @property
     def cut(self) -> bool:
@@ -295,13 +369,13 @@ class OpeningHypothesis:
 
     @property
     def score(self) -> float:
-        """The sum of the three terms (log-odds-like; see :func:`opening_hypotheses`)."""
-        return self.family_term + self.penumbra_term + self.visibility_term
+        """The sum of the four terms (log-odds-like; see :func:`opening_hypotheses`)."""
+        return self.family_term + self.penumbra_term + self.visibility_term + self.window_term
 
 
 def opening_hypotheses(edges: list, families: list, camera, shading, plane_normal, offset, lit_points,
                        scorer=None, window_height: float | None = None, use=OPENING_CUES, lit=None,
-                       receiver=None):
+                       receiver=None, walls=()):
     """The sun from a sunlit patch cast on the receiving plane through an opening out of view: four
     hypotheses (which family is the sill's, which way the sun is), each scored.
 
@@ -334,7 +408,12 @@ def opening_hypotheses(edges: list, families: list, camera, shading, plane_norma
       ``clip(t / 2, -3, 3)`` with ``t`` the t statistic of :func:`penumbra_gradient` along ``n_in`` over
       both families' edges (the image's own blur regressed out);
     - ``visibility``: ``-10 x`` the fraction of sunlit samples whose ray towards the sun a surface in
-      view blocks (:func:`visibility_scorer`; a seen wall cannot hold the opening).
+      view blocks (:func:`visibility_scorer`; a seen wall cannot hold the opening);
+    - ``window``: where the window's wall is seen (``walls``, the plane facing ``n_in``), the window
+      must stand where windows do: ``clip(ln share, -3, 0)`` with ``share`` the plausible share of the
+      hypothesis's elevations (:func:`window_fit`: the sill at most 1.5 m, the head 1.8-3.5 m above
+      the floor). The two signs of one jamb family cast the same patch, with the window in opposite
+      walls; the wrong wall, seen near the patch, asks for a window whose head is below a door's.
 
     Parameters
     ----------
@@ -357,6 +436,9 @@ def opening_hypotheses(edges: list, families: list, camera, shading, plane_norma
     lit, receiver : (H, W) bool, optional
         The sunlit pixels and the receiving plane's; with both, a patch the frame cuts is found and read
         as above (without them every ``L`` is taken as the patch's whole length, as before).
+    walls : sequence of ((3,) normal, offset)
+        The walls in view as planes ``normal . X = offset``, normals into the room
+        (:func:`~sunlit.lighting.sun.checks.wall_planes`); empty: the ``window`` cue scores 0.
 
     Returns
     -------
@@ -412,8 +494,15 @@ def opening_hypotheses(edges: list, families: list, camera, shading, plane_norma
             vt = 0.0
             if scorer is not None and "visibility" in use:
                 vt = -10.0 * float(scorer(v[None])[1][0])
+            wt, share = 0.0, None
+            dist = _window_distances(walls, n_in, h, lit_points) if "window" in use else None
+            if dist is not None:
+                share = window_fit(dist[0], dist[1], ends.cut if ends is not None else (False, False),
+                                   None if z_bound is None else 90.0 - z_bound, c, L)
+                wt = float(np.clip(np.log(max(share, 1e-6)), -3.0, 0.0))
             out.append(OpeningHypothesis(v, j, sign, float(np.degrees(z)), L, fam, pt, vt, n_in,
-                                         lit_points[:: max(1, len(lit_points) // 2000)], ends, z_bound, z_range))
+                                         lit_points[:: max(1, len(lit_points) // 2000)], ends, z_bound, z_range,
+                                         wt, share))
     return sorted(out, key=lambda hy: -hy.score)
 
 
@@ -470,7 +559,8 @@ def from_opening_patch(ev: SunEvidence) -> SunResult:
     lit_points = _plane_points(ev.camera, ev.plane_normal, ev.offset, np.stack([cols + 0.5, rows + 0.5], axis=1))
     hyps = opening_hypotheses(ev.edges, fams, ev.camera, ev.shading, ev.plane_normal, ev.offset, lit_points,
                               ev.scorer, window_height=WINDOW_HEIGHT_M, use=OPENING_CUES, lit=ev.regions.lit,
-                              receiver=ev.receiver if ev.receiver is not None else np.ones_like(ev.regions.lit))
+                              receiver=ev.receiver if ev.receiver is not None else np.ones_like(ev.regions.lit),
+                              walls=[(w, off) for w, off, _ in wall_planes(ev)] if "window" in OPENING_CUES else ())
     if not hyps:
         return SunResult.nothing()
     best = hyps[0]
@@ -478,7 +568,7 @@ def from_opening_patch(ev: SunEvidence) -> SunResult:
                    for hy in hyps[1:])
     note = (f"opening out of view: zenith {best.zenith_deg:.0f} deg from the patch's {best.patch_depth_m:.2f} m "
             f"and a {WINDOW_HEIGHT_M:g} m window (prior); cues family {best.family_term:+.1f}, penumbra "
-            f"{best.penumbra_term:+.1f}, visibility {best.visibility_term:+.1f}")
+            f"{best.penumbra_term:+.1f}, visibility {best.visibility_term:+.1f}, window {best.window_term:+.1f}")
     confidence = float(np.tanh(0.5 * (best.score - hyps[1].score))) if len(hyps) > 1 else 0.5
     notes, warning = (note,), None
     if best.cut:
@@ -518,6 +608,7 @@ def opening_from_sunlit_patch(scene, regions, receiver, v, max_points: int = 200
 
 
 __all__ = ["CUT_CONFIDENCE", "CUT_QUANTILES", "OPENING_CUES", "OpeningHypothesis", "PatchEnds", "PatchFamily",
-           "SUN_DIAMETER_RAD", "WINDOW_HEIGHT_M", "cut_elevation_deg", "from_opening_patch",
-           "opening_from_sunlit_patch", "opening_hypotheses", "patch_ends", "patch_families", "patch_pixels",
-           "penumbra_gradient", "penumbra_samples"]
+           "HEAD_MAX_M", "HEAD_MIN_M", "SILL_MAX_M", "SUN_DIAMETER_RAD", "WINDOW_HEIGHT_M",
+           "WINDOW_HEIGHT_RANGE_M", "cut_elevation_deg", "from_opening_patch", "opening_from_sunlit_patch",
+           "opening_hypotheses", "patch_ends", "patch_families", "patch_pixels", "penumbra_gradient",
+           "penumbra_samples", "window_fit"]

@@ -136,8 +136,9 @@ def test_the_record_names_each_check():
     est = estimate_sun(gather_evidence(cam, depth, normal, shading, FLOOR_N))
     rec = est.record()
     assert [c["name"] for c in rec["sun_checks"]] == ["below_horizon", "lit_vs_shadow", "shadow_edge_directions",
-                                                      "through_opaque_wall"]
+                                                      "through_opaque_wall", "lit_faces_sun"]
     assert all(c["result"] == "pass" for c in rec["sun_checks"]) and not rec["sun_all_rejected"]
+    assert rec["sun_checks"][-1]["value"] == 0.0      # no receiver given: the sunlit floor, facing the sun
     assert rec["sun_checks"][0]["value"] == pytest.approx(np.degrees(np.arcsin(-est.direction[1])))
     for r in rec["sun_rejected"]:        # each dropped rival with only its failed checks
         assert r["sun_checks"] and all(c["result"] == "fail" for c in r["sun_checks"])
@@ -165,3 +166,26 @@ def test_uncertain_message_is_one_line_with_the_remedy(ev):
     assert replace(low, refined=False).warnings() == [msg]
     assert "every hypothesis fails" in replace(low, all_rejected=True, confidence=0.0).uncertainty()
     assert normalize(est.direction) @ V_TRUE > 0.999
+
+
+def test_a_sunlit_surface_faces_the_sun():
+    """The back wall (normal (0, 0, -1), facing the camera) painted sunlit: a sun behind it (V_TRUE,
+    n . v = -0.8) cannot light it, every one of its sunlit pixels faces away (share 1.0, fail); the sun
+    mirrored through the wall (z -> -z, n . v = +0.8) lights it (share 0.0, pass); with fewer than
+    FACING_MIN_PIXELS such pixels the check abstains."""
+    cam, depth, normal, shading, _, lit = window_room()
+    wall = (normal[..., 2] < -0.9) & (depth > 0)
+    rows, cols = np.nonzero(wall)
+    patch = wall & (np.arange(wall.shape[0])[:, None] < rows.min() + 20) & (np.arange(wall.shape[1])[None] < 60)
+    sh = shading.copy()
+    sh[patch] = shading[lit].max()
+    ev = gather_evidence(cam, depth, normal, sh, FLOOR_N, receiver=normal[..., 1] < -0.9)
+    behind, front = V_TRUE, V_TRUE * np.array([1.0, 1.0, -1.0])
+    got = C.lit_faces_sun(ev, np.stack([behind, front]))
+    assert got[0].result == "fail" and got[0].value == pytest.approx(1.0)
+    assert got[1].result == "pass" and got[1].value == pytest.approx(0.0)
+    small = wall & (np.arange(wall.shape[0])[:, None] < rows.min() + 6) & (np.arange(wall.shape[1])[None] < 8)
+    sh2 = shading.copy()
+    sh2[small] = shading[lit].max()
+    ev2 = gather_evidence(cam, depth, normal, sh2, FLOOR_N, receiver=normal[..., 1] < -0.9)
+    assert C.lit_faces_sun(ev2, behind[None])[0].result == "unknown"

@@ -1,12 +1,13 @@
 """Sun-direction estimation (§3.1.2) on scenes whose answer is known in closed
 form: a floor and a back wall with a window hole, the sun shining through it."""
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from sunlit.geometry.camera import Camera
-from sunlit.geometry.directions import angular_error_deg
+from sunlit.geometry.directions import angular_error_deg, normalize
 from sunlit.geometry.layout import wall_normals
 from sunlit.geometry.pixels import valid_geometry
 from sunlit.lighting.envmap.equirect import direction_to_equirect
@@ -184,3 +185,56 @@ def test_estimate_does_not_depend_on_opencv_rng_state():
     for walls, d in runs[1:]:
         assert np.array_equal(walls, runs[0][0])
         assert (d is None and runs[0][1] is None) or np.array_equal(d, runs[0][1])
+
+
+def _with_scorer(ev, scores):
+    """``ev`` whose visibility scorer gives each direction of ``scores`` ((3,) direction, score) its score
+    (the nearest one's) and blocks nothing."""
+    dirs = np.array([d for d, _ in scores])
+    vals = np.array([s for _, s in scores])
+
+    def scorer(d):
+        d = np.atleast_2d(d)
+        return vals[np.argmax(d @ dirs.T, axis=1)], np.zeros(len(d))
+    ev.__dict__["scorer"] = scorer          # the cached property's slot
+    return ev
+
+
+def test_a_contradicted_rival_does_not_make_an_unsupported_answer_confident():
+    """The mirrored azimuth contradicted (score -0.36) and the answer unsupported (0.0, below the search's
+    0.3 bar, as an untested direction scores): margin 1.8 / 0.2 would be 1.0, the confidence is at most
+    0.3 (PENALISED_CONFIDENCE); the same margin over an answer the geometry supports (0.6 against 0.24)
+    keeps 1.0. The development room 6 gave 1.0 to a 56-degree error this way."""
+    from sunlit.lighting.sun.estimate import PENALISED_CONFIDENCE, rivals_and_confidence
+    from sunlit.lighting.sun.search import mirrored_azimuth
+    cam, depth, normal, shading, _, _ = window_room()
+    v = normalize(np.array([-0.4, -0.8, 0.45]))
+    m = mirrored_azimuth(v, FLOOR_N)
+    ev = _with_scorer(gather_evidence(cam, depth, normal, shading, FLOOR_N), [(v, 0.0), (m, -0.36)])
+    rivals, conf = rivals_and_confidence(ev, v)
+    assert conf == pytest.approx(PENALISED_CONFIDENCE)
+    assert angular_error_deg(rivals[0].direction, m) < 1e-6
+    ev = _with_scorer(gather_evidence(cam, depth, normal, shading, FLOOR_N), [(v, 0.6), (m, 0.24)])
+    assert rivals_and_confidence(ev, v)[1] == pytest.approx(1.0)
+
+
+def test_the_edge_plane_with_an_elevation_prior_is_never_confident():
+    """One shadow edge on the floor and a scorer that strongly prefers one sign: the answer lies in the
+    edge's plane (m . v = 0) at the 45-degree prior, and its confidence is at most PRIOR_CONFIDENCE
+    (0.3, under CONFIDENT): the elevation was not measured, so the estimate warns with the remedy."""
+    from sunlit.lighting.sun.edge_plane import PRIOR_CONFIDENCE, from_edge_plane_prior
+    from sunlit.lighting.sun.estimate import CONFIDENT
+    cam, depth, normal, shading, _, _ = window_room()
+    ev = gather_evidence(cam, depth, normal, shading, FLOOR_N)
+    e_s = normalize(np.array([1.0, 0.0, 1.0]))
+    m = normalize(np.cross(FLOOR_N, e_s))
+    edge = ShadowEdge(np.array([10.0, 150.0]), np.array([60.0, 150.0]), e_s, FLOOR_N.copy(), m, 50.0)
+    ev = replace(ev, edges=(edge,))
+    good = normalize(np.cos(np.radians(45)) * FLOOR_N + np.sin(np.radians(45)) * e_s)
+    bad = normalize(np.cos(np.radians(45)) * FLOOR_N - np.sin(np.radians(45)) * e_s)
+    ev = _with_scorer(ev, [(good, 0.9), (bad, -0.9)])
+    res = from_edge_plane_prior(ev)
+    assert abs(res.direction @ m) < 1e-9 and angular_error_deg(res.direction, good) < 1e-6
+    assert res.confidence == pytest.approx(PRIOR_CONFIDENCE) and res.confidence < CONFIDENT
+    est = estimate_sun(ev, estimators=(from_edge_plane_prior,), refine=False, checks=())
+    assert est.confidence <= PRIOR_CONFIDENCE and "--sun-dir" in est.uncertainty()

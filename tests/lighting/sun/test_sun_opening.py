@@ -434,3 +434,48 @@ def test_a_patch_cut_by_the_frame_bounds_the_elevation_from_above():
     assert est.confidence <= CUT_CONFIDENCE
     (warning,) = est.warnings()
     assert "runs out of view" in warning and "--sun-dir" in warning and f"at most {bound:.0f} deg" in warning
+
+
+def _room_walls():
+    """The room's walls as planes ``n . X = offset`` in camera space, normals into the room."""
+    return [(R_CW.T @ np.array([1.0, 0, 0]), X_LEFT), (R_CW.T @ np.array([-1.0, 0, 0]), -X_RIGHT),
+            (R_CW.T @ np.array([0, 0, -1.0]), -Z_BACK)]
+
+
+def test_the_window_must_stand_in_its_wall_where_windows_do():
+    """The two signs of the jamb family cast the same patch (with the family cue alone they tie); the
+    wrong one puts the window in the left wall, 4-5 m from the patch, whose sill would then stand
+    over 3 m above the floor (the sun 37 degrees high): the window cue gives it share 0 (term -3) and
+    the true side (the right wall, a 0.8 m sill and 2.1 m head) wins."""
+    from sunlit.lighting.sun.opening import SILL_MAX_M
+    depth, normal, shading, v, _ = window_room()
+    inputs = _opening_inputs(depth, normal, shading)
+    tied = opening_hypotheses(*inputs, use=("family",), walls=_room_walls())
+    assert tied[0].score == tied[1].score and {tied[0].sign, tied[1].sign} == {1, -1}
+    hyps = opening_hypotheses(*inputs, use=("family", "window"), walls=_room_walls())
+    assert angular_error_deg(hyps[0].direction, v) < 3.0
+    assert hyps[0].window_share > 0.5
+    flipped = next(h for h in hyps if h.jamb == hyps[0].jamb and h.sign != hyps[0].sign)
+    assert angular_error_deg(flipped.direction, mirrored_azimuth(v, R_CW.T @ UP_W)) < 5.0
+    assert flipped.window_share == 0.0 and flipped.window_term == -3.0
+    # the reason: its sill, 4-5 m from the wall at the true elevation, is far above SILL_MAX_M
+    up = R_CW.T @ UP_W
+    assert 4.0 * np.tan(np.arcsin(v @ up)) > 2 * SILL_MAX_M
+
+
+def test_window_fit_in_closed_form():
+    """An uncut patch 2.252 m long across the wall (c = 1), its near end 1.559 m and far end 3.811 m
+    from the wall: ``tan(e) = h / 2.252`` for the window heights h = 1.0, 1.025, ..., 1.6; the sill
+    0.692 h is always plausible, the head 1.692 h reaches 1.8 m from h = 1.0638 on: 22 of the 25
+    heights. A cut patch (near end cut, far end seen 2.3 m from the wall, elevation bound 40 deg):
+    the head 2.3 tan(e) >= 1.8 m needs e >= 38.05 deg, whose posterior share (p(e) ~ tan e) is
+    1 - ln cos 38.05 / ln cos 40 = 0.16."""
+    from sunlit.lighting.sun.opening import window_fit
+    assert window_fit(1.559, 3.811, (False, False), None, 1.0, 2.252) == pytest.approx(22 / 25)
+    e_star = np.arctan(1.8 / 2.3)
+    expected = 1 - np.log(np.cos(e_star)) / np.log(np.cos(np.radians(40.0)))
+    assert window_fit(0.5, 2.3, (True, False), 40.0) == pytest.approx(expected, abs=0.01)
+    # the same patch seen from the other wall (near end seen 2.3 m away, far end cut): the sill
+    # 2.3 tan(e) <= 1.5 m holds for e <= 33.1 deg, share ln cos 33.1 / ln cos 40
+    expected = np.log(np.cos(np.arctan(1.5 / 2.3))) / np.log(np.cos(np.radians(40.0)))
+    assert window_fit(2.3, 3.7, (False, True), 40.0) == pytest.approx(expected, abs=0.01)
