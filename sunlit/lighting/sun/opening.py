@@ -57,6 +57,11 @@ HEAD_MAX_M = 3.5
 #: An uncut patch's window heights (head minus sill, metres) :func:`window_fit` weighs its elevations by:
 #: residential windows are mostly this tall (:data:`WINDOW_HEIGHT_M` is their middle).
 WINDOW_HEIGHT_RANGE_M = (1.0, 1.6)
+#: The window cue vetoes, it does not grade (:func:`opening_hypotheses`): a hypothesis whose seen wall gives a
+#: plausible window on at least this share of its elevations scores 0, as one whose wall is out of view does;
+#: below it the term falls linearly to -3 at share 0. Graded as ``ln share``, a plausible window in a seen wall
+#: (share 0.78) lost to the mirrored hypothesis with its wall unseen (development room 14, geometry mode).
+WINDOW_SHARE_MIN = 0.25
 
 
 @dataclass
@@ -410,10 +415,12 @@ def opening_hypotheses(edges: list, families: list, camera, shading, plane_norma
     - ``visibility``: ``-10 x`` the fraction of sunlit samples whose ray towards the sun a surface in
       view blocks (:func:`visibility_scorer`; a seen wall cannot hold the opening);
     - ``window``: where the window's wall is seen (``walls``, the plane facing ``n_in``), the window
-      must stand where windows do: ``clip(ln share, -3, 0)`` with ``share`` the plausible share of the
-      hypothesis's elevations (:func:`window_fit`: the sill at most 1.5 m, the head 1.8-3.5 m above
-      the floor). The two signs of one jamb family cast the same patch, with the window in opposite
-      walls; the wrong wall, seen near the patch, asks for a window whose head is below a door's.
+      must stand where windows do: ``-3 clip((m - share) / m, 0, 1)`` (``m`` =
+      :data:`WINDOW_SHARE_MIN`: a veto of the implausible, 0 for a plausible window as for a wall out of
+      view) with ``share`` the plausible share of the hypothesis's elevations (:func:`window_fit`: the
+      sill at most 1.5 m, the head 1.8-3.5 m above the floor). The two signs of one jamb family cast the
+      same patch, with the window in opposite walls; the wrong wall, seen near the patch, asks for a
+      window whose head is below a door's.
 
     Parameters
     ----------
@@ -499,7 +506,7 @@ def opening_hypotheses(edges: list, families: list, camera, shading, plane_norma
             if dist is not None:
                 share = window_fit(dist[0], dist[1], ends.cut if ends is not None else (False, False),
                                    None if z_bound is None else 90.0 - z_bound, c, L)
-                wt = float(np.clip(np.log(max(share, 1e-6)), -3.0, 0.0))
+                wt = -3.0 * float(np.clip((WINDOW_SHARE_MIN - share) / WINDOW_SHARE_MIN, 0.0, 1.0))
             out.append(OpeningHypothesis(v, j, sign, float(np.degrees(z)), L, fam, pt, vt, n_in,
                                          lit_points[:: max(1, len(lit_points) // 2000)], ends, z_bound, z_range,
                                          wt, share))
@@ -609,6 +616,6 @@ def opening_from_sunlit_patch(scene, regions, receiver, v, max_points: int = 200
 
 __all__ = ["CUT_CONFIDENCE", "CUT_QUANTILES", "OPENING_CUES", "OpeningHypothesis", "PatchEnds", "PatchFamily",
            "HEAD_MAX_M", "HEAD_MIN_M", "SILL_MAX_M", "SUN_DIAMETER_RAD", "WINDOW_HEIGHT_M",
-           "WINDOW_HEIGHT_RANGE_M", "cut_elevation_deg", "from_opening_patch", "opening_from_sunlit_patch",
-           "opening_hypotheses", "patch_ends", "patch_families", "patch_pixels", "penumbra_gradient",
-           "penumbra_samples", "window_fit"]
+           "WINDOW_HEIGHT_RANGE_M", "WINDOW_SHARE_MIN", "cut_elevation_deg", "from_opening_patch",
+           "opening_from_sunlit_patch", "opening_hypotheses", "patch_ends", "patch_families", "patch_pixels",
+           "penumbra_gradient", "penumbra_samples", "window_fit"]

@@ -454,7 +454,7 @@ def test_the_window_must_stand_in_its_wall_where_windows_do():
     assert tied[0].score == tied[1].score and {tied[0].sign, tied[1].sign} == {1, -1}
     hyps = opening_hypotheses(*inputs, use=("family", "window"), walls=_room_walls())
     assert angular_error_deg(hyps[0].direction, v) < 3.0
-    assert hyps[0].window_share > 0.5
+    assert hyps[0].window_share > 0.5 and hyps[0].window_term == 0.0       # plausible: no penalty
     flipped = next(h for h in hyps if h.jamb == hyps[0].jamb and h.sign != hyps[0].sign)
     assert angular_error_deg(flipped.direction, mirrored_azimuth(v, R_CW.T @ UP_W)) < 5.0
     assert flipped.window_share == 0.0 and flipped.window_term == -3.0
