@@ -53,10 +53,7 @@ def test_a_confident_sun_warns_nothing(tmp_path, capsys):
     out, err = capsys.readouterr()
     assert rc == 0 and err.strip() == "", err
     rec = json.loads(out)
-    checks = {c["name"]: c["result"] for c in rec["sun_checks"]}
-    # only the floor is sunlit: lit_faces_sun has nothing off the receiver to test
-    assert checks.pop("lit_faces_sun") == "unknown"
-    assert rec["sun_confidence"] >= 0.5 and all(r == "pass" for r in checks.values())
+    assert rec["sun_confidence"] >= 0.5 and all(c["result"] == "pass" for c in rec["sun_checks"])
 
 
 @pytest.mark.parametrize("outdoor", [False, True])

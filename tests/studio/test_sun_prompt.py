@@ -32,7 +32,7 @@ def test_an_uncertain_estimate_asks_for_one_sun_line(studio, monkeypatch, confid
     est = sun["estimate"]
     assert sun["source"].startswith("estimated") and 0.0 <= est["confidence"] <= 1.0
     assert [c["name"] for c in est["checks"]] == ["below_horizon", "lit_vs_shadow", "shadow_edge_directions",
-                                                  "through_opaque_wall", "lit_faces_sun"]
+                                                  "through_opaque_wall"]
     if asks:
         # why: the confidence, or (the estimate itself failing a check) every hypothesis rejected
         rejected = any(c["result"] == "fail" for c in est["checks"])

@@ -26,7 +26,8 @@ too thin), with the number it measured and the threshold it compared it with:
                                   :data:`OPAQUE_WALL_MAX_SHARE` of the rays with a known outcome may be;
 - :func:`lit_faces_sun`           a surface the sun lights faces it: the clearly sunlit pixels off the
                                   receiver (a wall, a box's side) must have ``n . v > 0``; at most
-                                  :data:`FACING_AWAY_MAX_SHARE` of them may face away.
+                                  :data:`FACING_AWAY_MAX_SHARE` of them may face away (not in
+                                  :data:`SUN_CHECKS`: see there).
 
 The driver (:func:`sunlit.lighting.sun.estimate.estimate_sun`) runs :data:`SUN_CHECKS` on its estimate
 and its rivals with :func:`check_hypotheses` and chooses (:func:`~sunlit.lighting.sun.estimate.apply_checks`):
@@ -329,8 +330,10 @@ def lit_faces_sun(ev: SunEvidence, dirs) -> list:
     return [Check(name, "fail" if s > thr else "pass", float(s), thr) for s in share]
 
 
-#: The checks the driver runs, in this order.
-SUN_CHECKS = (below_horizon, lit_vs_shadow, shadow_edge_directions, through_opaque_wall, lit_faces_sun)
+#: The checks the driver runs, in this order. :func:`lit_faces_sun` is built and tested but not among them: on
+#: the wide test set's room 1 it rejected the true sun's rival (997 of 1000 of its "clearly sunlit" pixels off
+#: the receiver faced away: bright without the sun; docs/benchmarks.md, "Never confidently wrong indoors").
+SUN_CHECKS = (below_horizon, lit_vs_shadow, shadow_edge_directions, through_opaque_wall)
 #: The checks of the direction alone: their failure is certain, whatever the geometry's errors (the
 #: others read the depth, normals and shading the estimate came from).
 CERTAIN_CHECKS = ("below_horizon",)

@@ -14,9 +14,8 @@ paper does:
    own);
 4. the physical checks of the estimate and its rivals (:mod:`sunlit.lighting.sun.checks`: not below the
    horizon, not contradicting the sunlit and shadowed pixels, along the dominant shadow edges, not
-   through a seen opaque wall, lighting only surfaces that face it): a rival that fails one is dropped; an
-   estimate below the horizon gives way to its best rival that passes them all, one that fails a check of
-   the evidence is kept at most
+   through a seen opaque wall): a rival that fails one is dropped; an estimate below the horizon gives way
+   to its best rival that passes them all, one that fails a check of the evidence is kept at most
    :data:`PENALISED_CONFIDENCE` confident; when no hypothesis passes, confidence 0, said
    (:func:`apply_checks`);
 5. the sun's irradiance from the shading (:func:`~sunlit.lighting.sun.irradiance.sun_irradiance_from_shading`).

@@ -44,8 +44,10 @@ CUT_QUANTILES = (0.5, 0.25, 0.75)
 
 
 #: The cues :func:`from_opening_patch` scores (:func:`opening_hypotheses`; experiments/sun_photo_eval.py's
-#: ablation changes it).
-OPENING_CUES = ("family", "penumbra", "visibility", "window")
+#: ablation changes it). The ``window`` cue (:func:`window_fit`) is built and tested but not among them: on
+#: the wide test set it vetoed the true hypothesis of room 1 (0.7 -> 28.2 degrees; docs/benchmarks.md, "Never
+#: confidently wrong indoors").
+OPENING_CUES = ("family", "penumbra", "visibility")
 
 #: Where a window stands in its wall, metres above the floor (:func:`window_fit`; architecture, not fitted):
 #: its sill at most :data:`SILL_MAX_M` (0.3-1.2 m in most rooms, a bathroom's high sill 1.5 m), its head

@@ -136,9 +136,8 @@ def test_the_record_names_each_check():
     est = estimate_sun(gather_evidence(cam, depth, normal, shading, FLOOR_N))
     rec = est.record()
     assert [c["name"] for c in rec["sun_checks"]] == ["below_horizon", "lit_vs_shadow", "shadow_edge_directions",
-                                                      "through_opaque_wall", "lit_faces_sun"]
+                                                      "through_opaque_wall"]
     assert all(c["result"] == "pass" for c in rec["sun_checks"]) and not rec["sun_all_rejected"]
-    assert rec["sun_checks"][-1]["value"] == 0.0      # no receiver given: the sunlit floor, facing the sun
     assert rec["sun_checks"][0]["value"] == pytest.approx(np.degrees(np.arcsin(-est.direction[1])))
     for r in rec["sun_rejected"]:        # each dropped rival with only its failed checks
         assert r["sun_checks"] and all(c["result"] == "fail" for c in r["sun_checks"])
