@@ -27,6 +27,7 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
     from sunlit.lighting.multiview.propagation import (
         constraint_pixels,
         guided_upsample,
+        photo_solver,
         propagate_illumination,
     )
     from sunlit.lighting.multiview.separation import light_layers
@@ -40,9 +41,10 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
         cam = view.camera.scaled(f)
         small = cv2.resize(np.asarray(img, np.float32), (cam.width, cam.height), interpolation=cv2.INTER_AREA)
     idx, which = constraint_pixels(cam, view.world_to_camera, rec.points, vis)
-    S = propagate_illumination(small, idx, S_pts[which])
+    solver = photo_solver(small, idx)         # set up once: S_total and the normals share the matrix
+    S = propagate_illumination(small, idx, S_pts[which], solver=solver)
     S, S_sun, S_sky, S_ind = light_layers(small, S, idx, sun_pts[which], sky_pts[which], ind_pts[which],
-                                          None if normals is None else normals[which])       # §7.2
+                                          None if normals is None else normals[which], solver)       # §7.2
     if f < 1.0:     # the shares per channel, so the lights keep §7.2's colours at full size
         a = S_sun / np.maximum(S, 1e-9)
         diff = S_sky + S_ind

@@ -24,11 +24,15 @@
 """
 from __future__ import annotations
 
+import logging
+
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import spsolve
+from scipy.sparse.linalg import cg, splu
 
 from sunlit.errors import ParameterError
+
+log = logging.getLogger(__name__)
 
 
 def constraint_pixels(view_camera, world_to_camera, points, visible):
@@ -50,25 +54,85 @@ def pixel_means(idx, values):
     return uniq, vals / np.bincount(inv)[:, None]
 
 
-def constrained_solve(L, idx, values, w: float, n: int):
-    """argmin x^T L x + w sum_p (x_p - v_p)^2 per column of ``values`` (several points on a pixel: their mean)."""
+#: conjugate gradients' relative residual for the large systems (``constrained_solver``)
+RTOL = 1e-6
+
+
+def constrained_solver(L, idx, w: float, n: int, guide=None, rtol: float = RTOL):
+    """The solver of ``argmin x^T L x + w sum_p (x_p - v_p)^2`` for the constrained pixels ``idx``: a function
+    of the values (K, C) at ``idx`` (several points on a pixel: their mean) returning x (n, C). The matrix
+    ``L + w D`` is set up once, so that several right-hand sides with the same Laplacian and constraints
+    (§7.1's S_total and the normals' propagation over the same photo) share it.
+
+    Small systems (n <= 20 000) are solved directly. Larger ones by conjugate gradients from the nearest
+    constraint's value, preconditioned by smoothed-aggregation multigrid (pyamg) whose near-null space is
+    the matting Laplacian's own: a constant and the ``guide``'s three channels (H, W, 3, scaled to [0, 1]
+    as :func:`matting_laplacian` scales it), the per-window ``a^T I + b`` that the Laplacian leaves free.
+    Against the incomplete Cholesky preconditioner this replaces (pymatting's, the factorisation alone as
+    costly as the iterations), on the 3.2 MP view's 300k-pixel systems: 2.2 s of setup instead of 3.5-4 s,
+    and at the same ``rtol`` (1e-6) an error against a tight solve 5-10x smaller at the 99th percentile
+    (docs/benchmarks.md, "Multi-view rich intrinsics at 3.2 MP, round 3"). Without a guide the candidates
+    are the constant alone (pyamg's default, which converges slowly on the matting Laplacian). Should the
+    multigrid-preconditioned solve not converge in 400 iterations, the incomplete Cholesky one is used."""
     if len(idx) == 0:
         raise ParameterError("no reconstructed point projects into the view: nothing to propagate")
-    uniq, vals = pixel_means(idx, values)
+    uniq = np.unique(idx)
     d = np.zeros(n)
     d[uniq] = w
     A = (L + sp.diags(d)).tocsr()
-    b = np.zeros((n, values.shape[1]))
-    b[uniq] = w * vals
     if n <= 20_000:
-        return np.column_stack([spsolve(A.tocsc(), b[:, c]) for c in range(values.shape[1])])
-    # large images: conjugate gradients with an incomplete Cholesky preconditioner (pymatting's, the
-    # solver its closed-form matting uses), started from the nearest constraint's value
+        lu = splu(A.tocsc())
+        direct = True
+    else:
+        direct = False
+        ml = _multigrid(A, n, guide)
+
+    def solve(values):
+        u, vals = pixel_means(idx, np.asarray(values, np.float64))
+        b = np.zeros((n, vals.shape[1]))
+        b[u] = w * vals
+        if direct:
+            return lu.solve(b)
+        x0 = _nearest_fill(u, vals, n)
+        out = np.empty_like(b)
+        M = ml.aspreconditioner()
+        for c in range(b.shape[1]):
+            out[:, c], info = cg(A, b[:, c], x0=x0[:, c], rtol=rtol, M=M, maxiter=400)
+            if info != 0:
+                log.warning("the multigrid-preconditioned solve did not converge (%d); incomplete Cholesky instead",
+                            info)
+                return _ichol_solve(A, b, x0, rtol)
+        return out
+    return solve
+
+
+def _multigrid(A, n, guide):
+    """pyamg's smoothed-aggregation hierarchy of ``A`` with the constant and the ``guide``'s channels as its
+    near-null space (:func:`constrained_solver`), symmetric Gauss-Seidel smoothing."""
+    import pyamg
+    B = np.ones((n, 1))
+    if guide is not None:
+        g = np.asarray(guide, np.float64).reshape(n, -1)
+        g = np.clip(g / max(float(np.percentile(g, 99)), 1e-6), 0, 1)
+        B = np.column_stack([B, g])
+    sgs = ("gauss_seidel", {"sweep": "symmetric"})
+    return pyamg.smoothed_aggregation_solver(A, B=B, max_coarse=500, coarse_solver="splu",
+                                             presmoother=sgs, postsmoother=sgs)
+
+
+def _ichol_solve(A, b, x0, rtol):
+    """Conjugate gradients with pymatting's incomplete Cholesky preconditioner (the solver of its
+    closed-form matting), one column of ``b`` at a time."""
     from sunlit.compiled import import_pymatting
     pm = import_pymatting()
-    cg, M = pm.cg, pm.ichol(A.tocsc())
-    x0 = _nearest_fill(uniq, vals, n, width=None)
-    return np.column_stack([cg(A, b[:, c], x0=x0[:, c], rtol=1e-6, M=M) for c in range(values.shape[1])])
+    M = pm.ichol(A.tocsc())
+    return np.column_stack([pm.cg(A, b[:, c], x0=x0[:, c], rtol=rtol, M=M) for c in range(b.shape[1])])
+
+
+def constrained_solve(L, idx, values, w: float, n: int, guide=None):
+    """argmin x^T L x + w sum_p (x_p - v_p)^2 per column of ``values`` (several points on a pixel: their
+    mean); :func:`constrained_solver` for one set of values."""
+    return constrained_solver(L, idx, w, n, guide)(values)
 
 
 def _nearest_fill(idx, vals, n, width=None):
@@ -136,20 +200,31 @@ def illumination_laplacian(image, epsilon: float = 1e-4):
     return sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(H * W, H * W))
 
 
-def propagate_illumination(image, idx, s_total, w: float = 1.0, L=None) -> np.ndarray:
-    """§7.1: ``S_total`` at every pixel from the points' values ``s_total`` (K, 3) at flat pixel indices
-    ``idx`` (K,), guided by ``image`` (H, W, 3); ``L`` another quadratic form (e.g.
-    :func:`illumination_laplacian`)."""
+def photo_solver(image, idx, w: float = 1.0, L=None):
+    """:func:`constrained_solver` of ``image``'s matting Laplacian (or ``L``) with the pixels ``idx``
+    constrained: one set-up for every propagation over the same photo and pixels (§7.1's S_total, the
+    normals of §7.2's inpainting)."""
     H, W = image.shape[:2]
     L = matting_laplacian(image) if L is None else L
-    out = constrained_solve(L, idx, np.asarray(s_total, np.float64), w, H * W)
+    return constrained_solver(L, idx, w, H * W, guide=image)
+
+
+def propagate_illumination(image, idx, s_total, w: float = 1.0, L=None, solver=None) -> np.ndarray:
+    """§7.1: ``S_total`` at every pixel from the points' values ``s_total`` (K, 3) at flat pixel indices
+    ``idx`` (K,), guided by ``image`` (H, W, 3); ``L`` another quadratic form (e.g.
+    :func:`illumination_laplacian`); ``solver`` one :func:`photo_solver` made for these (set up once for
+    several propagations)."""
+    H, W = image.shape[:2]
+    solver = photo_solver(image, idx, w, L) if solver is None else solver
+    out = solver(np.asarray(s_total, np.float64))
     return np.clip(out, 1e-6, None).reshape(H, W, 3).astype(np.float32)
 
 
 def propagate_fraction(guide, idx, fraction, w: float = 1.0) -> np.ndarray:
     """§7.2's matting step: a fraction in [0, 1] at the points (K,) propagated over ``guide`` (H, W, 3)."""
     H, W = guide.shape[:2]
-    a = constrained_solve(matting_laplacian(guide), idx, np.asarray(fraction, np.float64)[:, None], w, H * W)
+    a = constrained_solve(matting_laplacian(guide), idx, np.asarray(fraction, np.float64)[:, None], w, H * W,
+                          guide=guide)
     return np.clip(a[:, 0], 0, 1).reshape(H, W).astype(np.float32)
 
 
@@ -197,5 +272,6 @@ def guided_upsample(guide_low, target_low, guide_full, radius: int = 2, epsilon:
     return out[..., 0] if flat else out
 
 
-__all__ = ["constrained_solve", "constraint_pixels", "guided_upsample", "illumination_laplacian", "matting_laplacian",
-           "pixel_means", "propagate_fraction", "propagate_illumination"]
+__all__ = ["RTOL", "constrained_solve", "constrained_solver", "constraint_pixels", "guided_upsample",
+           "illumination_laplacian", "matting_laplacian", "photo_solver", "pixel_means", "propagate_fraction",
+           "propagate_illumination"]

@@ -180,18 +180,21 @@ def separate(S_total, idx, sun, sky, ind, lam: float = LAMBDA, w: float = W_POIN
     return S_sun.astype(np.float32), S_sky.astype(np.float32), S_ind.astype(np.float32)
 
 
-def propagate_normals(image, idx, normals) -> np.ndarray:
+def propagate_normals(image, idx, normals, solver=None) -> np.ndarray:
     """The points' unit normals (K, 3) at ``idx`` propagated over ``image`` (H, W, 3): the photo's
     matting Laplacian with the points as constraints (§7.1's propagation, ``w = 1``), renormalised. The
-    paper propagates them with Okabe et al.'s method, also guided by the photo's edges."""
-    from sunlit.lighting.multiview.propagation import constrained_solve, matting_laplacian
+    paper propagates them with Okabe et al.'s method, also guided by the photo's edges. ``solver``: the
+    :func:`sunlit.lighting.multiview.propagation.photo_solver` of ``image`` and ``idx`` when one was
+    made already (§7.1's S_total has the same matrix)."""
+    from sunlit.lighting.multiview.propagation import photo_solver
     H, W = image.shape[:2]
     normals = np.asarray(normals, np.float64)
     if len(normals) and np.ptp(normals, axis=0).max() < 1e-12:
         # one normal (a flat scene): the propagation is that constant, which the iterative solve's
         # start already is (pymatting's conjugate gradients then divide 0 by 0)
         return np.broadcast_to(normals[0] / max(np.linalg.norm(normals[0]), 1e-9), (H, W, 3)).copy()
-    N = constrained_solve(matting_laplacian(image), idx, normals, 1.0, H * W).reshape(H, W, 3)
+    solver = photo_solver(image, idx) if solver is None else solver
+    N = solver(normals).reshape(H, W, 3)
     return N / np.maximum(np.linalg.norm(N, axis=-1, keepdims=True), 1e-9)
 
 
@@ -274,14 +277,15 @@ def inpaint_shadow_boundaries(image, S_total, S_sun, S_sky, S_ind, normal_image)
     return S_new.astype(f), sun.astype(f), sky.astype(f), ind.astype(f), hole
 
 
-def light_layers(image, S_total, idx, sun, sky, ind, normals=None):
+def light_layers(image, S_total, idx, sun, sky, ind, normals=None, solver=None):
     """§7.2 on one view: (S_total, S_sun, S_sky, S_ind) from the propagated total (H, W, 3) and the
     points' components (K, 3) at ``idx``: :func:`separate`, then, given the points' ``normals`` (K, 3,
-    any one frame), :func:`inpaint_shadow_boundaries` on the normals :func:`propagate_normals` gives."""
+    any one frame), :func:`inpaint_shadow_boundaries` on the normals :func:`propagate_normals` gives
+    (``solver``: the photo's, as there)."""
     S_sun, S_sky, S_ind = separate(S_total, idx, sun, sky, ind)
     if normals is None:
         return S_total, S_sun, S_sky, S_ind
-    N = propagate_normals(image, idx, normals)
+    N = propagate_normals(image, idx, normals, solver)
     S_total, S_sun, S_sky, S_ind, hole = inpaint_shadow_boundaries(image, S_total, S_sun, S_sky, S_ind, N)
     log.debug("shadow boundaries inpainted: %d pixels (%.1f%%)", hole.sum(), 100 * hole.mean())
     return S_total, S_sun, S_sky, S_ind
