@@ -81,3 +81,49 @@ def test_a_solve_at_a_quarter_of_the_pixels_carried_back_matches_the_full_solve(
     const = np.array([0.7, 0.5, 0.3])
     flat = guided_upsample(small, propagate_illumination(small, sidx, np.tile(const, (len(idx), 1))), I)
     assert np.abs(flat - const).max() < 1e-3
+
+
+def test_the_multigrid_preconditioned_solve_is_the_direct_solution():
+    """The large-system path (n > 20 000: conjugate gradients preconditioned by smoothed aggregation with
+    the guide's colours as near-null space) solves the same system as a direct factorisation: on a
+    160 x 192 photo of the scene above, within 1e-4 of the illumination's mean (the solve's relative
+    residual 1e-6); a wrong right-hand side, constraint weight or a preconditioner that is not symmetric
+    positive definite would miss by far more. The solver set up once solves a second set of values (the
+    normals' propagation over the same photo) as exactly."""
+    import scipy.sparse as sp
+    from scipy.sparse.linalg import spsolve
+
+    from sunlit.lighting.multiview.propagation import constrained_solver, matting_laplacian, photo_solver, pixel_means
+    h, w = 160, 192
+    I, S, sun, sky, idx = scene(h, w)
+    n = h * w
+    L = matting_laplacian(I)
+    solver = photo_solver(I, idx)
+    est = solver(S.reshape(-1, 3)[idx])
+    uniq, vals = pixel_means(idx, S.reshape(-1, 3)[idx])
+    d = np.zeros(n)
+    d[uniq] = 1.0
+    A = (L + sp.diags(d)).tocsc()
+    b = np.zeros((n, 3))
+    b[uniq] = vals
+    ref = np.column_stack([spsolve(A, b[:, c]) for c in range(3)])
+    assert np.abs(est - ref).max() < 1e-4 * np.abs(ref).mean()
+    other = np.random.default_rng(3).random((len(idx), 3))
+    _, vals2 = pixel_means(idx, other)
+    b[uniq] = vals2
+    ref2 = np.column_stack([spsolve(A, b[:, c]) for c in range(3)])
+    assert np.abs(solver(other) - ref2).max() < 1e-4 * np.abs(ref2).mean()
+    # without the colour candidates (pyamg's constant alone) the same solution, only slower
+    plain = constrained_solver(L, idx, 1.0, n)(S.reshape(-1, 3)[idx])
+    assert np.abs(plain - ref).max() < 1e-4 * np.abs(ref).mean()
+
+
+def test_a_uniform_guide_still_solves():
+    """A guide of one colour (its three channels the constant candidate again, linearly dependent) still
+    gives the harmonic-like propagation: a constant at the points comes back constant (within 1e-5)."""
+    from sunlit.lighting.multiview.propagation import photo_solver
+    h, w = 150, 150
+    I = np.full((h, w, 3), 0.4)
+    idx = np.random.default_rng(0).choice(h * w, 300, replace=False)
+    out = photo_solver(I, idx)(np.full((len(idx), 1), 0.7))
+    assert np.abs(out - 0.7).max() < 1e-5
