@@ -95,9 +95,9 @@ def solve_foreground_background(S, alpha, idx, fg, bg, lam: float = LAMBDA, w: f
     Derivatives are forward differences between the solved image's pixels (none across the border). Each
     colour channel is its own problem with one matrix (F and B of a pixel side by side), solved by
     conjugate gradients preconditioned by smoothed-aggregation multigrid (pyamg; set up once for the
-    three channels, the two unknowns of a pixel its near-null space) to a relative residual of 1e-6. A
-    ridge of 1e-9 keeps F defined where alpha = 0 everywhere around (and B where alpha = 1); there
-    ``alpha F`` is 0 whatever F is."""
+    three channels, the two unknowns of a pixel its near-null space) from F = B = S to a relative residual
+    of 1e-6. A ridge of 1e-9 keeps F defined where alpha = 0 everywhere around (and B where alpha = 1);
+    there ``alpha F`` is 0 whatever F is."""
     import pyamg
     from scipy.sparse.linalg import cg
     H, W = alpha.shape
@@ -124,7 +124,8 @@ def solve_foreground_background(S, alpha, idx, fg, bg, lam: float = LAMBDA, w: f
     rhs[2 * uniq + 1] += w * b1[uniq, None] * vals_b
     M = pyamg.smoothed_aggregation_solver(A, B=np.kron(np.ones((n, 1)), np.eye(2)), max_coarse=500,
                                            coarse_solver="splu").aspreconditioner()
-    x = np.column_stack([cg(A, rhs[:, c], rtol=1e-6, M=M, maxiter=200)[0] for c in range(3)])
+    x0 = np.repeat(s, 2, axis=0)          # F = B = S: the compositing term met exactly
+    x = np.column_stack([cg(A, rhs[:, c], x0=x0[:, c], rtol=1e-6, M=M, maxiter=200)[0] for c in range(3)])
     return x[0::2].reshape(H, W, 3), x[1::2].reshape(H, W, 3)
 
 
