@@ -40,6 +40,7 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
     from sunlit.lighting.multiview.propagation import (
         constraint_pixels,
         guided_upsample,
+        photo_solver,
         propagate_illumination,
     )
     from sunlit.lighting.multiview.separation import light_layers
@@ -53,6 +54,7 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
         cam = view.camera.scaled(f)
         small = cv2.resize(np.asarray(img, np.float32), (cam.width, cam.height), interpolation=cv2.INTER_AREA)
     idx, which = constraint_pixels(cam, view.world_to_camera, rec.points, vis)
+    solver = photo_solver(small, idx)         # set up once: S_total and the normals share the matrix
     lights = None
     if v_pts is not None and sun_hat_pts is not None:                  # §6's visibility at the pixels
         from sunlit.lighting.multiview.visibility import lights_at_pixels, sun_share_at_pixels
@@ -64,11 +66,12 @@ def layers_for_view(view, rec, S_pts, sun_pts, sky_pts, ind_pts, keep, max_solve
         S = np.clip(S_sun + S_sky + S_ind, 1e-6, None)
         if normals is not None:
             S, S_sun, S_sky, S_ind, _ = inpaint_shadow_boundaries(small, S, S_sun, S_sky, S_ind,
-                                                                   propagate_normals(small, idx, normals[which]))
+                                                                   propagate_normals(small, idx, normals[which],
+                                                                                     solver))
     else:
-        S = propagate_illumination(small, idx, S_pts[which])                                            # §7.1
+        S = propagate_illumination(small, idx, S_pts[which], solver=solver)                             # §7.1
         S, S_sun, S_sky, S_ind = light_layers(small, S, idx, sun_pts[which], sky_pts[which], ind_pts[which],
-                                              None if normals is None else normals[which],
+                                              None if normals is None else normals[which], solver,
                                               sun_alpha=None if lights is None else sun_share_at_pixels(lights))
     if f < 1.0:     # the shares per channel, so the lights keep §7.2's colours at full size
         a = S_sun / np.maximum(S, 1e-9)

@@ -95,9 +95,9 @@ def solve_foreground_background(S, alpha, idx, fg, bg, lam: float = LAMBDA, w: f
     Derivatives are forward differences between the solved image's pixels (none across the border). Each
     colour channel is its own problem with one matrix (F and B of a pixel side by side), solved by
     conjugate gradients preconditioned by smoothed-aggregation multigrid (pyamg; set up once for the
-    three channels, the two unknowns of a pixel its near-null space) to a relative residual of 1e-6. A
-    ridge of 1e-9 keeps F defined where alpha = 0 everywhere around (and B where alpha = 1); there
-    ``alpha F`` is 0 whatever F is."""
+    three channels, the two unknowns of a pixel its near-null space) from F = B = S to a relative residual
+    of 1e-6. A ridge of 1e-9 keeps F defined where alpha = 0 everywhere around (and B where alpha = 1);
+    there ``alpha F`` is 0 whatever F is."""
     import pyamg
     from scipy.sparse.linalg import cg
     H, W = alpha.shape
@@ -124,7 +124,8 @@ def solve_foreground_background(S, alpha, idx, fg, bg, lam: float = LAMBDA, w: f
     rhs[2 * uniq + 1] += w * b1[uniq, None] * vals_b
     M = pyamg.smoothed_aggregation_solver(A, B=np.kron(np.ones((n, 1)), np.eye(2)), max_coarse=500,
                                            coarse_solver="splu").aspreconditioner()
-    x = np.column_stack([cg(A, rhs[:, c], rtol=1e-6, M=M, maxiter=200)[0] for c in range(3)])
+    x0 = np.repeat(s, 2, axis=0)          # F = B = S: the compositing term met exactly
+    x = np.column_stack([cg(A, rhs[:, c], x0=x0[:, c], rtol=1e-6, M=M, maxiter=200)[0] for c in range(3)])
     return x[0::2].reshape(H, W, 3), x[1::2].reshape(H, W, 3)
 
 
@@ -185,18 +186,21 @@ def separate(S_total, idx, sun, sky, ind, lam: float = LAMBDA, w: float = W_POIN
     return S_sun.astype(np.float32), S_sky.astype(np.float32), S_ind.astype(np.float32)
 
 
-def propagate_normals(image, idx, normals) -> np.ndarray:
+def propagate_normals(image, idx, normals, solver=None) -> np.ndarray:
     """The points' unit normals (K, 3) at ``idx`` propagated over ``image`` (H, W, 3): the photo's
     matting Laplacian with the points as constraints (§7.1's propagation, ``w = 1``), renormalised. The
-    paper propagates them with Okabe et al.'s method, also guided by the photo's edges."""
-    from sunlit.lighting.multiview.propagation import constrained_solve, matting_laplacian
+    paper propagates them with Okabe et al.'s method, also guided by the photo's edges. ``solver``: the
+    :func:`sunlit.lighting.multiview.propagation.photo_solver` of ``image`` and ``idx`` when one was
+    made already (§7.1's S_total has the same matrix)."""
+    from sunlit.lighting.multiview.propagation import photo_solver
     H, W = image.shape[:2]
     normals = np.asarray(normals, np.float64)
     if len(normals) and np.ptp(normals, axis=0).max() < 1e-12:
         # one normal (a flat scene): the propagation is that constant, which the iterative solve's
         # start already is (pymatting's conjugate gradients then divide 0 by 0)
         return np.broadcast_to(normals[0] / max(np.linalg.norm(normals[0]), 1e-9), (H, W, 3)).copy()
-    N = constrained_solve(matting_laplacian(image), idx, normals, 1.0, H * W).reshape(H, W, 3)
+    solver = photo_solver(image, idx) if solver is None else solver
+    N = solver(normals).reshape(H, W, 3)
     return N / np.maximum(np.linalg.norm(N, axis=-1, keepdims=True), 1e-9)
 
 
@@ -279,15 +283,15 @@ def inpaint_shadow_boundaries(image, S_total, S_sun, S_sky, S_ind, normal_image)
     return S_new.astype(f), sun.astype(f), sky.astype(f), ind.astype(f), hole
 
 
-def light_layers(image, S_total, idx, sun, sky, ind, normals=None, sun_alpha=None):
+def light_layers(image, S_total, idx, sun, sky, ind, normals=None, solver=None, sun_alpha=None):
     """§7.2 on one view: (S_total, S_sun, S_sky, S_ind) from the propagated total (H, W, 3) and the
     points' components (K, 3) at ``idx``: :func:`separate` (``sun_alpha``: the sun's share at the pixels,
     given), then, given the points' ``normals`` (K, 3, any one frame), :func:`inpaint_shadow_boundaries`
-    on the normals :func:`propagate_normals` gives."""
+    on the normals :func:`propagate_normals` gives (``solver``: the photo's, as there)."""
     S_sun, S_sky, S_ind = separate(S_total, idx, sun, sky, ind, sun_alpha=sun_alpha)
     if normals is None:
         return S_total, S_sun, S_sky, S_ind
-    N = propagate_normals(image, idx, normals)
+    N = propagate_normals(image, idx, normals, solver)
     S_total, S_sun, S_sky, S_ind, hole = inpaint_shadow_boundaries(image, S_total, S_sun, S_sky, S_ind, N)
     log.debug("shadow boundaries inpainted: %d pixels (%.1f%%)", hole.sum(), 100 * hole.mean())
     return S_total, S_sun, S_sky, S_ind
