@@ -75,7 +75,7 @@ def share(a, b) -> np.ndarray:
     return np.where(s > 0, na / np.maximum(s, 1e-12), 0.5)
 
 
-def _gradient_operator(H: int, W: int) -> sp.csr_matrix:
+def gradient_operator(H: int, W: int) -> sp.csr_matrix:
     """``Dx^T Dx + Dy^T Dy`` of forward differences between 4-neighbours (no difference across the border)."""
     def d(n):
         return sp.diags([-np.ones(n - 1), np.ones(n - 1)], [0, 1], shape=(n - 1, n))
@@ -116,7 +116,7 @@ def solve_foreground_background(S, alpha, idx, fg, bg, lam: float = LAMBDA, w: f
     cols = np.concatenate([2 * i, 2 * i + 1, 2 * i, 2 * i + 1])
     vals = np.concatenate([a * a * (1 + P) + 1e-9, a * b1, a * b1, b1 * b1 * (1 + P) + 1e-9])
     A = (sp.csr_matrix((vals, (rows, cols)), shape=(2 * n, 2 * n))
-         + sp.kron(lam * _gradient_operator(H, W), sp.eye(2), format="csr")).tocsr()
+         + sp.kron(lam * gradient_operator(H, W), sp.eye(2), format="csr")).tocsr()
     s = np.asarray(S, np.float64).reshape(n, 3)
     rhs = np.zeros((2 * n, 3))
     rhs[0::2], rhs[1::2] = a[:, None] * s, b1[:, None] * s
@@ -297,6 +297,6 @@ def light_layers(image, S_total, idx, sun, sky, ind, normals=None, solver=None, 
     return S_total, S_sun, S_sky, S_ind
 
 
-__all__ = ["LAMBDA", "W_POINTS", "harmonic_fill", "inpaint_shadow_boundaries", "light_layers",
+__all__ = ["LAMBDA", "W_POINTS", "gradient_operator", "harmonic_fill", "inpaint_shadow_boundaries", "light_layers",
            "propagate_normals", "separate", "shadow_boundaries", "share", "solve_foreground_background",
            "split"]

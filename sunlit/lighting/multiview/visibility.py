@@ -293,12 +293,12 @@ def smooth_at_pixels(idx, values, H: int, W: int, lam: float = SMOOTH_LIGHT) -> 
     is one constant at every point is that constant everywhere (the solution; the iterative solve would
     divide 0 by 0 on an all-zero one)."""
     from sunlit.lighting.multiview.propagation import constrained_solve
-    from sunlit.lighting.multiview.separation import _gradient_operator
+    from sunlit.lighting.multiview.separation import gradient_operator
     vals = np.asarray(values, np.float64)
     out = np.broadcast_to(vals[:1] if len(vals) else np.zeros((1, vals.shape[1])), (H * W, vals.shape[1])).copy()
     vary = np.ptp(vals, axis=0) > 1e-12 if len(vals) else np.zeros(vals.shape[1], bool)
     if vary.any():
-        out[:, vary] = constrained_solve(lam * _gradient_operator(H, W), idx, vals[:, vary], 1.0, H * W)
+        out[:, vary] = constrained_solve(lam * gradient_operator(H, W), idx, vals[:, vary], 1.0, H * W)
     return out.reshape(H, W, -1)
 
 
