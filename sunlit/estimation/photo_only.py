@@ -285,15 +285,9 @@ def ground_up_step(cal, camera, pixel, plane_normal):
     n = n / np.linalg.norm(n)
     if float(n @ camera.pixel_rays()[pixel[1], pixel[0]]) > 0:
         n = -n                                         # SPEC: normals face the camera
-    old = np.asarray(cal.up, np.float64)
-    axis = np.cross(old, n)
-    s, c = float(np.linalg.norm(axis)), float(np.clip(old @ n, -1.0, 1.0))
-    angle = float(np.degrees(np.arctan2(s, c)))
-    turn = Rotation.from_rotvec(axis / s * np.arctan2(s, c)).as_matrix() if s > 1e-12 else np.eye(3)
-    R = turn @ cal.rotation
-    R[:, cal.up_axis] = n * np.sign(R[:, cal.up_axis] @ n)
-    note = f"up from --plane-normal, {angle:.1f} deg from the vanishing points' up"
-    return replace(cal, rotation=R, up=n, notes=[*cal.notes, note])
+    turn = Rotation.align_vectors(n[None], np.asarray(cal.up, np.float64)[None])[0]   # the least rotation
+    note = f"up from --plane-normal, {np.degrees(turn.magnitude()):.1f} deg from the vanishing points' up"
+    return replace(cal, rotation=turn.as_matrix() @ cal.rotation, up=n, notes=[*cal.notes, note])
 
 
 def plane_normal_step(scene, pixel, plane_normal, at_label: str) -> dict:
